@@ -1,0 +1,57 @@
+"""Hardware abstraction layer: cameras and (later) servos behind one interface each.
+
+Open a camera by URI::
+
+    import hal
+    with hal.open_camera("sim://spl?scenario=static-ball&seed=1") as camera:
+        frame = camera.capture()
+
+``hal`` imports nothing else of this project.
+"""
+
+from hal.camera import Camera, CameraInfo
+from hal.errors import (
+    CameraClosedError,
+    CameraSelectError,
+    CameraUriError,
+    CaptureTimeoutError,
+    ControlError,
+    HalError,
+)
+from hal.frame import Frame
+from hal.settings import (
+    BOOLEAN_CONTROLS,
+    CONTROL_NAMES,
+    CameraSettings,
+    ControlInfo,
+    check_settings,
+)
+from hal.uri import CameraUri, open_camera, parse_uri, register_scheme, schemes
+
+register_scheme(
+    "sim",
+    "hal.sim.camera:open_sim_camera",
+    "simulated NAO camera on an SPL field, e.g. sim://spl?scenario=static-ball&seed=1",
+)
+
+__all__ = [
+    "BOOLEAN_CONTROLS",
+    "CONTROL_NAMES",
+    "Camera",
+    "CameraClosedError",
+    "CameraInfo",
+    "CameraSelectError",
+    "CameraSettings",
+    "CameraUri",
+    "CameraUriError",
+    "CaptureTimeoutError",
+    "ControlError",
+    "ControlInfo",
+    "Frame",
+    "HalError",
+    "check_settings",
+    "open_camera",
+    "parse_uri",
+    "register_scheme",
+    "schemes",
+]

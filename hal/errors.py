@@ -1,0 +1,25 @@
+"""The HAL's exceptions: one hierarchy, so callers can catch ``HalError`` and report one line."""
+
+
+class HalError(Exception):
+    """Base of every error the hardware abstraction layer raises."""
+
+
+class CameraUriError(HalError, ValueError):
+    """A camera URI is malformed, names an unknown scheme or carries unknown parameters."""
+
+
+class ControlError(HalError, ValueError):
+    """A camera control is unknown to the device, or a value is outside its range."""
+
+
+class CaptureTimeoutError(HalError, TimeoutError):
+    """No frame arrived within the capture timeout."""
+
+
+class CameraClosedError(HalError):
+    """The camera was used after it was closed."""
+
+
+class CameraSelectError(HalError, ValueError):
+    """``select`` named a camera the device does not have."""

@@ -1,0 +1,351 @@
+"""The simulated NAO camera behind ``sim://spl`` URIs.
+
+``sim://spl?scenario=static-ball&seed=1&light=dim&temperature=3000&delay=2`` opens the lower
+camera of a NAO standing on an SPL field. Parameters (all optional):
+
+============  =======================================================  ================
+parameter     meaning                                                  default
+============  =======================================================  ================
+scenario      one of ``hal.sim.scenarios.SCENARIO_NAMES``              ``static-ball``
+seed          integer seed of the scenario's choices and of the noise  ``0``
+light         intensity relative to a normal hall, or dim (0.3),       ``normal``
+              normal (1) or bright (3)
+temperature   colour temperature of the light, kelvin (1500..15000)    ``4500``
+flicker       mains flicker depth, 0 (none) .. 1                       ``0.1``
+mains         mains frequency, 50 or 60 Hz                             ``50``
+delay         frames from a control write to the first frame showing   ``1``
+              it (1 = the next frame)
+camera        ``lower`` or ``upper``                                   ``lower``
+hold          frames per ball distance in ``static-ball``              ``10``
+realtime      1 to pace frames at 30 fps on the wall clock, 0 to       ``0``
+              deliver them as fast as they are computed
+============  =======================================================  ================
+
+Like the real camera, it powers up in auto mode (see ``hal.sim.sensor``); commands that use a
+configuration file apply its settings after opening. ``select("upper")`` switches cameras the
+way the NAO backend does: the upper camera is mounted upside down, so the switch sets ``hflip``
+and ``vflip`` (and ``select("lower")`` clears them).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from hal.camera import CameraInfo
+from hal.errors import (
+    CameraClosedError,
+    CameraSelectError,
+    CameraUriError,
+    CaptureTimeoutError,
+    ControlError,
+)
+from hal.frame import Frame
+from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_settings
+from hal.sim.geometry import Intrinsics
+from hal.sim.illumination import Flicker, illuminant_rgb
+from hal.sim.render import Renderer
+from hal.sim.scenarios import SCENARIO_NAMES, Scenario, camera_pose, make_scenario
+from hal.sim.sensor import SIM_CONTROLS, SensorModel, auto_update, default_settings
+from hal.sim.truth import make_truth
+from hal.uri import CameraUri, check_params
+
+LIGHT_LEVELS = {"dim": 0.3, "normal": 1.0, "bright": 3.0}
+CAMERAS = ("lower", "upper")
+
+#: Controls each auto mode takes over.
+AUTO_GOVERNS = {
+    "auto_exposure": ("exposure",),
+    "auto_gain": ("gain",),
+    "auto_white_balance": ("red_balance", "blue_balance"),
+}
+
+URI_PARAMETERS = {
+    "scenario": "one of " + ", ".join(SCENARIO_NAMES),
+    "seed": "integer",
+    "light": "dim, normal, bright or a positive number",
+    "temperature": "kelvin, 1500..15000",
+    "flicker": "0..1",
+    "mains": "50 or 60",
+    "delay": "frames >= 1",
+    "camera": "lower or upper",
+    "hold": "frames >= 1",
+    "realtime": "0 or 1",
+}
+
+
+class SimCamera:
+    """A simulated NAO V3 head camera. See the module docstring for what it models.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What happens in front of the camera.
+    seed : int
+        Seed of the sensor noise.
+    light : float
+        Light intensity relative to a normal hall.
+    temperature_k : float
+        Colour temperature of the light.
+    flicker : Flicker
+        Mains flicker.
+    delay : int
+        Frames from a control write to the first frame exposed with it (>= 1).
+    camera : str
+        ``"lower"`` or ``"upper"``.
+    realtime : bool
+        Pace ``capture`` to the frame rate on the wall clock.
+    uri : str
+        The URI it was opened with (for ``info``).
+    """
+
+    def __init__(
+        self,
+        scenario: Scenario,
+        *,
+        seed: int = 0,
+        light: float = 1.0,
+        temperature_k: float = 4500.0,
+        flicker: Flicker | None = None,
+        delay: int = 1,
+        camera: str = "lower",
+        realtime: bool = False,
+        uri: str = "sim://spl",
+    ) -> None:
+        if delay < 1:
+            raise ValueError(f"control delay must be at least 1 frame, not {delay}")
+        if camera not in CAMERAS:
+            raise CameraSelectError(f"unknown camera {camera!r}; this device has {CAMERAS}")
+        self.scenario = scenario
+        self.intrinsics = Intrinsics.nao()
+        self.light = light
+        self.temperature_k = temperature_k
+        self.flicker = flicker or Flicker()
+        self.delay = delay
+        self.realtime = realtime
+        self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
+        self._renderer = Renderer(scenario.scene, self.intrinsics)
+        self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed)
+        self._period_s = self._sensor.params.frame_period_s
+        self.info = CameraInfo(
+            uri, "sim", self.intrinsics.width, self.intrinsics.height, 1.0 / self._period_s, CAMERAS
+        )
+        self._camera = camera
+        self._sequence = 0
+        self._closed = False
+        self._start_ns = time.monotonic_ns()
+        # What was last written (or chosen by the auto modes), and what the sensor is using.
+        self._requested = default_settings()
+        self._active = self._requested
+        self._pending: list[tuple[int, dict[str, Any]]] = []
+        self._set_flips_for(camera)
+        self._active = self._requested
+
+    # --- Camera protocol ------------------------------------------------------------------
+
+    def __enter__(self) -> SimCamera:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._closed = True
+
+    @property
+    def settings(self) -> CameraSettings:
+        """The controls as last written or as the auto modes last chose them."""
+        return self._requested
+
+    def control_info(self) -> dict[str, ControlInfo]:
+        return dict(SIM_CONTROLS)
+
+    @property
+    def selected(self) -> str:
+        return self._camera
+
+    def apply(self, settings: CameraSettings | Mapping[str, Any]) -> None:
+        """Write controls; they reach the sensor ``delay`` frames later.
+
+        Raises
+        ------
+        ControlError
+            A control is unknown, out of range, or governed by an auto mode that stays on.
+            Nothing is written then.
+        """
+        self._check_open()
+        update = check_settings(coerce_settings(settings), SIM_CONTROLS, "simulated camera")
+        merged = update.merged_over(self._requested)
+        for mode, controls in AUTO_GOVERNS.items():
+            if getattr(merged, mode):
+                held = [c for c in controls if getattr(update, c) is not None]
+                if held:
+                    raise ControlError(
+                        f"{', '.join(held)} cannot be set while {mode} is on; "
+                        f"switch {mode} off in the same call or before"
+                    )
+        self._requested = merged
+        self._schedule(update.as_dict())
+
+    def select(self, name: str) -> None:
+        """Switch to the ``"lower"`` or ``"upper"`` camera, as the NAO backend does."""
+        self._check_open()
+        if name not in CAMERAS:
+            raise CameraSelectError(
+                f"unknown camera {name!r}; this device has {', '.join(CAMERAS)}"
+            )
+        self._camera = name
+        self._set_flips_for(name)
+
+    def capture(self, timeout: float = 1.0) -> Frame:
+        """Expose and return the next frame (see the module docstring)."""
+        self._check_open()
+        index = self._sequence
+        timestamp_ns = self._start_ns + round(index * self._period_s * 1e9)
+        if self.realtime:
+            wait_s = (timestamp_ns + self._period_s * 1e9 - time.monotonic_ns()) / 1e9
+            if wait_s > timeout:
+                raise CaptureTimeoutError(f"next simulated frame is {wait_s:.3f} s away")
+            if wait_s > 0:
+                time.sleep(wait_s)
+        settings = self._settle(index)
+        state = self.scenario.state(index)
+        pose = camera_pose(state.robot, self._camera)
+        render = self._renderer.render(pose, state.ball)
+        blur = self._image_motion(index, pose) if self.scenario.moving else (0.0, 0.0)
+        yuyv, stats = self._sensor.expose(
+            render.radiance,
+            settings,
+            self._illuminant * np.float32(state.light),
+            frame_index=index,
+            frame_start_s=index * self._period_s,
+            flicker=self.flicker,
+            blur_px=blur,
+        )
+        changes = auto_update(self._sensor, settings, stats)
+        if changes:
+            self._requested = self._requested.replace(**changes)
+            self._schedule(changes)
+        truth = make_truth(
+            pose=pose,
+            intrinsics=self.intrinsics,
+            material=render.material,
+            spl=self.scenario.scene.spl,
+            robot_xy=(state.robot.x, state.robot.y),
+            ball=state.ball,
+            hflip=bool(settings.hflip),
+            vflip=bool(settings.vflip),
+            camera=self._camera,
+            scenario=self.scenario.name,
+            light=self.light * state.light,
+        )
+        self._sequence += 1
+        return Frame(
+            yuyv,
+            self.intrinsics.width,
+            self.intrinsics.height,
+            timestamp_ns,
+            index,
+            self._camera,
+            settings,
+            truth,
+        )
+
+    # --- internals ------------------------------------------------------------------------
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise CameraClosedError(f"camera {self.info.uri} is closed")
+
+    def _schedule(self, values: dict[str, Any]) -> None:
+        # A write between frames k-1 and k with delay d first shows in frame k + d - 1.
+        if values:
+            self._pending.append((self._sequence + self.delay - 1, values))
+
+    def _settle(self, index: int) -> CameraSettings:
+        due = [values for at, values in self._pending if at <= index]
+        self._pending = [(at, values) for at, values in self._pending if at > index]
+        for values in due:
+            self._active = self._active.replace(**values)
+        return self._active
+
+    def _set_flips_for(self, camera: str) -> None:
+        upside_down = camera == "upper"
+        self._requested = self._requested.replace(hflip=upside_down, vflip=upside_down)
+        # The switch re-applies settings with the stream stopped: flips hold from the next frame.
+        self._active = self._active.replace(hflip=upside_down, vflip=upside_down)
+
+    def _image_motion(self, index: int, pose) -> tuple[float, float]:
+        """Pixels the image centre moves in one frame period (drives the motion blur)."""
+        nxt = camera_pose(self.scenario.state(index + 1).robot, self._camera)
+        centre_ray = pose.rotation[:, 0]
+        point = np.asarray(pose.position) + 2.0 * centre_ray
+        px, depth = nxt.project(point, self.intrinsics)
+        if depth <= 0:
+            return (0.0, 0.0)
+        du = float(px[0] - self.intrinsics.cx)
+        dv = float(px[1] - self.intrinsics.cy)
+        # Beyond a quarter of the image per frame the scenario wrapped around: no blur.
+        return (du, dv) if math.hypot(du, dv) < self.intrinsics.width / 4 else (0.0, 0.0)
+
+
+# --- URI ---------------------------------------------------------------------------------------
+
+
+def _parse(
+    uri: CameraUri,
+    name: str,
+    parse: Callable[[str], Any],
+    default: Any,
+    valid: Callable[[Any], bool] = lambda _: True,
+) -> Any:
+    text = uri.params.get(name)
+    if text is None:
+        return default
+    try:
+        value = parse(text)
+    except ValueError:
+        value = None
+    if value is None or not valid(value):
+        raise CameraUriError(
+            f"camera URI {uri.text!r}: {name}={text!r} is not valid; expected "
+            f"{URI_PARAMETERS[name]}"
+        )
+    return value
+
+
+def _light(text: str) -> float:
+    return LIGHT_LEVELS[text] if text in LIGHT_LEVELS else float(text)
+
+
+def open_sim_camera(uri: CameraUri) -> SimCamera:
+    """Open a ``sim://`` URI (see the module docstring for its parameters)."""
+    if uri.host != "spl":
+        raise CameraUriError(
+            f"camera URI {uri.text!r}: unknown simulated world {uri.host!r}; known: spl"
+        )
+    if uri.path not in ("", "/"):
+        raise CameraUriError(f"camera URI {uri.text!r}: sim:// URIs take no path")
+    check_params(uri, URI_PARAMETERS)
+    scenario_name = _parse(uri, "scenario", str, "static-ball", lambda s: s in SCENARIO_NAMES)
+    seed = _parse(uri, "seed", int, 0)
+    hold = _parse(uri, "hold", int, 10, lambda v: v >= 1)
+    flicker = Flicker(
+        depth=_parse(uri, "flicker", float, 0.1, lambda v: 0.0 <= v <= 1.0),
+        mains_hz=_parse(uri, "mains", float, 50.0, lambda v: v in (50.0, 60.0)),
+    )
+    return SimCamera(
+        make_scenario(scenario_name, seed, hold=hold),
+        seed=seed,
+        light=_parse(uri, "light", _light, 1.0, lambda v: math.isfinite(v) and v > 0),
+        temperature_k=_parse(uri, "temperature", float, 4500.0, lambda v: 1500 <= v <= 15000),
+        flicker=flicker,
+        delay=_parse(uri, "delay", int, 1, lambda v: v >= 1),
+        camera=_parse(uri, "camera", str, "lower", lambda v: v in CAMERAS),
+        realtime=_parse(uri, "realtime", int, 0, lambda v: v in (0, 1)) == 1,
+        uri=uri.text,
+    )

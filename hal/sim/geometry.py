@@ -1,0 +1,218 @@
+"""Camera geometry of the simulator: poses, the NAO's pinhole model, ray-primitive intersections.
+
+World frame (the SPL field): origin at the centre spot, ``x`` toward the yellow goal, ``y`` to
+the left when looking along ``x``, ``z`` up; metres. A camera's own frame has ``x`` forward
+(the optical axis), ``y`` left and ``z`` up; a pixel ``(u, v)`` (``u`` right, ``v`` down, origin
+at the top-left corner) looks along ``(f, cx - u, cy - v)`` in that frame.
+
+A rotation built as ``Rz(yaw) @ Ry(pitch) @ Rx(roll)`` has positive pitch looking *down* and
+positive yaw turning *left*.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+#: NAO V3 camera: 640x480 with a 58 degree diagonal field of view (Aldebaran's figure).
+NAO_WIDTH = 640
+NAO_HEIGHT = 480
+NAO_DIAGONAL_FOV_DEG = 58.0
+
+
+def rot_x(angle: float) -> np.ndarray:
+    """Rotation about ``x`` by ``angle`` radians (roll)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(angle: float) -> np.ndarray:
+    """Rotation about ``y`` by ``angle`` radians; positive tilts ``x`` down (pitch)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(angle: float) -> np.ndarray:
+    """Rotation about ``z`` by ``angle`` radians; positive turns ``x`` left (yaw)."""
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@dataclass(frozen=True, slots=True)
+class Intrinsics:
+    """Pinhole camera: focal length and principal point in pixels, image size.
+
+    The NAO's lenses are close enough to distortion-free at this resolution that the thesis
+    (and most SPL teams of that era) used a plain pinhole model.
+    """
+
+    width: int
+    height: int
+    focal_px: float
+    cx: float
+    cy: float
+
+    @classmethod
+    def from_diagonal_fov(cls, width: int, height: int, fov_deg: float) -> Intrinsics:
+        half_diagonal = 0.5 * math.hypot(width, height)
+        focal = half_diagonal / math.tan(math.radians(fov_deg) / 2.0)
+        return cls(width, height, focal, (width - 1) / 2.0, (height - 1) / 2.0)
+
+    @classmethod
+    def nao(cls) -> Intrinsics:
+        """The NAO V3 camera (focal length about 721.6 px at 640x480)."""
+        return cls.from_diagonal_fov(NAO_WIDTH, NAO_HEIGHT, NAO_DIAGONAL_FOV_DEG)
+
+    def pixel_directions(self) -> np.ndarray:
+        """Unit viewing directions of every pixel centre in the camera frame, ``(H, W, 3)``."""
+        u = np.arange(self.width, dtype=np.float64)
+        v = np.arange(self.height, dtype=np.float64)
+        uu, vv = np.meshgrid(u, v)
+        d = np.stack([np.full_like(uu, self.focal_px), self.cx - uu, self.cy - vv], axis=-1)
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        return d.astype(np.float32)
+
+
+@dataclass(frozen=True, slots=True)
+class CameraPose:
+    """Where a camera is and how it is turned, in the world frame.
+
+    Attributes
+    ----------
+    position : tuple of float
+        Optical centre ``(x, y, z)`` in metres.
+    rotation : numpy.ndarray
+        3x3 matrix taking camera-frame vectors to world-frame vectors.
+    """
+
+    position: tuple[float, float, float]
+    rotation: np.ndarray
+
+    @classmethod
+    def from_angles(
+        cls, position: tuple[float, float, float], yaw: float, pitch: float, roll: float = 0.0
+    ) -> CameraPose:
+        """A pose from yaw (left positive), pitch (down positive) and roll, in radians."""
+        return cls(tuple(map(float, position)), rot_z(yaw) @ rot_y(pitch) @ rot_x(roll))
+
+    @property
+    def angles(self) -> tuple[float, float, float]:
+        """``(yaw, pitch, roll)`` in radians of the rotation ``Rz(yaw) Ry(pitch) Rx(roll)``."""
+        r = self.rotation
+        pitch = math.asin(max(-1.0, min(1.0, -float(r[2, 0]))))
+        yaw = math.atan2(float(r[1, 0]), float(r[0, 0]))
+        roll = math.atan2(float(r[2, 1]), float(r[2, 2]))
+        return yaw, pitch, roll
+
+    def key(self) -> tuple[float, ...]:
+        """A hashable identity of the pose, for caching renders of a camera that does not move."""
+        return (*self.position, *np.round(self.rotation, 12).ravel().tolist())
+
+    def project(self, points: np.ndarray, intrinsics: Intrinsics) -> tuple[np.ndarray, np.ndarray]:
+        """Project world points ``(..., 3)`` to pixels.
+
+        Returns
+        -------
+        pixels : numpy.ndarray
+            ``(..., 2)`` pixel coordinates ``(u, v)``; meaningless where ``depth <= 0``.
+        depth : numpy.ndarray
+            Distance along the optical axis in metres (negative behind the camera).
+        """
+        rel = np.asarray(points, dtype=np.float64) - np.asarray(self.position)
+        cam = rel @ self.rotation  # world -> camera frame (rotation is orthonormal)
+        depth = cam[..., 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            u = intrinsics.cx - intrinsics.focal_px * cam[..., 1] / depth
+            v = intrinsics.cy - intrinsics.focal_px * cam[..., 2] / depth
+        return np.stack([u, v], axis=-1), depth
+
+
+# --- ray-primitive intersections -------------------------------------------------------------
+# Each takes a ray origin o (3,) and directions d (..., 3) and returns the distance t along the
+# ray to the first hit in front of the origin (np.inf where the ray misses), plus the outward
+# unit normal at the hit. They work on any leading shape, so the renderer can hand them just
+# the pixels inside an object's image-space bounding box.
+
+
+def intersect_sphere(
+    o: np.ndarray, d: np.ndarray, centre: np.ndarray, radius: float
+) -> tuple[np.ndarray, np.ndarray]:
+    oc = np.asarray(o, dtype=np.float32) - np.asarray(centre, dtype=np.float32)
+    b = d @ oc
+    c = float(oc @ oc) - radius * radius
+    disc = b * b - c
+    hit = disc >= 0.0
+    t = np.full(d.shape[:-1], np.inf, dtype=np.float32)
+    root = np.sqrt(np.where(hit, disc, 0.0))
+    t_near = -b - root
+    t_far = -b + root
+    t_hit = np.where(t_near > 1e-6, t_near, t_far)
+    ok = hit & (t_hit > 1e-6)
+    t[ok] = t_hit[ok]
+    p = oc + np.where(ok, t, 0.0)[..., None] * d
+    return t, p / radius
+
+
+def intersect_cylinder(
+    o: np.ndarray,
+    d: np.ndarray,
+    axis: int,
+    centre: tuple[float, float],
+    radius: float,
+    extent: tuple[float, float],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Side surface of a finite cylinder parallel to world ``axis`` (0 = x, 1 = y, 2 = z).
+
+    ``centre`` gives the two other coordinates of the axis (in increasing axis order),
+    ``extent`` the cylinder's range along the axis.
+    """
+    a, b = [i for i in range(3) if i != axis]
+    oa, ob = float(o[a]) - centre[0], float(o[b]) - centre[1]
+    da, db = d[..., a], d[..., b]
+    qa = da * da + db * db
+    qb = oa * da + ob * db
+    qc = oa * oa + ob * ob - radius * radius
+    disc = qb * qb - qa * qc
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = np.sqrt(np.maximum(disc, 0.0))
+        t_near = (-qb - root) / qa
+        t_far = (-qb + root) / qa
+    t = np.full(d.shape[:-1], np.inf, dtype=np.float32)
+    normal = np.zeros(d.shape, dtype=np.float32)
+    for candidate in (t_far, t_near):  # nearer one written last, so it wins
+        along = float(o[axis]) + candidate * d[..., axis]
+        ok = (disc >= 0.0) & (qa > 1e-12) & (candidate > 1e-6) & (along >= extent[0])
+        ok &= along <= extent[1]
+        ok &= candidate < t
+        t = np.where(ok, candidate, t)
+    hit = np.isfinite(t)
+    tt = np.where(hit, t, 0.0)
+    normal[..., a] = (oa + tt * da) / radius
+    normal[..., b] = (ob + tt * db) / radius
+    return t, normal
+
+
+def intersect_box(
+    o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Axis-aligned box (slab method), seen from outside."""
+    o32 = np.asarray(o, dtype=np.float32)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / d
+        t1 = (np.asarray(lo, dtype=np.float32) - o32) * inv
+        t2 = (np.asarray(hi, dtype=np.float32) - o32) * inv
+    tmin = np.minimum(t1, t2)
+    tmax = np.maximum(t1, t2)
+    tmin = np.where(np.isnan(tmin), -np.inf, tmin)
+    tmax = np.where(np.isnan(tmax), np.inf, tmax)
+    t_enter = tmin.max(axis=-1)
+    t_exit = tmax.min(axis=-1)
+    ok = (t_enter <= t_exit) & (t_enter > 1e-6)
+    t = np.where(ok, t_enter, np.inf).astype(np.float32)
+    face = tmin.argmax(axis=-1)
+    normal = np.zeros(d.shape, dtype=np.float32)
+    sign = -np.sign(np.take_along_axis(d, face[..., None], axis=-1))[..., 0]
+    np.put_along_axis(normal, face[..., None], sign[..., None].astype(np.float32), axis=-1)
+    return t, normal

@@ -1,0 +1,297 @@
+"""Ray-cast renderer of the simulated hall: what each pixel sees, before the sensor.
+
+A render gives, per pixel, the light reaching the sensor relative to the illuminance
+(reflectance times shading; lamps emit), the material seen, and the distance along the ray.
+The static part of the scene is rendered once per camera pose and cached, so a camera that
+does not move only re-renders the ball's neighbourhood each frame; objects are intersected
+only over their image-space bounding boxes.
+
+Shading is Lambertian under an overhead light plus an ambient term, which is how a sports hall
+lit from the ceiling looks: horizontal surfaces bright, vertical ones at about half, the ball
+bright on top and dark below, with a soft contact shadow on the carpet.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from hal.sim.geometry import CameraPose, Intrinsics, intersect_sphere
+from hal.sim.scene import ALBEDO, GROUND_MATERIALS, Material, Scene, SceneObject
+
+#: Direction toward the hall's lights (mostly overhead).
+LIGHT_DIRECTION = np.array([0.25, 0.15, 1.0]) / np.linalg.norm([0.25, 0.15, 1.0])
+AMBIENT = 0.45
+DIFFUSE = 0.55
+#: Brightness of the ceiling (lit only by light bounced from the floor).
+CEILING_SHADING = 0.35
+#: Darkening at the centre of the ball's contact shadow, and its width in ball radii.
+SHADOW_DEPTH = 0.6
+SHADOW_WIDTH = 1.1
+
+
+@dataclass(frozen=True, slots=True)
+class RenderResult:
+    """One render. Arrays are ``(H, W)`` or ``(H, W, 3)``; treat them as read-only.
+
+    Attributes
+    ----------
+    radiance : numpy.ndarray
+        float32 linear RGB relative to the illuminance (multiply by the illuminant's colour),
+        channel-planar ``(3, H, W)``: the sensor model works per channel, and contiguous
+        planes make its arithmetic several times faster than interleaved pixels.
+    material : numpy.ndarray
+        uint8 ``Material`` per pixel.
+    depth : numpy.ndarray
+        float32 distance along each pixel's ray to what it sees, metres.
+    """
+
+    radiance: np.ndarray
+    material: np.ndarray
+    depth: np.ndarray
+
+
+def _ground_footprint(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inverse extent (1/m) along world x and y of each pixel's footprint on the ground,
+    from the change of the ground point between neighbouring pixels."""
+    fx = np.abs(np.diff(x, axis=1, append=x[:, -1:])) + np.abs(np.diff(x, axis=0, append=x[-1:]))
+    fy = np.abs(np.diff(y, axis=1, append=y[:, -1:])) + np.abs(np.diff(y, axis=0, append=y[-1:]))
+    # Next to the horizon a neighbour may lie on a wall: bound the footprint there.
+    return 1.0 / np.clip(fx, 1e-4, 0.5), 1.0 / np.clip(fy, 1e-4, 0.5)
+
+
+def _shade(normal: np.ndarray) -> np.ndarray:
+    lambert = normal @ LIGHT_DIRECTION.astype(np.float32)
+    return AMBIENT + DIFFUSE * np.maximum(lambert, 0.0)
+
+
+class Renderer:
+    """Renders a ``Scene`` through a pinhole camera.
+
+    Parameters
+    ----------
+    scene : Scene
+        The static world.
+    intrinsics : Intrinsics
+        The camera's pinhole model.
+    """
+
+    def __init__(self, scene: Scene, intrinsics: Intrinsics) -> None:
+        self.scene = scene
+        self.intrinsics = intrinsics
+        self._directions = intrinsics.pixel_directions()
+        self._objects: list[SceneObject] = scene.objects()
+        self._segments = scene.spl.line_segments()
+        self._cache_key: tuple | None = None
+        self._cache: RenderResult | None = None
+
+    # --- public ---------------------------------------------------------------------------
+
+    def render(self, pose: CameraPose, ball: tuple[float, float] | None) -> RenderResult:
+        """Render the scene from ``pose`` with the ball at ground position ``ball`` (or none)."""
+        static = self.render_static(pose)
+        if ball is None:
+            return static
+        return self._composite_ball(pose, static, ball)
+
+    def render_static(self, pose: CameraPose) -> RenderResult:
+        """Everything but the ball; cached while the pose stays the same."""
+        key = pose.key()
+        if key != self._cache_key:
+            self._cache = self._render_static(pose)
+            self._cache_key = key
+        assert self._cache is not None
+        return self._cache
+
+    def world_directions(self, pose: CameraPose) -> np.ndarray:
+        """Unit ray direction of every pixel in the world frame, ``(H, W, 3)`` float32."""
+        return self._directions @ pose.rotation.T.astype(np.float32)
+
+    # --- static layer ---------------------------------------------------------------------
+
+    def _render_static(self, pose: CameraPose) -> RenderResult:
+        o = np.asarray(pose.position, dtype=np.float32)
+        d = self.world_directions(pose)
+        h, w = d.shape[:2]
+        hall = self.scene.hall
+
+        # Every ray leaves the hall through exactly one face: the nearest plane ahead of it.
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t_x = (np.copysign(hall.half_x, d[..., 0]) - o[0]) / d[..., 0]
+            t_y = (np.copysign(hall.half_y, d[..., 1]) - o[1]) / d[..., 1]
+            t_z = np.where(d[..., 2] > 0, hall.height - o[2], -o[2]) / d[..., 2]
+        for t in (t_x, t_y, t_z):
+            t[~(t > 0)] = np.inf  # behind the camera, or parallel to the plane
+        depth = np.minimum(np.minimum(t_x, t_y), t_z)
+        horizontal = t_z <= depth  # floor or ceiling
+        face = np.where(horizontal, 2, np.where(t_x <= t_y, 0, 1))
+        p = o + depth[..., None] * d
+
+        # Zero-filled: floor pixels are overwritten by _shade_floor after the shared pass.
+        material = np.zeros((h, w), dtype=np.uint8)
+        shading = np.zeros((h, w), dtype=np.float32)
+        radiance = np.empty((h, w, 3), dtype=np.float32)
+
+        floor = horizontal & (d[..., 2] < 0)
+        ceiling = horizontal & ~floor
+        walls = ~horizontal
+
+        self._shade_walls(p, face, walls, material, shading)
+        self._shade_ceiling(p, ceiling, material, shading)
+        radiance[:] = ALBEDO[material] * shading[..., None]
+        lamp = material == Material.LAMP
+        radiance[lamp] = ALBEDO[Material.LAMP]
+        self._shade_floor(p, d, depth, floor, material, radiance)
+
+        for obj in self._objects:
+            self._draw_object(obj, pose, o, d, depth, material, radiance)
+        return RenderResult(np.ascontiguousarray(radiance.transpose(2, 0, 1)), material, depth)
+
+    def _shade_floor(self, p, d, depth, floor, material, radiance) -> None:
+        # The floor fills a band of rows below the horizon: work on whole rows there with
+        # plain array arithmetic (cheaper than gathering masked pixels), then keep floor pixels.
+        rows = np.flatnonzero(floor.any(axis=1))
+        if rows.size == 0:
+            return
+        band = slice(rows[0], rows[-1] + 1)
+        spl = self.scene.spl
+        cx, cy = spl.carpet_half_extent
+        x, y = p[band, :, 0], p[band, :, 1]
+        on_carpet = (np.abs(x) <= cx) & (np.abs(y) <= cy)
+        coverage = self._line_coverage(x, y, *_ground_footprint(x, y))
+        coverage[~on_carpet] = 0.0
+        carpet = ALBEDO[Material.CARPET]
+        albedo = np.where(on_carpet[..., None], carpet, ALBEDO[Material.FLOOR])
+        albedo += coverage[..., None] * (ALBEDO[Material.LINE] - carpet)
+        ground_shading = np.float32(AMBIENT + DIFFUSE * float(LIGHT_DIRECTION[2]))
+        mat = np.where(on_carpet, Material.CARPET, Material.FLOOR).astype(np.uint8)
+        mat[coverage >= 0.5] = Material.LINE
+        keep = floor[band]
+        np.copyto(radiance[band], albedo * ground_shading, where=keep[..., None])
+        np.copyto(material[band], mat, where=keep)
+
+    def _line_coverage(
+        self, x: np.ndarray, y: np.ndarray, inv_fx: np.ndarray, inv_fy: np.ndarray
+    ) -> np.ndarray:
+        """Fraction of each pixel's ground footprint covered by white line paint.
+
+        Signed distances to the lines are measured in pixels (world distance over the pixel's
+        footprint along that axis), so a line seen edge-on far away, narrower than a pixel,
+        fades to a thin grey-green stroke instead of breaking into aliased dashes.
+        """
+        spl = self.scene.spl
+        half_w = spl.line_width / 2.0
+        r = np.hypot(x, y)
+        radial = np.maximum(r, 1e-3) / (np.abs(x) / inv_fx + np.abs(y) / inv_fy + 1e-6)
+        dist = (np.abs(r - spl.centre_circle_radius) - half_w) * radial
+        for x0, y0, x1, y1 in self._segments:
+            mx, my = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+            hx, hy = 0.5 * (x1 - x0) + half_w, 0.5 * (y1 - y0) + half_w
+            seg = np.maximum((np.abs(x - mx) - hx) * inv_fx, (np.abs(y - my) - hy) * inv_fy)
+            np.minimum(dist, seg, out=dist)
+        return np.clip(0.5 - dist, 0.0, 1.0)
+
+    def _shade_walls(self, p, face, walls, material, shading) -> None:
+        hall = self.scene.hall
+        x, y, z = p[..., 0][walls], p[..., 1][walls], p[..., 2][walls]
+        f = face[walls]
+        # Which wall: 0 +x, 1 -x, 2 +y, 3 -y; "along" runs along the wall.
+        index = np.where(f == 0, np.where(x > 0, 0, 1), np.where(y > 0, 2, 3))
+        along = np.where(f == 0, y, x)
+        mat = np.full(x.shape, Material.WALL, dtype=np.uint8)
+        for poster in hall.posters:
+            inside = (index == poster.wall) & (along >= poster.along[0])
+            inside &= (along <= poster.along[1]) & (z >= poster.height[0])
+            inside &= z <= poster.height[1]
+            mat[inside] = poster.material
+        material[walls] = mat
+        normals = np.zeros((x.size, 3), dtype=np.float32)
+        normals[np.arange(x.size), np.where(f == 0, 0, 1)] = np.where(
+            (index == 0) | (index == 2), -1.0, 1.0
+        )
+        shading[walls] = _shade(normals)
+
+    def _shade_ceiling(self, p, ceiling, material, shading) -> None:
+        hall = self.scene.hall
+        x, y = p[..., 0][ceiling], p[..., 1][ceiling]
+        s = hall.lamp_spacing
+        lamp = (np.abs((x + s / 2) % s - s / 2) < hall.lamp_size / 2) & (
+            np.abs((y + s / 2) % s - s / 2) < hall.lamp_size / 2
+        )
+        material[ceiling] = np.where(lamp, Material.LAMP, Material.CEILING)
+        shading[ceiling] = CEILING_SHADING
+
+    # --- objects --------------------------------------------------------------------------
+
+    def _window(self, pose: CameraPose, lo: np.ndarray, hi: np.ndarray):
+        """Pixel rectangle ``(slice_v, slice_u)`` covering a world box, or None if unseen."""
+        corners = np.array(
+            [[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
+        )
+        pixels, depth = pose.project(corners, self.intrinsics)
+        h, w = self.intrinsics.height, self.intrinsics.width
+        if (depth <= 0.0).all():
+            return None
+        if (depth <= 0.01).any():  # straddles the camera plane: no tight bound
+            return slice(0, h), slice(0, w)
+        u0, v0 = np.floor(pixels.min(axis=0)).astype(int) - 1
+        u1, v1 = np.ceil(pixels.max(axis=0)).astype(int) + 2
+        u0, v0 = max(u0, 0), max(v0, 0)
+        u1, v1 = min(u1, w), min(v1, h)
+        if u0 >= u1 or v0 >= v1:
+            return None
+        return slice(v0, v1), slice(u0, u1)
+
+    def _draw_object(self, obj, pose, o, d, depth, material, radiance) -> None:
+        window = self._window(pose, *obj.bounds())
+        if window is None:
+            return
+        dw = d[window]
+        t, normal = obj.intersect(o, dw)
+        closer = t < depth[window]
+        if not closer.any():
+            return
+        points = o + t[closer][:, None] * dw[closer]
+        mat = obj.material_at(points)
+        depth[window][closer] = t[closer]
+        material[window][closer] = mat
+        radiance[window][closer] = ALBEDO[mat] * _shade(normal[closer])[:, None]
+
+    def _composite_ball(
+        self, pose: CameraPose, static: RenderResult, ball: tuple[float, float]
+    ) -> RenderResult:
+        radius = self.scene.spl.ball_radius
+        centre = np.array([ball[0], ball[1], radius])
+        # The shadow falls below the ball, offset away from the light.
+        shadow_xy = centre[:2] - LIGHT_DIRECTION[:2] / LIGHT_DIRECTION[2] * radius
+        reach = 3.0 * radius
+        lo = np.minimum(centre - radius, [*(shadow_xy - reach), 0.0])
+        hi = np.maximum(centre + radius, [*(shadow_xy + reach), 0.0])
+        window = self._window(pose, lo, hi)
+        if window is None:
+            return static
+        radiance = static.radiance.copy()
+        material = static.material.copy()
+        depth = static.depth.copy()
+        o = np.asarray(pose.position, dtype=np.float32)
+        dw = self._directions[window] @ pose.rotation.T.astype(np.float32)
+        # Contact shadow on the ground materials.
+        mat_w = material[window]
+        ground = np.isin(mat_w, GROUND_MATERIALS)
+        planes = radiance[(slice(None), *window)]  # (3, h, w) view of the window
+        if ground.any():
+            hit = o + depth[window][ground][:, None] * dw[ground]
+            r2 = ((hit[:, 0] - shadow_xy[0]) ** 2 + (hit[:, 1] - shadow_xy[1]) ** 2) / (
+                SHADOW_WIDTH * radius
+            ) ** 2
+            factor = (1.0 - SHADOW_DEPTH * np.exp(-r2)).astype(np.float32)
+            planes[:, ground] *= factor
+        t, normal = intersect_sphere(o, dw, centre, radius)
+        closer = t < depth[window]
+        if closer.any():
+            depth[window][closer] = t[closer]
+            material[window][closer] = Material.BALL
+            shaded = ALBEDO[Material.BALL][:, None] * _shade(normal[closer])
+            planes[:, closer] = shaded
+        return RenderResult(radiance, material, depth)

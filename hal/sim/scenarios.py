@@ -1,0 +1,306 @@
+"""Scenarios: what happens in front of the simulated camera, frame by frame.
+
+They reproduce the thesis's experiments (section 5.1.1) and add the ones later work needs:
+
+``static-ball``
+    Robot standing still, ball placed in front of it from 0.4 m to 2.7 m (0.4, 0.7, ... 2.5 and
+    2.7 m), ``hold`` frames at each distance; the head looks at the ball, as a NAO does.
+``ball-toward``
+    Ball rolled at the standing robot from 2 m (1 m/s, slowing on the carpet), stopped 0.25 m
+    in front of it.
+``walk-to-ball``
+    Robot walking (0.2 m/s) from 2.2 m to 0.3 m of a still ball; the gait bobs, rolls and
+    sways the camera, and the motion blurs the image.
+``dribble``
+    Robot walking with the ball just ahead of its feet, the head bent fully down.
+``goal-view``
+    Robot 2.5 m in front of the yellow goal turning its head: one post in view, then both.
+``no-ball``
+    No ball: the robot turns on the spot, seeing goals, robots and the off-field distractors.
+``lighting-step``
+    Still robot and ball; the light halves in the middle of the sequence.
+
+A scenario repeats after ``length`` frames, so a camera on it never runs dry.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from hal.sim.geometry import CameraPose, rot_x, rot_y, rot_z
+from hal.sim.scene import RobotPlacement, Scene
+
+# NAO V3 head kinematics (Aldebaran's documentation): head joint height when standing, camera
+# offsets from the head joint, and the lower camera's 40 degree downward mount.
+NECK_HEIGHT = 0.43
+CAMERA_MOUNTS = {
+    "lower": ((0.0488, 0.0, 0.0238), math.radians(40.0), 0.0),
+    "upper": ((0.0539, 0.0, 0.0679), 0.0, math.pi),  # mounted upside down
+}
+HEAD_PITCH_LIMITS = (math.radians(-38.5), math.radians(29.5))  # negative looks up
+HEAD_YAW_LIMIT = math.radians(119.5)
+
+FRAME_RATE = 30.0
+BALL_RADIUS = 0.0325
+
+
+@dataclass(frozen=True, slots=True)
+class RobotState:
+    """The camera-carrying robot: feet position, heading, head angles, gait motion.
+
+    Angles in radians: ``heading`` and ``head_yaw`` turn left, ``head_pitch`` looks down,
+    ``body_roll`` and ``body_pitch`` tilt the body about the feet; ``bob`` lifts it (m).
+    """
+
+    x: float
+    y: float
+    heading: float
+    head_yaw: float = 0.0
+    head_pitch: float = 0.0
+    body_roll: float = 0.0
+    body_pitch: float = 0.0
+    bob: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class SceneState:
+    """Everything that changes in a frame."""
+
+    robot: RobotState
+    ball: tuple[float, float] | None
+    light: float = 1.0
+
+
+def camera_pose(robot: RobotState, camera: str) -> CameraPose:
+    """World pose of the ``"lower"`` or ``"upper"`` camera of a robot in a given state."""
+    offset, mount_pitch, mount_roll = CAMERA_MOUNTS[camera]
+    body = rot_z(robot.heading) @ rot_x(robot.body_roll) @ rot_y(robot.body_pitch)
+    head = body @ rot_z(robot.head_yaw) @ rot_y(robot.head_pitch)
+    neck = np.array([robot.x, robot.y, 0.0]) + body @ np.array([0.0, 0.0, NECK_HEIGHT + robot.bob])
+    position = neck + head @ np.asarray(offset)
+    rotation = head @ rot_y(mount_pitch) @ rot_x(mount_roll)
+    return CameraPose(tuple(float(c) for c in position), rotation)
+
+
+def look_at(
+    robot: RobotState, target: tuple[float, float, float], image_offset: float = 0.1
+) -> RobotState:
+    """Head angles that put ``target`` in the lower camera's view, ``image_offset`` of the
+    image height below the centre (clamped to the NAO's head joint limits)."""
+    yaw = math.atan2(target[1] - robot.y, target[0] - robot.x) - robot.heading
+    yaw = max(-HEAD_YAW_LIMIT, min(HEAD_YAW_LIMIT, (yaw + math.pi) % (2 * math.pi) - math.pi))
+    state = replace(robot, head_yaw=yaw, head_pitch=0.0)
+    below_centre = math.atan(image_offset * 480 / 721.6)
+    for _ in range(3):  # the camera's height depends slightly on the head pitch
+        cam = camera_pose(state, "lower").position
+        dist = math.hypot(target[0] - cam[0], target[1] - cam[1])
+        depression = math.atan2(cam[2] - target[2], dist)
+        pitch = depression - below_centre - CAMERA_MOUNTS["lower"][1]
+        pitch = max(HEAD_PITCH_LIMITS[0], min(HEAD_PITCH_LIMITS[1], pitch))
+        state = replace(state, head_pitch=pitch)
+    return state
+
+
+def gait(robot: RobotState, t: float, step_hz: float = 1.8) -> RobotState:
+    """Add a walking gait's motion to a robot state: bob, roll, pitch and yaw sway."""
+    w = 2.0 * math.pi * step_hz
+    return replace(
+        robot,
+        bob=robot.bob + 0.008 * math.sin(2.0 * w * t),
+        body_roll=robot.body_roll + 0.05 * math.sin(w * t),
+        body_pitch=robot.body_pitch + 0.03 * math.sin(2.0 * w * t + 0.7),
+        heading=robot.heading + 0.03 * math.sin(w * t + 1.3),
+    )
+
+
+DEFAULT_ROBOTS = (
+    RobotPlacement(0.8, 1.2, "red"),
+    RobotPlacement(1.6, -1.0, "blue"),
+    RobotPlacement(-0.6, -1.6, "red"),
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named sequence: its scene, its length in frames, and its state at each frame.
+
+    ``moving`` says whether the camera moves (then every frame is rendered afresh and blurred).
+    """
+
+    name: str
+    summary: str
+    length: int
+    state_at: Callable[[int], SceneState]
+    moving: bool = False
+    scene: Scene = field(default_factory=lambda: Scene(robots=DEFAULT_ROBOTS))
+
+    def state(self, index: int) -> SceneState:
+        """State at frame ``index``, repeating after ``length`` frames."""
+        return self.state_at(index % self.length)
+
+
+STATIC_BALL_DISTANCES = (0.4, 0.7, 1.0, 1.3, 1.6, 1.9, 2.2, 2.5, 2.7)
+
+
+def _static_ball(hold: int, seed: int) -> Scenario:
+    start = RobotState(-2.6, 0.0, 0.0)
+    lateral = np.random.default_rng([seed, 1001]).uniform(-0.08, 0.08, len(STATIC_BALL_DISTANCES))
+
+    def state_at(i: int) -> SceneState:
+        step = i // hold
+        ball = (start.x + STATIC_BALL_DISTANCES[step], start.y + float(lateral[step]))
+        return SceneState(look_at(start, (*ball, BALL_RADIUS)), ball)
+
+    return Scenario("static-ball", "still robot, ball at 0.4..2.7 m", hold * 9, state_at)
+
+
+def _ball_toward(seed: int) -> Scenario:
+    start = RobotState(-2.6, 0.2, 0.0)
+    lateral = float(np.random.default_rng([seed, 1002]).uniform(-0.2, 0.2))
+    v0, decel, d0, d_stop = 1.0, 0.25, 2.0, 0.25
+
+    def distance(t: float) -> float:
+        t_stop = v0 / decel
+        t = min(t, t_stop)
+        return max(d0 - (v0 * t - 0.5 * decel * t * t), d_stop)
+
+    def state_at(i: int) -> SceneState:
+        t = i / FRAME_RATE
+        d = distance(t)
+        ball = (start.x + d, start.y + lateral * d / d0)
+        # The head follows the ball with two frames of lag, as a tracking loop does.
+        d_seen = distance(max(t - 2.0 / FRAME_RATE, 0.0))
+        seen = (start.x + d_seen, start.y + lateral * d_seen / d0, BALL_RADIUS)
+        return SceneState(look_at(start, seen), ball)
+
+    return Scenario("ball-toward", "ball rolled at a still robot from 2 m", 75, state_at)
+
+
+def _walk_to_ball(seed: int) -> Scenario:
+    ball = (-0.4, float(np.random.default_rng([seed, 1003]).uniform(-0.15, 0.15)))
+    start_x, speed, frames = -2.6, 0.2, 285
+
+    def state_at(i: int) -> SceneState:
+        t = i / FRAME_RATE
+        body = RobotState(start_x + speed * t, 0.1 * (1 - t / (frames / FRAME_RATE)), 0.0)
+        body = look_at(body, (*ball, BALL_RADIUS))
+        return SceneState(gait(body, t), ball)
+
+    return Scenario(
+        "walk-to-ball", "robot walking 2.2 m to a still ball", frames, state_at, moving=True
+    )
+
+
+def _dribble(seed: int) -> Scenario:
+    phase = float(np.random.default_rng([seed, 1004]).uniform(0, 2 * math.pi))
+
+    def state_at(i: int) -> SceneState:
+        t = i / FRAME_RATE
+        body = RobotState(-2.0 + 0.12 * t, 0.3, 0.0)
+        ball = (
+            body.x + 0.17 + 0.05 * math.sin(2 * math.pi * 0.5 * t),
+            body.y + 0.04 * math.sin(2 * math.pi * 0.3 * t + phase),
+        )
+        head = look_at(body, (*ball, BALL_RADIUS), image_offset=0.0)
+        return SceneState(gait(head, t), ball)
+
+    return Scenario(
+        "dribble", "robot walking with the ball at its feet", 150, state_at, moving=True
+    )
+
+
+def _goal_view(seed: int) -> Scenario:
+    y0 = float(np.random.default_rng([seed, 1005]).uniform(-0.2, 0.4))
+    sweep, hold = 45, 45
+
+    def state_at(i: int) -> SceneState:
+        yaw = math.radians(30.0) * max(0.0, 1.0 - i / sweep)
+        robot = RobotState(0.6, y0, 0.0, head_yaw=yaw, head_pitch=math.radians(-37.0))
+        return SceneState(robot, (1.8, -0.5))
+
+    return Scenario(
+        "goal-view",
+        "head turning toward the yellow goal: one post, then two",
+        sweep + hold,
+        state_at,
+        moving=True,
+    )
+
+
+def _no_ball(seed: int) -> Scenario:
+    turn0 = float(np.random.default_rng([seed, 1006]).uniform(0, 2 * math.pi))
+    frames = 180
+
+    def state_at(i: int) -> SceneState:
+        heading = turn0 + 2 * math.pi * i / frames
+        robot = RobotState(0.0, -0.5, heading, head_pitch=math.radians(-28.0))
+        return SceneState(robot, None)
+
+    return Scenario(
+        "no-ball",
+        "no ball; the robot turns on the spot among distractors",
+        frames,
+        state_at,
+        moving=True,
+    )
+
+
+def _lighting_step(seed: int) -> Scenario:
+    start = RobotState(-2.6, 0.0, 0.0)
+    ball = (start.x + 1.0, float(np.random.default_rng([seed, 1007]).uniform(-0.1, 0.1)))
+    frames = 120
+
+    def state_at(i: int) -> SceneState:
+        return SceneState(
+            look_at(start, (*ball, BALL_RADIUS)), ball, light=1.0 if i < frames // 2 else 0.5
+        )
+
+    return Scenario(
+        "lighting-step", "still scene; the light halves at the middle frame", frames, state_at
+    )
+
+
+SCENARIO_NAMES = (
+    "static-ball",
+    "ball-toward",
+    "walk-to-ball",
+    "dribble",
+    "goal-view",
+    "no-ball",
+    "lighting-step",
+)
+
+
+def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
+    """Build a scenario by name.
+
+    Parameters
+    ----------
+    name : str
+        One of ``SCENARIO_NAMES``.
+    seed : int
+        Seeds the scenario's random choices (ball offsets, phases).
+    hold : int
+        Frames per ball distance in ``static-ball``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown name (the message lists the known ones).
+    """
+    builders = {
+        "static-ball": lambda: _static_ball(hold, seed),
+        "ball-toward": lambda: _ball_toward(seed),
+        "walk-to-ball": lambda: _walk_to_ball(seed),
+        "dribble": lambda: _dribble(seed),
+        "goal-view": lambda: _goal_view(seed),
+        "no-ball": lambda: _no_ball(seed),
+        "lighting-step": lambda: _lighting_step(seed),
+    }
+    if name not in builders:
+        raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")
+    return builders[name]()

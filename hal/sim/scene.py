@@ -1,0 +1,371 @@
+"""The simulated world: an SPL 2011 field in a hall, its objects and their materials.
+
+Dimensions follow the 2010-2011 SPL rules (see ``../shared/FACTS.md``): a 6 x 4 m field of
+50 mm white lines on green carpet with a 0.7 m border, a centre circle of 1250 mm outer
+diameter, 600 x 2200 mm penalty areas, penalty marks 1.8 m from the goal lines, a yellow and a
+sky-blue goal of 100 mm posts and crossbar 800 mm high with 1400 mm between the posts, a 65 mm
+orange ball and white robots with red or blue team markers. Around the carpet a concrete floor
+and the walls of a hall, with posters and boxes of distracting colours (orange, blue, yellow,
+red): the things a ball or goal detector must learn to reject.
+
+Materials carry linear-RGB reflectances under the sensor's own channel responses; the
+illuminant's colour and intensity are applied by the sensor model, so a render does not depend
+on the lighting and can be cached.
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from hal.sim import geometry
+
+
+class Material(enum.IntEnum):
+    """What a pixel shows. Stored per pixel in the ground truth's ``material`` map."""
+
+    CEILING = 0
+    LAMP = 1
+    WALL = 2
+    FLOOR = 3
+    CARPET = 4
+    LINE = 5
+    BALL = 6
+    YELLOW_GOAL = 7
+    SKY_BLUE_GOAL = 8
+    ROBOT = 9
+    ROBOT_JOINT = 10
+    RED_MARKER = 11
+    BLUE_MARKER = 12
+    ORANGE_DISTRACTOR = 13
+    BLUE_DISTRACTOR = 14
+    YELLOW_DISTRACTOR = 15
+    RED_DISTRACTOR = 16
+    WOOD = 17
+
+
+#: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
+ALBEDO = np.zeros((len(Material), 3), dtype=np.float32)
+ALBEDO[Material.CEILING] = (0.30, 0.30, 0.30)
+ALBEDO[Material.LAMP] = (6.0, 6.0, 6.0)
+ALBEDO[Material.WALL] = (0.52, 0.48, 0.40)
+ALBEDO[Material.FLOOR] = (0.20, 0.19, 0.18)
+ALBEDO[Material.CARPET] = (0.045, 0.20, 0.055)
+ALBEDO[Material.LINE] = (0.80, 0.80, 0.78)
+ALBEDO[Material.BALL] = (0.85, 0.17, 0.025)
+ALBEDO[Material.YELLOW_GOAL] = (0.80, 0.62, 0.045)
+ALBEDO[Material.SKY_BLUE_GOAL] = (0.05, 0.33, 0.72)
+ALBEDO[Material.ROBOT] = (0.72, 0.72, 0.72)
+ALBEDO[Material.ROBOT_JOINT] = (0.25, 0.25, 0.27)
+ALBEDO[Material.RED_MARKER] = (0.62, 0.05, 0.05)
+ALBEDO[Material.BLUE_MARKER] = (0.03, 0.06, 0.45)
+ALBEDO[Material.ORANGE_DISTRACTOR] = (0.80, 0.24, 0.03)
+ALBEDO[Material.BLUE_DISTRACTOR] = (0.05, 0.16, 0.60)
+ALBEDO[Material.YELLOW_DISTRACTOR] = (0.75, 0.60, 0.08)
+ALBEDO[Material.RED_DISTRACTOR] = (0.55, 0.06, 0.08)
+ALBEDO[Material.WOOD] = (0.42, 0.26, 0.12)
+
+#: Materials that lie on the ground plane (they receive the ball's shadow).
+GROUND_MATERIALS = (Material.FLOOR, Material.CARPET, Material.LINE)
+
+
+@dataclass(frozen=True, slots=True)
+class SplField:
+    """SPL 2011 field dimensions in metres (line centres unless said otherwise)."""
+
+    length: float = 6.0
+    width: float = 4.0
+    line_width: float = 0.05
+    border: float = 0.7
+    centre_circle_outer_diameter: float = 1.25
+    penalty_depth: float = 0.6
+    penalty_width: float = 2.2
+    penalty_mark_distance: float = 1.8
+    mark_size: float = 0.1
+    post_diameter: float = 0.1
+    goal_height: float = 0.8
+    goal_inner_width: float = 1.4
+    ball_diameter: float = 0.065
+
+    @property
+    def half_length(self) -> float:
+        return self.length / 2.0
+
+    @property
+    def half_width(self) -> float:
+        return self.width / 2.0
+
+    @property
+    def ball_radius(self) -> float:
+        return self.ball_diameter / 2.0
+
+    @property
+    def post_radius(self) -> float:
+        return self.post_diameter / 2.0
+
+    @property
+    def post_offset_y(self) -> float:
+        """|y| of each post's axis: half the inner width plus a post radius."""
+        return self.goal_inner_width / 2.0 + self.post_radius
+
+    @property
+    def goal_line_to_post_axis(self) -> float:
+        """The posts stand just behind the goal line."""
+        return self.line_width / 2.0 + self.post_radius
+
+    @property
+    def carpet_half_extent(self) -> tuple[float, float]:
+        return self.half_length + self.border, self.half_width + self.border
+
+    def line_segments(self) -> np.ndarray:
+        """Straight line centre segments ``(x0, y0, x1, y1)``, each parallel to an axis."""
+        hl, hw = self.half_length, self.half_width
+        px = hl - self.penalty_depth
+        pw = self.penalty_width / 2.0
+        mx = hl - self.penalty_mark_distance
+        m = self.mark_size / 2.0
+        segments = [
+            (-hl, -hw, hl, -hw),
+            (-hl, hw, hl, hw),
+            (-hl, -hw, -hl, hw),
+            (hl, -hw, hl, hw),
+            (0.0, -hw, 0.0, hw),
+            (-m, 0.0, m, 0.0),  # centre mark (crosses the centre line)
+        ]
+        for s in (-1.0, 1.0):
+            segments += [
+                (s * px, -pw, s * px, pw),
+                (min(s * px, s * hl), -pw, max(s * px, s * hl), -pw),
+                (min(s * px, s * hl), pw, max(s * px, s * hl), pw),
+                (s * mx - m, 0.0, s * mx + m, 0.0),
+                (s * mx, -m, s * mx, m),
+            ]
+        return np.array(segments, dtype=np.float32)
+
+    @property
+    def centre_circle_radius(self) -> float:
+        """Radius of the centre circle's line centre."""
+        return self.centre_circle_outer_diameter / 2.0 - self.line_width / 2.0
+
+
+# --- objects -----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True, slots=True)
+class Cylinder:
+    """A capless cylinder parallel to ``axis``; ``bands`` recolour slices along the axis."""
+
+    axis: int
+    centre: tuple[float, float]
+    radius: float
+    extent: tuple[float, float]
+    material: Material
+    bands: tuple[tuple[float, float, Material], ...] = ()
+    name: str = ""
+
+    def intersect(self, o: np.ndarray, d: np.ndarray):
+        t, n = geometry.intersect_cylinder(o, d, self.axis, self.centre, self.radius, self.extent)
+        return t, n
+
+    def material_at(self, points: np.ndarray) -> np.ndarray:
+        mat = np.full(points.shape[:-1], self.material, dtype=np.uint8)
+        along = points[..., self.axis]
+        for lo, hi, band_material in self.bands:
+            mat[(along >= lo) & (along < hi)] = band_material
+        return mat
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo = np.empty(3)
+        hi = np.empty(3)
+        others = [i for i in range(3) if i != self.axis]
+        for k, i in enumerate(others):
+            lo[i], hi[i] = self.centre[k] - self.radius, self.centre[k] + self.radius
+        lo[self.axis], hi[self.axis] = self.extent
+        return lo, hi
+
+
+@dataclass(frozen=True, slots=True)
+class Sphere:
+    centre: tuple[float, float, float]
+    radius: float
+    material: Material
+    name: str = ""
+
+    def intersect(self, o: np.ndarray, d: np.ndarray):
+        return geometry.intersect_sphere(o, d, np.asarray(self.centre), self.radius)
+
+    def material_at(self, points: np.ndarray) -> np.ndarray:
+        return np.full(points.shape[:-1], self.material, dtype=np.uint8)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        c = np.asarray(self.centre)
+        return c - self.radius, c + self.radius
+
+
+@dataclass(frozen=True, slots=True)
+class Box:
+    lo: tuple[float, float, float]
+    hi: tuple[float, float, float]
+    material: Material
+    name: str = ""
+
+    def intersect(self, o: np.ndarray, d: np.ndarray):
+        return geometry.intersect_box(o, d, np.asarray(self.lo), np.asarray(self.hi))
+
+    def material_at(self, points: np.ndarray) -> np.ndarray:
+        return np.full(points.shape[:-1], self.material, dtype=np.uint8)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.asarray(self.lo, dtype=float), np.asarray(self.hi, dtype=float)
+
+
+SceneObject = Cylinder | Sphere | Box
+
+
+@dataclass(frozen=True, slots=True)
+class RobotPlacement:
+    """A standing robot on the field: position of its feet, team marker colour."""
+
+    x: float
+    y: float
+    team: str  # "red" or "blue"
+
+
+def robot_objects(robot: RobotPlacement) -> list[SceneObject]:
+    """A NAO as primitives: white legs and torso (57 cm tall), grey joints, a team band."""
+    marker = Material.RED_MARKER if robot.team == "red" else Material.BLUE_MARKER
+    body = Cylinder(
+        2,
+        (robot.x, robot.y),
+        0.10,
+        (0.0, 0.46),
+        Material.ROBOT,
+        bands=(
+            (0.0, 0.03, Material.ROBOT_JOINT),
+            (0.17, 0.2, Material.ROBOT_JOINT),
+            (0.26, 0.33, marker),
+        ),
+        name=f"robot-{robot.team}",
+    )
+    head = Sphere((robot.x, robot.y, 0.50), 0.07, Material.ROBOT, name=f"robot-{robot.team}")
+    return [body, head]
+
+
+def goal_objects(spl: SplField) -> list[SceneObject]:
+    objects: list[SceneObject] = []
+    h = spl.goal_height
+    for side, material, name in (
+        (1.0, Material.YELLOW_GOAL, "yellow"),
+        (-1.0, Material.SKY_BLUE_GOAL, "sky-blue"),
+    ):
+        x = side * (spl.half_length + spl.goal_line_to_post_axis)
+        for y in (spl.post_offset_y, -spl.post_offset_y):
+            objects.append(
+                Cylinder(
+                    2,
+                    (x, y),
+                    spl.post_radius,
+                    (0.0, h + spl.post_radius),
+                    material,
+                    name=f"{name}-post",
+                )
+            )
+        objects.append(
+            Cylinder(
+                1,
+                (x, h),
+                spl.post_radius,
+                (-spl.post_offset_y, spl.post_offset_y),
+                material,
+                name=f"{name}-crossbar",
+            )
+        )
+    return objects
+
+
+def goal_posts(spl: SplField) -> list[tuple[str, str, float, float]]:
+    """Each post as ``(goal colour, side, x, y)``; side is "left" or "right" seen from the
+    field's centre looking at that goal."""
+    posts = []
+    for side, colour in ((1.0, "yellow"), (-1.0, "sky-blue")):
+        x = side * (spl.half_length + spl.goal_line_to_post_axis)
+        for y in (spl.post_offset_y, -spl.post_offset_y):
+            left = (y > 0) == (side > 0)
+            posts.append((colour, "left" if left else "right", x, y))
+    return posts
+
+
+@dataclass(frozen=True, slots=True)
+class Poster:
+    """A coloured rectangle on a wall: wall index (0 +x, 1 -x, 2 +y, 3 -y), span along the
+    wall, height range."""
+
+    wall: int
+    along: tuple[float, float]
+    height: tuple[float, float]
+    material: Material
+
+
+@dataclass(frozen=True, slots=True)
+class Hall:
+    """The room around the carpet."""
+
+    half_x: float = 5.2
+    half_y: float = 4.2
+    height: float = 3.2
+    lamp_spacing: float = 1.6
+    lamp_size: float = 0.5
+    posters: tuple[Poster, ...] = (
+        Poster(2, (-3.6, -2.4), (0.3, 1.5), Material.ORANGE_DISTRACTOR),
+        Poster(2, (0.5, 2.3), (0.6, 1.6), Material.BLUE_DISTRACTOR),
+        Poster(2, (2.8, 4.0), (0.0, 2.1), Material.WOOD),
+        Poster(3, (-1.5, 0.2), (0.4, 1.4), Material.YELLOW_DISTRACTOR),
+        Poster(3, (2.0, 3.4), (0.5, 1.3), Material.RED_DISTRACTOR),
+        Poster(0, (-2.5, -1.3), (0.5, 1.7), Material.BLUE_DISTRACTOR),
+        Poster(0, (1.4, 2.6), (0.2, 1.0), Material.ORANGE_DISTRACTOR),
+        Poster(1, (-0.6, 0.6), (0.0, 2.1), Material.WOOD),
+        Poster(1, (1.8, 3.0), (0.7, 1.5), Material.YELLOW_DISTRACTOR),
+    )
+
+
+def distractor_objects(spl: SplField) -> list[SceneObject]:
+    """Things on the floor just off the carpet: a ball-coloured box, a blue bag, a wooden bench."""
+    cx, cy = spl.carpet_half_extent
+    return [
+        Box(
+            (-1.2, cy + 0.3, 0.0),
+            (-0.8, cy + 0.6, 0.35),
+            Material.ORANGE_DISTRACTOR,
+            name="orange-box",
+        ),
+        Box(
+            (1.6, -cy - 0.7, 0.0), (2.0, -cy - 0.35, 0.3), Material.BLUE_DISTRACTOR, name="blue-bag"
+        ),
+        Box((cx + 0.4, -1.5, 0.0), (cx + 0.8, 1.0, 0.45), Material.WOOD, name="bench"),
+        Box(
+            (-cx - 0.9, 0.8, 0.0),
+            (-cx - 0.5, 1.2, 0.06),
+            Material.ORANGE_DISTRACTOR,
+            name="orange-mat",
+        ),
+    ]
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything that does not move during a scenario (the ball is added per frame)."""
+
+    spl: SplField = field(default_factory=SplField)
+    hall: Hall = field(default_factory=Hall)
+    robots: tuple[RobotPlacement, ...] = ()
+    distractors: bool = True
+
+    def objects(self) -> list[SceneObject]:
+        objects = goal_objects(self.spl)
+        for robot in self.robots:
+            objects += robot_objects(robot)
+        if self.distractors:
+            objects += distractor_objects(self.spl)
+        return objects

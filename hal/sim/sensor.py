@@ -1,0 +1,397 @@
+"""Sensor model of the simulated NAO camera: scene light in, YUYV bytes out.
+
+The chain is the one inside a CMOS camera module, in this order:
+
+1. **Exposure**: each row integrates the light over its own window (rolling shutter, so mains
+   flicker makes bands); motion during the window blurs the image. Exposure time is
+   ``exposure / 255`` of the frame period, so ``exposure = 0`` gives a black frame.
+2. **Analogue gains**: the global gain (``1 + gain / 16``, so 1x to about 17x) times the red
+   and blue channel gains (``red_balance / 64``, ``blue_balance / 64``; 64 is unity).
+3. **Noise**: photon shot noise (Poisson, in electrons, so its variance grows with the signal)
+   and read noise before the gain, both amplified by it, plus ADC noise after it.
+4. **ADC**: 10 bits with a black-level pedestal; light beyond full scale clips, which is how
+   whites blow out.
+5. **ISP**: black level removed, a gamma tone curve per channel, BT.601 full-range RGB->YUV,
+   then contrast (``contrast / 64`` around mid grey), brightness (an offset of
+   ``brightness - 128`` on Y), saturation (``saturation / 128``), hue rotation, optional
+   sharpening, flips, 4:2:2 chroma subsampling and YUYV packing.
+
+Control ranges are the thesis's (section 4.3): exposure, gain, red and blue chroma, brightness
+0-255, contrast 0-127. The sensor's own auto modes (``auto_exposure``, ``auto_gain``,
+``auto_white_balance``) behave as the NAO's did in the thesis's Fig. 4.11: the exposure loop
+meters the whole frame to a bright mean, and the white balance is grey-world. On a frame that is
+mostly green carpet the grey-world gains push red and blue up until the carpet looks grey and
+the whites and the yellow goal are blown out.
+
+Noise is drawn as windows of a pool of Gaussian samples made once from the seed, which keeps the
+model deterministic for a seed and fast enough for more than 100 frames per second.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from hal.settings import CameraSettings, ControlInfo
+
+#: Camera controls of the simulated NAO camera: ranges from the thesis (section 4.3).
+SIM_CONTROLS: dict[str, ControlInfo] = {
+    info.name: info
+    for info in (
+        ControlInfo("exposure", 0, 255, 1, 100, "1/255 of the frame period"),
+        ControlInfo("gain", 0, 255, 1, 16, "analogue gain 1 + gain/16"),
+        ControlInfo("red_balance", 0, 255, 1, 64, "red channel gain red_balance/64"),
+        ControlInfo("blue_balance", 0, 255, 1, 64, "blue channel gain blue_balance/64"),
+        ControlInfo("brightness", 0, 255, 1, 128, "Y offset brightness-128"),
+        ControlInfo("contrast", 0, 127, 1, 64, "Y gain contrast/64 around 128"),
+        ControlInfo("saturation", 0, 255, 1, 128, "chroma gain saturation/128"),
+        ControlInfo("hue", -180, 180, 1, 0, "degrees of chroma rotation"),
+        ControlInfo("sharpness", 0, 31, 1, 0, "unsharp-mask strength"),
+        ControlInfo("auto_exposure", 0, 1, 1, 1, ""),
+        ControlInfo("auto_white_balance", 0, 1, 1, 1, ""),
+        ControlInfo("auto_gain", 0, 1, 1, 1, ""),
+        ControlInfo("hflip", 0, 1, 1, 0, ""),
+        ControlInfo("vflip", 0, 1, 1, 0, ""),
+    )
+}
+
+
+def default_settings() -> CameraSettings:
+    """The settings the simulated camera powers up with (auto modes on, as a real one)."""
+    values = {
+        name: bool(info.default) if info.is_boolean else info.default
+        for name, info in SIM_CONTROLS.items()
+    }
+    return CameraSettings(**values)
+
+
+@dataclass(frozen=True, slots=True)
+class SensorParameters:
+    """Physical constants of the simulated sensor.
+
+    Attributes
+    ----------
+    frame_period_s : float
+        Time between frames (30 fps).
+    max_exposure_fraction : float
+        Exposure time at ``exposure = 255`` as a fraction of the frame period.
+    sensitivity : float
+        Raw DN per unit of scene radiance per second of exposure at unity gain. Chosen so that
+        a typical SPL view under the default light is well exposed near exposure 100, gain 16.
+    electrons_per_dn : float
+        Conversion gain at unity analogue gain (full well = ``adc_max * electrons_per_dn``).
+    read_noise_e : float
+        Read noise before the amplifier, electrons RMS.
+    adc_noise_dn : float
+        Noise after the amplifier, DN RMS.
+    black_level_dn : int
+        Pedestal added before the ADC and removed by the ISP.
+    adc_max : int
+        Full-scale code of the 10-bit ADC.
+    gamma : float
+        Exponent of the ISP's tone curve (output = input ** (1 / gamma)).
+    rows_blanking : int
+        Extra line times per frame beyond the visible rows (sets the rolling-shutter line time).
+    """
+
+    frame_period_s: float = 1.0 / 30.0
+    max_exposure_fraction: float = 0.96
+    sensitivity: float = 33000.0
+    electrons_per_dn: float = 10.0
+    read_noise_e: float = 4.0
+    adc_noise_dn: float = 0.6
+    black_level_dn: int = 16
+    adc_max: int = 1023
+    gamma: float = 2.2
+    rows_blanking: int = 20
+
+
+@dataclass(frozen=True, slots=True)
+class RawStatistics:
+    """What the sensor's own auto modes meter on each frame.
+
+    Attributes
+    ----------
+    mean_y : float
+        Mean output luma (0-255) over the frame.
+    raw_means : numpy.ndarray
+        Mean raw linear signal per channel before the channel gains, ``(3,)``.
+    """
+
+    mean_y: float
+    raw_means: np.ndarray
+
+
+class SensorModel:
+    """Turns a render's radiance into a YUYV frame under given settings.
+
+    Parameters
+    ----------
+    width, height : int
+        Image size.
+    seed : int
+        Seed of the noise pool (the model is deterministic for a seed and frame number).
+    params : SensorParameters, optional
+        Physical constants.
+    """
+
+    _POOL_SIZE = 1 << 22
+
+    def __init__(
+        self, width: int, height: int, seed: int, params: SensorParameters | None = None
+    ) -> None:
+        self.width = width
+        self.height = height
+        self.params = params or SensorParameters()
+        self.seed = seed
+        self._noise_pool = np.random.default_rng(seed).standard_normal(
+            max(self._POOL_SIZE, 2 * width * height * 3), dtype=np.float32
+        )
+        p = self.params
+        codes = np.arange(p.adc_max + 1, dtype=np.float64)
+        linear = np.clip((codes - p.black_level_dn) / (p.adc_max - p.black_level_dn), 0.0, 1.0)
+        self._tone_lut = (255.0 * linear ** (1.0 / p.gamma)).astype(np.float32)
+        shape = (3, height, width)  # channel-planar, see RenderResult
+        self._signal = np.empty(shape, dtype=np.float32)
+        self._work = np.empty(shape, dtype=np.float32)
+        self._codes = np.empty(shape, dtype=np.uint16)
+        self._rgb = np.empty(shape, dtype=np.float32)
+
+    # --- the controls' physical meaning ---------------------------------------------------
+
+    def exposure_time_s(self, settings: CameraSettings) -> float:
+        p = self.params
+        return settings.exposure / 255.0 * p.max_exposure_fraction * p.frame_period_s
+
+    @staticmethod
+    def analogue_gain(gain: int) -> float:
+        return 1.0 + gain / 16.0
+
+    def channel_gains(self, settings: CameraSettings) -> np.ndarray:
+        """Total analogue gain of the red, green and blue channels, ``(3,)``."""
+        a = self.analogue_gain(settings.gain)
+        return np.array(
+            [a * settings.red_balance / 64.0, a, a * settings.blue_balance / 64.0],
+            dtype=np.float32,
+        )
+
+    @property
+    def line_time_s(self) -> float:
+        return self.params.frame_period_s / (self.height + self.params.rows_blanking)
+
+    # --- stages ---------------------------------------------------------------------------
+
+    def expected_signal(
+        self,
+        radiance: np.ndarray,
+        settings: CameraSettings,
+        illuminant: np.ndarray,
+        row_factors: np.ndarray | None = None,
+        out: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Noise-free linear signal above black level in DN, before clipping.
+
+        ``radiance`` and the result are channel-planar, ``(3, H, W)``.
+        """
+        scale = (
+            illuminant
+            * self.channel_gains(settings)
+            * np.float32(self.params.sensitivity * self.exposure_time_s(settings))
+        )
+        out = np.empty(radiance.shape, dtype=np.float32) if out is None else out
+        for c in range(3):
+            np.multiply(radiance[c], np.float32(scale[c]), out=out[c])
+            if row_factors is not None:
+                out[c] *= row_factors[:, None]
+        return out
+
+    def expose(
+        self,
+        radiance: np.ndarray,
+        settings: CameraSettings,
+        illuminant: np.ndarray,
+        *,
+        frame_index: int,
+        frame_start_s: float = 0.0,
+        flicker=None,
+        blur_px: tuple[float, float] = (0.0, 0.0),
+    ) -> tuple[np.ndarray, RawStatistics]:
+        """One frame: radiance ``(3, H, W)`` in, YUYV ``(H, 2W)`` uint8 out.
+
+        Parameters
+        ----------
+        radiance : numpy.ndarray
+            Channel-planar scene light relative to the illuminance (``RenderResult.radiance``).
+        settings : CameraSettings
+            Complete settings in effect for this frame.
+        illuminant : numpy.ndarray
+            ``(3,)`` light reaching the sensor from a white surface: intensity times colour.
+        frame_index : int
+            Selects this frame's noise (deterministic per seed and index).
+        frame_start_s : float
+            Start of the first row's exposure, seconds (phase of the flicker).
+        flicker : Flicker, optional
+            Mains flicker of the light.
+        blur_px : tuple of float
+            Image motion ``(du, dv)`` in pixels during one frame period; the blur length is
+            that times the exposure time over the frame period.
+        """
+        p = self.params
+        t_exp = self.exposure_time_s(settings)
+        rows = (
+            flicker.row_factors(frame_start_s, t_exp, self.height, self.line_time_s)
+            if flicker is not None
+            else None
+        )
+        if any(abs(b) >= 1.0 for b in blur_px):
+            fraction = t_exp / p.frame_period_s
+            radiance = motion_blur(radiance, blur_px[0] * fraction, blur_px[1] * fraction)
+        signal = self.expected_signal(radiance, settings, illuminant, rows, out=self._signal)
+
+        # Noise variance in DN^2: gain^2 * (shot + read^2) / e_per_dn^2 + adc^2, where the
+        # shot term in electrons is signal / gain * e_per_dn. Computed in place in
+        # preallocated planes: at this size fresh temporaries cost more than the arithmetic.
+        gains = self.channel_gains(settings)
+        e = p.electrons_per_dn
+        noise = self._noise(frame_index)
+        noisy = self._work
+        for c in range(3):
+            n = noisy[c]
+            np.multiply(signal[c], np.float32(gains[c] / e), out=n)
+            n += np.float32((gains[c] * p.read_noise_e / e) ** 2 + p.adc_noise_dn**2)
+            np.sqrt(n, out=n)
+            n *= noise[c]
+            n += signal[c]
+        noisy += np.float32(p.black_level_dn + 0.5)
+        np.clip(noisy, 0.0, p.adc_max, out=noisy)
+        np.copyto(self._codes, noisy, casting="unsafe")  # truncation: the ADC's quantisation
+        rgb = np.take(self._tone_lut, self._codes, out=self._rgb)  # (3, H, W), 0..255
+
+        raw_means = signal[:, ::8, ::8].reshape(3, -1).mean(axis=1) / np.maximum(gains, 1e-6)
+        yuyv, mean_y = self._isp(rgb, settings)
+        return yuyv, RawStatistics(mean_y, raw_means)
+
+    def _noise(self, frame_index: int) -> np.ndarray:
+        n = self.height * self.width * 3
+        offset = int(
+            np.random.default_rng([self.seed, frame_index]).integers(0, self._noise_pool.size - n)
+        )
+        return self._noise_pool[offset : offset + n].reshape(3, self.height, self.width)
+
+    def _isp(self, rgb: np.ndarray, settings: CameraSettings) -> tuple[np.ndarray, float]:
+        r, g, b = rgb
+        y = 0.299 * r + 0.587 * g + 0.114 * b
+        # 4:2:2: chroma of each horizontal pixel pair from its mean (the conversion is linear).
+        yp = 0.5 * (y[:, 0::2] + y[:, 1::2])
+        u = 0.282 * (b[:, 0::2] + b[:, 1::2]) - 0.564 * yp
+        v = 0.3565 * (r[:, 0::2] + r[:, 1::2]) - 0.713 * yp
+
+        sat = settings.saturation / 128.0
+        if settings.hue:
+            h = math.radians(settings.hue)
+            c, s = math.cos(h), math.sin(h)
+            u, v = sat * (c * u - s * v), sat * (s * u + c * v)
+        elif sat != 1.0:
+            u *= np.float32(sat)
+            v *= np.float32(sat)
+        contrast = settings.contrast / 64.0
+        offset = 128.0 * (1.0 - contrast) + (settings.brightness - 128)
+        y *= np.float32(contrast)
+        y += np.float32(offset + 0.5)
+        if settings.sharpness:
+            y = _sharpen(y, settings.sharpness / 16.0)
+        if settings.hflip or settings.vflip:
+            flip = (
+                slice(None, None, -1 if settings.vflip else 1),
+                slice(None, None, -1 if settings.hflip else 1),
+            )
+            y, u, v = y[flip], u[flip], v[flip]
+
+        out = np.empty((self.height, 2 * self.width), dtype=np.uint8)
+        out[:, 0::2] = _to_byte(y)
+        out[:, 1::4] = _to_byte(u + np.float32(128.5))
+        out[:, 3::4] = _to_byte(v + np.float32(128.5))
+        mean_y = float(out[::8, 0::16].mean())
+        return out, mean_y
+
+
+def _to_byte(a: np.ndarray) -> np.ndarray:
+    """Round-half-up already added by the caller; clip and truncate to bytes."""
+    return np.clip(a, 0.0, 255.0).astype(np.uint8)
+
+
+def _sharpen(y: np.ndarray, amount: float) -> np.ndarray:
+    blurred = y.copy()
+    blurred[1:-1, 1:-1] = (
+        y[:-2, 1:-1] + y[2:, 1:-1] + y[1:-1, :-2] + y[1:-1, 2:] + 4.0 * y[1:-1, 1:-1]
+    ) / 8.0
+    return y + np.float32(amount) * (y - blurred)
+
+
+def _box_blur(a: np.ndarray, length: float, axis: int) -> np.ndarray:
+    n = round(abs(length))
+    if n < 2:
+        return a
+    pad = [(0, 0)] * a.ndim
+    pad[axis] = (n // 2 + 1, n - n // 2)
+    c = np.cumsum(np.pad(a, pad, mode="edge"), axis=axis, dtype=np.float32)
+    size = a.shape[axis]
+    hi = np.take(c, np.arange(n + 1, n + 1 + size), axis=axis)
+    lo = np.take(c, np.arange(1, 1 + size), axis=axis)
+    return (hi - lo) / np.float32(n)
+
+
+def motion_blur(radiance: np.ndarray, du: float, dv: float) -> np.ndarray:
+    """Box blur of planar ``(3, H, W)`` radiance along the image motion: ``du`` pixels
+    horizontally, ``dv`` vertically.
+
+    Separable (horizontal then vertical), which is exact for motion along one axis and a fair
+    approximation of a diagonal streak.
+    """
+    return _box_blur(_box_blur(radiance, du, axis=2), dv, axis=1)
+
+
+# --- the camera's own auto modes ---------------------------------------------------------------
+
+#: Mean luma the sensor's auto exposure aims for over the whole frame. Metering the whole frame
+#: bright is what blows out the whites when most of the view is dark green carpet.
+AUTO_EXPOSURE_TARGET_Y = 150.0
+#: Fraction of the remaining error corrected per frame by the auto modes.
+AUTO_SPEED = 0.6
+
+
+def auto_update(
+    model: SensorModel, settings: CameraSettings, stats: RawStatistics
+) -> dict[str, int]:
+    """The camera firmware's next control values after a frame, for the auto modes switched on.
+
+    Returns only the controls an active auto mode changes.
+    """
+    changes: dict[str, int] = {}
+    if settings.auto_exposure or settings.auto_gain:
+        # Luma is gamma-encoded: the linear exposure ratio is the luma ratio to the gamma.
+        error = AUTO_EXPOSURE_TARGET_Y / max(stats.mean_y, 1.0)
+        ratio = error ** (model.params.gamma * AUTO_SPEED)
+        ratio = min(max(ratio, 0.25), 4.0)
+        exposure, gain = settings.exposure, settings.gain
+        total = max(exposure, 1) * model.analogue_gain(gain) * ratio
+        if settings.auto_exposure:
+            # Exposure before gain (less noise); with auto gain too, gain only past 255.
+            gain_now = 1.0 if settings.auto_gain else model.analogue_gain(gain)
+            exposure = round(min(max(total / gain_now, 1.0), 255.0))
+            changes["exposure"] = exposure
+        if settings.auto_gain:
+            needed = total / max(exposure, 1)
+            changes["gain"] = round(min(max((needed - 1.0) * 16.0, 0.0), 255.0))
+    if settings.auto_white_balance:
+        r, g, b = (float(x) for x in stats.raw_means)
+        for name, channel, current in (
+            ("red_balance", r, settings.red_balance),
+            ("blue_balance", b, settings.blue_balance),
+        ):
+            target = 64.0 * g / max(channel, 1e-6)  # grey world: this channel's mean = green's
+            value = current + AUTO_SPEED * (target - current)
+            changes[name] = round(min(max(value, 0.0), 255.0))
+    return changes

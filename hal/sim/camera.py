@@ -275,6 +275,12 @@ class SimCamera:
 
     def _set_flips_for(self, camera: str) -> None:
         upside_down = camera == "upper"
+        # Flip writes still in the sensor's pipeline were made before the switch: it wins.
+        self._pending = [
+            (at, rest)
+            for at, values in self._pending
+            if (rest := {k: v for k, v in values.items() if k not in ("hflip", "vflip")})
+        ]
         self._requested = self._requested.replace(hflip=upside_down, vflip=upside_down)
         # The switch re-applies settings with the stream stopped: flips hold from the next frame.
         self._active = self._active.replace(hflip=upside_down, vflip=upside_down)

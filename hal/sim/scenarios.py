@@ -160,24 +160,25 @@ def _static_ball(hold: int, seed: int) -> Scenario:
 
 def _ball_toward(seed: int) -> Scenario:
     start = RobotState(-2.6, 0.2, 0.0)
-    lateral = float(np.random.default_rng([seed, 1002]).uniform(-0.2, 0.2))
+    # The ball comes along a straight line at a small angle to the robot's heading.
+    angle = float(np.random.default_rng([seed, 1002]).uniform(-0.1, 0.1))
     v0, decel, d0, d_stop = 1.0, 0.25, 2.0, 0.25
 
     def distance(t: float) -> float:
-        t_stop = v0 / decel
-        t = min(t, t_stop)
+        t = min(t, v0 / decel)
         return max(d0 - (v0 * t - 0.5 * decel * t * t), d_stop)
+
+    def at(d: float) -> tuple[float, float]:
+        return (start.x + d * math.cos(angle), start.y + d * math.sin(angle))
 
     def state_at(i: int) -> SceneState:
         t = i / FRAME_RATE
-        d = distance(t)
-        ball = (start.x + d, start.y + lateral * d / d0)
         # The head follows the ball with two frames of lag, as a tracking loop does.
-        d_seen = distance(max(t - 2.0 / FRAME_RATE, 0.0))
-        seen = (start.x + d_seen, start.y + lateral * d_seen / d0, BALL_RADIUS)
-        return SceneState(look_at(start, seen), ball)
+        seen = at(distance(max(t - 2.0 / FRAME_RATE, 0.0)))
+        return SceneState(look_at(start, (*seen, BALL_RADIUS)), at(distance(t)))
 
-    return Scenario("ball-toward", "ball rolled at a still robot from 2 m", 75, state_at)
+    # 2.6 s to stop at the robot's feet, then held there until the 3 s sequence repeats.
+    return Scenario("ball-toward", "ball rolled at a still robot from 2 m", 90, state_at)
 
 
 def _walk_to_ball(seed: int) -> Scenario:

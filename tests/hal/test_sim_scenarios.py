@@ -1,0 +1,127 @@
+"""Scenarios do what their names promise, deterministically per seed."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import hal
+from hal.sim.scenarios import SCENARIO_NAMES, STATIC_BALL_DISTANCES, make_scenario
+
+
+@pytest.mark.parametrize("name", SCENARIO_NAMES)
+def test_every_scenario_delivers_frames_with_truth(name, open_manual):
+    camera = open_manual(f"sim://spl?scenario={name}&seed=2")
+    frame = camera.capture()
+    truth = frame.truth
+    assert truth.scenario == name
+    assert truth.line_mask.shape == (480, 640)
+    assert len(truth.posts) == 4
+    json = truth.to_json()
+    assert json["ball"]["visible"] == truth.ball_visible
+
+
+def test_same_seed_same_frames_other_seed_other_frames(open_manual):
+    a = open_manual("sim://spl?scenario=ball-toward&seed=4")
+    b = open_manual("sim://spl?scenario=ball-toward&seed=4")
+    c = open_manual("sim://spl?scenario=ball-toward&seed=5")
+    fa, fb, fc = a.capture(), b.capture(), c.capture()
+    assert np.array_equal(fa.yuyv, fb.yuyv)
+    assert fa.truth.ball_position_m == fb.truth.ball_position_m
+    assert fa.truth.ball_position_m != fc.truth.ball_position_m
+
+
+def test_static_ball_visits_the_thesis_distances_with_the_ball_in_view():
+    scenario = make_scenario("static-ball", seed=1, hold=2)
+    assert scenario.length == 2 * len(STATIC_BALL_DISTANCES)
+    with hal.open_camera("sim://spl?scenario=static-ball&seed=1&hold=2") as camera:
+        frames = [camera.capture() for _ in range(scenario.length)]
+    distances = sorted({round(f.truth.ball_distance_m, 1) for f in frames})
+    assert distances == pytest.approx(list(STATIC_BALL_DISTANCES), abs=0.11)
+    assert all(f.truth.ball_visible_fraction > 0.9 for f in frames)
+    radii = [f.truth.ball_radius_px for f in frames[::2]]
+    assert radii == sorted(radii, reverse=True)  # farther, smaller
+
+
+def test_ball_toward_comes_closer_and_stops():
+    scenario = make_scenario("ball-toward", seed=0)
+    d = [
+        np.hypot(s.ball[0] - s.robot.x, s.ball[1] - s.robot.y)
+        for s in map(scenario.state, range(scenario.length))
+    ]
+    assert d[0] == pytest.approx(2.0, abs=0.05)
+    assert all(b <= a + 1e-9 for a, b in itertools.pairwise(d))
+    assert d[-1] == pytest.approx(0.25, abs=0.01)
+
+
+def test_walking_moves_and_rolls_the_camera():
+    from hal.sim.scenarios import camera_pose
+
+    scenario = make_scenario("walk-to-ball", seed=0)
+    assert scenario.moving
+    poses = [camera_pose(scenario.state(i).robot, "lower") for i in range(0, 30)]
+    rolls = [p.angles[2] for p in poses]
+    heights = [p.position[2] for p in poses]
+    assert max(rolls) - min(rolls) > 0.05
+    assert max(heights) - min(heights) > 0.01
+
+
+def test_walking_blurs_the_image(open_manual):
+    def sharpness(uri):
+        camera = open_manual(uri)
+        frame = [camera.capture() for _ in range(6)][-1]
+        return np.abs(np.diff(frame.luma.astype(float), axis=0)).mean()
+
+    still = sharpness("sim://spl?scenario=walk-to-ball&seed=0&flicker=0")
+    # The same scene with ten times the exposure blurs ten times as far.
+    blurred = sharpness("sim://spl?scenario=walk-to-ball&seed=0&flicker=0&light=0.1")
+    assert blurred < still
+
+
+def test_goal_view_shows_one_post_then_both(open_manual):
+    camera = open_manual("sim://spl?scenario=goal-view&seed=0")
+    counts = []
+    for _ in range(90):
+        frame = camera.capture()
+        counts.append(sum(p.visible for p in frame.truth.posts if p.goal == "yellow"))
+    assert counts[0] == 1
+    assert counts[-1] == 2
+
+
+def test_no_ball_has_no_ball():
+    scenario = make_scenario("no-ball", seed=0)
+    assert all(scenario.state(i).ball is None for i in range(0, scenario.length, 10))
+
+
+def test_lighting_step_halves_the_light(open_manual):
+    camera = open_manual("sim://spl?scenario=lighting-step&seed=0&flicker=0")
+    frames = [camera.capture() for _ in range(120)]
+    assert frames[59].truth.light == 1.0 and frames[60].truth.light == 0.5
+    ratio = frames[61].luma.mean() / frames[58].luma.mean()
+    assert 0.6 < ratio < 0.85  # half the light, seen through the gamma curve
+
+
+def test_upper_camera_frames_are_upright_after_select(open_manual):
+    from hal.sim.scene import GROUND_MATERIALS, Material
+
+    def ground_below_walls(frame):
+        rows = np.arange(480)[:, None]
+        material = frame.truth.material
+        ground = np.isin(material, GROUND_MATERIALS)
+        wall = material == Material.WALL
+        return (rows * ground).sum() / ground.sum() > (rows * wall).sum() / wall.sum()
+
+    # Looking at a ball 0.4 m away, the upper camera (40 degrees above the lower) sees the
+    # carpet and the hall's walls beyond it.
+    camera = open_manual("sim://spl?scenario=static-ball&seed=0")
+    camera.select("upper")
+    frame = camera.capture()
+    assert frame.camera == "upper"
+    assert frame.settings.hflip and frame.settings.vflip
+    assert ground_below_walls(frame)
+    camera.apply({"hflip": False, "vflip": False})  # as mounted: upside down
+    assert not ground_below_walls(camera.capture())
+    camera.select("lower")
+    assert not camera.capture().settings.hflip

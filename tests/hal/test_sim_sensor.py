@@ -1,0 +1,173 @@
+"""The sensor model acts as a real sensor does. Measured on the output bytes, through noise."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hal
+from hal.sim.illumination import Flicker, illuminant_rgb
+from hal.sim.scene import Material
+from hal.sim.sensor import SensorModel, SensorParameters, default_settings
+
+W, H = 64, 48
+NEUTRAL = default_settings().replace(
+    auto_exposure=False,
+    auto_gain=False,
+    auto_white_balance=False,
+    exposure=150,
+    gain=0,
+    red_balance=64,
+    blue_balance=64,
+)
+WHITE_LIGHT = np.ones(3, dtype=np.float32)
+
+
+def grey(level: float) -> np.ndarray:
+    return np.full((3, H, W), level, dtype=np.float32)
+
+
+def expose(model: SensorModel, settings, radiance, index=0, light=WHITE_LIGHT):
+    yuyv, _ = model.expose(radiance, settings, light, frame_index=index)
+    return yuyv[:, 0::2].astype(float), yuyv[:, 1::4].astype(float), yuyv[:, 3::4].astype(float)
+
+
+@pytest.fixture
+def linear_model():
+    """A sensor whose tone curve is the identity, so output luma is proportional to signal."""
+    return SensorModel(W, H, seed=1, params=SensorParameters(gamma=1.0))
+
+
+def test_doubling_exposure_doubles_the_unclipped_signal(linear_model):
+    y1, _, _ = expose(linear_model, NEUTRAL.replace(exposure=75), grey(0.5))
+    y2, _, _ = expose(linear_model, NEUTRAL.replace(exposure=150), grey(0.5))
+    assert 20 < y1.mean() < 100  # far from black and from clipping
+    assert y2.mean() / y1.mean() == pytest.approx(2.0, rel=0.03)
+
+
+def test_more_gain_at_the_same_brightness_means_more_noise(linear_model):
+    low = NEUTRAL.replace(exposure=160, gain=0)  # 1x gain
+    high = NEUTRAL.replace(exposure=20, gain=112)  # 8x gain, 1/8 the light
+    y_low, _, _ = expose(linear_model, low, grey(0.4))
+    y_high, _, _ = expose(linear_model, high, grey(0.4))
+    assert y_high.mean() == pytest.approx(y_low.mean(), rel=0.05)
+    assert y_high.var() > 3.0 * y_low.var()
+
+
+def test_shot_noise_variance_grows_with_the_signal(linear_model):
+    dark, _, _ = expose(linear_model, NEUTRAL, grey(0.05))
+    bright, _, _ = expose(linear_model, NEUTRAL, grey(0.4))
+    assert bright.var() > 2.0 * dark.var()
+
+
+def test_red_balance_moves_v_and_hardly_y():
+    model = SensorModel(W, H, seed=2)
+    y0, u0, v0 = expose(model, NEUTRAL, grey(0.3))
+    y1, u1, v1 = expose(model, NEUTRAL.replace(red_balance=128), grey(0.3))
+    dv, dy, du = v1.mean() - v0.mean(), y1.mean() - y0.mean(), u1.mean() - u0.mean()
+    assert dv > 15
+    # BT.601: a change of R' alone moves Y by 0.299 dR' and V by 0.713 * 0.701 dR'.
+    assert dy / dv == pytest.approx(0.299 / (0.713 * 0.701), abs=0.08)
+    assert abs(du) < 0.5 * dv
+
+
+def test_blue_balance_moves_u():
+    model = SensorModel(W, H, seed=2)
+    _, u0, _ = expose(model, NEUTRAL, grey(0.3))
+    _, u1, _ = expose(model, NEUTRAL.replace(blue_balance=128), grey(0.3))
+    assert u1.mean() - u0.mean() > 15
+
+
+def test_bright_light_clips_at_full_scale():
+    model = SensorModel(W, H, seed=3)
+    at_max = NEUTRAL.replace(exposure=255, gain=255)
+    y, _, _ = expose(model, at_max, grey(0.8))
+    assert y.min() == 255
+
+
+def test_zero_exposure_is_black():
+    model = SensorModel(W, H, seed=3)
+    y, _, _ = expose(model, NEUTRAL.replace(exposure=0), grey(0.8))
+    assert y.mean() < 3
+
+
+def test_brightness_offsets_and_contrast_scales_luma(linear_model):
+    y0, _, _ = expose(linear_model, NEUTRAL, grey(0.2))
+    y_up, _, _ = expose(linear_model, NEUTRAL.replace(brightness=148), grey(0.2))
+    assert y_up.mean() - y0.mean() == pytest.approx(20, abs=0.6)
+    y_c, _, _ = expose(linear_model, NEUTRAL.replace(contrast=32), grey(0.2))
+    assert y_c.mean() - 128 == pytest.approx(0.5 * (y0.mean() - 128), abs=0.6)
+
+
+def test_saturation_zero_makes_grey():
+    model = SensorModel(W, H, seed=4)
+    colourful = np.zeros((3, H, W), dtype=np.float32)
+    colourful[0] = 0.5
+    _, u, v = expose(model, NEUTRAL.replace(saturation=0), colourful)
+    assert abs(u.mean() - 128) < 1 and abs(v.mean() - 128) < 1
+
+
+def test_warm_light_is_red_and_cool_light_blue():
+    warm, cool = illuminant_rgb(3000), illuminant_rgb(6500)
+    assert warm[0] > cool[0] and warm[2] < cool[2]
+    assert warm[1] == cool[1] == 1.0
+
+
+def test_frames_are_deterministic_per_seed_and_index():
+    a = SensorModel(W, H, seed=5)
+    b = SensorModel(W, H, seed=5)
+    c = SensorModel(W, H, seed=6)
+    fa, _ = a.expose(grey(0.2), NEUTRAL, WHITE_LIGHT, frame_index=3)
+    fb, _ = b.expose(grey(0.2), NEUTRAL, WHITE_LIGHT, frame_index=3)
+    fc, _ = c.expose(grey(0.2), NEUTRAL, WHITE_LIGHT, frame_index=3)
+    fd, _ = a.expose(grey(0.2), NEUTRAL, WHITE_LIGHT, frame_index=4)
+    assert np.array_equal(fa, fb)
+    assert not np.array_equal(fa, fc)
+    assert not np.array_equal(fa, fd)
+
+
+def test_flicker_makes_bands_unless_exposure_is_whole_flicker_periods():
+    flicker = Flicker(depth=0.5, mains_hz=50.0)
+    banded = flicker.row_factors(0.0, 0.004, 480, 1 / 30 / 500)
+    steady = flicker.row_factors(0.0, 0.010, 480, 1 / 30 / 500)  # one 100 Hz period
+    assert banded.max() - banded.min() > 0.3
+    assert np.allclose(steady, 1.0, atol=1e-5)
+
+
+@pytest.mark.parametrize("delay", [1, 2])
+def test_a_control_write_shows_after_the_configured_delay(delay, open_manual):
+    camera = open_manual(f"sim://spl?scenario=lighting-step&delay={delay}")
+    for _ in range(delay + 1):
+        before = camera.capture()
+    camera.apply({"exposure": before.settings.exposure // 2})
+    after = [camera.capture() for _ in range(delay + 1)]
+    darker = [f.luma.mean() < 0.85 * before.luma.mean() for f in after]
+    halved = [f.settings.exposure == before.settings.exposure // 2 for f in after]
+    assert darker == halved == [False] * (delay - 1) + [True, True]
+
+
+def test_auto_mode_loses_the_colours_of_interest(open_manual):
+    """The thesis's Figs. 4.11 and 4.16: in the camera's own auto mode the whites blow out and
+    the carpet changes colour, so the colour calibration no longer finds green or white."""
+    from vision.colorspace import rgb_to_hsv, yuyv_to_rgb
+    from vision.config import default_config
+
+    config = default_config()
+    manual = open_manual("sim://spl?scenario=goal-view")
+    good = [manual.capture() for _ in range(3)][-1]
+    with hal.open_camera("sim://spl?scenario=goal-view") as auto:
+        for _ in range(20):
+            bad = auto.capture()
+    assert bad.settings.auto_exposure and bad.settings.auto_white_balance
+
+    def classified(frame, material, name):
+        hsv = rgb_to_hsv(yuyv_to_rgb(frame.yuyv))[frame.truth.material == material]
+        return config.colour(name).contains(hsv).mean()
+
+    def white_clipped(frame):
+        return np.mean(frame.luma[frame.truth.material == Material.LINE] >= 250)
+
+    assert white_clipped(good) < 0.05 < 0.5 < white_clipped(bad)
+    for material, name in ((Material.CARPET, "green"), (Material.LINE, "white")):
+        assert classified(good, material, name) > 0.95
+        assert classified(bad, material, name) < 0.2

@@ -1,0 +1,75 @@
+"""Colour-space conversions of the vision stack (thesis section 4.2), vectorised over arrays.
+
+YUV -> RGB uses the thesis's formulas, which are BT.601 full range:
+
+    R = Y + 1.403 (V - 128)
+    G = Y - 0.344 (U - 128) - 0.714 (V - 128)
+    B = Y + 1.773 (U - 128)
+
+(The thesis prints the G row as ``- 0.344 (V - 128) - 0.714 (U - 127)``: the U and V factors
+are swapped there, and 127 is a typo; with them as printed, grey would not map to grey. This
+module uses the standard BT.601 coefficients, which the thesis's own reference gives.)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def yuyv_to_yuv444(yuyv: np.ndarray) -> np.ndarray:
+    """Unpack YUYV ``(H, 2W)`` into per-pixel YUV ``(H, W, 3)`` uint8, each chroma pair
+    shared by the two pixels of its macropixel."""
+    h, w2 = yuyv.shape
+    out = np.empty((h, w2 // 2, 3), dtype=np.uint8)
+    out[..., 0] = yuyv[:, 0::2]
+    out[:, 0::2, 1] = out[:, 1::2, 1] = yuyv[:, 1::4]
+    out[:, 0::2, 2] = out[:, 1::2, 2] = yuyv[:, 3::4]
+    return out
+
+
+def yuv_to_rgb(yuv: np.ndarray) -> np.ndarray:
+    """YUV ``(..., 3)`` (any numeric dtype, 0..255) to RGB uint8 ``(..., 3)``, clipped."""
+    yuv = np.asarray(yuv, dtype=np.float32)
+    y = yuv[..., 0]
+    u = yuv[..., 1] - 128.0
+    v = yuv[..., 2] - 128.0
+    rgb = np.stack([y + 1.403 * v, y - 0.344 * u - 0.714 * v, y + 1.773 * u], axis=-1)
+    return np.clip(rgb + 0.5, 0.0, 255.0).astype(np.uint8)
+
+
+def yuyv_to_rgb(yuyv: np.ndarray) -> np.ndarray:
+    """YUYV ``(H, 2W)`` to RGB ``(H, W, 3)`` uint8."""
+    return yuv_to_rgb(yuyv_to_yuv444(yuyv))
+
+
+def rgb_to_hsv(rgb: np.ndarray) -> np.ndarray:
+    """RGB ``(..., 3)`` 0..255 to HSV ``(..., 3)`` int16: H in degrees 0..359, S and V 0..255.
+
+    The thesis's formulas (section 4.2) with the hue differences divided by ``max - min``
+    (the thesis's text divides by ``S``, a typo: the standard hexcone model, which its
+    reference defines, divides by the chroma ``max - min``). Grey pixels get hue 0.
+
+    OpenCV's ``COLOR_RGB2HSV`` on uint8 differs by convention: its hue is halved to fit a byte
+    (0..179). Its ``COLOR_RGB2HSV_FULL`` scales hue to 0..255 instead.
+    """
+    rgb = np.asarray(rgb, dtype=np.float32)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    v = rgb.max(axis=-1)
+    delta = v - rgb.min(axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s = np.where(v > 0, 255.0 * delta / v, 0.0)
+        safe = np.where(delta > 0, delta, 1.0)
+        h = np.where(
+            v == r,
+            60.0 * (g - b) / safe,
+            np.where(v == g, 120.0 + 60.0 * (b - r) / safe, 240.0 + 60.0 * (r - g) / safe),
+        )
+    h = np.where(delta > 0, np.mod(h, 360.0), 0.0)
+    out = np.stack([np.floor(h + 0.5) % 360, np.floor(s + 0.5), v], axis=-1)
+    return out.astype(np.int16)
+
+
+def yuv_to_hsv(yuv: np.ndarray) -> np.ndarray:
+    """YUV ``(..., 3)`` to HSV, through the thesis's YUV->RGB (clipped to bytes) then
+    ``rgb_to_hsv``: the same path the LUT is built on."""
+    return rgb_to_hsv(yuv_to_rgb(yuv))

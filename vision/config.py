@@ -1,0 +1,521 @@
+"""The configuration file (thesis section 3.2 and Appendix A ``Config``).
+
+One file holds the camera settings and, for each colour class, its bit in the index image and
+its hue, saturation and value ranges, plus an optional white-reference rectangle (where the
+camera calibration looks for white) and regions of the image to ignore. Rectangles are in
+pixels of the full-resolution camera image.
+
+Two encodings carry exactly the same content:
+
+* **TOML**, for people (canonical; ``.toml``). Hue is in degrees 0..359 and a range whose
+  minimum is above its maximum wraps through 0 (``hue = [340, 20]`` is red); saturation and
+  value are 0..255.
+* **Binary**, compact, for the robot (``.bin`` or ``.conf``): a versioned header and a CRC-32
+  checksum, so a truncated or corrupted file is refused rather than half-read.
+
+Both decode into the same plain structure and go through one validator, so a file is accepted
+in one encoding exactly when it is accepted in the other, and ``TOML -> binary -> TOML`` gives
+the same bytes back. Saves are atomic (see ``vision.atomic``).
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+import tomllib
+import zlib
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from hal.settings import BOOLEAN_CONTROLS, CONTROL_NAMES, CameraSettings
+from vision.atomic import atomic_write
+from vision.errors import ConfigError
+
+FORMAT_NAME = "humanoid-vision-config"
+FORMAT_VERSION = 1
+MAX_CLASSES = 8  # one bit each in the uint8 index image
+TOML_SUFFIXES = (".toml",)
+BINARY_SUFFIXES = (".bin", ".conf")
+
+_MAGIC = b"HVCF"
+_HEADER = struct.Struct("<4sHHI")  # magic, version, reserved, payload length
+_CRC = struct.Struct("<I")
+_NAME_RE = re.compile(r"^[a-z][a-z0-9_-]{0,31}$")
+
+
+@dataclass(frozen=True, slots=True)
+class Rect:
+    """A rectangle in full-resolution image pixels: top-left corner and size."""
+
+    x: int
+    y: int
+    width: int
+    height: int
+
+
+@dataclass(frozen=True, slots=True)
+class ColourClass:
+    """A colour of interest: its bit in the index image and its HSV box.
+
+    ``hue`` is in degrees (0..359; ``hue[0] > hue[1]`` wraps through 0), ``saturation`` and
+    ``value`` in 0..255; all bounds inclusive.
+    """
+
+    name: str
+    bit: int
+    hue: tuple[int, int]
+    saturation: tuple[int, int]
+    value: tuple[int, int]
+
+    @property
+    def mask(self) -> int:
+        """The class's bit as a mask (``1 << bit``)."""
+        return 1 << self.bit
+
+    def contains(self, hsv: np.ndarray) -> np.ndarray:
+        """Which HSV values ``(..., 3)`` (H degrees, S and V 0..255) fall in this class."""
+        h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
+        lo, hi = self.hue
+        in_hue = (h >= lo) & (h <= hi) if lo <= hi else (h >= lo) | (h <= hi)
+        in_s = (s >= self.saturation[0]) & (s <= self.saturation[1])
+        return in_hue & in_s & (v >= self.value[0]) & (v <= self.value[1])
+
+
+@dataclass(frozen=True, slots=True)
+class Config:
+    """A validated configuration. Build one with ``load_config``, ``parse_toml`` or
+    ``default_config``; change it with ``dataclasses.replace`` and save with ``save_config``."""
+
+    camera: CameraSettings = field(default_factory=CameraSettings)
+    colours: tuple[ColourClass, ...] = ()
+    white_reference: Rect | None = None
+    ignore: tuple[Rect, ...] = ()
+
+    def colour(self, name: str) -> ColourClass:
+        """The colour class called ``name``."""
+        for c in self.colours:
+            if c.name == name:
+                return c
+        raise KeyError(f"no colour class {name!r}; classes: {', '.join(self.names)}")
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.colours)
+
+
+# --- validation: plain data -> Config ----------------------------------------------------------
+
+
+class _Checker:
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, where: str, problem: str, fix: str) -> ConfigError:
+        return ConfigError(f"{self.source}: {where}: {problem}; {fix}")
+
+    def table(self, value: Any, where: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
+        if not isinstance(value, Mapping):
+            raise self.fail(
+                where,
+                f"expected a table, found {type(value).__name__}",
+                f"write it as [{where}] with keys {', '.join(allowed)}",
+            )
+        unknown = [k for k in value if k not in allowed]
+        if unknown:
+            raise self.fail(
+                where,
+                f"unknown key {unknown[0]!r}",
+                f"the keys allowed here are {', '.join(allowed)}",
+            )
+        return value
+
+    def integer(self, value: Any, where: str, lo: int, hi: int, meaning: str = "") -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.fail(
+                where, f"{value!r} is not an integer", f"give a whole number in {lo}..{hi}{meaning}"
+            )
+        if not lo <= value <= hi:
+            raise self.fail(
+                where,
+                f"{value} is out of range {lo}..{hi}",
+                f"give a whole number in {lo}..{hi}{meaning}",
+            )
+        return value
+
+    def pair(self, value: Any, where: str, lo: int, hi: int, meaning: str) -> tuple[int, int]:
+        if not (isinstance(value, list | tuple) and len(value) == 2):
+            raise self.fail(
+                where,
+                f"{value!r} is not a [minimum, maximum] pair",
+                f"write it as [min, max] with both in {lo}..{hi}{meaning}",
+            )
+        return (
+            self.integer(value[0], f"{where}[0]", lo, hi, meaning),
+            self.integer(value[1], f"{where}[1]", lo, hi, meaning),
+        )
+
+    def rect(self, value: Any, where: str) -> Rect:
+        t = self.table(value, where, ("x", "y", "width", "height"))
+        missing = [k for k in ("x", "y", "width", "height") if k not in t]
+        if missing:
+            raise self.fail(
+                where,
+                f"missing {', '.join(missing)}",
+                "a rectangle needs x, y, width and height in pixels",
+            )
+        return Rect(
+            self.integer(t["x"], f"{where}.x", 0, 65535),
+            self.integer(t["y"], f"{where}.y", 0, 65535),
+            self.integer(t["width"], f"{where}.width", 1, 65535),
+            self.integer(t["height"], f"{where}.height", 1, 65535),
+        )
+
+
+_TOP_KEYS = ("format", "version", "camera", "white_reference", "ignore", "colours")
+_COLOUR_KEYS = ("bit", "hue", "saturation", "value")
+
+
+def config_from_data(data: Mapping[str, Any], source: str) -> Config:
+    """Validate a decoded configuration (nested dicts and lists) and build a ``Config``.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source``, the offending field and the fix.
+    """
+    check = _Checker(source)
+    top = check.table(data, "top level", _TOP_KEYS)
+    if top.get("format") != FORMAT_NAME:
+        raise check.fail(
+            "format",
+            f"expected {FORMAT_NAME!r}, found {top.get('format')!r}",
+            f'start the file with format = "{FORMAT_NAME}"',
+        )
+    version = top.get("version")
+    if version != FORMAT_VERSION:
+        newer = isinstance(version, int) and not isinstance(version, bool) and version > 1
+        raise check.fail(
+            "version",
+            f"unsupported version {version!r}",
+            "this file was written by a newer release; upgrade humanoid-vision"
+            if newer
+            else f"this release reads version {FORMAT_VERSION}",
+        )
+
+    camera_data = check.table(top.get("camera", {}), "camera", CONTROL_NAMES)
+    camera: dict[str, int | bool] = {}
+    for name, value in camera_data.items():
+        where = f"camera.{name}"
+        if name in BOOLEAN_CONTROLS:
+            if not isinstance(value, bool):
+                raise check.fail(where, f"{value!r} is not true or false", "write true or false")
+            camera[name] = value
+        else:
+            camera[name] = check.integer(value, where, -(2**31), 2**31 - 1)
+
+    white = top.get("white_reference")
+    white_reference = None if white is None else check.rect(white, "white_reference")
+
+    ignore_data = top.get("ignore", [])
+    if not isinstance(ignore_data, list):
+        raise check.fail(
+            "ignore", "expected a list of rectangles", "write each region as an [[ignore]] table"
+        )
+    if len(ignore_data) > 255:
+        raise check.fail("ignore", f"{len(ignore_data)} regions", "use at most 255")
+    ignore = tuple(check.rect(r, f"ignore[{i}]") for i, r in enumerate(ignore_data))
+
+    colours_data = check.table(top.get("colours", {}), "colours", tuple(top.get("colours", {})))
+    if len(colours_data) > MAX_CLASSES:
+        raise check.fail(
+            "colours",
+            f"{len(colours_data)} classes",
+            f"the index image has {MAX_CLASSES} bits: use at most {MAX_CLASSES}",
+        )
+    colours = []
+    seen_bits: dict[int, str] = {}
+    for name, spec in colours_data.items():
+        where = f"colours.{name}"
+        if not _NAME_RE.match(name):
+            raise check.fail(
+                where,
+                f"{name!r} is not a valid class name",
+                "use 1-32 lower-case letters, digits, '-' or '_', starting with a letter",
+            )
+        t = check.table(spec, where, _COLOUR_KEYS)
+        missing = [k for k in _COLOUR_KEYS if k not in t]
+        if missing:
+            raise check.fail(
+                where,
+                f"missing {', '.join(missing)}",
+                "a colour class needs bit, hue, saturation and value",
+            )
+        bit = check.integer(t["bit"], f"{where}.bit", 0, MAX_CLASSES - 1)
+        if bit in seen_bits:
+            raise check.fail(
+                f"{where}.bit",
+                f"bit {bit} is already used by {seen_bits[bit]!r}",
+                "give every class its own bit",
+            )
+        seen_bits[bit] = name
+        hue = check.pair(
+            t["hue"],
+            f"{where}.hue",
+            0,
+            359,
+            " (degrees; [min, max] with min > max wraps through 0)",
+        )
+        sat = check.pair(t["saturation"], f"{where}.saturation", 0, 255, "")
+        val = check.pair(t["value"], f"{where}.value", 0, 255, "")
+        for label, (lo, hi) in (("saturation", sat), ("value", val)):
+            if lo > hi:
+                raise check.fail(
+                    f"{where}.{label}",
+                    f"minimum {lo} is above maximum {hi}",
+                    "swap them (only hue ranges may wrap)",
+                )
+        colours.append(ColourClass(name, bit, hue, sat, val))
+    colours.sort(key=lambda c: c.bit)
+    return Config(CameraSettings(**camera), tuple(colours), white_reference, ignore)
+
+
+def config_to_data(config: Config) -> dict[str, Any]:
+    """The plain-data form of a configuration (the inverse of ``config_from_data``)."""
+    data: dict[str, Any] = {
+        "format": FORMAT_NAME,
+        "version": FORMAT_VERSION,
+        "camera": config.camera.as_dict(),
+    }
+    if config.white_reference is not None:
+        data["white_reference"] = _rect_data(config.white_reference)
+    data["ignore"] = [_rect_data(r) for r in config.ignore]
+    data["colours"] = {
+        c.name: {
+            "bit": c.bit,
+            "hue": list(c.hue),
+            "saturation": list(c.saturation),
+            "value": list(c.value),
+        }
+        for c in sorted(config.colours, key=lambda c: c.bit)  # canonical order: by bit
+    }
+    return data
+
+
+def _rect_data(r: Rect) -> dict[str, int]:
+    return {"x": r.x, "y": r.y, "width": r.width, "height": r.height}
+
+
+# --- TOML --------------------------------------------------------------------------------------
+
+
+def parse_toml(text: str, source: str = "<string>") -> Config:
+    """Parse and validate TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax there") from None
+    return config_from_data(data, source)
+
+
+def to_toml(config: Config) -> str:
+    """The canonical TOML text of a configuration (stable: same config, same bytes)."""
+    data = config_to_data(config)
+    lines = [
+        "# Vision configuration: camera settings and colour classes (thesis section 3.2).",
+        "# Colour ranges: hue in degrees 0..359 (min > max wraps through 0), saturation and",
+        "# value 0..255, bounds inclusive. Rectangles in full-resolution image pixels.",
+        f'format = "{FORMAT_NAME}"',
+        f"version = {FORMAT_VERSION}",
+        "",
+        "[camera]",
+    ]
+    lines += [f"{k} = {_toml_value(v)}" for k, v in data["camera"].items()]
+    if "white_reference" in data:
+        lines += [
+            "",
+            "# Where the camera calibration looks for a white object.",
+            "[white_reference]",
+        ]
+        lines += [f"{k} = {v}" for k, v in data["white_reference"].items()]
+    for rect in data["ignore"]:
+        lines += ["", "[[ignore]]"] + [f"{k} = {v}" for k, v in rect.items()]
+    for name, spec in data["colours"].items():
+        lines += ["", f"[colours.{name}]"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in spec.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list):
+        return "[" + ", ".join(str(v) for v in value) + "]"
+    return str(value)
+
+
+# --- binary ------------------------------------------------------------------------------------
+
+
+def to_binary(config: Config) -> bytes:
+    """The compact binary encoding: header, payload, CRC-32 of both."""
+    camera = config.camera.as_dict(include_unset=True)
+    present = sum(1 << i for i, name in enumerate(CONTROL_NAMES) if camera[name] is not None)
+    payload = bytearray(struct.pack("<H", present))
+    payload += struct.pack(f"<{len(CONTROL_NAMES)}i", *(int(camera[n] or 0) for n in CONTROL_NAMES))
+    payload += struct.pack("<B", len(config.colours))
+    for c in config.colours:
+        name = c.name.encode()
+        payload += struct.pack("<B", len(name)) + name
+        payload += struct.pack("<BHHBBBB", c.bit, *c.hue, *c.saturation, *c.value)
+    white = [config.white_reference] if config.white_reference else []
+    payload += struct.pack("<BB", len(white), len(config.ignore))
+    for r in white + list(config.ignore):
+        payload += struct.pack("<HHHH", r.x, r.y, r.width, r.height)
+    body = _HEADER.pack(_MAGIC, FORMAT_VERSION, 0, len(payload)) + bytes(payload)
+    return body + _CRC.pack(zlib.crc32(body))
+
+
+def from_binary(blob: bytes, source: str = "<bytes>") -> Config:
+    """Decode and validate the binary encoding.
+
+    Raises
+    ------
+    ConfigError
+        Wrong magic, unsupported version, bad length or checksum, or invalid content.
+    """
+    fix = "restore it from its TOML file with 'vision config convert FILE.toml FILE.bin'"
+    if len(blob) < _HEADER.size + _CRC.size or blob[:4] != _MAGIC:
+        raise ConfigError(
+            f"{source}: not a binary vision config (bad magic or too short); "
+            "give a .toml file or a file written by 'vision config convert'"
+        )
+    _, version, _, length = _HEADER.unpack_from(blob)
+    if version != FORMAT_VERSION:
+        raise ConfigError(
+            f"{source}: binary config version {version}, this release reads "
+            f"version {FORMAT_VERSION}; convert it with the release that wrote it"
+        )
+    if len(blob) != _HEADER.size + length + _CRC.size:
+        raise ConfigError(
+            f"{source}: {len(blob)} bytes, the header says "
+            f"{_HEADER.size + length + _CRC.size}: the file is truncated or "
+            f"padded; {fix}"
+        )
+    body, (crc,) = blob[: -_CRC.size], _CRC.unpack_from(blob, len(blob) - _CRC.size)
+    if zlib.crc32(body) != crc:
+        raise ConfigError(f"{source}: checksum mismatch, the file is corrupted; {fix}")
+    try:
+        data = _decode_payload(memoryview(body)[_HEADER.size :])
+    except (struct.error, UnicodeDecodeError, IndexError) as exc:
+        raise ConfigError(f"{source}: malformed payload ({exc}); {fix}") from None
+    return config_from_data(data, source)
+
+
+def _decode_payload(p: memoryview) -> dict[str, Any]:
+    pos = 0
+
+    def take(fmt: str) -> tuple:
+        nonlocal pos
+        s = struct.Struct("<" + fmt)
+        values = s.unpack_from(p, pos)
+        pos += s.size
+        return values
+
+    (present,) = take("H")
+    values = take(f"{len(CONTROL_NAMES)}i")
+    camera = {}
+    for i, name in enumerate(CONTROL_NAMES):
+        if present >> i & 1:
+            camera[name] = bool(values[i]) if name in BOOLEAN_CONTROLS else values[i]
+    colours = {}
+    (count,) = take("B")
+    for _ in range(count):
+        (n,) = take("B")
+        name = bytes(p[pos : pos + n]).decode()
+        if len(name) != n:
+            raise IndexError("colour name runs past the end")
+        pos += n
+        bit, h0, h1, s0, s1, v0, v1 = take("BHHBBBB")
+        colours[name] = {"bit": bit, "hue": [h0, h1], "saturation": [s0, s1], "value": [v0, v1]}
+    has_white, n_ignore = take("BB")
+    if has_white > 1:
+        raise IndexError("white-reference flag is neither 0 nor 1")
+    rects = [
+        dict(zip(("x", "y", "width", "height"), take("HHHH"), strict=True))
+        for _ in range(has_white + n_ignore)
+    ]
+    if pos != len(p):
+        raise IndexError("trailing bytes after the last rectangle")
+    data: dict[str, Any] = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "camera": camera}
+    if has_white:
+        data["white_reference"] = rects.pop(0)
+    data["ignore"] = rects
+    data["colours"] = colours
+    return data
+
+
+# --- files -------------------------------------------------------------------------------------
+
+
+def load_config(path: str | Path) -> Config:
+    """Read a configuration file in either encoding (recognised by content, not name)."""
+    path = Path(path)
+    try:
+        blob = path.read_bytes()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror}); check the path") from None
+    if blob.startswith(_MAGIC):
+        return from_binary(blob, str(path))
+    try:
+        text = blob.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(
+            f"{path}: neither TOML text nor a binary vision config; "
+            "give a .toml file or one written by 'vision config convert'"
+        ) from None
+    return parse_toml(text, str(path))
+
+
+def encoding_for(path: str | Path) -> str:
+    """``"toml"`` or ``"binary"`` from a file name's suffix."""
+    suffix = Path(path).suffix.lower()
+    if suffix in TOML_SUFFIXES:
+        return "toml"
+    if suffix in BINARY_SUFFIXES:
+        return "binary"
+    raise ConfigError(
+        f"{path}: unknown config suffix {suffix!r}; use "
+        f"{' or '.join(TOML_SUFFIXES + BINARY_SUFFIXES)}"
+    )
+
+
+def encode(config: Config, encoding: str) -> bytes:
+    return to_toml(config).encode() if encoding == "toml" else to_binary(config)
+
+
+def save_config(config: Config, path: str | Path) -> None:
+    """Write a configuration atomically, in the encoding its suffix names.
+
+    The old file, if any, stays intact until the new one is completely on disk.
+    """
+    data = encode(config, encoding_for(path))
+    try:
+        atomic_write(path, data)
+    except OSError as exc:
+        raise ConfigError(
+            f"{path}: cannot write ({exc.strerror}); the old file, if any, is unchanged"
+        ) from None
+
+
+def default_config_text() -> str:
+    """The packaged default configuration, calibrated for the simulated SPL field."""
+    return resources.files("vision").joinpath("data/default.toml").read_text()
+
+
+def default_config() -> Config:
+    return parse_toml(default_config_text(), "packaged default.toml")

@@ -1,0 +1,12 @@
+"""The vision stack's exceptions."""
+
+
+class VisionError(Exception):
+    """Base of every error the vision stack raises."""
+
+
+class ConfigError(VisionError, ValueError):
+    """A configuration file is unreadable, malformed or out of bounds.
+
+    The message names the file, the field and how to fix it.
+    """

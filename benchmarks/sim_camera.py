@@ -22,8 +22,8 @@ import time
 
 import numpy as np
 
+from hal.geometry import CameraPose, Intrinsics, rot_z
 from hal.sim.camera import SimCamera
-from hal.sim.geometry import CameraPose, Intrinsics, rot_z
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import camera_pose, make_scenario

@@ -19,6 +19,7 @@ from hal.errors import (
     HalError,
 )
 from hal.frame import Frame
+from hal.geometry import CameraPose, Intrinsics
 from hal.settings import (
     BOOLEAN_CONTROLS,
     CONTROL_NAMES,
@@ -40,6 +41,7 @@ __all__ = [
     "Camera",
     "CameraClosedError",
     "CameraInfo",
+    "CameraPose",
     "CameraSelectError",
     "CameraSettings",
     "CameraUri",
@@ -49,6 +51,7 @@ __all__ = [
     "ControlInfo",
     "Frame",
     "HalError",
+    "Intrinsics",
     "check_settings",
     "open_camera",
     "parse_uri",

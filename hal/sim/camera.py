@@ -45,8 +45,8 @@ from hal.errors import (
     ControlError,
 )
 from hal.frame import Frame
+from hal.geometry import Intrinsics
 from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_settings
-from hal.sim.geometry import Intrinsics
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import SCENARIO_NAMES, Scenario, camera_pose, make_scenario

@@ -17,7 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hal.sim.geometry import CameraPose, Intrinsics, intersect_sphere
+from hal.geometry import CameraPose, Intrinsics
+from hal.sim.raycast import intersect_sphere
 from hal.sim.scene import ALBEDO, GROUND_MATERIALS, Material, Scene, SceneObject
 
 #: Direction toward the hall's lights (mostly overhead).

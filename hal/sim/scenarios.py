@@ -31,7 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hal.sim.geometry import CameraPose, rot_x, rot_y, rot_z
+from hal.geometry import CameraPose, rot_x, rot_y, rot_z
 from hal.sim.scene import RobotPlacement, Scene
 
 # NAO V3 head kinematics (Aldebaran's documentation): head joint height when standing, camera

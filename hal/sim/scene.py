@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hal.sim import geometry
+from hal.sim import raycast
 
 
 class Material(enum.IntEnum):
@@ -166,7 +166,7 @@ class Cylinder:
     name: str = ""
 
     def intersect(self, o: np.ndarray, d: np.ndarray):
-        t, n = geometry.intersect_cylinder(o, d, self.axis, self.centre, self.radius, self.extent)
+        t, n = raycast.intersect_cylinder(o, d, self.axis, self.centre, self.radius, self.extent)
         return t, n
 
     def material_at(self, points: np.ndarray) -> np.ndarray:
@@ -194,7 +194,7 @@ class Sphere:
     name: str = ""
 
     def intersect(self, o: np.ndarray, d: np.ndarray):
-        return geometry.intersect_sphere(o, d, np.asarray(self.centre), self.radius)
+        return raycast.intersect_sphere(o, d, np.asarray(self.centre), self.radius)
 
     def material_at(self, points: np.ndarray) -> np.ndarray:
         return np.full(points.shape[:-1], self.material, dtype=np.uint8)
@@ -212,7 +212,7 @@ class Box:
     name: str = ""
 
     def intersect(self, o: np.ndarray, d: np.ndarray):
-        return geometry.intersect_box(o, d, np.asarray(self.lo), np.asarray(self.hi))
+        return raycast.intersect_box(o, d, np.asarray(self.lo), np.asarray(self.hi))
 
     def material_at(self, points: np.ndarray) -> np.ndarray:
         return np.full(points.shape[:-1], self.material, dtype=np.uint8)

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from hal.sim.geometry import CameraPose, Intrinsics
+from hal.geometry import CameraPose, Intrinsics
 from hal.sim.scene import Material, SplField, goal_posts
 
 _POST_MATERIAL = {"yellow": Material.YELLOW_GOAL, "sky-blue": Material.SKY_BLUE_GOAL}

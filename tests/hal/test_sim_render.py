@@ -9,7 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from hal.sim.geometry import CameraPose, Intrinsics, intersect_cylinder, intersect_sphere
+from hal.geometry import CameraPose, Intrinsics
+from hal.sim.raycast import intersect_cylinder, intersect_sphere
 from hal.sim.render import Renderer
 from hal.sim.scenarios import camera_pose, make_scenario
 from hal.sim.scene import Material, Scene, SplField, goal_posts

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hal.geometry import CameraPose, rot_x, rot_y, rot_z
-from hal.sim.scene import RobotPlacement, Scene
+from hal.sim.scene import RobotPlacement, Scene, SplField
 
 # NAO V3 head kinematics (Aldebaran's documentation): head joint height when standing, camera
 # offsets from the head joint, and the lower camera's 40 degree downward mount.
@@ -215,12 +215,15 @@ def _dribble(seed: int) -> Scenario:
 
 
 def _goal_view(seed: int) -> Scenario:
-    y0 = float(np.random.default_rng([seed, 1005]).uniform(-0.2, 0.4))
+    y0 = float(np.random.default_rng([seed, 1005]).uniform(-0.3, 0.3))
     sweep, hold = 45, 45
+    x0 = 0.6
+    # The head turns from 30 degrees left of the goal's centre to looking straight at it.
+    centre_yaw = math.atan2(-y0, SplField().half_length - x0)
 
     def state_at(i: int) -> SceneState:
-        yaw = math.radians(30.0) * max(0.0, 1.0 - i / sweep)
-        robot = RobotState(0.6, y0, 0.0, head_yaw=yaw, head_pitch=math.radians(-37.0))
+        yaw = centre_yaw + math.radians(30.0) * max(0.0, 1.0 - i / sweep)
+        robot = RobotState(x0, y0, 0.0, head_yaw=yaw, head_pitch=math.radians(-37.0))
         return SceneState(robot, (1.8, -0.5))
 
     return Scenario(

@@ -65,6 +65,18 @@ class Intrinsics:
         """The NAO V3 camera (focal length about 721.6 px at 640x480)."""
         return cls.from_diagonal_fov(NAO_WIDTH, NAO_HEIGHT, NAO_DIAGONAL_FOV_DEG)
 
+    def scaled(self, factor: float) -> Intrinsics:
+        """The same camera seen at ``factor`` times the resolution, where pixel ``(u, v)`` of
+        the scaled image samples pixel ``(u / factor, v / factor)`` of the full one (as the
+        index image samples every other row and column)."""
+        return Intrinsics(
+            round(self.width * factor),
+            round(self.height * factor),
+            self.focal_px * factor,
+            self.cx * factor,
+            self.cy * factor,
+        )
+
     def pixel_directions(self) -> np.ndarray:
         """Unit viewing directions of every pixel centre in the camera frame, ``(H, W, 3)``."""
         u = np.arange(self.width, dtype=np.float64)

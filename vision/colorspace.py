@@ -9,6 +9,11 @@ YUV -> RGB uses the thesis's formulas, which are BT.601 full range:
 (The thesis prints the G row as ``- 0.344 (V - 128) - 0.714 (U - 127)``: the U and V factors
 are swapped there, and 127 is a typo; with them as printed, grey would not map to grey. This
 module uses the standard BT.601 coefficients, which the thesis's own reference gives.)
+
+Against OpenCV: the YUV of a V4L2 YUYV frame is what OpenCV calls YCrCb, so the matching call is
+``cv2.cvtColor(yuv[..., [0, 2, 1]], cv2.COLOR_YCrCb2RGB)`` (channels Y, Cr = V, Cb = U); it
+agrees with ``yuv_to_rgb`` to one level. OpenCV's ``COLOR_YUV2RGB`` is analogue YUV, with other
+coefficients (R = Y + 1.140 V ...), and differs by tens of levels on saturated colours.
 """
 
 from __future__ import annotations

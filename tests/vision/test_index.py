@@ -1,0 +1,59 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vision.config import default_config
+from vision.index import draw_circle, draw_cross, index_image, index_image_full, paint, palette
+from vision.lut import LUT_SIZE
+
+
+def identity_lut():
+    """A LUT whose entry is its Y (so the index image shows which luma was read)."""
+    return (np.arange(LUT_SIZE) >> 16).astype(np.uint8)
+
+
+def test_index_image_reads_y0_of_every_macropixel_of_every_other_row():
+    yuyv = np.zeros((4, 8), dtype=np.uint8)  # 4x4 pixels
+    yuyv[:, 0::4] = np.arange(4)[:, None] * 10 + np.arange(2)[None, :]  # Y0 per macropixel
+    yuyv[:, 2::4] = 99  # Y1: never read at half resolution
+    idx = index_image(yuyv, identity_lut())
+    assert idx.tolist() == [[0, 1], [20, 21]]
+
+
+def test_lut_is_indexed_by_y_u_v():
+    lut = np.zeros(LUT_SIZE, dtype=np.uint8)
+    lut[(50 << 16) | (60 << 8) | 70] = 5
+    yuyv = np.array([[50, 60, 1, 70], [0, 0, 0, 0]], dtype=np.uint8)
+    assert index_image(yuyv, lut).tolist() == [[5]]
+    full = index_image_full(np.array([[50, 60, 50, 70]], dtype=np.uint8), lut)
+    assert full.tolist() == [[5, 5]]
+
+
+def test_bad_shapes_are_refused_with_the_expected_form():
+    with pytest.raises(ValueError, match=r"\(H, 2W\) with W even"):
+        index_image(np.zeros((4, 6), np.uint8), identity_lut())
+    with pytest.raises(ValueError, match="LUT of 16777216"):
+        index_image(np.zeros((4, 8), np.uint8), np.zeros(10, np.uint8))
+    with pytest.raises(ValueError, match="out must be uint8 of shape"):
+        index_image(np.zeros((4, 8), np.uint8), identity_lut(), out=np.empty((3, 3), np.uint8))
+
+
+def test_painting_uses_pure_colours_lowest_bit_first_and_grey_for_none():
+    config = default_config()
+    orange, green = config.colour("orange"), config.colour("green")
+    index = np.array([[0, orange.mask, green.mask, orange.mask | green.mask]], dtype=np.uint8)
+    painted = paint(index, config)
+    assert painted[0, 0].tolist() == [128, 128, 128]
+    assert painted[0, 1].tolist() == [255, 128, 0]
+    assert painted[0, 2].tolist() == [0, 150, 0]
+    assert painted[0, 3].tolist() == painted[0, 1].tolist()  # orange has the lower bit
+    assert palette(config).shape == (256, 3)
+
+
+def test_markers_are_clipped_to_the_image():
+    image = np.zeros((10, 10, 3), np.uint8)
+    draw_cross(image, 0, 0, 3, (255, 0, 0))
+    draw_circle(image, 9, 9, 4, (0, 255, 0))
+    assert image[0, :4, 0].tolist() == [255] * 4 and image[:4, 0, 0].tolist() == [255] * 4
+    assert image[..., 1].any()

@@ -1,0 +1,140 @@
+"""The index image (thesis section 4.5, Algorithm 1) and its "painted" view.
+
+``index_image`` turns a 640x480 YUYV frame into a 320x240 image of colour masks: every other
+row, and one macropixel ``Y0 U Y1 V`` per output pixel, read as one 32-bit word, its ``Y0 U V``
+indexing the LUT (the thesis's type cast of the buffer to ``unsigned int``). It reads a quarter
+of the frame's bytes. ``index_image_full`` labels every pixel instead (each luma with its
+macropixel's chroma).
+
+``paint`` draws the index image in pure colours per class and grey where no class claims the
+pixel, with crosses and circles for detections, as the thesis's figures show.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from vision.config import Config
+from vision.lut import LUT_SIZE
+
+
+def _check(yuyv: np.ndarray, lut: np.ndarray) -> None:
+    if yuyv.dtype != np.uint8 or yuyv.ndim != 2 or yuyv.shape[1] % 4:
+        raise ValueError(
+            f"expected a YUYV frame, uint8 of shape (H, 2W) with W even; got {yuyv.dtype} "
+            f"{yuyv.shape}"
+        )
+    if lut.dtype != np.uint8 or lut.shape != (LUT_SIZE,):
+        raise ValueError(f"expected a LUT of {LUT_SIZE} uint8 entries, got {lut.dtype} {lut.shape}")
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _subsampled(words, lut, out):
+    rows, cols = out.shape
+    for r in range(rows):
+        src = words[2 * r]
+        dst = out[r]
+        for c in range(cols):
+            x = src[c]  # little-endian bytes Y0 U Y1 V -> Y0 | U << 8 | Y1 << 16 | V << 24
+            dst[c] = lut[((x & 0xFF) << 16) | (x & 0xFF00) | (x >> 24)]
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _full(yuyv, lut, out):
+    rows, cols = out.shape
+    for r in range(rows):
+        src = yuyv[r]
+        for m in range(cols // 2):
+            uv = (np.uint32(src[4 * m + 1]) << 8) | np.uint32(src[4 * m + 3])
+            out[r, 2 * m] = lut[(np.uint32(src[4 * m]) << 16) | uv]
+            out[r, 2 * m + 1] = lut[(np.uint32(src[4 * m + 2]) << 16) | uv]
+
+
+def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """Colour masks at half resolution: ``(H/2, W/2)`` uint8 from a YUYV ``(H, 2W)`` frame.
+
+    Output pixel ``(r, c)`` is the LUT entry of row ``2r``'s macropixel ``c`` (its first luma).
+    Pass ``out`` to reuse a buffer.
+    """
+    _check(yuyv, lut)
+    h, w2 = yuyv.shape
+    shape = (h // 2, w2 // 4)
+    if out is None:
+        out = np.empty(shape, dtype=np.uint8)
+    elif out.shape != shape or out.dtype != np.uint8:
+        raise ValueError(f"out must be uint8 of shape {shape}, got {out.dtype} {out.shape}")
+    words = np.ascontiguousarray(yuyv).view(np.uint32)
+    _subsampled(words, lut, out)
+    return out
+
+
+def index_image_full(yuyv: np.ndarray, lut: np.ndarray) -> np.ndarray:
+    """Colour masks at full resolution, ``(H, W)`` uint8."""
+    _check(yuyv, lut)
+    out = np.empty((yuyv.shape[0], yuyv.shape[1] // 2), dtype=np.uint8)
+    _full(yuyv, lut, out)
+    return out
+
+
+# --- painting --------------------------------------------------------------------------------
+
+PAINT_COLOURS = {
+    "orange": (255, 128, 0),
+    "green": (0, 150, 0),
+    "white": (255, 255, 255),
+    "yellow": (255, 230, 0),
+    "sky_blue": (0, 190, 255),
+    "blue": (0, 0, 230),
+    "red": (230, 0, 0),
+    "pink": (255, 80, 180),
+    "black": (0, 0, 0),
+}
+NO_CLASS_GREY = (128, 128, 128)
+
+
+def _paint_colour(colour) -> tuple[int, int, int]:
+    if colour.name in PAINT_COLOURS:
+        return PAINT_COLOURS[colour.name]
+    # Unknown class: the pure colour at the middle of its hue range.
+    lo, hi = colour.hue
+    hue = ((lo + ((hi - lo) % 360) / 2.0) % 360) / 60.0
+    x = 1.0 - abs(hue % 2.0 - 1.0)
+    rgb = [(1, x, 0), (x, 1, 0), (0, 1, x), (0, x, 1), (x, 0, 1), (1, 0, x)][int(hue) % 6]
+    return tuple(int(255 * c) for c in rgb)
+
+
+def palette(config: Config) -> np.ndarray:
+    """RGB for each of the 256 colour masks: the colour of the lowest bit set, else grey."""
+    table = np.empty((256, 3), dtype=np.uint8)
+    table[:] = NO_CLASS_GREY
+    masks = np.arange(256)
+    for colour in sorted(config.colours, key=lambda c: c.bit, reverse=True):
+        table[(masks & colour.mask) != 0] = _paint_colour(colour)
+    return table
+
+
+def paint(index: np.ndarray, config: Config) -> np.ndarray:
+    """The painted image: ``(h, w, 3)`` uint8, pure colour per class, grey for none."""
+    return palette(config)[index]
+
+
+def draw_cross(image: np.ndarray, x: float, y: float, size: int, colour) -> None:
+    """A ``+`` of half-width ``size`` centred at ``(x, y)``, clipped to the image."""
+    h, w = image.shape[:2]
+    xi, yi = round(x), round(y)
+    if 0 <= yi < h:
+        image[yi, max(xi - size, 0) : min(xi + size + 1, w)] = colour
+    if 0 <= xi < w:
+        image[max(yi - size, 0) : min(yi + size + 1, h), xi] = colour
+
+
+def draw_circle(image: np.ndarray, x: float, y: float, radius: float, colour) -> None:
+    """A one-pixel circle outline, clipped to the image."""
+    h, w = image.shape[:2]
+    steps = max(int(2 * np.pi * radius * 1.5), 8)
+    angles = np.linspace(0.0, 2 * np.pi, steps, endpoint=False)
+    us = np.rint(x + radius * np.cos(angles)).astype(int)
+    vs = np.rint(y + radius * np.sin(angles)).astype(int)
+    inside = (us >= 0) & (us < w) & (vs >= 0) & (vs < h)
+    image[vs[inside], us[inside]] = colour

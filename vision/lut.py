@@ -1,0 +1,204 @@
+"""The colour look-up table (thesis section 4.5): 2^24 entries indexed ``Y << 16 | U << 8 | V``.
+
+Each entry is the "colour mask" of that YUV value: bit ``b`` is set when the value falls in the
+HSV box of the colour class with bit ``b`` (several classes may claim one colour). Entries are
+computed through exactly the conversions of ``vision.colorspace`` (the thesis's YUV -> RGB,
+clipped to bytes, then RGB -> HSV), in float32 like the numpy versions, so the table and
+``ColourClass.contains(yuv_to_hsv(...))`` agree on every entry.
+
+Building the whole table takes a fraction of a second with numba and is cached on disk by a
+hash of the colour ranges. For live colour calibration, ``LutEditor`` keeps the HSV of every
+entry in memory, so changing one class's ranges only reruns its comparisons.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import os
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from vision.atomic import atomic_write
+from vision.config import ColourClass, Config
+
+LUT_SIZE = 1 << 24
+#: Bumped whenever the conversion behind the table changes, so old cached tables are not used.
+LUT_FORMAT = 1
+
+log = logging.getLogger(__name__)
+
+_F128 = np.float32(128.0)
+_HALF = np.float32(0.5)
+_C_RV = np.float32(1.403)
+_C_GU = np.float32(0.344)
+_C_GV = np.float32(0.714)
+_C_BU = np.float32(1.773)
+_F255 = np.float32(255.0)
+_F60 = np.float32(60.0)
+_F120 = np.float32(120.0)
+_F240 = np.float32(240.0)
+_F360 = np.float32(360.0)
+
+
+@numba.njit(cache=True, inline="always")
+def _byte(x):
+    # clip(x + 0.5, 0, 255) then truncate, as yuv_to_rgb does (truncation is floor here,
+    # the value being non-negative after the clip).
+    x = x + _HALF
+    if x <= 0:
+        return np.float32(0.0)
+    if x >= _F255:
+        return _F255
+    return np.float32(np.int32(x))
+
+
+@numba.njit(cache=True, inline="always")
+def _hsv(index):
+    """HSV (degrees, 0..255, 0..255) of LUT entry ``index``, as vision.colorspace computes."""
+    y = np.float32(index >> 16)
+    u = np.float32((index >> 8) & 0xFF) - _F128
+    v = np.float32(index & 0xFF) - _F128
+    r = _byte(y + _C_RV * v)
+    g = _byte((y - _C_GU * u) - _C_GV * v)
+    b = _byte(y + _C_BU * u)
+    hi = max(r, g, b)
+    delta = hi - min(r, g, b)
+    s = _F255 * delta / hi if hi > 0 else np.float32(0.0)
+    h = np.float32(0.0)
+    if delta > 0:
+        if hi == r:
+            h = _F60 * (g - b) / delta
+        elif hi == g:
+            h = _F120 + _F60 * (b - r) / delta
+        else:
+            h = _F240 + _F60 * (r - g) / delta
+        if h < 0:
+            h = h + _F360
+    # Both are non-negative: truncation of x + 0.5 rounds half up, as floor(x + 0.5) does.
+    hue = np.int32(h + _HALF)
+    if hue >= 360:
+        hue -= 360
+    return hue, np.int32(s + _HALF), np.int32(hi)
+
+
+@numba.njit(cache=True)
+def _build(lut, hue_bits, sat_bits, val_bits):
+    for index in range(lut.size):
+        h, s, v = _hsv(index)
+        lut[index] = hue_bits[h] & sat_bits[s] & val_bits[v]
+
+
+@numba.njit(cache=True)
+def _hsv_table(h_out, s_out, v_out):
+    for index in range(h_out.size):
+        h, s, v = _hsv(index)
+        h_out[index] = h
+        s_out[index] = s
+        v_out[index] = v
+
+
+@numba.njit(cache=True)
+def _set_class(lut, h_tab, s_tab, v_tab, hue_bits, sat_bits, val_bits, bit):
+    keep = np.uint8(0xFF ^ bit)
+    for index in range(lut.size):
+        lut[index] = (lut[index] & keep) | (
+            hue_bits[h_tab[index]] & sat_bits[s_tab[index]] & val_bits[v_tab[index]]
+        )
+
+
+def channel_bits(colours) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-channel bitmask tables: which classes' ranges hold each hue (0..359), saturation
+    and value (0..255).
+
+    An HSV box is the product of three intervals, so an entry's colour mask is
+    ``hue_bits[h] & sat_bits[s] & val_bits[v]``: three look-ups whatever the number of classes.
+    """
+    hue = np.zeros(360, dtype=np.uint8)
+    sat = np.zeros(256, dtype=np.uint8)
+    val = np.zeros(256, dtype=np.uint8)
+    degrees = np.arange(360)
+    for c in colours:
+        lo, hi = c.hue
+        wraps = lo > hi
+        in_hue = (degrees >= lo) | (degrees <= hi) if wraps else (degrees >= lo) & (degrees <= hi)
+        hue[in_hue] |= c.mask
+        sat[c.saturation[0] : c.saturation[1] + 1] |= c.mask
+        val[c.value[0] : c.value[1] + 1] |= c.mask
+    return hue, sat, val
+
+
+def build_lut(config: Config) -> np.ndarray:
+    """The full table for a configuration's colour classes, ``(2**24,)`` uint8."""
+    lut = np.empty(LUT_SIZE, dtype=np.uint8)
+    _build(lut, *channel_bits(config.colours))
+    return lut
+
+
+def lut_key(config: Config) -> str:
+    """Hash of what the table depends on: the classes' bits and ranges and the LUT format."""
+    text = repr((LUT_FORMAT, [(c.bit, c.hue, c.saturation, c.value) for c in config.colours]))
+    return hashlib.sha256(text.encode()).hexdigest()[:20]
+
+
+def default_cache_dir() -> Path:
+    """``$HUMANOID_VISION_CACHE``, else ``$XDG_CACHE_HOME/humanoid-vision``, else
+    ``~/.cache/humanoid-vision``."""
+    explicit = os.environ.get("HUMANOID_VISION_CACHE")
+    if explicit:
+        return Path(explicit)
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "humanoid-vision"
+
+
+def cached_lut(config: Config, cache_dir: Path | None = None) -> np.ndarray:
+    """The table for ``config``, from the disk cache when it is there, else built and stored.
+
+    A cache that cannot be written (a read-only robot file system) is logged and skipped; a
+    cached file of the wrong size is rebuilt.
+    """
+    directory = default_cache_dir() if cache_dir is None else Path(cache_dir)
+    path = directory / f"lut-{lut_key(config)}.bin"
+    try:
+        lut = np.fromfile(path, dtype=np.uint8)
+        if lut.size == LUT_SIZE:
+            return lut
+        log.warning("%s has %d entries, not %d: rebuilding it", path, lut.size, LUT_SIZE)
+    except (FileNotFoundError, NotADirectoryError):
+        pass
+    lut = build_lut(config)
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        atomic_write(path, lut.tobytes())
+    except OSError as exc:
+        log.warning(
+            "cannot cache the LUT in %s (%s); it will be rebuilt next time", directory, exc.strerror
+        )
+    return lut
+
+
+class LutEditor:
+    """A table that follows slider changes of one colour class at a time.
+
+    Holds the HSV of all 2^24 entries (64 MiB) so that ``set_class`` only compares.
+
+    Parameters
+    ----------
+    config : Config
+        The starting classes.
+    """
+
+    def __init__(self, config: Config) -> None:
+        self.h = np.empty(LUT_SIZE, dtype=np.int16)
+        self.s = np.empty(LUT_SIZE, dtype=np.uint8)
+        self.v = np.empty(LUT_SIZE, dtype=np.uint8)
+        _hsv_table(self.h, self.s, self.v)
+        self.lut = np.zeros(LUT_SIZE, dtype=np.uint8)
+        for colour in config.colours:
+            self.set_class(colour)
+
+    def set_class(self, colour: ColourClass) -> None:
+        """Give ``colour.bit`` to exactly the entries inside ``colour``'s HSV box."""
+        _set_class(self.lut, self.h, self.s, self.v, *channel_bits([colour]), colour.mask)

@@ -1,0 +1,180 @@
+"""Clusters, object validation and tracking on hand-built data where the answer is known."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from vision.clusters import blobs_from
+from vision.config import default_config
+from vision.errors import ConfigError, VisionError
+from vision.objects import fit_circle, ground_position
+from vision.pipeline import Pipeline, Stage, check_data_flow
+from vision.profile import TrackingRules, load_profile, parse_profile
+from vision.tracking import BallTracker
+
+CONFIG = default_config()
+MASK = {c.name: c.mask for c in CONFIG.colours}
+
+
+def synthetic_yuyv(index_like: np.ndarray) -> np.ndarray:
+    """A 2x-size YUYV frame whose index image (through an identity-like LUT) is given."""
+    h, w = index_like.shape
+    yuyv = np.zeros((2 * h, 4 * w), dtype=np.uint8)
+    yuyv[0::2, 0::4] = index_like  # Y0 of each macropixel of the even rows carries the mask
+    return yuyv
+
+
+def mask_lut() -> np.ndarray:
+    """LUT mapping Y to itself: a synthetic frame's luma *is* its colour mask."""
+    return (np.arange(1 << 24) >> 16).astype(np.uint8)
+
+
+def field(h=120, w=160) -> np.ndarray:
+    image = np.full((h, w), MASK["green"], dtype=np.uint8)
+    image[:20] = 0  # wall above the field edge
+    return image
+
+
+def disc(image, cx, cy, r, value):
+    yy, xx = np.mgrid[: image.shape[0], : image.shape[1]]
+    image[(xx - cx) ** 2 + (yy - cy) ** 2 <= r * r] = value
+
+
+@pytest.fixture(scope="module")
+def pipeline():
+    return Pipeline(CONFIG, track=False, lut=mask_lut())
+
+
+def test_clusters_keep_apart_what_is_apart_and_a_tall_post_together():
+    rows = np.array([[10, 5, 9, 5], [12, 5, 9, 5], [10, 50, 54, 5], [12, 50, 54, 5]])
+    blobs = blobs_from("x", rows, step=2, distance=15)
+    assert sorted(b.centre for b in blobs) == [(7.0, 11.0), (52.0, 11.0)]
+    assert blobs[0].area == 20 and blobs[0].bbox == (5, 10, 9, 12) and blobs[0].lines == 2
+    tall = np.array([[r, 30, 33, 4] for r in range(0, 60, 2)])
+    assert len(blobs_from("post", tall, step=2, distance=15, join_touching=False)) > 1
+    assert len(blobs_from("post", tall, step=2, distance=15, join_touching=True)) == 1
+
+
+def test_circle_fit_recovers_centre_and_radius():
+    t = np.linspace(0, np.pi, 9)  # only the upper half is seen
+    pts = np.column_stack([40 + 7 * np.cos(t), 30 - 7 * np.sin(t)])
+    cx, cy, r = fit_circle(pts)
+    assert (cx, cy, r) == pytest.approx((40, 30, 7), abs=1e-6)
+    assert fit_circle(pts[:2]) is None
+
+
+def test_ball_is_found_with_its_centre_and_radius(pipeline):
+    image = field()
+    disc(image, 80.3, 70.6, 6, MASK["orange"])
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is not None
+    assert math.dist(d.ball.centre, (80.3, 70.6)) < 0.8
+    assert d.ball.radius == pytest.approx(6.5, abs=0.8)
+
+
+def test_ball_touching_a_line_is_found(pipeline):
+    image = field()
+    image[60:66, :] = MASK["white"]
+    disc(image, 80, 70, 6, MASK["orange"])
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is not None and math.dist(d.ball.centre, (80, 70)) < 1.0
+
+
+def test_the_ball_nearest_the_robot_wins_and_off_field_orange_is_ignored(pipeline):
+    image = field()
+    disc(image, 40, 50, 5, MASK["orange"])
+    disc(image, 120, 90, 5, MASK["orange"])  # nearer the bottom centre
+    image[2:14, 60:80] = MASK["orange"]  # an orange poster above the field
+    d = pipeline.process(synthetic_yuyv(image))
+    assert math.dist(d.ball.centre, (120, 90)) < 1.0
+    assert len(d.ball_candidates) == 2
+
+
+def test_small_orange_specks_are_not_a_ball(pipeline):
+    image = field()
+    disc(image, 80, 70, 2, MASK["orange"])
+    assert pipeline.process(synthetic_yuyv(image)).ball is None
+
+
+def test_two_posts_make_a_goal_at_their_midpoint_and_one_post_its_base(pipeline):
+    image = field()
+    image[20:40] = MASK["green"]  # carpet behind the posts
+    image[5:60, 40:46] = MASK["yellow"]
+    image[5:60, 110:116] = MASK["yellow"]
+    d = pipeline.process(synthetic_yuyv(image))
+    goal = next(g for g in d.goals if g.colour == "yellow")
+    assert len(goal.posts) == 2
+    assert goal.centre == pytest.approx((78.0, 58.0), abs=1.0)
+    image[5:60, 110:116] = MASK["green"]
+    goal = next(g for g in pipeline.process(synthetic_yuyv(image)).goals)
+    assert len(goal.posts) == 1 and goal.centre == pytest.approx((43.0, 58.0), abs=1.0)
+
+
+def test_line_points_lie_on_the_lines_below_the_field_edge(pipeline):
+    image = field()
+    image[80:83, :] = MASK["white"]
+    image[5:15, 10:14] = MASK["white"]  # white above the field edge: not a line
+    points = pipeline.process(synthetic_yuyv(image)).line_points.points
+    assert len(points) > 20
+    assert (np.abs(points[:, 1] - 81) <= 1).all()
+
+
+def test_ground_projection_of_the_image_centre():
+    from hal.geometry import CameraPose, Intrinsics
+
+    nao = Intrinsics.nao()
+    pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, math.radians(45))
+    x, y = ground_position(nao.cx, nao.cy, pose, nao, 0.0)
+    assert (x, y) == pytest.approx((0.5, 0.0), abs=1e-9)
+    assert ground_position(nao.cx, 0, CameraPose.from_angles((0, 0, 0.5), 0, 0), nao, 0.0) is None
+
+
+def test_tracker_coasts_through_misses_and_gates_outliers():
+    tracker = BallTracker(
+        TrackingRules(coast_frames=3, gate=9.21, position_noise=1.0, acceleration_noise=60.0)
+    )
+    for i in range(10):
+        (x, _), predicted = tracker.update((100.0 + 2 * i, 50.0))
+        assert not predicted
+    (x, _), predicted = tracker.update(None)
+    assert predicted and x == pytest.approx(120.0, abs=1.5)
+    (x, _), predicted = tracker.update((10.0, 10.0))  # far off: an outlier, not the ball
+    assert predicted and x == pytest.approx(122.0, abs=2.0)
+    tracker.update(None)
+    tracker.update(None)
+    assert tracker.update(None) is None  # coasted too long: track dropped
+    assert tracker.update((10.0, 10.0)) == ((10.0, 10.0), False)  # a new track
+
+
+def test_a_stage_needing_what_nobody_provides_is_refused():
+    stages = [Stage("a", ("yuyv",), ("index",), dict), Stage("b", ("blobs",), ("ball",), dict)]
+    with pytest.raises(VisionError, match="'b' requires blobs, which no earlier stage"):
+        check_data_flow(stages, given=("yuyv",))
+
+
+def test_every_stage_is_timed(pipeline):
+    d = pipeline.process(synthetic_yuyv(field()))
+    assert [s.name for s in pipeline.stages] == list(d.timings_ms)
+    assert all(t >= 0 for t in d.timings_ms.values())
+
+
+def test_a_config_without_the_profiles_colours_is_refused():
+    config = dataclasses.replace(
+        CONFIG, colours=tuple(c for c in CONFIG.colours if c.name != "orange")
+    )
+    with pytest.raises(VisionError, match="needs colour class 'orange', which the config lacks"):
+        Pipeline(config, lut=mask_lut())
+
+
+def test_profiles_refuse_unknown_keys_and_wrong_types():
+    assert load_profile("nao-soccer").ball.min_area == 45
+    with pytest.raises(ConfigError, match="ball: unknown key 'min_size'"):
+        parse_profile("[ball]\nmin_size = 3\n", "p.toml")
+    with pytest.raises(ConfigError, match=r"goal\.min_area: expected a whole number"):
+        parse_profile("[goal]\nmin_area = 'big'\n", "p.toml")
+    with pytest.raises(ConfigError, match="unknown profile 'basketball'"):
+        load_profile("basketball")

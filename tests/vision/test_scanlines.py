@@ -1,0 +1,166 @@
+"""Scan lines against hand-built index images and a pure-Python Algorithm 2."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from vision.scanlines import (
+    HORIZONTAL,
+    VERTICAL,
+    ScanSpec,
+    field_boundary,
+    scan,
+    scan_pairs,
+)
+
+G, OR, W = 1, 2, 4  # green, orange, white bits
+BALL = ScanSpec(OR, G, before=5, colour_min=3, after=5, window=20)
+
+
+def row(*runs):
+    """A one-row index image from (value, length) runs."""
+    return np.array([[v for v, n in runs for _ in range(n)]], dtype=np.uint8)
+
+
+def test_one_valid_scan_line():
+    lines = scan(row((G, 8), (OR, 6), (G, 8)), HORIZONTAL, [BALL], step=1).lines(0)
+    assert [(s.line, s.start, s.end, s.count) for s in lines] == [(0, 8, 13, 6)]
+    assert lines[0].centre == (10.5, 0.0)
+
+
+@pytest.mark.parametrize(
+    "image",
+    [
+        row((0, 3), (G, 4), (OR, 6), (G, 8)),  # one green pixel short before
+        row((G, 8), (OR, 2), (G, 8)),  # one colour pixel short
+        row((G, 8), (OR, 6), (G, 4), (0, 16), (G, 10)),  # one green short in the window
+    ],
+    ids=["before", "colour", "after"],
+)
+def test_one_short_of_a_threshold_is_no_scan_line(image):
+    assert len(scan(image, HORIZONTAL, [BALL], step=1).of(0)) == 0
+
+
+def test_green_after_counts_within_the_window_even_when_interrupted():
+    image = row((G, 8), (OR, 6), (0, 3), (G, 5), (0, 20))
+    assert len(scan(image, HORIZONTAL, [BALL], step=1).of(0)) == 1
+
+
+def test_a_ball_on_a_white_line_needs_white_as_background():
+    # The ball lies on a line that runs on to the image's edge: no green ever follows it.
+    image = row((G, 8), (OR, 6), (W, 30))
+    green_only = ScanSpec(OR, G, 5, 3, 5)
+    green_white = ScanSpec(OR, G | W, 5, 3, 5)
+    assert len(scan(image, HORIZONTAL, [green_only], step=1).of(0)) == 0
+    assert len(scan(image, HORIZONTAL, [green_white], step=1).of(0)) == 1
+
+
+def test_near_the_image_border_some_background_is_enough():
+    cut_right = row((G, 10), (OR, 6), (G, 2))
+    cut_left = row((G, 2), (OR, 6), (G, 10))
+    touching = row((OR, 6), (G, 10))
+    assert len(scan(cut_right, HORIZONTAL, [BALL], step=1).of(0)) == 1
+    assert len(scan(cut_left, HORIZONTAL, [BALL], step=1).of(0)) == 1
+    assert len(scan(touching, HORIZONTAL, [BALL], step=1).of(0)) == 0  # no evidence at all
+
+
+def test_colour_max_rejects_long_runs():
+    thin = ScanSpec(W, G, 5, 1, 5, colour_max=4)
+    assert len(scan(row((G, 8), (W, 4), (G, 8)), HORIZONTAL, [thin], step=1).of(0)) == 1
+    assert len(scan(row((G, 8), (W, 5), (G, 8)), HORIZONTAL, [thin], step=1).of(0)) == 0
+
+
+def test_vertical_scans_every_step_th_column():
+    image = np.full((30, 6), G, dtype=np.uint8)
+    image[10:16, :] = OR
+    lines = scan(image, VERTICAL, [BALL], step=2)
+    assert lines.of(0)[:, 0].tolist() == [0, 2, 4]
+    assert lines.lines(0)[0].centre == (0.0, 12.5)
+
+
+def reference(px, spec):
+    """Algorithm 2 walked pixel by pixel, written for clarity (the oracle)."""
+
+    def bg(v):
+        return bool(v & spec.background) and not (v & spec.colour)
+
+    n, pos, found_lines = len(px), 0, []
+    while pos < n:
+        before = 0
+        while pos < n and bg(px[pos]):
+            before, pos = before + 1, pos + 1
+        if pos >= n:
+            break
+        stretch, first, last, count = pos, -1, -1, 0
+        while pos < n and not bg(px[pos]):
+            if px[pos] & spec.colour:
+                count += 1
+                first = pos if first < 0 else first
+                last = pos
+            pos += 1
+        after = sum(bg(v) for v in px[pos : pos + spec.window])
+        need_before = min(spec.before, max(before, 1)) if stretch == before else spec.before
+        need_after = max(1, min(spec.after, n - pos))
+        if (
+            before >= need_before
+            and count >= spec.colour_min
+            and after >= need_after
+            and (spec.colour_max == 0 or count <= spec.colour_max)
+        ):
+            found_lines.append((first, last, count))
+    return found_lines
+
+
+index_images = hnp.arrays(
+    np.uint8,
+    hnp.array_shapes(min_dims=2, max_dims=2, min_side=1, max_side=40),
+    elements=st.sampled_from([0, G, OR, W, G | OR, OR | W]),
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(index_images, st.integers(1, 3), st.integers(0, 6), st.integers(1, 4), st.integers(0, 6))
+def test_kernel_agrees_with_the_reference_on_any_image(image, step, before, colour_min, after):
+    spec = ScanSpec(OR, G | W, before, colour_min, after, window=8)
+    for direction in (HORIZONTAL, VERTICAL):
+        found = scan(image, direction, [spec], step=step).of(0)
+        lines = image if direction == HORIZONTAL else image.T
+        expected = [
+            (i, *r)
+            for i in range(0, lines.shape[0], step)
+            for r in reference(lines[i].tolist(), spec)
+        ]
+        assert [tuple(map(int, f)) for f in found] == expected
+        n = lines.shape[1]
+        assert ((found[:, 1] >= 0) & (found[:, 2] < n) & (found[:, 1] <= found[:, 2])).all()
+
+
+@settings(max_examples=60, deadline=None)
+@given(index_images)
+def test_pair_scan_and_boundary_stay_inside_any_image(image):
+    pairs = scan_pairs(image, VERTICAL, OR, W, min_a=1, min_b=1)
+    h, w = image.shape
+    assert (pairs[:, 0] < w).all() and (pairs[:, 1:] < h).all() and (pairs >= 0).all()
+    boundary = field_boundary(image, G, step=2, min_run=1, bridge=3)
+    assert boundary.shape == (w,) and ((boundary >= 0) & (boundary <= h)).all()
+
+
+def test_pair_scan_finds_a_two_coloured_post():
+    image = np.full((40, 4), G, dtype=np.uint8)
+    image[5:15, 1] = OR
+    image[16:26, 1] = W  # one pixel gap
+    pairs = scan_pairs(image, VERTICAL, OR, W, min_a=5, min_b=5, max_gap=2, step=1)
+    assert pairs.tolist() == [[1, 5, 14, 16, 25]]
+    assert scan_pairs(image, VERTICAL, W, OR, min_a=5, min_b=5, step=1).size == 0  # order matters
+
+
+def test_field_boundary_bridges_an_object_standing_on_the_field():
+    image = np.zeros((60, 80), dtype=np.uint8)
+    image[20:, :] = G
+    image[5:40, 30:36] = W  # a robot in front of the field edge
+    boundary = field_boundary(image, G, step=4, min_run=4, bridge=5)
+    assert np.allclose(boundary, 20)

@@ -1,0 +1,339 @@
+"""Scan lines (thesis section 4.6, Algorithm 2; section 5.2.2 for colour pairs).
+
+A scan runs along every ``step``-th row (horizontal) or column (vertical) of the index image
+and looks for *background - colour - background* transitions: a run of at least ``before``
+background pixels, then a stretch of non-background pixels holding at least ``colour`` pixels
+of the colour searched, then at least ``after`` background pixels among the next ``window``
+pixels. Background is green for the SPL (the thesis's GPB / CP / GPA counters); the ball's
+background may also include white so that a ball on a line is still found. The scan line
+reported runs from the first to the last colour pixel of the stretch.
+
+All colours of one direction are found in one pass over each line. The kernels never read
+outside the image, whatever its shape (a property test checks this).
+
+``scan_pairs`` finds the Bioloid port's two-coloured posts: a run of colour A followed, within a
+few pixels, by a run of colour B.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+HORIZONTAL = 0
+VERTICAL = 1
+MAX_LINES = 8192
+
+
+@dataclass(frozen=True, slots=True)
+class ScanSpec:
+    """What one colour's scan looks for (all counts in index-image pixels).
+
+    Attributes
+    ----------
+    colour : int
+        Mask of the colour searched.
+    background : int
+        Mask of the colours that count as background (green, perhaps white).
+    before, colour_min, after : int
+        The thesis's GPB, CP and GPA thresholds.
+    window : int
+        How far past the stretch the ``after`` background pixels are counted (thesis: 20).
+    colour_max : int
+        Longest acceptable run of colour pixels (0: no limit); rejects, for instance, robot
+        bodies when looking for thin white lines.
+    """
+
+    colour: int
+    background: int
+    before: int
+    colour_min: int
+    after: int
+    window: int = 20
+    colour_max: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class ScanLine:
+    """One valid scan line, in index-image pixels: along ``line`` from ``start`` to ``end``
+    (inclusive), with ``count`` colour pixels; ``direction`` 0 horizontal, 1 vertical."""
+
+    direction: int
+    line: int
+    start: int
+    end: int
+    count: int
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        """``(x, y)`` of its middle."""
+        mid = 0.5 * (self.start + self.end)
+        return (mid, float(self.line)) if self.direction == HORIZONTAL else (float(self.line), mid)
+
+
+@dataclass(frozen=True, slots=True)
+class ScanLines:
+    """The scan lines found for each spec of one direction, as arrays (one row a line):
+    columns ``spec, line, start, end, count``."""
+
+    direction: int
+    rows: np.ndarray
+
+    def of(self, spec_index: int) -> np.ndarray:
+        """Rows of the lines found for spec ``spec_index`` (columns line, start, end, count)."""
+        return self.rows[self.rows[:, 0] == spec_index, 1:]
+
+    def lines(self, spec_index: int) -> list[ScanLine]:
+        return [ScanLine(self.direction, *map(int, r)) for r in self.of(spec_index)]
+
+
+def specs_array(specs) -> np.ndarray:
+    """Pack ``ScanSpec`` objects for the kernels (do it once, not per frame)."""
+    return np.array(
+        [
+            [s.colour, s.background, s.before, s.colour_min, s.after, s.window, s.colour_max]
+            for s in specs
+        ],
+        dtype=np.int32,
+    ).reshape(-1, 7)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _runs(px, n, values, starts):
+    """Run-length encode one line: ``values[i]`` held from ``starts[i]`` to ``starts[i+1]``."""
+    m = 0
+    prev = -1
+    for pos in range(n):
+        v = px[pos]
+        if v != prev:
+            values[m] = v
+            starts[m] = pos
+            m += 1
+            prev = v
+    starts[m] = n
+    return m
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _scan_runs(values, starts, m, n, line, k, spec, out, count):
+    """Algorithm 2 for one spec over a run-length encoded line (same result as walking the
+    pixels one by one, in far fewer steps: a carpet row is a few dozen runs)."""
+    colour, background = spec[0], spec[1]
+    before_min, colour_min, after_min, window, colour_max = (
+        spec[2],
+        spec[3],
+        spec[4],
+        spec[5],
+        spec[6],
+    )
+    i = 0
+    while i < m:
+        before = 0
+        while i < m and (values[i] & background) != 0 and (values[i] & colour) == 0:
+            before += starts[i + 1] - starts[i]
+            i += 1
+        if i >= m:
+            break
+        stretch = starts[i]
+        first = -1
+        last = -1
+        found = 0
+        while i < m and not ((values[i] & background) != 0 and (values[i] & colour) == 0):
+            if values[i] & colour:
+                found += starts[i + 1] - starts[i]
+                if first < 0:
+                    first = starts[i]
+                last = starts[i + 1] - 1
+            i += 1
+        pos = starts[i]
+        stop = min(pos + window, n)
+        after = 0
+        j = i
+        while j < m and starts[j] < stop:
+            if (values[j] & background) != 0 and (values[j] & colour) == 0:
+                after += min(starts[j + 1], stop) - starts[j]
+            j += 1
+        # The image border is unknown, not "not background": next to it, ask only for as
+        # much background as the image shows on that side, but always for some.
+        reaches_border = stretch - before == 0
+        need_before = min(before_min, max(before, 1)) if reaches_border else before_min
+        need_after = max(1, min(after_min, n - pos))
+        ok = before >= need_before and found >= colour_min and after >= need_after
+        if ok and (colour_max == 0 or found <= colour_max) and count < out.shape[0]:
+            out[count, 0] = k
+            out[count, 1] = line
+            out[count, 2] = first
+            out[count, 3] = last
+            out[count, 4] = found
+            count += 1
+    return count
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _scan(index, direction, step, first, specs, out):
+    h, w = index.shape
+    lines = h if direction == 0 else w
+    n = w if direction == 0 else h
+    buffer = np.empty(n, dtype=np.uint8)
+    values = np.empty(n, dtype=np.uint8)
+    starts = np.empty(n + 1, dtype=np.int32)
+    count = 0
+    for line in range(first, lines, step):
+        if direction == 0:
+            px = index[line]
+        else:
+            for i in range(n):
+                buffer[i] = index[i, line]
+            px = buffer
+        m = _runs(px, n, values, starts)
+        for k in range(specs.shape[0]):
+            count = _scan_runs(values, starts, m, n, line, k, specs[k], out, count)
+    return count
+
+
+def scan(index: np.ndarray, direction: int, specs, step: int = 2, first: int = 0) -> ScanLines:
+    """Scan every ``step``-th row (``HORIZONTAL``) or column (``VERTICAL``) from ``first`` for
+    the transitions of each ``ScanSpec`` (or of a table from ``specs_array``)."""
+    if index.ndim != 2 or index.dtype != np.uint8:
+        raise ValueError(f"expected a uint8 index image, got {index.dtype} {index.shape}")
+    if step < 1 or first < 0:
+        raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
+    table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
+    out = np.empty((MAX_LINES, 5), dtype=np.int32)
+    n = _scan(index, direction, step, first, table, out)
+    return ScanLines(direction, out[:n].copy())
+
+
+def scan_horizontal(index, specs, step: int = 2) -> ScanLines:
+    return scan(index, HORIZONTAL, specs, step)
+
+
+def scan_vertical(index, specs, step: int = 2) -> ScanLines:
+    return scan(index, VERTICAL, specs, step)
+
+
+# --- colour pairs (Bioloid posts) -----------------------------------------------------------
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _pairs(index, direction, step, mask_a, mask_b, min_a, min_b, max_gap, out):
+    h, w = index.shape
+    lines = h if direction == 0 else w
+    n = w if direction == 0 else h
+    count = 0
+    for line in range(0, lines, step):
+        pos = 0
+        while pos < n and count < out.shape[0]:
+            v = index[line, pos] if direction == 0 else index[pos, line]
+            if (v & mask_a) == 0:
+                pos += 1
+                continue
+            start_a = pos
+            while (
+                pos < n
+                and ((index[line, pos] if direction == 0 else index[pos, line]) & mask_a) != 0
+            ):
+                pos += 1
+            end_a = pos - 1
+            gap = 0
+            while (
+                pos < n
+                and gap <= max_gap
+                and ((index[line, pos] if direction == 0 else index[pos, line]) & mask_b) == 0
+            ):
+                gap += 1
+                pos += 1
+            if end_a - start_a + 1 < min_a or gap > max_gap or pos >= n:
+                continue
+            start_b = pos
+            while (
+                pos < n
+                and ((index[line, pos] if direction == 0 else index[pos, line]) & mask_b) != 0
+            ):
+                pos += 1
+            if pos - start_b >= min_b:
+                out[count, 0] = line
+                out[count, 1] = start_a
+                out[count, 2] = end_a
+                out[count, 3] = start_b
+                out[count, 4] = pos - 1
+                count += 1
+    return count
+
+
+def scan_pairs(
+    index: np.ndarray,
+    direction: int,
+    mask_a: int,
+    mask_b: int,
+    *,
+    min_a: int = 2,
+    min_b: int = 2,
+    max_gap: int = 2,
+    step: int = 2,
+) -> np.ndarray:
+    """Colour A then colour B along each scanned line (section 5.2.2).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, 5)`` int32 rows ``line, start_a, end_a, start_b, end_b``.
+    """
+    if index.ndim != 2 or index.dtype != np.uint8:
+        raise ValueError(f"expected a uint8 index image, got {index.dtype} {index.shape}")
+    out = np.empty((MAX_LINES, 5), dtype=np.int32)
+    n = _pairs(index, direction, step, mask_a, mask_b, min_a, min_b, max_gap, out)
+    return out[:n].copy()
+
+
+# --- field boundary -------------------------------------------------------------------------
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _boundary(index, green, min_run, step, bridge, samples, out):
+    h, w = index.shape
+    for j in range(samples.size):
+        col = j * step
+        top = h  # no field in this column
+        run = 0
+        for r in range(h):
+            if index[r, col] & green:
+                run += 1
+                if run >= min_run:
+                    top = r - run + 1
+                    break
+            else:
+                run = 0
+        samples[j] = top
+    # The highest edge among `bridge` neighbouring samples, then linear interpolation.
+    half = bridge // 2
+    last = samples.size - 1
+    for j in range(samples.size):
+        best = h
+        for q in range(max(j - half, 0), min(j + half, last) + 1):
+            best = min(best, samples[q])
+        out[min(j * step, w - 1)] = best
+    for j in range(last):
+        a, b = j * step, min((j + 1) * step, w - 1)
+        for x in range(a + 1, b):
+            out[x] = out[a] + (out[b] - out[a]) * (x - a) / (b - a)
+    for x in range(last * step + 1, w):
+        out[x] = out[last * step]
+
+
+def field_boundary(
+    index: np.ndarray, green: int, *, step: int = 4, min_run: int = 4, bridge: int = 9
+) -> np.ndarray:
+    """The top edge of the field in each column: ``(w,)`` float32 row, ``h`` where no field.
+
+    Per ``step``-th column, the first row where ``min_run`` green pixels start; then the
+    highest edge among ``bridge`` neighbouring samples, so a robot or post standing on the
+    field does not cut a notch into it; then interpolated to every column.
+    """
+    w = index.shape[1]
+    samples = np.empty((w + step - 1) // step, dtype=np.int32)
+    out = np.empty(w, dtype=np.float32)
+    _boundary(index, green, min_run, step, max(bridge, 1), samples, out)
+    return out

@@ -11,7 +11,7 @@ README = (ROOT / "README.md").read_text()
 
 def test_quick_start_is_what_ci_runs():
     block = re.search(r"## Quick start.*?```sh\n(.*?)```", README, re.S).group(1).splitlines()
-    assert block == ['pip install -e ".[test]" && vision capture', "python -m pytest"]
+    assert block == ['pip install -e ".[test]" && vision run', "python -m pytest"]
     ci = (ROOT / ".ci" / "run").read_text()
     assert "grep -m1 '^pip install -e \".\\[test\\]\"' README.md" in ci
     assert "grep -m1 '^python -m pytest' README.md" in ci

@@ -1,16 +1,19 @@
-"""Shared vision stack: configuration file, colour spaces and (with later work) the LUT,
-index image, scan lines, clusters, object detection and tracking.
+"""Shared vision stack: configuration file, colour spaces, LUT, index image, scan lines,
+clusters, object detection, tracking and the pipeline that runs them.
 
 ``vision`` imports ``hal`` and nothing else of this project.
 """
 
 from vision.config import ColourClass, Config, Rect, default_config, load_config, save_config
 from vision.errors import ConfigError, VisionError
+from vision.pipeline import Detections, Pipeline
 
 __all__ = [
     "ColourClass",
     "Config",
     "ConfigError",
+    "Detections",
+    "Pipeline",
     "Rect",
     "VisionError",
     "default_config",

@@ -1,5 +1,7 @@
 """The ``vision`` command.
 
+``vision run``              the vision pipeline on a camera: detections and frame rate
+``vision eval``             accuracy of the pipeline on a simulated scenario
 ``vision capture``          frames from a camera to PNG, with ground truth as JSON
 ``vision config show``      print a configuration file
 ``vision config convert``   convert a configuration between TOML and binary
@@ -12,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -96,6 +99,110 @@ def _capture(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- run and eval ----------------------------------------------------------------------------
+
+
+def _describe(sequence: int, detections) -> str:
+    parts = [f"frame {sequence:4d}:"]
+    ball = detections.ball
+    if ball is None:
+        parts.append("no ball")
+    else:
+        how = "tracked" if ball.tracked else "ball"
+        where = f"{how} ({ball.centre[0]:.1f}, {ball.centre[1]:.1f}) r {ball.radius:.1f}"
+        if ball.position_m is not None:
+            where += f" at ({ball.position_m[0]:.2f}, {ball.position_m[1]:.2f}) m"
+        elif ball.distance_m is not None:
+            where += f" {ball.distance_m:.2f} m away"
+        parts.append(where)
+    for goal in detections.goals:
+        parts.append(
+            f"| {goal.colour} goal, {len(goal.posts)} post"
+            f"{'s' if len(goal.posts) > 1 else ''} at ({goal.centre[0]:.1f}, "
+            f"{goal.centre[1]:.1f})"
+        )
+    parts.append(
+        f"| {len(detections.line_points)} line points "
+        f"| {sum(detections.timings_ms.values()):.3f} ms"
+    )
+    return " ".join(parts)
+
+
+def _save_painted(path: Path, detections, config) -> None:
+    from PIL import Image
+
+    from vision.index import draw_circle, draw_cross, paint
+
+    image = paint(detections.index, config).copy()
+    for x, y in detections.line_points.points:
+        draw_cross(image, x, y, 1, (0, 0, 0))
+    for goal in detections.goals:
+        for post in goal.posts:
+            draw_cross(image, *post.base, 3, (255, 0, 0))
+        draw_cross(image, *goal.centre, 5, (0, 200, 0))
+    if detections.ball is not None:
+        b = detections.ball
+        draw_circle(image, *b.centre, b.radius, (0, 0, 0) if not b.tracked else (255, 0, 255))
+    Image.fromarray(image).save(path)
+
+
+def _run(args: argparse.Namespace) -> int:
+    import statistics
+
+    from vision.pipeline import Pipeline
+
+    config = _load(args.config)
+    pipeline = Pipeline(config, args.profile)
+    out = Path(args.save_painted) if args.save_painted else None
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+    pipeline_ms, seen = [], 0
+    start = time.perf_counter()
+    with hal.open_camera(args.camera) as camera:
+        camera.apply(config.camera)
+        for _ in range(args.frames):
+            frame = camera.capture()
+            pose = frame.truth.camera_pose if frame.truth is not None else None
+            detections = pipeline.process(frame.yuyv, pose, keep_index=out is not None)
+            pipeline_ms.append(sum(detections.timings_ms.values()))
+            seen += detections.ball is not None
+            if args.json:
+                print(json.dumps({"sequence": frame.sequence, **detections.to_json()}))
+            else:
+                print(_describe(frame.sequence, detections))
+            if out is not None:
+                _save_painted(out / f"painted_{frame.sequence:04d}.png", detections, config)
+    elapsed = time.perf_counter() - start
+    median = statistics.median(pipeline_ms)
+    summary = (
+        f"{args.frames} frames from {args.camera}: ball in {seen}; pipeline "
+        f"{median:.3f} ms median per frame ({1e3 / median:.0f} frames/s); "
+        f"{args.frames / elapsed:.1f} frames/s with capture"
+    )
+    print(summary, file=sys.stderr if args.json else sys.stdout)
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hal.sim.scenarios import SCENARIO_NAMES, make_scenario
+    from vision.evaluate import evaluate
+    from vision.pipeline import Pipeline
+
+    if args.scenario not in SCENARIO_NAMES:
+        raise VisionError(f"unknown scenario {args.scenario!r}; known: {', '.join(SCENARIO_NAMES)}")
+    frames = args.frames or make_scenario(args.scenario, args.seed).length
+    pipeline = Pipeline(_load(args.config), args.profile, track=not args.no_tracking)
+    uri = f"sim://spl?scenario={args.scenario}&seed={args.seed}"
+    with tqdm(
+        total=frames, unit="frame", disable=not sys.stderr.isatty(), desc=args.scenario
+    ) as progress:
+        result = evaluate(pipeline, uri, frames, progress)
+    print(json.dumps(result.figures()) if args.json else result.report())
+    return 0
+
+
 # --- config ----------------------------------------------------------------------------------
 
 
@@ -132,6 +239,41 @@ def build_parser() -> argparse.ArgumentParser:
         "robots (NAO, Bioloid); runs without hardware on sim://.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    run = commands.add_parser("run", help="run the vision pipeline: detections, frame rate")
+    run.add_argument(
+        "--camera", default=DEFAULT_CAMERA, help=f"camera URI (default {DEFAULT_CAMERA})"
+    )
+    run.add_argument("--config", help="config file (default: the packaged one)")
+    run.add_argument(
+        "--profile",
+        default="nao-soccer",
+        help="detection profile name or file (default nao-soccer)",
+    )
+    run.add_argument(
+        "--frames", type=_positive_int, default=30, help="number of frames (default 30)"
+    )
+    run.add_argument(
+        "--save-painted",
+        metavar="DIR",
+        help="save each frame's painted index image with markers here",
+    )
+    run.add_argument("--json", action="store_true", help="one JSON object per frame")
+    run.set_defaults(run=_run)
+
+    evaluation = commands.add_parser("eval", help="score the pipeline on a simulated scenario")
+    evaluation.add_argument("--scenario", required=True, help="static-ball, ball-toward, ...")
+    evaluation.add_argument("--seed", type=int, default=1, help="scenario seed (default 1)")
+    evaluation.add_argument(
+        "--frames", type=_positive_int, help="frames (default: the scenario's length)"
+    )
+    evaluation.add_argument("--config", help="config file (default: the packaged one)")
+    evaluation.add_argument("--profile", default="nao-soccer", help="detection profile")
+    evaluation.add_argument(
+        "--no-tracking", action="store_true", help="score raw detections, without the ball tracker"
+    )
+    evaluation.add_argument("--json", action="store_true", help="print one JSON object")
+    evaluation.set_defaults(run=_eval)
 
     capture = commands.add_parser("capture", help="save frames as PNG with ground truth JSON")
     capture.add_argument(

@@ -133,3 +133,53 @@ def test_the_installed_command_runs():
     )
     assert result.returncode == 1
     assert result.stderr.startswith("vision: error: nope.bin: cannot read")
+
+
+def test_run_prints_detections_and_the_frame_rate(capsys, tmp_path):
+    assert (
+        main(
+            [
+                "run",
+                "--camera",
+                "sim://spl?scenario=ball-toward&seed=1",
+                "--frames",
+                "3",
+                "--save-painted",
+                str(tmp_path),
+            ]
+        )
+        == 0
+    )
+    out = capsys.readouterr().out.splitlines()
+    assert len(out) == 4 and all(line.startswith("frame") for line in out[:3])
+    assert "ball (" in out[0] and "frames/s" in out[-1]
+    painted = np.asarray(Image.open(tmp_path / "painted_0000.png"))
+    assert painted.shape == (240, 320, 3)
+
+
+def test_run_json_is_one_object_per_frame(capsys):
+    assert (
+        main(
+            ["run", "--camera", "sim://spl?scenario=static-ball&seed=1", "--frames", "2", "--json"]
+        )
+        == 0
+    )
+    captured = capsys.readouterr()
+    records = [json.loads(line) for line in captured.out.splitlines()]
+    assert [r["sequence"] for r in records] == [0, 1]
+    assert records[0]["ball"]["distance_m"] > 0 and "index_image" in records[0]["timings_ms"]
+    assert "frames/s" in captured.err
+
+
+def test_eval_scores_a_scenario(capsys):
+    assert main(["eval", "--scenario", "ball-toward", "--frames", "12", "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["frames"] == 12 and figures["ball_should_be_seen_frames"] == 12
+    assert figures["ball_detection_rate"] == 1.0
+    assert figures["ball_false_positives_per_frame"] == 0.0
+    assert figures["ball_centre_error_px_median"] < 1.5
+
+
+def test_eval_refuses_an_unknown_scenario(capsys):
+    assert main(["eval", "--scenario", "penalty-shootout"]) == 1
+    assert "unknown scenario 'penalty-shootout'; known: static-ball" in capsys.readouterr().err

@@ -1,0 +1,170 @@
+"""Accuracy of the pipeline on simulated scenarios, against their ground truth.
+
+All pixel figures are in index-image pixels (320x240; ground truth, given at 640x480, is
+halved). Per frame:
+
+* the ball **should be seen** when at least half of it is in view (``visible_fraction >= 0.5``);
+* a reported ball (detected or tracked) is **right** when its centre lies inside the true ball's
+  disc (radius at least 2 px): the detection rate counts right balls over frames where the
+  ball should be seen;
+* a reported ball is a **false positive** when no part of the ball is in view, or when it lies
+  outside the true disc;
+* the goal is **seen** in frames where both posts of one goal are visible, when a goal of that
+  colour with two posts is reported and its centre lies within 3 px of the true midpoint of the
+  two posts' bases.
+
+Distances: the size-based range is compared with the true camera-to-ball distance; the
+ground-plane position (the pipeline gets the true camera pose) with the true ball position.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import hal
+from vision.pipeline import Pipeline
+
+GOAL_TOLERANCE_PX = 3.0
+
+
+@dataclass
+class Evaluation:
+    scenario: str
+    frames: int = 0
+    ball_should_be_seen: int = 0
+    ball_right: int = 0
+    ball_false_positives: int = 0
+    ball_detected_untracked: int = 0
+    centre_errors: list[float] = field(default_factory=list)
+    range_errors: list[float] = field(default_factory=list)
+    ground_errors: list[float] = field(default_factory=list)
+    goal_frames: int = 0
+    goal_seen: int = 0
+    goal_errors: list[float] = field(default_factory=list)
+    pipeline_ms: list[float] = field(default_factory=list)
+
+    def figures(self) -> dict[str, float | int | str | None]:
+        def median(values):
+            return round(statistics.median(values), 4) if values else None
+
+        def rate(n, d):
+            return round(n / d, 4) if d else None
+
+        return {
+            "scenario": self.scenario,
+            "frames": self.frames,
+            "ball_should_be_seen_frames": self.ball_should_be_seen,
+            "ball_detection_rate": rate(self.ball_right, self.ball_should_be_seen),
+            "ball_false_positives_per_frame": rate(self.ball_false_positives, self.frames),
+            "ball_centre_error_px_median": median(self.centre_errors),
+            "ball_range_error_fraction_median": median(self.range_errors),
+            "ball_ground_error_m_median": median(self.ground_errors),
+            "goal_both_posts_frames": self.goal_frames,
+            "goal_detection_rate": rate(self.goal_seen, self.goal_frames),
+            "goal_midpoint_error_px_median": median(self.goal_errors),
+            "pipeline_ms_median": median(self.pipeline_ms),
+        }
+
+    def report(self) -> str:
+        f = self.figures()
+
+        def pct(x):
+            return "n/a" if x is None else f"{100 * x:.1f} %"
+
+        def num(x, unit=""):
+            return "n/a" if x is None else f"{x:.3g}{unit}"
+
+        return "\n".join(
+            [
+                f"scenario {self.scenario}: {self.frames} frames",
+                f"ball: should be seen in {self.ball_should_be_seen} frames, right in "
+                f"{self.ball_right} ({pct(f['ball_detection_rate'])}); false positives "
+                f"{self.ball_false_positives} "
+                f"({num(f['ball_false_positives_per_frame'])} per frame)",
+                f"  centre error median {num(f['ball_centre_error_px_median'], ' px')}; range from "
+                f"size median error {pct(f['ball_range_error_fraction_median'])}; ground position "
+                f"median error {num(f['ball_ground_error_m_median'], ' m')}",
+                f"goal: both posts visible in {self.goal_frames} frames, seen in {self.goal_seen} "
+                f"({pct(f['goal_detection_rate'])}); midpoint error median "
+                f"{num(f['goal_midpoint_error_px_median'], ' px')}",
+                f"pipeline: {num(f['pipeline_ms_median'], ' ms')} median per frame",
+            ]
+        )
+
+
+def score_frame(ev: Evaluation, frame, detections) -> None:
+    """Add one frame's detections to the evaluation."""
+    truth = frame.truth
+    ev.frames += 1
+    ev.pipeline_ms.append(sum(detections.timings_ms.values()))
+    ball = detections.ball
+    centre = (
+        None
+        if truth.ball_center_px is None
+        else (truth.ball_center_px[0] / 2, truth.ball_center_px[1] / 2)
+    )
+    radius = None if truth.ball_radius_px is None else max(truth.ball_radius_px / 2, 2.0)
+    should = truth.ball_visible_fraction >= 0.5 and centre is not None
+    ev.ball_should_be_seen += should
+    if ball is not None:
+        right = (
+            centre is not None and truth.ball_visible and math.dist(ball.centre, centre) <= radius
+        )
+        if right and should:
+            ev.ball_right += 1
+        if not right and (not truth.ball_visible or centre is not None):
+            ev.ball_false_positives += 1
+        if right and not ball.tracked:
+            ev.ball_detected_untracked += 1
+            ev.centre_errors.append(math.dist(ball.centre, centre))
+            true_range = math.dist(truth.camera_pose.position, truth.ball_position_m)
+            if ball.distance_m is not None:
+                ev.range_errors.append(abs(ball.distance_m - true_range) / true_range)
+            if ball.position_m is not None:
+                ev.ground_errors.append(math.dist(ball.position_m, truth.ball_position_m[:2]))
+    by_goal: dict[str, list] = {}
+    for post in truth.posts:
+        if post.visible:
+            by_goal.setdefault(post.goal, []).append(post.base_px)
+    for colour, bases in by_goal.items():
+        if len(bases) != 2:
+            continue
+        ev.goal_frames += 1
+        mid = ((bases[0][0] + bases[1][0]) / 4, (bases[0][1] + bases[1][1]) / 4)
+        name = colour.replace("-", "_")
+        goal = next((g for g in detections.goals if g.colour == name and len(g.posts) == 2), None)
+        if goal is not None:
+            error = math.dist(goal.centre, mid)
+            ev.goal_errors.append(error)
+            ev.goal_seen += error <= GOAL_TOLERANCE_PX
+
+
+def evaluate(pipeline: Pipeline, uri: str, frames: int, progress=None) -> Evaluation:
+    """Run ``pipeline`` on ``frames`` frames of a simulated camera and score them."""
+    with hal.open_camera(uri) as camera:
+        camera.apply(pipeline.config.camera)
+        ev = Evaluation(getattr(camera, "scenario", None).name)
+        for _ in range(frames):
+            frame = camera.capture()
+            if frame.truth is None:
+                raise hal.HalError(f"{uri} gives no ground truth: evaluation needs sim://")
+            detections = pipeline.process(frame.yuyv, frame.truth.camera_pose)
+            score_frame(ev, frame, detections)
+            if progress is not None:
+                progress.update()
+    return ev
+
+
+def timed_frames(pipeline: Pipeline, frames: list[np.ndarray]) -> float:
+    """Median milliseconds of ``pipeline.process`` over ``frames``."""
+    times = []
+    for f in frames:
+        start = time.perf_counter()
+        pipeline.process(f)
+        times.append(time.perf_counter() - start)
+    return 1e3 * statistics.median(times)

@@ -19,7 +19,15 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import hal
-from vision.config import Config, default_config, encode, encoding_for, load_config, to_toml
+from vision.config import (
+    Config,
+    default_config,
+    encode,
+    encoding_for,
+    load_config,
+    save_config,
+    to_toml,
+)
 from vision.errors import VisionError
 
 DEFAULT_CAMERA = "sim://spl"
@@ -214,8 +222,6 @@ def _config_show(args: argparse.Namespace) -> int:
 
 
 def _config_convert(args: argparse.Namespace) -> int:
-    from vision.config import save_config
-
     config = load_config(args.input)
     encoding_for(args.output)  # refuse an unknown suffix before touching anything
     if Path(args.input).resolve() == Path(args.output).resolve():

@@ -21,10 +21,7 @@ from __future__ import annotations
 
 import math
 import statistics
-import time
 from dataclasses import dataclass, field
-
-import numpy as np
 
 import hal
 from vision.pipeline import Pipeline
@@ -146,25 +143,16 @@ def score_frame(ev: Evaluation, frame, detections) -> None:
 
 def evaluate(pipeline: Pipeline, uri: str, frames: int, progress=None) -> Evaluation:
     """Run ``pipeline`` on ``frames`` frames of a simulated camera and score them."""
+    ev = None
     with hal.open_camera(uri) as camera:
         camera.apply(pipeline.config.camera)
-        ev = Evaluation(getattr(camera, "scenario", None).name)
         for _ in range(frames):
             frame = camera.capture()
             if frame.truth is None:
                 raise hal.HalError(f"{uri} gives no ground truth: evaluation needs sim://")
+            ev = ev or Evaluation(frame.truth.scenario)
             detections = pipeline.process(frame.yuyv, frame.truth.camera_pose)
             score_frame(ev, frame, detections)
             if progress is not None:
                 progress.update()
     return ev
-
-
-def timed_frames(pipeline: Pipeline, frames: list[np.ndarray]) -> float:
-    """Median milliseconds of ``pipeline.process`` over ``frames``."""
-    times = []
-    for f in frames:
-        start = time.perf_counter()
-        pipeline.process(f)
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)

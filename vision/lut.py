@@ -182,7 +182,8 @@ def cached_lut(config: Config, cache_dir: Path | None = None) -> np.ndarray:
 class LutEditor:
     """A table that follows slider changes of one colour class at a time.
 
-    Holds the HSV of all 2^24 entries (64 MiB) so that ``set_class`` only compares.
+    Holds the HSV of all 2^24 entries (64 MiB, beside the 16 MiB table) so that
+    ``set_class`` only compares.
 
     Parameters
     ----------

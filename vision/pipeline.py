@@ -144,6 +144,7 @@ class Pipeline:
         self._horizontal_table = specs_array(self._horizontal)
         self._vertical_table = specs_array(self._vertical)
         self.tracker = BallTracker(p.tracking) if track else None
+        self._last_radius = 0.0  # of the last detection the tracker accepted
         self.stages = (
             Stage("index_image", ("yuyv",), ("index",), self._index_image),
             Stage("field_boundary", ("index",), ("boundary",), self._field_boundary),
@@ -299,12 +300,11 @@ class Pipeline:
         if result is None:
             return {"ball": None}
         (x, y), predicted = result
-        if ball is None:
-            return {"ball": Ball((x, y), self._last_radius, 0, tracked=True)}
-        self._last_radius = ball.radius
-        return {"ball": ball if not predicted else replace(ball, tracked=False)}
-
-    _last_radius = 0.0
+        if not predicted:
+            self._last_radius = ball.radius
+            return {"ball": ball}
+        # No detection, or one the gate rejected as an outlier: report the track's prediction.
+        return {"ball": Ball((x, y), self._last_radius, 0, tracked=True)}
 
 
 def check_data_flow(stages, given: tuple[str, ...]) -> None:

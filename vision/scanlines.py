@@ -196,8 +196,7 @@ def _scan(index, direction, step, first, specs, out):
 def scan(index: np.ndarray, direction: int, specs, step: int = 2, first: int = 0) -> ScanLines:
     """Scan every ``step``-th row (``HORIZONTAL``) or column (``VERTICAL``) from ``first`` for
     the transitions of each ``ScanSpec`` (or of a table from ``specs_array``)."""
-    if index.ndim != 2 or index.dtype != np.uint8:
-        raise ValueError(f"expected a uint8 index image, got {index.dtype} {index.shape}")
+    _check_index(index)
     if step < 1 or first < 0:
         raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
     table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
@@ -218,40 +217,28 @@ def scan_vertical(index, specs, step: int = 2) -> ScanLines:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _pairs(index, direction, step, mask_a, mask_b, min_a, min_b, max_gap, out):
-    h, w = index.shape
-    lines = h if direction == 0 else w
-    n = w if direction == 0 else h
+def _pairs(lines, step, mask_a, mask_b, min_a, min_b, max_gap, out):
     count = 0
-    for line in range(0, lines, step):
+    n = lines.shape[1]
+    for line in range(0, lines.shape[0], step):
+        px = lines[line]
         pos = 0
         while pos < n and count < out.shape[0]:
-            v = index[line, pos] if direction == 0 else index[pos, line]
-            if (v & mask_a) == 0:
+            if (px[pos] & mask_a) == 0:
                 pos += 1
                 continue
             start_a = pos
-            while (
-                pos < n
-                and ((index[line, pos] if direction == 0 else index[pos, line]) & mask_a) != 0
-            ):
+            while pos < n and (px[pos] & mask_a) != 0:
                 pos += 1
             end_a = pos - 1
             gap = 0
-            while (
-                pos < n
-                and gap <= max_gap
-                and ((index[line, pos] if direction == 0 else index[pos, line]) & mask_b) == 0
-            ):
+            while pos < n and gap <= max_gap and (px[pos] & mask_b) == 0:
                 gap += 1
                 pos += 1
             if end_a - start_a + 1 < min_a or gap > max_gap or pos >= n:
                 continue
             start_b = pos
-            while (
-                pos < n
-                and ((index[line, pos] if direction == 0 else index[pos, line]) & mask_b) != 0
-            ):
+            while pos < n and (px[pos] & mask_b) != 0:
                 pos += 1
             if pos - start_b >= min_b:
                 out[count, 0] = line
@@ -261,6 +248,11 @@ def _pairs(index, direction, step, mask_a, mask_b, min_a, min_b, max_gap, out):
                 out[count, 4] = pos - 1
                 count += 1
     return count
+
+
+def _check_index(index: np.ndarray) -> None:
+    if index.ndim != 2 or index.dtype != np.uint8:
+        raise ValueError(f"expected a uint8 index image, got {index.dtype} {index.shape}")
 
 
 def scan_pairs(
@@ -281,10 +273,10 @@ def scan_pairs(
     numpy.ndarray
         ``(n, 5)`` int32 rows ``line, start_a, end_a, start_b, end_b``.
     """
-    if index.ndim != 2 or index.dtype != np.uint8:
-        raise ValueError(f"expected a uint8 index image, got {index.dtype} {index.shape}")
+    _check_index(index)
+    lines = index if direction == HORIZONTAL else np.ascontiguousarray(index.T)
     out = np.empty((MAX_LINES, 5), dtype=np.int32)
-    n = _pairs(index, direction, step, mask_a, mask_b, min_a, min_b, max_gap, out)
+    n = _pairs(lines, step, mask_a, mask_b, min_a, min_b, max_gap, out)
     return out[:n].copy()
 
 

@@ -143,7 +143,6 @@ class SimCamera:
         self._active = self._requested
         self._pending: list[tuple[int, dict[str, Any]]] = []
         self._set_flips_for(camera)
-        self._active = self._requested
 
     # --- Camera protocol ------------------------------------------------------------------
 

@@ -178,3 +178,19 @@ def test_profiles_refuse_unknown_keys_and_wrong_types():
         parse_profile("[goal]\nmin_area = 'big'\n", "p.toml")
     with pytest.raises(ConfigError, match="unknown profile 'basketball'"):
         load_profile("basketball")
+
+
+def test_pipeline_reports_the_track_through_a_missed_frame_and_an_outlier():
+    tracking = Pipeline(CONFIG, track=True, lut=mask_lut())
+    here = field()
+    disc(here, 80, 70, 6, MASK["orange"])
+    for _ in range(5):
+        ball = tracking.process(synthetic_yuyv(here)).ball
+        assert not ball.tracked and math.dist(ball.centre, (80, 70)) < 1.0
+    missed = tracking.process(synthetic_yuyv(field())).ball
+    assert missed.tracked and math.dist(missed.centre, (80, 70)) < 1.5
+    assert missed.radius == pytest.approx(ball.radius)
+    elsewhere = field()
+    disc(elsewhere, 20, 110, 6, MASK["orange"])  # a jump no ball makes in two frames
+    outlier = tracking.process(synthetic_yuyv(elsewhere)).ball
+    assert outlier.tracked and math.dist(outlier.centre, (80, 70)) < 2.0

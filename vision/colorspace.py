@@ -13,7 +13,9 @@ module uses the standard BT.601 coefficients, which the thesis's own reference g
 Against OpenCV: the YUV of a V4L2 YUYV frame is what OpenCV calls YCrCb, so the matching call is
 ``cv2.cvtColor(yuv[..., [0, 2, 1]], cv2.COLOR_YCrCb2RGB)`` (channels Y, Cr = V, Cb = U); it
 agrees with ``yuv_to_rgb`` to one level. OpenCV's ``COLOR_YUV2RGB`` is analogue YUV, with other
-coefficients (R = Y + 1.140 V ...), and differs by tens of levels on saturated colours.
+coefficients (R = Y + 1.140 V ...), and differs by tens of levels on saturated colours. Its
+packed ``COLOR_YUV2RGB_YUY2`` assumes video range (Y in 16..235: R = 1.164 (Y - 16) +
+1.596 (V - 128) ...), where the NAO's frames and the thesis use full range: up to 14 levels apart.
 """
 
 from __future__ import annotations
@@ -40,6 +42,11 @@ def yuv_to_rgb(yuv: np.ndarray) -> np.ndarray:
     v = yuv[..., 2] - 128.0
     rgb = np.stack([y + 1.403 * v, y - 0.344 * u - 0.714 * v, y + 1.773 * u], axis=-1)
     return np.clip(rgb + 0.5, 0.0, 255.0).astype(np.uint8)
+
+
+def yuyv_to_grey(yuyv: np.ndarray) -> np.ndarray:
+    """The luma plane of a YUYV frame, ``(H, W)`` uint8 (a copy)."""
+    return np.ascontiguousarray(yuyv[:, 0::2])
 
 
 def yuyv_to_rgb(yuyv: np.ndarray) -> np.ndarray:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from vision.colorspace import rgb_to_hsv, yuv_to_rgb
+from vision.colorspace import rgb_to_hsv, yuv_to_rgb, yuyv_to_grey, yuyv_to_yuv444
 
 
 def test_yuv_to_rgb_matches_opencv_ycrcb():
@@ -32,3 +32,22 @@ def test_rgb_to_hsv_matches_opencv_with_hue_halved():
     assert hue_diff.max() <= 1.0
     assert np.abs(ours[..., 1] - theirs[..., 1]).max() <= 1
     assert np.array_equal(ours[..., 2], theirs[..., 2])
+
+
+def test_packed_yuyv_in_opencv_is_video_range_as_documented():
+    rng = np.random.default_rng(3)
+    yuyv = rng.integers(16, 236, (60, 160), dtype=np.uint8)
+    theirs = cv2.cvtColor(yuyv.reshape(60, 80, 2), cv2.COLOR_YUV2RGB_YUY2).astype(float)
+    yuv = yuyv_to_yuv444(yuyv).astype(float)
+    y, v = yuv[..., 0] - 16.0, yuv[..., 2] - 128.0
+    video_range_red = 1.164 * y + 1.596 * v
+    assert np.abs(np.clip(video_range_red, 0, 255) - theirs[..., 0]).max() <= 2
+    assert np.abs(yuv_to_rgb(yuv).astype(float) - theirs).max() > 5  # full range differs
+
+
+def test_grey_is_the_luma_plane():
+    yuyv = np.array([[10, 128, 20, 128, 30, 128, 40, 128]], dtype=np.uint8)
+    assert yuyv_to_grey(yuyv).tolist() == [[10, 20, 30, 40]]
+    assert cv2.cvtColor(yuyv.reshape(1, 4, 2), cv2.COLOR_YUV2GRAY_YUY2).tolist() == [
+        [10, 20, 30, 40]
+    ]

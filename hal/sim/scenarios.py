@@ -19,6 +19,9 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
     No ball: the robot turns on the spot, seeing goals, robots and the off-field distractors.
 ``lighting-step``
     Still robot and ball; the light halves in the middle of the sequence.
+``white-card``
+    The thesis's calibration set-up: a still robot, and a white card held up so that it fills
+    the white-reference rectangle at the top middle of the image.
 
 A scenario repeats after ``length`` frames, so a camera on it never runs dry.
 """
@@ -31,8 +34,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hal.geometry import CameraPose, rot_x, rot_y, rot_z
-from hal.sim.scene import RobotPlacement, Scene, SplField
+from hal.geometry import CameraPose, Intrinsics, rot_x, rot_y, rot_z
+from hal.sim.scene import Box, Material, RobotPlacement, Scene, SplField
 
 # NAO V3 head kinematics (Aldebaran's documentation): head joint height when standing, camera
 # offsets from the head joint, and the lower camera's 40 degree downward mount.
@@ -46,6 +49,7 @@ HEAD_YAW_LIMIT = math.radians(119.5)
 
 FRAME_RATE = 30.0
 BALL_RADIUS = 0.0325
+NAO = Intrinsics.nao()
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,7 +98,7 @@ def look_at(
     yaw = math.atan2(target[1] - robot.y, target[0] - robot.x) - robot.heading
     yaw = max(-HEAD_YAW_LIMIT, min(HEAD_YAW_LIMIT, (yaw + math.pi) % (2 * math.pi) - math.pi))
     state = replace(robot, head_yaw=yaw, head_pitch=0.0)
-    below_centre = math.atan(image_offset * 480 / 721.6)
+    below_centre = math.atan(image_offset * NAO.height / NAO.focal_px)
     for _ in range(3):  # the camera's height depends slightly on the head pitch
         cam = camera_pose(state, "lower").position
         dist = math.hypot(target[0] - cam[0], target[1] - cam[1])
@@ -268,6 +272,46 @@ def _lighting_step(seed: int) -> Scenario:
     )
 
 
+#: Where the thesis's calibration looks for white: the top middle of the image (Fig. 4.15),
+#: full-resolution pixels (x, y, width, height). The packaged config uses the same rectangle.
+WHITE_REFERENCE = (280, 20, 80, 40)
+
+
+def _white_card(seed: int) -> Scenario:
+    """The thesis's calibration set-up: a still robot looking at the field, a white card held
+    up so that it fills the white-reference rectangle at the top middle of the image."""
+    start = RobotState(-2.6, 0.0, 0.0)
+    ball = (start.x + 1.0, float(np.random.default_rng([seed, 1008]).uniform(-0.1, 0.1)))
+    robot = look_at(start, (*ball, BALL_RADIUS))
+    pose = camera_pose(robot, "lower")
+    x, y, w, h = WHITE_REFERENCE
+    distance = 0.8
+    # Card centre: on the ray through the rectangle's centre; wide enough to cover it with a
+    # margin of a quarter of its size on each side.
+    u, v = x + w / 2 - NAO.cx, y + h / 2 - NAO.cy
+    ray = pose.rotation @ np.array([NAO.focal_px, -u, -v])
+    centre = np.asarray(pose.position) + distance * ray / np.linalg.norm(ray)
+    half_w = 0.75 * w * distance / NAO.focal_px
+    half_h = 0.75 * h * distance / NAO.focal_px + 0.02
+    card = Box(
+        (centre[0] - 0.005, centre[1] - half_w, centre[2] - half_h),
+        (centre[0] + 0.005, centre[1] + half_w, centre[2] + half_h),
+        Material.WHITE_CARD,
+        name="white-card",
+    )
+
+    def state_at(i: int) -> SceneState:
+        return SceneState(robot, ball)
+
+    return Scenario(
+        "white-card",
+        "still robot; a white card fills the white-reference area",
+        60,
+        state_at,
+        scene=Scene(robots=DEFAULT_ROBOTS, extra=(card,)),
+    )
+
+
 SCENARIO_NAMES = (
     "static-ball",
     "ball-toward",
@@ -276,6 +320,7 @@ SCENARIO_NAMES = (
     "goal-view",
     "no-ball",
     "lighting-step",
+    "white-card",
 )
 
 
@@ -304,6 +349,7 @@ def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
         "goal-view": lambda: _goal_view(seed),
         "no-ball": lambda: _no_ball(seed),
         "lighting-step": lambda: _lighting_step(seed),
+        "white-card": lambda: _white_card(seed),
     }
     if name not in builders:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")

@@ -44,6 +44,7 @@ class Material(enum.IntEnum):
     YELLOW_DISTRACTOR = 15
     RED_DISTRACTOR = 16
     WOOD = 17
+    WHITE_CARD = 18
 
 
 #: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
@@ -66,6 +67,7 @@ ALBEDO[Material.BLUE_DISTRACTOR] = (0.05, 0.16, 0.60)
 ALBEDO[Material.YELLOW_DISTRACTOR] = (0.75, 0.60, 0.08)
 ALBEDO[Material.RED_DISTRACTOR] = (0.55, 0.06, 0.08)
 ALBEDO[Material.WOOD] = (0.42, 0.26, 0.12)
+ALBEDO[Material.WHITE_CARD] = (0.80, 0.80, 0.80)  # a sheet of matt white card, spectrally flat
 
 #: Materials that lie on the ground plane (they receive the ball's shadow).
 GROUND_MATERIALS = (Material.FLOOR, Material.CARPET, Material.LINE)
@@ -361,9 +363,10 @@ class Scene:
     hall: Hall = field(default_factory=Hall)
     robots: tuple[RobotPlacement, ...] = ()
     distractors: bool = True
+    extra: tuple[SceneObject, ...] = ()
 
     def objects(self) -> list[SceneObject]:
-        objects = goal_objects(self.spl)
+        objects = goal_objects(self.spl) + list(self.extra)
         for robot in self.robots:
             objects += robot_objects(robot)
         if self.distractors:

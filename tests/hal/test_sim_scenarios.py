@@ -125,3 +125,21 @@ def test_upper_camera_frames_are_upright_after_select(open_manual):
     assert not ground_below_walls(camera.capture())
     camera.select("lower")
     assert not camera.capture().settings.hflip
+
+
+def test_white_card_fills_the_white_reference_rectangle(open_manual):
+    from camera_ctl.stats import mean_uv
+    from hal.sim.scenarios import WHITE_REFERENCE
+    from hal.sim.scene import Material
+    from vision.config import default_config
+
+    x, y, w, h = WHITE_REFERENCE
+    assert default_config().white_reference == type(default_config().white_reference)(x, y, w, h)
+    frame = open_manual("sim://spl?scenario=white-card&seed=0").capture()
+    assert (frame.truth.material[y : y + h, x : x + w] == Material.WHITE_CARD).all()
+    u, v = mean_uv(frame.yuyv, x, y, w, h)
+    assert abs(u - 128) < 3 and abs(v - 128) < 3  # the packaged settings balance it
+    with hal.open_camera("sim://spl?scenario=white-card&temperature=3000") as warm:
+        warm.apply(default_config().camera)
+        u, v = mean_uv(warm.capture().yuyv, x, y, w, h)
+    assert v > 133 and u < 123  # warm light: the card turns orange until re-balanced

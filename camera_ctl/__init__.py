@@ -1,9 +1,25 @@
-"""Camera control service: image statistics and (with later work) the PI self-calibration.
+"""Camera control service: self-calibration of exposure, gain and white balance.
 
-Statistics (``camera_ctl.stats``) are what the controllers measure on each frame: the luma
-histogram, the thesis's 5-region Mean Sample Value, and mean U and V over a white reference.
+``camera_ctl.stats`` measures each frame (the thesis's Mean Sample Value, an interpolated MSV
+and its sensitivity, the white reference's U and V); ``camera_ctl.pi`` is the thesis's PI
+controller; ``camera_ctl.design`` identifies the plant in a trace and designs the gains with
+python-control; ``camera_ctl.calibrate`` runs the loops; ``camctl`` is the command.
 """
 
+from camera_ctl.calibrate import CalibrationError, CalibrationResult, calibrate
+from camera_ctl.pi import PI
 from camera_ctl.stats import FrameStatistics, luma_histogram, mean_sample_value, measure
+from camera_ctl.tuning import Tuning, load_tuning
 
-__all__ = ["FrameStatistics", "luma_histogram", "mean_sample_value", "measure"]
+__all__ = [
+    "PI",
+    "CalibrationError",
+    "CalibrationResult",
+    "FrameStatistics",
+    "Tuning",
+    "calibrate",
+    "load_tuning",
+    "luma_histogram",
+    "mean_sample_value",
+    "measure",
+]

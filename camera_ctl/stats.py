@@ -61,23 +61,87 @@ def mean_uv(yuyv: np.ndarray, x: int, y: int, width: int, height: int) -> tuple[
     return float(pairs[:, 1::4].mean()), float(pairs[:, 3::4].mean())
 
 
+# Interpolated MSV: each luma value's weight rises linearly from 1 at the centre of region 0
+# (25.6) to 5 at the centre of region 4 (230.4), so it equals the region number at each region's
+# centre. Unlike the 5-region MSV it does not jump when the carpet, most of an SPL view, crosses
+# a region boundary, which makes it the quantity to control; the thesis's MSV stays the test.
+_REGION = 256.0 / MSV_REGIONS
+_LEVELS = np.arange(256, dtype=np.float64)
+_SOFT_WEIGHT = 1.0 + np.clip(_LEVELS / _REGION - 0.5, 0.0, MSV_REGIONS - 1.0)
+_SOFT_SLOPE = np.where(
+    (_LEVELS >= _REGION / 2) & (_LEVELS < 256.0 - _REGION / 2), 1.0 / _REGION, 0.0
+)
+
+
+def soft_msv(histogram: np.ndarray) -> float:
+    """The interpolated Mean Sample Value (1..5) of a 256-bin histogram."""
+    total = histogram.sum()
+    return float(np.dot(_SOFT_WEIGHT, histogram) / total) if total else float("nan")
+
+
+def soft_msv_sensitivity(histogram: np.ndarray, gamma: float) -> float:
+    """d(soft MSV) / d(ln total exposure) predicted from the histogram.
+
+    Under a tone curve ``Y ~ E ** (1 / gamma)`` a pixel at luma ``y`` moves by ``y / gamma``
+    per unit of ``ln E``; clipped and near-black pixels move the soft MSV not at all.
+    """
+    total = histogram.sum()
+    if not total:
+        return 0.0
+    return float(np.dot(_SOFT_SLOPE * _LEVELS / gamma, histogram) / total)
+
+
 @dataclass(frozen=True, slots=True)
 class FrameStatistics:
-    """What camera control reads off one frame."""
+    """What camera control reads off one frame.
+
+    Attributes
+    ----------
+    msv : float
+        The thesis's 5-region Mean Sample Value (1..5).
+    soft_msv : float
+        The interpolated MSV (see ``soft_msv``).
+    sensitivity : float
+        Predicted d(soft MSV)/d(ln exposure), for ``gamma`` given to ``measure``.
+    mean_y : float
+        Mean luma.
+    u, v, white_y, white_y_std : float or None
+        Over the white-reference rectangle: mean U, V and luma, and the luma's spread.
+    """
 
     msv: float
+    soft_msv: float
+    sensitivity: float
     mean_y: float
-    u: float | None
-    v: float | None
+    u: float | None = None
+    v: float | None = None
+    white_y: float | None = None
+    white_y_std: float | None = None
 
 
 def measure(
-    yuyv: np.ndarray, white: tuple[int, int, int, int] | None = None, step: int = 2
+    yuyv: np.ndarray,
+    white: tuple[int, int, int, int] | None = None,
+    step: int = 2,
+    gamma: float = 2.2,
 ) -> FrameStatistics:
-    """MSV, mean luma and (with a white-reference rectangle ``(x, y, w, h)``) mean U and V."""
+    """All statistics of one frame (with a white-reference rectangle ``(x, y, w, h)``, its
+    chroma and luma too)."""
     hist = luma_histogram(yuyv, step)
-    mean_y = float(np.dot(np.arange(256), hist) / max(hist.sum(), 1))
-    u = v = None
+    mean_y = float(np.dot(_LEVELS, hist) / max(hist.sum(), 1))
+    u = v = white_y = white_std = None
     if white is not None:
         u, v = mean_uv(yuyv, *white)
-    return FrameStatistics(mean_sample_value(hist), mean_y, u, v)
+        x, y, w, h = white
+        patch = yuyv[y : y + h, 2 * x : 2 * (x + w) : 2]
+        white_y, white_std = float(patch.mean()), float(patch.std())
+    return FrameStatistics(
+        mean_sample_value(hist),
+        soft_msv(hist),
+        soft_msv_sensitivity(hist, gamma),
+        mean_y,
+        u,
+        v,
+        white_y,
+        white_std,
+    )

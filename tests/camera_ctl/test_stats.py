@@ -43,5 +43,6 @@ def test_histogram_and_uv_read_the_right_bytes():
     assert mean_uv(yuyv, 1, 1, 3, 2) == (110.0, 140.0)
     stats = measure(yuyv, white=(0, 0, 8, 4))
     assert (stats.msv, stats.mean_y, stats.u, stats.v) == (4.0, 200.0, 110.0, 140.0)
+    assert stats.white_y == 200.0 and stats.white_y_std == 0.0
     with pytest.raises(ValueError, match="not inside the 8x4 image"):
         mean_uv(yuyv, 6, 0, 4, 1)

@@ -1,0 +1,183 @@
+"""The ``camctl`` command: camera self-calibration and the tuning of its loops.
+
+``camctl calibrate``   one-shot calibration; writes the settings into the config atomically
+``camctl tune``        identify the plant in a calibration trace and design the PI gains
+
+Errors are one line on stderr and a non-zero exit status; a failed calibration leaves the
+configuration file exactly as it was.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import hal
+from camera_ctl.calibrate import calibrate
+from camera_ctl.tuning import load_tuning, save_tuning
+from vision.config import default_config, load_config, save_config
+from vision.errors import VisionError
+
+DEFAULT_CAMERA = "sim://spl?scenario=white-card"
+DEFAULT_CONFIG = "nao.toml"
+
+
+def _calibrate(args: argparse.Namespace) -> int:
+    path = Path(args.config)
+    config = load_config(path) if path.exists() else default_config()
+    tuning = load_tuning(args.tuning)
+    verbose = args.verbose or sys.stdout.isatty()
+    trace_file = open(args.trace, "w") if args.trace else None
+
+    def on_frame(record):
+        if trace_file is not None:
+            trace_file.write(json.dumps(record) + "\n")
+        if verbose:
+            s = record["settings"]
+            uv = "" if record["u"] is None else f" U {record['u']:6.1f} V {record['v']:6.1f}"
+            print(
+                f"frame {record['sequence']:3d}: MSV {record['soft_msv']:.2f} "
+                f"(5-region {record['msv']:.2f}){uv} | exposure {s['exposure']} gain "
+                f"{s['gain']} red {s['red_balance']} blue {s['blue_balance']}"
+            )
+
+    try:
+        with hal.open_camera(args.camera) as camera:
+            start = _start_settings(args.start, camera, config)
+            result = calibrate(
+                camera,
+                config,
+                tuning,
+                hold=args.hold,
+                start=start,
+                max_frames=args.max_frames,
+                on_frame=on_frame,
+            )
+    finally:
+        if trace_file is not None:
+            trace_file.close()
+    calibrated = dataclasses.replace(config, camera=result.settings.merged_over(config.camera))
+    save_config(calibrated, path)
+    s = result.settings
+    print(
+        f"calibrated in {result.converged_at} frames (held {args.hold}): exposure "
+        f"{s.exposure}, gain {s.gain}, red {s.red_balance}, blue {s.blue_balance}; "
+        f"written to {path}"
+    )
+    return 0
+
+
+STARTS = ("config", "current", "zeros", "max")
+
+
+def _start_settings(start: str, camera, config) -> hal.CameraSettings | None:
+    """Where calibration starts: the config's settings (the thesis's way), the camera's current
+    ones (after its auto mode, say), or every loop control at its minimum or maximum."""
+    if start == "config":
+        return None
+    if start == "current":
+        return camera.settings
+    infos = camera.control_info()
+    names = ("exposure", "gain", "red_balance", "blue_balance")
+    pick = (lambda i: i.minimum) if start == "zeros" else (lambda i: i.maximum)
+    return config.camera.replace(**{n: pick(infos[n]) for n in names if n in infos})
+
+
+def _tune(args: argparse.Namespace) -> int:
+    from camera_ctl.design import plot_steps, read_trace, tune
+
+    base = load_tuning(args.tuning)
+    tuning, exposure, white = tune(read_trace(args.trace), base)
+    p = tuning.plant
+    print(
+        f"plant: delay {p.delay_frames} frame(s), gamma {p.gamma:.2f}, MSV-change mismatch "
+        f"{p.mismatch[0]:.2f}..{p.mismatch[1]:.2f}, V per ln(red gain) "
+        f"{p.v_per_log_red:.1f}, U per ln(blue gain) {p.u_per_log_blue:.1f}"
+    )
+    for name, d in (("exposure", exposure), ("white balance", white)):
+        print(
+            f"{name}: kp {d.kp:.3f} ki {d.ki:.3f}; predicted settling {d.settling_frames} "
+            f"frames, overshoot {100 * d.overshoot:.1f} %, largest pole {d.max_pole:.2f}"
+        )
+    if args.out:
+        save_tuning(tuning, args.out, comment=f"Identified from {args.trace}.")
+        print(f"wrote {args.out}")
+    if args.plot:
+        plot_steps(args.plot, tuning)
+        print(f"saved the step responses to {args.plot}")
+    return 0
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="camctl",
+        description="Camera self-calibration "
+        "(thesis section 4.4); runs without hardware on sim://.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    cal = commands.add_parser("calibrate", help="calibrate exposure, gain and white balance")
+    cal.add_argument("--camera", default=DEFAULT_CAMERA, help=f"default {DEFAULT_CAMERA}")
+    cal.add_argument(
+        "--config",
+        default=DEFAULT_CONFIG,
+        help=f"config file to calibrate and update (default {DEFAULT_CONFIG}; "
+        "made from the packaged default if missing)",
+    )
+    cal.add_argument("--tuning", help="tuning file (default: the packaged sim-nao.toml)")
+    cal.add_argument("--trace", help="write a JSON-lines trace of every frame here")
+    cal.add_argument(
+        "--start",
+        choices=STARTS,
+        default="config",
+        help="where to start: the config's settings (default), the camera's "
+        "current ones, or the loop controls all at minimum or maximum",
+    )
+    cal.add_argument(
+        "--hold",
+        type=_positive_int,
+        default=5,
+        help="frames both loops must stay in band (default 5)",
+    )
+    cal.add_argument("--max-frames", type=_positive_int, default=60)
+    cal.add_argument("--verbose", action="store_true", help="one line per frame even off a TTY")
+    cal.set_defaults(run=_calibrate)
+    tune = commands.add_parser("tune", help="identify the plant in a trace, design the gains")
+    tune.add_argument("--trace", required=True, help="trace from camctl calibrate --trace")
+    tune.add_argument("--tuning", help="tuning to start from (default: the packaged one)")
+    tune.add_argument("--out", help="write the new tuning file here")
+    tune.add_argument("--plot", help="save the exposure loop's step responses (PNG)")
+    tune.set_defaults(run=_tune)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except (hal.HalError, VisionError, ValueError) as exc:
+        print(f"camctl: error: {exc}", file=sys.stderr)
+        return 1
+    except OSError as exc:
+        print(f"camctl: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("camctl: interrupted; the config file is unchanged", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

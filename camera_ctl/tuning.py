@@ -1,0 +1,154 @@
+"""Tuning of the camera control loops: data, not code (``camera_ctl/data/*.toml``).
+
+``camctl tune`` writes these files from a recorded trace; the packaged ``sim-nao.toml`` was
+made that way for the simulated NAO camera.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from vision.atomic import atomic_write
+from vision.errors import ConfigError
+
+FORMAT_NAME = "humanoid-vision-tuning"
+
+
+@dataclass(frozen=True, slots=True)
+class Plant:
+    """What identification found (see ``camera_ctl.design``)."""
+
+    delay_frames: int = 1
+    gamma: float = 2.2
+    mismatch: tuple[float, float] = (0.6, 1.6)
+    v_per_log_red: float = 28.0
+    u_per_log_blue: float = 26.0
+
+
+@dataclass(frozen=True, slots=True)
+class ExposureTuning:
+    target: float = 2.5
+    band: float = 0.2
+    # Before identification: integral action only, K ki = 0.25 at the nominal plant gain, which
+    # is stable for one or two frames of control delay and plant gains up to 4x nominal.
+    kp: float = 0.0
+    ki: float = 0.25
+    max_step: float = 1.386  # ln 4: at most four times (or a quarter) per frame
+    min_sensitivity: float = 0.08
+    priority: str = "gain"  # the thesis's order: gain first, exposure when gain saturates
+    gain_offset: float = 16.0  # analogue gain = (gain + offset) / offset
+
+
+@dataclass(frozen=True, slots=True)
+class WhiteBalanceTuning:
+    target: float = 127.0
+    band: float = 2.0
+    kp: float = 0.0
+    ki: float = 0.25
+    max_step: float = 0.5
+    start_within: float = 0.6  # act once the soft MSV is this close to its target
+    min_white_y: float = 40.0
+    max_white_y: float = 245.0  # a clipped white carries no colour
+    max_white_std: float = 25.0  # more spread than this: not one white object
+
+
+@dataclass(frozen=True, slots=True)
+class Tuning:
+    camera: str = "sim"
+    plant: Plant = field(default_factory=Plant)
+    exposure: ExposureTuning = field(default_factory=ExposureTuning)
+    white_balance: WhiteBalanceTuning = field(default_factory=WhiteBalanceTuning)
+
+
+_SECTIONS = {"plant": Plant, "exposure": ExposureTuning, "white_balance": WhiteBalanceTuning}
+
+
+def _section(cls, data: dict[str, Any], name: str, source: str):
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = [k for k in data if k not in names]
+    if unknown:
+        raise ConfigError(
+            f"{source}: {name}: unknown key {unknown[0]!r}; the keys allowed "
+            f"here are {', '.join(names)}"
+        )
+    values = {}
+    defaults = cls()
+    for key, value in data.items():
+        default = getattr(defaults, key)
+        if isinstance(default, tuple):
+            if not (isinstance(value, list) and len(value) == 2):
+                raise ConfigError(f"{source}: {name}.{key}: expected [low, high]")
+            value = tuple(float(v) for v in value)
+        elif isinstance(default, str):
+            if not isinstance(value, str):
+                raise ConfigError(f"{source}: {name}.{key}: expected text, got {value!r}")
+        elif isinstance(value, bool) or not isinstance(value, int | float):
+            raise ConfigError(f"{source}: {name}.{key}: expected a number, got {value!r}")
+        else:
+            value = type(default)(value)
+        values[key] = value
+    return cls(**values)
+
+
+def parse_tuning(text: str, source: str = "<string>") -> Tuning:
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+    if data.pop("format", None) != FORMAT_NAME:
+        raise ConfigError(f'{source}: not a tuning file (expected format = "{FORMAT_NAME}")')
+    data.pop("version", None)
+    camera = data.pop("camera", "sim")
+    unknown = [k for k in data if k not in _SECTIONS]
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown section {unknown[0]!r}; sections: {', '.join(_SECTIONS)}"
+        )
+    parts = {k: _section(cls, data.get(k, {}), k, source) for k, cls in _SECTIONS.items()}
+    tuning = Tuning(camera=camera, **parts)
+    if tuning.exposure.priority not in ("gain", "exposure"):
+        raise ConfigError(
+            f"{source}: exposure.priority: {tuning.exposure.priority!r}; use "
+            '"gain" (the thesis\'s order) or "exposure"'
+        )
+    return tuning
+
+
+def to_toml(tuning: Tuning, comment: str = "") -> str:
+    lines = ["# Camera control tuning (written by camctl tune)."]
+    lines += [f"# {line}" for line in comment.splitlines() if line]
+    lines += [f'format = "{FORMAT_NAME}"', "version = 1", f'camera = "{tuning.camera}"']
+    for name in _SECTIONS:
+        lines += ["", f"[{name}]"]
+        for key, value in dataclasses.asdict(getattr(tuning, name)).items():
+            if isinstance(value, str):
+                text = f'"{value}"'
+            elif isinstance(value, tuple | list):
+                text = "[" + ", ".join(f"{v:.4g}" for v in value) + "]"
+            elif isinstance(value, float):
+                text = f"{value:.6g}"
+            else:
+                text = str(value)
+            lines.append(f"{key} = {text}")
+    return "\n".join(lines) + "\n"
+
+
+def save_tuning(tuning: Tuning, path: str | Path, comment: str = "") -> None:
+    atomic_write(path, to_toml(tuning, comment).encode())
+
+
+def load_tuning(path: str | Path | None = None) -> Tuning:
+    """A tuning file, or the packaged one for the simulated NAO camera."""
+    if path is None:
+        text = resources.files("camera_ctl").joinpath("data/sim-nao.toml").read_text()
+        return parse_tuning(text, "packaged sim-nao.toml")
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    return parse_tuning(text, str(path))

@@ -1,0 +1,160 @@
+"""Calibration on the simulated camera: converges, keeps the order asked for, fails clearly."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import hal
+from camera_ctl.calibrate import CalibrationError, calibrate
+from camera_ctl.cli import main
+from camera_ctl.design import stable_range
+from camera_ctl.tuning import Tuning, load_tuning, parse_tuning, save_tuning, to_toml
+from vision.config import default_config, load_config, save_config
+from vision.errors import ConfigError
+
+CARD = "sim://spl?scenario=white-card"
+ZEROS = hal.CameraSettings(exposure=0, gain=0, red_balance=0, blue_balance=0)
+
+
+@pytest.mark.parametrize("light", ["dim", "bright"])
+def test_converges_from_all_zero_under_warm_and_cool_light(light):
+    for temperature in (3000, 6500):
+        with hal.open_camera(f"{CARD}&light={light}&temperature={temperature}") as camera:
+            result = calibrate(camera, default_config(), load_tuning(), start=ZEROS, hold=5)
+            frame = camera.capture()
+        last = result.trace[-1]
+        assert abs(last["soft_msv"] - 2.5) <= 0.2
+        assert 125 <= last["u"] <= 129 and 125 <= last["v"] <= 129
+        assert result.converged_at <= 20
+        assert frame.settings.exposure == result.settings.exposure  # it stopped writing
+
+
+def test_gain_goes_first_unless_told_otherwise():
+    config = default_config()
+    tuning = load_tuning()
+    with hal.open_camera(f"{CARD}&light=dim") as camera:
+        gain_first = calibrate(camera, config, tuning).settings
+    exposure_first_tuning = dataclasses.replace(
+        tuning, exposure=dataclasses.replace(tuning.exposure, priority="exposure")
+    )
+    with hal.open_camera(f"{CARD}&light=dim") as camera:
+        exposure_first = calibrate(camera, config, exposure_first_tuning).settings
+    assert gain_first.exposure == config.camera.exposure and gain_first.gain > 16
+    assert exposure_first.exposure > config.camera.exposure
+    assert exposure_first.gain < gain_first.gain
+
+
+def test_too_dark_at_maximum_exposure_and_gain_is_an_error():
+    with (
+        hal.open_camera(f"{CARD}&light=0.0005") as camera,
+        pytest.raises(CalibrationError, match=r"too dark: MSV .* at maximum exposure and gain"),
+    ):
+        calibrate(camera, default_config(), load_tuning())
+
+
+def test_no_white_object_in_the_reference_rectangle_is_an_error():
+    # Looking down at a ball 0.4 m away, the rectangle shows green carpet.
+    with (
+        hal.open_camera("sim://spl?scenario=static-ball") as camera,
+        pytest.raises(
+            CalibrationError, match="no white reference visible in the rectangle x=280 y=20"
+        ),
+    ):
+        calibrate(camera, default_config(), load_tuning())
+
+
+def test_camctl_writes_the_settings_and_leaves_the_rest_of_the_config(tmp_path, capsys):
+    path = tmp_path / "nao.toml"
+    save_config(default_config(), path)
+    trace = tmp_path / "trace.jsonl"
+    assert (
+        main(
+            [
+                "calibrate",
+                "--config",
+                str(path),
+                "--camera",
+                f"{CARD}&light=bright",
+                "--trace",
+                str(trace),
+            ]
+        )
+        == 0
+    )
+    assert "calibrated in" in capsys.readouterr().out
+    after = load_config(path)
+    assert after.colours == default_config().colours
+    assert after.camera.exposure != default_config().camera.exposure or (
+        after.camera.gain != default_config().camera.gain
+    )
+    assert len(trace.read_text().splitlines()) >= 5
+
+
+@pytest.mark.parametrize(
+    ("camera", "message"),
+    [
+        (f"{CARD}&light=0.0005", "too dark"),
+        ("sim://spl?scenario=static-ball", "no white reference visible"),
+        ("sim://nowhere", "unknown simulated world"),
+    ],
+)
+def test_a_failed_calibration_leaves_the_config_byte_for_byte(tmp_path, capsys, camera, message):
+    path = tmp_path / "nao.toml"
+    save_config(default_config(), path)
+    before = path.read_bytes()
+    assert main(["calibrate", "--config", str(path), "--camera", camera]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("camctl: error: ") and message in err and err.count("\n") == 1
+    assert path.read_bytes() == before
+
+
+def test_camctl_tune_identifies_designs_and_writes(tmp_path, capsys):
+    # A new camera with two frames of control delay: trace it with the untuned starting
+    # values (safe for that delay), then tune.
+    untuned = tmp_path / "untuned.toml"
+    save_tuning(Tuning(), untuned)
+    trace = tmp_path / "trace.jsonl"
+    assert (
+        main(
+            [
+                "calibrate",
+                "--config",
+                str(tmp_path / "c.toml"),
+                "--camera",
+                f"{CARD}&delay=2",
+                "--start",
+                "zeros",
+                "--trace",
+                str(trace),
+                "--tuning",
+                str(untuned),
+                "--max-frames",
+                "100",
+            ]
+        )
+        == 0
+    )
+    out = tmp_path / "tuned.toml"
+    plot = tmp_path / "step.png"
+    assert main(["tune", "--trace", str(trace), "--out", str(out), "--plot", str(plot)]) == 0
+    printed = capsys.readouterr().out
+    assert "plant: delay 2 frame(s)" in printed and "predicted settling" in printed
+    tuned = load_tuning(out)
+    assert tuned.plant.delay_frames == 2
+    rhos = np.linspace(*tuned.plant.mismatch, 5)
+    assert (stable_range(tuned.exposure.kp, tuned.exposure.ki, 2, rhos) < 0.96).all()
+    assert plot.stat().st_size > 1000
+
+
+def test_tuning_files_round_trip_and_refuse_bad_input():
+    tuning = load_tuning()
+    assert parse_tuning(to_toml(tuning)) == tuning
+    with pytest.raises(ConfigError, match="exposure: unknown key 'speed'"):
+        parse_tuning(to_toml(tuning).replace("[exposure]", "[exposure]\nspeed = 2"))
+    with pytest.raises(ConfigError, match=r'priority: .*use "gain"'):
+        parse_tuning(to_toml(tuning).replace('priority = "gain"', 'priority = "shutter"'))
+    with pytest.raises(ConfigError, match="not a tuning file"):
+        parse_tuning("format = 'other'\n")

@@ -17,8 +17,10 @@ delay         frames from a control write to the first frame showing   ``1``
               it (1 = the next frame)
 camera        ``lower`` or ``upper``                                   ``lower``
 hold          frames per ball distance in ``static-ball``              ``10``
-realtime      1 to pace frames at 30 fps on the wall clock, 0 to       ``0``
-              deliver them as fast as they are computed
+realtime      1 to pace frames at 30 fps on the wall clock (a late       ``0``
+              reader gets the newest frame; the sequence skips the
+              dropped ones), 0 to deliver them as fast as they are
+              computed
 ============  =======================================================  ================
 
 Like the real camera, it powers up in auto mode (see ``hal.sim.sensor``); commands that use a
@@ -203,14 +205,21 @@ class SimCamera:
     def capture(self, timeout: float = 1.0) -> Frame:
         """Expose and return the next frame (see the module docstring)."""
         self._check_open()
-        index = self._sequence
-        timestamp_ns = self._start_ns + round(index * self._period_s * 1e9)
         if self.realtime:
-            wait_s = (timestamp_ns + self._period_s * 1e9 - time.monotonic_ns()) / 1e9
+            # Frame k is exposed from start + k periods and ready one period later. A reader
+            # that falls behind gets the newest ready frame, as from a real camera: the ones
+            # in between are dropped, and the sequence number shows the gap.
+            period_ns = round(self._period_s * 1e9)
+            newest_ready = (time.monotonic_ns() - self._start_ns) // period_ns - 1
+            self._sequence = max(self._sequence, newest_ready)
+            ready_ns = self._start_ns + (self._sequence + 1) * period_ns
+            wait_s = (ready_ns - time.monotonic_ns()) / 1e9
             if wait_s > timeout:
                 raise CaptureTimeoutError(f"next simulated frame is {wait_s:.3f} s away")
             if wait_s > 0:
                 time.sleep(wait_s)
+        index = self._sequence
+        timestamp_ns = self._start_ns + round(index * self._period_s * 1e9)
         settings = self._settle(index)
         state = self.scenario.state(index)
         pose = camera_pose(state.robot, self._camera)

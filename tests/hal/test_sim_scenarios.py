@@ -143,3 +143,16 @@ def test_white_card_fills_the_white_reference_rectangle(open_manual):
         warm.apply(default_config().camera)
         u, v = mean_uv(warm.capture().yuyv, x, y, w, h)
     assert v > 133 and u < 123  # warm light: the card turns orange until re-balanced
+
+
+def test_a_late_reader_of_a_realtime_camera_gets_the_newest_frame():
+    import time
+
+    with hal.open_camera("sim://spl?scenario=lighting-step&realtime=1") as camera:
+        time.sleep(0.3)  # nine frame periods: those frames are gone, as from a real camera
+        frames = [camera.capture() for _ in range(4)]
+    assert frames[0].sequence >= 6
+    for a, b in itertools.pairwise(frames):
+        assert b.sequence > a.sequence  # never a stale frame twice; a slow reader skips
+        period_ns = (b.timestamp_ns - a.timestamp_ns) / (b.sequence - a.sequence)
+        assert period_ns == pytest.approx(1e9 / 30, abs=1e3)

@@ -70,6 +70,7 @@ class ExposureControl:
         self.tuning = t
         self.exposure_range = (max(infos["exposure"].minimum, 1), infos["exposure"].maximum)
         self.gain_range = (infos["gain"].minimum, infos["gain"].maximum)
+        self._full_exposure, self._full_gain = self.exposure_range, self.gain_range
         self.reference_exposure = min(
             max(reference_exposure, self.exposure_range[0]), self.exposure_range[1]
         )
@@ -78,6 +79,23 @@ class ExposureControl:
         self.pi = PI(t.kp, t.ki, math.log(lo), math.log(hi))
         start = max(settings.exposure or 0, 1) * self._factor(settings.gain or 0)
         self.log_exposure = self.pi.clamp(math.log(start))
+
+    def hold(self, control: str, value: int | None) -> None:
+        """Keep ``control`` ("exposure" or "gain") at ``value`` (a manual override) while the
+        loop moves the other one; ``None`` hands it back to the loop."""
+        ranges = {"exposure": self._full_exposure, "gain": self._full_gain}
+        if value is None:
+            chosen = ranges[control]
+        else:
+            lo = max(ranges[control][0], 1) if control == "exposure" else ranges[control][0]
+            chosen = (min(max(value, lo), ranges[control][1]),) * 2
+        if control == "exposure":
+            self.exposure_range = chosen
+        else:
+            self.gain_range = chosen
+        self.pi.minimum = math.log(self.exposure_range[0] * self._factor(self.gain_range[0]))
+        self.pi.maximum = math.log(self.exposure_range[1] * self._factor(self.gain_range[1]))
+        self.log_exposure = self.pi.clamp(self.log_exposure)
 
     def _factor(self, gain: float) -> float:
         return (gain + self.tuning.gain_offset) / self.tuning.gain_offset
@@ -181,11 +199,24 @@ class WhiteBalanceControl:
             target = self.pis[name].compensate(current, error)
             self.log_gain[name] = current + min(max(target - current, -t.max_step), t.max_step)
 
+    def hold(self, control: str, value: int | None) -> None:
+        """Keep ``control`` ("red_balance" or "blue_balance") at ``value`` (a manual override);
+        ``None`` hands it back to the loop."""
+        lo, hi = self.ranges[control]
+        pi = self.pis[control]
+        if value is None:
+            pi.minimum, pi.maximum = math.log(lo), math.log(hi)
+        else:
+            pi.minimum = pi.maximum = math.log(min(max(value, lo), hi))
+        self.log_gain[control] = pi.clamp(self.log_gain[control])
+
     @property
     def at_limit(self) -> bool:
-        """A channel gain is pinned at its range's end: the reference cannot be balanced."""
+        """A channel gain the loop moves is pinned at its range's end: the reference cannot be
+        balanced (a channel held by an override does not count)."""
         return any(
-            not (pi.minimum + 1e-9 < self.log_gain[name] < pi.maximum - 1e-9)
+            pi.minimum < pi.maximum
+            and not (pi.minimum + 1e-9 < self.log_gain[name] < pi.maximum - 1e-9)
             for name, pi in self.pis.items()
         )
 

@@ -2,6 +2,8 @@
 
 ``camctl calibrate``   one-shot calibration; writes the settings into the config atomically
 ``camctl tune``        identify the plant in a calibration trace and design the PI gains
+``camctl daemon``      continuous calibration with a local control socket
+``camctl status`` / ``lock`` / ``unlock`` / ``set CONTROL=VALUE``   talk to the daemon
 
 Errors are one line on stderr and a non-zero exit status; a failed calibration leaves the
 configuration file exactly as it was.
@@ -24,6 +26,7 @@ from vision.errors import VisionError
 
 DEFAULT_CAMERA = "sim://spl?scenario=white-card"
 DEFAULT_CONFIG = "nao.toml"
+DAEMON_CAMERA = "sim://spl?scenario=lighting-step&realtime=1"
 
 
 def _calibrate(args: argparse.Namespace) -> int:
@@ -112,6 +115,71 @@ def _tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _daemon(args: argparse.Namespace) -> int:
+    from camera_ctl.daemon import ContinuousCalibration, serve
+
+    path = Path(args.config) if args.config else None
+
+    def load():
+        return load_config(path) if path is not None else default_config()
+
+    config = load()
+    tuning = load_tuning(args.tuning)
+    socket_path = Path(args.socket) if args.socket else default_socket_path()
+    with hal.open_camera(args.camera) as camera:
+        calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=args.white)
+        print(f"camctl daemon on {args.camera}, control socket {socket_path}", flush=True)
+        count = serve(camera, calibration, socket_path, frames=args.frames, reload=load)
+    print(f"stopped after {count} frames ({calibration.status()['state']})")
+    return 0
+
+
+def _client(args: argparse.Namespace) -> int:
+    from camera_ctl.daemon import send
+
+    socket_path = Path(args.socket) if args.socket else default_socket_path()
+    request = {"command": args.command}
+    if args.command == "set":
+        control, sep, value = args.assignment.partition("=")
+        if not sep or not control or not value:
+            raise VisionError(
+                f"expected CONTROL=VALUE (for example gain=40 or gain=auto), "
+                f"got {args.assignment!r}"
+            )
+        request.update(control=control, value=value)
+    reply = send(socket_path, request)
+    if not reply.get("ok"):
+        raise hal.HalError(reply.get("error", "the daemon refused the command"))
+    reply.pop("ok")
+    print(json.dumps(reply, indent=1) if args.json else _describe_status(reply))
+    return 0
+
+
+def _describe_status(status: dict) -> str:
+    s = status.get("settings") or {}
+    text = f"{status['state']}"
+    if status.get("reason"):
+        text += f" ({status['reason']})"
+    if status.get("msv") is not None:
+        text += f": MSV {status['msv']:.2f}"
+    if status.get("u") is not None:
+        text += f", U {status['u']:.1f}, V {status['v']:.1f}"
+    if s:
+        text += (
+            f"; exposure {s.get('exposure')}, gain {s.get('gain')}, red "
+            f"{s.get('red_balance')}, blue {s.get('blue_balance')}"
+        )
+    if status.get("overrides"):
+        text += "; held: " + ", ".join(f"{k}={v}" for k, v in status["overrides"].items())
+    return text
+
+
+def default_socket_path() -> Path:
+    from camera_ctl.daemon import default_socket_path as path
+
+    return path()
+
+
 def _positive_int(text: str) -> int:
     try:
         value = int(text)
@@ -161,6 +229,42 @@ def build_parser() -> argparse.ArgumentParser:
     tune.add_argument("--out", help="write the new tuning file here")
     tune.add_argument("--plot", help="save the exposure loop's step responses (PNG)")
     tune.set_defaults(run=_tune)
+
+    daemon = commands.add_parser("daemon", help="continuous calibration with a control socket")
+    daemon.add_argument(
+        "--camera",
+        default="sim://spl?scenario=lighting-step",
+        help="camera URI (default sim://spl?scenario=lighting-step)",
+    )
+    daemon.add_argument(
+        "--config", help="config file (default: the packaged one); SIGHUP re-reads it"
+    )
+    daemon.add_argument("--tuning", help="tuning file (default: the packaged sim-nao.toml)")
+    daemon.add_argument(
+        "--white",
+        choices=("rect", "lut", "none"),
+        default="lut",
+        help="white reference: the config's rectangle, the pixels the colour "
+        "table calls white (default), or none (exposure only)",
+    )
+    daemon.add_argument(
+        "--socket",
+        help="control socket path (default $XDG_RUNTIME_DIR/camctl.sock or /tmp/camctl-UID.sock)",
+    )
+    daemon.add_argument("--frames", type=_positive_int, help="stop after N frames")
+    daemon.set_defaults(run=_daemon)
+    for name, summary in (
+        ("status", "the daemon's state, settings, MSV, U and V"),
+        ("lock", "keep every control as it is"),
+        ("unlock", "resume automatic control"),
+        ("set", "hold one control (CONTROL=VALUE) or release it (CONTROL=auto)"),
+    ):
+        client = commands.add_parser(name, help=summary)
+        if name == "set":
+            client.add_argument("assignment", metavar="CONTROL=VALUE")
+        client.add_argument("--socket", help="control socket path")
+        client.add_argument("--json", action="store_true", help="print the reply as JSON")
+        client.set_defaults(run=_client)
     return parser
 
 

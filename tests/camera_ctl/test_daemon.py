@@ -1,0 +1,143 @@
+"""The calibration daemon: re-converges after a lighting step, holds still in band, obeys its
+control socket, stops cleanly."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+import hal
+from camera_ctl.daemon import ContinuousCalibration, send, serve
+from camera_ctl.tuning import load_tuning
+from vision.config import default_config
+
+
+def run(camera, calibration, frames):
+    log = []
+    for _ in range(frames):
+        frame = camera.capture()
+        writes = calibration.step(frame)
+        if writes:
+            camera.apply(writes)
+        log.append((frame.sequence, calibration.last_stats.soft_msv, calibration.state, writes))
+    return log
+
+
+@pytest.mark.parametrize("white", ["none", "lut"])
+def test_lighting_step_back_in_band_quickly_without_oscillation(white):
+    config, tuning = default_config(), load_tuning()
+    with hal.open_camera("sim://spl?scenario=lighting-step&seed=2") as camera:
+        camera.apply(config.camera)
+        calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=white)
+        log = run(camera, calibration, 120)
+    band = tuning.exposure.band
+    in_band = [abs(msv - tuning.exposure.target) <= band for _, msv, _, _ in log]
+    after = in_band[61:]  # the light halves at frame 60
+    back = after.index(True)
+    assert back <= 6
+    crossings = sum(a != b for a, b in zip(after[back:], after[back + 1 :], strict=False))
+    assert crossings <= 1
+    # No writes while converged, and none at all in the steady first half once settled.
+    assert not any(writes for _, _, state, writes in log if state == "converged")
+    assert not any(writes for seq, _, _, writes in log if 15 <= seq < 60)
+
+
+def test_locked_means_no_writes_even_when_the_light_changes():
+    config, tuning = default_config(), load_tuning()
+    with hal.open_camera("sim://spl?scenario=lighting-step") as camera:
+        camera.apply(config.camera)
+        calibration = ContinuousCalibration(camera.control_info(), config, tuning, white="none")
+        run(camera, calibration, 10)
+        calibration.lock()
+        log = run(camera, calibration, 60)
+        assert calibration.status()["state"] == "locked"
+    assert not any(writes for *_, writes in log)
+
+
+def test_an_override_holds_one_control_while_the_loop_moves_the_other():
+    config, tuning = default_config(), load_tuning()
+    # Light at 0.6: gain held at 20 leaves the exposure enough range to make up for it.
+    with hal.open_camera("sim://spl?scenario=white-card&light=0.6") as camera:
+        camera.apply(config.camera)
+        calibration = ContinuousCalibration(camera.control_info(), config, tuning)
+        calibration.override("gain", 20)
+        camera.apply({"gain": 20})
+        log = run(camera, calibration, 30)
+        settings = camera.capture().settings
+    assert all(w.get("gain", 20) == 20 for *_, w in log)
+    assert settings.gain == 20 and settings.exposure > config.camera.exposure
+    assert log[-1][2] == "converged"
+    with pytest.raises(hal.ControlError, match="'hue' is not one the loops move"):
+        calibration.override("hue", 3)
+
+
+def test_the_control_socket_answers_status_lock_and_set(tmp_path):
+    config, tuning = default_config(), load_tuning()
+    path = tmp_path / "camctl.sock"
+    with hal.open_camera("sim://spl?scenario=lighting-step&realtime=1") as camera:
+        calibration = ContinuousCalibration(camera.control_info(), config, tuning, white="none")
+        thread = threading.Thread(
+            target=serve, args=(camera, calibration, path), kwargs={"frames": 150}
+        )
+        thread.start()
+        try:
+            for _ in range(100):
+                if path.exists():
+                    break
+                time.sleep(0.05)
+            status = send(path, {"command": "status"})
+            assert status["ok"] and status["state"] in ("searching", "converged")
+            held = send(path, {"command": "set", "control": "gain", "value": "30"})
+            assert held["ok"] and held["overrides"] == {"gain": 30}
+            refused = send(path, {"command": "set", "control": "gain", "value": "300"})
+            assert not refused["ok"] and "out of range 0..255" in refused["error"]
+            assert send(path, {"command": "lock"})["state"] == "locked"
+            assert send(path, {"command": "unlock"})["state"] != "locked"
+            released = send(path, {"command": "set", "control": "gain", "value": "auto"})
+            assert released["overrides"] == {}
+            assert not send(path, {"command": "fly"})["ok"]
+        finally:
+            thread.join(timeout=20)
+    assert not path.exists()
+    with pytest.raises(hal.HalError, match="no daemon listening"):
+        send(path, {"command": "status"})
+
+
+def test_sigterm_stops_the_daemon_cleanly(tmp_path):
+    path = tmp_path / "d.sock"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "camera_ctl.cli",
+            "daemon",
+            "--socket",
+            str(path),
+            "--white",
+            "none",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        for _ in range(200):
+            if path.exists():
+                break
+            time.sleep(0.05)
+        assert path.exists(), process.stderr.read() if process.poll() is not None else ""
+        process.send_signal(signal.SIGTERM)
+        out, err = process.communicate(timeout=20)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 0, err
+    assert "stopped after" in out and not path.exists()

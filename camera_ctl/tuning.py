@@ -50,7 +50,7 @@ class WhiteBalanceTuning:
     band: float = 2.0
     kp: float = 0.0
     ki: float = 0.25
-    max_step: float = 0.5
+    max_step: float = 1.386  # ln 4, as for the exposure: from a gain of 1 to 90 in 4 frames
     start_within: float = 0.6  # act once the soft MSV is this close to its target
     min_white_y: float = 40.0
     max_white_y: float = 245.0  # a clipped white carries no colour

@@ -15,9 +15,11 @@ per frame, when too bright gain (down to unity, then exposure) times 0.9, at lea
 grey-world white balance over the whole frame (gains G/R and G/B, capped at 4). Judged by the
 same criterion.
 
+Also printed: what the per-frame statistics cost (the daemon computes them on every frame).
+
 Targets (issue 3): median <= 8 frames, worst <= 15 frames from every start.
 
-Run: python benchmarks/calibration.py [--random-starts N] [--json]
+Run: python benchmarks/calibration.py [--random-starts N] [--stats-only] [--json]
 """
 
 from __future__ import annotations
@@ -207,12 +209,52 @@ def summarise(results):
     }
 
 
+def statistics_cost(config) -> dict[str, float]:
+    """Milliseconds per frame of the statistics the loops read (median of 200 frames)."""
+    import time
+
+    from camera_ctl.daemon import ContinuousCalibration
+
+    with hal.open_camera(uri("normal", 4500, 1)) as camera:
+        camera.apply(config.camera)
+        frames = [camera.capture() for _ in range(4)]
+        infos = camera.control_info()
+    rect = config.white_reference
+    white = (rect.x, rect.y, rect.width, rect.height)
+    lut_daemon = ContinuousCalibration(infos, config, load_tuning(), white="lut")
+    costs = {}
+    for name, fn in (
+        ("stats_ms_median", lambda f: measure(f.yuyv, white)),
+        ("stats_lut_white_ms_median", lut_daemon.statistics),
+    ):
+        fn(frames[0])
+        times = []
+        for i in range(200):
+            start = time.perf_counter()
+            fn(frames[i % 4])
+            times.append(time.perf_counter() - start)
+        costs[name] = 1e3 * statistics.median(times)
+    return costs
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--random-starts", type=int, default=20)
+    parser.add_argument(
+        "--stats-only", action="store_true", help="only the per-frame cost of the statistics"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     config = default_config()
+    costs = statistics_cost(config)
+    if args.stats_only:
+        print(
+            json.dumps(costs)
+            if args.json
+            else f"statistics per frame: {costs['stats_ms_median']:.3f} ms with the white "
+            f"rectangle, {costs['stats_lut_white_ms_median']:.3f} ms with LUT white pixels"
+        )
+        return 0
     base = Tuning()  # the untuned starting values: tune_for() identifies from them
     packaged = load_tuning()
     pipeline = Pipeline(config, track=False)
@@ -241,6 +283,7 @@ def main() -> int:
         ours += mine
         per_delay[f"delay_{delay}"] = summarise(mine)
     result = {
+        **costs,
         "ours": summarise(ours),
         "baseline": summarise(baseline),
         "baseline_exposure_only": summarise(baseline_exposure),
@@ -255,6 +298,10 @@ def main() -> int:
     if args.json:
         print(json.dumps(result))
         return 0
+    print(
+        f"statistics per frame: {costs['stats_ms_median']:.3f} ms with the white rectangle, "
+        f"{costs['stats_lut_white_ms_median']:.3f} ms with LUT white pixels"
+    )
     print(f"{'':22} {'runs':>5} {'converged':>10} {'median':>7} {'worst':>6}")
     for name in ("ours", "delay_1", "delay_2", "baseline", "baseline_exposure_only"):
         r = result[name]

@@ -110,11 +110,13 @@ class ContinuousCalibration:
         self._last_written: dict[str, int] = {}
         self.last_stats: FrameStatistics | None = None
         self.settings: hal.CameraSettings | None = None
+        self.reloads = -1  # reload() counts itself, including this first load
         self.reload(config, lut)
 
     def reload(self, config: Config, lut: np.ndarray | None = None) -> None:
         """Take a (new) configuration: settings to start from, white reference, classes."""
         self.config = config
+        self.reloads += 1
         settings = config.camera.replace(**MANUAL)
         self.exposure.configure(self.infos, self.tuning, settings, config.camera.exposure or 1)
         self.white.configure(self.infos, self.tuning, settings)
@@ -243,6 +245,7 @@ class ContinuousCalibration:
             "state": "locked" if self.locked else self.state,
             "reason": self.reason,
             "overrides": dict(self.overrides),
+            "config_reloads": self.reloads,
             "settings": None if self.settings is None else self.settings.as_dict(),
             "msv": None if s is None else round(s.soft_msv, 3),
             "msv_5_region": None if s is None else round(s.msv, 3),

@@ -109,24 +109,27 @@ def test_the_control_socket_answers_status_lock_and_set(tmp_path):
         send(path, {"command": "status"})
 
 
-def test_sigterm_stops_the_daemon_cleanly(tmp_path):
+def test_sighup_reloads_the_config_and_sigterm_stops_the_daemon_cleanly(tmp_path):
+    from vision.config import save_config
+
     path = tmp_path / "d.sock"
+    config = tmp_path / "nao.toml"
+    save_config(default_config(), config)
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    command = [
+        sys.executable,
+        "-m",
+        "camera_ctl.cli",
+        "daemon",
+        "--socket",
+        str(path),
+        "--config",
+        str(config),
+        "--white",
+        "none",
+    ]
     process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "camera_ctl.cli",
-            "daemon",
-            "--socket",
-            str(path),
-            "--white",
-            "none",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
+        command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env
     )
     try:
         for _ in range(200):
@@ -134,6 +137,13 @@ def test_sigterm_stops_the_daemon_cleanly(tmp_path):
                 break
             time.sleep(0.05)
         assert path.exists(), process.stderr.read() if process.poll() is not None else ""
+        assert send(path, {"command": "status"})["config_reloads"] == 0
+        process.send_signal(signal.SIGHUP)
+        for _ in range(100):
+            if send(path, {"command": "status"})["config_reloads"] == 1:
+                break
+            time.sleep(0.05)
+        assert send(path, {"command": "status"})["config_reloads"] == 1
         process.send_signal(signal.SIGTERM)
         out, err = process.communicate(timeout=20)
     finally:

@@ -21,6 +21,7 @@ from pathlib import Path
 import hal
 from camera_ctl.calibrate import calibrate
 from camera_ctl.tuning import load_tuning, save_tuning
+from vision.commandline import positive_int, run
 from vision.config import default_config, load_config, save_config
 from vision.errors import VisionError
 
@@ -180,16 +181,6 @@ def default_socket_path() -> Path:
     return path()
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="camctl",
@@ -216,11 +207,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cal.add_argument(
         "--hold",
-        type=_positive_int,
+        type=positive_int,
         default=5,
         help="frames both loops must stay in band (default 5)",
     )
-    cal.add_argument("--max-frames", type=_positive_int, default=60)
+    cal.add_argument("--max-frames", type=positive_int, default=60)
     cal.add_argument("--verbose", action="store_true", help="one line per frame even off a TTY")
     cal.set_defaults(run=_calibrate)
     tune = commands.add_parser("tune", help="identify the plant in a trace, design the gains")
@@ -251,7 +242,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--socket",
         help="control socket path (default $XDG_RUNTIME_DIR/camctl.sock or /tmp/camctl-UID.sock)",
     )
-    daemon.add_argument("--frames", type=_positive_int, help="stop after N frames")
+    daemon.add_argument("--frames", type=positive_int, help="stop after N frames")
     daemon.set_defaults(run=_daemon)
     for name, summary in (
         ("status", "the daemon's state, settings, MSV, U and V"),
@@ -269,18 +260,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.run(args)
-    except (hal.HalError, VisionError, ValueError) as exc:
-        print(f"camctl: error: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:
-        print(f"camctl: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("camctl: interrupted; the config file is unchanged", file=sys.stderr)
-        return 130
+    return run(
+        build_parser(),
+        argv,
+        errors=(ValueError,),
+        interrupted="interrupted; the config file is unchanged",
+    )
 
 
 if __name__ == "__main__":

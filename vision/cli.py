@@ -19,6 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import hal
+from vision.commandline import positive_int, run
 from vision.config import (
     Config,
     default_config,
@@ -32,16 +33,6 @@ from vision.errors import VisionError
 
 DEFAULT_CAMERA = "sim://spl"
 DEFAULT_CAPTURES = "captures"
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
-    return value
 
 
 def _load(path: str | None) -> Config:
@@ -246,32 +237,32 @@ def build_parser() -> argparse.ArgumentParser:
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    run = commands.add_parser("run", help="run the vision pipeline: detections, frame rate")
-    run.add_argument(
+    run_command = commands.add_parser("run", help="run the vision pipeline: detections, frame rate")
+    run_command.add_argument(
         "--camera", default=DEFAULT_CAMERA, help=f"camera URI (default {DEFAULT_CAMERA})"
     )
-    run.add_argument("--config", help="config file (default: the packaged one)")
-    run.add_argument(
+    run_command.add_argument("--config", help="config file (default: the packaged one)")
+    run_command.add_argument(
         "--profile",
         default="nao-soccer",
         help="detection profile name or file (default nao-soccer)",
     )
-    run.add_argument(
-        "--frames", type=_positive_int, default=30, help="number of frames (default 30)"
+    run_command.add_argument(
+        "--frames", type=positive_int, default=30, help="number of frames (default 30)"
     )
-    run.add_argument(
+    run_command.add_argument(
         "--save-painted",
         metavar="DIR",
         help="save each frame's painted index image with markers here",
     )
-    run.add_argument("--json", action="store_true", help="one JSON object per frame")
-    run.set_defaults(run=_run)
+    run_command.add_argument("--json", action="store_true", help="one JSON object per frame")
+    run_command.set_defaults(run=_run)
 
     evaluation = commands.add_parser("eval", help="score the pipeline on a simulated scenario")
     evaluation.add_argument("--scenario", required=True, help="static-ball, ball-toward, ...")
     evaluation.add_argument("--seed", type=int, default=1, help="scenario seed (default 1)")
     evaluation.add_argument(
-        "--frames", type=_positive_int, help="frames (default: the scenario's length)"
+        "--frames", type=positive_int, help="frames (default: the scenario's length)"
     )
     evaluation.add_argument("--config", help="config file (default: the packaged one)")
     evaluation.add_argument("--profile", default="nao-soccer", help="detection profile")
@@ -289,7 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
         + ", ".join(f"{k}://" for k in hal.schemes()),
     )
     capture.add_argument(
-        "--frames", type=_positive_int, default=10, help="number of frames (default 10)"
+        "--frames", type=positive_int, default=10, help="number of frames (default 10)"
     )
     capture.add_argument(
         "--out",
@@ -319,18 +310,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(argv)
-    try:
-        return args.run(args)
-    except (hal.HalError, VisionError) as exc:
-        print(f"vision: error: {exc}", file=sys.stderr)
-        return 1
-    except OSError as exc:
-        print(f"vision: error: {exc.filename or ''}: {exc.strerror}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("vision: interrupted", file=sys.stderr)
-        return 130
+    return run(build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -74,11 +74,16 @@ class ExposureControl:
         self.reference_exposure = min(
             max(reference_exposure, self.exposure_range[0]), self.exposure_range[1]
         )
-        lo = self.exposure_range[0] * self._factor(self.gain_range[0])
-        hi = self.exposure_range[1] * self._factor(self.gain_range[1])
-        self.pi = PI(t.kp, t.ki, math.log(lo), math.log(hi))
+        self.pi = PI(t.kp, t.ki, 0.0, 0.0)
         start = max(settings.exposure or 0, 1) * self._factor(settings.gain or 0)
-        self.log_exposure = self.pi.clamp(math.log(start))
+        self.log_exposure = math.log(start)
+        self._set_limits()
+
+    def _set_limits(self) -> None:
+        """The PI's output range: log total exposure from both controls' ranges."""
+        self.pi.minimum = math.log(self.exposure_range[0] * self._factor(self.gain_range[0]))
+        self.pi.maximum = math.log(self.exposure_range[1] * self._factor(self.gain_range[1]))
+        self.log_exposure = self.pi.clamp(self.log_exposure)
 
     def hold(self, control: str, value: int | None) -> None:
         """Keep ``control`` ("exposure" or "gain") at ``value`` (a manual override) while the
@@ -93,9 +98,7 @@ class ExposureControl:
             self.exposure_range = chosen
         else:
             self.gain_range = chosen
-        self.pi.minimum = math.log(self.exposure_range[0] * self._factor(self.gain_range[0]))
-        self.pi.maximum = math.log(self.exposure_range[1] * self._factor(self.gain_range[1]))
-        self.log_exposure = self.pi.clamp(self.log_exposure)
+        self._set_limits()
 
     def _factor(self, gain: float) -> float:
         return (gain + self.tuning.gain_offset) / self.tuning.gain_offset

@@ -19,6 +19,7 @@ SIGTERM stops it cleanly, SIGHUP reloads the configuration.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import queue
@@ -35,14 +36,7 @@ import numpy as np
 
 import hal
 from camera_ctl.calibrate import MANUAL, ExposureControl, WhiteBalanceControl
-from camera_ctl.stats import (
-    FrameStatistics,
-    luma_histogram,
-    mean_sample_value,
-    mean_uv,
-    soft_msv,
-    soft_msv_sensitivity,
-)
+from camera_ctl.stats import FrameStatistics, measure
 from camera_ctl.tuning import Tuning
 from vision.config import Config
 
@@ -158,27 +152,15 @@ class ContinuousCalibration:
     # --- frames -----------------------------------------------------------------------------
 
     def statistics(self, frame: hal.Frame) -> FrameStatistics:
-        hist = luma_histogram(frame.yuyv, 2)
         gamma = self.tuning.plant.gamma
-        mean_y = float(np.dot(np.arange(256), hist) / max(hist.sum(), 1))
-        u = v = wy = wstd = None
         if self.white_source == "rect":
             r = self.config.white_reference
-            u, v = mean_uv(frame.yuyv, r.x, r.y, r.width, r.height)
-            patch = frame.yuyv[r.y : r.y + r.height, 2 * r.x : 2 * (r.x + r.width) : 2]
-            wy, wstd = float(patch.mean()), float(patch.std())
-        elif self.white_source == "lut":
-            u, v, wy, wstd = self._lut_white(frame.yuyv)
-        return FrameStatistics(
-            mean_sample_value(hist),
-            soft_msv(hist),
-            soft_msv_sensitivity(hist, gamma),
-            mean_y,
-            u,
-            v,
-            wy,
-            wstd,
-        )
+            return measure(frame.yuyv, (r.x, r.y, r.width, r.height), gamma=gamma)
+        stats = measure(frame.yuyv, gamma=gamma)
+        if self.white_source == "lut":
+            u, v, white_y, white_std = self._lut_white(frame.yuyv)
+            stats = dataclasses.replace(stats, u=u, v=v, white_y=white_y, white_y_std=white_std)
+        return stats
 
     def _lut_white(self, yuyv: np.ndarray):
         from vision.index import index_image

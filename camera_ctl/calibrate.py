@@ -26,7 +26,9 @@ bumpless.
 
 ``WhiteBalanceControl`` drives the white reference's mean U and V to 127 (within [125, 129])
 with one PI each on the log of the blue and red channel gains, once the exposure is near its
-target and the reference is a bright, even, unclipped patch.
+target and the reference is a bright, even, unclipped patch. Its error is the gain change the
+tone curve says each channel needs (``gain_errors``), so the loop is as fast far from neutral
+as near it.
 
 ``calibrate`` runs both on a camera until both hold for ``hold`` frames, and fails explicitly
 (``CalibrationError``) when the scene is too dark at maximum exposure and gain, when no white
@@ -188,19 +190,30 @@ class WhiteBalanceControl:
             for pi in self.pis.values():
                 pi.reset()
             return
-        t = self.tuning
-        slopes = {
-            "red_balance": self.plant.v_per_log_red,
-            "blue_balance": self.plant.u_per_log_blue,
-        }
-        measured = {"red_balance": stats.v, "blue_balance": stats.u}
-        for name, slope in slopes.items():
+        errors = self.gain_errors(stats)
+        for name, needed in errors.items():
             current = self.log_gain[name]
-            # Smith predictor, as for the exposure: count the writes not yet seen.
+            # Smith predictor, as for the exposure: the writes not yet seen are on their way.
             pending = current - math.log(max(getattr(exposed_with, name), 1))
-            error = (t.target - (measured[name] + slope * pending)) / slope
-            target = self.pis[name].compensate(current, error)
-            self.log_gain[name] = current + min(max(target - current, -t.max_step), t.max_step)
+            target = self.pis[name].compensate(current, needed - pending)
+            step = min(max(target - current, -self.tuning.max_step), self.tuning.max_step)
+            self.log_gain[name] = current + step
+
+    def gain_errors(self, stats: FrameStatistics) -> dict[str, float]:
+        """How far, in ln gain, each channel is from making the white reference neutral.
+
+        The reference's mean Y, U, V give its gamma-encoded R', G', B' (the thesis's YUV->RGB);
+        under the tone curve ``R' ~ (gain * R) ** (1 / gamma)`` the red gain must change by
+        ``gamma * ln(G' / R')`` (blue likewise). In these units the loop's plant gain is about
+        1 however far from neutral the reference starts, where a fixed U/V-per-gain slope
+        badly underestimates a strongly tinted white.
+        """
+        y, u, v = stats.white_y, stats.u - 128.0, stats.v - 128.0
+        r = min(max(y + 1.403 * v, 1.0), 254.0)
+        g = min(max(y - 0.344 * u - 0.714 * v, 1.0), 254.0)
+        b = min(max(y + 1.773 * u, 1.0), 254.0)
+        gamma = self.plant.gamma
+        return {"red_balance": gamma * math.log(g / r), "blue_balance": gamma * math.log(g / b)}
 
     def hold(self, control: str, value: int | None) -> None:
         """Keep ``control`` ("red_balance" or "blue_balance") at ``value`` (a manual override);

@@ -68,7 +68,8 @@ def _calibrate(args: argparse.Namespace) -> int:
     save_config(calibrated, path)
     s = result.settings
     print(
-        f"calibrated in {result.converged_at} frames (held {args.hold}): exposure "
+        f"calibrated in {result.converged_at} frame{'s' if result.converged_at != 1 else ''} "
+        f"(held {args.hold}): exposure "
         f"{s.exposure}, gain {s.gain}, red {s.red_balance}, blue {s.blue_balance}; "
         f"written to {path}"
     )

@@ -5,8 +5,10 @@ MSV of ``rho * s * dx`` for a change ``dx`` of log total exposure, where ``s`` i
 sensitivity the frame's histogram predicts (``camera_ctl.stats``) and ``rho`` the mismatch
 between prediction and camera (1 for a perfect model). The controller divides its error by
 ``s``, so what it must be robust to is the normalised plant ``P(z) = rho z^-d`` over the range
-of ``rho`` the trace shows. The white-balance loops see the reference's V (U) move by
-``v_per_log_red`` (``u_per_log_blue``) per unit of log channel gain, with the same delay.
+of ``rho`` the trace shows. The white-balance loops measure their error in log channel gain
+through the tone curve (``WhiteBalanceControl.gain_errors``), where the plant gain is about 1;
+identification still reports how the reference's V (U) moves per unit of log red (blue) gain
+near neutral (``v_per_log_red``, ``u_per_log_blue``), as a check on the camera.
 
 ``identify`` reads all of that off a trace written by ``camctl calibrate --trace``: the delay
 from when written controls show up in the frames, the tone curve's ``gamma`` from luma against

@@ -21,7 +21,8 @@ FORMAT_NAME = "humanoid-vision-tuning"
 
 @dataclass(frozen=True, slots=True)
 class Plant:
-    """What identification found (see ``camera_ctl.design``)."""
+    """What identification found (see ``camera_ctl.design``). The chroma slopes are reported
+    for checking a camera; the loops use ``gamma`` and ``delay_frames``."""
 
     delay_frames: int = 1
     gamma: float = 2.2
@@ -51,7 +52,7 @@ class WhiteBalanceTuning:
     kp: float = 0.0
     ki: float = 0.25
     max_step: float = 1.386  # ln 4, as for the exposure: from a gain of 1 to 90 in 4 frames
-    start_within: float = 0.6  # act once the soft MSV is this close to its target
+    start_within: float = 1.5  # act once the soft MSV is this close to its target
     min_white_y: float = 40.0
     max_white_y: float = 245.0  # a clipped white carries no colour
     max_white_std: float = 25.0  # more spread than this: not one white object

@@ -60,7 +60,7 @@ class TrackingRules:
     coast_frames: int = 15
     gate: float = 9.21
     position_noise: float = 1.0
-    acceleration_noise: float = 60.0
+    acceleration_noise: float = 3000.0
 
 
 @dataclass(frozen=True, slots=True)

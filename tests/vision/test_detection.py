@@ -194,3 +194,14 @@ def test_pipeline_reports_the_track_through_a_missed_frame_and_an_outlier():
     disc(elsewhere, 20, 110, 6, MASK["orange"])  # a jump no ball makes in two frames
     outlier = tracking.process(synthetic_yuyv(elsewhere)).ball
     assert outlier.tracked and math.dist(outlier.centre, (80, 70)) < 2.0
+
+
+def test_the_tracker_keeps_up_with_a_walking_camera():
+    """The gait shakes the image by about 11 px at up to ~5600 px/s^2: a gate tuned for a
+    still camera threw real detections out and reported stale predictions instead."""
+    from vision.evaluate import evaluate
+
+    tracking = Pipeline(CONFIG, track=True)
+    figures = evaluate(tracking, "sim://spl?scenario=walk-to-ball&seed=1", 60).figures()
+    assert figures["ball_detection_rate"] == 1.0
+    assert figures["ball_false_positives_per_frame"] == 0.0

@@ -27,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+from contextlib import suppress
 
 import numpy as np
 
@@ -73,19 +74,17 @@ def start_settings(camera, start, config):
 def tuning_for(delay: int, base: Tuning, config) -> Tuning:
     """What camctl tune gives for a camera with this delay (trace from an all-zero start)."""
     records = []
-    with hal.open_camera(uri("normal", 4500, delay)) as camera:
-        try:
-            calibrate(
-                camera,
-                config,
-                base,
-                start=start_settings(camera, starts(0)["zeros"], config),
-                hold=HOLD,
-                max_frames=MAX_FRAMES,
-                on_frame=records.append,
-            )
-        except CalibrationError:
-            pass  # a trace that did not converge still identifies the plant
+    # A trace that did not converge still identifies the plant.
+    with hal.open_camera(uri("normal", 4500, delay)) as camera, suppress(CalibrationError):
+        calibrate(
+            camera,
+            config,
+            base,
+            start=start_settings(camera, starts(0)["zeros"], config),
+            hold=HOLD,
+            max_frames=MAX_FRAMES,
+            on_frame=records.append,
+        )
     return tune(records, base)[0]
 
 

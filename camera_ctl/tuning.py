@@ -11,10 +11,10 @@ import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 from vision.atomic import atomic_write
 from vision.errors import ConfigError
+from vision.schema import from_table
 
 FORMAT_NAME = "humanoid-vision-tuning"
 
@@ -69,33 +69,6 @@ class Tuning:
 _SECTIONS = {"plant": Plant, "exposure": ExposureTuning, "white_balance": WhiteBalanceTuning}
 
 
-def _section(cls, data: dict[str, Any], name: str, source: str):
-    names = [f.name for f in dataclasses.fields(cls)]
-    unknown = [k for k in data if k not in names]
-    if unknown:
-        raise ConfigError(
-            f"{source}: {name}: unknown key {unknown[0]!r}; the keys allowed "
-            f"here are {', '.join(names)}"
-        )
-    values = {}
-    defaults = cls()
-    for key, value in data.items():
-        default = getattr(defaults, key)
-        if isinstance(default, tuple):
-            if not (isinstance(value, list) and len(value) == 2):
-                raise ConfigError(f"{source}: {name}.{key}: expected [low, high]")
-            value = tuple(float(v) for v in value)
-        elif isinstance(default, str):
-            if not isinstance(value, str):
-                raise ConfigError(f"{source}: {name}.{key}: expected text, got {value!r}")
-        elif isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(f"{source}: {name}.{key}: expected a number, got {value!r}")
-        else:
-            value = type(default)(value)
-        values[key] = value
-    return cls(**values)
-
-
 def parse_tuning(text: str, source: str = "<string>") -> Tuning:
     try:
         data = tomllib.loads(text)
@@ -110,7 +83,7 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
         raise ConfigError(
             f"{source}: unknown section {unknown[0]!r}; sections: {', '.join(_SECTIONS)}"
         )
-    parts = {k: _section(cls, data.get(k, {}), k, source) for k, cls in _SECTIONS.items()}
+    parts = {k: from_table(cls, data.get(k, {}), k, source) for k, cls in _SECTIONS.items()}
     tuning = Tuning(camera=camera, **parts)
     if tuning.exposure.priority not in ("gain", "exposure"):
         raise ConfigError(

@@ -6,14 +6,13 @@ the file, the field and the accepted keys, like the configuration file.
 
 from __future__ import annotations
 
-import dataclasses
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
-from typing import Any
 
 from vision.errors import ConfigError
+from vision.schema import from_table
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,51 +76,12 @@ class Profile:
 _SECTIONS = {"ball": BallRules, "goal": GoalRules, "lines": LineRules, "tracking": TrackingRules}
 
 
-def _coerce(value: Any, template: Any, where: str, source: str) -> Any:
-    if isinstance(template, tuple):
-        if not (isinstance(value, list) and all(isinstance(v, str) for v in value)):
-            raise ConfigError(f"{source}: {where}: expected a list of class names, got {value!r}")
-        return tuple(value)
-    if isinstance(template, bool) or isinstance(value, bool):
-        raise ConfigError(f"{source}: {where}: expected a number, got {value!r}")
-    if isinstance(template, int) and not isinstance(value, int):
-        raise ConfigError(f"{source}: {where}: expected a whole number, got {value!r}")
-    if isinstance(template, float) and not isinstance(value, int | float):
-        raise ConfigError(f"{source}: {where}: expected a number, got {value!r}")
-    if isinstance(template, str) and not isinstance(value, str):
-        raise ConfigError(f"{source}: {where}: expected text, got {value!r}")
-    if isinstance(template, int | float) and value < 0:
-        raise ConfigError(f"{source}: {where}: {value} is negative; thresholds are >= 0")
-    return type(template)(value)
-
-
-def _build(cls, data: dict[str, Any], where: str, source: str):
-    defaults = cls()
-    names = [f.name for f in dataclasses.fields(cls)]
-    unknown = [k for k in data if k not in names]
-    if unknown:
-        raise ConfigError(
-            f"{source}: {where}: unknown key {unknown[0]!r}; the keys allowed "
-            f"here are {', '.join(names)}"
-        )
-    values = {}
-    for key, value in data.items():
-        if key in _SECTIONS and where == "top level":
-            if not isinstance(value, dict):
-                raise ConfigError(f"{source}: {key}: expected a table [{key}]")
-            values[key] = _build(_SECTIONS[key], value, key, source)
-        else:
-            label = key if where == "top level" else f"{where}.{key}"
-            values[key] = _coerce(value, getattr(defaults, key), label, source)
-    return cls(**values)
-
-
 def parse_profile(text: str, source: str = "<string>") -> Profile:
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    return _build(Profile, data, "top level", source)
+    return from_table(Profile, data, "top level", source, non_negative=True, sections=_SECTIONS)
 
 
 def builtin_profiles() -> tuple[str, ...]:

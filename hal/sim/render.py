@@ -34,7 +34,8 @@ SHADOW_WIDTH = 1.1
 
 @dataclass(frozen=True, slots=True)
 class RenderResult:
-    """One render. Arrays are ``(H, W)`` or ``(H, W, 3)``; treat them as read-only.
+    """One render: ``radiance`` is channel-planar ``(3, H, W)``, the other arrays ``(H, W)``;
+    treat them as read-only.
 
     Attributes
     ----------

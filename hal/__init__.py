@@ -16,7 +16,11 @@ from hal.errors import (
     CameraUriError,
     CaptureTimeoutError,
     ControlError,
+    DeviceError,
+    DeviceGoneError,
+    EndOfRecording,
     HalError,
+    RecordingError,
 )
 from hal.frame import Frame
 from hal.geometry import CameraPose, Intrinsics
@@ -34,6 +38,15 @@ register_scheme(
     "hal.sim.camera:open_sim_camera",
     "simulated NAO camera on an SPL field, e.g. sim://spl?scenario=static-ball&seed=1",
 )
+register_scheme(
+    "nao",
+    "hal.nao:open_nao_camera",
+    "NAO head cameras over V4L2 + I2C camera select, e.g. nao:///dev/video0?camera=lower",
+)
+register_scheme("uvc", "hal.uvc:open_uvc_camera", "any V4L2 webcam, e.g. uvc:///dev/video0")
+register_scheme(
+    "file", "hal.replay:open_replay", "replay of an MCAP recording, e.g. file://run.mcap"
+)
 
 __all__ = [
     "BOOLEAN_CONTROLS",
@@ -49,9 +62,13 @@ __all__ = [
     "CaptureTimeoutError",
     "ControlError",
     "ControlInfo",
+    "DeviceError",
+    "DeviceGoneError",
+    "EndOfRecording",
     "Frame",
     "HalError",
     "Intrinsics",
+    "RecordingError",
     "check_settings",
     "open_camera",
     "parse_uri",

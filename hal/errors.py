@@ -23,3 +23,21 @@ class CameraClosedError(HalError):
 
 class CameraSelectError(HalError, ValueError):
     """``select`` named a camera the device does not have."""
+
+
+class DeviceError(HalError, OSError):
+    """A device refused an operation or failed during one (the message names the call and
+    the errno); also a device that lacks what the backend needs (capture, streaming, YUYV)."""
+
+
+class DeviceGoneError(DeviceError):
+    """The device disappeared (ENODEV): unplugged, or its driver unloaded. Close the camera
+    and open it again once the device is back."""
+
+
+class RecordingError(HalError, ValueError):
+    """A recording cannot be written or read: not MCAP, no frames channel, a bad schema."""
+
+
+class EndOfRecording(HalError, EOFError):
+    """A replayed recording has no more frames."""

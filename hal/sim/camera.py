@@ -33,7 +33,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -55,6 +55,7 @@ from hal.sim.scenarios import SCENARIO_NAMES, Scenario, camera_pose, make_scenar
 from hal.sim.sensor import SIM_CONTROLS, SensorModel, auto_update, default_settings
 from hal.sim.truth import make_truth
 from hal.uri import CameraUri, check_params
+from hal.uri_params import UriParams
 
 LIGHT_LEVELS = {"dim": 0.3, "normal": 1.0, "bright": 3.0}
 CAMERAS = ("lower", "upper")
@@ -310,28 +311,6 @@ class SimCamera:
 # --- URI ---------------------------------------------------------------------------------------
 
 
-def _parse(
-    uri: CameraUri,
-    name: str,
-    parse: Callable[[str], Any],
-    default: Any,
-    valid: Callable[[Any], bool] = lambda _: True,
-) -> Any:
-    text = uri.params.get(name)
-    if text is None:
-        return default
-    try:
-        value = parse(text)
-    except ValueError:
-        value = None
-    if value is None or not valid(value):
-        raise CameraUriError(
-            f"camera URI {uri.text!r}: {name}={text!r} is not valid; expected "
-            f"{URI_PARAMETERS[name]}"
-        )
-    return value
-
-
 def _light(text: str) -> float:
     return LIGHT_LEVELS[text] if text in LIGHT_LEVELS else float(text)
 
@@ -345,21 +324,23 @@ def open_sim_camera(uri: CameraUri) -> SimCamera:
     if uri.path not in ("", "/"):
         raise CameraUriError(f"camera URI {uri.text!r}: sim:// URIs take no path")
     check_params(uri, URI_PARAMETERS)
-    scenario_name = _parse(uri, "scenario", str, "static-ball", lambda s: s in SCENARIO_NAMES)
-    seed = _parse(uri, "seed", int, 0)
-    hold = _parse(uri, "hold", int, 10, lambda v: v >= 1)
+    p = UriParams(uri, URI_PARAMETERS)
+    _parse = p.parsed
+    scenario_name = _parse("scenario", str, "static-ball", lambda s: s in SCENARIO_NAMES)
+    seed = _parse("seed", int, 0)
+    hold = _parse("hold", int, 10, lambda v: v >= 1)
     flicker = Flicker(
-        depth=_parse(uri, "flicker", float, 0.1, lambda v: 0.0 <= v <= 1.0),
-        mains_hz=_parse(uri, "mains", float, 50.0, lambda v: v in (50.0, 60.0)),
+        depth=_parse("flicker", float, 0.1, lambda v: 0.0 <= v <= 1.0),
+        mains_hz=_parse("mains", float, 50.0, lambda v: v in (50.0, 60.0)),
     )
     return SimCamera(
         make_scenario(scenario_name, seed, hold=hold),
         seed=seed,
-        light=_parse(uri, "light", _light, 1.0, lambda v: math.isfinite(v) and v > 0),
-        temperature_k=_parse(uri, "temperature", float, 4500.0, lambda v: 1500 <= v <= 15000),
+        light=_parse("light", _light, 1.0, lambda v: math.isfinite(v) and v > 0),
+        temperature_k=_parse("temperature", float, 4500.0, lambda v: 1500 <= v <= 15000),
         flicker=flicker,
-        delay=_parse(uri, "delay", int, 1, lambda v: v >= 1),
-        camera=_parse(uri, "camera", str, "lower", lambda v: v in CAMERAS),
-        realtime=_parse(uri, "realtime", int, 0, lambda v: v in (0, 1)) == 1,
+        delay=_parse("delay", int, 1, lambda v: v >= 1),
+        camera=_parse("camera", str, "lower", lambda v: v in CAMERAS),
+        realtime=_parse("realtime", int, 0, lambda v: v in (0, 1)) == 1,
         uri=uri.text,
     )

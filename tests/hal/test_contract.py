@@ -1,5 +1,6 @@
-"""The contract every camera backend keeps. Later backends (nao://, uvc://, file://) join the
-BACKENDS list; each test then runs against each of them."""
+"""The contract every camera backend keeps; each test runs against each backend: the simulated
+camera, the real NAO (V3 and V4 layouts) and UVC backends on the emulated kernel devices, the
+OpenCV fallback, and the replay of a recording."""
 
 from __future__ import annotations
 
@@ -7,14 +8,46 @@ import numpy as np
 import pytest
 
 import hal
+from hal.recording import Recorder
 
-BACKENDS = ["sim://spl?scenario=static-ball&seed=3"]
+BACKENDS = [
+    "sim://spl?scenario=static-ball&seed=3",
+    "nao:///dev/video0?emulate=1&seed=3",
+    "nao://?emulate=1&layout=v4&seed=3",
+    "nao:///dev/video0?emulate=1&zero_copy=1&buffers=2",
+    "uvc:///dev/video0?emulate=1&seed=3",
+    "uvc:///dev/video0?emulate=1&opencv=1",
+    "file://{recording}?rate=fast",
+]
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """Frames from both cameras of the simulated NAO, recorded."""
+    path = tmp_path_factory.mktemp("recording") / "run.mcap"
+    with (
+        hal.open_camera("sim://spl?scenario=static-ball&seed=3") as cam,
+        Recorder(path, cam.info) as rec,
+    ):
+        for name in ("lower", "upper"):
+            cam.select(name)
+            for _ in range(6):
+                rec.write(cam.capture())
+    return path
 
 
 @pytest.fixture(params=BACKENDS)
-def camera(request):
-    with hal.open_camera(request.param) as cam:
+def camera(request, recording):
+    with hal.open_camera(request.param.format(recording=recording)) as cam:
         yield cam
+
+
+def writable(camera):
+    """Skip a test of control writes on a backend without controls (OpenCV, a recording)."""
+    infos = camera.control_info()
+    if not infos:
+        pytest.skip(f"{camera.info.driver} has no controls")
+    return infos
 
 
 def test_is_a_camera(camera):
@@ -44,7 +77,7 @@ def test_control_info_covers_the_vocabulary_and_defaults_are_in_range(camera):
 
 
 def test_written_settings_read_back_and_reach_frames(camera):
-    infos = camera.control_info()
+    infos = writable(camera)
     numeric = [n for n, i in infos.items() if not i.is_boolean and not n.startswith("auto")]
     manual = {n: False for n in ("auto_exposure", "auto_gain", "auto_white_balance") if n in infos}
     name = numeric[0]
@@ -56,7 +89,7 @@ def test_written_settings_read_back_and_reach_frames(camera):
 
 
 def test_out_of_range_value_is_refused_naming_control_value_and_range(camera):
-    name, info = next((n, i) for n, i in camera.control_info().items() if not i.is_boolean)
+    name, info = next((n, i) for n, i in writable(camera).items() if not i.is_boolean)
     before = camera.settings
     with pytest.raises(hal.ControlError) as err:
         camera.apply({name: info.maximum + 1})
@@ -72,7 +105,7 @@ def test_unknown_control_is_refused_listing_the_known_ones(camera):
 
 
 def test_switch_given_a_number_is_refused(camera):
-    name = next(n for n, i in camera.control_info().items() if i.is_boolean)
+    name = next(n for n, i in writable(camera).items() if i.is_boolean)
     with pytest.raises(hal.ControlError, match="true or false"):
         camera.apply({name: 1})
 
@@ -90,3 +123,10 @@ def test_closed_camera_refuses_to_capture(camera):
     camera.close()
     with pytest.raises(hal.CameraClosedError):
         camera.capture()
+
+
+def test_a_backend_without_controls_refuses_every_write(camera):
+    if camera.control_info():
+        pytest.skip("has controls")
+    with pytest.raises(hal.ControlError, match="exposure"):
+        camera.apply({"exposure": 10})

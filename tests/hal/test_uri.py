@@ -8,13 +8,15 @@ import hal
 @pytest.mark.parametrize("uri", ["", "sim", "/dev/video0", "sim:spl"])
 def test_malformed_uri_shows_the_expected_form(uri):
     with pytest.raises(
-        hal.CameraUriError, match=r"malformed: expected SCHEME://.*known schemes: sim://"
+        hal.CameraUriError, match=r"malformed: expected SCHEME://.*known schemes: .*sim://"
     ):
         hal.open_camera(uri)
 
 
 def test_unknown_scheme_lists_the_known_ones():
-    with pytest.raises(hal.CameraUriError, match=r"unknown scheme 'rtsp'; known schemes: sim://"):
+    with pytest.raises(
+        hal.CameraUriError, match=r"unknown scheme 'rtsp'; known schemes: .*nao://.*sim://.*uvc://"
+    ):
         hal.open_camera("rtsp://robot/stream")
 
 

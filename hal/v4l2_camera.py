@@ -117,6 +117,7 @@ class V4l2Camera:
         self._paths = dict(devices)
         self._camera = camera
         self._devices: dict[str, V4l2Device] = {}
+        self._dropped_before = 0  # by devices already closed
         self.sys = syscalls
         try:
             for path in dict.fromkeys(self._paths.values()):
@@ -158,7 +159,7 @@ class V4l2Camera:
     @property
     def dropped_frames(self) -> int:
         """Frames the driver dropped because they were not read in time."""
-        return sum(d.dropped for d in self._devices.values())
+        return self._dropped_before + sum(d.dropped for d in self._devices.values())
 
     def control_info(self) -> dict[str, ControlInfo]:
         return dict(self._infos[self.device.path])
@@ -274,6 +275,7 @@ class V4l2Camera:
     def _release(self) -> None:
         self._lent = None
         devices, self._devices = list(self._devices.values()), {}
+        self._dropped_before += sum(d.dropped for d in devices)
         failure: BaseException | None = None
         for device in devices:
             try:

@@ -3,6 +3,7 @@
 ``vision run``              the vision pipeline on a camera: detections and frame rate
 ``vision eval``             accuracy of the pipeline on a simulated scenario
 ``vision capture``          frames from a camera to PNG, with ground truth as JSON
+``vision record``           frames from a camera to an MCAP recording (replay: file://FILE)
 ``vision config show``      print a configuration file
 ``vision config convert``   convert a configuration between TOML and binary
 
@@ -39,6 +40,13 @@ def _load(path: str | None) -> Config:
     return default_config() if path is None else load_config(path)
 
 
+def _apply_config(camera: hal.Camera, config: Config) -> None:
+    """Write the config's camera settings, unless the camera has no controls (a recording, or
+    a webcam read through OpenCV): there is nothing to set then."""
+    if camera.control_info():
+        camera.apply(config.camera)
+
+
 # --- capture ---------------------------------------------------------------------------------
 
 
@@ -67,7 +75,7 @@ def _capture(args: argparse.Namespace) -> int:
     written = 0
     with hal.open_camera(args.camera) as camera:
         if not args.auto:
-            camera.apply(config.camera)
+            _apply_config(camera, config)
         progress = tqdm(
             total=args.frames, unit="frame", disable=not sys.stderr.isatty(), desc="capture"
         )
@@ -95,6 +103,38 @@ def _capture(args: argparse.Namespace) -> int:
         finally:
             progress.close()
     print(f"wrote {written} frames from {args.camera} to {out}/")
+    return 0
+
+
+# --- record ----------------------------------------------------------------------------------
+
+
+def _record(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from hal.recording import Recorder
+
+    config = _load(args.config) if args.config else None
+    with hal.open_camera(args.camera) as camera:
+        if config is not None:
+            camera.apply(config.camera)
+        # Ctrl-C or an error still closes the recorder: the file ends properly with what it has.
+        with Recorder(args.out, camera.info) as recorder:
+            progress = tqdm(
+                total=args.frames, unit="frame", disable=not sys.stderr.isatty(), desc="record"
+            )
+            try:
+                for _ in range(args.frames):
+                    try:
+                        frame = camera.capture()
+                    except hal.EndOfRecording:
+                        break
+                    recorder.write(frame)
+                    progress.update()
+            finally:
+                progress.close()
+    size_mb = Path(args.out).stat().st_size / 1e6
+    print(f"wrote {recorder.frames} frames ({size_mb:.1f} MB) from {args.camera} to {args.out}")
     return 0
 
 
@@ -158,9 +198,12 @@ def _run(args: argparse.Namespace) -> int:
     pipeline_ms, seen = [], 0
     start = time.perf_counter()
     with hal.open_camera(args.camera) as camera:
-        camera.apply(config.camera)
+        _apply_config(camera, config)
         for _ in range(args.frames):
-            frame = camera.capture()
+            try:
+                frame = camera.capture()
+            except hal.EndOfRecording:
+                break  # a replayed recording shorter than --frames
             pose = frame.truth.camera_pose if frame.truth is not None else None
             detections = pipeline.process(frame.yuyv, pose, keep_index=out is not None)
             pipeline_ms.append(sum(detections.timings_ms.values()))
@@ -172,11 +215,14 @@ def _run(args: argparse.Namespace) -> int:
             if out is not None:
                 _save_painted(out / f"painted_{frame.sequence:04d}.png", detections, config)
     elapsed = time.perf_counter() - start
+    if not pipeline_ms:
+        raise VisionError(f"{args.camera} gave no frames")
     median = statistics.median(pipeline_ms)
+    frames = len(pipeline_ms)
     summary = (
-        f"{args.frames} frames from {args.camera}: ball in {seen}; pipeline "
+        f"{frames} frames from {args.camera}: ball in {seen}; pipeline "
         f"{median:.3f} ms median per frame ({1e3 / median:.0f} frames/s); "
-        f"{args.frames / elapsed:.1f} frames/s with capture"
+        f"{frames / elapsed:.1f} frames/s with capture"
     )
     print(summary, file=sys.stderr if args.json else sys.stdout)
     return 0
@@ -294,6 +340,24 @@ def build_parser() -> argparse.ArgumentParser:
         "--auto", action="store_true", help="leave the camera in its own auto mode instead"
     )
     capture.set_defaults(run=_capture)
+
+    record = commands.add_parser(
+        "record", help="record frames and their settings to an MCAP file (Foxglove, ROS 2)"
+    )
+    record.add_argument(
+        "--camera",
+        default=DEFAULT_CAMERA,
+        help=f"camera URI (default {DEFAULT_CAMERA}); schemes: "
+        + ", ".join(f"{k}://" for k in hal.schemes()),
+    )
+    record.add_argument("--out", required=True, help="the .mcap file to write (never overwritten)")
+    record.add_argument(
+        "--frames", type=positive_int, default=100, help="number of frames (default 100)"
+    )
+    record.add_argument(
+        "--config", help="config file whose camera settings to apply first (default: none)"
+    )
+    record.set_defaults(run=_record)
 
     config = commands.add_parser("config", help="show or convert configuration files")
     config_commands = config.add_subparsers(dest="config_command", required=True, metavar="ACTION")

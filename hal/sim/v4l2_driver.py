@@ -184,6 +184,8 @@ class EmulatedVideoDevice:
         if handle is self._owner:
             self._streaming = False
             self._free_buffers()
+            # Pages still mapped stay alive with their mappings; the queue itself is free.
+            self._user_maps = []
             self._owner = None
 
     def mmap(self, handle: _Handle, length: int, offset: int) -> mmap.mmap:

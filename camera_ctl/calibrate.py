@@ -287,9 +287,21 @@ def calibrate(
         Too dark at maximum exposure and gain, no white reference visible, or no
         convergence within ``max_frames``.
     """
-    first = (start or config.camera).replace(**MANUAL)
-    camera.apply(first)
     infos = camera.control_info()
+    missing = [n for n in ("exposure", "gain") if n not in infos]
+    if missing:
+        raise CalibrationError(
+            f"{camera.info.uri} has no {' or '.join(missing)} control: leave it in auto mode"
+        )
+    # A camera without red/blue balance (most webcams) keeps its own white balance: the thesis
+    # ran the Bioloid's webcam in auto mode. Only the exposure loop runs then.
+    balance = "red_balance" in infos and "blue_balance" in infos
+    manual = {k: v for k, v in MANUAL.items() if k in infos}
+    if not balance and "auto_white_balance" in infos:
+        manual["auto_white_balance"] = True
+    wanted = (start or config.camera).as_dict()
+    first = hal.CameraSettings(**{k: v for k, v in wanted.items() if k in infos}).replace(**manual)
+    camera.apply(first)
     exposure, white = ExposureControl(), WhiteBalanceControl()
     exposure.configure(
         infos,
@@ -297,8 +309,9 @@ def calibrate(
         first.merged_over(camera.settings),
         config.camera.exposure or infos["exposure"].default,
     )
-    white.configure(infos, tuning, first.merged_over(camera.settings))
-    rect = config.white_reference
+    rect = config.white_reference if balance else None
+    if balance:
+        white.configure(infos, tuning, first.merged_over(camera.settings))
     rect_tuple = None if rect is None else (rect.x, rect.y, rect.width, rect.height)
     trace: list[dict[str, Any]] = []
     run_start, dark_frames, no_white_frames = None, 0, 0

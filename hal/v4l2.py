@@ -447,8 +447,8 @@ class V4l2Device:
         reason = f"{errno_name(exc)} ({exc.strerror or os.strerror(exc.errno or 0)})"
         if exc.errno == errno.ENODEV:
             return DeviceGoneError(
-                f"{self.path} is gone ({reason} during {call}): unplugged or driver unloaded; "
-                "close the camera and open it again when the device is back"
+                f"{self.path} is gone: {call} failed with {reason}; unplugged or driver "
+                "unloaded? Close the camera and open it again when the device is back"
             )
         if exc.errno == errno.EBUSY:
             return DeviceError(

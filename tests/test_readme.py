@@ -24,6 +24,13 @@ def test_files_the_readme_names_exist():
         "tools/calibrate_sim_config.py",
         "docs/make_images.py",
         "benchmarks/sim_camera.py",
+        "benchmarks/capture.py",
+        "hal/v4l2.py",
+        "hal/syscalls.py",
+        "hal/sim/v4l2_driver.py",
+        "hal/sim/i2c.py",
+        "hal/recording.py",
+        "hal/testing.py",
         "tests/hal/test_contract.py",
     ]:
         assert (ROOT / path).exists(), path
@@ -34,3 +41,26 @@ def test_every_scenario_is_documented():
 
     for name in SCENARIO_NAMES:
         assert f"`{name}`" in README
+
+
+def test_the_real_camera_commands_run_as_written(tmp_path, monkeypatch, capsys):
+    import shlex
+
+    from vision.cli import main as vision
+
+    block = re.search(r"No robot here\?.*?```sh\n(.*?)```", README, re.S).group(1)
+    monkeypatch.chdir(tmp_path)
+    for line in block.splitlines():
+        words = shlex.split(line)
+        assert words[0] == "vision"
+        assert vision(words[1:]) == 0, line
+    out = capsys.readouterr().out
+    assert "wrote 30 frames" in out and "30 frames from file://run.mcap" in out
+
+
+def test_the_mock_hal_example_runs(emulated_nao, capsys):
+    code = re.search(r"### Mock-HAL unit tests.*?```python\n(.*?)```", README, re.S).group(1)
+    namespace: dict = {}
+    exec(code, namespace)
+    namespace["test_my_code_on_the_robot_camera"](emulated_nao)
+    assert "/dev/video0 is gone: VIDIOC_DQBUF failed with ENODEV" in capsys.readouterr().out

@@ -158,3 +158,22 @@ def test_tuning_files_round_trip_and_refuse_bad_input():
         parse_tuning(to_toml(tuning).replace('priority = "gain"', 'priority = "shutter"'))
     with pytest.raises(ConfigError, match="not a tuning file"):
         parse_tuning("format = 'other'\n")
+
+
+def test_a_webcam_without_red_blue_balance_keeps_its_auto_white_balance():
+    """The thesis's Bioloid case: the webcam (through the real UVC backend on the emulated
+    driver) has no channel gains, so only the exposure loop runs."""
+    with hal.open_camera("uvc:///dev/video0?emulate=1&scenario=white-card") as camera:
+        assert {"red_balance", "blue_balance"} <= set(camera.missing_controls())
+        result = calibrate(camera, default_config(), load_tuning())
+        assert result.settings.auto_white_balance is True
+        assert result.settings.auto_exposure is False
+        last = result.trace[-1]
+        assert abs(last["soft_msv"] - load_tuning().exposure.target) <= 0.2
+        assert all(set(r["written"]) <= {"exposure", "gain"} for r in result.trace)
+
+
+def test_a_camera_without_exposure_control_is_refused_clearly(tmp_path):
+    with hal.open_camera("uvc:///dev/video0?emulate=1&opencv=1") as camera:
+        with pytest.raises(CalibrationError, match="has no exposure or gain control"):
+            calibrate(camera, default_config(), load_tuning())

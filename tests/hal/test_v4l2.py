@@ -89,7 +89,9 @@ def test_device_vanishing_mid_stream_gives_a_clear_error_and_leaks_nothing(emula
     camera = hal.open_camera("nao:///dev/video0?zero_copy=1")
     camera.capture()
     emulated_nao.video.vanish()
-    with pytest.raises(hal.DeviceGoneError, match=r"/dev/video0 is gone .*ENODEV.*open it again"):
+    with pytest.raises(
+        hal.DeviceGoneError, match=r"/dev/video0 is gone: .* failed with ENODEV.*open it again"
+    ):
         camera.capture()
     camera.close()
     assert_released(emulated_nao.kernel)

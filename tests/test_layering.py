@@ -1,5 +1,5 @@
 """Imports point one way (DESIGN.md): hal imports none of ours, vision only hal, camera_ctl
-hal and vision. A cycle is a bug."""
+hal and vision, bioloid all three. A cycle is a bug."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ ALLOWED = {
     "hal": {"hal"},
     "vision": {"hal", "vision"},
     "camera_ctl": {"hal", "vision", "camera_ctl"},
+    "bioloid": {"hal", "vision", "camera_ctl", "bioloid"},
 }
 
 

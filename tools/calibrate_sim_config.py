@@ -46,13 +46,13 @@ def manual(camera, **values) -> None:
     )
 
 
-def find_camera_settings(uri: str) -> hal.CameraSettings:
+def find_camera_settings(uri: str, white_material: Material = Material.LINE) -> hal.CameraSettings:
     with hal.open_camera(uri) as camera:
         manual(camera, exposure=100, gain=16, red_balance=100, blue_balance=90)
         for _ in range(40):
             frame = camera.capture()
             msv = measure(frame.yuyv).msv
-            white = frame.truth.material == Material.LINE
+            white = frame.truth.material == white_material
             yuv = yuyv_to_yuv444(frame.yuyv)[white].astype(float)
             u, v = yuv[:, 1].mean(), yuv[:, 2].mean()
             s = frame.settings
@@ -76,10 +76,15 @@ def interior(mask: np.ndarray) -> np.ndarray:
     return inner
 
 
-def hsv_samples(settings: hal.CameraSettings) -> dict[str, np.ndarray]:
-    samples: dict[str, list[np.ndarray]] = {name: [] for name in CLASSES}
-    for scenario in SCENARIOS:
-        with hal.open_camera(f"sim://spl?scenario={scenario}&seed=7") as camera:
+def hsv_samples(
+    settings: hal.CameraSettings,
+    uris: tuple[str, ...] = tuple(f"sim://spl?scenario={s}&seed=7" for s in SCENARIOS),
+    classes: dict = CLASSES,
+) -> dict[str, np.ndarray]:
+    """HSV of the interior pixels of each class's materials, in every 6th of 60 frames."""
+    samples: dict[str, list[np.ndarray]] = {name: [] for name in classes}
+    for uri in uris:
+        with hal.open_camera(uri) as camera:
             camera.apply(settings)
             camera.capture()
             for i in range(60):
@@ -87,7 +92,7 @@ def hsv_samples(settings: hal.CameraSettings) -> dict[str, np.ndarray]:
                 if i % 6:
                     continue
                 hsv = rgb_to_hsv(yuyv_to_rgb(frame.yuyv))
-                for name, (_, materials) in CLASSES.items():
+                for name, (_, materials) in classes.items():
                     mask = interior(np.isin(frame.truth.material, materials))
                     samples[name].append(hsv[mask])
     return {name: np.concatenate(parts) for name, parts in samples.items()}
@@ -110,9 +115,11 @@ def hue_range(hue: np.ndarray) -> tuple[int, int]:
     return int(max(lo - m, 0)), int(min(hi + m, 359))
 
 
-def colour_classes(samples: dict[str, np.ndarray]) -> tuple[ColourClass, ...]:
-    classes = []
-    for name, (bit, _) in CLASSES.items():
+def colour_classes(
+    samples: dict[str, np.ndarray], classes: dict = CLASSES
+) -> tuple[ColourClass, ...]:
+    found = []
+    for name, (bit, _) in classes.items():
         hsv = samples[name]
         if len(hsv) < 100:
             raise SystemExit(f"too few {name} pixels ({len(hsv)}) to calibrate")
@@ -120,10 +127,10 @@ def colour_classes(samples: dict[str, np.ndarray]) -> tuple[ColourClass, ...]:
         for i, key in ((1, "saturation"), (2, "value")):
             lo, hi = np.percentile(hsv[:, i], [0.5, 99.5])
             ranges[key] = (int(max(lo - MARGIN[key], 0)), int(min(hi + MARGIN[key], 255)))
-        classes.append(
+        found.append(
             ColourClass(name, bit, hue_range(hsv[:, 0]), ranges["saturation"], ranges["value"])
         )
-    return tuple(classes)
+    return tuple(found)
 
 
 def main() -> int:

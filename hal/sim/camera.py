@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -81,8 +82,22 @@ URI_PARAMETERS = {
 }
 
 
+@dataclass(frozen=True, slots=True)
+class View:
+    """What the camera sees in one frame: its pose, the render, the light, the motion blur."""
+
+    pose: Any
+    render: Any
+    light: float
+    blur_px: tuple[float, float]
+    state: Any
+
+
 class SimCamera:
     """A simulated NAO V3 head camera. See the module docstring for what it models.
+
+    Subclasses show other worlds by overriding ``_view`` (pose and render of a frame) and
+    ``_truth`` (its ground truth); ``hal.sim.maze.MazeCamera`` is one.
 
     Parameters
     ----------
@@ -118,13 +133,14 @@ class SimCamera:
         camera: str = "lower",
         realtime: bool = False,
         uri: str = "sim://spl",
+        intrinsics: Intrinsics | None = None,
     ) -> None:
         if delay < 1:
             raise ValueError(f"control delay must be at least 1 frame, not {delay}")
-        if camera not in CAMERAS:
-            raise CameraSelectError(f"unknown camera {camera!r}; this device has {CAMERAS}")
+        if camera not in self.CAMERAS:
+            raise CameraSelectError(f"unknown camera {camera!r}; this device has {self.CAMERAS}")
         self.scenario = scenario
-        self.intrinsics = Intrinsics.nao()
+        self.intrinsics = intrinsics or Intrinsics.nao()
         self.light = light
         self.temperature_k = temperature_k
         self.flicker = flicker or Flicker()
@@ -135,7 +151,12 @@ class SimCamera:
         self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed)
         self._period_s = self._sensor.params.frame_period_s
         self.info = CameraInfo(
-            uri, "sim", self.intrinsics.width, self.intrinsics.height, 1.0 / self._period_s, CAMERAS
+            uri,
+            "sim",
+            self.intrinsics.width,
+            self.intrinsics.height,
+            1.0 / self._period_s,
+            self.CAMERAS,
         )
         self._camera = camera
         self._sequence = 0
@@ -196,9 +217,9 @@ class SimCamera:
     def select(self, name: str) -> None:
         """Switch to the ``"lower"`` or ``"upper"`` camera, as the NAO backend does."""
         self._check_open()
-        if name not in CAMERAS:
+        if name not in self.CAMERAS:
             raise CameraSelectError(
-                f"unknown camera {name!r}; this device has {', '.join(CAMERAS)}"
+                f"unknown camera {name!r}; this device has {', '.join(self.CAMERAS)}"
             )
         self._camera = name
         self._set_flips_for(name)
@@ -222,36 +243,21 @@ class SimCamera:
         index = self._sequence
         timestamp_ns = self._start_ns + round(index * self._period_s * 1e9)
         settings = self._settle(index)
-        state = self.scenario.state(index)
-        pose = camera_pose(state.robot, self._camera)
-        render = self._renderer.render(pose, state.ball)
-        blur = self._image_motion(index, pose) if self.scenario.moving else (0.0, 0.0)
+        view = self._view(index)
         yuyv, stats = self._sensor.expose(
-            render.radiance,
+            view.render.radiance,
             settings,
-            self._illuminant * np.float32(state.light),
+            self._illuminant * np.float32(view.light),
             frame_index=index,
             frame_start_s=index * self._period_s,
             flicker=self.flicker,
-            blur_px=blur,
+            blur_px=view.blur_px,
         )
         changes = auto_update(self._sensor, settings, stats)
         if changes:
             self._requested = self._requested.replace(**changes)
             self._schedule(changes)
-        truth = make_truth(
-            pose=pose,
-            intrinsics=self.intrinsics,
-            material=render.material,
-            spl=self.scenario.scene.spl,
-            robot_xy=(state.robot.x, state.robot.y),
-            ball=state.ball,
-            hflip=bool(settings.hflip),
-            vflip=bool(settings.vflip),
-            camera=self._camera,
-            scenario=self.scenario.name,
-            light=self.light * state.light,
-        )
+        truth = self._truth(view, settings)
         self._sequence += 1
         return Frame(
             yuyv,
@@ -262,6 +268,33 @@ class SimCamera:
             self._camera,
             settings,
             truth,
+        )
+
+    # --- the world: overridden by cameras on other worlds ----------------------------------
+
+    CAMERAS: tuple[str, ...] = CAMERAS
+
+    def _view(self, index: int) -> View:
+        state = self.scenario.state(index)
+        pose = camera_pose(state.robot, self._camera)
+        render = self._renderer.render(pose, state.ball)
+        blur = self._image_motion(index, pose) if self.scenario.moving else (0.0, 0.0)
+        return View(pose, render, state.light, blur, state)
+
+    def _truth(self, view: View, settings: CameraSettings) -> Any:
+        state = view.state
+        return make_truth(
+            pose=view.pose,
+            intrinsics=self.intrinsics,
+            material=view.render.material,
+            spl=self.scenario.scene.spl,
+            robot_xy=(state.robot.x, state.robot.y),
+            ball=state.ball,
+            hflip=bool(settings.hflip),
+            vflip=bool(settings.vflip),
+            camera=self._camera,
+            scenario=self.scenario.name,
+            light=self.light * state.light,
         )
 
     # --- internals ------------------------------------------------------------------------
@@ -317,9 +350,13 @@ def _light(text: str) -> float:
 
 def open_sim_camera(uri: CameraUri) -> SimCamera:
     """Open a ``sim://`` URI (see the module docstring for its parameters)."""
+    if uri.host == "maze":
+        from hal.sim.maze import open_maze_camera
+
+        return open_maze_camera(uri)
     if uri.host != "spl":
         raise CameraUriError(
-            f"camera URI {uri.text!r}: unknown simulated world {uri.host!r}; known: spl"
+            f"camera URI {uri.text!r}: unknown simulated world {uri.host!r}; known: spl, maze"
         )
     if uri.path not in ("", "/"):
         raise CameraUriError(f"camera URI {uri.text!r}: sim:// URIs take no path")

@@ -8,6 +8,7 @@ them just the pixels inside an object's image-space bounding box.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 
@@ -69,25 +70,40 @@ def intersect_cylinder(
     return t, normal
 
 
+@numba.njit(cache=True, boundscheck=False)
+def _box_kernel(o, d, lo, hi, t_out, normal_out):  # pragma: no cover - compiled
+    for k in range(d.shape[0]):
+        t_enter, t_exit, face, sign = -np.inf, np.inf, 0, 0.0
+        for axis in range(3):
+            da = d[k, axis]
+            if da == 0.0:
+                if o[axis] < lo[axis] or o[axis] > hi[axis]:
+                    t_enter, t_exit = np.inf, -np.inf
+                continue
+            t1 = (lo[axis] - o[axis]) / da
+            t2 = (hi[axis] - o[axis]) / da
+            near, far = min(t1, t2), max(t1, t2)
+            if near > t_enter:
+                t_enter, face, sign = near, axis, -1.0 if da > 0 else 1.0
+            t_exit = min(t_exit, far)
+        if t_enter <= t_exit and t_enter > 1e-6:
+            t_out[k] = t_enter
+            normal_out[k, face] = sign
+
+
 def intersect_box(
     o: np.ndarray, d: np.ndarray, lo: np.ndarray, hi: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Axis-aligned box (slab method), seen from outside."""
-    o32 = np.asarray(o, dtype=np.float32)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        inv = 1.0 / d
-        t1 = (np.asarray(lo, dtype=np.float32) - o32) * inv
-        t2 = (np.asarray(hi, dtype=np.float32) - o32) * inv
-    tmin = np.minimum(t1, t2)
-    tmax = np.maximum(t1, t2)
-    tmin = np.where(np.isnan(tmin), -np.inf, tmin)
-    tmax = np.where(np.isnan(tmax), np.inf, tmax)
-    t_enter = tmin.max(axis=-1)
-    t_exit = tmax.min(axis=-1)
-    ok = (t_enter <= t_exit) & (t_enter > 1e-6)
-    t = np.where(ok, t_enter, np.inf).astype(np.float32)
-    face = tmin.argmax(axis=-1)
-    normal = np.zeros(d.shape, dtype=np.float32)
-    sign = -np.sign(np.take_along_axis(d, face[..., None], axis=-1))[..., 0]
-    np.put_along_axis(normal, face[..., None], sign[..., None].astype(np.float32), axis=-1)
-    return t, normal
+    flat = np.ascontiguousarray(d, dtype=np.float32).reshape(-1, 3)
+    t = np.full(flat.shape[0], np.inf, dtype=np.float32)
+    normal = np.zeros(flat.shape, dtype=np.float32)
+    _box_kernel(
+        np.asarray(o, dtype=np.float32),
+        flat,
+        np.asarray(lo, dtype=np.float32),
+        np.asarray(hi, dtype=np.float32),
+        t,
+        normal,
+    )
+    return t.reshape(d.shape[:-1]), normal.reshape(d.shape)

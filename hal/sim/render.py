@@ -84,7 +84,7 @@ class Renderer:
         self.intrinsics = intrinsics
         self._directions = intrinsics.pixel_directions()
         self._objects: list[SceneObject] = scene.objects()
-        self._segments = scene.spl.line_segments()
+        self._segments = scene.spl.line_segments() if scene.spl_markings else np.empty((0, 4))
         self._cache_key: tuple | None = None
         self._cache: RenderResult | None = None
 
@@ -157,11 +157,13 @@ class Renderer:
         if rows.size == 0:
             return
         band = slice(rows[0], rows[-1] + 1)
-        spl = self.scene.spl
-        cx, cy = spl.carpet_half_extent
+        cx, cy = self.scene.carpet_half_extent
         x, y = p[band, :, 0], p[band, :, 1]
         on_carpet = (np.abs(x) <= cx) & (np.abs(y) <= cy)
-        coverage = self._line_coverage(x, y, *_ground_footprint(x, y))
+        if self.scene.spl_markings:
+            coverage = self._line_coverage(x, y, *_ground_footprint(x, y))
+        else:
+            coverage = np.zeros(x.shape, np.float32)
         coverage[~on_carpet] = 0.0
         carpet = ALBEDO[Material.CARPET]
         albedo = np.where(on_carpet[..., None], carpet, ALBEDO[Material.FLOOR])

@@ -45,6 +45,11 @@ class Material(enum.IntEnum):
     RED_DISTRACTOR = 16
     WOOD = 17
     WHITE_CARD = 18
+    MAZE_WALL = 19
+    PINK = 20
+    POST_BLUE = 21
+    POST_YELLOW = 22
+    BEACON_ORANGE = 23
 
 
 #: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
@@ -68,6 +73,12 @@ ALBEDO[Material.YELLOW_DISTRACTOR] = (0.75, 0.60, 0.08)
 ALBEDO[Material.RED_DISTRACTOR] = (0.55, 0.06, 0.08)
 ALBEDO[Material.WOOD] = (0.42, 0.26, 0.12)
 ALBEDO[Material.WHITE_CARD] = (0.80, 0.80, 0.80)  # a sheet of matt white card, spectrally flat
+# Micro-Rato (hal.sim.maze): white walls, and the posts' and beacon's paints.
+ALBEDO[Material.MAZE_WALL] = (0.78, 0.78, 0.76)
+ALBEDO[Material.PINK] = (0.80, 0.16, 0.42)
+ALBEDO[Material.POST_BLUE] = (0.04, 0.20, 0.62)
+ALBEDO[Material.POST_YELLOW] = (0.78, 0.62, 0.05)
+ALBEDO[Material.BEACON_ORANGE] = (0.85, 0.22, 0.03)
 
 #: Materials that lie on the ground plane (they receive the ball's shadow).
 GROUND_MATERIALS = (Material.FLOOR, Material.CARPET, Material.LINE)
@@ -364,9 +375,17 @@ class Scene:
     robots: tuple[RobotPlacement, ...] = ()
     distractors: bool = True
     extra: tuple[SceneObject, ...] = ()
+    #: An SPL field's goals and line markings; off for other worlds (the Micro-Rato maze).
+    spl_markings: bool = True
+    #: Half extent (x, y) of the green carpet, metres; the SPL field's carpet if None.
+    carpet: tuple[float, float] | None = None
+
+    @property
+    def carpet_half_extent(self) -> tuple[float, float]:
+        return self.carpet if self.carpet is not None else self.spl.carpet_half_extent
 
     def objects(self) -> list[SceneObject]:
-        objects = goal_objects(self.spl) + list(self.extra)
+        objects = (goal_objects(self.spl) if self.spl_markings else []) + list(self.extra)
         for robot in self.robots:
             objects += robot_objects(robot)
         if self.distractors:

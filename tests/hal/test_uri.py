@@ -56,7 +56,9 @@ def test_bad_parameter_value_says_what_is_expected(query, expected):
 
 
 def test_unknown_world_is_refused():
-    with pytest.raises(hal.CameraUriError, match="unknown simulated world 'moon'; known: spl"):
+    with pytest.raises(
+        hal.CameraUriError, match="unknown simulated world 'moon'; known: spl, maze"
+    ):
         hal.open_camera("sim://moon")
 
 

@@ -1,0 +1,354 @@
+"""Emulated AX-12A servos answering Dynamixel Protocol 1.0 on a pseudo-terminal.
+
+``EmulatedServoBus(ids)`` opens a pty (``os.openpty``) and answers on its master side from a
+thread; ``bus.port`` is the slave's path, which dynamixel-sdk, pyserial or any Dynamixel tool
+opens as if it were a USB2Dynamixel. Per the Robotis e-manual:
+
+- instruction ``FF FF ID LEN INST PARAMS CHK``, status ``FF FF ID LEN ERR PARAMS CHK``,
+  ``CHK = ~(ID + LEN + ... ) & 0xFF``; nothing is echoed back (a real half-duplex adapter does
+  not either, and dynamixel-sdk would read its own packet);
+- PING, READ, WRITE, REG_WRITE / ACTION, SYNC_WRITE, RESET; broadcast (0xFE) gets no reply;
+- an instruction with a bad checksum is answered with error bit 4 (the servo heard its id);
+  an unknown instruction with bit 6; a write outside a register's range with bit 3, a goal
+  outside the angle limits with bit 1;
+- the control table with its EEPROM (addresses 0-23) and RAM areas and the factory defaults;
+  the status return level (0: answer only PING, 1: only READ, 2: everything) and the return
+  delay (2 us per unit);
+- present position moving toward the goal at the moving speed (0 = as fast as it goes,
+  about 114 rpm) once torque is on; present speed and moving flag; load rising while the servo
+  holds against an external torque (``apply_torque``), and temperature rising under sustained
+  load and cooling back to ambient; overheating and overload alarms from the shutdown mask.
+
+Faults: ``silence(id)`` (the servo stops answering), ``corrupt_replies(n)`` (the next n status
+packets get a flipped byte).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import select
+import threading
+import time
+import tty
+from collections.abc import Callable, Iterable
+
+from hal.servo import AX12A_MODEL, AX12A_REGISTERS, BROADCAST_ID
+
+PING, READ, WRITE, REG_WRITE, ACTION, RESET, SYNC_WRITE = 1, 2, 3, 4, 5, 6, 0x83
+ERR_VOLTAGE, ERR_ANGLE, ERR_HEAT, ERR_RANGE, ERR_CHECKSUM, ERR_LOAD, ERR_INSTRUCTION = (
+    1 << bit for bit in range(7)
+)
+TABLE_SIZE = 50
+EEPROM_END = 24
+MAX_SPEED_DEG_S = 114 * 6.0  # no-load speed at 12 V: 114 rpm
+AMBIENT_C = 32.0
+
+
+def checksum(body: Iterable[int]) -> int:
+    """Protocol 1.0 checksum of ID, LENGTH, INSTRUCTION/ERROR and the parameters."""
+    return ~sum(body) & 0xFF
+
+
+def packet(servo_id: int, code: int, params: bytes | list[int] = b"") -> bytes:
+    """An instruction (``code`` = instruction) or status (``code`` = error) packet."""
+    body = [servo_id, len(params) + 2, code, *params]
+    return bytes([0xFF, 0xFF, *body, checksum(body)])
+
+
+def factory_table(servo_id: int = 1) -> bytearray:
+    """The AX-12A control table as it leaves the factory (e-manual), with ``servo_id``."""
+    t = bytearray(TABLE_SIZE)
+    t[0:2] = AX12A_MODEL.to_bytes(2, "little")
+    t[2] = 24  # firmware
+    t[3] = servo_id
+    t[4] = 1  # 1 Mbps
+    t[5] = 250  # return delay 500 us
+    t[6:8] = (0).to_bytes(2, "little")
+    t[8:10] = (1023).to_bytes(2, "little")
+    t[11] = 70  # temperature limit, C
+    t[12], t[13] = 60, 140  # voltage limits, 0.1 V
+    t[14:16] = (1023).to_bytes(2, "little")  # max torque
+    t[16] = 2  # status return level
+    t[17] = t[18] = ERR_HEAT | ERR_LOAD  # alarm LED and shutdown: overheating, overload
+    t[26] = t[27] = 1  # compliance margins
+    t[28] = t[29] = 32  # compliance slopes
+    t[30:32] = (512).to_bytes(2, "little")
+    t[34:36] = t[14:16]  # torque limit starts at max torque
+    t[36:38] = (512).to_bytes(2, "little")
+    t[42] = 120  # 12.0 V
+    t[43] = round(AMBIENT_C)
+    t[48:50] = (32).to_bytes(2, "little")  # punch
+    return t
+
+
+def _word(t: bytearray, address: int) -> int:
+    return t[address] | t[address + 1] << 8
+
+
+class EmulatedServo:
+    """One AX-12A: its control table and its physics (see the module docstring)."""
+
+    def __init__(self, servo_id: int) -> None:
+        self.table = factory_table(servo_id)
+        self.position = 512.0  # raw units, continuous
+        self.temperature = AMBIENT_C
+        self.external_torque = 0.0  # percent of max torque pushing against the servo
+        self.registered: dict[int, bytes] | None = None
+        self.alarm = 0
+        self._last: float | None = None
+
+    @property
+    def id(self) -> int:
+        return self.table[3]
+
+    def step(self, now: float) -> None:
+        """Advance the physics to ``now`` (monotonic seconds)."""
+        dt = 0.0 if self._last is None else max(0.0, now - self._last)
+        self._last = now
+        t = self.table
+        torque_on = t[24] == 1 and not self.alarm & t[18]
+        speed_raw = 0.0
+        if torque_on:
+            goal = _word(t, 30)
+            limit = _word(t, 32) * AX12A_REGISTERS["moving_speed"].scale or MAX_SPEED_DEG_S
+            max_step = min(limit, MAX_SPEED_DEG_S) / (300.0 / 1024.0) * dt
+            delta = min(max(goal - self.position, -max_step), max_step)
+            self.position += delta
+            deg_per_s = abs(delta) * (300.0 / 1024.0) / dt if dt else 0.0
+            speed_raw = deg_per_s / AX12A_REGISTERS["moving_speed"].scale
+            moving = abs(goal - self.position) > t[26]
+            direction_cw = delta < 0
+        else:
+            moving, direction_cw = False, False
+        # Load: what the servo must push against, capped by its torque limit.
+        load = min(abs(self.external_torque), _word(t, 34) * 100 / 1023) if torque_on else 0.0
+        # Temperature: first-order rise with load (+50 C at sustained full load), tau 60 s.
+        target = AMBIENT_C + 0.5 * load
+        self.temperature += (target - self.temperature) * (1.0 - math.exp(-dt / 60.0))
+        if self.temperature > t[11]:
+            self.alarm |= ERR_HEAT
+        if torque_on and abs(self.external_torque) > _word(t, 34) * 100 / 1023:
+            self.alarm |= ERR_LOAD
+        t[36:38] = round(min(max(self.position, 0), 1023)).to_bytes(2, "little")
+        if dt > 0 or not torque_on:  # no time passed: the speed measured last still holds
+            speed = min(1023, round(speed_raw))
+            t[38:40] = (speed | (0x400 if direction_cw and speed else 0)).to_bytes(2, "little")
+        load_raw = min(1023, round(load * 1023 / 100))
+        t[40:42] = (load_raw | (0x400 if self.external_torque < 0 else 0)).to_bytes(2, "little")
+        t[43] = min(255, round(self.temperature))
+        t[46] = int(moving)
+
+    def write(self, address: int, data: bytes) -> int:
+        """Write ``data`` at ``address``; returns the status error bits."""
+        if address + len(data) > TABLE_SIZE or address < 0:
+            return ERR_RANGE
+        if address < EEPROM_END and self.table[47]:  # lock set: EEPROM read-only
+            return ERR_RANGE
+        new = self.table.copy()
+        new[address : address + len(data)] = data
+        for name, reg in AX12A_REGISTERS.items():
+            inside = reg.address < address + len(data) and address < reg.address + reg.size
+            if inside and not reg.writable:
+                return ERR_RANGE
+            if inside and reg.maximum is not None:
+                value = new[reg.address] | (new[reg.address + 1] << 8 if reg.size == 2 else 0)
+                if not reg.minimum <= value <= reg.maximum:
+                    return ERR_RANGE
+            if inside and name == "goal_position":
+                goal, cw, ccw = _word(new, 30), _word(new, 6), _word(new, 8)
+                if not cw <= goal <= ccw:
+                    return ERR_ANGLE
+        self.table[:] = new
+        if address <= 24 < address + len(data) and self.table[24] == 1:
+            self.alarm = 0  # torque back on clears the shutdown (as after a power cycle)
+        return 0
+
+    def reset(self) -> None:
+        """RESET: factory defaults, id 1 (e-manual)."""
+        self.table[:] = factory_table(1)
+        self.position = 512.0
+
+
+class EmulatedServoBus:
+    """AX-12A servos answering on a pseudo-terminal (see the module docstring).
+
+    Parameters
+    ----------
+    ids : iterable of int
+        The servos on the bus.
+    clock : callable, optional
+        Seconds, for the servos' physics: ``time.monotonic`` by default; a constant freezes
+        time, so that only ``advance`` moves it (deterministic tests).
+    """
+
+    def __init__(self, ids: Iterable[int], clock: Callable[[], float] = time.monotonic) -> None:
+        self.servos = {i: EmulatedServo(i) for i in ids}
+        self._clock = clock
+        self._offset = 0.0
+        self._silent: set[int] = set()
+        self._corrupt = 0
+        self._lock = threading.Lock()
+        self.packets_seen = 0
+        self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)
+        self.port = os.ttyname(self._slave)
+        self._stop_r, self._stop_w = os.pipe()
+        self._thread = threading.Thread(target=self._serve, name="emulated-ax12-bus", daemon=True)
+        self._thread.start()
+
+    # --- faults and physics ---------------------------------------------------------------
+
+    def silence(self, servo_id: int, silent: bool = True) -> None:
+        """Make a servo stop (or resume) answering, as one with a loose cable."""
+        (self._silent.add if silent else self._silent.discard)(servo_id)
+
+    def corrupt_replies(self, count: int = 1) -> None:
+        """Flip a byte in each of the next ``count`` status packets."""
+        self._corrupt = count
+
+    def apply_torque(self, servo_id: int, percent: float) -> None:
+        """Push on a servo's horn with ``percent`` of its maximum torque (sign = direction)."""
+        with self._lock:
+            self.servos[servo_id].external_torque = percent
+
+    def wait_for_packets(self, count: int, timeout: float = 1.0) -> bool:
+        """Wait until ``count`` packets have been handled in all (a SYNC_WRITE has no reply
+        to wait for); False on timeout."""
+        deadline = time.monotonic() + timeout
+        while self.packets_seen < count:
+            if time.monotonic() > deadline:
+                return False
+            time.sleep(0.0005)
+        return True
+
+    def now(self) -> float:
+        """The physics' time: the clock plus every ``advance``."""
+        return self._clock() + self._offset
+
+    def advance(self, seconds: float) -> None:
+        """Move the physics ``seconds`` ahead (for slow effects, heating, or a frozen clock)."""
+        with self._lock:
+            self._offset += seconds
+            for servo in self.servos.values():
+                servo.step(self.now())
+
+    def close(self) -> None:
+        if self._thread.is_alive():
+            os.write(self._stop_w, b"x")
+            self._thread.join(timeout=2)
+        for fd in (self._master, self._slave, self._stop_r, self._stop_w):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def __enter__(self) -> EmulatedServoBus:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- the wire -------------------------------------------------------------------------
+
+    def _serve(self) -> None:
+        buffer = bytearray()
+        while True:
+            ready, _, _ = select.select([self._master, self._stop_r], [], [])
+            if self._stop_r in ready:
+                return
+            try:
+                chunk = os.read(self._master, 4096)
+            except OSError:
+                return
+            buffer += chunk
+            while True:
+                start = buffer.find(b"\xff\xff")
+                if start < 0:
+                    buffer.clear()
+                    break
+                del buffer[:start]
+                if len(buffer) < 4:
+                    break
+                length = buffer[3]
+                if len(buffer) < 4 + length:
+                    break
+                raw = bytes(buffer[: 4 + length])
+                del buffer[: 4 + length]
+                reply = self._handle(raw)
+                if reply:
+                    os.write(self._master, reply)
+
+    def _handle(self, raw: bytes) -> bytes:
+        self.packets_seen += 1
+        servo_id, length, instruction = raw[2], raw[3], raw[4]
+        params = raw[5 : 3 + length]
+        with self._lock:
+            now = self.now()
+            for servo in self.servos.values():
+                servo.step(now)
+            if checksum(raw[2:-1]) != raw[-1]:
+                return self._status(servo_id, instruction, ERR_CHECKSUM)
+            if instruction == SYNC_WRITE and servo_id == BROADCAST_ID:
+                self._sync_write(params)
+                return b""
+            if servo_id == BROADCAST_ID:
+                for servo in self.servos.values():
+                    self._execute(servo, instruction, params)
+                return b""
+            servo = self.servos.get(servo_id)
+            if servo is None or servo_id in self._silent:
+                return b""
+            error, data = self._execute(servo, instruction, params)
+            return self._status(servo.id, instruction, error | servo.alarm, data)
+
+    def _execute(self, servo: EmulatedServo, instruction: int, params: bytes):
+        if instruction == PING:
+            return 0, b""
+        if instruction == READ and len(params) == 2:
+            address, count = params
+            if address + count > TABLE_SIZE:
+                return ERR_RANGE, b""
+            return 0, bytes(servo.table[address : address + count])
+        if instruction == WRITE and params:
+            return servo.write(params[0], params[1:]), b""
+        if instruction == REG_WRITE and params:
+            servo.registered = {params[0]: params[1:]}
+            servo.table[44] = 1
+            return 0, b""
+        if instruction == ACTION:
+            error = 0
+            for address, data in (servo.registered or {}).items():
+                error = servo.write(address, data)
+            servo.registered, servo.table[44] = None, 0
+            return error, b""
+        if instruction == RESET:
+            servo.reset()
+            return 0, b""
+        return ERR_INSTRUCTION, b""
+
+    def _sync_write(self, params: bytes) -> None:
+        if len(params) < 2:
+            return
+        address, size = params[0], params[1]
+        body = params[2:]
+        for k in range(0, len(body) - size, size + 1):
+            servo = self.servos.get(body[k])
+            if servo is not None:
+                servo.write(address, body[k + 1 : k + 1 + size])
+
+    def _status(self, servo_id: int, instruction: int, error: int, data: bytes = b"") -> bytes:
+        servo = self.servos.get(servo_id)
+        if servo is None or servo_id in self._silent:
+            return b""
+        level = servo.table[16]
+        if (level == 0 and instruction != PING) or (level == 1 and instruction not in (PING, READ)):
+            return b""
+        delay_s = servo.table[5] * 2e-6
+        if delay_s > 1e-4:
+            time.sleep(delay_s)
+        reply = bytearray(packet(servo_id, error, data))
+        if self._corrupt > 0:
+            self._corrupt -= 1
+            reply[-1] ^= 0x5A
+        return bytes(reply)

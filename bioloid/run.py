@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import contextlib
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import hal
 from bioloid.behaviour import MazeBehaviour
 from bioloid.detect import MicroRatoPipeline, default_micro_rato_config
 from bioloid.gait import WalkCommand, standing_pose, step_poses
@@ -63,6 +65,56 @@ def robot_description_path() -> Path:
     return Path(str(resources.files("bioloid").joinpath("data/bioloid-humanoid.toml")))
 
 
+class _Loop:
+    """One step at a time: gait poses out through the servo HAL, one frame in, a decision."""
+
+    def __init__(self, robot: Robot, camera, behaviour: MazeBehaviour, pipeline, transmit):
+        self.robot, self.camera, self.behaviour, self.pipeline = robot, camera, behaviour, pipeline
+        self.transmit = transmit  # sends one pose and lets its time pass
+        self.command, self.pan, self.tilt, self.swing = WalkCommand(), 0.0, 0.0, "r"
+        self.time_s = 0.0
+        self.steps = 0
+
+    def send(self, pose: dict[str, float]) -> None:
+        self.transmit(pose)
+        self.time_s += POSE_S
+
+    def step(self, before_capture=None):
+        head = {"head_pan": math.degrees(self.pan), "head_tilt": -math.degrees(self.tilt)}
+        c = self.command
+        for pose in [standing_pose()] if c.is_standing else step_poses(c, self.swing):
+            self.send({**pose, **head})
+        self.swing = "l" if self.swing == "r" else "r"
+        self.steps += 1
+        # What the robot knows of its head: the servos' positions, read through the HAL.
+        angles = self.robot.positions(["head_pan", "head_tilt"])
+        pan, tilt = math.radians(angles["head_pan"]), -math.radians(angles["head_tilt"])
+        if before_capture is not None:
+            before_capture()
+        frame = self.camera.capture()
+        own_pose = webcam_pose(BioloidState(0.0, 0.0, 0.0, pan, tilt))
+        found = self.pipeline.process(frame.yuyv, own_pose)
+        self.command, self.pan, self.tilt = self.behaviour.decide(found, pan, tilt)
+        return frame
+
+
+def _rounds(loop: _Loop, max_steps: int, recorder, on_step, check) -> None:
+    """Round one, then (if ``check(1)`` allows) round two; ``check(n)`` records the outcome."""
+    for round_number in (1, 2):
+        if round_number == 2:
+            loop.behaviour.start_round_two()
+        for _ in range(max_steps):
+            frame = loop.step()
+            if recorder is not None:
+                recorder.write(frame)
+            if on_step is not None:
+                on_step(loop.steps, loop.behaviour.phase)
+            if loop.behaviour.phase in ("at-beacon", "home"):
+                break
+        if not check(round_number):
+            return
+
+
 def run_maze(
     seed: int,
     *,
@@ -77,69 +129,108 @@ def run_maze(
     maze = make_maze(seed)
     description = load_robot_description(robot_description_path())
     config = default_micro_rato_config()
-    pipeline = MicroRatoPipeline(config, intrinsics=WEBCAM)
-    behaviour = MazeBehaviour(WEBCAM)
     result = RunResult(seed)
     with contextlib.ExitStack() as stack:
         servos = stack.enter_context(EmulatedServoBus(description.ids, clock=lambda: 0.0))
         bus = stack.enter_context(DynamixelBus(servos.port, description.baudrate))
         camera = stack.enter_context(MazeCamera(maze, view="external", seed=seed))
-        recorder = None
-        if record is not None:
-            from hal.recording import Recorder
-
-            recorder = stack.enter_context(Recorder(record, camera.info))
+        recorder = _recorder(stack, record, camera.info)
         camera.apply(config.camera)
         robot = Robot(bus, description)
         robot.start()
         walking = WalkingModel(maze, servos, description, seed)
 
-        def send(pose: dict[str, float]) -> None:
-            seen = servos.packets_seen
+        def transmit(pose: dict[str, float]) -> None:
+            # The SYNC_WRITE has no reply: wait until the bus has handled it, then let the
+            # servos and the body take the pose's time.
+            before = servos.packets_seen
             robot.set_pose(pose)
-            servos.wait_for_packets(seen + 1)
+            servos.wait_for_packets(before + 1)
             servos.advance(POSE_S)
             walking.observe()
+            camera.robot = walking.state
 
-        send({**standing_pose(), "head_pan": 0.0, "head_tilt": 0.0})
-        command, pan, tilt, swing = WalkCommand(), 0.0, 0.0, "r"
-        t = 0.0
-        for round_number in (1, 2):
-            if round_number == 2:
-                behaviour.start_round_two()
-            for _ in range(max_steps):
-                head = {"head_pan": math.degrees(pan), "head_tilt": -math.degrees(tilt)}
-                poses = [standing_pose()] if command.is_standing else step_poses(command, swing)
-                for pose in poses:
-                    send({**pose, **head})
-                    t += POSE_S
-                swing = "l" if swing == "r" else "r"
-                result.steps += 1
-                # What the robot knows of its head: the servos' positions, read through the HAL.
-                angles = robot.positions(["head_pan", "head_tilt"])
-                head_pan = math.radians(angles["head_pan"])
-                head_tilt = -math.radians(angles["head_tilt"])
-                camera.robot = walking.state
-                frame = camera.capture()
-                if recorder is not None:
-                    recorder.write(frame)
-                own_pose = webcam_pose(BioloidState(0.0, 0.0, 0.0, head_pan, head_tilt))
-                found = pipeline.process(frame.yuyv, own_pose)
-                command, pan, tilt = behaviour.decide(found, head_pan, head_tilt)
-                if on_step is not None:
-                    on_step(result.steps, behaviour.phase, walking.state)
-                if behaviour.phase in ("at-beacon", "home"):
-                    break
+        loop = _Loop(
+            robot,
+            camera,
+            MazeBehaviour(WEBCAM),
+            MicroRatoPipeline(config, intrinsics=WEBCAM),
+            transmit,
+        )
+        loop.send({**standing_pose(), "head_pan": 0.0, "head_tilt": 0.0})
+        beacon_time = 0.0
+
+        def check(round_number: int) -> bool:
+            nonlocal beacon_time
             s = walking.state
             if round_number == 1:
                 result.reached_beacon = maze.in_beacon_area(s.x, s.y)
-                result.beacon_time_s = t
-                if not result.reached_beacon:
-                    break
-                t_beacon = t
-            else:
-                result.returned = maze.in_start_area(s.x, s.y)
-                result.return_time_s = t - t_beacon
-        result.bumps = walking.bumps
-        result.believed = list(behaviour.log)
+                result.beacon_time_s = beacon_time = loop.time_s
+                return result.reached_beacon
+            result.returned = maze.in_start_area(s.x, s.y)
+            result.return_time_s = loop.time_s - beacon_time
+            return True
+
+        step_hook = None if on_step is None else (lambda i, ph: on_step(i, ph, walking.state))
+        _rounds(loop, max_steps, recorder, step_hook, check)
+        result.steps, result.bumps = loop.steps, walking.bumps
+        result.believed = list(loop.behaviour.log)
     return result
+
+
+def run_robot(
+    camera_uri: str,
+    servo_port: str,
+    *,
+    max_steps: int = MAX_STEPS_PER_ROUND,
+    record: str | Path | None = None,
+    on_step: Callable[[int, str], None] | None = None,
+) -> RunResult:
+    """Both rounds with a real (or separately emulated) camera and servo bus, in real time.
+
+    There is no ground truth: ``reached_beacon`` and ``returned`` say what the behaviour
+    concluded.
+    """
+    description = load_robot_description(robot_description_path())
+    config = default_micro_rato_config()
+    result = RunResult(seed=-1)
+    with contextlib.ExitStack() as stack:
+        camera = stack.enter_context(hal.open_camera(camera_uri))
+        if camera.control_info():
+            camera.apply(config.camera)
+        bus = stack.enter_context(DynamixelBus(servo_port, description.baudrate))
+        recorder = _recorder(stack, record, camera.info)
+        robot = Robot(bus, description)
+        robot.start()
+        stack.callback(robot.relax)
+        loop = _Loop(
+            robot,
+            camera,
+            MazeBehaviour(WEBCAM),
+            MicroRatoPipeline(config, intrinsics=WEBCAM),
+            lambda pose: (robot.set_pose(pose), time.sleep(POSE_S)),
+        )
+        beacon_time = 0.0
+
+        def check(round_number: int) -> bool:
+            nonlocal beacon_time
+            if round_number == 1:
+                result.reached_beacon = loop.behaviour.phase == "at-beacon"
+                result.beacon_time_s = beacon_time = loop.time_s
+                return result.reached_beacon
+            result.returned = loop.behaviour.phase == "home"
+            result.return_time_s = loop.time_s - beacon_time
+            return True
+
+        _rounds(loop, max_steps, recorder, on_step, check)
+        result.steps = loop.steps
+        result.believed = list(loop.behaviour.log)
+    return result
+
+
+def _recorder(stack: contextlib.ExitStack, record, info):
+    if record is None:
+        return None
+    from hal.recording import Recorder
+
+    return stack.enter_context(Recorder(record, info))

@@ -31,6 +31,13 @@ def test_files_the_readme_names_exist():
         "hal/sim/i2c.py",
         "hal/recording.py",
         "hal/testing.py",
+        "hal/servo.py",
+        "hal/robot.py",
+        "hal/sim/dynamixel.py",
+        "bioloid/detect.py",
+        "bioloid/data/micro-rato-profile.toml",
+        "bioloid/data/bioloid-humanoid.toml",
+        "benchmarks/servo_bus.py",
         "tests/hal/test_contract.py",
     ]:
         assert (ROOT / path).exists(), path
@@ -43,17 +50,23 @@ def test_every_scenario_is_documented():
         assert f"`{name}`" in README
 
 
-def test_the_real_camera_commands_run_as_written(tmp_path, monkeypatch, capsys):
+def run_block(after: str, command: str, main) -> None:
+    """Run each line of the ``sh`` block that follows the text ``after`` in the README, as
+    ``command`` (in-process through its ``main``), and check each exits 0."""
     import shlex
 
-    from vision.cli import main as vision
-
-    block = re.search(r"No robot here\?.*?```sh\n(.*?)```", README, re.S).group(1)
-    monkeypatch.chdir(tmp_path)
+    block = re.search(after + r".*?```sh\n(.*?)```", README, re.S).group(1)
     for line in block.splitlines():
         words = shlex.split(line)
-        assert words[0] == "vision"
-        assert vision(words[1:]) == 0, line
+        assert words[0] == command
+        assert main(words[1:]) == 0, line
+
+
+def test_the_real_camera_commands_run_as_written(tmp_path, monkeypatch, capsys):
+    from vision.cli import main as vision
+
+    monkeypatch.chdir(tmp_path)
+    run_block(r"No robot here\?", "vision", vision)
     out = capsys.readouterr().out
     assert "wrote 30 frames" in out and "30 frames from file://run.mcap" in out
 
@@ -64,3 +77,11 @@ def test_the_mock_hal_example_runs(emulated_nao, capsys):
     exec(code, namespace)
     namespace["test_my_code_on_the_robot_camera"](emulated_nao)
     assert "/dev/video0 is gone: VIDIOC_DQBUF failed with ENODEV" in capsys.readouterr().out
+
+
+def test_the_bioloid_commands_run_as_written(capsys):
+    from bioloid.cli import main as bioloid
+
+    run_block("## The Bioloid port", "bioloid", bioloid)
+    out = capsys.readouterr().out
+    assert "maze 1: beacon reached" in out and "posts found and identified in" in out

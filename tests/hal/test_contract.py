@@ -10,15 +10,19 @@ import pytest
 import hal
 from hal.recording import Recorder
 
-BACKENDS = [
+#: Backends with controls, and backends without (a webcam read through OpenCV, a recording).
+WITH_CONTROLS = [
     "sim://spl?scenario=static-ball&seed=3",
     "nao:///dev/video0?emulate=1&seed=3",
     "nao://?emulate=1&layout=v4&seed=3",
     "nao:///dev/video0?emulate=1&zero_copy=1&buffers=2",
     "uvc:///dev/video0?emulate=1&seed=3",
+]
+WITHOUT_CONTROLS = [
     "uvc:///dev/video0?emulate=1&opencv=1",
     "file://{recording}?rate=fast",
 ]
+BACKENDS = WITH_CONTROLS + WITHOUT_CONTROLS
 
 
 @pytest.fixture(scope="module")
@@ -36,18 +40,27 @@ def recording(tmp_path_factory):
     return path
 
 
+def opened(uri: str, recording):
+    return hal.open_camera(uri.format(recording=recording))
+
+
 @pytest.fixture(params=BACKENDS)
 def camera(request, recording):
-    with hal.open_camera(request.param.format(recording=recording)) as cam:
+    with opened(request.param, recording) as cam:
         yield cam
 
 
-def writable(camera):
-    """Skip a test of control writes on a backend without controls (OpenCV, a recording)."""
-    infos = camera.control_info()
-    if not infos:
-        pytest.skip(f"{camera.info.driver} has no controls")
-    return infos
+@pytest.fixture(params=WITH_CONTROLS)
+def controlled(request, recording):
+    with opened(request.param, recording) as cam:
+        assert cam.control_info(), f"{request.param} is listed as having controls"
+        yield cam
+
+
+@pytest.fixture(params=WITHOUT_CONTROLS)
+def uncontrolled(request, recording):
+    with opened(request.param, recording) as cam:
+        yield cam
 
 
 def test_is_a_camera(camera):
@@ -76,8 +89,9 @@ def test_control_info_covers_the_vocabulary_and_defaults_are_in_range(camera):
         assert info.step >= 1
 
 
-def test_written_settings_read_back_and_reach_frames(camera):
-    infos = writable(camera)
+def test_written_settings_read_back_and_reach_frames(controlled):
+    camera = controlled
+    infos = camera.control_info()
     numeric = [n for n, i in infos.items() if not i.is_boolean and not n.startswith("auto")]
     manual = {n: False for n in ("auto_exposure", "auto_gain", "auto_white_balance") if n in infos}
     name = numeric[0]
@@ -88,8 +102,9 @@ def test_written_settings_read_back_and_reach_frames(camera):
     assert getattr(frames[-1].settings, name) == value
 
 
-def test_out_of_range_value_is_refused_naming_control_value_and_range(camera):
-    name, info = next((n, i) for n, i in writable(camera).items() if not i.is_boolean)
+def test_out_of_range_value_is_refused_naming_control_value_and_range(controlled):
+    camera = controlled
+    name, info = next((n, i) for n, i in camera.control_info().items() if not i.is_boolean)
     before = camera.settings
     with pytest.raises(hal.ControlError) as err:
         camera.apply({name: info.maximum + 1})
@@ -104,8 +119,9 @@ def test_unknown_control_is_refused_listing_the_known_ones(camera):
         camera.apply({"shutter_speed": 3})
 
 
-def test_switch_given_a_number_is_refused(camera):
-    name = next(n for n, i in writable(camera).items() if i.is_boolean)
+def test_switch_given_a_number_is_refused(controlled):
+    camera = controlled
+    name = next(n for n, i in camera.control_info().items() if i.is_boolean)
     with pytest.raises(hal.ControlError, match="true or false"):
         camera.apply({name: 1})
 
@@ -125,8 +141,7 @@ def test_closed_camera_refuses_to_capture(camera):
         camera.capture()
 
 
-def test_a_backend_without_controls_refuses_every_write(camera):
-    if camera.control_info():
-        pytest.skip("has controls")
+def test_a_backend_without_controls_refuses_every_write(uncontrolled):
+    assert uncontrolled.control_info() == {}
     with pytest.raises(hal.ControlError, match="exposure"):
-        camera.apply({"exposure": 10})
+        uncontrolled.apply({"exposure": 10})

@@ -28,7 +28,6 @@ Coordinates are index-image pixels (320x240 for a 640x480 frame). Thresholds com
 
 from __future__ import annotations
 
-import time
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -39,10 +38,10 @@ import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
 from vision.config import Config, load_config
-from vision.errors import ConfigError, VisionError
+from vision.errors import ConfigError
 from vision.index import index_image
 from vision.lut import cached_lut
-from vision.pipeline import Stage, check_data_flow
+from vision.pipeline import Stage, check_data_flow, colour_mask, run_stages
 from vision.scanlines import VERTICAL, scan_pairs
 from vision.schema import from_table
 
@@ -217,21 +216,13 @@ class MicroRatoPipeline:
         check_data_flow(self.stages, given=("yuyv", "pose"))
 
     def _mask(self, name: str) -> int:
-        try:
-            return self.config.colour(name).mask
-        except KeyError:
-            raise VisionError(
-                f"the micro-rato profile needs colour class {name!r}, which the config lacks "
-                f"(it has {', '.join(self.config.names)})"
-            ) from None
+        return colour_mask(self.config, name, f"profile {self.profile.name!r}")
 
     def process(self, yuyv: np.ndarray, pose: CameraPose | None = None) -> MazeDetections:
+        """Run every stage on one frame (``pose``: the camera's in the robot's frame, for the
+        walls' distances)."""
         data: dict[str, Any] = {"yuyv": yuyv, "pose": pose}
-        timings: dict[str, float] = {}
-        for stage in self.stages:
-            start = time.perf_counter_ns()
-            data.update(stage.run(data))
-            timings[stage.name] = (time.perf_counter_ns() - start) / 1e6
+        timings = run_stages(self.stages, data)
         return MazeDetections(tuple(data["posts"]), data["beacon"], data["walls"], timings)
 
     # --- stages ---------------------------------------------------------------------------

@@ -31,13 +31,12 @@ from hal.errors import (
     CameraSelectError,
     CameraUriError,
     CaptureTimeoutError,
-    ControlError,
     EndOfRecording,
     RecordingError,
 )
 from hal.frame import Frame
 from hal.recording import RecordingReader
-from hal.settings import CameraSettings, ControlInfo, coerce_settings
+from hal.settings import CameraSettings, ControlInfo, refuse_writes
 from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
 
@@ -93,12 +92,9 @@ class ReplayCamera:
         return {}
 
     def apply(self, settings: CameraSettings | Mapping[str, Any]) -> None:
-        update = coerce_settings(settings).as_dict()
-        if update:
-            raise ControlError(
-                f"{self.info.uri} is a recording: its frames cannot be re-exposed, so "
-                f"{', '.join(update)} cannot be set"
-            )
+        refuse_writes(
+            settings, f"{self.info.uri} is a recording and its frames cannot be re-exposed"
+        )
 
     @property
     def selected(self) -> str:

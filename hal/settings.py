@@ -180,3 +180,11 @@ def coerce_settings(settings: CameraSettings | Mapping[str, Any]) -> CameraSetti
         f"camera settings must be CameraSettings or a mapping of control names, "
         f"not {type(settings).__name__}"
     )
+
+
+def refuse_writes(settings: CameraSettings | Mapping[str, Any], why: str) -> None:
+    """For a camera without controls: accept an empty update, refuse any control, saying
+    ``why`` (for example ``"file://run.mcap is a recording"``)."""
+    update = coerce_settings(settings).as_dict()
+    if update:
+        raise ControlError(f"{why}: {', '.join(update)} cannot be set")

@@ -30,11 +30,10 @@ from hal.errors import (
     CameraClosedError,
     CameraSelectError,
     CaptureTimeoutError,
-    ControlError,
     DeviceError,
 )
 from hal.frame import Frame
-from hal.settings import CONTROL_NAMES, CameraSettings, ControlInfo, coerce_settings
+from hal.settings import CONTROL_NAMES, CameraSettings, ControlInfo, refuse_writes
 from hal.syscalls import Syscalls, current
 from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
@@ -181,12 +180,7 @@ class OpenCvCamera:
         return CONTROL_NAMES
 
     def apply(self, settings: CameraSettings | Mapping[str, Any]) -> None:
-        update = coerce_settings(settings).as_dict()
-        if update:
-            raise ControlError(
-                f"{self.info.uri} is read through OpenCV and has no controls; "
-                f"cannot set {', '.join(update)}"
-            )
+        refuse_writes(settings, f"{self.info.uri} is read through OpenCV and has no controls")
 
     @property
     def selected(self) -> str:

@@ -10,12 +10,11 @@ Run: python tools/calibrate_maze_config.py [--out bioloid/data/micro-rato.toml]
 from __future__ import annotations
 
 import argparse
-import sys
 
-from calibrate_sim_config import colour_classes, find_camera_settings, hsv_samples
+from calibrate_sim_config import colour_classes, emit, find_camera_settings, hsv_samples
 
 from hal.sim.scene import Material
-from vision.config import Config, save_config, to_toml
+from vision.config import Config
 
 CLASSES = {  # name: (bit, materials)
     "orange": (0, (Material.BEACON_ORANGE,)),
@@ -34,11 +33,7 @@ def main() -> int:
     args = parser.parse_args()
     settings = find_camera_settings("sim://maze?seed=3&view=start", Material.MAZE_WALL)
     classes = colour_classes(hsv_samples(settings, URIS, CLASSES), CLASSES)
-    config = Config(settings, classes, None, ())
-    if args.out:
-        save_config(config, args.out)
-    else:
-        sys.stdout.write(to_toml(config))
+    emit(Config(settings, classes, None, ()), args.out)
     return 0
 
 

@@ -133,17 +133,21 @@ def colour_classes(
     return tuple(found)
 
 
+def emit(config: Config, out: str | None) -> None:
+    """Save ``config`` atomically to ``out``, or print it when no file is given."""
+    if out:
+        save_config(config, out)
+    else:
+        sys.stdout.write(to_toml(config))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", help="write the config here (default: print it)")
     args = parser.parse_args()
     settings = find_camera_settings("sim://spl?scenario=goal-view&seed=7")
     classes = colour_classes(hsv_samples(settings))
-    config = Config(settings, classes, THESIS_WHITE_REFERENCE, ())
-    if args.out:
-        save_config(config, args.out)
-    else:
-        sys.stdout.write(to_toml(config))
+    emit(Config(settings, classes, THESIS_WHITE_REFERENCE, ()), args.out)
     return 0
 
 

@@ -166,13 +166,7 @@ class Pipeline:
     # --- building -------------------------------------------------------------------------
 
     def _mask(self, name: str) -> int:
-        try:
-            return self.config.colour(name).mask
-        except KeyError:
-            raise VisionError(
-                f"profile {self.profile.name!r} needs colour class {name!r}, "
-                f"which the config lacks (it has {', '.join(self.config.names)})"
-            ) from None
+        return colour_mask(self.config, name, f"profile {self.profile.name!r}")
 
     def _spec(self, rules, colour: str) -> ScanSpec:
         background = 0
@@ -195,11 +189,7 @@ class Pipeline:
     ) -> Detections:
         """Run every stage on one frame's YUYV bytes (``pose``: the camera's, if known)."""
         data: dict[str, Any] = {"yuyv": yuyv, "pose": pose}
-        timings: dict[str, float] = {}
-        for stage in self.stages:
-            start = time.perf_counter_ns()
-            data.update(stage.run(data))
-            timings[stage.name] = (time.perf_counter_ns() - start) / 1e6
+        timings = run_stages(self.stages, data)
         return Detections(
             ball=data["ball"],
             ball_candidates=tuple(data["ball_candidates"]),
@@ -305,6 +295,28 @@ class Pipeline:
             return {"ball": ball}
         # No detection, or one the gate rejected as an outlier: report the track's prediction.
         return {"ball": Ball((x, y), self._last_radius, 0, tracked=True)}
+
+
+def run_stages(stages, data: dict[str, Any]) -> dict[str, float]:
+    """Run ``stages`` in order on ``data`` (each adds what it provides); returns each stage's
+    time in milliseconds."""
+    timings: dict[str, float] = {}
+    for stage in stages:
+        start = time.perf_counter_ns()
+        data.update(stage.run(data))
+        timings[stage.name] = (time.perf_counter_ns() - start) / 1e6
+    return timings
+
+
+def colour_mask(config: Config, name: str, needed_by: str) -> int:
+    """The index-image bit of colour class ``name``, or a ``VisionError`` saying who needs it."""
+    try:
+        return config.colour(name).mask
+    except KeyError:
+        raise VisionError(
+            f"{needed_by} needs colour class {name!r}, which the config lacks "
+            f"(it has {', '.join(config.names)})"
+        ) from None
 
 
 def check_data_flow(stages, given: tuple[str, ...]) -> None:

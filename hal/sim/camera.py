@@ -273,6 +273,8 @@ class SimCamera:
     # --- the world: overridden by cameras on other worlds ----------------------------------
 
     CAMERAS: tuple[str, ...] = CAMERAS
+    #: Cameras mounted upside down: selecting one sets both flips.
+    UPSIDE_DOWN: tuple[str, ...] = ("upper",)
 
     def _view(self, index: int) -> View:
         state = self.scenario.state(index)
@@ -316,7 +318,7 @@ class SimCamera:
         return self._active
 
     def _set_flips_for(self, camera: str) -> None:
-        upside_down = camera == "upper"
+        upside_down = camera in self.UPSIDE_DOWN
         # Flip writes still in the sensor's pipeline were made before the switch: it wins.
         self._pending = [
             (at, rest)

@@ -348,6 +348,7 @@ class MazeCamera(SimCamera):
     """The Bioloid's webcam in a Micro-Rato maze (see the module docstring)."""
 
     CAMERAS = ("webcam",)
+    UPSIDE_DOWN = ()  # a webcam is mounted upright
 
     def __init__(
         self, maze: Maze, *, view: str = "tour", seed: int = 0, uri: str = "sim://maze", **kw
@@ -401,9 +402,6 @@ class MazeCamera(SimCamera):
             BEACON, self.maze.beacon, BEACON_RADIUS, (0.0, BEACON_HEIGHT), view.pose, depth, robot
         )
         return MazeTruth(robot, posts, beacon, view.render.material, view.pose, self.maze.seed)
-
-    def _set_flips_for(self, camera: str) -> None:
-        pass  # a webcam is mounted upright
 
 
 @dataclass(frozen=True)

@@ -299,7 +299,8 @@ class RecordingReader:
                     m = decode(record.data)
                     settings = pending.pop((name, record.sequence), CameraSettings())
                     yield _frame(m, record, settings)
-        self.frame_counts = counts
+        if camera is None:  # a pass over one camera counts only that camera's frames
+            self.frame_counts = counts
 
     def _records(self) -> Iterator[Any]:
         size = self.path.stat().st_size

@@ -133,3 +133,23 @@ def test_vision_record_writes_what_vision_run_replays(tmp_path, capsys):
     assert reader.description["driver"] == "nao"
     assert vision(["run", "--camera", f"file://{out}?rate=fast", "--frames", "10"]) == 0
     assert "5 frames from file://" in capsys.readouterr().out
+
+
+def test_each_camera_of_a_recording_replays_its_own_frames(tmp_path):
+    path = tmp_path / "both.mcap"
+    with (
+        hal.open_camera("sim://spl?scenario=static-ball&seed=2") as cam,
+        Recorder(path, cam.info) as rec,
+    ):
+        for name in ("lower", "upper", "lower"):
+            cam.select(name)
+            for _ in range(2):
+                rec.write(cam.capture())
+    with hal.open_camera(f"file://{path}?rate=fast") as replay:
+        assert replay.info.cameras == ("lower", "upper")
+        assert [replay.capture().camera for _ in range(4)] == ["lower"] * 4
+        with pytest.raises(hal.EndOfRecording):
+            replay.capture()
+        replay.select("upper")
+        assert replay.frame_count == 2
+        assert [f.camera for f in (replay.capture(), replay.capture())] == ["upper", "upper"]

@@ -79,7 +79,7 @@ class _Loop:
         self.transmit(pose)
         self.time_s += POSE_S
 
-    def step(self, before_capture=None):
+    def step(self):
         head = {"head_pan": math.degrees(self.pan), "head_tilt": -math.degrees(self.tilt)}
         c = self.command
         for pose in [standing_pose()] if c.is_standing else step_poses(c, self.swing):
@@ -89,8 +89,6 @@ class _Loop:
         # What the robot knows of its head: the servos' positions, read through the HAL.
         angles = self.robot.positions(["head_pan", "head_tilt"])
         pan, tilt = math.radians(angles["head_pan"]), -math.radians(angles["head_tilt"])
-        if before_capture is not None:
-            before_capture()
         frame = self.camera.capture()
         own_pose = webcam_pose(BioloidState(0.0, 0.0, 0.0, pan, tilt))
         found = self.pipeline.process(frame.yuyv, own_pose)

@@ -25,6 +25,7 @@ from hal.camera import CameraInfo
 from hal.errors import CameraClosedError, CameraSelectError, ControlError, DeviceError
 from hal.frame import Frame
 from hal.settings import (
+    BOOLEAN_CONTROLS,
     CONTROL_NAMES,
     CameraSettings,
     ControlInfo,
@@ -52,10 +53,10 @@ class ControlBinding:
     def decode(self, value: int) -> int | bool:
         if self.from_device is not None:
             return self.from_device(value)
-        return bool(value) if ControlInfo(self.name, 0, 1).is_boolean else value
+        return bool(value) if self.name in BOOLEAN_CONTROLS else value
 
     def info(self, queried: QueriedControl) -> ControlInfo:
-        if ControlInfo(self.name, 0, 1).is_boolean:
+        if self.name in BOOLEAN_CONTROLS:
             return ControlInfo(self.name, 0, 1, 1, int(self.decode(queried.default)), self.unit)
         return ControlInfo(
             self.name, queried.minimum, queried.maximum, queried.step, queried.default, self.unit

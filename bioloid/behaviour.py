@@ -26,7 +26,7 @@ from hal.sim.maze import CAMERA_HEIGHT
 LOOK_PANS_DEG = (-90.0, -45.0, 0.0, 45.0, 90.0)
 BEACON_CENTRE_M = 0.14  # height of the middle of the beacon
 POST_CENTRE_M = 0.45
-AT_BEACON_M = 0.30  # from the camera to the beacon's axis: the feet are in the beacon area
+AT_BEACON_M = 0.33  # from the camera to the beacon: the feet are in its area (radius 0.40)
 CLOSE_M = 0.55  # a target lost from view nearer than this went below the image: arrived
 HOME_POST_M = 0.85  # the start area's centre is 0.78 m from its corner post
 HOME_POST_NEAR_M = 1.2  # the start's own post is the one seen nearer than this at the start
@@ -94,6 +94,11 @@ class MazeBehaviour:
             return WalkCommand(), 0.0, 0.0
         near = AT_BEACON_M if self.round == 1 else HOME_POST_M
         if self.phase == "go" and target is not None and (self._distance or 1.0) < near:
+            return self._arrive()
+        # Lost from view while close: it went below the image (before a wall check takes the
+        # target's own foot, or what lies behind it, for a wall).
+        close = self._distance is not None and self._distance < CLOSE_M
+        if self.phase == "go" and target is None and self._lost >= LOST_AFTER_STEPS and close:
             return self._arrive()
         wall = found.walls.nearest_ahead() if tilt >= FLOOR_TILT - math.radians(3) else None
         walking = self.phase == "go" or (self.phase == "avoid" and not self._avoid_turning())

@@ -54,6 +54,7 @@ class MazeBehaviour:
         self._turn_steps = 0
         self._avoid_steps = 0
         self._avoid_turn = 0.0
+        self._avoid_walk = 0
         self._avoids_in_row = 0
         self._lost = 0
         self._bearing: float | None = None
@@ -164,7 +165,8 @@ class MazeBehaviour:
         forward = 1.0 if abs(bearing) < math.radians(20) else 0.0
         # The body turns by the command: the target's bearing moves the other way.
         self._bearing = bearing - math.radians(2 * MAX_TURN_DEG * turn)
-        self._avoids_in_row = max(0, self._avoids_in_row - 1) if forward else self._avoids_in_row
+        if forward:
+            self._avoids_in_row = max(0, self._avoids_in_row - 1)
         return WalkCommand(forward, turn), 0.0, tilt
 
     def _arrive(self) -> tuple[WalkCommand, float, float]:
@@ -183,22 +185,22 @@ class MazeBehaviour:
         self._avoids_in_row = 0
 
     def _start_avoid(self, found: MazeDetections) -> None:
-        g = found.walls.ground_m
-        near = g[(g[:, 0] > 0) & (g[:, 0] < 0.6)] if g is not None else g
-        left = float((near[:, 1] > 0).sum()) if near is not None and len(near) else 0.0
-        right = float((near[:, 1] < 0).sum()) if near is not None and len(near) else 0.0
-        self._avoid_turn = -1.0 if left > right else 1.0
+        g = found.walls.ground_m  # a wall was seen ahead: its points are on the floor
+        near = g[(g[:, 0] > 0) & (g[:, 0] < 0.6)]
+        more_left = (near[:, 1] > 0).sum() > (near[:, 1] < 0).sum()
+        self._avoid_turn = -1.0 if more_left else 1.0
         if self._avoids_in_row % 2 == 1:
             self._avoid_turn = -self._avoid_turn  # stuck in a corner: try the other way
         self._avoids_in_row += 1
-        self._avoid_steps = 3 + 3 * min(self._avoids_in_row, 4)
+        self._avoid_walk = 3 * min(self._avoids_in_row, 4)  # longer each time in a row
+        self._avoid_steps = 3 + self._avoid_walk
         self.phase = "avoid"
         self.log.append(
             f"wall ahead: avoiding to the {'left' if self._avoid_turn > 0 else 'right'}"
         )
 
     def _avoid_turning(self) -> bool:
-        return self._avoid_steps > 3 * min(self._avoids_in_row, 4)  # the first 3 steps
+        return self._avoid_steps > self._avoid_walk  # the first 3 steps
 
     def _avoid(self) -> tuple[WalkCommand, float, float]:
         turning = self._avoid_turning()

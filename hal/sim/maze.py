@@ -75,21 +75,24 @@ class Wall:
     x1: float
     y1: float
 
-    def box(self) -> Box:
+    def footprint(self) -> tuple[float, float, float, float]:
+        """``(x_lo, y_lo, x_hi, y_hi)`` of the wall on the floor, thickness included."""
         h = WALL_THICKNESS / 2
-        return Box(
-            (min(self.x0, self.x1) - h, min(self.y0, self.y1) - h, 0.0),
-            (max(self.x0, self.x1) + h, max(self.y0, self.y1) + h, WALL_HEIGHT),
-            Material.MAZE_WALL,
-            name="wall",
+        return (
+            min(self.x0, self.x1) - h,
+            min(self.y0, self.y1) - h,
+            max(self.x0, self.x1) + h,
+            max(self.y0, self.y1) + h,
         )
 
+    def box(self) -> Box:
+        x_lo, y_lo, x_hi, y_hi = self.footprint()
+        return Box((x_lo, y_lo, 0.0), (x_hi, y_hi, WALL_HEIGHT), Material.MAZE_WALL, name="wall")
+
     def distance(self, x: float, y: float) -> float:
-        """From a point to the wall's surface (negative inside it)."""
-        b = self.box()
-        dx = max(b.lo[0] - x, 0.0, x - b.hi[0])
-        dy = max(b.lo[1] - y, 0.0, y - b.hi[1])
-        return math.hypot(dx, dy)
+        """From a point to the wall's surface on the floor (0 inside it)."""
+        x_lo, y_lo, x_hi, y_hi = self.footprint()
+        return math.hypot(max(x_lo - x, 0.0, x - x_hi), max(y_lo - y, 0.0, y - y_hi))
 
 
 @dataclass(frozen=True)

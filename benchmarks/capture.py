@@ -25,10 +25,10 @@ import time
 from pathlib import Path
 
 import hal
+from hal.emulated.devices import UVC_WEBCAM, add_nao
+from hal.emulated.kernel import EmulatedKernel
+from hal.emulated.v4l2_driver import EmulatedVideoDevice
 from hal.recording import Recorder
-from hal.sim.devices import UVC_WEBCAM, add_nao
-from hal.sim.kernel import EmulatedKernel
-from hal.sim.v4l2_driver import EmulatedVideoDevice
 from hal.syscalls import installed
 from hal.uvc import OpenCvCamera, UvcCamera
 

@@ -24,8 +24,8 @@ import time
 
 import serial
 
+from hal.emulated.dynamixel import EmulatedServoBus, packet
 from hal.servo import DynamixelBus
-from hal.sim.dynamixel import EmulatedServoBus, packet
 
 IDS = list(range(1, 21))
 WIRE_US_PER_BYTE = 10.0  # 1 Mbps, 8N1

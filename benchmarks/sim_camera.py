@@ -23,10 +23,11 @@ import time
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics, rot_z
+from hal.robots.nao import camera_pose
 from hal.sim.camera import SimCamera
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
-from hal.sim.scenarios import camera_pose, make_scenario
+from hal.sim.scenarios import make_scenario
 from hal.sim.sensor import SensorModel, SensorParameters, default_settings
 from vision.config import default_config
 

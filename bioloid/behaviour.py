@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from bioloid.detect import MazeDetections, Post
 from bioloid.gait import MAX_TURN_DEG, WalkCommand
 from hal.geometry import Intrinsics
-from hal.sim.maze import CAMERA_HEIGHT
+from hal.robots.bioloid import CAMERA_HEIGHT
 
 LOOK_PANS_DEG = (-90.0, -45.0, 0.0, 45.0, 90.0)
 BEACON_CENTRE_M = 0.14  # height of the middle of the beacon

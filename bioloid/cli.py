@@ -50,8 +50,8 @@ def _seeds(text: str) -> list[int]:
 
 
 def _emulate(args: argparse.Namespace) -> int:
+    from hal.emulated.dynamixel import EmulatedServoBus
     from hal.robot import load_robot_description
-    from hal.sim.dynamixel import EmulatedServoBus
 
     ids = args.ids
     if ids is None:
@@ -75,7 +75,8 @@ def _emulate(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from bioloid.run import run_maze, run_robot
+    from bioloid.run import run_robot
+    from bioloid.simulated_run import run_maze
 
     if (args.camera is None) != (args.servos is None):
         raise ServoError(

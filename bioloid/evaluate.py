@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import hal
 from bioloid.detect import MicroRatoPipeline, default_micro_rato_config
-from hal.sim.maze import WEBCAM
+from hal.robots.bioloid import WEBCAM
 
 
 @dataclass

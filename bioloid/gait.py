@@ -18,8 +18,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from hal.robots.bioloid import LEG_LENGTH_M
+
 #: Hip-to-ankle length of a Bioloid leg, metres.
-LEG_LENGTH_M = 0.16
 MAX_STRIDE_DEG = 8.0  # 2 a L = 4.5 cm a step
 MAX_TURN_DEG = 10.0  # 2 t = 20 degrees a step
 LIFT_KNEE_DEG = 30.0

@@ -1,21 +1,18 @@
-"""Maze runs: the behaviour, the vision and the servos in one loop.
+"""Maze runs on the robot: the behaviour, the vision and the servos in one loop.
 
-``run_maze(seed)`` runs both Micro-Rato rounds in simulation, closed loop: the simulated webcam
-(``sim://maze``) shows the maze from where the simulated robot is; the behaviour's commands
-become gait poses sent through the servo HAL (``hal.robot.Robot`` on ``hal.servo.DynamixelBus``,
-the real dynamixel-sdk) to emulated AX-12A servos on a pseudo-terminal; the walking model moves
-the robot from the poses the servos received; the head servos' positions, read back through the
-HAL, aim the webcam. Simulated time runs at ``POSE_S`` per gait pose (four poses a step), so a
-run takes the time it would take the robot, whatever the machine's speed.
+``run_robot(camera_uri, servo_port)`` runs both Micro-Rato rounds with a camera and a servo bus:
+each step sends the gait's poses through the servo HAL (``hal.robot.Robot`` on
+``hal.servo.DynamixelBus``), reads the head servos' positions back, computes the webcam's pose
+from them (``hal.robots.bioloid``), takes a frame, and lets the behaviour decide. There is no
+ground truth: the outcome is what the behaviour believes.
 
-With a real camera and servo port the same loop drives the robot (no walking model, no
-ground truth: the outcome is what the behaviour believes).
+The same loop (``MazeLoop``) runs in simulation in ``bioloid.simulated_run``, where the camera
+is ``sim://maze`` and the servos are emulated; this module imports nothing of the simulator.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,8 +24,9 @@ from bioloid.behaviour import MazeBehaviour
 from bioloid.detect import MicroRatoPipeline, default_micro_rato_config
 from bioloid.gait import WalkCommand, standing_pose, step_poses
 from hal.robot import Robot, load_robot_description
+from hal.robots import RobotState
+from hal.robots.bioloid import HEAD_JOINTS, WEBCAM, camera_pose, head_angles, head_joints
 from hal.servo import DynamixelBus
-from hal.sim.maze import WEBCAM, BioloidState, MazeCamera, make_maze, webcam_pose
 
 POSE_S = 0.125  # simulated seconds per gait pose: two steps a second
 MAX_STEPS_PER_ROUND = 500
@@ -65,7 +63,7 @@ def robot_description_path() -> Path:
     return Path(str(resources.files("bioloid").joinpath("data/bioloid-humanoid.toml")))
 
 
-class _Loop:
+class MazeLoop:
     """One step at a time: gait poses out through the servo HAL, one frame in, a decision."""
 
     def __init__(self, robot: Robot, camera, behaviour: MazeBehaviour, pipeline, transmit):
@@ -80,23 +78,22 @@ class _Loop:
         self.time_s += POSE_S
 
     def step(self):
-        head = {"head_pan": math.degrees(self.pan), "head_tilt": -math.degrees(self.tilt)}
+        head = head_joints(self.pan, self.tilt)
         c = self.command
         for pose in [standing_pose()] if c.is_standing else step_poses(c, self.swing):
             self.send({**pose, **head})
         self.swing = "l" if self.swing == "r" else "r"
         self.steps += 1
         # What the robot knows of its head: the servos' positions, read through the HAL.
-        angles = self.robot.positions(["head_pan", "head_tilt"])
-        pan, tilt = math.radians(angles["head_pan"]), -math.radians(angles["head_tilt"])
+        pan, tilt = head_angles(self.robot.positions(list(HEAD_JOINTS)))
         frame = self.camera.capture()
-        own_pose = webcam_pose(BioloidState(0.0, 0.0, 0.0, pan, tilt))
+        own_pose = camera_pose(RobotState(head_yaw=pan, head_pitch=tilt))
         found = self.pipeline.process(frame.yuyv, own_pose)
         self.command, self.pan, self.tilt = self.behaviour.decide(found, pan, tilt)
         return frame
 
 
-def _rounds(loop: _Loop, max_steps: int, recorder, on_step, check) -> None:
+def run_rounds(loop: MazeLoop, max_steps: int, recorder, on_step, check) -> None:
     """Round one, then (if ``check(1)`` allows) round two; ``check(n)`` records the outcome."""
     for round_number in (1, 2):
         if round_number == 2:
@@ -111,69 +108,6 @@ def _rounds(loop: _Loop, max_steps: int, recorder, on_step, check) -> None:
                 break
         if not check(round_number):
             return
-
-
-def run_maze(
-    seed: int,
-    *,
-    max_steps: int = MAX_STEPS_PER_ROUND,
-    record: str | Path | None = None,
-    on_step: Callable[[int, str, BioloidState], None] | None = None,
-) -> RunResult:
-    """Both rounds in the simulated maze ``seed`` (see the module docstring)."""
-    from bioloid.walking import WalkingModel
-    from hal.sim.dynamixel import EmulatedServoBus
-
-    maze = make_maze(seed)
-    description = load_robot_description(robot_description_path())
-    config = default_micro_rato_config()
-    result = RunResult(seed)
-    with contextlib.ExitStack() as stack:
-        servos = stack.enter_context(EmulatedServoBus(description.ids, clock=lambda: 0.0))
-        bus = stack.enter_context(DynamixelBus(servos.port, description.baudrate))
-        camera = stack.enter_context(MazeCamera(maze, view="external", seed=seed))
-        recorder = _recorder(stack, record, camera.info)
-        camera.apply(config.camera)
-        robot = Robot(bus, description)
-        robot.start()
-        walking = WalkingModel(maze, servos, description, seed)
-
-        def transmit(pose: dict[str, float]) -> None:
-            # The SYNC_WRITE has no reply: wait until the bus has handled it, then let the
-            # servos and the body take the pose's time.
-            before = servos.packets_seen
-            robot.set_pose(pose)
-            servos.wait_for_packets(before + 1)
-            servos.advance(POSE_S)
-            walking.observe()
-            camera.robot = walking.state
-
-        loop = _Loop(
-            robot,
-            camera,
-            MazeBehaviour(WEBCAM),
-            MicroRatoPipeline(config, intrinsics=WEBCAM),
-            transmit,
-        )
-        loop.send({**standing_pose(), "head_pan": 0.0, "head_tilt": 0.0})
-        beacon_time = 0.0
-
-        def check(round_number: int) -> bool:
-            nonlocal beacon_time
-            s = walking.state
-            if round_number == 1:
-                result.reached_beacon = maze.in_beacon_area(s.x, s.y)
-                result.beacon_time_s = beacon_time = loop.time_s
-                return result.reached_beacon
-            result.returned = maze.in_start_area(s.x, s.y)
-            result.return_time_s = loop.time_s - beacon_time
-            return True
-
-        step_hook = None if on_step is None else (lambda i, ph: on_step(i, ph, walking.state))
-        _rounds(loop, max_steps, recorder, step_hook, check)
-        result.steps, result.bumps = loop.steps, walking.bumps
-        result.believed = list(loop.behaviour.log)
-    return result
 
 
 def run_robot(
@@ -197,11 +131,11 @@ def run_robot(
         if camera.control_info():
             camera.apply(config.camera)
         bus = stack.enter_context(DynamixelBus(servo_port, description.baudrate))
-        recorder = _recorder(stack, record, camera.info)
+        recorder = open_recorder(stack, record, camera.info)
         robot = Robot(bus, description)
         robot.start()
         stack.callback(robot.relax)
-        loop = _Loop(
+        loop = MazeLoop(
             robot,
             camera,
             MazeBehaviour(WEBCAM),
@@ -220,13 +154,13 @@ def run_robot(
             result.return_time_s = loop.time_s - beacon_time
             return True
 
-        _rounds(loop, max_steps, recorder, on_step, check)
+        run_rounds(loop, max_steps, recorder, on_step, check)
         result.steps = loop.steps
         result.believed = list(loop.behaviour.log)
     return result
 
 
-def _recorder(stack: contextlib.ExitStack, record, info):
+def open_recorder(stack: contextlib.ExitStack, record, info):
     if record is None:
         return None
     from hal.recording import Recorder

@@ -1,4 +1,4 @@
-"""Hardware abstraction layer: cameras and (later) servos behind one interface each.
+"""Hardware abstraction layer: cameras and servos behind one interface each.
 
 Open a camera by URI::
 
@@ -6,7 +6,9 @@ Open a camera by URI::
     with hal.open_camera("sim://spl?scenario=static-ball&seed=1") as camera:
         frame = camera.capture()
 
-``hal`` imports nothing else of this project.
+``hal`` imports nothing else of this project, and nothing in it imports the simulator
+(``hal.sim``) or the emulated devices (``hal.emulated``): those register themselves through
+entry points (see ``hal.uri``).
 """
 
 from hal.camera import Camera, CameraInfo
@@ -33,11 +35,6 @@ from hal.settings import (
 )
 from hal.uri import CameraUri, open_camera, parse_uri, register_scheme, schemes
 
-register_scheme(
-    "sim",
-    "hal.sim.camera:open_sim_camera",
-    "simulated NAO camera on an SPL field, e.g. sim://spl?scenario=static-ball&seed=1",
-)
 register_scheme(
     "nao",
     "hal.nao:open_nao_camera",

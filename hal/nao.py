@@ -29,7 +29,7 @@ fps           frame rate                                                  ``30``
 buffers       driver buffers in the ring                                  ``4``
 zero_copy     1: frames are views of the driver's buffers, valid until   ``0``
               the next capture (see ``hal.v4l2_camera``)
-emulate       1: the emulated NAO of ``hal.sim.devices`` instead of the   ``0``
+emulate       1: the emulated NAO of ``hal.emulated.devices`` instead of the   ``0``
               kernel's devices, showing ``scenario`` (and ``seed``)
 ============  ==========================================================  ====================
 """
@@ -43,7 +43,7 @@ import v4l2
 from hal.errors import CameraSelectError, DeviceError
 from hal.settings import CameraSettings
 from hal.syscalls import Syscalls, current
-from hal.uri import CameraUri, check_params
+from hal.uri import CameraUri, check_params, emulator
 from hal.uri_params import UriParams
 from hal.v4l2_camera import ControlBinding, V4l2Camera
 
@@ -240,11 +240,7 @@ def open_nao_camera(uri: CameraUri) -> NaoCamera:
     layout = p.choice("layout", ("v3", "v4"), "v3")
     syscalls = None
     if p.flag("emulate"):
-        from hal.sim.devices import add_nao
-        from hal.sim.kernel import EmulatedKernel
-
-        syscalls = EmulatedKernel()
-        add_nao(syscalls, layout=layout, source=p.sim_source())
+        syscalls = emulator("nao")(uri)
     elif "scenario" in uri.params or "seed" in uri.params:
         raise p.error("scenario", "only with emulate=1")
     return NaoCamera(

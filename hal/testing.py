@@ -4,10 +4,11 @@ Installed with the package as a pytest plugin (entry point ``pytest11``), so any
 depends on ``humanoid-vision`` can use these fixtures by name, with no import:
 
 ``emulated_kernel``
-    A fresh ``hal.sim.kernel.EmulatedKernel``, installed as the system-call layer for the test:
+    A fresh ``hal.emulated.kernel.EmulatedKernel``, installed as the system-call layer for the test:
     ``hal.open_camera("nao:///dev/video0")`` and ``uvc://`` reach its devices.
 ``emulated_nao``
-    That kernel with a NAO V3's ``/dev/video0`` and ``/dev/i2c-0`` (``hal.sim.devices.add_nao``);
+    That kernel with a NAO V3's ``/dev/video0`` and ``/dev/i2c-0``
+    (``hal.emulated.devices.add_nao``);
     yields the ``EmulatedRobotCamera`` (its ``video`` node takes faults: ``vanish()``,
     ``stall()``, ``fail_control(cid)``).
 ``emulated_uvc``
@@ -32,7 +33,7 @@ from hal.syscalls import installed
 @pytest.fixture
 def emulated_kernel() -> Iterator:
     """An emulated kernel installed as the system-call layer for this test."""
-    from hal.sim.kernel import EmulatedKernel
+    from hal.emulated.kernel import EmulatedKernel
 
     kernel = EmulatedKernel()
     with installed(kernel):
@@ -42,7 +43,7 @@ def emulated_kernel() -> Iterator:
 @pytest.fixture
 def emulated_nao(emulated_kernel) -> Iterator:
     """A NAO V3's /dev/video0 and /dev/i2c-0 in the emulated kernel."""
-    from hal.sim.devices import add_nao
+    from hal.emulated.devices import add_nao
 
     yield add_nao(emulated_kernel)
 
@@ -50,6 +51,6 @@ def emulated_nao(emulated_kernel) -> Iterator:
 @pytest.fixture
 def emulated_uvc(emulated_kernel) -> Iterator:
     """A webcam at /dev/video0 in the emulated kernel."""
-    from hal.sim.devices import add_uvc
+    from hal.emulated.devices import add_uvc
 
     yield add_uvc(emulated_kernel)

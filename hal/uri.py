@@ -2,7 +2,12 @@
 
 A backend registers its scheme with ``register_scheme``, naming the module and function that
 open it, so that importing ``hal`` stays cheap and a backend's dependencies load only when a
-URI of its scheme is opened.
+URI of its scheme is opened. ``hal``'s own backends (``nao``, ``uvc``, ``file``) register in
+``hal/__init__.py``. Code that ``hal`` must not import — the simulator — registers itself
+through package metadata instead: an entry point in the group ``humanoid_vision.cameras``
+whose object is a ``(scheme, "module:function", summary)`` triple, read the first time a URI is
+parsed. The ``emulate=1`` parameter of a real backend is served the same way, by an entry point
+in ``humanoid_vision.emulators`` named after the backend (``emulator``).
 """
 
 from __future__ import annotations
@@ -10,6 +15,8 @@ from __future__ import annotations
 import importlib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from importlib.metadata import entry_points
+from typing import Any
 from urllib.parse import parse_qsl, urlsplit
 
 from hal.camera import Camera
@@ -34,6 +41,34 @@ class _Scheme:
 
 
 _SCHEMES: dict[str, _Scheme] = {}
+_discovered = False
+
+#: Entry-point groups through which code outside ``hal`` plugs into it.
+CAMERA_PLUGINS = "humanoid_vision.cameras"
+EMULATOR_PLUGINS = "humanoid_vision.emulators"
+
+
+def _discover() -> None:
+    """Register the schemes installed packages declare (once; explicit registrations win)."""
+    global _discovered
+    if _discovered:
+        return
+    _discovered = True
+    for point in entry_points(group=CAMERA_PLUGINS):
+        scheme, target, summary = point.load()
+        _SCHEMES.setdefault(scheme, _Scheme(target, summary))
+
+
+def emulator(backend: str) -> Callable[[CameraUri], Any]:
+    """The ``emulate=1`` hook installed for ``backend`` (``"nao"``, ``"uvc"``): called with the
+    URI, it returns the ``hal.syscalls.Syscalls`` layer with that backend's emulated devices."""
+    for point in entry_points(group=EMULATOR_PLUGINS):
+        if point.name == backend:
+            return point.load()
+    raise CameraUriError(
+        f"emulate=1: no emulator for {backend}:// is installed (entry point group "
+        f"{EMULATOR_PLUGINS!r}); reinstall the package"
+    )
 
 
 def register_scheme(scheme: str, target: str, summary: str) -> None:
@@ -46,11 +81,13 @@ def register_scheme(scheme: str, target: str, summary: str) -> None:
 
 def schemes() -> dict[str, str]:
     """The registered schemes and a one-line summary of each."""
+    _discover()
     return {name: s.summary for name, s in sorted(_SCHEMES.items())}
 
 
 def parse_uri(text: str) -> CameraUri:
     """Split a camera URI, refusing what is malformed with a message that shows the form."""
+    _discover()
     known = ", ".join(f"{name}://" for name in sorted(_SCHEMES))
     if not isinstance(text, str) or "://" not in text:
         raise CameraUriError(

@@ -65,11 +65,3 @@ class UriParams:
             "buffers": self.integer("buffers", 4, 2, 32),
             "zero_copy": self.flag("zero_copy"),
         }
-
-    def sim_source(self) -> str:
-        """The ``sim://spl`` URI an emulated device shows (``scenario`` and ``seed``)."""
-        from hal.sim.scenarios import SCENARIO_NAMES
-
-        scenario = self.choice("scenario", SCENARIO_NAMES, "static-ball")
-        seed = self.integer("seed", 0, -(2**63))
-        return f"sim://spl?scenario={scenario}&seed={seed}"

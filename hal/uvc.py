@@ -13,7 +13,7 @@ to YUYV, no controls (everything stays in auto mode). ``opencv=1`` forces that p
 
 Parameters: ``width``, ``height``, ``fps``, ``buffers``, ``zero_copy`` as for ``nao://``;
 ``opencv`` (0 or 1); ``emulate=1`` (with ``scenario``, ``seed``) for the emulated webcam of
-``hal.sim.devices``.
+``hal.emulated.devices``.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from hal.errors import (
 from hal.frame import Frame
 from hal.settings import CONTROL_NAMES, CameraSettings, ControlInfo, refuse_writes
 from hal.syscalls import Syscalls, current
-from hal.uri import CameraUri, check_params
+from hal.uri import CameraUri, check_params, emulator
 from hal.uri_params import UriParams
 from hal.v4l2 import V4l2Device
 from hal.v4l2_camera import ControlBinding, V4l2Camera
@@ -215,11 +215,7 @@ def open_uvc_camera(uri: CameraUri) -> UvcCamera | OpenCvCamera:
     p = UriParams(uri, URI_PARAMETERS)
     syscalls: Syscalls | None = None
     if p.flag("emulate"):
-        from hal.sim.devices import add_uvc
-        from hal.sim.kernel import EmulatedKernel
-
-        syscalls = EmulatedKernel()
-        add_uvc(syscalls, uri.path or "/dev/video0", source=p.sim_source())
+        syscalls = emulator("uvc")(uri)
     elif "scenario" in uri.params or "seed" in uri.params:
         raise p.error("scenario", "only with emulate=1")
     path = uri.path or "/dev/video0"

@@ -9,7 +9,7 @@ One ``V4l2Device`` is one open video node. The sequence is the one every V4L2 pr
          -> VIDIOC_STREAMOFF -> munmap -> VIDIOC_REQBUFS(0) -> close
 
 Every system call goes through a ``hal.syscalls.Syscalls`` object, so the same code runs
-against the kernel and against ``hal.sim.kernel.EmulatedKernel``. Failures become
+against the kernel and against ``hal.emulated.kernel.EmulatedKernel``. Failures become
 ``DeviceError`` naming the device, the call and the errno (``DeviceGoneError`` for ENODEV);
 ``stop`` and ``close`` release the mappings and the descriptor on every path, errors included.
 

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
+from hal.spl import BALL_RADIUS_M
 from vision.clusters import cluster, make_blobs
 from vision.config import Config
 from vision.errors import VisionError
@@ -50,8 +51,6 @@ from vision.objects import (
 from vision.profile import Profile, load_profile
 from vision.scanlines import HORIZONTAL, VERTICAL, ScanSpec, field_boundary, scan, specs_array
 from vision.tracking import BallTracker
-
-BALL_RADIUS_M = 0.0325
 
 
 @dataclass(frozen=True, slots=True)

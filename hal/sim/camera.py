@@ -49,10 +49,11 @@ from hal.errors import (
 )
 from hal.frame import Frame
 from hal.geometry import Intrinsics
+from hal.robots.nao import camera_pose
 from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_settings
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
-from hal.sim.scenarios import SCENARIO_NAMES, Scenario, camera_pose, make_scenario
+from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
 from hal.sim.sensor import SIM_CONTROLS, SensorModel, auto_update, default_settings
 from hal.sim.truth import make_truth
 from hal.uri import CameraUri, check_params
@@ -346,20 +347,13 @@ class SimCamera:
 # --- URI ---------------------------------------------------------------------------------------
 
 
-def _light(text: str) -> float:
+def parse_light(text: str) -> float:
+    """A ``light=`` value: a named level or a number."""
     return LIGHT_LEVELS[text] if text in LIGHT_LEVELS else float(text)
 
 
-def open_sim_camera(uri: CameraUri) -> SimCamera:
-    """Open a ``sim://`` URI (see the module docstring for its parameters)."""
-    if uri.host == "maze":
-        from hal.sim.maze import open_maze_camera
-
-        return open_maze_camera(uri)
-    if uri.host != "spl":
-        raise CameraUriError(
-            f"camera URI {uri.text!r}: unknown simulated world {uri.host!r}; known: spl, maze"
-        )
+def open_spl_camera(uri: CameraUri) -> SimCamera:
+    """Open a ``sim://spl`` URI (see the module docstring for its parameters)."""
     if uri.path not in ("", "/"):
         raise CameraUriError(f"camera URI {uri.text!r}: sim:// URIs take no path")
     check_params(uri, URI_PARAMETERS)
@@ -375,7 +369,7 @@ def open_sim_camera(uri: CameraUri) -> SimCamera:
     return SimCamera(
         make_scenario(scenario_name, seed, hold=hold),
         seed=seed,
-        light=_parse("light", _light, 1.0, lambda v: math.isfinite(v) and v > 0),
+        light=_parse("light", parse_light, 1.0, lambda v: math.isfinite(v) and v > 0),
         temperature_k=_parse("temperature", float, 4500.0, lambda v: 1500 <= v <= 15000),
         flicker=flicker,
         delay=_parse("delay", int, 1, lambda v: v >= 1),

@@ -31,8 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hal.geometry import CameraPose, Intrinsics, rot_x, rot_y, rot_z
-from hal.sim.camera import SimCamera, View
+from hal.geometry import CameraPose
+from hal.robots import RobotState
+from hal.robots.bioloid import FOOTPRINT_RADIUS, WEBCAM, camera_pose
+from hal.sim.camera import SimCamera, View, parse_light
 from hal.sim.illumination import Flicker
 from hal.sim.scene import Box, Cylinder, Hall, Material, Scene
 from hal.uri import CameraUri, check_params
@@ -45,10 +47,7 @@ POST_BANDS = ((0.25, 0.45), (0.45, 0.65))  # bottom, top
 BEACON_RADIUS, BEACON_HEIGHT = 0.06, 0.28
 BEACON_AREA_RADIUS = 0.40
 START_AREA_RADIUS = 0.35
-CAMERA_HEIGHT = 0.38
-CAMERA_FORWARD = 0.03
-WEBCAM = Intrinsics.from_diagonal_fov(640, 480, 60.0)
-ROBOT_RADIUS = 0.15  # a Bioloid's footprint, for collisions and path checks
+ROBOT_RADIUS = FOOTPRINT_RADIUS  # the Bioloid's, for collisions and path checks
 
 _COLOURS = {
     "pink": Material.PINK,
@@ -229,31 +228,6 @@ def make_maze(seed: int) -> Maze:
 
 
 @dataclass(frozen=True, slots=True)
-class BioloidState:
-    """The robot in the maze: feet position, heading (rad, left positive), head pan (left
-    positive) and tilt (down positive), gait bob (m) and roll (rad)."""
-
-    x: float
-    y: float
-    heading: float
-    pan: float = 0.0
-    tilt: float = 0.0
-    bob: float = 0.0
-    roll: float = 0.0
-
-
-def webcam_pose(state: BioloidState) -> CameraPose:
-    """The webcam's world pose for a robot state."""
-    yaw = state.heading + state.pan
-    position = (
-        state.x + CAMERA_FORWARD * math.cos(yaw),
-        state.y + CAMERA_FORWARD * math.sin(yaw),
-        CAMERA_HEIGHT + state.bob,
-    )
-    return CameraPose(position, rot_z(yaw) @ rot_y(state.tilt) @ rot_x(state.roll))
-
-
-@dataclass(frozen=True, slots=True)
 class ObjectTruth:
     """One post or the beacon in a frame: its name, the fraction of its two colour bands in
     view and unoccluded, the midpoint of the two bands in pixels (None when behind the
@@ -271,7 +245,7 @@ class ObjectTruth:
 class MazeTruth:
     """Ground truth of a maze frame (pixels of the delivered 640x480 image)."""
 
-    robot: BioloidState
+    robot: RobotState
     posts: tuple[ObjectTruth, ...]
     beacon: ObjectTruth
     material: np.ndarray
@@ -292,7 +266,13 @@ class MazeTruth:
 
         r = self.robot
         return {
-            "robot": {"x": r.x, "y": r.y, "heading": r.heading, "pan": r.pan, "tilt": r.tilt},
+            "robot": {
+                "x": r.x,
+                "y": r.y,
+                "heading": r.heading,
+                "pan": r.head_yaw,
+                "tilt": r.head_pitch,
+            },
             "posts": [one(p) for p in self.posts],
             "beacon": one(self.beacon),
             "maze_seed": self.maze_seed,
@@ -306,7 +286,7 @@ def _object_truth(
     bands: tuple[float, float],
     pose: CameraPose,
     depth: np.ndarray,
-    robot: BioloidState,
+    robot: RobotState,
 ) -> ObjectTruth:
     """Sample the object's colour bands on the side facing the camera and test each sample
     against the render's depth: in the image, and nothing nearer in front of it."""
@@ -360,23 +340,25 @@ class MazeCamera(SimCamera):
             raise ValueError(f"maze view {view!r}: expected one of {', '.join(VIEWS)}")
         self.maze = maze
         self.view = view
-        self.robot = BioloidState(*maze.start, maze.start_heading)
+        self.robot = RobotState(*maze.start, maze.start_heading)
         self._tour_rng_seed = seed
         super().__init__(
             _MazeScenario(maze), seed=seed, camera="webcam", uri=uri, intrinsics=WEBCAM, **kw
         )
 
-    def state_at(self, index: int) -> BioloidState:
+    def state_at(self, index: int) -> RobotState:
         """Where the robot and its head are in frame ``index`` of this view."""
         if self.view == "external":
             return self.robot
         if self.view == "start":
             bx, by = self.maze.beacon
             sx, sy = self.maze.start
-            return BioloidState(sx, sy, math.atan2(by - sy, bx - sx), tilt=0.1)
+            return RobotState(sx, sy, math.atan2(by - sy, bx - sx), head_pitch=0.1)
         if self.view == "look-around":
             pan = math.radians(100.0) * math.sin(2 * math.pi * index / 120.0)
-            return BioloidState(*self.maze.start, self.maze.start_heading, pan=pan, tilt=0.05)
+            return RobotState(
+                *self.maze.start, self.maze.start_heading, head_yaw=pan, head_pitch=0.05
+            )
         rng = np.random.default_rng((self._tour_rng_seed, index))
         while True:
             x = float(rng.uniform(-HALF_X + 0.2, HALF_X - 0.2))
@@ -384,11 +366,11 @@ class MazeCamera(SimCamera):
             if self.maze.clearance(x, y) > ROBOT_RADIUS and not self.maze.in_beacon_area(x, y):
                 break
         heading = float(rng.uniform(-math.pi, math.pi))
-        return BioloidState(x, y, heading, tilt=float(rng.uniform(-0.1, 0.25)))
+        return RobotState(x, y, heading, head_pitch=float(rng.uniform(-0.1, 0.25)))
 
     def _view(self, index: int) -> View:
         state = self.state_at(index)
-        pose = webcam_pose(state)
+        pose = camera_pose(state)
         render = self._renderer.render(pose, None)
         return View(pose, render, 1.0, (0.0, 0.0), state)
 
@@ -432,17 +414,10 @@ URI_PARAMETERS = {
 
 def open_maze_camera(uri: CameraUri) -> MazeCamera:
     """Open a ``sim://maze`` URI (see the module docstring)."""
-    from hal.sim.camera import LIGHT_LEVELS
-
     check_params(uri, URI_PARAMETERS)
     p = UriParams(uri, URI_PARAMETERS)
     seed = p.integer("seed", 0, 0)
-    light = p.parsed(
-        "light",
-        lambda t: LIGHT_LEVELS[t] if t in LIGHT_LEVELS else float(t),
-        1.0,
-        lambda v: math.isfinite(v) and v > 0,
-    )
+    light = p.parsed("light", parse_light, 1.0, lambda v: math.isfinite(v) and v > 0)
     return MazeCamera(
         make_maze(seed),
         view=p.choice("view", VIEWS, "tour"),

@@ -34,40 +34,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from hal.geometry import CameraPose, Intrinsics, rot_x, rot_y, rot_z
+from hal.robots import RobotState
+from hal.robots.nao import INTRINSICS as NAO
+from hal.robots.nao import camera_pose, look_at
 from hal.sim.scene import Box, Material, RobotPlacement, Scene, SplField
-
-# NAO V3 head kinematics (Aldebaran's documentation): head joint height when standing, camera
-# offsets from the head joint, and the lower camera's 40 degree downward mount.
-NECK_HEIGHT = 0.43
-CAMERA_MOUNTS = {
-    "lower": ((0.0488, 0.0, 0.0238), math.radians(40.0), 0.0),
-    "upper": ((0.0539, 0.0, 0.0679), 0.0, math.pi),  # mounted upside down
-}
-HEAD_PITCH_LIMITS = (math.radians(-38.5), math.radians(29.5))  # negative looks up
-HEAD_YAW_LIMIT = math.radians(119.5)
+from hal.spl import BALL_RADIUS_M
 
 FRAME_RATE = 30.0
-BALL_RADIUS = 0.0325
-NAO = Intrinsics.nao()
-
-
-@dataclass(frozen=True, slots=True)
-class RobotState:
-    """The camera-carrying robot: feet position, heading, head angles, gait motion.
-
-    Angles in radians: ``heading`` and ``head_yaw`` turn left, ``head_pitch`` looks down,
-    ``body_roll`` and ``body_pitch`` tilt the body about the feet; ``bob`` lifts it (m).
-    """
-
-    x: float
-    y: float
-    heading: float
-    head_yaw: float = 0.0
-    head_pitch: float = 0.0
-    body_roll: float = 0.0
-    body_pitch: float = 0.0
-    bob: float = 0.0
+BALL_RADIUS = BALL_RADIUS_M
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,36 +51,6 @@ class SceneState:
     robot: RobotState
     ball: tuple[float, float] | None
     light: float = 1.0
-
-
-def camera_pose(robot: RobotState, camera: str) -> CameraPose:
-    """World pose of the ``"lower"`` or ``"upper"`` camera of a robot in a given state."""
-    offset, mount_pitch, mount_roll = CAMERA_MOUNTS[camera]
-    body = rot_z(robot.heading) @ rot_x(robot.body_roll) @ rot_y(robot.body_pitch)
-    head = body @ rot_z(robot.head_yaw) @ rot_y(robot.head_pitch)
-    neck = np.array([robot.x, robot.y, 0.0]) + body @ np.array([0.0, 0.0, NECK_HEIGHT + robot.bob])
-    position = neck + head @ np.asarray(offset)
-    rotation = head @ rot_y(mount_pitch) @ rot_x(mount_roll)
-    return CameraPose(tuple(float(c) for c in position), rotation)
-
-
-def look_at(
-    robot: RobotState, target: tuple[float, float, float], image_offset: float = 0.1
-) -> RobotState:
-    """Head angles that put ``target`` in the lower camera's view, ``image_offset`` of the
-    image height below the centre (clamped to the NAO's head joint limits)."""
-    yaw = math.atan2(target[1] - robot.y, target[0] - robot.x) - robot.heading
-    yaw = max(-HEAD_YAW_LIMIT, min(HEAD_YAW_LIMIT, (yaw + math.pi) % (2 * math.pi) - math.pi))
-    state = replace(robot, head_yaw=yaw, head_pitch=0.0)
-    below_centre = math.atan(image_offset * NAO.height / NAO.focal_px)
-    for _ in range(3):  # the camera's height depends slightly on the head pitch
-        cam = camera_pose(state, "lower").position
-        dist = math.hypot(target[0] - cam[0], target[1] - cam[1])
-        depression = math.atan2(cam[2] - target[2], dist)
-        pitch = depression - below_centre - CAMERA_MOUNTS["lower"][1]
-        pitch = max(HEAD_PITCH_LIMITS[0], min(HEAD_PITCH_LIMITS[1], pitch))
-        state = replace(state, head_pitch=pitch)
-    return state
 
 
 def gait(robot: RobotState, t: float, step_hz: float = 1.8) -> RobotState:

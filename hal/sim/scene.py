@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.sim import raycast
+from hal.spl import BALL_RADIUS_M
 
 
 class Material(enum.IntEnum):
@@ -100,7 +101,7 @@ class SplField:
     post_diameter: float = 0.1
     goal_height: float = 0.8
     goal_inner_width: float = 1.4
-    ball_diameter: float = 0.065
+    ball_diameter: float = 2 * BALL_RADIUS_M
 
     @property
     def half_length(self) -> float:

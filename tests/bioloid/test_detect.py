@@ -15,7 +15,10 @@ from bioloid.detect import (
     load_micro_rato_profile,
 )
 from bioloid.evaluate import score_detection
-from hal.sim.maze import WEBCAM, BioloidState, MazeCamera, make_maze, webcam_pose
+from hal.robots import RobotState
+from hal.robots.bioloid import WEBCAM
+from hal.robots.bioloid import camera_pose as webcam_pose
+from hal.sim.maze import MazeCamera, make_maze
 from vision.errors import ConfigError
 
 
@@ -42,7 +45,7 @@ def test_the_colour_order_says_which_corner(pipeline):
         camera.apply(config.camera)
         # Stand 1.5 m from the post, inside the arena, looking at it.
         sx, sy = np.sign([x, y])
-        robot = BioloidState(x - sx * 1.2, y - sy * 0.9, float(np.arctan2(sy * 0.9, sx * 1.2)))
+        robot = RobotState(x - sx * 1.2, y - sy * 0.9, float(np.arctan2(sy * 0.9, sx * 1.2)))
         camera.robot = robot
         camera.capture()
         frame = camera.capture()
@@ -75,11 +78,11 @@ def test_a_wall_ahead_is_measured_on_the_floor(pipeline):
     camera = MazeCamera(maze, view="external", seed=1)
     camera.apply(config.camera)
     # 0.3 m from the north wall's inner face, facing it, head looking at the floor.
-    robot = BioloidState(0.0, 1.5 - 0.025 - 0.3, np.pi / 2, tilt=np.radians(38))
+    robot = RobotState(0.0, 1.5 - 0.025 - 0.3, np.pi / 2, head_pitch=np.radians(38))
     camera.robot = robot
     camera.capture()
     frame = camera.capture()
-    own = webcam_pose(BioloidState(0.0, 0.0, 0.0, 0.0, robot.tilt))
+    own = webcam_pose(RobotState(head_pitch=robot.head_pitch))
     ahead = pipeline.process(frame.yuyv, own).walls.nearest_ahead()
     assert ahead == pytest.approx(0.3 - 0.03, abs=0.04)  # from the camera, 3 cm ahead of the feet
 

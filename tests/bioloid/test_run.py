@@ -10,12 +10,14 @@ import pytest
 
 from bioloid.cli import main as bioloid
 from bioloid.gait import WalkCommand, standing_pose, step_poses
-from bioloid.run import robot_description_path, run_maze
-from bioloid.walking import WalkingModel
+from bioloid.run import robot_description_path
+from bioloid.simulated_run import run_maze
+from hal.emulated.dynamixel import EmulatedServoBus
 from hal.robot import Robot, load_robot_description
+from hal.robots import RobotState
 from hal.servo import DynamixelBus
-from hal.sim.dynamixel import EmulatedServoBus
-from hal.sim.maze import BioloidState, make_maze
+from hal.sim.bioloid_body import WalkingModel
+from hal.sim.maze import make_maze
 
 
 @pytest.fixture
@@ -28,9 +30,9 @@ def body():
     ):
         robot = Robot(bus, description)
         robot.start()
-        walking = WalkingModel(make_maze(1), servos, description, seed=0)
+        walking = WalkingModel(make_maze(1), servos.register, description, seed=0)
 
-        def walk(command: WalkCommand, steps: int) -> BioloidState:
+        def walk(command: WalkCommand, steps: int) -> RobotState:
             for k in range(steps):
                 for pose in step_poses(command, "r" if k % 2 == 0 else "l"):
                     before = servos.packets_seen

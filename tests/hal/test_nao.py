@@ -10,8 +10,8 @@ import smbus2
 import v4l2
 
 import hal
-from hal.sim.devices import add_nao
-from hal.sim.i2c import EmulatedSMBus
+from hal.emulated.devices import add_nao
+from hal.emulated.i2c import EmulatedSMBus
 
 
 def test_auto_modes_are_off_at_start_and_lower_camera_upright(emulated_nao):

@@ -7,6 +7,7 @@ import threading
 import pytest
 import serial
 
+from hal.emulated.dynamixel import EmulatedServoBus, packet
 from hal.robot import (
     JointLimitError,
     Robot,
@@ -21,7 +22,6 @@ from hal.servo import (
     ServoError,
     ServoTimeoutError,
 )
-from hal.sim.dynamixel import EmulatedServoBus, packet
 
 ROBOT_FILE = "bioloid/data/bioloid-humanoid.toml"
 

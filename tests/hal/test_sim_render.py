@@ -10,9 +10,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hal.geometry import CameraPose, Intrinsics
+from hal.robots.nao import camera_pose
 from hal.sim.raycast import intersect_cylinder, intersect_sphere
 from hal.sim.render import Renderer
-from hal.sim.scenarios import camera_pose, make_scenario
+from hal.sim.scenarios import make_scenario
 from hal.sim.scene import Material, Scene, SplField, goal_posts
 from hal.sim.truth import make_truth
 

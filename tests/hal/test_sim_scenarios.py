@@ -57,7 +57,7 @@ def test_ball_toward_comes_closer_and_stops():
 
 
 def test_walking_moves_and_rolls_the_camera():
-    from hal.sim.scenarios import camera_pose
+    from hal.robots.nao import camera_pose
 
     scenario = make_scenario("walk-to-ball", seed=0)
     assert scenario.moving

@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 
 import hal
-from hal.sim.devices import UVC_WEBCAM, add_uvc
+from hal.emulated.devices import UVC_WEBCAM, add_uvc
 from hal.uvc import bgr_to_yuyv
 
 

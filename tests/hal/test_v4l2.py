@@ -17,7 +17,7 @@ import pytest
 import v4l2
 
 import hal
-from hal.sim.devices import UVC_WEBCAM, add_uvc
+from hal.emulated.devices import UVC_WEBCAM, add_uvc
 from hal.v4l2 import V4l2Device
 
 

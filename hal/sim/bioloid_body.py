@@ -1,7 +1,9 @@
-"""The simulated robot's body: how the commanded gait moves it through the maze.
+"""The Bioloid's simulated body: how the commanded gait moves it through the maze.
 
-``WalkingModel`` reads the goal positions the servos of an ``EmulatedServoBus`` were sent (the
-bytes that came over the bus, not what the behaviour meant to send) and moves the robot as a
+``WalkingModel`` reads the goal positions its servos were sent (from the emulated servos'
+control tables: the bytes that came over the bus, not what the behaviour meant to send,
+through a ``read_register(servo_id, name)`` the caller gives, for example
+``hal.emulated.dynamixel.EmulatedServoBus.register``) and moves the robot as a
 biped moves: while a foot is planted, turning its leg at the hip carries the body over it. The
 stance leg is the one whose knee is straighter (the other is lifted); between two poses the
 body moves ``-L * d(hip pitch)`` forward and turns ``-d(hip yaw)`` with that leg. In double
@@ -15,14 +17,16 @@ servos actually are.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 
-from bioloid.gait import LEG_LENGTH_M
 from hal.robot import RobotDescription
-from hal.sim.dynamixel import EmulatedServoBus
-from hal.sim.maze import ROBOT_RADIUS, BioloidState, Maze
+from hal.robots import RobotState
+from hal.robots.bioloid import FOOTPRINT_RADIUS, HEAD_JOINTS, LEG_LENGTH_M, head_angles
+from hal.servo import AX12A_REGISTERS
+from hal.sim.maze import Maze
 
 LIFTED_KNEE_DIFFERENCE_DEG = 10.0
 SLIP = 0.05  # relative noise of each step's travel and turn
@@ -36,8 +40,8 @@ class WalkingModel:
     ----------
     maze : Maze
         Walls to bump into; the robot starts at its start pose.
-    servos : EmulatedServoBus
-        The bus the robot's servos are on.
+    read_register : callable
+        ``read_register(servo_id, register_name)``: a servo's raw register value.
     description : RobotDescription
         Which servo is which joint.
     seed : int
@@ -45,25 +49,29 @@ class WalkingModel:
     """
 
     def __init__(
-        self, maze: Maze, servos: EmulatedServoBus, description: RobotDescription, seed: int = 0
+        self,
+        maze: Maze,
+        read_register: Callable[[int, str], int],
+        description: RobotDescription,
+        seed: int = 0,
     ) -> None:
         self.maze = maze
-        self.servos = servos
+        self.read_register = read_register
         self.joints = description.joints
-        self.state = BioloidState(*maze.start, maze.start_heading)
+        self.state = RobotState(*maze.start, maze.start_heading)
         self.rng = np.random.default_rng(seed)
         self.bumps = 0
         self.distance_m = 0.0
         self._previous = self._goals()
 
-    def _angle(self, name: str, address: int) -> float:
+    def _angle(self, name: str, register: str) -> float:
+        """Joint ``name``'s angle in degrees from its servo's ``register``."""
         joint = self.joints[name]
-        table = self.servos.servos[joint.id].table
-        raw = table[address] | table[address + 1] << 8
-        return joint.from_servo((raw - 512) * 300.0 / 1024.0)
+        raw = self.read_register(joint.id, register)
+        return joint.from_servo(AX12A_REGISTERS[register].from_raw(raw))
 
     def _goals(self) -> dict[str, float]:
-        return {name: self._angle(name, 30) for name in self.joints}
+        return {name: self._angle(name, "goal_position") for name in self.joints}
 
     def _stance(self, pose: dict[str, float]) -> str | None:
         difference = pose["r_knee"] - pose["l_knee"]
@@ -71,7 +79,7 @@ class WalkingModel:
             return None
         return "l" if difference > 0 else "r"
 
-    def observe(self) -> BioloidState:
+    def observe(self) -> RobotState:
         """Take in the pose the servos were just sent; returns the robot's new state."""
         now = self._goals()
         stance = self._stance(self._previous) or self._stance(now)
@@ -86,7 +94,7 @@ class WalkingModel:
             turn = -d_yaw * (1 + SLIP * self.rng.standard_normal())
             mid = heading + turn / 2
             nx, ny = x + travel * math.cos(mid), y + travel * math.sin(mid)
-            if self.maze.clearance(nx, ny) >= ROBOT_RADIUS - 0.05:
+            if self.maze.clearance(nx, ny) >= FOOTPRINT_RADIUS - 0.05:
                 x, y = nx, ny
                 self.distance_m += abs(travel)
             else:
@@ -94,13 +102,14 @@ class WalkingModel:
             heading = (heading + turn + math.pi) % (2 * math.pi) - math.pi
         lifted = stance is not None
         self._previous = now
+        pan, tilt = head_angles({j: self._angle(j, "present_position") for j in HEAD_JOINTS})
         self.state = replace(
             s,
             x=x,
             y=y,
             heading=heading,
-            pan=math.radians(self._angle("head_pan", 36)),
-            tilt=-math.radians(self._angle("head_tilt", 36)),
+            head_yaw=pan,
+            head_pitch=tilt,
             bob=GAIT_BOB_M if lifted else 0.0,
         )
         return self.state

@@ -1,6 +1,7 @@
 """An emulated kernel: the ``hal.syscalls.Syscalls`` layer with emulated device nodes behind it.
 
-Device nodes (``hal.sim.v4l2_driver.EmulatedVideoDevice``, ``hal.sim.i2c.EmulatedI2cAdapter``)
+Device nodes (``hal.emulated.v4l2_driver.EmulatedVideoDevice``,
+``hal.emulated.i2c.EmulatedI2cAdapter``)
 are added under paths such as ``/dev/video0``; ``open`` hands out descriptors for them, and
 ``ioctl``, ``mmap`` and ``wait_readable`` go to the node the descriptor belongs to. The real
 backends (``hal.v4l2``, ``hal.nao``, ``hal.uvc``) run unchanged on top.
@@ -14,37 +15,14 @@ driver.
 from __future__ import annotations
 
 import errno
-import itertools
 import mmap
-import os
 import weakref
-from typing import Any, Protocol
+from typing import Any
 
+from hal.emulated.i2c import EmulatedSMBus
+from hal.emulated.node import DeviceNode, forget_fd, next_fd, oserror, register_fd
+from hal.emulated.v4l2_driver import EmulatedVideoCapture
 from hal.syscalls import Syscalls
-
-# Emulated descriptors are unique across kernels (so smbus2's module-level ioctl can be routed
-# by descriptor alone) and far above real ones, so the two are never confused in a trace.
-_fd_numbers = itertools.count(100_000)
-_kernel_of_fd: weakref.WeakValueDictionary[int, EmulatedKernel] = weakref.WeakValueDictionary()
-
-
-class DeviceNode(Protocol):
-    """What a device node emulator implements. ``handle`` is its per-open state."""
-
-    def open_handle(self, flags: int) -> Any: ...
-
-    def release(self, handle: Any) -> None: ...
-
-    def ioctl(self, handle: Any, request: int, arg: Any) -> None: ...
-
-    def mmap(self, handle: Any, length: int, offset: int) -> mmap.mmap: ...
-
-    def wait(self, handle: Any, timeout: float) -> bool: ...
-
-
-def _error(code: int, detail: str = "") -> OSError:
-    text = os.strerror(code) + (f" ({detail})" if detail else "")
-    return OSError(code, text)
 
 
 class EmulatedKernel(Syscalls):
@@ -91,18 +69,18 @@ class EmulatedKernel(Syscalls):
     def open(self, path: str, flags: int) -> int:
         node = self._nodes.get(path)
         if node is None or getattr(node, "vanished", False):
-            raise _error(errno.ENOENT, path)
+            raise oserror(errno.ENOENT, path)
         handle = node.open_handle(flags)
-        fd = next(_fd_numbers)
+        fd = next_fd()
         self._fds[fd] = (path, node, handle)
-        _kernel_of_fd[fd] = self
+        register_fd(fd, self)
         return fd
 
     def close(self, fd: int) -> None:
         entry = self._fds.pop(fd, None)
         if entry is None:
-            raise _error(errno.EBADF, f"fd {fd}")
-        _kernel_of_fd.pop(fd, None)
+            raise oserror(errno.EBADF, f"fd {fd}")
+        forget_fd(fd)
         _, node, handle = entry
         node.release(handle)
 
@@ -124,31 +102,14 @@ class EmulatedKernel(Syscalls):
         return node.wait(handle, timeout)
 
     def smbus(self, path: str) -> Any:
-        from hal.sim.i2c import EmulatedSMBus
-
         return EmulatedSMBus(path, kernel=self)
 
     def video_capture(self, path: str) -> Any:
-        from hal.sim.v4l2_driver import EmulatedVideoCapture
-
         node = self._nodes.get(path)
         return EmulatedVideoCapture(node if not getattr(node, "vanished", True) else None)
 
     def _entry(self, fd: int) -> tuple[str, DeviceNode, Any]:
         entry = self._fds.get(fd)
         if entry is None:
-            raise _error(errno.EBADF, f"fd {fd}")
+            raise oserror(errno.EBADF, f"fd {fd}")
         return entry
-
-
-def kernel_of(fd: int) -> EmulatedKernel:
-    """The emulated kernel that handed out ``fd`` (EBADF if none did)."""
-    kernel = _kernel_of_fd.get(fd)
-    if kernel is None:
-        raise _error(errno.EBADF, f"fd {fd} is not an emulated descriptor")
-    return kernel
-
-
-def oserror(code: int, detail: str = "") -> OSError:
-    """An ``OSError`` as a system call raises it (errno, its text, and a detail)."""
-    return _error(code, detail)

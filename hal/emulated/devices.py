@@ -21,12 +21,14 @@ from typing import Any
 
 import v4l2
 
-from hal.sim.camera import SimCamera, open_sim_camera
-from hal.sim.i2c import NAO_BOARD_ADDRESS, EmulatedI2cAdapter, NaoCameraBoard
+from hal.emulated.i2c import NAO_BOARD_ADDRESS, EmulatedI2cAdapter, NaoCameraBoard
+from hal.emulated.kernel import EmulatedKernel
+from hal.emulated.v4l2_driver import DriverProfile, EmulatedControl, EmulatedVideoDevice
+from hal.sim.camera import SimCamera, open_spl_camera
 from hal.sim.illumination import illuminant_rgb
-from hal.sim.kernel import EmulatedKernel
-from hal.sim.v4l2_driver import DriverProfile, EmulatedControl, EmulatedVideoDevice
-from hal.uri import parse_uri
+from hal.sim.scenarios import SCENARIO_NAMES
+from hal.uri import CameraUri, parse_uri
+from hal.uri_params import UriParams
 
 INTEGER, BOOLEAN, MENU = (
     v4l2.V4L2_CTRL_TYPE_INTEGER,
@@ -228,7 +230,7 @@ class EmulatedRobotCamera:
 def _source(uri: str, camera: str | None = None) -> SimCamera:
     if camera is not None:
         uri += ("&" if "?" in uri else "?") + f"camera={camera}"
-    return open_sim_camera(parse_uri(uri))
+    return open_spl_camera(parse_uri(uri))
 
 
 def add_nao(
@@ -281,3 +283,34 @@ def add_uvc(
         path, EmulatedVideoDevice(profile, _source(source), paced=paced)
     )
     return robot
+
+
+# --- the emulate=1 hooks (entry points in humanoid_vision.emulators) -------------------------
+
+_SOURCE_PARAMETERS = {
+    "scenario": f"with emulate=1: a sim://spl scenario ({', '.join(SCENARIO_NAMES)})",
+    "seed": "with emulate=1: the sim://spl seed, an integer",
+}
+
+
+def _sim_source(uri: CameraUri) -> str:
+    """The ``sim://spl`` URI an emulated device shows (the URI's ``scenario`` and ``seed``)."""
+    p = UriParams(uri, _SOURCE_PARAMETERS)
+    scenario = p.choice("scenario", SCENARIO_NAMES, "static-ball")
+    seed = p.integer("seed", 0, -(2**63))
+    return f"sim://spl?scenario={scenario}&seed={seed}"
+
+
+def emulated_nao_kernel(uri: CameraUri) -> EmulatedKernel:
+    """``nao://...?emulate=1``: a kernel with a NAO's camera devices (the URI's ``layout``)."""
+    kernel = EmulatedKernel()
+    layout = uri.params.get("layout", "v3")
+    add_nao(kernel, layout=layout, source=_sim_source(uri))
+    return kernel
+
+
+def emulated_uvc_kernel(uri: CameraUri) -> EmulatedKernel:
+    """``uvc:///dev/videoN?emulate=1``: a kernel with a webcam at the URI's path."""
+    kernel = EmulatedKernel()
+    add_uvc(kernel, uri.path or "/dev/video0", source=_sim_source(uri))
+    return kernel

@@ -42,8 +42,8 @@ from typing import Any
 import numpy as np
 import v4l2
 
-from hal.sim.camera import SimCamera
-from hal.sim.kernel import oserror
+from hal.camera import Camera
+from hal.emulated.node import oserror
 
 _CAPTURE = v4l2.V4L2_BUF_TYPE_VIDEO_CAPTURE
 _MMAP = v4l2.V4L2_MEMORY_MMAP
@@ -117,13 +117,13 @@ class EmulatedVideoDevice:
     ----------
     profile : DriverProfile
         The driver's formats, rates and controls.
-    source : SimCamera
+    source : hal.Camera
         Where the pictures come from (640x480).
     paced : bool
         Deliver frames at the frame rate on the wall clock.
     """
 
-    def __init__(self, profile: DriverProfile, source: SimCamera, *, paced: bool = False) -> None:
+    def __init__(self, profile: DriverProfile, source: Camera, *, paced: bool = False) -> None:
         self.profile = profile
         self.source = source
         self.paced = paced
@@ -173,7 +173,7 @@ class EmulatedVideoDevice:
         self.source.select(name)
         self._push_controls()
 
-    # --- the node interface (hal.sim.kernel.DeviceNode) ------------------------------------
+    # --- the node interface (hal.emulated.kernel.DeviceNode) ------------------------------------
 
     def open_handle(self, flags: int) -> _Handle:
         if self.vanished:

@@ -56,34 +56,63 @@ def packet(servo_id: int, code: int, params: bytes | list[int] = b"") -> bytes:
     return bytes([0xFF, 0xFF, *body, checksum(body)])
 
 
-def factory_table(servo_id: int = 1) -> bytearray:
+class ControlTable(bytearray):
+    """An AX-12A control table: the raw bytes (what READ returns and WRITE changes), with each
+    register also readable and writable by its name in ``hal.servo.AX12A_REGISTERS`` (raw
+    values, little-endian words), so no address is written out twice."""
+
+    def get(self, name: str) -> int:
+        reg = AX12A_REGISTERS[name]
+        return int.from_bytes(self[reg.address : reg.address + reg.size], "little")
+
+    def put(self, name: str, raw: int) -> None:
+        reg = AX12A_REGISTERS[name]
+        self[reg.address : reg.address + reg.size] = int(raw).to_bytes(reg.size, "little")
+
+
+POSITION = AX12A_REGISTERS["goal_position"]  # its scale: degrees per step
+SPEED = AX12A_REGISTERS["moving_speed"]  # its scale: degrees/s per unit
+
+
+#: The factory defaults the e-manual gives (raw values); registers not named are 0.
+FACTORY_DEFAULTS = {
+    "model_number": AX12A_MODEL,
+    "firmware_version": 24,
+    "baud_rate": 1,  # 1 Mbps
+    "return_delay": 250,  # 500 us
+    "cw_angle_limit": 0,
+    "ccw_angle_limit": 1023,
+    "temperature_limit": 70,  # C
+    "min_voltage_limit": 60,  # 0.1 V
+    "max_voltage_limit": 140,
+    "max_torque": 1023,
+    "status_return_level": 2,
+    "alarm_led": ERR_HEAT | ERR_LOAD,  # overheating and overload
+    "shutdown": ERR_HEAT | ERR_LOAD,
+    "cw_compliance_margin": 1,
+    "ccw_compliance_margin": 1,
+    "cw_compliance_slope": 32,
+    "ccw_compliance_slope": 32,
+    "goal_position": 512,
+    "torque_limit": 1023,  # starts at max torque
+    "present_position": 512,
+    "present_voltage": 120,  # 12.0 V
+    "present_temperature": round(AMBIENT_C),
+    "punch": 32,
+}
+
+
+def factory_table(servo_id: int = 1) -> ControlTable:
     """The AX-12A control table as it leaves the factory (e-manual), with ``servo_id``."""
-    t = bytearray(TABLE_SIZE)
-    t[0:2] = AX12A_MODEL.to_bytes(2, "little")
-    t[2] = 24  # firmware
-    t[3] = servo_id
-    t[4] = 1  # 1 Mbps
-    t[5] = 250  # return delay 500 us
-    t[6:8] = (0).to_bytes(2, "little")
-    t[8:10] = (1023).to_bytes(2, "little")
-    t[11] = 70  # temperature limit, C
-    t[12], t[13] = 60, 140  # voltage limits, 0.1 V
-    t[14:16] = (1023).to_bytes(2, "little")  # max torque
-    t[16] = 2  # status return level
-    t[17] = t[18] = ERR_HEAT | ERR_LOAD  # alarm LED and shutdown: overheating, overload
-    t[26] = t[27] = 1  # compliance margins
-    t[28] = t[29] = 32  # compliance slopes
-    t[30:32] = (512).to_bytes(2, "little")
-    t[34:36] = t[14:16]  # torque limit starts at max torque
-    t[36:38] = (512).to_bytes(2, "little")
-    t[42] = 120  # 12.0 V
-    t[43] = round(AMBIENT_C)
-    t[48:50] = (32).to_bytes(2, "little")  # punch
+    t = ControlTable(TABLE_SIZE)
+    for name, raw in FACTORY_DEFAULTS.items():
+        t.put(name, raw)
+    t.put("id", servo_id)
     return t
 
 
-def _word(t: bytearray, address: int) -> int:
-    return t[address] | t[address + 1] << 8
+def _percent(raw: int) -> float:
+    return AX12A_REGISTERS["torque_limit"].from_raw(raw)
 
 
 class EmulatedServo:
@@ -100,67 +129,68 @@ class EmulatedServo:
 
     @property
     def id(self) -> int:
-        return self.table[3]
+        return self.table.get("id")
 
     def step(self, now: float) -> None:
         """Advance the physics to ``now`` (monotonic seconds)."""
         dt = 0.0 if self._last is None else max(0.0, now - self._last)
         self._last = now
         t = self.table
-        torque_on = t[24] == 1 and not self.alarm & t[18]
+        torque_on = t.get("torque_enable") == 1 and not self.alarm & t.get("shutdown")
         speed_raw = 0.0
         if torque_on:
-            goal = _word(t, 30)
-            limit = _word(t, 32) * AX12A_REGISTERS["moving_speed"].scale or MAX_SPEED_DEG_S
-            max_step = min(limit, MAX_SPEED_DEG_S) / (300.0 / 1024.0) * dt
+            goal = t.get("goal_position")
+            limit = t.get("moving_speed") * SPEED.scale or MAX_SPEED_DEG_S
+            max_step = min(limit, MAX_SPEED_DEG_S) / POSITION.scale * dt
             delta = min(max(goal - self.position, -max_step), max_step)
             self.position += delta
-            deg_per_s = abs(delta) * (300.0 / 1024.0) / dt if dt else 0.0
-            speed_raw = deg_per_s / AX12A_REGISTERS["moving_speed"].scale
-            moving = abs(goal - self.position) > t[26]
+            deg_per_s = abs(delta) * POSITION.scale / dt if dt else 0.0
+            speed_raw = deg_per_s / SPEED.scale
+            moving = abs(goal - self.position) > t.get("cw_compliance_margin")
             direction_cw = delta < 0
         else:
             moving, direction_cw = False, False
         # Load: what the servo must push against, capped by its torque limit.
-        load = min(abs(self.external_torque), _word(t, 34) * 100 / 1023) if torque_on else 0.0
+        torque_limit = _percent(t.get("torque_limit"))
+        load = min(abs(self.external_torque), torque_limit) if torque_on else 0.0
         # Temperature: first-order rise with load (+50 C at sustained full load), tau 60 s.
         target = AMBIENT_C + 0.5 * load
         self.temperature += (target - self.temperature) * (1.0 - math.exp(-dt / 60.0))
-        if self.temperature > t[11]:
+        if self.temperature > t.get("temperature_limit"):
             self.alarm |= ERR_HEAT
-        if torque_on and abs(self.external_torque) > _word(t, 34) * 100 / 1023:
+        if torque_on and abs(self.external_torque) > torque_limit:
             self.alarm |= ERR_LOAD
-        t[36:38] = round(min(max(self.position, 0), 1023)).to_bytes(2, "little")
+        t.put("present_position", round(min(max(self.position, 0), 1023)))
         if dt > 0 or not torque_on:  # no time passed: the speed measured last still holds
             speed = min(1023, round(speed_raw))
-            t[38:40] = (speed | (0x400 if direction_cw and speed else 0)).to_bytes(2, "little")
+            t.put("present_speed", speed | (0x400 if direction_cw and speed else 0))
         load_raw = min(1023, round(load * 1023 / 100))
-        t[40:42] = (load_raw | (0x400 if self.external_torque < 0 else 0)).to_bytes(2, "little")
-        t[43] = min(255, round(self.temperature))
-        t[46] = int(moving)
+        t.put("present_load", load_raw | (0x400 if self.external_torque < 0 else 0))
+        t.put("present_temperature", min(255, round(self.temperature)))
+        t.put("moving", int(moving))
 
     def write(self, address: int, data: bytes) -> int:
         """Write ``data`` at ``address``; returns the status error bits."""
         if address + len(data) > TABLE_SIZE or address < 0:
             return ERR_RANGE
-        if address < EEPROM_END and self.table[47]:  # lock set: EEPROM read-only
+        if address < EEPROM_END and self.table.get("lock"):  # lock set: EEPROM read-only
             return ERR_RANGE
-        new = self.table.copy()
+        new = ControlTable(self.table)
         new[address : address + len(data)] = data
         for name, reg in AX12A_REGISTERS.items():
             inside = reg.address < address + len(data) and address < reg.address + reg.size
             if inside and not reg.writable:
                 return ERR_RANGE
             if inside and reg.maximum is not None:
-                value = new[reg.address] | (new[reg.address + 1] << 8 if reg.size == 2 else 0)
-                if not reg.minimum <= value <= reg.maximum:
+                if not reg.minimum <= new.get(name) <= reg.maximum:
                     return ERR_RANGE
             if inside and name == "goal_position":
-                goal, cw, ccw = _word(new, 30), _word(new, 6), _word(new, 8)
-                if not cw <= goal <= ccw:
+                limits = new.get("cw_angle_limit"), new.get("ccw_angle_limit")
+                if not limits[0] <= new.get("goal_position") <= limits[1]:
                     return ERR_ANGLE
         self.table[:] = new
-        if address <= 24 < address + len(data) and self.table[24] == 1:
+        torque = AX12A_REGISTERS["torque_enable"].address
+        if address <= torque < address + len(data) and self.table.get("torque_enable") == 1:
             self.alarm = 0  # torque back on clears the shutdown (as after a power cycle)
         return 0
 
@@ -211,6 +241,10 @@ class EmulatedServoBus:
         """Push on a servo's horn with ``percent`` of its maximum torque (sign = direction)."""
         with self._lock:
             self.servos[servo_id].external_torque = percent
+
+    def register(self, servo_id: int, name: str) -> int:
+        """Servo ``servo_id``'s raw value of the register ``name`` (``hal.servo``'s names)."""
+        return self.servos[servo_id].table.get(name)
 
     def wait_for_packets(self, count: int, timeout: float = 1.0) -> bool:
         """Wait until ``count`` packets have been handled in all (a SYNC_WRITE has no reply
@@ -314,13 +348,14 @@ class EmulatedServoBus:
             return servo.write(params[0], params[1:]), b""
         if instruction == REG_WRITE and params:
             servo.registered = {params[0]: params[1:]}
-            servo.table[44] = 1
+            servo.table.put("registered", 1)
             return 0, b""
         if instruction == ACTION:
             error = 0
             for address, data in (servo.registered or {}).items():
                 error = servo.write(address, data)
-            servo.registered, servo.table[44] = None, 0
+            servo.registered = None
+            servo.table.put("registered", 0)
             return error, b""
         if instruction == RESET:
             servo.reset()
@@ -341,10 +376,10 @@ class EmulatedServoBus:
         servo = self.servos.get(servo_id)
         if servo is None or servo_id in self._silent:
             return b""
-        level = servo.table[16]
+        level = servo.table.get("status_return_level")
         if (level == 0 and instruction != PING) or (level == 1 and instruction not in (PING, READ)):
             return b""
-        delay_s = servo.table[5] * 2e-6
+        delay_s = AX12A_REGISTERS["return_delay"].from_raw(servo.table.get("return_delay")) * 1e-6
         if delay_s > 1e-4:
             time.sleep(delay_s)
         reply = bytearray(packet(servo_id, error, data))

@@ -1,6 +1,6 @@
 """An emulated I2C adapter with the NAO's camera-select chip, used through smbus2's ``SMBus``.
 
-``EmulatedI2cAdapter`` is a device node for ``hal.sim.kernel.EmulatedKernel`` answering the
+``EmulatedI2cAdapter`` is a device node for ``hal.emulated.kernel.EmulatedKernel`` answering the
 i2c-dev ioctls: I2C_FUNCS, I2C_SLAVE / I2C_SLAVE_FORCE and I2C_SMBUS transfers (byte, byte data,
 word data, block data). A transfer to an address where no chip answers fails with ENXIO, as
 the kernel reports a missing acknowledge.
@@ -25,7 +25,7 @@ from typing import Any
 import smbus2
 import smbus2.smbus2 as _impl
 
-from hal.sim.kernel import EmulatedKernel, kernel_of, oserror
+from hal.emulated.node import kernel_of, oserror
 
 #: The NAO V3 camera board (FACTS.md).
 NAO_BOARD_ADDRESS = 8
@@ -145,11 +145,11 @@ class EmulatedSMBus(smbus2.SMBus):
     ----------
     bus : str
         The adapter's path in the emulated kernel, for example ``/dev/i2c-0``.
-    kernel : EmulatedKernel
+    kernel : hal.emulated.kernel.EmulatedKernel
         The kernel holding that node.
     """
 
-    def __init__(self, bus: str, *, kernel: EmulatedKernel, force: bool = False) -> None:
+    def __init__(self, bus: str, *, kernel: Any, force: bool = False) -> None:
         self._kernel = kernel
         super().__init__(bus, force)
 

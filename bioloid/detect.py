@@ -36,14 +36,16 @@ from typing import Any
 
 import numpy as np
 
-from hal.geometry import CameraPose, Intrinsics
+from hal.geometry import CameraPose, Intrinsics, ground_intersections
+from vision.clusters import chain_lines
 from vision.config import Config, load_config
 from vision.errors import ConfigError
 from vision.index import index_image
 from vision.lut import cached_lut
-from vision.pipeline import Stage, check_data_flow, colour_mask, run_stages
+from vision.pipeline import colour_mask
 from vision.scanlines import VERTICAL, scan_pairs
 from vision.schema import from_table
+from vision.stages import Stage, check_data_flow, run_stages
 
 #: Which corner each post marks (its name is its colour order, top first).
 CORNERS = {
@@ -267,23 +269,17 @@ class MicroRatoPipeline:
         """Lines of one pair in neighbouring columns whose A/B boundary lies within
         ``cluster_distance`` of the cluster's: one cluster per post."""
         r = self.profile.posts
-        clusters: dict[str, list[np.ndarray]] = {}
-        for name, rows in d["pairs"].items():
-            groups: list[list[np.ndarray]] = []
-            for row in rows[np.argsort(rows[:, 0], kind="stable")]:
-                boundary = (row[2] + row[3]) / 2
-                for group in groups:
-                    last = group[-1]
-                    mean = np.mean([(g[2] + g[3]) / 2 for g in group])
-                    if (
-                        row[0] - last[0] <= r.column_gap
-                        and abs(boundary - mean) <= r.cluster_distance
-                    ):
-                        group.append(row)
-                        break
-                else:
-                    groups.append([row])
-            clusters[name] = [np.array(g) for g in groups if len(g) >= r.min_lines]
+        clusters = {
+            name: chain_lines(
+                rows,
+                position=rows[:, 0],
+                value=(rows[:, 2] + rows[:, 3]) / 2,
+                max_gap=r.column_gap,
+                max_offset=r.cluster_distance,
+                min_lines=r.min_lines,
+            )
+            for name, rows in d["pairs"].items()
+        }
         return {"clusters": clusters}
 
     def _posts(self, d):
@@ -373,11 +369,6 @@ def ground_points(points: np.ndarray, pose: CameraPose, intrinsics: Intrinsics) 
     """Index-image pixels ``(u, v)`` onto the floor: ``(n, 2)`` offsets from the camera's foot
     point in the frame ``pose`` is given in (give the pose in the robot's frame, x ahead and y
     left, and the points are robot-relative). Rows above the horizon are dropped."""
-    u = points[:, 0] * 2 + 0.5
-    v = points[:, 1] * 2 + 0.5
-    f = intrinsics.focal_px
-    cam = np.stack([np.ones_like(u), (intrinsics.cx - u) / f, (intrinsics.cy - v) / f], axis=1)
-    world = cam @ pose.rotation.T
-    down = world[:, 2] < -1e-6
-    t = -pose.position[2] / world[down, 2]
-    return world[down, :2] * t[:, None] + np.asarray(pose.position[:2])
+    full = points[:, :2] * 2 + 0.5  # index-image pixel centres at full resolution
+    ground, hit = ground_intersections(pose, full, intrinsics)
+    return ground[hit]

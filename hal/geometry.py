@@ -139,3 +139,46 @@ class CameraPose:
             u = intrinsics.cx - intrinsics.focal_px * cam[..., 1] / depth
             v = intrinsics.cy - intrinsics.focal_px * cam[..., 2] / depth
         return np.stack([u, v], axis=-1), depth
+
+
+def ground_intersections(
+    pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics, height_m: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the rays through full-resolution pixels meet the horizontal plane at ``height_m``.
+
+    Parameters
+    ----------
+    pose : CameraPose
+        The camera's pose, in the frame the points are wanted in (the robot's own frame gives
+        robot-relative points, the world frame world points).
+    pixels : numpy.ndarray
+        ``(n, 2)`` pixel coordinates ``(u, v)`` of the full-resolution image.
+    intrinsics : Intrinsics
+    height_m : float
+        Height of the plane (0: the floor; a ball's radius: its centre's plane).
+
+    Returns
+    -------
+    points : numpy.ndarray
+        ``(n, 2)`` ``(x, y)`` in metres, meaningless where ``hit`` is false.
+    hit : numpy.ndarray
+        bool ``(n,)``: the ray points down to the plane (not at or above the horizon, and the
+        camera is above the plane).
+    """
+    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+    f = intrinsics.focal_px
+    rays = np.stack(
+        [
+            np.ones(len(pixels)),
+            (intrinsics.cx - pixels[:, 0]) / f,
+            (intrinsics.cy - pixels[:, 1]) / f,
+        ],
+        axis=1,
+    )
+    world = rays @ pose.rotation.T
+    origin = np.asarray(pose.position, dtype=np.float64)
+    above = origin[2] - height_m
+    hit = (world[:, 2] < -1e-6) & (above > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(hit, -above / world[:, 2], 0.0)
+    return world[:, :2] * t[:, None] + origin[:2], hit

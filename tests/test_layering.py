@@ -1,5 +1,14 @@
-"""Imports point one way (DESIGN.md): hal imports none of ours, vision only hal, camera_ctl
-hal and vision, bioloid all three. A cycle is a bug."""
+"""The layers, as rules on the imports (docs/architecture.md).
+
+1. Packages point one way: ``hal`` imports none of ours, ``vision`` only ``hal``, ``camera_ctl``
+   ``hal`` and ``vision``, ``bioloid`` all three.
+2. The simulator (``hal.sim``) and the emulated devices (``hal.emulated``) implement the HAL's
+   protocols; robot-side code never imports them. Only the command-line tools, the evaluation
+   modules, the pytest plugin, and the tests, benchmarks, tools and docs scripts do.
+3. The world and sensor simulation does not import the emulated devices (the devices are fed
+   by the simulator, not the other way round).
+4. No import cycle anywhere, at any depth (imports inside functions count too).
+"""
 
 from __future__ import annotations
 
@@ -9,27 +18,128 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
+PACKAGES = ("hal", "vision", "camera_ctl", "bioloid")
 ALLOWED = {
     "hal": {"hal"},
     "vision": {"hal", "vision"},
     "camera_ctl": {"hal", "vision", "camera_ctl"},
     "bioloid": {"hal", "vision", "camera_ctl", "bioloid"},
 }
+SIMULATOR = ("hal.sim", "hal.emulated")
+#: Modules of the packages that may use the simulator: they are not robot-side.
+SIMULATOR_USERS = {
+    "hal.testing",  # the pytest plugin: emulated devices for other people's tests
+    "vision.cli",  # vision capture/eval name scenarios
+    "vision.evaluate",  # scores against ground truth
+    "camera_ctl.cli",
+    "bioloid.cli",  # bioloid emulate serves an emulated bus
+    "bioloid.evaluate",  # scores detection against ground truth
+    "bioloid.simulated_run",  # the robot's loop closed through the simulator
+}
 
 
-def imported_packages(path: Path) -> set[str]:
+def module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def all_modules() -> dict[str, Path]:
+    return {module_name(p): p for pkg in PACKAGES for p in sorted((ROOT / pkg).rglob("*.py"))}
+
+
+MODULES = all_modules()
+
+
+def imports_of(path: Path) -> set[str]:
+    """The modules of ours that ``path`` imports (``from a.b import c`` names ``a.b.c`` when
+    that is a module, else ``a.b``)."""
     tree = ast.parse(path.read_text())
-    names = set()
+    own = module_name(path)
+    package = own if path.name == "__init__.py" else own.rpartition(".")[0]
+    found: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Import):
-            names |= {alias.name.split(".")[0] for alias in node.names}
-        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names.add(node.module.split(".")[0])
-    return names & set(ALLOWED)
+            found |= {alias.name for alias in node.names}
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:
+                anchor = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                base = ".".join([*anchor, *([base] if base else [])])
+            for alias in node.names:
+                full = f"{base}.{alias.name}"
+                found.add(full if full in MODULES else base)
+    return {name for name in found if name.split(".")[0] in PACKAGES}
 
 
-@pytest.mark.parametrize("package", sorted(ALLOWED))
+GRAPH = {name: imports_of(path) for name, path in MODULES.items()}
+
+
+def inside(name: str, prefixes: tuple[str, ...]) -> bool:
+    return any(name == p or name.startswith(p + ".") for p in prefixes)
+
+
+@pytest.mark.parametrize("package", PACKAGES)
 def test_imports_point_one_way(package):
-    for path in sorted((ROOT / package).rglob("*.py")):
-        wrong = imported_packages(path) - ALLOWED[package]
-        assert not wrong, f"{path.relative_to(ROOT)} imports {', '.join(sorted(wrong))}"
+    for name, targets in GRAPH.items():
+        if name.split(".")[0] != package:
+            continue
+        wrong = {t.split(".")[0] for t in targets} - ALLOWED[package]
+        assert not wrong, f"{name} imports {', '.join(sorted(wrong))}"
+
+
+def test_robot_side_code_never_imports_the_simulator():
+    for name, targets in GRAPH.items():
+        if inside(name, SIMULATOR) or name in SIMULATOR_USERS:
+            continue
+        reached = sorted(t for t in targets if inside(t, SIMULATOR))
+        assert not reached, f"{name} (robot-side) imports the simulator: {', '.join(reached)}"
+
+
+def test_hal_finds_the_simulator_through_entry_points_only():
+    # hal opens sim:// and emulate=1 by entry point (hal.uri); its __init__ names no module of
+    # the simulator, not even as a string.
+    text = (ROOT / "hal" / "__init__.py").read_text()
+    assert "hal.sim" not in text.replace("(``hal.sim``)", "")
+    pyproject = (ROOT / "pyproject.toml").read_text()
+    assert 'sim = "hal.sim:CAMERA_SCHEME"' in pyproject
+    assert 'nao = "hal.emulated.devices:emulated_nao_kernel"' in pyproject
+
+
+def test_the_world_does_not_import_the_devices():
+    for name, targets in GRAPH.items():
+        if inside(name, ("hal.sim",)):
+            reached = sorted(t for t in targets if inside(t, ("hal.emulated",)))
+            assert not reached, f"{name} imports the emulated devices: {', '.join(reached)}"
+
+
+def find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One import cycle of ``graph`` (as a path that returns to its start), or None."""
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+    path: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        path.append(node)
+        for target in sorted(graph.get(node, ())):
+            if state.get(target) == 1:
+                return [*path[path.index(target) :], target]
+            if target not in state and (cycle := visit(target)) is not None:
+                return cycle
+        path.pop()
+        state[node] = 2
+        return None
+
+    for start in sorted(graph):
+        if start not in state and (cycle := visit(start)) is not None:
+            return cycle
+    return None
+
+
+def test_no_import_cycles():
+    cycle = find_cycle(GRAPH)
+    assert cycle is None, "import cycle: " + " -> ".join(cycle)
+
+
+def test_the_cycle_finder_finds_cycles():
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert find_cycle({"a": {"b"}, "b": {"c"}, "c": set()}) is None

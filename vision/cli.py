@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from collections.abc import Sequence
@@ -185,6 +186,40 @@ def _save_painted(path: Path, detections, config) -> None:
     Image.fromarray(image).save(path)
 
 
+def head_angles(text: str) -> tuple[float, float]:
+    """An ``argparse`` type: ``YAW,PITCH`` in degrees (yaw left, pitch down positive) within
+    the NAO's head joint limits; returned in radians."""
+    from hal.robots.nao import HEAD_PITCH_LIMITS, HEAD_YAW_LIMIT
+
+    try:
+        yaw, pitch = (math.radians(float(v)) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected YAW,PITCH in degrees, for example 0,20; got {text!r}"
+        ) from None
+    if not (abs(yaw) <= HEAD_YAW_LIMIT and HEAD_PITCH_LIMITS[0] <= pitch <= HEAD_PITCH_LIMITS[1]):
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is outside the NAO's head joints: yaw within "
+            f"±{math.degrees(HEAD_YAW_LIMIT):.1f}, pitch "
+            f"{math.degrees(HEAD_PITCH_LIMITS[0]):.1f}..{math.degrees(HEAD_PITCH_LIMITS[1]):.1f}"
+        )
+    return yaw, pitch
+
+
+def _camera_pose(frame: hal.Frame, head: tuple[float, float] | None) -> hal.CameraPose | None:
+    """The camera's pose in the robot's frame from the head joints, as a NAO computes it: the
+    angles given with ``--head``, or else the joints a simulated robot reports with its frame
+    (never the simulator's knowledge of where the robot stands). None when neither is known:
+    the ball then gets a distance from its size but no ground position."""
+    from hal.robots.nao import CAMERAS, head_camera_pose
+
+    if head is None and frame.truth is not None and hasattr(frame.truth, "robot"):
+        head = (frame.truth.robot.head_yaw, frame.truth.robot.head_pitch)
+    if head is None:
+        return None
+    return head_camera_pose(*head, frame.camera if frame.camera in CAMERAS else "lower")
+
+
 def _run(args: argparse.Namespace) -> int:
     import statistics
 
@@ -204,8 +239,9 @@ def _run(args: argparse.Namespace) -> int:
                 frame = camera.capture()
             except hal.EndOfRecording:
                 break  # a replayed recording shorter than --frames
-            pose = frame.truth.camera_pose if frame.truth is not None else None
-            detections = pipeline.process(frame.yuyv, pose, keep_index=out is not None)
+            detections = pipeline.process(
+                frame.yuyv, _camera_pose(frame, args.head), keep_index=out is not None
+            )
             pipeline_ms.append(sum(detections.timings_ms.values()))
             seen += detections.ball is not None
             if args.json:
@@ -300,6 +336,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--save-painted",
         metavar="DIR",
         help="save each frame's painted index image with markers here",
+    )
+    run_command.add_argument(
+        "--head",
+        type=head_angles,
+        metavar="YAW,PITCH",
+        help="the NAO's head joints in degrees (yaw left, pitch down positive), for ground "
+        "positions relative to the robot (default: the joints a simulated robot reports)",
     )
     run_command.add_argument("--json", action="store_true", help="one JSON object per frame")
     run_command.set_defaults(run=_run)

@@ -8,6 +8,10 @@ A tall goal post seen from close by spans more than ``distance`` from its own ma
 the thesis's rule alone splits it into stacked blobs. With ``join_touching`` a line also joins a
 blob whose last line is on the neighbouring scanned row (or column) and overlaps it: the blob is
 then the connected set of lines the eye sees.
+
+``chain_lines`` is the other clustering the project needs: side-by-side lines (a Bioloid post's
+vertical colour-pair lines, column after column) chained while each next line is at most
+``max_gap`` away and its value (the pair's A/B boundary) stays near the chain's mean.
 """
 
 from __future__ import annotations
@@ -158,3 +162,54 @@ def blobs_from(
     """The blobs of one colour's scan lines, as ``Blob`` objects."""
     _, stats = cluster(rows, direction, step=step, distance=distance, join_touching=join_touching)
     return make_blobs(colour, stats, step)
+
+
+def chain_lines(
+    rows: np.ndarray,
+    *,
+    position: np.ndarray,
+    value: np.ndarray,
+    max_gap: float,
+    max_offset: float,
+    min_lines: int = 1,
+) -> list[np.ndarray]:
+    """Chains of side-by-side lines.
+
+    Lines are taken in order of ``position`` (their column, say); each joins the first chain
+    whose last line lies at most ``max_gap`` before it and whose mean ``value`` is within
+    ``max_offset`` of its own, or starts a new chain.
+
+    Parameters
+    ----------
+    rows : numpy.ndarray
+        One row per line, any columns (returned as they are).
+    position, value : numpy.ndarray
+        Per line: where it stands across the lines' direction, and the quantity the lines of
+        one chain share (both in index-image pixels).
+    max_gap, max_offset : float
+        Largest step in ``position`` within a chain, largest distance of ``value`` from the
+        chain's mean.
+    min_lines : int
+        Chains with fewer lines are dropped.
+
+    Returns
+    -------
+    list of numpy.ndarray
+        Each chain's rows, in order of position.
+    """
+    order = np.argsort(position, kind="stable")
+    chains: list[list[int]] = []
+    sums: list[float] = []
+    for i in order:
+        for c, chain in enumerate(chains):
+            if (
+                position[i] - position[chain[-1]] <= max_gap
+                and abs(value[i] - sums[c] / len(chain)) <= max_offset
+            ):
+                chain.append(int(i))
+                sums[c] += float(value[i])
+                break
+        else:
+            chains.append([int(i)])
+            sums.append(float(value[i]))
+    return [rows[chain] for chain in chains if len(chain) >= min_lines]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hal.geometry import CameraPose, Intrinsics
+from hal.geometry import CameraPose, Intrinsics, ground_intersections
 from vision.clusters import Blob
 
 
@@ -193,14 +193,10 @@ def distance_from_size(radius_px: float, intrinsics: Intrinsics, ball_radius_m: 
 def ground_position(
     x: float, y: float, pose: CameraPose, intrinsics: Intrinsics, height_m: float
 ) -> tuple[float, float] | None:
-    """World ``(x, y)`` where the ray through image point ``(x, y)`` meets the plane at
-    ``height_m`` (the ball centre's height), or None if it points above that plane."""
-    direction = pose.rotation @ np.array(
-        [intrinsics.focal_px, intrinsics.cx - x, intrinsics.cy - y]
-    )
-    origin = np.asarray(pose.position)
-    if direction[2] >= -1e-9 or origin[2] <= height_m:
+    """``(x, y)`` where the ray through full-resolution image point ``(x, y)`` meets the plane
+    at ``height_m`` (the ball centre's height), in the frame ``pose`` is given in, or None if it
+    points above that plane (``hal.geometry.ground_intersections``)."""
+    points, hit = ground_intersections(pose, np.array([[x, y]]), intrinsics, height_m)
+    if not hit[0]:
         return None
-    t = (height_m - origin[2]) / direction[2]
-    point = origin + t * direction
-    return float(point[0]), float(point[1])
+    return float(points[0, 0]), float(points[0, 1])

@@ -11,22 +11,24 @@ index_image        yuyv                         index
 field_boundary     index                        boundary
 scan_horizontal    index                        horizontal
 scan_vertical      index                        vertical
-ball               horizontal, boundary         ball, ball_candidates
+ball               horizontal, boundary, index  ball_detected, ball_candidates
 goals              horizontal, boundary         goals
 line_points        horizontal, vertical,        line_points
                    boundary
-ball_position      ball, pose                   ball
-ball_tracking      ball                         ball
+ball_position      ball_detected, index, pose   ball_located
+ball_tracking      ball_located                 ball_tracked
 =================  ===========================  ======================================
 
 ``pose`` (the camera's ``hal.CameraPose``, or None) is given with the frame, like ``yuyv``.
+The reported ball is the last refinement the pipeline has (``ball_tracked``, or
+``ball_located`` without tracking). A stage sees only what it requires and each datum has one
+provider (``vision.stages``). The horizontal scan lines are found for named specs: ``ball``,
+``goal:<colour>`` for each goal colour, ``lines``; the vertical ones for ``lines``.
 Every run returns the detections and how long each stage took.
 """
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -50,15 +52,8 @@ from vision.objects import (
 )
 from vision.profile import Profile, load_profile
 from vision.scanlines import HORIZONTAL, VERTICAL, ScanSpec, field_boundary, scan, specs_array
+from vision.stages import Stage, check_data_flow, run_stages
 from vision.tracking import BallTracker
-
-
-@dataclass(frozen=True, slots=True)
-class Stage:
-    name: str
-    requires: tuple[str, ...]
-    provides: tuple[str, ...]
-    run: Callable[[dict[str, Any]], dict[str, Any]]
 
 
 @dataclass(frozen=True, slots=True)
@@ -136,12 +131,13 @@ class Pipeline:
         self._field = self._mask(p.field_colour)
         self._ball_mask = self._mask(p.ball.colour)
         self._goal_colours = tuple(c for c in p.goal.colours if c in config.names)
-        self._horizontal = [self._spec(p.ball, p.ball.colour)]
-        self._horizontal += [self._spec(p.goal, c) for c in self._goal_colours]
-        self._horizontal.append(self._spec(p.lines, p.lines.colour))
-        self._vertical = [self._spec(p.lines, p.lines.colour)]
-        self._horizontal_table = specs_array(self._horizontal)
-        self._vertical_table = specs_array(self._vertical)
+        horizontal = {"ball": self._spec(p.ball, p.ball.colour)}
+        horizontal |= {f"goal:{c}": self._spec(p.goal, c) for c in self._goal_colours}
+        horizontal["lines"] = self._spec(p.lines, p.lines.colour)
+        vertical = {"lines": self._spec(p.lines, p.lines.colour)}
+        self._horizontal_names, self._vertical_names = tuple(horizontal), tuple(vertical)
+        self._horizontal_table = specs_array(horizontal.values())
+        self._vertical_table = specs_array(vertical.values())
         self.tracker = BallTracker(p.tracking) if track else None
         self._last_radius = 0.0  # of the last detection the tracker accepted
         self.stages = (
@@ -149,7 +145,12 @@ class Pipeline:
             Stage("field_boundary", ("index",), ("boundary",), self._field_boundary),
             Stage("scan_horizontal", ("index",), ("horizontal",), self._scan_horizontal),
             Stage("scan_vertical", ("index",), ("vertical",), self._scan_vertical),
-            Stage("ball", ("horizontal", "boundary"), ("ball", "ball_candidates"), self._ball),
+            Stage(
+                "ball",
+                ("horizontal", "boundary", "index"),
+                ("ball_detected", "ball_candidates"),
+                self._ball,
+            ),
             Stage("goals", ("horizontal", "boundary"), ("goals",), self._goals),
             Stage(
                 "line_points",
@@ -157,9 +158,19 @@ class Pipeline:
                 ("line_points",),
                 self._line_points,
             ),
-            Stage("ball_position", ("ball", "pose"), ("ball",), self._ball_position),
-            *([Stage("ball_tracking", ("ball",), ("ball",), self._ball_tracking)] if track else []),
+            Stage(
+                "ball_position",
+                ("ball_detected", "index", "pose"),
+                ("ball_located",),
+                self._ball_position,
+            ),
+            *(
+                [Stage("ball_tracking", ("ball_located",), ("ball_tracked",), self._ball_tracking)]
+                if track
+                else []
+            ),
         )
+        self._ball_output = "ball_tracked" if track else "ball_located"
         check_data_flow(self.stages, given=("yuyv", "pose"))
 
     # --- building -------------------------------------------------------------------------
@@ -190,7 +201,7 @@ class Pipeline:
         data: dict[str, Any] = {"yuyv": yuyv, "pose": pose}
         timings = run_stages(self.stages, data)
         return Detections(
-            ball=data["ball"],
+            ball=data[self._ball_output],
             ball_candidates=tuple(data["ball_candidates"]),
             goals=tuple(data["goals"]),
             line_points=data["line_points"],
@@ -210,20 +221,16 @@ class Pipeline:
         return {"boundary": field_boundary(d["index"], self._field)}
 
     def _scan_horizontal(self, d):
-        return {
-            "horizontal": scan(
-                d["index"], HORIZONTAL, self._horizontal_table, self.profile.scan_step
-            )
-        }
+        found = scan(d["index"], HORIZONTAL, self._horizontal_table, self.profile.scan_step)
+        return {"horizontal": found.named(self._horizontal_names)}
 
     def _scan_vertical(self, d):
-        return {
-            "vertical": scan(d["index"], VERTICAL, self._vertical_table, self.profile.scan_step)
-        }
+        found = scan(d["index"], VERTICAL, self._vertical_table, self.profile.scan_step)
+        return {"vertical": found.named(self._vertical_names)}
 
     def _ball(self, d):
         rules = self.profile.ball
-        rows = d["horizontal"].of(0)
+        rows = d["horizontal"].of("ball")
         step = self.profile.scan_step
         labels, stats = cluster(rows, HORIZONTAL, step=step, distance=rules.cluster_distance)
 
@@ -234,15 +241,18 @@ class Pipeline:
         ball, candidates = validate_ball(
             make_blobs(rules.colour, stats, step), ends, d["boundary"], rules, d["index"].shape
         )
-        return {"ball": ball, "ball_candidates": candidates}
+        return {"ball_detected": ball, "ball_candidates": candidates}
 
     def _goals(self, d):
         rules = self.profile.goal
         goals = []
-        for k, colour in enumerate(self._goal_colours, start=1):
+        for colour in self._goal_colours:
             step = self.profile.scan_step
             _, stats = cluster(
-                d["horizontal"].of(k), HORIZONTAL, step=step, distance=rules.cluster_distance
+                d["horizontal"].of(f"goal:{colour}"),
+                HORIZONTAL,
+                step=step,
+                distance=rules.cluster_distance,
             )
             blobs = make_blobs(colour, stats, step)
             goal = validate_goal(colour, blobs, d["boundary"], rules)
@@ -251,8 +261,8 @@ class Pipeline:
         return {"goals": goals}
 
     def _line_points(self, d):
-        white_h = d["horizontal"].of(len(self._horizontal) - 1)
-        white_v = d["vertical"].of(0)
+        white_h = d["horizontal"].of("lines")
+        white_v = d["vertical"].of("lines")
         points = np.concatenate(
             [
                 np.column_stack([(white_h[:, 1] + white_h[:, 2]) / 2.0, white_h[:, 0]]),
@@ -266,9 +276,9 @@ class Pipeline:
         return {"line_points": LinePoints(points)}
 
     def _ball_position(self, d):
-        ball = d["ball"]
+        ball = d["ball_detected"]
         if ball is None:
-            return {"ball": None}
+            return {"ball_located": None}
         scale = d["index"].shape[1] / self.intrinsics.width
         small = self.intrinsics.scaled(scale)
         distance = distance_from_size(ball.radius, small, BALL_RADIUS_M)
@@ -281,30 +291,19 @@ class Pipeline:
                 self.intrinsics,
                 BALL_RADIUS_M,
             )
-        return {"ball": replace(ball, distance_m=distance, position_m=position)}
+        return {"ball_located": replace(ball, distance_m=distance, position_m=position)}
 
     def _ball_tracking(self, d):
-        ball = d["ball"]
+        ball = d["ball_located"]
         result = self.tracker.update(None if ball is None else ball.centre)
         if result is None:
-            return {"ball": None}
+            return {"ball_tracked": None}
         (x, y), predicted = result
         if not predicted:
             self._last_radius = ball.radius
-            return {"ball": ball}
+            return {"ball_tracked": ball}
         # No detection, or one the gate rejected as an outlier: report the track's prediction.
-        return {"ball": Ball((x, y), self._last_radius, 0, tracked=True)}
-
-
-def run_stages(stages, data: dict[str, Any]) -> dict[str, float]:
-    """Run ``stages`` in order on ``data`` (each adds what it provides); returns each stage's
-    time in milliseconds."""
-    timings: dict[str, float] = {}
-    for stage in stages:
-        start = time.perf_counter_ns()
-        data.update(stage.run(data))
-        timings[stage.name] = (time.perf_counter_ns() - start) / 1e6
-    return timings
+        return {"ball_tracked": Ball((x, y), self._last_radius, 0, tracked=True)}
 
 
 def colour_mask(config: Config, name: str, needed_by: str) -> int:
@@ -316,17 +315,3 @@ def colour_mask(config: Config, name: str, needed_by: str) -> int:
             f"{needed_by} needs colour class {name!r}, which the config lacks "
             f"(it has {', '.join(config.names)})"
         ) from None
-
-
-def check_data_flow(stages, given: tuple[str, ...]) -> None:
-    """Refuse a stage list in which a stage needs data no earlier stage (or the input)
-    provides."""
-    available = set(given)
-    for stage in stages:
-        missing = [r for r in stage.requires if r not in available]
-        if missing:
-            raise VisionError(
-                f"pipeline stage {stage.name!r} requires {', '.join(missing)}, "
-                "which no earlier stage provides"
-            )
-        available.update(stage.provides)

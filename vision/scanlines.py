@@ -76,17 +76,31 @@ class ScanLine:
 @dataclass(frozen=True, slots=True)
 class ScanLines:
     """The scan lines found for each spec of one direction, as arrays (one row a line):
-    columns ``spec, line, start, end, count``."""
+    columns ``spec, line, start, end, count``. ``names`` names the specs in order, so a caller
+    asks for ``of("ball")`` rather than for a position in the spec list."""
 
     direction: int
     rows: np.ndarray
+    names: tuple[str, ...] = ()
 
-    def of(self, spec_index: int) -> np.ndarray:
-        """Rows of the lines found for spec ``spec_index`` (columns line, start, end, count)."""
-        return self.rows[self.rows[:, 0] == spec_index, 1:]
+    def named(self, names: tuple[str, ...]) -> ScanLines:
+        """The same lines with the specs named (``names[k]`` is spec ``k``)."""
+        return ScanLines(self.direction, self.rows, tuple(names))
 
-    def lines(self, spec_index: int) -> list[ScanLine]:
-        return [ScanLine(self.direction, *map(int, r)) for r in self.of(spec_index)]
+    def of(self, spec: int | str) -> np.ndarray:
+        """Rows of the lines found for a spec, by name or position (columns line, start, end,
+        count)."""
+        if isinstance(spec, str):
+            try:
+                spec = self.names.index(spec)
+            except ValueError:
+                raise KeyError(
+                    f"no scan spec {spec!r}; these are {', '.join(self.names) or 'unnamed'}"
+                ) from None
+        return self.rows[self.rows[:, 0] == spec, 1:]
+
+    def lines(self, spec: int | str) -> list[ScanLine]:
+        return [ScanLine(self.direction, *map(int, r)) for r in self.of(spec)]
 
 
 def specs_array(specs) -> np.ndarray:

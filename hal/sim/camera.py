@@ -291,7 +291,7 @@ class SimCamera:
             intrinsics=self.intrinsics,
             material=view.render.material,
             spl=self.scenario.scene.spl,
-            robot_xy=(state.robot.x, state.robot.y),
+            robot=state.robot,
             ball=state.ball,
             hflip=bool(settings.hflip),
             vflip=bool(settings.vflip),

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
+from hal.robots import RobotState
 from hal.sim.scene import Material, SplField, goal_posts
 
 _POST_MATERIAL = {"yellow": Material.YELLOW_GOAL, "sky-blue": Material.SKY_BLUE_GOAL}
@@ -53,6 +54,11 @@ class GroundTruth:
     material : numpy.ndarray
         uint8 ``(H, W)`` ``Material`` per pixel.
     camera_pose : CameraPose
+        The camera's pose in the world frame (where the robot is on the field).
+    robot : hal.robots.RobotState
+        The robot's place and joints. A real NAO knows its head joints (``head_yaw``,
+        ``head_pitch``) and not its place; ``hal.robots.nao.head_camera_pose`` gives the pose
+        it can know, in its own frame.
     camera : str
     scenario : str
     light : float
@@ -69,6 +75,7 @@ class GroundTruth:
     line_mask: np.ndarray
     material: np.ndarray
     camera_pose: CameraPose
+    robot: RobotState
     camera: str
     scenario: str
     light: float
@@ -103,6 +110,13 @@ class GroundTruth:
                 for p in self.posts
             ],
             "line_pixels": int(self.line_mask.sum()),
+            "robot": {
+                "x_m": self.robot.x,
+                "y_m": self.robot.y,
+                "heading_deg": math.degrees(self.robot.heading),
+                "head_yaw_deg": math.degrees(self.robot.head_yaw),
+                "head_pitch_deg": math.degrees(self.robot.head_pitch),
+            },
             "camera_pose": {
                 "position_m": list(self.camera_pose.position),
                 "yaw_deg": math.degrees(yaw),
@@ -122,7 +136,7 @@ def make_truth(
     intrinsics: Intrinsics,
     material: np.ndarray,
     spl: SplField,
-    robot_xy: tuple[float, float],
+    robot: RobotState,
     ball: tuple[float, float] | None,
     hflip: bool,
     vflip: bool,
@@ -143,7 +157,7 @@ def make_truth(
     if ball is not None:
         r = spl.ball_radius
         ball_position = (float(ball[0]), float(ball[1]), r)
-        ball_distance = math.hypot(ball[0] - robot_xy[0], ball[1] - robot_xy[1])
+        ball_distance = math.hypot(ball[0] - robot.x, ball[1] - robot.y)
         px, depth = pose.project(np.array(ball_position), intrinsics)
         ball_pixels = int(np.count_nonzero(material == Material.BALL))
         if depth > r:
@@ -174,6 +188,7 @@ def make_truth(
         line_mask=material == Material.LINE,
         material=material,
         camera_pose=pose,
+        robot=robot,
         camera=camera,
         scenario=scenario,
         light=light,

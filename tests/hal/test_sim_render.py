@@ -10,6 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hal.geometry import CameraPose, Intrinsics
+from hal.robots import RobotState
 from hal.robots.nao import camera_pose
 from hal.sim.raycast import intersect_cylinder, intersect_sphere
 from hal.sim.render import Renderer
@@ -44,7 +45,7 @@ def test_ball_projects_to_the_radius_the_pinhole_model_predicts(distance):
         intrinsics=NAO,
         material=result.material,
         spl=SPL,
-        robot_xy=(-2.0, 0.3),
+        robot=RobotState(-2.0, 0.3),
         ball=(-2.0 + distance, 0.3),
         hflip=False,
         vflip=False,
@@ -82,7 +83,7 @@ def test_goal_post_base_lands_where_the_pose_says():
         intrinsics=NAO,
         material=material,
         spl=SPL,
-        robot_xy=(cam[0], cam[1]),
+        robot=RobotState(cam[0], cam[1]),
         ball=None,
         hflip=False,
         vflip=False,

@@ -12,8 +12,9 @@ from vision.clusters import blobs_from
 from vision.config import default_config
 from vision.errors import ConfigError, VisionError
 from vision.objects import fit_circle, ground_position
-from vision.pipeline import Pipeline, Stage, check_data_flow
+from vision.pipeline import Pipeline
 from vision.profile import TrackingRules, load_profile, parse_profile
+from vision.stages import Stage, check_data_flow
 from vision.tracking import BallTracker
 
 CONFIG = default_config()

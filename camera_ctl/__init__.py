@@ -2,24 +2,37 @@
 
 ``camera_ctl.stats`` measures each frame (the thesis's Mean Sample Value, an interpolated MSV
 and its sensitivity, the white reference's U and V); ``camera_ctl.pi`` is the thesis's PI
-controller; ``camera_ctl.design`` identifies the plant in a trace and designs the gains with
-python-control; ``camera_ctl.calibrate`` runs the loops; ``camctl`` is the command.
+controller; ``camera_ctl.algorithm`` is the shape of a control algorithm (libcamera's
+configure / process / prepare) and the step that runs them; ``camera_ctl.exposure`` and
+``camera_ctl.white_balance`` are the two algorithms; ``camera_ctl.design`` identifies the plant
+in a trace and designs the gains with python-control; ``camera_ctl.calibrate`` runs the loops
+once, ``camera_ctl.daemon`` on every frame with hysteresis, and ``camera_ctl.service`` serves
+the daemon's control socket; ``camctl`` is the command. Errors derive from
+``CameraControlError`` (``camera_ctl.errors``).
 """
 
-from camera_ctl.calibrate import CalibrationError, CalibrationResult, calibrate
+from camera_ctl.algorithm import Algorithm, FrameContext, Session, run_step
+from camera_ctl.calibrate import CalibrationResult, calibrate
+from camera_ctl.errors import CalibrationError, CameraControlError, ServiceError
 from camera_ctl.pi import PI
 from camera_ctl.stats import FrameStatistics, luma_histogram, mean_sample_value, measure
 from camera_ctl.tuning import Tuning, load_tuning
 
 __all__ = [
     "PI",
+    "Algorithm",
     "CalibrationError",
     "CalibrationResult",
+    "CameraControlError",
+    "FrameContext",
     "FrameStatistics",
+    "ServiceError",
+    "Session",
     "Tuning",
     "calibrate",
     "load_tuning",
     "luma_histogram",
     "mean_sample_value",
     "measure",
+    "run_step",
 ]

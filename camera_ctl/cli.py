@@ -20,6 +20,7 @@ from pathlib import Path
 
 import hal
 from camera_ctl.calibrate import calibrate
+from camera_ctl.errors import CameraControlError, ServiceError
 from camera_ctl.tuning import load_tuning, save_tuning
 from vision.commandline import positive_int, run
 from vision.config import default_config, load_config, save_config
@@ -118,7 +119,8 @@ def _tune(args: argparse.Namespace) -> int:
 
 
 def _daemon(args: argparse.Namespace) -> int:
-    from camera_ctl.daemon import ContinuousCalibration, serve
+    from camera_ctl.daemon import ContinuousCalibration
+    from camera_ctl.service import serve
 
     path = Path(args.config) if args.config else None
 
@@ -137,7 +139,7 @@ def _daemon(args: argparse.Namespace) -> int:
 
 
 def _client(args: argparse.Namespace) -> int:
-    from camera_ctl.daemon import send
+    from camera_ctl.service import send
 
     socket_path = Path(args.socket) if args.socket else default_socket_path()
     request = {"command": args.command}
@@ -151,7 +153,7 @@ def _client(args: argparse.Namespace) -> int:
         request.update(control=control, value=value)
     reply = send(socket_path, request)
     if not reply.get("ok"):
-        raise hal.HalError(reply.get("error", "the daemon refused the command"))
+        raise ServiceError(reply.get("error", "the daemon refused the command"))
     reply.pop("ok")
     print(json.dumps(reply, indent=1) if args.json else _describe_status(reply))
     return 0
@@ -177,7 +179,7 @@ def _describe_status(status: dict) -> str:
 
 
 def default_socket_path() -> Path:
-    from camera_ctl.daemon import default_socket_path as path
+    from camera_ctl.service import default_socket_path as path
 
     return path()
 
@@ -264,7 +266,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run(
         build_parser(),
         argv,
-        errors=(ValueError,),
+        errors=(ValueError, CameraControlError),
         interrupted="interrupted; the config file is unchanged",
     )
 

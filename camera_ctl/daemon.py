@@ -12,50 +12,29 @@ What users of libcamera and picamera2 ask for is here: a state that says converg
 searching / failed, ``lock`` (keep everything as it is) and ``unlock``, and a manual override of
 one control (``set gain=40``) while the others stay automatic.
 
-``serve`` runs it on a camera with a local control socket (one JSON object per line each
-way): ``camctl status``, ``lock``, ``unlock``, ``set CONTROL=VALUE``, ``set CONTROL=auto``.
-SIGTERM stops it cleanly, SIGHUP reloads the configuration.
+Each frame is one ``camera_ctl.algorithm.run_step`` of the same two algorithms the one-shot
+calibration runs; the hysteresis numbers are tuning (``[daemon]`` of the tuning file).
+``camera_ctl.service`` runs it on a camera behind a local control socket.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
-import os
-import queue
-import signal
-import socket
-import socketserver
-import threading
-from collections.abc import Callable
-from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import hal
-from camera_ctl.calibrate import MANUAL, ExposureControl, WhiteBalanceControl
-from camera_ctl.stats import FrameStatistics, measure
+from camera_ctl.algorithm import Algorithm, Session, run_step
+from camera_ctl.calibrate import MANUAL
+from camera_ctl.exposure import ExposureControl
+from camera_ctl.stats import FrameStatistics, lut_white, measure
 from camera_ctl.tuning import Tuning
+from camera_ctl.white_balance import WhiteBalanceControl
 from vision.config import Config
 
 WHITE_SOURCES = ("rect", "lut", "none")
 LOOP_CONTROLS = ("exposure", "gain", "red_balance", "blue_balance")
-MIN_WHITE_PIXELS = 40
-
-
-def default_socket_path() -> Path:
-    runtime = os.environ.get("XDG_RUNTIME_DIR")
-    return Path(runtime) / "camctl.sock" if runtime else Path(f"/tmp/camctl-{os.getuid()}.sock")
-
-
-@dataclass
-class Hysteresis:
-    """Band widths: enter within ``enter``, leave beyond ``leave``."""
-
-    enter: float
-    leave: float
 
 
 class ContinuousCalibration:
@@ -91,10 +70,10 @@ class ContinuousCalibration:
                 "the config has no white_reference rectangle; add one or use white='lut' or 'none'"
             )
         self.infos, self.tuning, self.white_source = infos, tuning, white
-        t = tuning
-        self.msv_band = Hysteresis(t.exposure.band, 1.75 * t.exposure.band)
-        self.uv_band = Hysteresis(t.white_balance.band, t.white_balance.band + 2.0)
         self.exposure, self.white = ExposureControl(), WhiteBalanceControl()
+        self.algorithms: list[Algorithm] = [self.exposure]
+        if white != "none":
+            self.algorithms.append(self.white)
         self.state = "searching"
         self.reason = ""
         self.locked = False
@@ -111,9 +90,11 @@ class ContinuousCalibration:
         """Take a (new) configuration: settings to start from, white reference, classes."""
         self.config = config
         self.reloads += 1
-        settings = config.camera.replace(**MANUAL)
-        self.exposure.configure(self.infos, self.tuning, settings, config.camera.exposure or 1)
-        self.white.configure(self.infos, self.tuning, settings)
+        session = Session(
+            self.infos, self.tuning, config.camera.replace(**MANUAL), config.camera.exposure or 1
+        )
+        for algorithm in (self.exposure, self.white):
+            algorithm.configure(session)
         for control, value in self.overrides.items():
             self._hold(control, value)
         self._white_mask = 0
@@ -158,20 +139,12 @@ class ContinuousCalibration:
             return measure(frame.yuyv, (r.x, r.y, r.width, r.height), gamma=gamma)
         stats = measure(frame.yuyv, gamma=gamma)
         if self.white_source == "lut":
-            u, v, white_y, white_std = self._lut_white(frame.yuyv)
+            from vision.index import index_image
+
+            white = (index_image(frame.yuyv, self.lut) & self._white_mask) != 0
+            u, v, white_y, white_std = lut_white(frame.yuyv, white)
             stats = dataclasses.replace(stats, u=u, v=v, white_y=white_y, white_y_std=white_std)
         return stats
-
-    def _lut_white(self, yuyv: np.ndarray):
-        from vision.index import index_image
-
-        white = (index_image(yuyv, self.lut) & self._white_mask) != 0
-        macro = yuyv[::2].reshape(yuyv.shape[0] // 2, -1, 4)[white]
-        macro = macro[macro[:, 0] < 250]  # clipped whites carry no colour
-        if len(macro) < MIN_WHITE_PIXELS:
-            return None, None, None, None
-        y = macro[:, 0].astype(float)
-        return float(macro[:, 1].mean()), float(macro[:, 3].mean()), float(y.mean()), float(y.std())
 
     def _in(self, stats: FrameStatistics, msv_width: float, uv_width: float) -> bool:
         t = self.tuning
@@ -190,29 +163,23 @@ class ContinuousCalibration:
         self.last_stats, self.settings = stats, frame.settings
         if self.locked:
             return {}
+        t = self.tuning
         if self.state == "converged":
-            outside = not self._in(stats, self.msv_band.leave, self.uv_band.leave)
+            outside = not self._in(stats, t.daemon.msv_leave, t.daemon.uv_leave)
             self._out_frames = self._out_frames + 1 if outside else 0
-            if self._out_frames < 2:
+            if self._out_frames < t.daemon.leave_frames:
                 return {}
             self.state, self._in_frames = "searching", 0
-        inside = self._in(stats, self.msv_band.enter, self.uv_band.enter)
+        inside = self._in(stats, t.exposure.band, t.white_balance.band)
         self._in_frames = self._in_frames + 1 if inside else 0
-        if self._in_frames >= 3:
+        if self._in_frames >= t.daemon.enter_frames:
             self.state, self._out_frames, self.reason = "converged", 0, ""
             return {}
-        t = self.tuning
-        near = abs(stats.soft_msv - t.exposure.target) <= t.white_balance.start_within
-        self.exposure.process(stats, frame.settings)
-        if self.white_source != "none":
-            self.white.process(stats, near, frame.settings)
+        writes = run_step(self.algorithms, stats, frame.settings).writes
         if self.exposure.at_maximum and stats.soft_msv < t.exposure.target - t.exposure.band:
             self.state, self.reason = "failed", "too dark at maximum exposure and gain"
         elif self.state == "failed":
             self.state, self.reason = "searching", ""
-        writes = self.exposure.prepare()
-        if self.white_source != "none":
-            writes.update(self.white.prepare())
         changed = {
             k: v
             for k, v in writes.items()
@@ -234,133 +201,3 @@ class ContinuousCalibration:
             "u": None if s is None or s.u is None else round(s.u, 2),
             "v": None if s is None or s.v is None else round(s.v, 2),
         }
-
-
-# --- the daemon: camera loop + control socket ---------------------------------------------------
-
-
-class _Handler(socketserver.StreamRequestHandler):
-    def handle(self) -> None:
-        line = self.rfile.readline()
-        try:
-            request = json.loads(line)
-            reply = self.server.answer(request)  # type: ignore[attr-defined]
-        except (ValueError, KeyError, hal.HalError) as exc:
-            reply = {"ok": False, "error": str(exc)}
-        self.wfile.write((json.dumps(reply) + "\n").encode())
-
-
-class _Server(socketserver.ThreadingUnixStreamServer):
-    daemon_threads = True
-
-
-def serve(
-    camera: hal.Camera,
-    calibration: ContinuousCalibration,
-    socket_path: Path,
-    *,
-    frames: int | None = None,
-    reload: Callable[[], Config] | None = None,
-) -> int:
-    """Run ``calibration`` on ``camera`` until SIGTERM (or ``frames`` frames), answering the
-    control socket at ``socket_path``. Returns the number of frames processed."""
-    commands: queue.Queue = queue.Queue()
-    status_lock = threading.Lock()
-    snapshot: dict[str, Any] = calibration.status()
-
-    def answer(request: dict) -> dict:
-        command = request.get("command")
-        if command == "status":
-            with status_lock:
-                return {"ok": True, **snapshot}
-        if command in ("lock", "unlock", "set"):
-            done: queue.Queue = queue.Queue()
-            commands.put((request, done))
-            return done.get(timeout=5.0)
-        return {
-            "ok": False,
-            "error": f"unknown command {command!r}; commands: status, lock, unlock, set",
-        }
-
-    if socket_path.exists():
-        probe = socket.socket(socket.AF_UNIX)
-        try:
-            probe.connect(str(socket_path))
-            raise hal.HalError(f"a daemon is already listening on {socket_path}")
-        except ConnectionRefusedError:
-            socket_path.unlink()  # left over from a daemon that died
-        finally:
-            probe.close()
-    server = _Server(str(socket_path), _Handler)
-    server.answer = answer  # type: ignore[attr-defined]
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
-    stop = threading.Event()
-    wants_reload = threading.Event()
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, lambda *_: stop.set())
-        signal.signal(signal.SIGHUP, lambda *_: wants_reload.set())
-    count = 0
-    try:
-        camera.apply(calibration.config.camera.replace(**MANUAL))
-        while not stop.is_set() and (frames is None or count < frames):
-            while not commands.empty():
-                request, done = commands.get()
-                done.put(_run_command(calibration, camera, request))
-            if wants_reload.is_set() and reload is not None:
-                wants_reload.clear()
-                calibration.reload(reload())
-            frame = camera.capture()
-            writes = calibration.step(frame)
-            if writes:
-                camera.apply(writes)
-            with status_lock:
-                snapshot = calibration.status()
-            count += 1
-    finally:
-        server.shutdown()
-        server.server_close()
-        socket_path.unlink(missing_ok=True)
-        if threading.current_thread() is threading.main_thread():
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
-    return count
-
-
-def _run_command(calibration: ContinuousCalibration, camera, request: dict) -> dict:
-    command = request["command"]
-    try:
-        if command == "lock":
-            calibration.lock()
-        elif command == "unlock":
-            calibration.unlock()
-        else:
-            control, value = request["control"], request["value"]
-            calibration.override(control, None if value == "auto" else int(value))
-            if value != "auto":
-                camera.apply({control: int(value)})
-    except (hal.HalError, ValueError, KeyError) as exc:
-        return {"ok": False, "error": str(exc)}
-    return {"ok": True, **calibration.status()}
-
-
-def send(socket_path: Path, request: dict, timeout: float = 5.0) -> dict:
-    """One request to a running daemon; raises ``hal.HalError`` when none listens."""
-    client = socket.socket(socket.AF_UNIX)
-    client.settimeout(timeout)
-    try:
-        client.connect(str(socket_path))
-    except (FileNotFoundError, ConnectionRefusedError):
-        raise hal.HalError(
-            f"no daemon listening on {socket_path}; start one with camctl daemon"
-        ) from None
-    with client:
-        client.sendall((json.dumps(request) + "\n").encode())
-        data = b""
-        while not data.endswith(b"\n"):
-            chunk = client.recv(65536)
-            if not chunk:
-                break
-            data += chunk
-    return json.loads(data)

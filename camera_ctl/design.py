@@ -26,14 +26,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 
 import control as ct
 import numpy as np
 
-from camera_ctl.tuning import Plant, Tuning
+from camera_ctl.tuning import Plant, Tuning, log_total_exposure
 from vision.errors import ConfigError
 
 
@@ -159,7 +158,7 @@ def read_trace(path: str | Path) -> list[dict]:
 
 
 def _log_exposure(settings: dict, gain_offset: float) -> float:
-    return math.log(max(settings["exposure"], 1) * (settings["gain"] + gain_offset) / gain_offset)
+    return log_total_exposure(settings["exposure"], settings["gain"], gain_offset)
 
 
 def identify(records: list[dict], gain_offset: float = 16.0) -> Plant:

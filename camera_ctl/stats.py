@@ -145,3 +145,32 @@ def measure(
         white_y,
         white_std,
     )
+
+
+MIN_WHITE_PIXELS = 40
+
+
+def lut_white(
+    yuyv: np.ndarray, white: np.ndarray
+) -> tuple[float | None, float | None, float | None, float | None]:
+    """Mean U, V, luma and luma spread of the unclipped pixels a colour table calls white.
+
+    Parameters
+    ----------
+    yuyv : numpy.ndarray
+        The frame ``(H, 2W)``.
+    white : numpy.ndarray
+        bool ``(H / 2, W / 2)``: the index-image pixels classified white (one per macropixel of
+        every other row).
+
+    Returns
+    -------
+    tuple
+        ``(u, v, y, y_std)``, all None when fewer than ``MIN_WHITE_PIXELS`` are usable.
+    """
+    macro = yuyv[::2].reshape(yuyv.shape[0] // 2, -1, 4)[white]
+    macro = macro[macro[:, 0] < 250]  # clipped whites carry no colour
+    if len(macro) < MIN_WHITE_PIXELS:
+        return None, None, None, None
+    y = macro[:, 0].astype(float)
+    return float(macro[:, 1].mean()), float(macro[:, 3].mean()), float(y.mean()), float(y.std())

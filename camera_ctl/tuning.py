@@ -7,6 +7,7 @@ made that way for the simulated NAO camera.
 from __future__ import annotations
 
 import dataclasses
+import math
 import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
@@ -59,14 +60,45 @@ class WhiteBalanceTuning:
 
 
 @dataclass(frozen=True, slots=True)
+class DaemonTuning:
+    """Hysteresis of the continuous calibration (``camera_ctl.daemon``): once converged it
+    starts searching again only when the soft MSV is farther than ``msv_leave`` from its target
+    (or U or V farther than ``uv_leave`` from theirs) for ``leave_frames`` frames running, and
+    it stops once both are within the narrow bands (``exposure.band``, ``white_balance.band``)
+    for ``enter_frames`` frames running."""
+
+    msv_leave: float = 0.35
+    uv_leave: float = 4.0
+    leave_frames: int = 2
+    enter_frames: int = 3
+
+
+@dataclass(frozen=True, slots=True)
 class Tuning:
     camera: str = "sim"
     plant: Plant = field(default_factory=Plant)
     exposure: ExposureTuning = field(default_factory=ExposureTuning)
     white_balance: WhiteBalanceTuning = field(default_factory=WhiteBalanceTuning)
+    daemon: DaemonTuning = field(default_factory=DaemonTuning)
 
 
-_SECTIONS = {"plant": Plant, "exposure": ExposureTuning, "white_balance": WhiteBalanceTuning}
+_SECTIONS = {
+    "plant": Plant,
+    "exposure": ExposureTuning,
+    "white_balance": WhiteBalanceTuning,
+    "daemon": DaemonTuning,
+}
+
+
+def analogue_gain(gain: float, offset: float) -> float:
+    """The analogue gain factor a gain control value stands for: ``(gain + offset) / offset``
+    (``ExposureTuning.gain_offset``; the controllers' model of the sensor)."""
+    return (gain + offset) / offset
+
+
+def log_total_exposure(exposure: float, gain: float, offset: float) -> float:
+    """ln of the total exposure: exposure time (at least 1) times the analogue gain."""
+    return math.log(max(exposure, 1) * analogue_gain(gain, offset))
 
 
 def parse_tuning(text: str, source: str = "<string>") -> Tuning:

@@ -13,7 +13,9 @@ import time
 import pytest
 
 import hal
-from camera_ctl.daemon import ContinuousCalibration, send, serve
+from camera_ctl.daemon import ContinuousCalibration
+from camera_ctl.errors import ServiceError
+from camera_ctl.service import send, serve
 from camera_ctl.tuning import load_tuning
 from vision.config import default_config
 
@@ -105,7 +107,7 @@ def test_the_control_socket_answers_status_lock_and_set(tmp_path):
         finally:
             thread.join(timeout=20)
     assert not path.exists()
-    with pytest.raises(hal.HalError, match="no daemon listening"):
+    with pytest.raises(ServiceError, match="no daemon listening"):
         send(path, {"command": "status"})
 
 
@@ -151,3 +153,51 @@ def test_sighup_reloads_the_config_and_sigterm_stops_the_daemon_cleanly(tmp_path
             process.kill()
     assert process.returncode == 0, err
     assert "stopped after" in out and not path.exists()
+
+
+def test_the_hysteresis_is_tuning_not_code():
+    import dataclasses
+
+    config, tuning = default_config(), load_tuning()
+    assert tuning.daemon.enter_frames == 3 and tuning.daemon.leave_frames == 2
+
+    def first_converged(daemon_tuning):
+        t = dataclasses.replace(tuning, daemon=daemon_tuning)
+        with hal.open_camera("sim://spl?scenario=white-card") as camera:
+            camera.apply(config.camera)
+            calibration = ContinuousCalibration(camera.control_info(), config, t)
+            log = run(camera, calibration, 30)
+        return next(i for i, (*_, state, _) in enumerate(log) if state == "converged")
+
+    quick = first_converged(dataclasses.replace(tuning.daemon, enter_frames=1))
+    slow = first_converged(dataclasses.replace(tuning.daemon, enter_frames=6))
+    assert slow - quick == 5
+
+
+def test_one_step_serves_both_loops_through_the_frame_context():
+    from camera_ctl.algorithm import FrameContext, run_step
+    from camera_ctl.stats import measure
+
+    order = []
+
+    class Probe:
+        def configure(self, session):
+            pass
+
+        def process(self, frame: FrameContext):
+            order.append(("process", frame.msv_error))
+
+        def prepare(self, frame: FrameContext):
+            order.append(("prepare", dict(frame.writes)))
+
+    config, tuning = default_config(), load_tuning()
+    with hal.open_camera("sim://spl?scenario=white-card") as camera:
+        camera.apply(config.camera)
+        calibration = ContinuousCalibration(camera.control_info(), config, tuning)
+        frame = camera.capture()
+    stats = measure(frame.yuyv, (280, 20, 80, 40), gamma=tuning.plant.gamma)
+    context = run_step([calibration.exposure, Probe()], stats, frame.settings)
+    # The exposure loop's error reaches the next algorithm's process; its writes reach prepare.
+    assert order[0] == ("process", pytest.approx(stats.soft_msv - tuning.exposure.target))
+    assert set(order[1][1]) == {"exposure", "gain"}
+    assert set(context.writes) == {"exposure", "gain"}

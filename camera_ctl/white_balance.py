@@ -1,0 +1,122 @@
+"""The red/blue chroma loop (thesis section 4.4), in libcamera's algorithm shape.
+
+``WhiteBalanceControl`` drives the white reference's mean U and V to 127 (within [125, 129])
+with one PI each on the log of the blue and red channel gains, once the exposure is near its
+target (the exposure loop's ``msv_error`` in the frame context, within ``start_within``) and
+the reference is a bright, even, unclipped patch. Its error is the gain change the tone curve
+says each channel needs (``gain_errors``), so the loop is as fast far from neutral as near it.
+"""
+
+from __future__ import annotations
+
+import math
+
+from camera_ctl.algorithm import FrameContext, Session
+from camera_ctl.pi import PI
+from camera_ctl.stats import FrameStatistics
+
+
+class WhiteBalanceControl:
+    """The red/blue chroma loop (see the module docstring)."""
+
+    def configure(self, session: Session) -> None:
+        """Ranges from the camera's red/blue controls, the start from ``session.start``."""
+        infos, settings = session.infos, session.start
+        t = session.tuning.white_balance
+        self.tuning = t
+        self.plant = session.tuning.plant
+        self.ranges = {
+            name: (max(infos[name].minimum, 1), infos[name].maximum)
+            for name in ("red_balance", "blue_balance")
+        }
+        self.pis = {
+            name: PI(t.kp, t.ki, math.log(lo), math.log(hi))
+            for name, (lo, hi) in self.ranges.items()
+        }
+        self.log_gain = {
+            name: self.pis[name].clamp(math.log(max(getattr(settings, name) or 1, 1)))
+            for name in self.ranges
+        }
+
+    def reference_valid(self, stats: FrameStatistics) -> bool:
+        t = self.tuning
+        return (
+            stats.white_y is not None
+            and t.min_white_y <= stats.white_y <= t.max_white_y
+            and stats.white_y_std <= t.max_white_std
+        )
+
+    def in_band(self, stats: FrameStatistics) -> bool:
+        t = self.tuning
+        return (
+            stats.u is not None
+            and abs(stats.u - t.target) <= t.band
+            and abs(stats.v - t.target) <= t.band
+        )
+
+    def exposure_near(self, frame: FrameContext) -> bool:
+        """The exposure loop is close enough to its target for the white to be judged."""
+        return frame.msv_error is not None and abs(frame.msv_error) <= self.tuning.start_within
+
+    def process(self, frame: FrameContext) -> None:
+        """Move each channel gain toward a neutral white reference, once the exposure is near."""
+        stats, exposed_with = frame.stats, frame.exposed_with
+        if not (self.exposure_near(frame) and self.reference_valid(stats)) or self.in_band(stats):
+            for pi in self.pis.values():
+                pi.reset()
+            return
+        errors = self.gain_errors(stats)
+        for name, needed in errors.items():
+            current = self.log_gain[name]
+            # Smith predictor, as for the exposure: the writes not yet seen are on their way.
+            pending = current - math.log(max(getattr(exposed_with, name), 1))
+            target = self.pis[name].compensate(current, needed - pending)
+            step = min(max(target - current, -self.tuning.max_step), self.tuning.max_step)
+            self.log_gain[name] = current + step
+
+    def gain_errors(self, stats: FrameStatistics) -> dict[str, float]:
+        """How far, in ln gain, each channel is from making the white reference neutral.
+
+        The reference's mean Y, U, V give its gamma-encoded R', G', B' (the thesis's YUV->RGB);
+        under the tone curve ``R' ~ (gain * R) ** (1 / gamma)`` the red gain must change by
+        ``gamma * ln(G' / R')`` (blue likewise). In these units the loop's plant gain is about
+        1 however far from neutral the reference starts, where a fixed U/V-per-gain slope
+        badly underestimates a strongly tinted white.
+        """
+        y, u, v = stats.white_y, stats.u - 128.0, stats.v - 128.0
+        r = min(max(y + 1.403 * v, 1.0), 254.0)
+        g = min(max(y - 0.344 * u - 0.714 * v, 1.0), 254.0)
+        b = min(max(y + 1.773 * u, 1.0), 254.0)
+        gamma = self.plant.gamma
+        return {"red_balance": gamma * math.log(g / r), "blue_balance": gamma * math.log(g / b)}
+
+    def hold(self, control: str, value: int | None) -> None:
+        """Keep ``control`` ("red_balance" or "blue_balance") at ``value`` (a manual override);
+        ``None`` hands it back to the loop."""
+        lo, hi = self.ranges[control]
+        pi = self.pis[control]
+        if value is None:
+            pi.minimum, pi.maximum = math.log(lo), math.log(hi)
+        else:
+            pi.minimum = pi.maximum = math.log(min(max(value, lo), hi))
+        self.log_gain[control] = pi.clamp(self.log_gain[control])
+
+    @property
+    def at_limit(self) -> bool:
+        """A channel gain the loop moves is pinned at its range's end: the reference cannot be
+        balanced (a channel held by an override does not count)."""
+        return any(
+            pi.minimum < pi.maximum
+            and not (pi.minimum + 1e-9 < self.log_gain[name] < pi.maximum - 1e-9)
+            for name, pi in self.pis.items()
+        )
+
+    def prepare(self, frame: FrameContext) -> None:
+        frame.writes.update(self.controls())
+
+    def controls(self) -> dict[str, int]:
+        """The red and blue balance the loop's log gains stand for, within their ranges."""
+        return {
+            name: int(min(max(round(math.exp(x)), self.ranges[name][0]), self.ranges[name][1]))
+            for name, x in self.log_gain.items()
+        }

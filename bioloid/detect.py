@@ -28,7 +28,6 @@ Coordinates are index-image pixels (320x240 for a 640x480 frame). Thresholds com
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -36,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from hal.datafile import from_table, parse_toml
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
 from vision.clusters import chain_lines
 from vision.config import Config, load_config
@@ -44,7 +44,6 @@ from vision.index import index_image
 from vision.lut import cached_lut
 from vision.pipeline import colour_mask
 from vision.scanlines import VERTICAL, scan_pairs
-from vision.schema import from_table
 from vision.stages import Stage, check_data_flow, run_stages
 
 #: Which corner each post marks (its name is its colour order, top first).
@@ -97,10 +96,7 @@ def load_micro_rato_profile(path: str | Path | None = None) -> MicroRatoProfile:
         text = resources.files("bioloid").joinpath("data/micro-rato-profile.toml").read_text()
     else:
         source, text = str(path), Path(path).read_text()
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+    data = parse_toml(text, source, ConfigError)
     profile = from_table(
         MicroRatoProfile,
         data,
@@ -108,6 +104,7 @@ def load_micro_rato_profile(path: str | Path | None = None) -> MicroRatoProfile:
         source,
         non_negative=True,
         sections={"posts": PairRules, "walls": WallRules},
+        error=ConfigError,
     )
     for pair in profile.posts.pairs:
         if pair.count("-") != 1:

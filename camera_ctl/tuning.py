@@ -8,14 +8,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from hal.datafile import from_table, parse_toml, toml_document
 from vision.atomic import atomic_write
 from vision.errors import ConfigError
-from vision.schema import from_table
 
 FORMAT_NAME = "humanoid-vision-tuning"
 
@@ -102,10 +101,7 @@ def log_total_exposure(exposure: float, gain: float, offset: float) -> float:
 
 
 def parse_tuning(text: str, source: str = "<string>") -> Tuning:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
+    data = parse_toml(text, source, ConfigError)
     if data.pop("format", None) != FORMAT_NAME:
         raise ConfigError(f'{source}: not a tuning file (expected format = "{FORMAT_NAME}")')
     data.pop("version", None)
@@ -115,7 +111,10 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
         raise ConfigError(
             f"{source}: unknown section {unknown[0]!r}; sections: {', '.join(_SECTIONS)}"
         )
-    parts = {k: from_table(cls, data.get(k, {}), k, source) for k, cls in _SECTIONS.items()}
+    parts = {
+        k: from_table(cls, data.get(k, {}), k, source, error=ConfigError)
+        for k, cls in _SECTIONS.items()
+    }
     tuning = Tuning(camera=camera, **parts)
     if tuning.exposure.priority not in ("gain", "exposure"):
         raise ConfigError(
@@ -126,22 +125,12 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
 
 
 def to_toml(tuning: Tuning, comment: str = "") -> str:
-    lines = ["# Camera control tuning (written by camctl tune)."]
-    lines += [f"# {line}" for line in comment.splitlines() if line]
-    lines += [f'format = "{FORMAT_NAME}"', "version = 1", f'camera = "{tuning.camera}"']
-    for name in _SECTIONS:
-        lines += ["", f"[{name}]"]
-        for key, value in dataclasses.asdict(getattr(tuning, name)).items():
-            if isinstance(value, str):
-                text = f'"{value}"'
-            elif isinstance(value, tuple | list):
-                text = "[" + ", ".join(f"{v:.4g}" for v in value) + "]"
-            elif isinstance(value, float):
-                text = f"{value:.6g}"
-            else:
-                text = str(value)
-            lines.append(f"{key} = {text}")
-    return "\n".join(lines) + "\n"
+    """The tuning as a tuning file's text (``comment``: lines to put at its head)."""
+    return toml_document(
+        {"format": FORMAT_NAME, "version": 1, "camera": tuning.camera},
+        [(name, dataclasses.asdict(getattr(tuning, name)), "") for name in _SECTIONS],
+        comments=["Camera control tuning (written by camctl tune).", *comment.splitlines()],
+    )
 
 
 def save_tuning(tuning: Tuning, path: str | Path, comment: str = "") -> None:

@@ -20,12 +20,12 @@ positions read back joint by joint (AX servos have no sync read).
 
 from __future__ import annotations
 
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from hal.datafile import Checker, parse_toml
 from hal.errors import HalError
 from hal.servo import ServoBus
 
@@ -76,52 +76,57 @@ def load_robot_description(path: str | Path) -> RobotDescription:
     """Read and check a description file (see the module docstring)."""
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        text = path.read_text()
     except OSError as exc:
         raise RobotDescriptionError(f"cannot read {path}: {exc.strerror}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise RobotDescriptionError(f"{path}: not valid TOML ({exc})") from None
-    return parse_robot_description(data, str(path))
+    return parse_robot_description(parse_toml(text, str(path), RobotDescriptionError), str(path))
+
+
+_TOP_KEYS = ("format", "version", "name", "baudrate", "servos")
+_SERVO_KEYS = ("id", "offset", "direction", "limits")
 
 
 def parse_robot_description(data: Mapping[str, Any], source: str) -> RobotDescription:
-    def fail(field: str, problem: str) -> RobotDescriptionError:
-        return RobotDescriptionError(f"{source}: {field}: {problem}")
-
-    if data.get("format") != FORMAT or data.get("version") != 1:
-        raise fail("format", f'expected format = "{FORMAT}" and version = 1')
-    servos = data.get("servos")
-    if not isinstance(servos, dict) or not servos:
-        raise fail("servos", "no [servos.NAME] tables")
+    """Check decoded description data (see the module docstring) and build the description."""
+    check = Checker(source, RobotDescriptionError)
+    top = check.table(data, "top level", _TOP_KEYS)
+    if top.get("format") != FORMAT or top.get("version") != 1:
+        raise check.fail(
+            "format",
+            f"found format {top.get('format')!r} version {top.get('version')!r}",
+            f'start the file with format = "{FORMAT}" and version = 1',
+        )
+    servos = top.get("servos")
+    if not isinstance(servos, Mapping) or not servos:
+        raise check.fail("servos", "no servos", "describe each joint as a [servos.NAME] table")
     joints: dict[str, Joint] = {}
     seen: dict[int, str] = {}
     for name, entry in servos.items():
         where = f"servos.{name}"
-        unknown = set(entry) - {"id", "offset", "direction", "limits"}
-        if unknown:
-            raise fail(where, f"unknown key {', '.join(sorted(unknown))}")
-        servo_id = entry.get("id")
-        if not isinstance(servo_id, int) or not 0 <= servo_id <= 253:
-            raise fail(f"{where}.id", "an integer 0..253 is required")
+        entry = check.table(entry, where, _SERVO_KEYS)
+        if "id" not in entry:
+            raise check.fail(f"{where}.id", "missing", "give the servo's id, 0..253")
+        servo_id = check.integer(entry["id"], f"{where}.id", 0, 253)
         if servo_id in seen:
-            raise fail(f"{where}.id", f"id {servo_id} is also {seen[servo_id]!r}")
+            raise check.fail(
+                f"{where}.id", f"id {servo_id} is also {seen[servo_id]!r}", "give each its own id"
+            )
         seen[servo_id] = name
         direction = entry.get("direction", 1)
-        if direction not in (1, -1):
-            raise fail(f"{where}.direction", "1 or -1")
-        offset = entry.get("offset", 0.0)
-        if not isinstance(offset, int | float) or not -150 <= offset <= 150:
-            raise fail(f"{where}.offset", "degrees in -150..150")
+        if direction not in (1, -1) or isinstance(direction, bool):
+            raise check.fail(
+                f"{where}.direction", f"{direction!r}", "1, or -1 for a mirrored servo"
+            )
+        offset = check.number(entry.get("offset", 0.0), f"{where}.offset", -150, 150, " degrees")
         limits = entry.get("limits", [-150.0, 150.0])
-        if (
-            not isinstance(limits, list)
-            or len(limits) != 2
-            or not all(isinstance(v, int | float) for v in limits)
-            or not limits[0] < limits[1]
-        ):
-            raise fail(f"{where}.limits", "[low, high] in degrees with low < high")
-        joints[name] = Joint(name, servo_id, float(offset), direction, (limits[0], limits[1]))
-    return RobotDescription(str(data.get("name", source)), joints, int(data.get("baudrate", 1e6)))
+        if not (isinstance(limits, list) and len(limits) == 2):
+            raise check.fail(f"{where}.limits", f"{limits!r}", "[low, high] in degrees")
+        low, high = (check.number(v, f"{where}.limits", -150, 150, " degrees") for v in limits)
+        if not low < high:
+            raise check.fail(f"{where}.limits", f"{limits!r}", "[low, high] with low < high")
+        joints[name] = Joint(name, servo_id, offset, direction, (low, high))
+    baudrate = check.integer(top.get("baudrate", 1_000_000), "baudrate", 9600, 4_500_000, " bps")
+    return RobotDescription(str(top.get("name", source)), joints, baudrate)
 
 
 class Robot:

@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from hal.datafile import Checker, toml_document
 from hal.settings import BOOLEAN_CONTROLS, CONTROL_NAMES, CameraSettings
 from vision.atomic import atomic_write
 from vision.errors import ConfigError
@@ -111,53 +112,11 @@ class Config:
 # --- validation: plain data -> Config ----------------------------------------------------------
 
 
-class _Checker:
+class _Checker(Checker):
+    """The shared checks (``hal.datafile.Checker``) raising ``ConfigError``, and rectangles."""
+
     def __init__(self, source: str) -> None:
-        self.source = source
-
-    def fail(self, where: str, problem: str, fix: str) -> ConfigError:
-        return ConfigError(f"{self.source}: {where}: {problem}; {fix}")
-
-    def table(self, value: Any, where: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
-        if not isinstance(value, Mapping):
-            raise self.fail(
-                where,
-                f"expected a table, found {type(value).__name__}",
-                f"write it as [{where}] with keys {', '.join(allowed)}",
-            )
-        unknown = [k for k in value if k not in allowed]
-        if unknown:
-            raise self.fail(
-                where,
-                f"unknown key {unknown[0]!r}",
-                f"the keys allowed here are {', '.join(allowed)}",
-            )
-        return value
-
-    def integer(self, value: Any, where: str, lo: int, hi: int, meaning: str = "") -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(
-                where, f"{value!r} is not an integer", f"give a whole number in {lo}..{hi}{meaning}"
-            )
-        if not lo <= value <= hi:
-            raise self.fail(
-                where,
-                f"{value} is out of range {lo}..{hi}",
-                f"give a whole number in {lo}..{hi}{meaning}",
-            )
-        return value
-
-    def pair(self, value: Any, where: str, lo: int, hi: int, meaning: str) -> tuple[int, int]:
-        if not (isinstance(value, list | tuple) and len(value) == 2):
-            raise self.fail(
-                where,
-                f"{value!r} is not a [minimum, maximum] pair",
-                f"write it as [min, max] with both in {lo}..{hi}{meaning}",
-            )
-        return (
-            self.integer(value[0], f"{where}[0]", lo, hi, meaning),
-            self.integer(value[1], f"{where}[1]", lo, hi, meaning),
-        )
+        super().__init__(source, ConfigError)
 
     def rect(self, value: Any, where: str) -> Rect:
         t = self.table(value, where, ("x", "y", "width", "height"))
@@ -325,37 +284,26 @@ def parse_toml(text: str, source: str = "<string>") -> Config:
 def to_toml(config: Config) -> str:
     """The canonical TOML text of a configuration (stable: same config, same bytes)."""
     data = config_to_data(config)
-    lines = [
-        "# Vision configuration: camera settings and colour classes (thesis section 3.2).",
-        "# Colour ranges: hue in degrees 0..359 (min > max wraps through 0), saturation and",
-        "# value 0..255, bounds inclusive. Rectangles in full-resolution image pixels.",
-        f'format = "{FORMAT_NAME}"',
-        f"version = {FORMAT_VERSION}",
-        "",
-        "[camera]",
-    ]
-    lines += [f"{k} = {_toml_value(v)}" for k, v in data["camera"].items()]
+    tables = [("camera", data["camera"], "")]
     if "white_reference" in data:
-        lines += [
-            "",
-            "# Where the camera calibration looks for a white object.",
-            "[white_reference]",
-        ]
-        lines += [f"{k} = {v}" for k, v in data["white_reference"].items()]
-    for rect in data["ignore"]:
-        lines += ["", "[[ignore]]"] + [f"{k} = {v}" for k, v in rect.items()]
-    for name, spec in data["colours"].items():
-        lines += ["", f"[colours.{name}]"]
-        lines += [f"{k} = {_toml_value(v)}" for k, v in spec.items()]
-    return "\n".join(lines) + "\n"
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, list):
-        return "[" + ", ".join(str(v) for v in value) + "]"
-    return str(value)
+        tables.append(
+            (
+                "white_reference",
+                data["white_reference"],
+                "Where the camera calibration looks for a white object.",
+            )
+        )
+    tables += [("[ignore]", rect, "") for rect in data["ignore"]]
+    tables += [(f"colours.{name}", spec, "") for name, spec in data["colours"].items()]
+    return toml_document(
+        {"format": FORMAT_NAME, "version": FORMAT_VERSION},
+        tables,
+        comments=[
+            "Vision configuration: camera settings and colour classes (thesis section 3.2).",
+            "Colour ranges: hue in degrees 0..359 (min > max wraps through 0), saturation and",
+            "value 0..255, bounds inclusive. Rectangles in full-resolution image pixels.",
+        ],
+    )
 
 
 # --- binary ------------------------------------------------------------------------------------

@@ -6,13 +6,12 @@ the file, the field and the accepted keys, like the configuration file.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from hal.datafile import from_table, parse_toml
 from vision.errors import ConfigError
-from vision.schema import from_table
 
 
 @dataclass(frozen=True, slots=True)
@@ -77,11 +76,16 @@ _SECTIONS = {"ball": BallRules, "goal": GoalRules, "lines": LineRules, "tracking
 
 
 def parse_profile(text: str, source: str = "<string>") -> Profile:
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc})") from None
-    return from_table(Profile, data, "top level", source, non_negative=True, sections=_SECTIONS)
+    data = parse_toml(text, source, ConfigError)
+    return from_table(
+        Profile,
+        data,
+        "top level",
+        source,
+        non_negative=True,
+        sections=_SECTIONS,
+        error=ConfigError,
+    )
 
 
 def builtin_profiles() -> tuple[str, ...]:

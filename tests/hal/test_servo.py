@@ -198,7 +198,11 @@ def test_robot_poses_respect_directions_and_limits():
         ({"servos": {"a": {"id": 1}, "b": {"id": 1}}}, "servos.b.id: id 1 is also 'a'"),
         ({"servos": {"a": {"id": 1, "direction": 2}}}, "servos.a.direction"),
         ({"servos": {"a": {"id": 1, "limits": [10, -10]}}}, "servos.a.limits"),
-        ({"servos": {"a": {"id": 1, "speed": 3}}}, "unknown key speed"),
+        ({"servos": {"a": {"id": 1, "speed": 3}}}, "servos.a: unknown key 'speed'"),
+        ({"servos": {"a": {"id": "1"}}}, "servos.a.id: '1' is not an integer"),
+        ({"servos": {"a": {"id": 1, "offset": float("inf")}}}, "servos.a.offset"),
+        ({"servos": {"a": 5}}, "servos.a: expected a table"),
+        ({"servos": []}, "servos: no servos"),
     ],
 )
 def test_bad_robot_descriptions_name_the_field(change, message):

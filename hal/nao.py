@@ -1,7 +1,7 @@
 """The NAO's head cameras: ``nao://`` URIs.
 
 ``nao:///dev/video0?i2c=/dev/i2c-0&camera=lower`` opens a NAO V3's cameras (thesis section 4.1
-and its ``NaoCamera`` class; the facts are in ``DESIGN.md``): both share ``/dev/video0``, and
+and its ``NaoCamera`` class): both share ``/dev/video0``, and
 the camera board at I2C address 8 on ``/dev/i2c-0`` says which one feeds it. At open the board's
 version register (170) must read 2 or more (a V3 or later); an SMBus block write of ``(1, 0)``
 to register 220 selects the upper camera, ``(2, 0)`` the lower. The upper camera is mounted
@@ -47,7 +47,7 @@ from hal.uri import CameraUri, check_params, emulator
 from hal.uri_params import UriParams
 from hal.v4l2_camera import ControlBinding, V4l2Camera
 
-#: The camera board (FACTS.md).
+#: The camera board (see the module docstring).
 BOARD_ADDRESS = 8
 VERSION_REGISTER = 170
 SELECT_REGISTER = 220

@@ -85,3 +85,33 @@ def test_the_bioloid_commands_run_as_written(capsys):
     run_block("## The Bioloid port", "bioloid", bioloid)
     out = capsys.readouterr().out
     assert "maze 1: beacon reached" in out and "posts found and identified in" in out
+
+
+def test_nothing_points_outside_the_repository():
+    # Users see only the repository: no file may send them to notes kept elsewhere.
+    import subprocess
+
+    files = subprocess.run(
+        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    outside = ("../" + "shared", "DESIGN" + ".md", "FACTS" + ".md")
+    for name in files:
+        path = ROOT / name
+        if (
+            path.suffix not in (".py", ".md", ".toml", ".ipynb", ".service", "")
+            or not path.is_file()
+        ):
+            continue
+        text = path.read_text(errors="replace")
+        for mark in outside:
+            assert mark not in text, f"{name} points outside the repository ({mark})"
+
+
+def test_the_architecture_page_names_what_exists():
+    page = (ROOT / "docs" / "architecture.md").read_text()
+    named = set(
+        re.findall(r"`((?:hal|vision|camera_ctl|bioloid|tests)/[\w/]+\.(?:py|toml))`", page)
+    )
+    assert len(named) > 30
+    for path in sorted(named):
+        assert (ROOT / path).exists(), path

@@ -1,7 +1,7 @@
 """What the project's commands share: argument types, and turning errors into one line.
 
 A command-line tool turns the library's exceptions into one clear line on stderr and a
-non-zero exit status, never a traceback (DESIGN.md conventions).
+non-zero exit status, never a traceback (docs/architecture.md).
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ functions that put them into an ``EmulatedKernel`` the way the robot's kernel la
 
 Each driver's control values are translated into the simulated camera's controls, so the
 pictures respond to what the backend writes. The V3 ranges are the ones seen on V3 drivers
-(``FACTS.md``); the others are typical of their kind.
+(the thesis's section 4.3 and teams' published code); the others are typical of their kind.
 """
 
 from __future__ import annotations

@@ -5,7 +5,8 @@ i2c-dev ioctls: I2C_FUNCS, I2C_SLAVE / I2C_SLAVE_FORCE and I2C_SMBUS transfers (
 word data, block data). A transfer to an address where no chip answers fails with ENXIO, as
 the kernel reports a missing acknowledge.
 
-``NaoCameraBoard`` is the chip at address 8 on a NAO V3's ``/dev/i2c-0`` (``FACTS.md``): byte
+``NaoCameraBoard`` is the chip at address 8 on a NAO V3's ``/dev/i2c-0`` (as B-Human's and the
+thesis's NAO code use it): byte
 register 170 holds the board version (2 or more means V3 or later) and an SMBus block write of
 ``(1, 0)`` to register 220 selects the upper camera, ``(2, 0)`` the lower one.
 
@@ -27,7 +28,7 @@ import smbus2.smbus2 as _impl
 
 from hal.emulated.node import kernel_of, oserror
 
-#: The NAO V3 camera board (FACTS.md).
+#: The NAO V3 camera board (see the module docstring).
 NAO_BOARD_ADDRESS = 8
 NAO_VERSION_REGISTER = 170
 NAO_SELECT_REGISTER = 220

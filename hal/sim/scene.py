@@ -1,6 +1,6 @@
 """The simulated world: an SPL 2011 field in a hall, its objects and their materials.
 
-Dimensions follow the 2010-2011 SPL rules (see ``../shared/FACTS.md``): a 6 x 4 m field of
+Dimensions follow the 2010-2011 SPL rules: a 6 x 4 m field of
 50 mm white lines on green carpet with a 0.7 m border, a centre circle of 1250 mm outer
 diameter, 600 x 2200 mm penalty areas, penalty marks 1.8 m from the goal lines, a yellow and a
 sky-blue goal of 100 mm posts and crossbar 800 mm high with 1400 mm between the posts, a 65 mm

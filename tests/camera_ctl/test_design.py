@@ -12,7 +12,7 @@ from camera_ctl.design import closed_loop, design, identify, stable_range, step_
 
 
 def test_closed_loop_poles_match_the_discrete_pi_theory():
-    # Integral action only, one frame of delay: the pole is at 1 - K Ki (FACTS.md).
+    # Integral action only, one frame of delay: the pole is at 1 - K Ki.
     poles = stable_range(0.0, 1.0, 1, np.array([0.2, 0.5, 1.0, 1.5, 2.5]))
     assert poles[:4] == pytest.approx([0.8, 0.5, 0.0, 0.5], abs=1e-9)
     assert poles[4] > 1.0  # K Ki >= 2 is unstable

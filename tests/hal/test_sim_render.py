@@ -24,7 +24,7 @@ SPL = SplField()
 
 def test_nao_focal_length_follows_from_the_58_degree_diagonal():
     assert NAO.focal_px == pytest.approx(400 / math.tan(math.radians(29)), rel=1e-9)
-    assert 715 < NAO.focal_px < 725  # FACTS.md: "near 720 px"
+    assert 715 < NAO.focal_px < 725  # Aldebaran's figure: near 720 px
 
 
 @pytest.mark.parametrize("distance", [0.4, 0.7, 1.0, 1.6, 2.2, 2.7, 3.5])

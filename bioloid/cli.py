@@ -89,12 +89,17 @@ def _run(args: argparse.Namespace) -> int:
     seeds = args.seeds or [args.seed]
     if args.record and len(seeds) > 1:
         raise ServoError("--record keeps the frames of one run: give one --seed")
-    results = []
+    results, failed = [], []
     for seed in seeds:
-        result = run_maze(seed, record=args.record)
+        try:
+            result = run_maze(seed, record=args.record)
+        except ServoError as exc:  # one maze's bus failure does not end the others
+            failed.append(seed)
+            print(f"maze {seed}: could not run: {exc}", file=sys.stderr, flush=True)
+            continue
         results.append(result)
         print(json.dumps(vars(result)) if args.json else result.summary(), flush=True)
-    if len(results) > 1:
+    if len(results) + len(failed) > 1:
         reached = [r for r in results if r.reached_beacon]
         times = sorted(r.beacon_time_s for r in reached)
         median = f", median time to the beacon {times[len(times) // 2]:.0f} s" if times else ""
@@ -102,8 +107,10 @@ def _run(args: argparse.Namespace) -> int:
             f"{len(results)} mazes: beacon reached in {len(reached)}, back in the start "
             f"area in {sum(r.returned for r in results)}{median}"
         )
+        if failed:
+            summary += f"; {len(failed)} could not run ({', '.join(map(str, failed))})"
         print(summary, file=sys.stderr if args.json else sys.stdout)
-    return 0 if all(r.returned for r in results) else 1
+    return 0 if results and not failed and all(r.returned for r in results) else 1
 
 
 def _eval(args: argparse.Namespace) -> int:

@@ -30,6 +30,8 @@ from hal.servo import DynamixelBus
 
 POSE_S = 0.125  # simulated seconds per gait pose: two steps a second
 MAX_STEPS_PER_ROUND = 500
+#: A lost or corrupt status packet is tried again this often before a run gives up on it.
+BUS_RETRIES = 3
 
 
 @dataclass
@@ -43,6 +45,7 @@ class RunResult:
     return_time_s: float | None = None
     steps: int = 0
     bumps: int = 0
+    bus_retries: int = 0
     believed: list[str] = field(default_factory=list)
 
     def summary(self) -> str:
@@ -56,7 +59,10 @@ class RunResult:
             if self.returned
             else "not back in the start area"
         )
-        return f"maze {self.seed}: {one}, {two} ({self.steps} steps, {self.bumps} wall bumps)"
+        retries = f", {self.bus_retries} servo retries" if self.bus_retries else ""
+        return (
+            f"maze {self.seed}: {one}, {two} ({self.steps} steps, {self.bumps} wall bumps{retries})"
+        )
 
 
 def robot_description_path() -> Path:
@@ -130,7 +136,9 @@ def run_robot(
         camera = stack.enter_context(hal.open_camera(camera_uri))
         if camera.control_info():
             camera.apply(config.camera)
-        bus = stack.enter_context(DynamixelBus(servo_port, description.baudrate))
+        bus = stack.enter_context(
+            DynamixelBus(servo_port, description.baudrate, retries=BUS_RETRIES)
+        )
         recorder = open_recorder(stack, record, camera.info)
         robot = Robot(bus, description)
         robot.start()
@@ -155,7 +163,7 @@ def run_robot(
             return True
 
         run_rounds(loop, max_steps, recorder, on_step, check)
-        result.steps = loop.steps
+        result.steps, result.bus_retries = loop.steps, bus.retried
         result.believed = list(loop.behaviour.log)
     return result
 

@@ -24,6 +24,7 @@ from bioloid.behaviour import MazeBehaviour
 from bioloid.detect import MicroRatoPipeline, default_micro_rato_config
 from bioloid.gait import standing_pose
 from bioloid.run import (
+    BUS_RETRIES,
     MAX_STEPS_PER_ROUND,
     POSE_S,
     MazeLoop,
@@ -55,7 +56,9 @@ def run_maze(
     result = RunResult(seed)
     with contextlib.ExitStack() as stack:
         servos = stack.enter_context(EmulatedServoBus(description.ids, clock=lambda: 0.0))
-        bus = stack.enter_context(DynamixelBus(servos.port, description.baudrate))
+        bus = stack.enter_context(
+            DynamixelBus(servos.port, description.baudrate, retries=BUS_RETRIES)
+        )
         camera = stack.enter_context(MazeCamera(maze, view="external", seed=seed))
         recorder = open_recorder(stack, record, camera.info)
         camera.apply(config.camera)
@@ -96,6 +99,6 @@ def run_maze(
 
         step_hook = None if on_step is None else (lambda i, ph: on_step(i, ph, walking.state))
         run_rounds(loop, max_steps, recorder, step_hook, check)
-        result.steps, result.bumps = loop.steps, walking.bumps
+        result.steps, result.bumps, result.bus_retries = loop.steps, walking.bumps, bus.retried
         result.believed = list(loop.behaviour.log)
     return result

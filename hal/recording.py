@@ -14,30 +14,49 @@ topic                          schema                                 when
 
 ``<name>`` is the camera that took the frame (``lower``, ``upper``, ``webcam``). Images are the
 raw bytes as captured, encoding ``yuv422_yuy2`` (V4L2's YUYV; Foxglove shows it as is), with
-``header.frame_id`` the camera and ``header.stamp`` the capture time on the monotonic clock;
-each message's MCAP ``log_time`` is the same time and its ``sequence`` the frame's sequence
-number. The settings message lists the controls in effect (``controls`` names from
+``header.frame_id`` the camera and ``header.stamp`` the capture time on the monotonic clock (what
+``hal.Frame.timestamp_ns`` is, so a replay keeps the recorded timing); each message's MCAP
+``log_time`` is that time on the wall clock (UNIX nanoseconds, as Foxglove and ``ros2 bag``
+expect) and its ``sequence`` the frame's sequence number. Every channel carries the
+``offered_qos_profiles`` metadata ``ros2 bag play`` reads (reliable, volatile; the description
+transient-local), and a ``humanoid_vision`` metadata record maps each channel id to its topic and
+schema, so frames stay readable when the chunk that first defined their channel is damaged.
+The settings message lists the controls in effect (``controls`` names from
 ``hal.CONTROL_NAMES``, ``values`` their integers, switches 0 / 1).
 
 Crash safety: every message is its own zstd-compressed chunk, flushed to the operating system
 as it is written and synced to disk at least once a second, so a recording cut off by a crash
 or power loss keeps every frame written before the last sync. ``RecordingReader`` reads such a
 file up to its last complete record and says how many bytes at the end it skipped.
+
+Damage: ``RecordingReader`` checks every chunk's CRC (a frame with a flipped byte is never
+returned) and, past a damaged or unreadable record, resynchronises on the next chunk, so it
+loses only what was damaged; ``damaged_bytes`` counts what it skipped on the way.
+``repair_recording`` writes the readable frames of a damaged or cut-off file to a new, complete
+and indexed file (``vision recording repair``).
 """
 
 from __future__ import annotations
 
+import io
+import json
+import mmap
 import os
+import struct
 import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from mcap.stream_reader import StreamReader
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import EndOfFile
+from mcap.records import Chunk, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_ros2.decoder import DecoderFactory
 from mcap_ros2.writer import Writer
 
+from hal import errors as hal_errors
 from hal.camera import CameraInfo
 from hal.errors import RecordingError
 from hal.frame import Frame
@@ -90,6 +109,30 @@ DESCRIPTION_TOPIC = "/camera/description"
 YUYV_ENCODING = "yuv422_yuy2"
 
 
+MAGIC = b"\x89MCAP0\r\n"
+CHANNEL_MAP = "humanoid_vision"  # name of the metadata record mapping channel ids to topics
+_CHUNK, _FOOTER = 0x06, 0x02
+#: A zstd chunk's compression field, at a fixed offset from its record's start.
+_ZSTD_FIELD, _ZSTD_FIELD_OFFSET = b"\x04\x00\x00\x00zstd", 1 + 8 + 8 + 8 + 8 + 4
+_QOS = """- history: 3
+  depth: 0
+  reliability: 1
+  durability: {durability}
+  deadline:
+    sec: 2147483647
+    nsec: 4294967295
+  lifespan:
+    sec: 2147483647
+    nsec: 4294967295
+  liveliness: 1
+  liveliness_lease_duration:
+    sec: 2147483647
+    nsec: 4294967295
+  avoid_ros_namespace_conventions: false
+"""
+SCHEMAS = {name: text for name, text in (IMAGE_SCHEMA, SETTINGS_SCHEMA, DESCRIPTION_SCHEMA)}
+
+
 def image_topic(camera: str) -> str:
     return f"/camera/{camera}/image"
 
@@ -114,6 +157,9 @@ class Recorder:
         The camera's description, written first.
     sync_interval_s : float
         Longest time between syncs to disk.
+    wall_offset_ns : int, optional
+        Wall clock minus the frames' clock, for the log times (default: now; a repaired copy
+        keeps its original's).
 
     Raises
     ------
@@ -121,7 +167,14 @@ class Recorder:
         The file exists or cannot be created.
     """
 
-    def __init__(self, path: str | Path, info: CameraInfo, *, sync_interval_s: float = 1.0):
+    def __init__(
+        self,
+        path: str | Path,
+        info: CameraInfo,
+        *,
+        sync_interval_s: float = 1.0,
+        wall_offset_ns: int | None = None,
+    ):
         self.path = Path(path)
         try:
             self._file = open(self.path, "xb")
@@ -140,7 +193,20 @@ class Recorder:
         self._sync_interval_s = sync_interval_s
         self._last_sync = time.monotonic()
         self.frames = 0
-        now = time.monotonic_ns()
+        # log_time is wall-clock time; a frame's own stamp stays on the monotonic clock.
+        self._wall_offset_ns = (
+            time.time_ns() - time.monotonic_ns() if wall_offset_ns is None else wall_offset_ns
+        )
+        topics = {DESCRIPTION_TOPIC: DESCRIPTION_SCHEMA[0]}
+        for camera in info.cameras:
+            topics[settings_topic(camera)] = SETTINGS_SCHEMA[0]
+            topics[image_topic(camera)] = IMAGE_SCHEMA[0]
+        channels = {topic: self._register(topic, schema) for topic, schema in topics.items()}
+        self._writer.add_metadata(
+            CHANNEL_MAP,
+            {"channels": json.dumps({str(i): [t, topics[t]] for t, i in channels.items()})},
+        )
+        now = time.time_ns()
         self._writer.write_message(
             DESCRIPTION_TOPIC,
             self._schemas[DESCRIPTION_SCHEMA[0]],
@@ -157,11 +223,30 @@ class Recorder:
         )
         self._flush()
 
+    def _register(self, topic: str, schema_name: str) -> int | None:
+        """Register ``topic``'s channel up front, with the QoS ``ros2 bag play`` wants. Uses the
+        ROS 2 writer's channel table (mcap-ros2-support has no public way to pass channel
+        metadata); without it the channel is registered on first use, without QoS."""
+        inner, ids = (
+            getattr(self._writer, "_writer", None),
+            getattr(self._writer, "_channel_ids", None),
+        )
+        if inner is None or not isinstance(ids, dict):
+            return None
+        durability = 1 if topic == DESCRIPTION_TOPIC else 2  # transient local / volatile
+        ids[topic] = inner.register_channel(
+            topic=topic,
+            message_encoding="cdr",
+            schema_id=self._schemas[schema_name].id,
+            metadata={"offered_qos_profiles": _QOS.format(durability=durability)},
+        )
+        return ids[topic]
+
     def write(self, frame: Frame) -> None:
         """Append one frame and the settings it was taken with."""
         settings = frame.settings.as_dict()
         stamp = _stamp(frame.timestamp_ns)
-        t, seq = frame.timestamp_ns, frame.sequence
+        t, seq = frame.timestamp_ns + self._wall_offset_ns, frame.sequence
         self._writer.write_message(
             settings_topic(frame.camera),
             self._schemas[SETTINGS_SCHEMA[0]],
@@ -238,13 +323,16 @@ class RecordingReader:
         self.description: dict[str, Any] = {}
         self.cameras: list[str] = []
         self.frame_counts: dict[str, int] = {}
-        self.complete, self.skipped_bytes = False, 0
+        self.complete, self.skipped_bytes, self.damaged_bytes = False, 0, 0
+        self.wall_offset_ns: int | None = None  # log time minus frame time, of the first frame
         try:
+            if not self.path.is_file():
+                raise RecordingError(f"{self.path} is not a regular file")
             with open(self.path, "rb") as f:
                 magic = f.read(8)
         except OSError as exc:
             raise RecordingError(f"cannot read recording {self.path}: {exc.strerror}") from None
-        if magic != b"\x89MCAP0\r\n":
+        if magic != MAGIC:
             raise RecordingError(f"{self.path} is not an MCAP recording (bad magic bytes)")
         self._decoders = DecoderFactory()
 
@@ -261,20 +349,45 @@ class RecordingReader:
         decoders: dict[int, Any] = {}
         pending: dict[tuple[str, int], CameraSettings] = {}
         counts: dict[str, int] = {}
+        topics: dict[int, str] = {}  # from the channel records, else the recorder's map
+        fallback: dict[int, tuple[str, str]] = {}
         for record in self._records():
             kind = type(record).__name__
             if kind == "Schema":
                 schemas[record.id] = record
             elif kind == "Channel":
                 channels[record.id] = record
-                decoders[record.id] = self._decoders.decoder_for(
+                topics[record.id] = record.topic
+                decoders[record.id] = self._decoder(
                     record.message_encoding, schemas.get(record.schema_id)
                 )
-            elif kind == "Message" and record.channel_id in channels:
-                topic = channels[record.channel_id].topic
+            elif kind == "Metadata" and record.name == CHANNEL_MAP:
+                fallback = _channel_map(record.metadata)
+            elif kind == "Message":
+                if record.channel_id not in topics and record.channel_id in fallback:
+                    # The chunk that defined this channel was damaged: the recorder's map and
+                    # the schemas this module writes stand in for it.
+                    topic, schema_name = fallback[record.channel_id]
+                    topics[record.channel_id] = topic
+                    decoders[record.channel_id] = self._decoder(
+                        "cdr",
+                        Schema(  # an id of its own: the decoder factory caches by id
+                            id=(1 << 32) + list(SCHEMAS).index(schema_name),
+                            name=schema_name,
+                            encoding="ros2msg",
+                            data=SCHEMAS[schema_name].encode(),
+                        ),
+                    )
+                if record.channel_id not in topics or decoders.get(record.channel_id) is None:
+                    continue
+                topic = topics[record.channel_id]
                 decode = decoders[record.channel_id]
+                try:
+                    message = decode(record.data)
+                except Exception:  # a message its CRC-checked chunk holds but its schema cannot
+                    continue
                 if topic == DESCRIPTION_TOPIC:
-                    d = decode(record.data)
+                    d = message
                     self.description = {
                         "uri": d.uri,
                         "driver": d.driver,
@@ -292,33 +405,163 @@ class RecordingReader:
                 if camera is not None and name != camera:
                     continue
                 if topic.endswith("/settings"):
-                    m = decode(record.data)
-                    pending[(name, m.sequence)] = _settings(m.controls, m.values)
+                    try:
+                        pending[(name, message.sequence)] = _settings(
+                            message.controls, message.values
+                        )
+                    except (TypeError, ValueError, hal_errors.ControlError):
+                        continue
                 elif topic.endswith("/image"):
-                    counts[name] = counts.get(name, 0) + 1
-                    m = decode(record.data)
                     settings = pending.pop((name, record.sequence), CameraSettings())
-                    yield _frame(m, record, settings)
+                    try:
+                        frame = _frame(message, record, settings)
+                    except (TypeError, ValueError):  # sizes that do not fit the data
+                        continue
+                    counts[name] = counts.get(name, 0) + 1
+                    if self.wall_offset_ns is None:
+                        self.wall_offset_ns = record.log_time - frame.timestamp_ns
+                    yield frame
         if camera is None:  # a pass over one camera counts only that camera's frames
             self.frame_counts = counts
 
+    def _decoder(self, encoding: str, schema: Any):
+        try:
+            return self._decoders.decoder_for(encoding, schema)
+        except Exception:  # a schema the decoder cannot parse: its messages are skipped
+            return None
+
     def _records(self) -> Iterator[Any]:
+        """Every readable record, in file order: a record that does not parse, or a chunk whose
+        CRC fails, is skipped and the scan resynchronises on the next chunk."""
         size = self.path.stat().st_size
-        with open(self.path, "rb") as f:
-            records = StreamReader(f, skip_magic=False).records
-            good = 0
-            while True:
-                try:
-                    record = next(records)
-                except StopIteration:
-                    break
-                except Exception:  # a cut-off or garbled tail: end of the readable part
-                    break
-                good = f.tell()
-                if type(record).__name__ == "Footer":
-                    self.complete = True
-                yield record
-            self.skipped_bytes = 0 if self.complete else max(0, size - good)
+        damaged = skipped = 0
+        complete = False
+        if size > len(MAGIC):
+            with (
+                open(self.path, "rb") as f,
+                mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as data,
+            ):
+                pos = len(MAGIC)
+                while pos < size:
+                    parsed = _record_at(data, pos, size)
+                    if parsed is None:
+                        resume = _next_chunk(data, pos + 1, size)
+                        if resume is None:  # nothing readable after here: a cut-off end
+                            skipped = size - pos
+                            break
+                        damaged += resume - pos
+                        pos = resume
+                        continue
+                    records, pos = parsed
+                    for record in records:
+                        if type(record).__name__ == "Footer":
+                            complete = True
+                        yield record
+        # Only a whole pass knows these (a pass that stops early leaves them as they were).
+        self.complete, self.damaged_bytes = complete, damaged
+        self.skipped_bytes = 0 if complete else skipped
+
+
+def repair_recording(source: str | Path, target: str | Path) -> tuple[int, RecordingReader]:
+    """Write every readable frame of ``source`` (damaged, cut off, or whole) to a new, complete
+    and indexed recording ``target``, keeping frames, settings, stamps and log times.
+
+    Returns the number of frames written and the reader (its ``damaged_bytes`` and
+    ``skipped_bytes`` say what was lost).
+
+    Raises
+    ------
+    RecordingError
+        ``source`` is not a recording, holds no readable frame, or ``target`` exists.
+    """
+    reader = RecordingReader(source).scan()
+    if not reader.frame_counts:
+        raise RecordingError(f"{source} holds no readable frame; nothing to repair")
+    d = reader.description
+    cameras = tuple(d.get("cameras") or reader.frame_counts)
+    first = next(reader.frames(None))
+    info = CameraInfo(
+        d.get("uri", str(source)),
+        d.get("driver", "replay"),
+        d.get("width", first.width),
+        d.get("height", first.height),
+        d.get("fps", 30.0),
+        cameras,
+    )
+    written = 0
+    with Recorder(target, info, sync_interval_s=60.0, wall_offset_ns=reader.wall_offset_ns) as out:
+        for frame in reader.frames(None):
+            out.write(frame)
+            written += 1
+    return written, reader
+
+
+def _record_at(data: Any, pos: int, size: int) -> tuple[list[Any], int] | None:
+    """The records of the top-level record at ``pos`` (a chunk's, CRC-checked) and where the
+    next one starts, or None if it is not a readable record."""
+    if pos + 9 > size:
+        return None
+    opcode = data[pos]
+    (length,) = struct.unpack_from("<Q", data, pos + 1)
+    end = pos + 9 + length
+    if end > size or not 0x01 <= opcode <= 0x10:
+        return None
+    body = bytes(data[pos:end])
+    try:
+        if opcode == _CHUNK:
+            stream = ReadDataStream(io.BytesIO(body[9:]))
+            chunk = Chunk.read(stream)
+            if stream.count != length:
+                return None
+            return breakup_chunk(chunk, validate_crc=True), end
+        if opcode == _FOOTER and data[end : end + len(MAGIC)] != MAGIC:
+            return None
+        records = _one_record(body)
+    except Exception:  # any parse failure: not a readable record
+        return None
+    return (records, end) if records else None
+
+
+def _one_record(body: bytes) -> list[Any]:
+    """Parse the single top-level record ``body`` (mcap's stream reader, which then finds the
+    end of its input where it expected the next record)."""
+    records: list[Any] = []
+    reader = StreamReader(io.BytesIO(body), skip_magic=True).records
+    try:
+        for record in reader:
+            records.append(record)
+    except EndOfFile:
+        pass
+    return records
+
+
+def _next_chunk(data: Any, start: int, size: int) -> int | None:
+    """Where the next readable chunk (or the footer) starts at or after ``start``."""
+    search = start + _ZSTD_FIELD_OFFSET
+    while True:
+        found = data.find(_ZSTD_FIELD, search)
+        if found < 0:
+            break
+        candidate = found - _ZSTD_FIELD_OFFSET
+        if data[candidate] == _CHUNK and _record_at(data, candidate, size) is not None:
+            return candidate
+        search = found + 1
+    footer = size - len(MAGIC) - 29  # a footer record is 9 + 20 bytes, then the magic
+    if footer >= start and _record_at(data, footer, size) is not None:
+        return footer
+    return None
+
+
+def _channel_map(metadata: dict[str, str]) -> dict[int, tuple[str, str]]:
+    try:
+        table = json.loads(metadata.get("channels", "{}"))
+        return {
+            int(k): (str(topic), str(schema))
+            for k, (topic, schema) in table.items()
+            if schema in SCHEMAS
+        }
+    except (ValueError, TypeError):
+        return {}
 
 
 def _settings(controls: list[str], values: list[int]) -> CameraSettings:

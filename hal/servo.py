@@ -20,6 +20,8 @@ servo by servo, one round trip each. SYNC_WRITE works and writes a whole pose in
 
 from __future__ import annotations
 
+import contextlib
+import math
 import threading
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -55,6 +57,10 @@ class ServoTimeoutError(ServoError, TimeoutError):
 
 class ServoCommError(ServoError):
     """The status packet was corrupt (bad checksum, truncated), or the port failed."""
+
+
+class ServoArgumentError(ServoError, ValueError):
+    """A call with an id, address, size or value no AX-12A bus can carry; nothing was sent."""
 
 
 class ServoAlarmError(ServoError):
@@ -101,6 +107,8 @@ class Register:
             return _signed_10bit(raw) * self.scale
         return (raw - self.offset) * self.scale
 
+
+AX12A_TABLE_SIZE = 50  # addresses 0..49
 
 #: The AX-12A control table (Robotis e-manual), by name. EEPROM below address 24, RAM after.
 AX12A_REGISTERS: dict[str, Register] = {
@@ -178,6 +186,10 @@ class DynamixelBus:
         Serial device, for example ``/dev/ttyUSB0`` (USB2Dynamixel) or an emulated bus's pty.
     baudrate : int
         1 000 000 (the AX-12A's default, baud register 1).
+    retries : int
+        How often a transaction with no status packet, or a corrupt one, is tried again before
+        it fails (a real bus loses the odd packet; ``retried`` counts the extra tries). Writes
+        of register values are idempotent, so trying again is safe.
 
     Raises
     ------
@@ -185,11 +197,14 @@ class DynamixelBus:
         The port cannot be opened or does not take the baud rate.
     """
 
-    def __init__(self, port: str, baudrate: int = 1_000_000) -> None:
+    def __init__(self, port: str, baudrate: int = 1_000_000, *, retries: int = 0) -> None:
         import dynamixel_sdk as sdk
 
         self._sdk = sdk
         self.port_name = port
+        self.retries = retries
+        self.retried = 0
+        self._closed = False
         self._lock = threading.Lock()
         self._port = sdk.PortHandler(port)
         self._packets = sdk.PacketHandler(1.0)
@@ -210,9 +225,8 @@ class DynamixelBus:
 
     def ping(self, servo_id: int) -> int:
         """The servo's model number (12 for an AX-12A)."""
-        with self._lock:
-            model, result, error = self._packets.ping(self._port, servo_id)
-        self._check(servo_id, "ping", result, error)
+        _check_id(servo_id)
+        model, _ = self._exchange(servo_id, "ping", self._packets.ping, self._port, servo_id)
         return model
 
     def scan(self, ids: Iterable[int] = range(254)) -> list[int]:
@@ -227,21 +241,26 @@ class DynamixelBus:
         return found
 
     def read_raw(self, servo_id: int, address: int, size: int) -> int:
-        with self._lock:
-            if size == 1:
-                value, result, error = self._packets.read1ByteTxRx(self._port, servo_id, address)
-            else:
-                value, result, error = self._packets.read2ByteTxRx(self._port, servo_id, address)
-        self._check(servo_id, f"read of address {address}", result, error)
+        """Read ``size`` (1 or 2) bytes at ``address`` of servo ``servo_id``, as one integer."""
+        _check_id(servo_id)
+        _check_address(address, size)
+        p = self._packets
+        read = p.read1ByteTxRx if size == 1 else p.read2ByteTxRx
+        what = f"read of address {address}"
+        value, _ = self._exchange(servo_id, what, read, self._port, servo_id, address)
         return value
 
     def write_raw(self, servo_id: int, address: int, size: int, raw: int) -> None:
-        with self._lock:
-            if size == 1:
-                result, error = self._packets.write1ByteTxRx(self._port, servo_id, address, raw)
-            else:
-                result, error = self._packets.write2ByteTxRx(self._port, servo_id, address, raw)
-        self._check(servo_id, f"write of address {address}", result, error)
+        """Write ``raw`` as ``size`` (1 or 2) bytes at ``address`` and wait for the status."""
+        _check_id(servo_id)
+        _check_address(address, size)
+        _check_raw(raw, size)
+        p = self._packets
+        write = p.write1ByteTxRx if size == 1 else p.write2ByteTxRx
+        what = f"write of address {address}"
+        self._exchange(
+            servo_id, what, lambda *a: (None, *write(*a)), self._port, servo_id, address, raw
+        )
 
     def read(self, servo_id: int, name: str) -> float:
         """Read register ``name`` in its physical unit."""
@@ -262,15 +281,19 @@ class DynamixelBus:
         reg = self._writable(name)
         group = self._sdk.GroupSyncWrite(self._port, self._packets, reg.address, reg.size)
         for servo_id, value in values.items():
+            _check_id(servo_id)
             raw = self._raw(reg, name, value)
             group.addParam(servo_id, [raw & 0xFF, raw >> 8][: reg.size])
-        with self._lock:
-            result = group.txPacket()
-        self._check(BROADCAST_ID, f"SYNC_WRITE of {name}", result, 0)
+        what = f"SYNC_WRITE of {name}"
+        result = self._transact(what, group.txPacket)
+        self._check(BROADCAST_ID, what, result, 0)
 
     def close(self) -> None:
         with self._lock:
-            self._port.closePort()
+            if not self._closed:
+                self._closed = True
+                with contextlib.suppress(Exception):  # a vanished port closes as it can
+                    self._port.closePort()
 
     def __enter__(self) -> DynamixelBus:
         return self
@@ -280,19 +303,56 @@ class DynamixelBus:
 
     # --- internals ------------------------------------------------------------------------
 
+    def _exchange(self, servo_id: int, what: str, call, *args):
+        """An instruction and its status packet, tried again up to ``retries`` times when the
+        status is lost or corrupt; returns ``(value, error)`` of the SDK call."""
+        for attempt in range(self.retries + 1):
+            value, result, error = self._transact(what, call, *args)
+            try:
+                self._check(servo_id, what, result, error)
+            except (ServoTimeoutError, ServoCommError):
+                if attempt == self.retries:
+                    raise
+                self.retried += 1
+                continue
+            return value, error
+        raise AssertionError("unreachable")
+
+    def _transact(self, what: str, call, *args):
+        """One SDK transaction under the port's lock. A failing port (unplugged, closed) is a
+        ``ServoCommError``, and the SDK's "port in use" flag is released, so the next call
+        works once the port does."""
+        with self._lock:
+            if self._closed:
+                raise ServoError(f"servo bus {self.port_name} is closed")
+            try:
+                return call(*args)
+            except Exception as exc:  # pyserial's SerialException, termios.error, OSError
+                raise ServoCommError(
+                    f"{what} on {self.port_name} failed: the port said {exc!r}"
+                ) from None
+            finally:
+                self._port.is_using = False
+
     @staticmethod
     def _writable(name: str) -> Register:
         reg = register(name)
         if not reg.writable:
-            raise ValueError(f"AX-12A register {name!r} is read-only")
+            raise ServoArgumentError(f"AX-12A register {name!r} is read-only")
         return reg
 
     @staticmethod
     def _raw(reg: Register, name: str, value: float) -> int:
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not math.isfinite(value)
+        ):
+            raise ServoArgumentError(f"{name}: {value!r} is not a finite number")
         try:
             return reg.to_raw(value)
         except ValueError as exc:
-            raise ValueError(f"{name}: {exc}") from None
+            raise ServoArgumentError(f"{name}: {exc}") from None
 
     def _check(self, servo_id: int, what: str, result: int, error: int) -> None:
         sdk = self._sdk
@@ -314,3 +374,27 @@ class DynamixelBus:
                 servo_id,
                 error,
             )
+
+
+def _check_id(servo_id: object) -> None:
+    if isinstance(servo_id, bool) or not isinstance(servo_id, int) or not 0 <= servo_id <= 253:
+        raise ServoArgumentError(f"servo id {servo_id!r}: an AX-12A id is a whole number 0..253")
+
+
+def _check_address(address: object, size: object) -> None:
+    if size not in (1, 2) or isinstance(size, bool):
+        raise ServoArgumentError(f"size {size!r}: AX-12A registers are 1 or 2 bytes")
+    if (
+        isinstance(address, bool)
+        or not isinstance(address, int)
+        or not 0 <= address <= AX12A_TABLE_SIZE - size
+    ):
+        raise ServoArgumentError(
+            f"address {address!r}: the AX-12A control table has addresses 0..{AX12A_TABLE_SIZE - 1}"
+        )
+
+
+def _check_raw(raw: object, size: int) -> None:
+    top = (1 << (8 * size)) - 1
+    if isinstance(raw, bool) or not isinstance(raw, int) or not 0 <= raw <= top:
+        raise ServoArgumentError(f"raw value {raw!r}: {size} byte(s) hold 0..{top}")

@@ -41,10 +41,10 @@ BOOLEAN_CONTROLS: frozenset[str] = frozenset(
 
 
 def _refuse_unknown(names: Mapping[str, Any]) -> None:
-    unknown = sorted(set(names) - set(CONTROL_NAMES))
+    unknown = sorted(repr(n) for n in set(names) - set(CONTROL_NAMES))
     if unknown:
         raise ControlError(
-            f"unknown camera control {', '.join(map(repr, unknown))}; "
+            f"unknown camera control {', '.join(unknown)}; "
             f"known controls: {', '.join(CONTROL_NAMES)}"
         )
 

@@ -94,7 +94,11 @@ def parse_uri(text: str) -> CameraUri:
             f"camera URI {text!r} is malformed: expected SCHEME://..., "
             f"for example sim://spl?scenario=static-ball; known schemes: {known}"
         )
-    parts = urlsplit(text)
+    try:
+        parts = urlsplit(text)
+        parts.port  # noqa: B018 - parses the host part, which can be malformed
+    except ValueError as exc:
+        raise CameraUriError(f"camera URI {text!r} is malformed: {exc}") from None
     if not parts.scheme:
         raise CameraUriError(f"camera URI {text!r} has no scheme; known schemes: {known}")
     if parts.fragment:

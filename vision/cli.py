@@ -139,6 +139,22 @@ def _record(args: argparse.Namespace) -> int:
     return 0
 
 
+def _recording_repair(args: argparse.Namespace) -> int:
+    from hal.recording import repair_recording
+
+    written, reader = repair_recording(args.input, args.output)
+    lost = []
+    if reader.damaged_bytes:
+        lost.append(f"{reader.damaged_bytes} damaged bytes skipped")
+    if reader.skipped_bytes:
+        lost.append(f"an unreadable end of {reader.skipped_bytes} bytes")
+    print(
+        f"wrote {written} frames to {args.output} (complete, indexed)"
+        + (f"; {args.input} had {' and '.join(lost)}" if lost else "")
+    )
+    return 0
+
+
 # --- run and eval ----------------------------------------------------------------------------
 
 
@@ -401,6 +417,18 @@ def build_parser() -> argparse.ArgumentParser:
         "--config", help="config file whose camera settings to apply first (default: none)"
     )
     record.set_defaults(run=_record)
+
+    recording = commands.add_parser("recording", help="repair a recording")
+    recording_commands = recording.add_subparsers(
+        dest="recording_command", required=True, metavar="ACTION"
+    )
+    repair = recording_commands.add_parser(
+        "repair",
+        help="copy every readable frame of a damaged or cut-off recording to a new, indexed file",
+    )
+    repair.add_argument("input")
+    repair.add_argument("output", help="the new file (never overwritten)")
+    repair.set_defaults(run=_recording_repair)
 
     config = commands.add_parser("config", help="show or convert configuration files")
     config_commands = config.add_subparsers(dest="config_command", required=True, metavar="ACTION")

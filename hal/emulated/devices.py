@@ -289,7 +289,7 @@ def add_uvc(
 
 _SOURCE_PARAMETERS = {
     "scenario": f"with emulate=1: a sim://spl scenario ({', '.join(SCENARIO_NAMES)})",
-    "seed": "with emulate=1: the sim://spl seed, an integer",
+    "seed": "with emulate=1: the sim://spl seed, a whole number >= 0",
 }
 
 
@@ -297,7 +297,7 @@ def _sim_source(uri: CameraUri) -> str:
     """The ``sim://spl`` URI an emulated device shows (the URI's ``scenario`` and ``seed``)."""
     p = UriParams(uri, _SOURCE_PARAMETERS)
     scenario = p.choice("scenario", SCENARIO_NAMES, "static-ball")
-    seed = p.integer("seed", 0, -(2**63))
+    seed = p.integer("seed", 0, 0, 2**63 - 1)
     return f"sim://spl?scenario={scenario}&seed={seed}"
 
 

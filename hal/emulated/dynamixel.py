@@ -33,16 +33,19 @@ import time
 import tty
 from collections.abc import Callable, Iterable
 
-from hal.servo import AX12A_MODEL, AX12A_REGISTERS, BROADCAST_ID
+from hal.servo import AX12A_MODEL, AX12A_REGISTERS, AX12A_TABLE_SIZE, BROADCAST_ID
 
 PING, READ, WRITE, REG_WRITE, ACTION, RESET, SYNC_WRITE = 1, 2, 3, 4, 5, 6, 0x83
 ERR_VOLTAGE, ERR_ANGLE, ERR_HEAT, ERR_RANGE, ERR_CHECKSUM, ERR_LOAD, ERR_INSTRUCTION = (
     1 << bit for bit in range(7)
 )
-TABLE_SIZE = 50
+TABLE_SIZE = AX12A_TABLE_SIZE
 EEPROM_END = 24
 MAX_SPEED_DEG_S = 114 * 6.0  # no-load speed at 12 V: 114 rpm
 AMBIENT_C = 32.0
+#: A packet whose next byte does not come within this is dropped (the bus resynchronises on the
+#: next header); at 1 Mbps a byte takes 10 us, at 57600 bps under 0.2 ms.
+INTER_BYTE_TIMEOUT_S = 0.005
 
 
 def checksum(body: Iterable[int]) -> int:
@@ -113,6 +116,47 @@ def factory_table(servo_id: int = 1) -> ControlTable:
 
 def _percent(raw: int) -> float:
     return AX12A_REGISTERS["torque_limit"].from_raw(raw)
+
+
+def split_packets(buffer: bytearray, stale: bool = False) -> list[bytes]:
+    """Take the complete packets out of ``buffer`` (changed in place), resynchronising after
+    garbage.
+
+    A packet is ``FF FF ID LEN ... CHK`` with ``LEN >= 2``; what precedes a header is dropped,
+    and so is a header with a length below 2. A packet whose checksum fails but which holds
+    another header is taken to be cut off by that next packet: the scan goes on from there. With
+    ``stale`` (no byte came for a while) an incomplete packet at the front is dropped too.
+    """
+    packets: list[bytes] = []
+    while True:
+        start = buffer.find(b"\xff\xff")
+        if start < 0:
+            keep = 1 if buffer.endswith(b"\xff") else 0  # maybe the first byte of a header
+            del buffer[: len(buffer) - keep]
+            if stale:
+                buffer.clear()
+            return packets
+        del buffer[:start]
+        if len(buffer) >= 3 and buffer[2] == 0xFF:  # FF FF FF: the header starts one later
+            del buffer[:1]
+            continue
+        if len(buffer) < 4 or len(buffer) < 4 + buffer[3]:
+            if stale:  # the rest of this packet never came
+                del buffer[:2]
+                stale = False
+                continue
+            return packets
+        length = buffer[3]
+        if length < 2:
+            del buffer[:2]
+            continue
+        raw = bytes(buffer[: 4 + length])
+        inner = raw.find(b"\xff\xff", 2)
+        if checksum(raw[2:-1]) != raw[-1] and 0 < inner:
+            del buffer[:inner]
+            continue
+        del buffer[: 4 + length]
+        packets.append(raw)
 
 
 class EmulatedServo:
@@ -286,34 +330,47 @@ class EmulatedServoBus:
     # --- the wire -------------------------------------------------------------------------
 
     def _serve(self) -> None:
+        """Read the wire, answer each packet; never stop on bad input.
+
+        The master side is drained continuously, also while a reply waits out the servo's
+        return delay: a host that flushes its output before each packet (pypot does) discards
+        whatever the emulator has not read yet, as a real bus never would.
+        """
         buffer = bytearray()
+        last_byte = time.monotonic()
+        pending: list[tuple[float, bytes]] = []  # replies and when they are due
         while True:
-            ready, _, _ = select.select([self._master, self._stop_r], [], [])
+            now = time.monotonic()
+            timeouts = [due - now for due, _ in pending[:1]]
+            if buffer:  # a partial packet waits for its next byte only so long
+                timeouts.append(last_byte + INTER_BYTE_TIMEOUT_S - now)
+            timeout = max(0.0, min(timeouts)) if timeouts else None
+            ready, _, _ = select.select([self._master, self._stop_r], [], [], timeout)
             if self._stop_r in ready:
                 return
-            try:
-                chunk = os.read(self._master, 4096)
-            except OSError:
-                return
-            buffer += chunk
-            while True:
-                start = buffer.find(b"\xff\xff")
-                if start < 0:
-                    buffer.clear()
-                    break
-                del buffer[:start]
-                if len(buffer) < 4:
-                    break
-                length = buffer[3]
-                if len(buffer) < 4 + length:
-                    break
-                raw = bytes(buffer[: 4 + length])
-                del buffer[: 4 + length]
-                reply = self._handle(raw)
+            if self._master in ready:
+                try:
+                    chunk = os.read(self._master, 4096)
+                except OSError:
+                    return
+                buffer += chunk
+                last_byte = time.monotonic()
+            now = time.monotonic()
+            while pending and pending[0][0] <= now:
+                os.write(self._master, pending.pop(0)[1])
+            stale = bool(buffer) and now - last_byte >= INTER_BYTE_TIMEOUT_S
+            for raw in split_packets(buffer, stale):
+                try:
+                    reply, delay_s = self._handle(raw)
+                except Exception as exc:  # a bug here must not silence the bus for good
+                    print(f"emulated AX-12A bus: dropped packet {raw.hex(' ')}: {exc!r}")
+                    continue
                 if reply:
-                    os.write(self._master, reply)
+                    due = max(time.monotonic() + delay_s, pending[-1][0] if pending else 0.0)
+                    pending.append((due, reply))
 
-    def _handle(self, raw: bytes) -> bytes:
+    def _handle(self, raw: bytes) -> tuple[bytes, float]:
+        """One complete packet (header, id, length >= 2, body); the reply and its delay."""
         self.packets_seen += 1
         servo_id, length, instruction = raw[2], raw[3], raw[4]
         params = raw[5 : 3 + length]
@@ -325,16 +382,27 @@ class EmulatedServoBus:
                 return self._status(servo_id, instruction, ERR_CHECKSUM)
             if instruction == SYNC_WRITE and servo_id == BROADCAST_ID:
                 self._sync_write(params)
-                return b""
+                self._rekey()
+                return b"", 0.0
             if servo_id == BROADCAST_ID:
-                for servo in self.servos.values():
+                for servo in list(self.servos.values()):
                     self._execute(servo, instruction, params)
-                return b""
+                self._rekey()
+                return b"", 0.0
             servo = self.servos.get(servo_id)
             if servo is None or servo_id in self._silent:
-                return b""
+                return b"", 0.0
             error, data = self._execute(servo, instruction, params)
-            return self._status(servo.id, instruction, error | servo.alarm, data)
+            # The status carries the id the instruction was sent to, also when it changed the id
+            # (the e-manual's RESET example answers from the old id), so the host gets its answer.
+            reply = self._status(servo_id, instruction, error | servo.alarm, data, servo)
+            self._rekey()
+            return reply
+
+    def _rekey(self) -> None:
+        """A servo whose id register was written answers to its new id from now on."""
+        if any(key != servo.id for key, servo in self.servos.items()):
+            self.servos = {servo.id: servo for servo in self.servos.values()}
 
     def _execute(self, servo: EmulatedServo, instruction: int, params: bytes):
         if instruction == PING:
@@ -372,18 +440,25 @@ class EmulatedServoBus:
             if servo is not None:
                 servo.write(address, body[k + 1 : k + 1 + size])
 
-    def _status(self, servo_id: int, instruction: int, error: int, data: bytes = b"") -> bytes:
-        servo = self.servos.get(servo_id)
-        if servo is None or servo_id in self._silent:
-            return b""
+    def _status(
+        self,
+        servo_id: int,
+        instruction: int,
+        error: int,
+        data: bytes = b"",
+        servo: EmulatedServo | None = None,
+    ) -> tuple[bytes, float]:
+        """The status packet ``servo`` sends (if its status return level says so), and after
+        how long (its return delay)."""
+        servo = servo or self.servos.get(servo_id)
+        if servo is None or servo_id in self._silent or servo.id in self._silent:
+            return b"", 0.0
         level = servo.table.get("status_return_level")
         if (level == 0 and instruction != PING) or (level == 1 and instruction not in (PING, READ)):
-            return b""
+            return b"", 0.0
         delay_s = AX12A_REGISTERS["return_delay"].from_raw(servo.table.get("return_delay")) * 1e-6
-        if delay_s > 1e-4:
-            time.sleep(delay_s)
         reply = bytearray(packet(servo_id, error, data))
         if self._corrupt > 0:
             self._corrupt -= 1
             reply[-1] ^= 0x5A
-        return bytes(reply)
+        return bytes(reply), delay_s

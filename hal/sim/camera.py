@@ -71,7 +71,7 @@ AUTO_GOVERNS = {
 
 URI_PARAMETERS = {
     "scenario": "one of " + ", ".join(SCENARIO_NAMES),
-    "seed": "integer",
+    "seed": "a whole number >= 0",
     "light": "dim, normal, bright or a positive number",
     "temperature": "kelvin, 1500..15000",
     "flicker": "0..1",
@@ -360,7 +360,7 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
     p = UriParams(uri, URI_PARAMETERS)
     _parse = p.parsed
     scenario_name = _parse("scenario", str, "static-ball", lambda s: s in SCENARIO_NAMES)
-    seed = _parse("seed", int, 0)
+    seed = _parse("seed", int, 0, lambda v: 0 <= v < 2**63)
     hold = _parse("hold", int, 10, lambda v: v >= 1)
     flicker = Flicker(
         depth=_parse("flicker", float, 0.1, lambda v: 0.0 <= v <= 1.0),

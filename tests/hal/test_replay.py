@@ -97,13 +97,38 @@ def test_standard_mcap_readers_decode_the_recording(original):
         summary = reader.get_summary()
         topics = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
         images = [m for _, _, _, m in reader.iter_decoded_messages(topics=["/camera/lower/image"])]
+    # Every camera of the device gets its channels up front, whether it took frames or not.
     assert topics == {
         "/camera/description": "humanoid_vision/msg/CameraDescription",
         "/camera/lower/settings": "humanoid_vision/msg/CameraSettings",
         "/camera/lower/image": "sensor_msgs/msg/Image",
+        "/camera/upper/settings": "humanoid_vision/msg/CameraSettings",
+        "/camera/upper/image": "sensor_msgs/msg/Image",
     }
     assert images[0].encoding == "yuv422_yuy2" and images[0].step == 1280
     assert bytes(images[3].data) == frames[3].yuyv.tobytes()
+    # What ros2 bag play needs: each channel's offered QoS.
+    assert all(
+        "reliability: 1" in c.metadata["offered_qos_profiles"] for c in summary.channels.values()
+    )
+
+
+def test_log_times_are_wall_clock_and_stamps_the_capture_clock(original):
+    import time
+
+    path, frames = original
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        logged = [
+            (m.log_time, d.header)
+            for _, _, m, d in reader.iter_decoded_messages(topics=["/camera/lower/image"])
+        ]
+    year_s = 365 * 24 * 3600
+    for (log_time, header), frame in zip(logged, frames, strict=True):
+        assert abs(log_time / 1e9 - time.time()) < year_s  # not 1970, as Foxglove showed
+        assert header.stamp.sec * 1_000_000_000 + header.stamp.nanosec == frame.timestamp_ns
+    gaps = np.diff([t for t, _ in logged])
+    assert np.array_equal(gaps, np.diff([f.timestamp_ns for f in frames]))
 
 
 def test_a_file_that_is_not_mcap_is_refused(tmp_path):

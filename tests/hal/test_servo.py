@@ -69,7 +69,9 @@ def test_reg_write_waits_for_action_and_reset_restores_the_factory_table(emulate
     assert emulated.servos[2].table[44] == 1 and emulated.servos[2].table[30:32] == b"\x00\x02"
     assert exchange(emulated.port, packet(0xFE, 5), 6) == b""  # ACTION, broadcast
     assert emulated.servos[2].table[30:32] == (768).to_bytes(2, "little")
-    assert exchange(emulated.port, packet(2, 6), 6) == packet(1, 0)  # RESET: id back to 1
+    # RESET answers from the id it was sent to (as the e-manual's example does), then is id 1.
+    assert exchange(emulated.port, packet(2, 6), 6) == packet(2, 0)
+    assert emulated.servos[1].table.get("goal_position") == 512
 
 
 def test_status_return_level_one_answers_only_reads(emulated, bus):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -118,6 +119,17 @@ def _tune(args: argparse.Namespace) -> int:
     return 0
 
 
+def _frame_rate(text: str) -> float:
+    """An ``argparse`` type: frames a second, above 0 and at most 1000."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value <= 1000:
+        raise argparse.ArgumentTypeError(f"expected frames a second in (0, 1000], got {text!r}")
+    return value
+
+
 def _daemon(args: argparse.Namespace) -> int:
     from camera_ctl.daemon import ContinuousCalibration
     from camera_ctl.service import serve
@@ -133,7 +145,9 @@ def _daemon(args: argparse.Namespace) -> int:
     with hal.open_camera(args.camera) as camera:
         calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=args.white)
         print(f"camctl daemon on {args.camera}, control socket {socket_path}", flush=True)
-        count = serve(camera, calibration, socket_path, frames=args.frames, reload=load)
+        count = serve(
+            camera, calibration, socket_path, frames=args.frames, reload=load, max_fps=args.fps
+        )
     print(f"stopped after {count} frames ({calibration.status()['state']})")
     return 0
 
@@ -243,9 +257,16 @@ def build_parser() -> argparse.ArgumentParser:
     )
     daemon.add_argument(
         "--socket",
-        help="control socket path (default $XDG_RUNTIME_DIR/camctl.sock or /tmp/camctl-UID.sock)",
+        help="control socket path (default $XDG_RUNTIME_DIR/camctl.sock or "
+        "/tmp/camctl-UID/camctl.sock)",
     )
     daemon.add_argument("--frames", type=positive_int, help="stop after N frames")
+    daemon.add_argument(
+        "--fps",
+        type=_frame_rate,
+        default=30.0,
+        help="at most this many frames a second (default 30; the camera may deliver fewer)",
+    )
     daemon.set_defaults(run=_daemon)
     for name, summary in (
         ("status", "the daemon's state, settings, MSV, U and V"),

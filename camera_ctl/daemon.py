@@ -27,6 +27,7 @@ import numpy as np
 import hal
 from camera_ctl.algorithm import Algorithm, Session, run_step
 from camera_ctl.calibrate import MANUAL
+from camera_ctl.errors import CameraControlError
 from camera_ctl.exposure import ExposureControl
 from camera_ctl.stats import FrameStatistics, lut_white, measure
 from camera_ctl.tuning import Tuning
@@ -65,10 +66,6 @@ class ContinuousCalibration:
     ) -> None:
         if white not in WHITE_SOURCES:
             raise ValueError(f"white reference {white!r}; use one of {', '.join(WHITE_SOURCES)}")
-        if white == "rect" and config.white_reference is None:
-            raise ValueError(
-                "the config has no white_reference rectangle; add one or use white='lut' or 'none'"
-            )
         self.infos, self.tuning, self.white_source = infos, tuning, white
         self.exposure, self.white = ExposureControl(), WhiteBalanceControl()
         self.algorithms: list[Algorithm] = [self.exposure]
@@ -84,10 +81,26 @@ class ContinuousCalibration:
         self.last_stats: FrameStatistics | None = None
         self.settings: hal.CameraSettings | None = None
         self.reloads = -1  # reload() counts itself, including this first load
+        self.config_error = ""  # why the last reload was refused (the service sets it)
         self.reload(config, lut)
 
     def reload(self, config: Config, lut: np.ndarray | None = None) -> None:
-        """Take a (new) configuration: settings to start from, white reference, classes."""
+        """Take a (new) configuration: settings to start from, white reference, classes.
+
+        Raises
+        ------
+        CameraControlError
+            The configuration does not fit the white reference in use (nothing changes then).
+        """
+        if self.white_source == "lut" and "white" not in config.names:
+            raise CameraControlError(
+                f"the white reference 'lut' needs a colour class 'white'; the config has "
+                f"{', '.join(config.names) or 'none'}: add one, or use --white rect or none"
+            )
+        if self.white_source == "rect" and config.white_reference is None:
+            raise CameraControlError(
+                "the config has no white_reference rectangle; add one or use --white lut or none"
+            )
         self.config = config
         self.reloads += 1
         session = Session(
@@ -119,6 +132,8 @@ class ContinuousCalibration:
                 f"{control!r} is not one the loops move; choose one of {', '.join(LOOP_CONTROLS)}"
             )
         if value is not None:
+            if control not in self.infos:
+                raise hal.ControlError(f"the camera has no control {control!r}")
             self.infos[control].check(value)
             self.overrides[control] = value
         else:
@@ -195,6 +210,7 @@ class ContinuousCalibration:
             "reason": self.reason,
             "overrides": dict(self.overrides),
             "config_reloads": self.reloads,
+            "config_error": self.config_error,
             "settings": None if self.settings is None else self.settings.as_dict(),
             "msv": None if s is None else round(s.soft_msv, 3),
             "msv_5_region": None if s is None else round(s.msv, 3),

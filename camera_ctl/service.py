@@ -3,48 +3,194 @@
 ``serve`` runs a ``camera_ctl.daemon.ContinuousCalibration`` on a camera, one frame at a time,
 and answers a Unix socket (one JSON object per line each way): ``camctl status``, ``lock``,
 ``unlock``, ``set CONTROL=VALUE``, ``set CONTROL=auto``. Commands that change the loops are
-queued to the camera loop, so only that thread touches the camera and the loops. SIGTERM stops
-it cleanly, SIGHUP reloads the configuration.
+checked in the socket's thread and queued to the camera loop, so only that thread touches the
+camera and the loops. SIGTERM stops it cleanly, SIGHUP reloads the configuration.
+
+What comes in from outside never stops the service and never reaches it unchecked:
+
+* a request that is not a JSON object of a known command with values of the right type is
+  answered with an error; so is one longer than ``MAX_REQUEST_BYTES``;
+* at most ``MAX_CLIENTS`` connections are served at once (others are told the daemon is busy),
+  each for at most ``CLIENT_TIMEOUT_S`` of silence, from a listen queue of ``BACKLOG``;
+* a reload that fails (an invalid config, a missing file) keeps the configuration in use and
+  reports why in ``status``;
+* the socket is created with mode 0600, inside a directory only its user can enter (the
+  default without ``XDG_RUNTIME_DIR`` is ``/tmp/camctl-UID/camctl.sock``, created 0700 and
+  refused if someone else owns it); at start a stale socket left by a dead daemon is removed,
+  anything else at that path is refused, never deleted.
+
+The loop runs at most at ``max_fps`` (30 by default), so a camera that does not pace its own
+frames (the simulator without ``realtime=1``) does not take a whole core.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import math
 import os
 import queue
 import signal
 import socket
 import socketserver
+import stat
+import sys
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import hal
 from camera_ctl.calibrate import MANUAL
-from camera_ctl.daemon import ContinuousCalibration
+from camera_ctl.daemon import LOOP_CONTROLS, ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
 from vision.config import Config
+from vision.errors import VisionError
+
+MAX_REQUEST_BYTES = 4096
+MAX_CLIENTS = 16
+CLIENT_TIMEOUT_S = 1.0  # a client sends its one line at once; silence frees its slot
+BACKLOG = 256
+COMMANDS = ("status", "lock", "unlock", "set")
+#: A Unix socket's path holds at most this many bytes (sun_path is 108, with its NUL).
+MAX_SOCKET_PATH = 107
 
 
 def default_socket_path() -> Path:
+    """``$XDG_RUNTIME_DIR/camctl.sock``, else ``/tmp/camctl-UID/camctl.sock`` (a private
+    directory: ``/tmp`` itself is anyone's to squat in)."""
     runtime = os.environ.get("XDG_RUNTIME_DIR")
-    return Path(runtime) / "camctl.sock" if runtime else Path(f"/tmp/camctl-{os.getuid()}.sock")
+    if runtime:
+        return Path(runtime) / "camctl.sock"
+    return Path(f"/tmp/camctl-{os.getuid()}") / "camctl.sock"
+
+
+def check_request(request: Any) -> dict[str, Any]:
+    """A request as the camera loop may run it, or ``ServiceError`` saying what is wrong.
+
+    ``set`` values are whole numbers (or their text, as ``camctl set gain=40`` sends them)
+    or ``"auto"``."""
+    if not isinstance(request, dict):
+        raise ServiceError(f"a request is a JSON object, got {type(request).__name__}")
+    command = request.get("command")
+    if command not in COMMANDS:
+        raise ServiceError(f"unknown command {command!r}; commands: {', '.join(COMMANDS)}")
+    if command != "set":
+        return {"command": command}
+    control, value = request.get("control"), request.get("value")
+    if control not in LOOP_CONTROLS:
+        raise ServiceError(
+            f"set: control {control!r} is not one the loops move; choose one of "
+            f"{', '.join(LOOP_CONTROLS)}"
+        )
+    if value == "auto":
+        return {"command": "set", "control": control, "value": None}
+    if isinstance(value, str) and value.strip().lstrip("+-").isdigit():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, int) or not math.isfinite(value):
+        raise ServiceError(f'set: {control} takes a whole number or "auto", not {value!r}')
+    return {"command": "set", "control": control, "value": value}
 
 
 class _Handler(socketserver.StreamRequestHandler):
+    timeout = CLIENT_TIMEOUT_S  # an idle client is dropped, its thread freed
+
     def handle(self) -> None:
-        line = self.rfile.readline()
+        server: _Server = self.server  # type: ignore[assignment]
         try:
-            request = json.loads(line)
-            reply = self.server.answer(request)  # type: ignore[attr-defined]
-        except (ValueError, KeyError, hal.HalError, CameraControlError) as exc:
-            reply = {"ok": False, "error": str(exc)}
-        self.wfile.write((json.dumps(reply) + "\n").encode())
+            line = self.rfile.readline(MAX_REQUEST_BYTES + 1)
+        except OSError:  # the client went quiet (timeout) or away
+            return
+        if len(line) > MAX_REQUEST_BYTES:
+            server.log(f"refused a request longer than {MAX_REQUEST_BYTES} bytes")
+            reply = {"ok": False, "error": f"a request is at most {MAX_REQUEST_BYTES} bytes"}
+        else:
+            try:
+                reply = server.answer(check_request(json.loads(line)))
+            except (ValueError, UnicodeDecodeError) as exc:  # json's errors are ValueErrors
+                reply = {"ok": False, "error": f"not a JSON request: {exc}"}
+            except (CameraControlError, hal.HalError, VisionError) as exc:
+                reply = {"ok": False, "error": str(exc)}
+        with contextlib.suppress(OSError):
+            self.wfile.write((json.dumps(reply) + "\n").encode())
 
 
 class _Server(socketserver.ThreadingUnixStreamServer):
     daemon_threads = True
+    request_queue_size = BACKLOG
+
+    def __init__(self, path: str, answer: Callable[[dict], dict]) -> None:
+        self.answer = answer
+        self._slots = threading.BoundedSemaphore(MAX_CLIENTS)
+        super().__init__(path, _Handler)
+
+    def log(self, text: str) -> None:
+        print(f"camctl daemon: {text}", file=sys.stderr, flush=True)
+
+    def process_request(self, request, client_address) -> None:
+        if not self._slots.acquire(blocking=False):
+            with contextlib.suppress(OSError):
+                request.sendall(b'{"ok": false, "error": "the daemon is busy; try again"}\n')
+            self.shutdown_request(request)
+            return
+        super().process_request(request, client_address)
+
+    def process_request_thread(self, request, client_address) -> None:
+        try:
+            super().process_request_thread(request, client_address)
+        finally:
+            self._slots.release()
+
+
+def _prepare_socket_path(socket_path: Path) -> None:
+    """Refuse a path that cannot hold our socket; make the private default directory; remove a
+    stale socket of a dead daemon, and nothing else."""
+    if len(os.fsencode(str(socket_path))) > MAX_SOCKET_PATH:
+        raise ServiceError(
+            f"socket path {socket_path} is {len(os.fsencode(str(socket_path)))} bytes long; a "
+            f"Unix socket's path is at most {MAX_SOCKET_PATH}: choose a shorter --socket"
+        )
+    parent = socket_path.parent
+    if socket_path == default_socket_path() and not os.environ.get("XDG_RUNTIME_DIR"):
+        with contextlib.suppress(FileExistsError):
+            parent.mkdir(mode=0o700)
+        info = parent.lstat()
+        if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.getuid() or info.st_mode & 0o077:
+            raise ServiceError(
+                f"{parent} is not a private directory of this user (owner {info.st_uid}, mode "
+                f"{stat.S_IMODE(info.st_mode):o}); remove it or give --socket elsewhere"
+            )
+    if not parent.is_dir():
+        raise ServiceError(f"cannot create the socket {socket_path}: {parent} is not a directory")
+    try:
+        info = socket_path.lstat()
+    except FileNotFoundError:
+        return
+    if not stat.S_ISSOCK(info.st_mode):
+        raise ServiceError(
+            f"{socket_path} exists and is not a socket; refusing to replace it: give --socket "
+            "a free path"
+        )
+    probe = socket.socket(socket.AF_UNIX)
+    try:
+        probe.connect(str(socket_path))
+        raise ServiceError(f"a daemon is already listening on {socket_path}")
+    except (ConnectionRefusedError, FileNotFoundError):
+        socket_path.unlink(missing_ok=True)  # a socket left over by a daemon that died
+    finally:
+        probe.close()
+
+
+def _bind(socket_path: Path, answer: Callable[[dict], dict]) -> _Server:
+    """The server, its socket created with mode 0600 (no window with a wider mode)."""
+    old_umask = os.umask(0o177)
+    try:
+        return _Server(str(socket_path), answer)
+    except OSError as exc:
+        raise ServiceError(f"cannot create the socket {socket_path}: {exc.strerror}") from None
+    finally:
+        os.umask(old_umask)
 
 
 def serve(
@@ -54,56 +200,54 @@ def serve(
     *,
     frames: int | None = None,
     reload: Callable[[], Config] | None = None,
+    max_fps: float = 30.0,
+    stop: threading.Event | None = None,
 ) -> int:
-    """Run ``calibration`` on ``camera`` until SIGTERM (or ``frames`` frames), answering the
-    control socket at ``socket_path``. Returns the number of frames processed."""
+    """Run ``calibration`` on ``camera`` until SIGTERM, ``stop`` or ``frames`` frames, answering
+    the control socket at ``socket_path``. Returns the number of frames processed.
+
+    Raises
+    ------
+    ServiceError
+        The socket path is unusable (see the module docstring).
+    """
     commands: queue.Queue = queue.Queue()
     status_lock = threading.Lock()
     snapshot: dict[str, Any] = calibration.status()
 
     def answer(request: dict) -> dict:
-        command = request.get("command")
-        if command == "status":
+        if request["command"] == "status":
             with status_lock:
                 return {"ok": True, **snapshot}
-        if command in ("lock", "unlock", "set"):
-            done: queue.Queue = queue.Queue()
-            commands.put((request, done))
-            return done.get(timeout=5.0)
-        return {
-            "ok": False,
-            "error": f"unknown command {command!r}; commands: status, lock, unlock, set",
-        }
-
-    if socket_path.exists():
-        probe = socket.socket(socket.AF_UNIX)
+        done: queue.Queue = queue.Queue()
+        commands.put((request, done))
         try:
-            probe.connect(str(socket_path))
-            raise ServiceError(f"a daemon is already listening on {socket_path}")
-        except ConnectionRefusedError:
-            socket_path.unlink()  # left over from a daemon that died
-        finally:
-            probe.close()
-    server = _Server(str(socket_path), _Handler)
-    server.answer = answer  # type: ignore[attr-defined]
+            return done.get(timeout=5.0)
+        except queue.Empty:
+            return {"ok": False, "error": "the camera loop did not take the command in 5 s"}
+
+    _prepare_socket_path(socket_path)
+    server = _bind(socket_path, answer)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
-    stop = threading.Event()
+    stop = stop or threading.Event()
     wants_reload = threading.Event()
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
         signal.signal(signal.SIGHUP, lambda *_: wants_reload.set())
+    period = 1.0 / max_fps if max_fps > 0 else 0.0
     count = 0
     try:
         camera.apply(calibration.config.camera.replace(**MANUAL))
         while not stop.is_set() and (frames is None or count < frames):
+            started = time.monotonic()
             while not commands.empty():
                 request, done = commands.get()
                 done.put(_run_command(calibration, camera, request))
             if wants_reload.is_set() and reload is not None:
                 wants_reload.clear()
-                calibration.reload(reload())
+                _reload(calibration, reload, server)
             frame = camera.capture()
             writes = calibration.step(frame)
             if writes:
@@ -111,6 +255,9 @@ def serve(
             with status_lock:
                 snapshot = calibration.status()
             count += 1
+            rest = period - (time.monotonic() - started)
+            if rest > 0:
+                stop.wait(rest)
     finally:
         server.shutdown()
         server.server_close()
@@ -121,7 +268,19 @@ def serve(
     return count
 
 
+def _reload(calibration: ContinuousCalibration, reload: Callable[[], Config], server) -> None:
+    """SIGHUP: the new configuration, or (it does not load or does not fit) the old one kept."""
+    try:
+        calibration.reload(reload())
+    except (VisionError, CameraControlError, hal.HalError, OSError) as exc:
+        calibration.config_error = str(exc)
+        server.log(f"reload failed, keeping the configuration in use: {exc}")
+    else:
+        calibration.config_error = ""
+
+
 def _run_command(calibration: ContinuousCalibration, camera, request: dict) -> dict:
+    """A checked request (``check_request``), on the camera loop's thread."""
     command = request["command"]
     try:
         if command == "lock":
@@ -130,11 +289,13 @@ def _run_command(calibration: ContinuousCalibration, camera, request: dict) -> d
             calibration.unlock()
         else:
             control, value = request["control"], request["value"]
-            calibration.override(control, None if value == "auto" else int(value))
-            if value != "auto":
-                camera.apply({control: int(value)})
-    except (hal.HalError, ValueError, KeyError) as exc:
+            calibration.override(control, value)
+            if value is not None:
+                camera.apply({control: value})
+    except (hal.HalError, CameraControlError) as exc:
         return {"ok": False, "error": str(exc)}
+    except Exception as exc:  # the loop must survive whatever a command runs into
+        return {"ok": False, "error": f"the command failed: {exc!r}"}
     return {"ok": True, **calibration.status()}
 
 
@@ -148,12 +309,22 @@ def send(socket_path: Path, request: dict, timeout: float = 5.0) -> dict:
         raise ServiceError(
             f"no daemon listening on {socket_path}; start one with camctl daemon"
         ) from None
+    except OSError as exc:
+        raise ServiceError(f"cannot reach a daemon at {socket_path}: {exc.strerror}") from None
     with client:
-        client.sendall((json.dumps(request) + "\n").encode())
+        # A busy daemon answers and closes before reading: its answer is still there to read.
+        with contextlib.suppress(BrokenPipeError, ConnectionResetError):
+            client.sendall((json.dumps(request) + "\n").encode())
         data = b""
         while not data.endswith(b"\n"):
-            chunk = client.recv(65536)
+            try:
+                chunk = client.recv(65536)
+            except (ConnectionResetError, TimeoutError):
+                break
             if not chunk:
                 break
             data += chunk
-    return json.loads(data)
+    try:
+        return json.loads(data)
+    except ValueError:
+        raise ServiceError(f"the daemon at {socket_path} sent no answer") from None

@@ -35,6 +35,8 @@ def parse_toml(text: str, source: str, error: type[Exception] = DataFileError) -
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise error(f"{source}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise error(f"{source}: nested too deeply to be a data file") from None
 
 
 class Checker:

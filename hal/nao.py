@@ -3,9 +3,11 @@
 ``nao:///dev/video0?i2c=/dev/i2c-0&camera=lower`` opens a NAO V3's cameras (thesis section 4.1
 and its ``NaoCamera`` class): both share ``/dev/video0``, and
 the camera board at I2C address 8 on ``/dev/i2c-0`` says which one feeds it. At open the board's
-version register (170) must read 2 or more (a V3 or later); an SMBus block write of ``(1, 0)``
-to register 220 selects the upper camera, ``(2, 0)`` the lower. The upper camera is mounted
-upside down, so it gets ``hflip`` and ``vflip``.
+version register (170) must read 2 or more (a V3 or later); an SMBus block write of one byte
+to register 220 selects the upper camera (1) or the lower (2), as B-Human's V3 code does. Before
+the format, the V3 driver's own start-up runs: ``V4L2_CID_CAM_INIT`` = 0, then ``VIDIOC_S_STD``
+for the frame size (Aldebaran extensions: a driver without them gets a logged warning). The upper
+camera is mounted upside down, so it gets ``hflip`` and ``vflip``.
 
 Switching (``select``) is what the thesis does: stream off, select over I2C, write that
 camera's settings (each camera keeps its own), stream on; ``last_switch_s`` says how long it
@@ -36,6 +38,7 @@ emulate       1: the emulated NAO of ``hal.emulated.devices`` instead of the   `
 
 from __future__ import annotations
 
+import logging
 import time
 
 import v4l2
@@ -45,13 +48,20 @@ from hal.settings import CameraSettings
 from hal.syscalls import Syscalls, current
 from hal.uri import CameraUri, check_params, emulator
 from hal.uri_params import UriParams
+from hal.v4l2 import V4l2Device
 from hal.v4l2_camera import ControlBinding, V4l2Camera
+
+_log = logging.getLogger(__name__)
 
 #: The camera board (see the module docstring).
 BOARD_ADDRESS = 8
 VERSION_REGISTER = 170
 SELECT_REGISTER = 220
-SELECT_VALUES = {"upper": [1, 0], "lower": [2, 0]}
+#: One byte, as B-Human's V3 code (which ran on robots) writes it: the block's length is 1.
+SELECT_VALUES = {"upper": [1], "lower": [2]}
+#: Aldebaran's V3 driver extensions, set before the format (B-Human's start-up).
+CID_CAM_INIT = v4l2.V4L2_CID_BASE + 33
+V3_STANDARDS = {(640, 480): 0x08000000, (320, 240): 0x04000000}
 CAMERAS = ("lower", "upper")
 
 #: The NAO V3 driver's auto exposure switch (the thesis's and B-Human's V4L2_CID_AUTOEXPOSURE;
@@ -132,6 +142,7 @@ class NaoCamera(V4l2Camera):
             raise CameraSelectError(f"unknown camera {camera!r}; a NAO has lower and upper")
         syscalls = syscalls or current()
         self.layout = layout
+        self._requested_size = (stream.get("width", 640), stream.get("height", 480))
         self.last_switch_s: float | None = None
         self._bus = None
         devices = (
@@ -146,7 +157,14 @@ class NaoCamera(V4l2Camera):
             self._bus = self._open_board(i2c, syscalls)
         try:
             super().__init__(
-                uri, "nao", devices, BINDINGS, syscalls=syscalls, camera=camera, **stream
+                uri,
+                "nao",
+                devices,
+                BINDINGS,
+                syscalls=syscalls,
+                camera=camera,
+                before_format=self._v3_start if layout == "v3" else None,
+                **stream,
             )
             # V3: one device, but two sensors with their own settings.
             self._saved: dict[str, CameraSettings | None] = dict.fromkeys(CAMERAS)
@@ -218,6 +236,22 @@ class NaoCamera(V4l2Camera):
                 f"{VERSION_REGISTER}); camera select is known only for V3 (2) and later"
             )
         return bus
+
+    def _v3_start(self, device: V4l2Device) -> None:
+        """The V3 driver's own start-up before the format: initialise the sensor
+        (V4L2_CID_CAM_INIT = 0), then the standard for the frame size (VIDIOC_S_STD). Both are
+        Aldebaran extensions: a driver without them gets a warning, not an error."""
+        width, height = self._requested_size
+        steps = [("V4L2_CID_CAM_INIT", lambda: device.set_control(CID_CAM_INIT, 0))]
+        if (width, height) in V3_STANDARDS:
+            std = V3_STANDARDS[(width, height)]
+            steps.append(("VIDIOC_S_STD", lambda: device.set_standard(std)))
+        for name, step in steps:
+            try:
+                step()
+            except DeviceError as exc:
+                _log.warning("%s: %s failed (%s); going on without it", device.path, name, exc)
+        self.v3_started = [name for name, _ in steps]
 
     def _select_on_board(self, camera: str) -> None:
         try:

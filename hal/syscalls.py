@@ -104,17 +104,33 @@ class LinuxSyscalls:
 
 _local = threading.local()
 _default = LinuxSyscalls()
+_every_thread: list[Syscalls] = []  # installed for every thread (a test's emulated kernel)
+_every_thread_lock = threading.Lock()
 
 
 def current() -> Syscalls:
-    """The layer in use on this thread: the innermost ``installed`` one, else ``LinuxSyscalls``."""
+    """The layer in use on this thread: the innermost one ``installed`` on this thread, else the
+    innermost installed for every thread, else ``LinuxSyscalls``."""
     stack = getattr(_local, "stack", None)
-    return stack[-1] if stack else _default
+    if stack:
+        return stack[-1]
+    return _every_thread[-1] if _every_thread else _default
 
 
 @contextlib.contextmanager
-def installed(layer: Syscalls) -> Iterator[Syscalls]:
-    """Make ``layer`` the one ``current()`` returns on this thread for the ``with`` block."""
+def installed(layer: Syscalls, *, every_thread: bool = False) -> Iterator[Syscalls]:
+    """Make ``layer`` the one ``current()`` returns for the ``with`` block: on this thread, or
+    with ``every_thread`` on every thread of the process (threads the code under test starts
+    must not reach the real kernel either)."""
+    if every_thread:
+        with _every_thread_lock:
+            _every_thread.append(layer)
+        try:
+            yield layer
+        finally:
+            with _every_thread_lock:
+                _every_thread.remove(layer)
+        return
     stack = _local.__dict__.setdefault("stack", [])
     stack.append(layer)
     try:

@@ -38,6 +38,9 @@ _REQUEST_NAMES = {
     if name.startswith("VIDIOC_") and not name.endswith("_OLD")
 }
 
+#: The buffer flag a driver sets on a frame it knows is damaged (videodev2.h; v4l2-python3 lacks
+#: the name).
+BUF_FLAG_ERROR = 0x00000040
 _CAPTURE = v4l2.V4L2_BUF_TYPE_VIDEO_CAPTURE
 _MMAP = v4l2.V4L2_MEMORY_MMAP
 
@@ -139,6 +142,9 @@ class V4l2Device:
         self._last_sequence: int | None = None
         #: Frames the driver dropped since ``start`` (gaps in its sequence numbers).
         self.dropped = 0
+        #: Frames the driver delivered damaged (V4L2_BUF_FLAG_ERROR, or short of the format's
+        #: size): given back to it unread, never handed to the caller.
+        self.damaged = 0
         try:
             self.fd: int | None = self.sys.open(path, os.O_RDWR | os.O_NONBLOCK)
         except OSError as exc:
@@ -217,6 +223,11 @@ class V4l2Device:
             )
         self._format = offered
         return offered
+
+    def set_standard(self, std_id: int) -> None:
+        """VIDIOC_S_STD: select a video standard (the NAO V3 driver uses it to pick the sensor's
+        resolution)."""
+        self._ioctl(v4l2.VIDIOC_S_STD, v4l2.v4l2_std_id(std_id))
 
     def set_frame_rate(self, fps: float) -> float:
         """Ask for ``fps`` frames per second; returns the rate the driver chose."""
@@ -341,9 +352,17 @@ class V4l2Device:
             raise DeviceError(f"{self.path} is not streaming; call start() first")
         deadline = time.monotonic() + timeout
         buf = self._buffer(0)
+        expected = self.format.size_image
         while True:
             try:
                 self._ioctl(v4l2.VIDIOC_DQBUF, buf, quiet={errno.EAGAIN})
+                if buf.flags & BUF_FLAG_ERROR or buf.bytesused < expected:
+                    # A frame the driver says is damaged, or shorter than the format: never
+                    # to vision. Give the buffer back and wait for the next one.
+                    self.damaged += 1
+                    self._queued.discard(buf.index)
+                    self.requeue(buf.index)
+                    continue
                 break
             except _Quiet:
                 pass
@@ -351,7 +370,7 @@ class V4l2Device:
             if remaining <= 0 or not self.sys.wait_readable(self.fd, remaining):
                 raise CaptureTimeoutError(
                     f"{self.path}: no frame within {timeout:.3f} s "
-                    f"({len(self._queued)} buffer(s) queued)"
+                    f"({len(self._queued)} buffer(s) queued, {self.damaged} damaged so far)"
                 ) from None
         self._queued.discard(buf.index)
         sequence = buf.sequence

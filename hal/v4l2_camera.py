@@ -93,6 +93,9 @@ class V4l2Camera:
         The system-call layer.
     camera : str
         The camera to start with.
+    before_format : callable, optional
+        Called with each device right after it is opened, before its format is set (the NAO
+        V3 driver wants its sensor initialised and its standard chosen first).
     """
 
     def __init__(
@@ -109,6 +112,7 @@ class V4l2Camera:
         zero_copy: bool,
         syscalls: Syscalls,
         camera: str,
+        before_format: Callable[[V4l2Device], None] | None = None,
     ) -> None:
         self._bindings = {b.name: b for b in bindings}
         self._zero_copy = zero_copy
@@ -124,6 +128,8 @@ class V4l2Camera:
             for path in dict.fromkeys(self._paths.values()):
                 device = V4l2Device(path, syscalls)
                 self._devices[path] = device
+                if before_format is not None:
+                    before_format(device)
                 device.set_format(width, height)
                 rate = device.set_frame_rate(fps)
             self._infos, self._values = {}, {}

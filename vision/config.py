@@ -189,7 +189,13 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
         raise check.fail("ignore", f"{len(ignore_data)} regions", "use at most 255")
     ignore = tuple(check.rect(r, f"ignore[{i}]") for i, r in enumerate(ignore_data))
 
-    colours_data = check.table(top.get("colours", {}), "colours", tuple(top.get("colours", {})))
+    colours_data = top.get("colours", {})
+    if not isinstance(colours_data, Mapping):
+        raise check.fail(
+            "colours",
+            f"expected a table of colour classes, found {type(colours_data).__name__}",
+            "write each class as a [colours.NAME] table with bit, hue, saturation and value",
+        )
     if len(colours_data) > MAX_CLASSES:
         raise check.fail(
             "colours",
@@ -199,8 +205,8 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
     colours = []
     seen_bits: dict[int, str] = {}
     for name, spec in colours_data.items():
-        where = f"colours.{name}"
-        if not _NAME_RE.match(name):
+        where = f"colours.{name}" if str(name).isprintable() else f"colours.{name!r}"
+        if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
             raise check.fail(
                 where,
                 f"{name!r} is not a valid class name",
@@ -278,6 +284,8 @@ def parse_toml(text: str, source: str = "<string>") -> Config:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax there") from None
+    except RecursionError:
+        raise ConfigError(f"{source}: nested too deeply to be a vision config") from None
     return config_from_data(data, source)
 
 
@@ -359,7 +367,7 @@ def from_binary(blob: bytes, source: str = "<bytes>") -> Config:
         raise ConfigError(f"{source}: checksum mismatch, the file is corrupted; {fix}")
     try:
         data = _decode_payload(memoryview(body)[_HEADER.size :])
-    except (struct.error, UnicodeDecodeError, IndexError) as exc:
+    except (struct.error, UnicodeDecodeError, IndexError, ValueError) as exc:
         raise ConfigError(f"{source}: malformed payload ({exc}); {fix}") from None
     return config_from_data(data, source)
 
@@ -389,6 +397,8 @@ def _decode_payload(p: memoryview) -> dict[str, Any]:
             raise IndexError("colour name runs past the end")
         pos += n
         bit, h0, h1, s0, s1, v0, v1 = take("BHHBBBB")
+        if name in colours:
+            raise ValueError(f"colour class {name!r} appears twice")
         colours[name] = {"bit": bit, "hue": [h0, h1], "saturation": [s0, s1], "value": [v0, v1]}
     has_white, n_ignore = take("BB")
     if has_white > 1:
@@ -412,11 +422,13 @@ def _decode_payload(p: memoryview) -> dict[str, Any]:
 
 def load_config(path: str | Path) -> Config:
     """Read a configuration file in either encoding (recognised by content, not name)."""
-    path = Path(path)
     try:
+        path = Path(path)
         blob = path.read_bytes()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror}); check the path") from None
+    except (ValueError, TypeError) as exc:  # a NUL byte in the path, not a path at all
+        raise ConfigError(f"{path!r}: not a usable path ({exc})") from None
     if blob.startswith(_MAGIC):
         return from_binary(blob, str(path))
     try:

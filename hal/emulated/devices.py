@@ -38,6 +38,7 @@ INTEGER, BOOLEAN, MENU = (
 #: The NAO V3 driver's auto-exposure switch (B-Human's and the thesis's code define it so;
 #: current kernel headers call this id V4L2_CID_AUTOBRIGHTNESS).
 NAO_CID_AUTOEXPOSURE = v4l2.V4L2_CID_BASE + 32
+NAO_CID_CAM_INIT = v4l2.V4L2_CID_BASE + 33
 SIZES = ((640, 480), (320, 240), (160, 120))
 
 C = v4l2  # short names below
@@ -117,8 +118,11 @@ NAO_V3 = DriverProfile(
         EmulatedControl(C.V4L2_CID_GAIN, "Gain", INTEGER, 0, 127, 1, 8),
         EmulatedControl(C.V4L2_CID_RED_BALANCE, "Red Balance", INTEGER, 0, 255, 1, 64),
         EmulatedControl(C.V4L2_CID_BLUE_BALANCE, "Blue Balance", INTEGER, 0, 255, 1, 64),
+        # Aldebaran's sensor initialisation switch, written 0 before the format.
+        EmulatedControl(NAO_CID_CAM_INIT, "Camera Init", INTEGER, 0, 1, 1, 0),
     ),
     to_source=_nao_v3_to_sim,
+    standards=(0x08000000, 0x04000000),  # 640x480, 320x240
 )
 
 

@@ -32,7 +32,8 @@ from hal.emulated.node import kernel_of, oserror
 NAO_BOARD_ADDRESS = 8
 NAO_VERSION_REGISTER = 170
 NAO_SELECT_REGISTER = 220
-NAO_SELECT_VALUES = {(1, 0): "upper", (2, 0): "lower"}
+#: The first byte of the block selects (B-Human's V3 code sends one byte; a second is ignored).
+NAO_SELECT_VALUES = {1: "upper", 2: "lower"}
 
 
 class NaoCameraBoard:
@@ -58,9 +59,9 @@ class NaoCameraBoard:
     def write_block(self, register: int, data: tuple[int, ...]) -> None:
         self.writes.append((register, data))
         if register == NAO_SELECT_REGISTER:
-            name = NAO_SELECT_VALUES.get(data)
+            name = NAO_SELECT_VALUES.get(data[0]) if data else None
             if name is None:
-                raise oserror(errno.EIO, f"camera select {data} is neither (1, 0) nor (2, 0)")
+                raise oserror(errno.EIO, f"camera select {data}: the first byte is neither 1 nor 2")
             self.selected = name
             self.select(name)
         else:

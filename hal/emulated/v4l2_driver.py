@@ -91,6 +91,8 @@ class DriverProfile:
     controls: tuple[EmulatedControl, ...]
     to_source: Callable[[dict[int, int]], dict[str, Any]]
     streaming: bool = True
+    #: VIDIOC_S_STD ids the driver takes (the NAO V3's resolution switch); none: ENOTTY.
+    standards: tuple[int, ...] = ()
 
 
 @dataclass
@@ -101,6 +103,7 @@ class _Buffer:
     state: str = "dequeued"  # dequeued (the application's), queued, done (the driver's)
     sequence: int = 0
     timestamp_ns: int = 0
+    damage: str = ""  # "short" or "error": how the driver marks this frame damaged
 
 
 @dataclass(eq=False)
@@ -134,6 +137,8 @@ class EmulatedVideoDevice:
         self.vanished = False
         self.stalled = False
         self.failing_controls: dict[int, int] = {}
+        self.standard: int | None = None
+        self._damage: list[str] = []
         #: Frames written into buffers, and the simulated frame (with truth) of recent sequences.
         self.frames_served = 0
         self.recent: OrderedDict[int, Any] = OrderedDict()
@@ -155,6 +160,18 @@ class EmulatedVideoDevice:
     def vanish(self) -> None:
         """The device is unplugged: every call fails with ENODEV from now on."""
         self.vanished = True
+
+    def damage_frames(self, kinds: list[str]) -> None:
+        """Deliver the next frames damaged, one per entry: ``"short"`` (``bytesused`` half the
+        image) or ``"error"`` (V4L2_BUF_FLAG_ERROR), as a driver does after a bus glitch."""
+        self._damage.extend(kinds)
+
+    def _s_std(self, handle: _Handle, std: Any) -> None:
+        if not self.profile.standards:
+            raise oserror(errno.ENOTTY, "VIDIOC_S_STD")
+        if std.value not in self.profile.standards:
+            raise oserror(errno.EINVAL, f"standard {std.value:#x}")
+        self.standard = std.value
 
     def stall(self, stalled: bool = True) -> None:
         """Stop (or resume) delivering frames, as a sensor that hangs."""
@@ -394,6 +411,10 @@ class EmulatedVideoDevice:
             flags |= v4l2.V4L2_BUF_FLAG_MAPPED
         buf.index, buf.flags, buf.field = b.index, flags, v4l2.V4L2_FIELD_NONE
         buf.bytesused = 2 * self.width * self.height if b.state != "queued" else 0
+        if b.state != "queued" and b.damage == "short":
+            buf.bytesused //= 2
+        if b.state != "queued" and b.damage == "error":
+            buf.flags |= 0x40  # V4L2_BUF_FLAG_ERROR
         buf.length, buf.m.offset, buf.sequence = b.length, b.offset, b.sequence
         buf.timestamp.secs, rest = divmod(b.timestamp_ns, 1_000_000_000)
         buf.timestamp.usecs = rest // 1000
@@ -437,6 +458,7 @@ class EmulatedVideoDevice:
         target[:] = image.reshape(-1)
         del target  # release the export so the driver's mapping can be closed
         b.state, b.sequence, b.timestamp_ns = "done", sequence, time.monotonic_ns()
+        b.damage = self._damage.pop(0) if self._damage else ""
         self._done.append(b.index)
         self.frames_served += 1
         self.recent[sequence] = frame
@@ -472,6 +494,7 @@ _IOCTLS: dict[int, Callable[[EmulatedVideoDevice, _Handle, Any], None]] = {
     v4l2.VIDIOC_QUERYCTRL: EmulatedVideoDevice._queryctrl,
     v4l2.VIDIOC_G_CTRL: EmulatedVideoDevice._g_ctrl,
     v4l2.VIDIOC_S_CTRL: EmulatedVideoDevice._s_ctrl,
+    v4l2.VIDIOC_S_STD: EmulatedVideoDevice._s_std,
 }
 
 

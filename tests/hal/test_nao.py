@@ -20,14 +20,14 @@ def test_auto_modes_are_off_at_start_and_lower_camera_upright(emulated_nao):
         s = camera.settings
         assert (s.auto_exposure, s.auto_gain, s.auto_white_balance) == (False, False, False)
         assert (s.hflip, s.vflip) == (False, False)
-    assert emulated_nao.board.writes[0] == (220, (2, 0))
+    assert emulated_nao.board.writes[0] == (220, (2,))
 
 
 def test_select_switches_over_i2c_and_flips_the_upper_camera(emulated_nao):
     video = emulated_nao.video
     with hal.open_camera("nao:///dev/video0") as camera:
         camera.select("upper")
-        assert emulated_nao.board.writes[-1] == (220, (1, 0))
+        assert emulated_nao.board.writes[-1] == (220, (1,))
         frame = camera.capture()
         assert frame.camera == "upper"
         shown = video.recent[frame.sequence]  # the simulated camera's frame behind it
@@ -35,7 +35,7 @@ def test_select_switches_over_i2c_and_flips_the_upper_camera(emulated_nao):
         assert (shown.settings.hflip, shown.settings.vflip) == (True, True)
         assert camera.last_switch_s is not None and camera.last_switch_s > 0
         camera.select("lower")
-        assert emulated_nao.board.writes[-1] == (220, (2, 0))
+        assert emulated_nao.board.writes[-1] == (220, (2,))
         shown = video.recent[camera.capture().sequence]
         assert (shown.camera, shown.settings.hflip) == ("lower", False)
 
@@ -127,3 +127,56 @@ def test_the_vision_pipeline_finds_the_ball_on_nao_frames(emulated_kernel):
             u, v = truth.ball_center_px
             errors.append(max(abs(ball.centre[0] - u / 2), abs(ball.centre[1] - v / 2)))
     assert max(errors) < 2.0  # index-image pixels
+
+
+def test_the_v3_start_up_inits_the_sensor_and_sets_the_standard_before_the_format(emulated_nao):
+    video = emulated_nao.video
+    with hal.open_camera("nao:///dev/video0") as camera:
+        assert camera.v3_started == ["V4L2_CID_CAM_INIT", "VIDIOC_S_STD"]
+        camera.capture()
+    assert video.standard == 0x08000000  # 640x480
+    assert video.values[v4l2.V4L2_CID_BASE + 33] == 0
+
+
+def test_a_driver_without_the_v3_extensions_is_a_warning_not_an_error(emulated_kernel, caplog):
+    import dataclasses
+
+    from hal.emulated import devices
+
+    plain = dataclasses.replace(devices.NAO_V3, standards=())
+    original = devices.NAO_V3
+    devices.NAO_V3 = plain
+    try:
+        add_nao(emulated_kernel)
+    finally:
+        devices.NAO_V3 = original
+    with hal.open_camera("nao:///dev/video0") as camera:
+        camera.capture()
+    assert "VIDIOC_S_STD failed" in caplog.text
+
+
+def test_short_or_flagged_frames_never_reach_the_caller(emulated_nao):
+    video = emulated_nao.video
+    with hal.open_camera("nao:///dev/video0") as camera:
+        first = camera.capture()
+        video.damage_frames(["short", "error", "short"])
+        frame = camera.capture()
+        assert camera.device.damaged == 3
+        shown = video.recent[frame.sequence]
+        assert (frame.yuyv == shown.yuyv).all()  # the whole next good frame
+        assert frame.sequence > first.sequence + 3
+
+
+def test_the_fixture_covers_cameras_opened_in_other_threads(emulated_nao):
+    import threading
+
+    seen = {}
+
+    def worker():
+        with hal.open_camera("nao:///dev/video0") as camera:
+            seen["frame"] = camera.capture()
+
+    thread = threading.Thread(target=worker)
+    thread.start()
+    thread.join(timeout=10)
+    assert seen["frame"].sequence in emulated_nao.video.recent  # the emulated device's frame

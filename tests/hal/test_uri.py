@@ -41,7 +41,7 @@ def test_query_that_is_not_key_value_pairs_is_refused():
     ("query", "expected"),
     [
         ("scenario=penalty", "one of static-ball"),
-        ("seed=one", "integer"),
+        ("seed=one", "a whole number >= 0"),
         ("light=-1", "dim, normal, bright or a positive number"),
         ("temperature=900", "1500..15000"),
         ("flicker=2", "0..1"),

@@ -55,7 +55,7 @@ def test_controls_are_enumerated_with_the_drivers_ranges(emulated_nao):
     exposure = controls[v4l2.V4L2_CID_EXPOSURE]
     assert (exposure.name, exposure.minimum, exposure.maximum) == ("Exposure", 0, 1023)
     assert controls[v4l2.V4L2_CID_GAIN].maximum == 127
-    assert len(controls) == 14
+    assert len(controls) == 15  # the fourteen the backend binds, and CAM_INIT
 
 
 def test_a_size_the_driver_lacks_is_refused_naming_the_one_it_offered(emulated_nao):

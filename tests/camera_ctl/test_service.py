@@ -1,0 +1,291 @@
+"""The daemon's control socket under bad input and abuse: no request stops it, it deletes only
+what it created, a bad reload keeps the old config, the socket is private, many clients are
+served, and it does not run flat out on a camera that does not pace itself."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import signal
+import socket
+import stat
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import hal
+from camera_ctl.daemon import ContinuousCalibration
+from camera_ctl.errors import CameraControlError, ServiceError
+from camera_ctl.service import MAX_CLIENTS, MAX_REQUEST_BYTES, default_socket_path, send, serve
+from camera_ctl.tuning import load_tuning
+from vision.config import default_config
+
+
+class Daemon:
+    """``serve`` in a thread on the simulator, stopped at the end."""
+
+    def __init__(self, path: Path, max_fps: float = 200.0, white: str = "none") -> None:
+        self.path = path
+        self.stop = threading.Event()
+        self.camera = hal.open_camera("sim://spl?scenario=white-card")
+        config = default_config()
+        self.calibration = ContinuousCalibration(
+            self.camera.control_info(), config, load_tuning(), white=white
+        )
+        self.count = None
+        self.error: BaseException | None = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+        deadline = time.monotonic() + 10
+        while not path.exists():
+            assert time.monotonic() < deadline and self.error is None, self.error
+            time.sleep(0.01)
+        self._max_fps = max_fps
+
+    def _run(self) -> None:
+        try:
+            self.count = serve(
+                self.camera, self.calibration, self.path, stop=self.stop, max_fps=200.0
+            )
+        except BaseException as exc:  # reported by alive()
+            self.error = exc
+
+    def alive(self) -> bool:
+        return self.thread.is_alive() and self.error is None
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join(timeout=10)
+        self.camera.close()
+
+
+@pytest.fixture
+def daemon(tmp_path):
+    d = Daemon(tmp_path / "camctl.sock")
+    yield d
+    d.close()
+
+
+def raw_exchange(path: Path, data: bytes, timeout: float = 5.0) -> bytes:
+    with socket.socket(socket.AF_UNIX) as s:
+        s.settimeout(timeout)
+        s.connect(str(path))
+        s.sendall(data)
+        out = b""
+        while not out.endswith(b"\n"):
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            out += chunk
+        return out
+
+
+@pytest.mark.parametrize(
+    "request_",
+    [
+        {"command": "set", "control": "gain", "value": None},
+        {"command": "set", "control": "gain", "value": [1]},
+        {"command": "set", "control": "gain", "value": {"a": 1}},
+        {"command": "set", "control": "gain", "value": 1.5},
+        {"command": "set", "control": "gain", "value": True},
+        {"command": "set", "control": "gain", "value": 10**30},
+        {"command": "set", "control": "hue", "value": 3},
+        {"command": "set", "control": ["gain"], "value": 3},
+        {"command": "set"},
+        {"command": 5},
+        [],
+        "status",
+    ],
+)
+def test_a_bad_request_is_answered_and_the_daemon_goes_on(daemon, request_):
+    reply = send(daemon.path, request_)
+    assert reply["ok"] is False and reply["error"]
+    assert daemon.alive()
+    assert send(daemon.path, {"command": "status"})["ok"] is True
+
+
+def test_infinity_and_garbage_bytes_are_answered(daemon):
+    for data in (
+        b'{"command":"set","control":"gain","value":Infinity}\n',
+        b"\xff\xfe\n",
+        b"{\n",
+    ):
+        reply = json.loads(raw_exchange(daemon.path, data))
+        assert reply["ok"] is False
+    assert daemon.alive()
+
+
+def test_a_good_set_still_works(daemon):
+    reply = send(daemon.path, {"command": "set", "control": "gain", "value": "20"})
+    assert reply["ok"] is True and reply["overrides"] == {"gain": 20}
+    assert send(daemon.path, {"command": "set", "control": "gain", "value": "auto"})["ok"]
+
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
+    lambda children: (
+        st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=8), children, max_size=4)
+    ),
+    max_leaves=12,
+)
+
+
+@given(
+    request_=st.dictionaries(
+        st.sampled_from(["command", "control", "value", "x"]), json_values, max_size=4
+    )
+    | json_values
+)
+@settings(
+    max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+def test_fuzzed_requests_never_stop_the_daemon(daemon, request_):
+    with contextlib.suppress(ServiceError):
+        reply = send(daemon.path, request_)
+        assert isinstance(reply, dict) and "ok" in reply
+    assert daemon.alive()
+
+
+def test_a_regular_file_at_the_socket_path_is_refused_not_deleted(tmp_path):
+    path = tmp_path / "notes.txt"
+    path.write_text("mine")
+    camera = hal.open_camera("sim://spl")
+    calibration = ContinuousCalibration(camera.control_info(), default_config(), load_tuning())
+    with pytest.raises(ServiceError, match="exists and is not a socket"):
+        serve(camera, calibration, path, frames=1)
+    assert path.read_text() == "mine"
+    camera.close()
+
+
+@pytest.mark.parametrize(
+    ("path", "message"),
+    [
+        ("missing-dir/camctl.sock", "is not a directory"),
+        ("x" * 120 + ".sock", "at most 107"),
+    ],
+)
+def test_unusable_socket_paths_are_one_clear_error(tmp_path, path, message):
+    camera = hal.open_camera("sim://spl")
+    calibration = ContinuousCalibration(camera.control_info(), default_config(), load_tuning())
+    with pytest.raises(ServiceError, match=message):
+        serve(camera, calibration, tmp_path / path, frames=1)
+    camera.close()
+
+
+def test_the_socket_is_private_whatever_the_umask(tmp_path):
+    old = os.umask(0)
+    try:
+        d = Daemon(tmp_path / "open.sock")
+    finally:
+        os.umask(old)
+    try:
+        assert stat.S_IMODE(os.stat(d.path).st_mode) == 0o600
+    finally:
+        d.close()
+
+
+def test_the_default_path_without_xdg_is_a_private_directory(monkeypatch):
+    monkeypatch.delenv("XDG_RUNTIME_DIR", raising=False)
+    path = default_socket_path()
+    assert path.parent.name == f"camctl-{os.getuid()}"
+
+
+def test_many_concurrent_clients_and_idle_ones_are_served(daemon):
+    idle = [socket.socket(socket.AF_UNIX) for _ in range(3 * MAX_CLIENTS)]
+    for s in idle:
+        s.connect(str(daemon.path))
+    replies: list[dict] = []
+
+    def ask():
+        for _ in range(100):  # a busy answer means: try again
+            reply = send(daemon.path, {"command": "status"})
+            if reply.get("ok"):
+                replies.append(reply)
+                return
+            time.sleep(0.05)
+
+    threads = [threading.Thread(target=ask) for _ in range(200)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=30)
+    for s in idle:
+        s.close()
+    assert len(replies) == 200
+    assert threading.active_count() < 200 + MAX_CLIENTS + 20
+    assert daemon.alive()
+
+
+def test_an_overlong_request_is_refused_without_reading_it_all(daemon):
+    reply = json.loads(raw_exchange(daemon.path, b"x" * (16 * MAX_REQUEST_BYTES) + b"\n"))
+    assert reply == {"ok": False, "error": f"a request is at most {MAX_REQUEST_BYTES} bytes"}
+    assert daemon.alive()
+
+
+def test_the_loop_is_paced_on_a_camera_that_is_not(tmp_path):
+    camera = hal.open_camera("sim://spl?scenario=white-card")
+    calibration = ContinuousCalibration(camera.control_info(), default_config(), load_tuning())
+    stop = threading.Event()
+    threading.Timer(1.0, stop.set).start()
+    count = serve(camera, calibration, tmp_path / "paced.sock", stop=stop, max_fps=10.0)
+    camera.close()
+    assert 5 <= count <= 12
+
+
+def test_lut_white_needs_a_white_class():
+    config = default_config()
+    without = type(config)(
+        config.camera,
+        tuple(c for c in config.colours if c.name != "white"),
+        config.white_reference,
+        config.ignore,
+    )
+    with pytest.raises(CameraControlError, match="needs a colour class 'white'"):
+        ContinuousCalibration({}, without, load_tuning(), white="lut")
+
+
+def test_sighup_with_a_bad_config_keeps_the_old_one(tmp_path):
+    config = tmp_path / "vision.toml"
+    config.write_text(Path("vision/data/default.toml").read_text())
+    sock = tmp_path / "d.sock"
+    process = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "camera_ctl.cli",
+            "daemon",
+            "--config",
+            str(config),
+            "--socket",
+            str(sock),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 30
+        while not sock.exists():
+            assert process.poll() is None and time.monotonic() < deadline
+            time.sleep(0.05)
+        config.write_text("format = 'nonsense'\n")
+        process.send_signal(signal.SIGHUP)
+        for _ in range(100):
+            status = send(sock, {"command": "status"})
+            if status["config_error"]:
+                break
+            time.sleep(0.05)
+        assert "format" in status["config_error"] and status["config_reloads"] == 0
+        assert process.poll() is None
+    finally:
+        process.send_signal(signal.SIGTERM)
+        _, err = process.communicate(timeout=20)
+    assert process.returncode == 0
+    assert "reload failed, keeping the configuration in use" in err

@@ -60,7 +60,8 @@ def _emulate(args: argparse.Namespace) -> int:
         ids = load_robot_description(args.robot or robot_description_path()).ids
     stop = threading.Event()
     signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    with EmulatedServoBus(ids) as bus:
+    # Its own process, serving other programs: poll while busy so a flushing host loses nothing.
+    with EmulatedServoBus(ids, spin_s=0.05) as bus:
         print(
             f"emulated AX-12A servos {', '.join(map(str, ids))} on {bus.port} "
             "(Protocol 1.0, 1 Mbps); Ctrl-C stops",

@@ -254,3 +254,82 @@ def check_control_values(update) -> None:
         camera.apply(update)
     except hal.HalError as exc:
         _one_line(exc)
+
+
+# --- the servo emulator, recordings, the daemon -------------------------------------------------
+
+
+def check_servo_input(bus, garbage: bytes) -> None:
+    """After any bytes, the running emulator answers a PING of servo 1."""
+    import serial
+
+    from hal.emulated.dynamixel import packet
+
+    with serial.Serial(bus.port, 1_000_000, timeout=0.05) as s:
+        s.write(garbage)
+        for _ in range(4):
+            s.write(packet(1, 1))
+            if s.read(6) == packet(1, 0):
+                return
+            s.reset_input_buffer()
+    raise AssertionError(f"no answer to a PING after {garbage.hex(' ')}")
+
+
+def make_recording(directory, frames: int = 6):
+    """A small recording and its frames by sequence."""
+    from pathlib import Path
+
+    from hal.recording import Recorder
+
+    path = Path(directory) / "fuzz.mcap"
+    if path.exists():
+        path.unlink()
+    originals = {}
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=2") as camera:
+        with Recorder(path, camera.info) as recorder:
+            for _ in range(frames):
+                frame = camera.capture()
+                originals[frame.sequence] = frame
+                recorder.write(frame)
+    return path.read_bytes(), originals
+
+
+def check_damaged_recording(directory, data: bytes, originals, flips) -> None:
+    """Flipped bytes: no wrong frame ever comes back, at most one frame lost per flip."""
+    from pathlib import Path
+
+    import numpy as np
+
+    from hal.recording import RecordingReader
+
+    damaged = bytearray(data)
+    for where, mask in flips:
+        damaged[min(int(where * len(data)), len(data) - 1)] ^= mask
+    path = Path(directory) / "flipped.mcap"
+    path.write_bytes(damaged)
+    try:
+        frames = list(RecordingReader(path).frames(None))
+    except hal.RecordingError as exc:
+        _one_line(exc)
+        assert damaged[:8] != data[:8], "refused though the magic bytes are intact"
+        return
+    for frame in frames:
+        assert np.array_equal(frame.yuyv, originals[frame.sequence].yuyv), "a wrong frame"
+    assert len(frames) >= len(originals) - len(flips), "an intact frame was lost"
+
+
+def recording_flips():
+    return st.lists(st.tuples(st.floats(0, 1), st.integers(1, 255)), min_size=1, max_size=3)
+
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
+    lambda children: (
+        st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=8), children, max_size=4)
+    ),
+    max_leaves=12,
+)
+daemon_requests = (
+    st.dictionaries(st.sampled_from(["command", "control", "value", "x"]), json_values, max_size=4)
+    | json_values
+)

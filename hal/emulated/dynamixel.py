@@ -254,10 +254,24 @@ class EmulatedServoBus:
     clock : callable, optional
         Seconds, for the servos' physics: ``time.monotonic`` by default; a constant freezes
         time, so that only ``advance`` moves it (deterministic tests).
+    spin_s : float
+        For this long after each byte, poll the wire instead of sleeping on it. A host that
+        flushes its output before each packet (pypot does) discards, on a pty, whatever the
+        kernel has not yet handed to the emulator (it does so from a worker thread, and a
+        reader's poll hurries it); a packet with no reply (SYNC_WRITE) followed at once by such
+        a flush can be lost. Polling costs a core while the bus is busy, so it is for an
+        emulator in a process of its own (``bioloid emulate``); in-process users leave it 0.
     """
 
-    def __init__(self, ids: Iterable[int], clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        ids: Iterable[int],
+        clock: Callable[[], float] = time.monotonic,
+        *,
+        spin_s: float = 0.0,
+    ) -> None:
         self.servos = {i: EmulatedServo(i) for i in ids}
+        self._spin_s = spin_s
         self._clock = clock
         self._offset = 0.0
         self._silent: set[int] = set()
@@ -268,6 +282,9 @@ class EmulatedServoBus:
         tty.setraw(self._slave)
         self.port = os.ttyname(self._slave)
         self._stop_r, self._stop_w = os.pipe()
+        self._stopping = False
+        if spin_s:
+            os.set_blocking(self._master, False)
         self._thread = threading.Thread(target=self._serve, name="emulated-ax12-bus", daemon=True)
         self._thread.start()
 
@@ -312,6 +329,7 @@ class EmulatedServoBus:
                 servo.step(self.now())
 
     def close(self) -> None:
+        self._stopping = True
         if self._thread.is_alive():
             os.write(self._stop_w, b"x")
             self._thread.join(timeout=2)
@@ -345,19 +363,31 @@ class EmulatedServoBus:
             if buffer:  # a partial packet waits for its next byte only so long
                 timeouts.append(last_byte + INTER_BYTE_TIMEOUT_S - now)
             timeout = max(0.0, min(timeouts)) if timeouts else None
-            ready, _, _ = select.select([self._master, self._stop_r], [], [], timeout)
-            if self._stop_r in ready:
-                return
+            spinning = self._spin_s and now - last_byte < self._spin_s
+            if spinning:
+                ready = [self._master]  # poll: see ``spin_s``
+            else:
+                ready, _, _ = select.select([self._master, self._stop_r], [], [], timeout)
+                if self._stop_r in ready:
+                    return
             if self._master in ready:
                 try:
                     chunk = os.read(self._master, 4096)
+                except BlockingIOError:
+                    chunk = b""
                 except OSError:
                     return
-                buffer += chunk
-                last_byte = time.monotonic()
+                if chunk:
+                    buffer += chunk
+                    last_byte = time.monotonic()
+                elif self._stopping:
+                    return
             now = time.monotonic()
             while pending and pending[0][0] <= now:
-                os.write(self._master, pending.pop(0)[1])
+                try:
+                    os.write(self._master, pending.pop(0)[1])
+                except BlockingIOError:  # the host reads nothing: a real bus drops it too
+                    pass
             stale = bool(buffer) and now - last_byte >= INTER_BYTE_TIMEOUT_S
             for raw in split_packets(buffer, stale):
                 try:

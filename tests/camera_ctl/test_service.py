@@ -18,13 +18,13 @@ from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, given, settings
-from hypothesis import strategies as st
 
 import hal
 from camera_ctl.daemon import ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
 from camera_ctl.service import MAX_CLIENTS, MAX_REQUEST_BYTES, default_socket_path, send, serve
 from camera_ctl.tuning import load_tuning
+from tests.fuzz_properties import daemon_requests
 from vision.config import default_config
 
 
@@ -128,21 +128,7 @@ def test_a_good_set_still_works(daemon):
     assert send(daemon.path, {"command": "set", "control": "gain", "value": "auto"})["ok"]
 
 
-json_values = st.recursive(
-    st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=20),
-    lambda children: (
-        st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=8), children, max_size=4)
-    ),
-    max_leaves=12,
-)
-
-
-@given(
-    request_=st.dictionaries(
-        st.sampled_from(["command", "control", "value", "x"]), json_values, max_size=4
-    )
-    | json_values
-)
+@given(request_=daemon_requests)
 @settings(
     max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )

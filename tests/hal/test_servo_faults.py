@@ -155,3 +155,20 @@ def test_a_lost_status_packet_is_tried_again_and_counted(emulated):
         emulated.corrupt_replies(1)
         with pytest.raises(ServoCommError):
             strict.ping(1)
+
+
+@given(garbage=st.binary(max_size=300))
+@settings(max_examples=60, deadline=None)
+def test_after_any_bytes_the_running_emulator_answers_a_ping(garbage):
+    with EmulatedServoBus([1], clock=lambda: 0.0) as bus:
+        reply, _ = ping_after(bus.port, garbage, timeout=0.05)
+        # The garbage may itself hold a whole packet for servo 1: its answer comes first.
+        with serial.Serial(bus.port, 1_000_000, timeout=0.05) as s:
+            for _ in range(3):
+                if reply == PONG_1:
+                    break
+                s.reset_input_buffer()
+                s.write(PING_1)
+                reply = s.read(6)
+        assert reply == PONG_1
+        assert bus._thread.is_alive()

@@ -32,6 +32,7 @@ import threading
 import time
 import tty
 from collections.abc import Callable, Iterable
+from types import SimpleNamespace
 
 from hal.servo import AX12A_MODEL, AX12A_REGISTERS, AX12A_TABLE_SIZE, BROADCAST_ID
 
@@ -65,13 +66,22 @@ class ControlTable(bytearray):
     values, little-endian words), so no address is written out twice."""
 
     def get(self, name: str) -> int:
-        reg = AX12A_REGISTERS[name]
-        return int.from_bytes(self[reg.address : reg.address + reg.size], "little")
+        address, size = _LAYOUT[name]
+        if size == 1:
+            return self[address]
+        return self[address] | self[address + 1] << 8
 
     def put(self, name: str, raw: int) -> None:
-        reg = AX12A_REGISTERS[name]
-        self[reg.address : reg.address + reg.size] = int(raw).to_bytes(reg.size, "little")
+        address, size = _LAYOUT[name]
+        if size == 1:
+            self[address] = raw
+        else:
+            self[address] = raw & 0xFF
+            self[address + 1] = raw >> 8
 
+
+#: name -> (address, size), looked up on every physics step: a plain tuple is quickest.
+_LAYOUT = {name: (reg.address, reg.size) for name, reg in AX12A_REGISTERS.items()}
 
 POSITION = AX12A_REGISTERS["goal_position"]  # its scale: degrees per step
 SPEED = AX12A_REGISTERS["moving_speed"]  # its scale: degrees/s per unit
@@ -114,8 +124,9 @@ def factory_table(servo_id: int = 1) -> ControlTable:
     return t
 
 
-def _percent(raw: int) -> float:
-    return AX12A_REGISTERS["torque_limit"].from_raw(raw)
+#: Register addresses by name, as attributes (``_AT.goal_position``), for the physics' hot path.
+_AT = SimpleNamespace(**{name: reg.address for name, reg in AX12A_REGISTERS.items()})
+_PERCENT = AX12A_REGISTERS["torque_limit"].scale  # percent of max torque per unit
 
 
 def split_packets(buffer: bytearray, stale: bool = False) -> list[bytes]:
@@ -176,42 +187,50 @@ class EmulatedServo:
         return self.table.get("id")
 
     def step(self, now: float) -> None:
-        """Advance the physics to ``now`` (monotonic seconds)."""
+        """Advance the physics to ``now`` (monotonic seconds).
+
+        Runs for every servo on every packet, so it reads the control table by the addresses
+        ``_AT`` takes from ``hal.servo``'s register table, without a call per register."""
         dt = 0.0 if self._last is None else max(0.0, now - self._last)
         self._last = now
-        t = self.table
-        torque_on = t.get("torque_enable") == 1 and not self.alarm & t.get("shutdown")
+        t, at = self.table, _AT
+        torque_on = t[at.torque_enable] == 1 and not self.alarm & t[at.shutdown]
         speed_raw = 0.0
         if torque_on:
-            goal = t.get("goal_position")
-            limit = t.get("moving_speed") * SPEED.scale or MAX_SPEED_DEG_S
+            goal = t[at.goal_position] | t[at.goal_position + 1] << 8
+            speed_setting = t[at.moving_speed] | t[at.moving_speed + 1] << 8
+            limit = speed_setting * SPEED.scale or MAX_SPEED_DEG_S
             max_step = min(limit, MAX_SPEED_DEG_S) / POSITION.scale * dt
             delta = min(max(goal - self.position, -max_step), max_step)
             self.position += delta
             deg_per_s = abs(delta) * POSITION.scale / dt if dt else 0.0
             speed_raw = deg_per_s / SPEED.scale
-            moving = abs(goal - self.position) > t.get("cw_compliance_margin")
+            moving = abs(goal - self.position) > t[at.cw_compliance_margin]
             direction_cw = delta < 0
         else:
             moving, direction_cw = False, False
         # Load: what the servo must push against, capped by its torque limit.
-        torque_limit = _percent(t.get("torque_limit"))
+        torque_limit = (t[at.torque_limit] | t[at.torque_limit + 1] << 8) * _PERCENT
         load = min(abs(self.external_torque), torque_limit) if torque_on else 0.0
         # Temperature: first-order rise with load (+50 C at sustained full load), tau 60 s.
-        target = AMBIENT_C + 0.5 * load
-        self.temperature += (target - self.temperature) * (1.0 - math.exp(-dt / 60.0))
-        if self.temperature > t.get("temperature_limit"):
+        if dt:
+            target = AMBIENT_C + 0.5 * load
+            self.temperature += (target - self.temperature) * (1.0 - math.exp(-dt / 60.0))
+        if self.temperature > t[at.temperature_limit]:
             self.alarm |= ERR_HEAT
         if torque_on and abs(self.external_torque) > torque_limit:
             self.alarm |= ERR_LOAD
-        t.put("present_position", round(min(max(self.position, 0), 1023)))
+        position = round(min(max(self.position, 0), 1023))
+        t[at.present_position], t[at.present_position + 1] = position & 0xFF, position >> 8
         if dt > 0 or not torque_on:  # no time passed: the speed measured last still holds
             speed = min(1023, round(speed_raw))
-            t.put("present_speed", speed | (0x400 if direction_cw and speed else 0))
+            speed |= 0x400 if direction_cw and speed else 0
+            t[at.present_speed], t[at.present_speed + 1] = speed & 0xFF, speed >> 8
         load_raw = min(1023, round(load * 1023 / 100))
-        t.put("present_load", load_raw | (0x400 if self.external_torque < 0 else 0))
-        t.put("present_temperature", min(255, round(self.temperature)))
-        t.put("moving", int(moving))
+        load_raw |= 0x400 if self.external_torque < 0 else 0
+        t[at.present_load], t[at.present_load + 1] = load_raw & 0xFF, load_raw >> 8
+        t[at.present_temperature] = min(255, round(self.temperature))
+        t[at.moving] = int(moving)
 
     def write(self, address: int, data: bytes) -> int:
         """Write ``data`` at ``address``; returns the status error bits."""

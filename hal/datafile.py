@@ -69,35 +69,27 @@ class Checker:
 
     def integer(self, value: Any, where: str, lo: int, hi: int, meaning: str = "") -> int:
         """A whole number in ``lo..hi`` (``meaning`` is added to the fix, e.g. a unit)."""
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.fail(
-                where, f"{value!r} is not an integer", f"give a whole number in {lo}..{hi}{meaning}"
-            )
-        if not lo <= value <= hi:
-            raise self.fail(
-                where,
-                f"{value} is out of range {lo}..{hi}",
-                f"give a whole number in {lo}..{hi}{meaning}",
-            )
-        return value
+        whole = not isinstance(value, bool) and isinstance(value, int)
+        return self._in_range(
+            value, whole, where, lo, hi, ("an integer", "a whole number"), meaning
+        )
 
     def number(self, value: Any, where: str, lo: float, hi: float, meaning: str = "") -> float:
         """A finite number in ``lo..hi``."""
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise self.fail(
-                where, f"{value!r} is not a number", f"give a number in {lo:g}..{hi:g}{meaning}"
-            )
+        real = (
+            not isinstance(value, bool) and isinstance(value, int | float) and math.isfinite(value)
+        )
+        return float(self._in_range(value, real, where, lo, hi, ("a number", "a number"), meaning))
+
+    def _in_range(self, value, right_type, where, lo, hi, kind: tuple[str, str], meaning: str):
+        """``kind``: what the value is not (the problem) and what to give (the fix)."""
+        span = f"{_show(lo)}..{_show(hi)}"
+        fix = f"give {kind[1]} in {span}{meaning}"
+        if not right_type:
+            raise self.fail(where, f"{value!r} is not {kind[0]}", fix)
         if not lo <= value <= hi:
-            raise self.fail(
-                where,
-                f"{value} is out of range {lo:g}..{hi:g}",
-                f"give a number in {lo:g}..{hi:g}{meaning}",
-            )
-        return float(value)
+            raise self.fail(where, f"{value} is out of range {span}", fix)
+        return value
 
     def pair(self, value: Any, where: str, lo: int, hi: int, meaning: str) -> tuple[int, int]:
         """A ``[minimum, maximum]`` pair of whole numbers in ``lo..hi``."""
@@ -111,6 +103,10 @@ class Checker:
             self.integer(value[0], f"{where}[0]", lo, hi, meaning),
             self.integer(value[1], f"{where}[1]", lo, hi, meaning),
         )
+
+
+def _show(bound: float) -> str:
+    return str(bound) if isinstance(bound, int) else f"{bound:g}"
 
 
 def _value(value: Any, default: Any, where: str, check: Checker, non_negative: bool) -> Any:

@@ -72,7 +72,12 @@ def daemon_area(seconds: float) -> dict:
         target=serve, args=(camera, calibration, path), kwargs={"stop": stop}, daemon=True
     )
     thread.start()
-    while not path.exists():
+    while True:  # the socket file appears at bind, a moment before it listens
+        try:
+            if path.exists() and send(path, {"command": "status"})["ok"]:
+                break
+        except ServiceError:
+            pass
         time.sleep(0.01)
 
     def prop(request):

@@ -19,7 +19,7 @@ import threading
 from collections.abc import Sequence
 
 from hal.servo import ServoError
-from vision.commandline import positive_int, run
+from vision.commandline import add_force_option, positive_int, run
 
 
 def _ids(text: str) -> list[int]:
@@ -84,7 +84,7 @@ def _run(args: argparse.Namespace) -> int:
             "give both --camera and --servos to run a robot, or neither to run in simulation"
         )
     if args.camera is not None:
-        result = run_robot(args.camera, args.servos, record=args.record)
+        result = run_robot(args.camera, args.servos, record=args.record, force=args.force)
         print(json.dumps(vars(result)) if args.json else result.summary())
         return 0 if result.returned else 1
     seeds = args.seeds or [args.seed]
@@ -143,6 +143,7 @@ def build_parser() -> argparse.ArgumentParser:
     run_command.add_argument("--seed", type=int, default=1, help="simulated maze (default 1)")
     run_command.add_argument("--seeds", type=_seeds, help="several mazes, e.g. 1-20")
     run_command.add_argument("--record", help="keep the frames in an MCAP file")
+    add_force_option(run_command)
     run_command.add_argument("--json", action="store_true", help="one JSON object per run")
     run_command.set_defaults(run=_run)
 

@@ -13,6 +13,7 @@ is ``sim://maze`` and the servos are emulated; this module imports nothing of th
 from __future__ import annotations
 
 import contextlib
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -27,6 +28,7 @@ from hal.robot import Robot, load_robot_description
 from hal.robots import RobotState
 from hal.robots.bioloid import HEAD_JOINTS, WEBCAM, camera_pose, head_angles, head_joints
 from hal.servo import DynamixelBus
+from vision.camera_fit import fit_settings, mismatch
 
 POSE_S = 0.125  # simulated seconds per gait pose: two steps a second
 MAX_STEPS_PER_ROUND = 500
@@ -123,8 +125,13 @@ def run_robot(
     max_steps: int = MAX_STEPS_PER_ROUND,
     record: str | Path | None = None,
     on_step: Callable[[int, str], None] | None = None,
+    force: bool = False,
+    notes: Callable[[str], None] = lambda text: print(f"bioloid: {text}", file=sys.stderr),
 ) -> RunResult:
     """Both rounds with a real (or separately emulated) camera and servo bus, in real time.
+
+    The config's camera settings go to the camera as far as it has them; ``notes`` hears about
+    the rest, and (unless ``force``) about settings calibrated on another camera.
 
     There is no ground truth: ``reached_beacon`` and ``returned`` say what the behaviour
     concluded.
@@ -134,8 +141,14 @@ def run_robot(
     result = RunResult(seed=-1)
     with contextlib.ExitStack() as stack:
         camera = stack.enter_context(hal.open_camera(camera_uri))
-        if camera.control_info():
-            camera.apply(config.camera)
+        infos = camera.control_info()
+        if infos:
+            settings, left = fit_settings(infos, config.camera)
+            if left:
+                notes(f"not on this camera, left to the camera: {', '.join(left)}")
+            if (why := mismatch(config.calibrated_on, camera)) and not force:
+                notes(f"these camera settings were {why}; calibrate them on this camera")
+            camera.apply(settings)
         bus = stack.enter_context(
             DynamixelBus(servo_port, description.baudrate, retries=BUS_RETRIES)
         )

@@ -23,7 +23,8 @@ import hal
 from camera_ctl.calibrate import calibrate
 from camera_ctl.errors import CameraControlError, ServiceError
 from camera_ctl.tuning import load_tuning, save_tuning
-from vision.commandline import positive_int, run
+from vision.camera_fit import camera_record, fit_settings
+from vision.commandline import add_force_option, apply_config_settings, positive_int, run
 from vision.config import default_config, load_config, save_config
 from vision.errors import VisionError
 
@@ -54,6 +55,13 @@ def _calibrate(args: argparse.Namespace) -> int:
     try:
         with hal.open_camera(args.camera) as camera:
             start = _start_settings(args.start, camera, config)
+            fitted, left = fit_settings(camera.control_info(), config.camera)
+            if left:
+                print(
+                    f"camctl: not on this camera, left to the camera: {', '.join(left)}",
+                    file=sys.stderr,
+                )
+            record = camera_record(camera)
             result = calibrate(
                 camera,
                 config,
@@ -66,7 +74,10 @@ def _calibrate(args: argparse.Namespace) -> int:
     finally:
         if trace_file is not None:
             trace_file.close()
-    calibrated = dataclasses.replace(config, camera=result.settings.merged_over(config.camera))
+    # The settings are this camera's from now on: controls it lacks are not kept (a webcam's
+    # red/blue balance stays the camera's own), and the record says which camera it was.
+    settings = result.settings.merged_over(fitted)
+    calibrated = dataclasses.replace(config, camera=settings, calibrated_on=record)
     save_config(calibrated, path)
     s = result.settings
     print(
@@ -143,6 +154,7 @@ def _daemon(args: argparse.Namespace) -> int:
     tuning = load_tuning(args.tuning)
     socket_path = Path(args.socket) if args.socket else default_socket_path()
     with hal.open_camera(args.camera) as camera:
+        apply_config_settings(camera, config, force=args.force, prog="camctl")
         calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=args.white)
         print(f"camctl daemon on {args.camera}, control socket {socket_path}", flush=True)
         count = serve(
@@ -267,6 +279,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=30.0,
         help="at most this many frames a second (default 30; the camera may deliver fewer)",
     )
+    add_force_option(daemon)
     daemon.set_defaults(run=_daemon)
     for name, summary in (
         ("status", "the daemon's state, settings, MSV, U and V"),

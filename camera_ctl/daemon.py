@@ -66,10 +66,19 @@ class ContinuousCalibration:
     ) -> None:
         if white not in WHITE_SOURCES:
             raise ValueError(f"white reference {white!r}; use one of {', '.join(WHITE_SOURCES)}")
-        self.infos, self.tuning, self.white_source = infos, tuning, white
+        missing = [n for n in ("exposure", "gain") if n not in infos]
+        if missing:
+            raise CameraControlError(
+                f"the camera has no {' or '.join(missing)} control: leave it in auto mode"
+            )
+        # A camera without red/blue balance keeps its own white balance (a webcam), as the
+        # one-shot calibration does.
+        self.balance = all(n in infos for n in ("red_balance", "blue_balance"))
+        self.infos, self.tuning = infos, tuning
+        self.white_source = white if self.balance else "none"
         self.exposure, self.white = ExposureControl(), WhiteBalanceControl()
         self.algorithms: list[Algorithm] = [self.exposure]
-        if white != "none":
+        if self.white_source != "none":
             self.algorithms.append(self.white)
         self.state = "searching"
         self.reason = ""
@@ -104,9 +113,9 @@ class ContinuousCalibration:
         self.config = config
         self.reloads += 1
         session = Session(
-            self.infos, self.tuning, config.camera.replace(**MANUAL), config.camera.exposure or 1
+            self.infos, self.tuning, self.start_settings(config), config.camera.exposure or 1
         )
-        for algorithm in (self.exposure, self.white):
+        for algorithm in (self.exposure, self.white) if self.balance else (self.exposure,):
             algorithm.configure(session)
         for control, value in self.overrides.items():
             self._hold(control, value)
@@ -116,6 +125,17 @@ class ContinuousCalibration:
 
             self.lut = cached_lut(config) if lut is None else lut
             self._white_mask = config.colour("white").mask
+
+    def start_settings(self, config: Config) -> hal.CameraSettings:
+        """The config's settings this camera has, auto modes off (but a white balance the
+        camera keeps, ``vision.camera_fit``)."""
+        from vision.camera_fit import fit_settings
+
+        manual = {k: v for k, v in MANUAL.items() if k in self.infos}
+        if not self.balance:
+            manual.pop("auto_white_balance", None)
+        fitted, _ = fit_settings(self.infos, config.camera.replace(**manual))
+        return fitted
 
     # --- commands ---------------------------------------------------------------------------
 

@@ -42,7 +42,6 @@ from pathlib import Path
 from typing import Any
 
 import hal
-from camera_ctl.calibrate import MANUAL
 from camera_ctl.daemon import LOOP_CONTROLS, ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
 from vision.config import Config
@@ -239,7 +238,7 @@ def serve(
     period = 1.0 / max_fps if max_fps > 0 else 0.0
     count = 0
     try:
-        camera.apply(calibration.config.camera.replace(**MANUAL))
+        camera.apply(calibration.start_settings(calibration.config))
         while not stop.is_set() and (frames is None or count < frames):
             started = time.monotonic()
             while not commands.empty():

@@ -26,6 +26,10 @@ class CameraInfo:
         Nominal frame rate.
     cameras : tuple of str
         Names accepted by ``select`` (one name for single-camera devices).
+    card : str
+        What the device calls itself (V4L2's ``card``, e.g. ``"UVC Camera (046d:0825)"``).
+    kernel_driver : str
+        The kernel driver's name (V4L2's ``driver``, e.g. ``"uvcvideo"``); empty when none.
     """
 
     uri: str
@@ -34,6 +38,8 @@ class CameraInfo:
     height: int
     fps: float
     cameras: tuple[str, ...]
+    card: str = ""
+    kernel_driver: str = ""
 
 
 @runtime_checkable

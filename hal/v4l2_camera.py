@@ -135,7 +135,17 @@ class V4l2Camera:
             self._infos, self._values = {}, {}
             for path, device in self._devices.items():
                 self._infos[path], self._values[path] = self._read_controls(device)
-            self.info = CameraInfo(uri, driver, width, height, rate, tuple(self._paths))
+            first = next(iter(self._devices.values())).capability
+            self.info = CameraInfo(
+                uri,
+                driver,
+                width,
+                height,
+                rate,
+                tuple(self._paths),
+                card=first.card,
+                kernel_driver=first.driver,
+            )
         except BaseException:
             self._release()
             raise

@@ -71,6 +71,24 @@ def test_the_real_camera_commands_run_as_written(tmp_path, monkeypatch, capsys):
     assert "wrote 30 frames" in out and "30 frames from file://run.mcap" in out
 
 
+def test_the_first_run_recipe_on_the_emulated_nao_finds_the_ball(tmp_path, monkeypatch, capsys):
+    import shlex
+
+    from camera_ctl.cli import main as camctl
+    from vision.cli import main as vision
+
+    monkeypatch.chdir(tmp_path)
+    block = re.search(r"so calibrate\nfirst.*?```sh\n(.*?)```", README, re.S).group(1)
+    mains = {"camctl": camctl, "vision": vision}
+    for line in block.splitlines():
+        words = shlex.split(line)
+        assert mains[words[0]](words[1:]) == 0, line
+    out = capsys.readouterr()
+    seen = int(re.search(r"ball in (\d+)", out.out).group(1))
+    assert seen >= 27  # of the 30 frames vision run takes by default: 90 %
+    assert "calibrated on" not in out.err
+
+
 def test_the_mock_hal_example_runs(emulated_nao, capsys):
     code = re.search(r"### Mock-HAL unit tests.*?```python\n(.*?)```", README, re.S).group(1)
     namespace: dict = {}

@@ -13,7 +13,9 @@ import argparse
 
 from calibrate_sim_config import colour_classes, emit, find_camera_settings, hsv_samples
 
+import hal
 from hal.sim.scene import Material
+from vision.camera_fit import camera_record
 from vision.config import Config
 
 CLASSES = {  # name: (bit, materials)
@@ -33,7 +35,9 @@ def main() -> int:
     args = parser.parse_args()
     settings = find_camera_settings("sim://maze?seed=3&view=start", Material.MAZE_WALL)
     classes = colour_classes(hsv_samples(settings, URIS, CLASSES), CLASSES)
-    emit(Config(settings, classes, None, ()), args.out)
+    with hal.open_camera("sim://maze") as camera:
+        record = camera_record(camera)  # the settings are this camera's
+    emit(Config(settings, classes, None, (), record), args.out)
     return 0
 
 

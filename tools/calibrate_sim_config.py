@@ -23,6 +23,7 @@ import numpy as np
 import hal
 from camera_ctl.stats import measure
 from hal.sim.scene import Material
+from vision.camera_fit import camera_record
 from vision.colorspace import rgb_to_hsv, yuyv_to_rgb, yuyv_to_yuv444
 from vision.config import ColourClass, Config, Rect, save_config, to_toml
 
@@ -147,7 +148,9 @@ def main() -> int:
     args = parser.parse_args()
     settings = find_camera_settings("sim://spl?scenario=goal-view&seed=7")
     classes = colour_classes(hsv_samples(settings))
-    emit(Config(settings, classes, THESIS_WHITE_REFERENCE, ()), args.out)
+    with hal.open_camera("sim://spl") as camera:
+        record = camera_record(camera)  # the settings are this camera's
+    emit(Config(settings, classes, THESIS_WHITE_REFERENCE, (), record), args.out)
     return 0
 
 

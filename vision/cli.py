@@ -21,7 +21,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import hal
-from vision.commandline import positive_int, run
+from vision.commandline import add_force_option, apply_config_settings, positive_int, run
 from vision.config import (
     Config,
     default_config,
@@ -41,11 +41,9 @@ def _load(path: str | None) -> Config:
     return default_config() if path is None else load_config(path)
 
 
-def _apply_config(camera: hal.Camera, config: Config) -> None:
-    """Write the config's camera settings, unless the camera has no controls (a recording, or
-    a webcam read through OpenCV): there is nothing to set then."""
-    if camera.control_info():
-        camera.apply(config.camera)
+def _apply_config(camera: hal.Camera, config: Config, args: argparse.Namespace) -> None:
+    """Write the config's camera settings the camera has (``apply_config_settings``)."""
+    apply_config_settings(camera, config, force=getattr(args, "force", False))
 
 
 # --- capture ---------------------------------------------------------------------------------
@@ -76,7 +74,7 @@ def _capture(args: argparse.Namespace) -> int:
     written = 0
     with hal.open_camera(args.camera) as camera:
         if not args.auto:
-            _apply_config(camera, config)
+            _apply_config(camera, config, args)
         progress = tqdm(
             total=args.frames, unit="frame", disable=not sys.stderr.isatty(), desc="capture"
         )
@@ -118,7 +116,7 @@ def _record(args: argparse.Namespace) -> int:
     config = _load(args.config) if args.config else None
     with hal.open_camera(args.camera) as camera:
         if config is not None:
-            camera.apply(config.camera)
+            _apply_config(camera, config, args)
         # Ctrl-C or an error still closes the recorder: the file ends properly with what it has.
         with Recorder(args.out, camera.info) as recorder:
             progress = tqdm(
@@ -249,7 +247,7 @@ def _run(args: argparse.Namespace) -> int:
     pipeline_ms, seen = [], 0
     start = time.perf_counter()
     with hal.open_camera(args.camera) as camera:
-        _apply_config(camera, config)
+        _apply_config(camera, config, args)
         for _ in range(args.frames):
             try:
                 frame = camera.capture()
@@ -361,6 +359,7 @@ def build_parser() -> argparse.ArgumentParser:
         "positions relative to the robot (default: the joints a simulated robot reports)",
     )
     run_command.add_argument("--json", action="store_true", help="one JSON object per frame")
+    add_force_option(run_command)
     run_command.set_defaults(run=_run)
 
     evaluation = commands.add_parser("eval", help="score the pipeline on a simulated scenario")
@@ -398,6 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
     capture.add_argument(
         "--auto", action="store_true", help="leave the camera in its own auto mode instead"
     )
+    add_force_option(capture)
     capture.set_defaults(run=_capture)
 
     record = commands.add_parser(
@@ -416,6 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument(
         "--config", help="config file whose camera settings to apply first (default: none)"
     )
+    add_force_option(record)
     record.set_defaults(run=_record)
 
     recording = commands.add_parser("recording", help="repair a recording")

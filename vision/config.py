@@ -13,6 +13,11 @@ Two encodings carry exactly the same content:
 * **Binary**, compact, for the robot (``.bin`` or ``.conf``): a versioned header and a CRC-32
   checksum, so a truncated or corrupted file is refused rather than half-read.
 
+The optional ``[calibrated_on]`` table records the camera the settings were calibrated on (its
+backend, card and kernel driver, and the ranges of its controls), so a command that applies the
+settings to another camera can say so (``vision.camera_fit``). It came with format version 2;
+version 1 files, which cannot hold it, still load.
+
 Both decode into the same plain structure and go through one validator, so a file is accepted
 in one encoding exactly when it is accepted in the other, and ``TOML -> binary -> TOML`` gives
 the same bytes back. Saves are atomic (see ``vision.atomic``).
@@ -38,7 +43,8 @@ from vision.atomic import atomic_write
 from vision.errors import ConfigError
 
 FORMAT_NAME = "humanoid-vision-config"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
+READABLE_VERSIONS = (1, 2)  # 2 added [calibrated_on]
 MAX_CLASSES = 8  # one bit each in the uint8 index image
 TOML_SUFFIXES = (".toml",)
 BINARY_SUFFIXES = (".bin", ".conf")
@@ -88,6 +94,28 @@ class ColourClass:
 
 
 @dataclass(frozen=True, slots=True)
+class CameraRecord:
+    """The camera a configuration's settings were calibrated on.
+
+    Attributes
+    ----------
+    backend : str
+        ``hal.CameraInfo.driver``: ``"sim"``, ``"nao"``, ``"uvc"``.
+    card : str
+        What the device called itself (V4L2's card name).
+    driver : str
+        The kernel driver's name (empty for the simulator).
+    ranges : tuple of (str, int, int)
+        Each numeric control's name, minimum and maximum, in ``CONTROL_NAMES`` order.
+    """
+
+    backend: str
+    card: str = ""
+    driver: str = ""
+    ranges: tuple[tuple[str, int, int], ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
 class Config:
     """A validated configuration. Build one with ``load_config``, ``parse_toml`` or
     ``default_config``; change it with ``dataclasses.replace`` and save with ``save_config``."""
@@ -96,6 +124,7 @@ class Config:
     colours: tuple[ColourClass, ...] = ()
     white_reference: Rect | None = None
     ignore: tuple[Rect, ...] = ()
+    calibrated_on: CameraRecord | None = None
 
     def colour(self, name: str) -> ColourClass:
         """The colour class called ``name``."""
@@ -135,7 +164,17 @@ class _Checker(Checker):
         )
 
 
-_TOP_KEYS = ("format", "version", "camera", "white_reference", "ignore", "colours")
+_TOP_KEYS = (
+    "format",
+    "version",
+    "camera",
+    "calibrated_on",
+    "white_reference",
+    "ignore",
+    "colours",
+)
+_RECORD_KEYS = ("backend", "card", "driver", "ranges")
+_TEXT_MAX = 64
 _COLOUR_KEYS = ("bit", "hue", "saturation", "value")
 
 
@@ -156,15 +195,22 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
             f'start the file with format = "{FORMAT_NAME}"',
         )
     version = top.get("version")
-    if version != FORMAT_VERSION:
-        newer = isinstance(version, int) and not isinstance(version, bool) and version > 1
+    if isinstance(version, bool) or version not in READABLE_VERSIONS:
+        newer = isinstance(version, int) and not isinstance(version, bool) and version > 2
         raise check.fail(
             "version",
             f"unsupported version {version!r}",
             "this file was written by a newer release; upgrade humanoid-vision"
             if newer
-            else f"this release reads version {FORMAT_VERSION}",
+            else f"this release reads versions {', '.join(map(str, READABLE_VERSIONS))}",
         )
+    record = None
+    if "calibrated_on" in top:
+        if version < 2:
+            raise check.fail(
+                "calibrated_on", "needs format version 2", "write version = 2 at the top"
+            )
+        record = _camera_record(check, top["calibrated_on"])
 
     camera_data = check.table(top.get("camera", {}), "camera", CONTROL_NAMES)
     camera: dict[str, int | bool] = {}
@@ -246,7 +292,41 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
                 )
         colours.append(ColourClass(name, bit, hue, sat, val))
     colours.sort(key=lambda c: c.bit)
-    return Config(CameraSettings(**camera), tuple(colours), white_reference, ignore)
+    return Config(CameraSettings(**camera), tuple(colours), white_reference, ignore, record)
+
+
+def _text(check: Checker, value: Any, where: str) -> str:
+    if not isinstance(value, str) or len(value) > _TEXT_MAX or not value.isprintable():
+        raise check.fail(
+            where, f"{value!r} is not a name", f"give printable text of at most {_TEXT_MAX}"
+        )
+    return value
+
+
+def _camera_record(check: Checker, value: Any) -> CameraRecord:
+    t = check.table(value, "calibrated_on", _RECORD_KEYS)
+    if "backend" not in t:
+        raise check.fail("calibrated_on", "missing backend", 'write backend = "nao" (or sim, uvc)')
+    ranges_data = check.table(t.get("ranges", {}), "calibrated_on.ranges", CONTROL_NAMES)
+    ranges = []
+    for name in CONTROL_NAMES:  # canonical order
+        if name in ranges_data:
+            lo, hi = check.pair(
+                ranges_data[name], f"calibrated_on.ranges.{name}", -(2**31), 2**31 - 1, ""
+            )
+            if lo > hi:
+                raise check.fail(
+                    f"calibrated_on.ranges.{name}",
+                    f"minimum {lo} is above maximum {hi}",
+                    "swap them",
+                )
+            ranges.append((name, lo, hi))
+    return CameraRecord(
+        _text(check, t["backend"], "calibrated_on.backend"),
+        _text(check, t.get("card", ""), "calibrated_on.card"),
+        _text(check, t.get("driver", ""), "calibrated_on.driver"),
+        tuple(ranges),
+    )
 
 
 def config_to_data(config: Config) -> dict[str, Any]:
@@ -256,6 +336,14 @@ def config_to_data(config: Config) -> dict[str, Any]:
         "version": FORMAT_VERSION,
         "camera": config.camera.as_dict(),
     }
+    if config.calibrated_on is not None:
+        r = config.calibrated_on
+        data["calibrated_on"] = {
+            "backend": r.backend,
+            "card": r.card,
+            "driver": r.driver,
+            "ranges": {name: [lo, hi] for name, lo, hi in r.ranges},
+        }
     if config.white_reference is not None:
         data["white_reference"] = _rect_data(config.white_reference)
     data["ignore"] = [_rect_data(r) for r in config.ignore]
@@ -293,6 +381,11 @@ def to_toml(config: Config) -> str:
     """The canonical TOML text of a configuration (stable: same config, same bytes)."""
     data = config_to_data(config)
     tables = [("camera", data["camera"], "")]
+    if "calibrated_on" in data:
+        record = dict(data["calibrated_on"])
+        ranges = record.pop("ranges")
+        tables.append(("calibrated_on", record, "The camera these settings were calibrated on."))
+        tables.append(("calibrated_on.ranges", ranges, ""))
     if "white_reference" in data:
         tables.append(
             (
@@ -332,6 +425,15 @@ def to_binary(config: Config) -> bytes:
     payload += struct.pack("<BB", len(white), len(config.ignore))
     for r in white + list(config.ignore):
         payload += struct.pack("<HHHH", r.x, r.y, r.width, r.height)
+    record = config.calibrated_on
+    payload += struct.pack("<B", record is not None)
+    if record is not None:
+        for text in (record.backend, record.card, record.driver):
+            raw = text.encode()
+            payload += struct.pack("<B", len(raw)) + raw
+        payload += struct.pack("<B", len(record.ranges))
+        for name, lo, hi in record.ranges:
+            payload += struct.pack("<Bii", CONTROL_NAMES.index(name), lo, hi)
     body = _HEADER.pack(_MAGIC, FORMAT_VERSION, 0, len(payload)) + bytes(payload)
     return body + _CRC.pack(zlib.crc32(body))
 
@@ -351,10 +453,10 @@ def from_binary(blob: bytes, source: str = "<bytes>") -> Config:
             "give a .toml file or a file written by 'vision config convert'"
         )
     _, version, _, length = _HEADER.unpack_from(blob)
-    if version != FORMAT_VERSION:
+    if version not in READABLE_VERSIONS:
         raise ConfigError(
-            f"{source}: binary config version {version}, this release reads "
-            f"version {FORMAT_VERSION}; convert it with the release that wrote it"
+            f"{source}: binary config version {version}, this release reads versions "
+            f"{', '.join(map(str, READABLE_VERSIONS))}; convert it with the release that wrote it"
         )
     if len(blob) != _HEADER.size + length + _CRC.size:
         raise ConfigError(
@@ -366,14 +468,23 @@ def from_binary(blob: bytes, source: str = "<bytes>") -> Config:
     if zlib.crc32(body) != crc:
         raise ConfigError(f"{source}: checksum mismatch, the file is corrupted; {fix}")
     try:
-        data = _decode_payload(memoryview(body)[_HEADER.size :])
+        data = _decode_payload(memoryview(body)[_HEADER.size :], version)
     except (struct.error, UnicodeDecodeError, IndexError, ValueError) as exc:
         raise ConfigError(f"{source}: malformed payload ({exc}); {fix}") from None
     return config_from_data(data, source)
 
 
-def _decode_payload(p: memoryview) -> dict[str, Any]:
+def _decode_payload(p: memoryview, version: int = FORMAT_VERSION) -> dict[str, Any]:
     pos = 0
+
+    def text() -> str:
+        nonlocal pos
+        (n,) = take("B")
+        raw = bytes(p[pos : pos + n])
+        if len(raw) != n:
+            raise IndexError("a name runs past the end")
+        pos += n
+        return raw.decode()
 
     def take(fmt: str) -> tuple:
         nonlocal pos
@@ -407,9 +518,27 @@ def _decode_payload(p: memoryview) -> dict[str, Any]:
         dict(zip(("x", "y", "width", "height"), take("HHHH"), strict=True))
         for _ in range(has_white + n_ignore)
     ]
+    record = None
+    if version >= 2:
+        (has_record,) = take("B")
+        if has_record > 1:
+            raise IndexError("camera-record flag is neither 0 nor 1")
+        if has_record:
+            record = {"backend": text(), "card": text(), "driver": text(), "ranges": {}}
+            (n_ranges,) = take("B")
+            for _ in range(n_ranges):
+                index, lo, hi = take("Bii")
+                if index >= len(CONTROL_NAMES):
+                    raise IndexError(f"control number {index} is unknown")
+                name = CONTROL_NAMES[index]
+                if name in record["ranges"]:
+                    raise ValueError(f"the range of {name} appears twice")
+                record["ranges"][name] = [lo, hi]
     if pos != len(p):
         raise IndexError("trailing bytes after the last rectangle")
-    data: dict[str, Any] = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "camera": camera}
+    data: dict[str, Any] = {"format": FORMAT_NAME, "version": version, "camera": camera}
+    if record is not None:
+        data["calibrated_on"] = record
     if has_white:
         data["white_reference"] = rects.pop(0)
     data["ignore"] = rects

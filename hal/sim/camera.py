@@ -158,6 +158,7 @@ class SimCamera:
             self.intrinsics.height,
             1.0 / self._period_s,
             self.CAMERAS,
+            card=self.CARD,
         )
         self._camera = camera
         self._sequence = 0
@@ -274,6 +275,7 @@ class SimCamera:
     # --- the world: overridden by cameras on other worlds ----------------------------------
 
     CAMERAS: tuple[str, ...] = CAMERAS
+    CARD = "simulated NAO V3 camera"
     #: Cameras mounted upside down: selecting one sets both flips.
     UPSIDE_DOWN: tuple[str, ...] = ("upper",)
 

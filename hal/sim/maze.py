@@ -331,6 +331,7 @@ class MazeCamera(SimCamera):
     """The Bioloid's webcam in a Micro-Rato maze (see the module docstring)."""
 
     CAMERAS = ("webcam",)
+    CARD = "simulated webcam"
     UPSIDE_DOWN = ()  # a webcam is mounted upright
 
     def __init__(

@@ -44,8 +44,11 @@ class Daemon:
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
         deadline = time.monotonic() + 10
-        while not path.exists():
+        while True:  # the socket file appears at bind, a moment before it listens
             assert time.monotonic() < deadline and self.error is None, self.error
+            with contextlib.suppress(ServiceError):
+                if path.exists() and send(path, {"command": "status"})["ok"]:
+                    break
             time.sleep(0.01)
         self._max_fps = max_fps
 
@@ -233,8 +236,10 @@ def test_lut_white_needs_a_white_class():
         config.white_reference,
         config.ignore,
     )
+    with hal.open_camera("sim://spl") as camera:
+        infos = camera.control_info()
     with pytest.raises(CameraControlError, match="needs a colour class 'white'"):
-        ContinuousCalibration({}, without, load_tuning(), white="lut")
+        ContinuousCalibration(infos, without, load_tuning(), white="lut")
 
 
 def test_sighup_with_a_bad_config_keeps_the_old_one(tmp_path):

@@ -92,7 +92,7 @@ GOOD = to_toml(RICH)
         (("bit = 5", "bit = 0"), r"colours.red.bit: bit 0 is already used by 'orange'"),
         (("bit = 5", "bit = 9"), r"colours.red.bit: 9 is out of range 0..7"),
         (("value = [81, 171]", "value = 81"), r"colours.red.value: 81 is not a \[minimum"),
-        (("version = 1", "version = 2"), r"version: unsupported version 2; .*newer release"),
+        (("version = 2", "version = 3"), r"version: unsupported version 3; .*newer release"),
         (("hflip = true", "hflip = 1"), r"camera.hflip: 1 is not true or false"),
         (("exposure = 82", 'exposure = "high"'), r"camera.exposure: 'high' is not an integer"),
         (("[colours.red]", "[colours.Red]"), r"colours.Red: 'Red' is not a valid class name"),
@@ -132,10 +132,10 @@ def test_binary_refuses_corruption_truncation_bad_magic_and_version():
     with pytest.raises(ConfigError, match="bad magic"):
         from_binary(b"JUNK" + blob[4:], "robot.bin")
     newer = bytearray(blob)
-    newer[4:6] = struct.pack("<H", 2)
+    newer[4:6] = struct.pack("<H", 3)
     body = bytes(newer[:-4])
     newer[-4:] = struct.pack("<I", zlib.crc32(body))
-    with pytest.raises(ConfigError, match="version 2, this release reads version 1"):
+    with pytest.raises(ConfigError, match="version 3, this release reads versions 1, 2"):
         from_binary(bytes(newer), "robot.bin")
 
 

@@ -1,0 +1,96 @@
+"""A configuration's camera settings on a particular camera.
+
+A config is calibrated on one camera (``Config.calibrated_on``) and may be applied to another:
+a webcam without red/blue balance, a NAO whose exposure runs 0..1023 where the simulator's runs
+0..255. Three questions, one function each:
+
+``fit_settings``
+    Which of the settings this camera can take: the controls it has. Where it lacks the manual
+    controls of an auto mode (a webcam without red/blue balance), the mode is left to the
+    camera (switched on), as the thesis ran the Bioloid's webcam; the rest is named, never
+    silently dropped.
+``camera_record``
+    What to write into a config calibrated on this camera.
+``mismatch``
+    Whether the settings were made for another camera, and how it differs (one line).
+
+A value out of the camera's range is not fitted into it: ``camera.apply`` refuses it, naming
+the range, as before.
+"""
+
+from __future__ import annotations
+
+import hal
+from vision.config import CameraRecord
+
+#: Each auto mode, and the manual controls it takes over.
+AUTO_MODES = {
+    "auto_exposure": ("exposure",),
+    "auto_gain": ("gain",),
+    "auto_white_balance": ("red_balance", "blue_balance"),
+}
+
+
+def fit_settings(
+    infos: dict[str, hal.ControlInfo], settings: hal.CameraSettings
+) -> tuple[hal.CameraSettings, list[str]]:
+    """The part of ``settings`` a camera with controls ``infos`` has, and what is left out.
+
+    Returns
+    -------
+    settings : hal.CameraSettings
+        The controls to write: those the camera has; an auto mode whose manual controls the
+        camera lacks is switched on instead (when the camera has the mode).
+    left_to_camera : list of str
+        The set controls the camera does not have, in ``CONTROL_NAMES`` order.
+    """
+    wanted = settings.as_dict()
+    left = [name for name in wanted if name not in infos]
+    fitted = {name: value for name, value in wanted.items() if name in infos}
+    for mode, manual in AUTO_MODES.items():
+        if mode in infos and any(m in wanted and m not in infos for m in manual):
+            fitted[mode] = True  # the camera's own loop does what the config cannot
+    return hal.CameraSettings(**fitted), left
+
+
+def camera_record(camera: hal.Camera) -> CameraRecord:
+    """The record of ``camera`` for a config calibrated on it."""
+    infos = camera.control_info()
+    ranges = tuple(
+        (name, int(info.minimum), int(info.maximum))
+        for name, info in infos.items()
+        if name not in hal.BOOLEAN_CONTROLS
+    )
+    order = {name: i for i, name in enumerate(hal.CONTROL_NAMES)}
+    return CameraRecord(
+        camera.info.driver,
+        camera.info.card,
+        camera.info.kernel_driver,
+        tuple(sorted(ranges, key=lambda r: order[r[0]])),
+    )
+
+
+def describe(record: CameraRecord) -> str:
+    """``"NAO V3 camera (OV7670) (nao, nao-v3)"``: card, backend, kernel driver."""
+    driver = f", {record.driver}" if record.driver else ""
+    return f"{record.card or 'a camera'} ({record.backend}{driver})"
+
+
+def mismatch(record: CameraRecord | None, camera: hal.Camera) -> str | None:
+    """How ``camera`` differs from the one a config was calibrated on (None: the same, or the
+    config does not say)."""
+    if record is None:
+        return None
+    here = camera_record(camera)
+    if (record.backend, record.card, record.driver) != (here.backend, here.card, here.driver):
+        return f"calibrated on {describe(record)}, this is {describe(here)}"
+    then = {name: (lo, hi) for name, lo, hi in record.ranges}
+    now = {name: (lo, hi) for name, lo, hi in here.ranges}
+    changed = [
+        f"{name} {then[name][0]}..{then[name][1]} there, {now[name][0]}..{now[name][1]} here"
+        for name in then
+        if name in now and then[name] != now[name]
+    ]
+    if changed:
+        return f"calibrated on a camera with other control ranges ({'; '.join(changed)})"
+    return None

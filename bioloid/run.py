@@ -143,7 +143,7 @@ def run_robot(
         camera = stack.enter_context(hal.open_camera(camera_uri))
         infos = camera.control_info()
         if infos:
-            settings, left = fit_settings(infos, config.camera)
+            settings, left = fit_settings(infos, config.camera, config.calibrated_on, camera.info)
             if left:
                 notes(f"not on this camera, left to the camera: {', '.join(left)}")
             if (why := mismatch(config.calibrated_on, camera)) and not force:

@@ -20,7 +20,7 @@ from camera_ctl.errors import CalibrationError
 from camera_ctl.exposure import ExposureControl
 from camera_ctl.stats import measure
 from camera_ctl.tuning import Tuning
-from camera_ctl.white_balance import WhiteBalanceControl
+from camera_ctl.white_balance import TemperatureWhiteBalance, WhiteBalanceControl
 from vision.config import Config
 
 MANUAL = {"auto_exposure": False, "auto_gain": False, "auto_white_balance": False}
@@ -78,9 +78,12 @@ def calibrate(
         raise CalibrationError(
             f"{camera.info.uri} has no {' or '.join(missing)} control: leave it in auto mode"
         )
-    # A camera without red/blue balance (most webcams) keeps its own white balance: the thesis
-    # ran the Bioloid's webcam in auto mode. Only the exposure loop runs then.
-    balance = "red_balance" in infos and "blue_balance" in infos
+    # White balance by red/blue gains; or, on a camera that has only a colour temperature
+    # (most webcams), by that; a camera with neither keeps its own white balance, as the thesis
+    # ran the Bioloid's webcam in auto mode, and only the exposure loop runs.
+    gains = "red_balance" in infos and "blue_balance" in infos
+    temperature = not gains and "white_balance_temperature" in infos
+    balance = gains or temperature
     manual = {k: v for k, v in MANUAL.items() if k in infos}
     if not balance and "auto_white_balance" in infos:
         manual["auto_white_balance"] = True
@@ -93,7 +96,8 @@ def calibrate(
         first.merged_over(camera.settings),
         config.camera.exposure or infos["exposure"].default,
     )
-    exposure, white = ExposureControl(), WhiteBalanceControl()
+    exposure = ExposureControl()
+    white = WhiteBalanceControl() if gains else TemperatureWhiteBalance()
     exposure.configure(session)
     rect = config.white_reference if balance else None
     algorithms: list[Algorithm] = [exposure]

@@ -48,14 +48,16 @@ def _calibrate(args: argparse.Namespace) -> int:
             uv = "" if record["u"] is None else f" U {record['u']:6.1f} V {record['v']:6.1f}"
             print(
                 f"frame {record['sequence']:3d}: MSV {record['soft_msv']:.2f} "
-                f"(5-region {record['msv']:.2f}){uv} | exposure {s['exposure']} gain "
-                f"{s['gain']} red {s['red_balance']} blue {s['blue_balance']}"
+                f"(5-region {record['msv']:.2f}){uv} | exposure {s.get('exposure')} gain "
+                f"{s.get('gain')} {_white_balance_text(s)}"
             )
 
     try:
         with hal.open_camera(args.camera) as camera:
             start = _start_settings(args.start, camera, config)
-            fitted, left = fit_settings(camera.control_info(), config.camera)
+            fitted, left = fit_settings(
+                camera.control_info(), start or config.camera, config.calibrated_on, camera.info
+            )
             if left:
                 print(
                     f"camctl: not on this camera, left to the camera: {', '.join(left)}",
@@ -67,7 +69,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 config,
                 tuning,
                 hold=args.hold,
-                start=start,
+                start=fitted,
                 max_frames=args.max_frames,
                 on_frame=on_frame,
             )
@@ -82,11 +84,21 @@ def _calibrate(args: argparse.Namespace) -> int:
     s = result.settings
     print(
         f"calibrated in {result.converged_at} frame{'s' if result.converged_at != 1 else ''} "
-        f"(held {args.hold}): exposure "
-        f"{s.exposure}, gain {s.gain}, red {s.red_balance}, blue {s.blue_balance}; "
-        f"written to {path}"
+        f"(held {args.hold}): exposure {s.exposure}, gain {s.gain}, "
+        f"{_white_balance_text(s.as_dict())}; written to {path}"
     )
     return 0
+
+
+def _white_balance_text(settings: dict) -> str:
+    """How the white is balanced: red/blue gains, a colour temperature, or the camera's own."""
+    if settings.get("red_balance") is not None:
+        return f"red {settings['red_balance']} blue {settings.get('blue_balance')}"
+    if settings.get("white_balance_temperature") is not None and not settings.get(
+        "auto_white_balance"
+    ):
+        return f"white balance {settings['white_balance_temperature']} K"
+    return "white balance left to the camera"
 
 
 STARTS = ("config", "current", "zeros", "max")

@@ -134,7 +134,7 @@ class ContinuousCalibration:
         manual = {k: v for k, v in MANUAL.items() if k in self.infos}
         if not self.balance:
             manual.pop("auto_white_balance", None)
-        fitted, _ = fit_settings(self.infos, config.camera.replace(**manual))
+        fitted, _ = fit_settings(self.infos, config.camera.replace(**manual), config.calibrated_on)
         return fitted
 
     # --- commands ---------------------------------------------------------------------------

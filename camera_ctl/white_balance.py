@@ -14,29 +14,13 @@ import math
 from camera_ctl.algorithm import FrameContext, Session
 from camera_ctl.pi import PI
 from camera_ctl.stats import FrameStatistics
+from camera_ctl.tuning import WhiteBalanceTuning
 
 
-class WhiteBalanceControl:
-    """The red/blue chroma loop (see the module docstring)."""
+class _WhiteReference:
+    """What both white-balance loops judge the white reference by (``tuning.white_balance``)."""
 
-    def configure(self, session: Session) -> None:
-        """Ranges from the camera's red/blue controls, the start from ``session.start``."""
-        infos, settings = session.infos, session.start
-        t = session.tuning.white_balance
-        self.tuning = t
-        self.plant = session.tuning.plant
-        self.ranges = {
-            name: (max(infos[name].minimum, 1), infos[name].maximum)
-            for name in ("red_balance", "blue_balance")
-        }
-        self.pis = {
-            name: PI(t.kp, t.ki, math.log(lo), math.log(hi))
-            for name, (lo, hi) in self.ranges.items()
-        }
-        self.log_gain = {
-            name: self.pis[name].clamp(math.log(max(getattr(settings, name) or 1, 1)))
-            for name in self.ranges
-        }
+    tuning: WhiteBalanceTuning
 
     def reference_valid(self, stats: FrameStatistics) -> bool:
         t = self.tuning
@@ -57,6 +41,29 @@ class WhiteBalanceControl:
     def exposure_near(self, frame: FrameContext) -> bool:
         """The exposure loop is close enough to its target for the white to be judged."""
         return frame.msv_error is not None and abs(frame.msv_error) <= self.tuning.start_within
+
+
+class WhiteBalanceControl(_WhiteReference):
+    """The red/blue chroma loop (see the module docstring)."""
+
+    def configure(self, session: Session) -> None:
+        """Ranges from the camera's red/blue controls, the start from ``session.start``."""
+        infos, settings = session.infos, session.start
+        t = session.tuning.white_balance
+        self.tuning = t
+        self.plant = session.tuning.plant
+        self.ranges = {
+            name: (max(infos[name].minimum, 1), infos[name].maximum)
+            for name in ("red_balance", "blue_balance")
+        }
+        self.pis = {
+            name: PI(t.kp, t.ki, math.log(lo), math.log(hi))
+            for name, (lo, hi) in self.ranges.items()
+        }
+        self.log_gain = {
+            name: self.pis[name].clamp(math.log(max(getattr(settings, name) or 1, 1)))
+            for name in self.ranges
+        }
 
     def process(self, frame: FrameContext) -> None:
         """Move each channel gain toward a neutral white reference, once the exposure is near."""
@@ -120,3 +127,70 @@ class WhiteBalanceControl:
             name: int(min(max(round(math.exp(x)), self.ranges[name][0]), self.ranges[name][1]))
             for name, x in self.log_gain.items()
         }
+
+
+#: How the white reference's V - U answers the temperature setting, in chroma units per mired
+#: (1e6 / kelvin), before a camera's own answer is seen: measured on the emulated webcam
+#: (-0.28 from 2800 K to 6500 K, nearly straight), of the order a sensor's Planckian
+#: white balance gives.
+MIRED_SLOPE = -0.28
+MAX_MIRED_STEP = 60.0
+
+
+class TemperatureWhiteBalance(_WhiteReference):
+    """White balance on a camera that sets it by colour temperature, not red/blue gains (most
+    webcams, the NAO V4).
+
+    One control moves the white along the blue-amber axis: the error is the white reference's
+    ``V - U`` (0 when neutral on that axis; positive when the picture is warmer than the light,
+    the setting too high). The loop works in mired (1e6 / kelvin), where the answer is nearly
+    linear, with secant steps: the slope is the one the last two frames it acted on show (or
+    ``MIRED_SLOPE`` before that), and after each write it waits one frame for the write to
+    show. It holds once ``|V - U|`` is within the band, which is as neutral as one control can
+    make a white (a green or magenta tint is not on its axis).
+    """
+
+    def configure(self, session: Session) -> None:
+        info = session.infos["white_balance_temperature"]
+        self.tuning = session.tuning.white_balance
+        self.kelvin_range = (max(info.minimum, 1000), info.maximum)
+        self.kelvin_step = max(info.step, 1)
+        start = session.start.white_balance_temperature or info.default
+        self.mired = 1e6 / min(max(start, self.kelvin_range[0]), self.kelvin_range[1])
+        self._acted: tuple[float, float] | None = None  # (mired, error) of the last step
+        self._wait = 0
+
+    def in_band(self, stats: FrameStatistics) -> bool:
+        return stats.u is not None and abs(stats.v - stats.u) <= self.tuning.band
+
+    def process(self, frame: FrameContext) -> None:
+        stats = frame.stats
+        if not (self.exposure_near(frame) and self.reference_valid(stats)) or self.in_band(stats):
+            self._acted, self._wait = None, 0
+            return
+        if self._wait:
+            self._wait -= 1
+            return
+        error = stats.v - stats.u
+        slope = MIRED_SLOPE
+        if self._acted is not None and abs(self.mired - self._acted[0]) > 0.5:
+            seen = (error - self._acted[1]) / (self.mired - self._acted[0])
+            if seen < 0.1 * MIRED_SLOPE:  # the right sign and not flat: the camera's own answer
+                slope = seen
+        step = min(max(-error / slope, -MAX_MIRED_STEP), MAX_MIRED_STEP)
+        self._acted = (self.mired, error)
+        low, high = (1e6 / k for k in reversed(self.kelvin_range))
+        self.mired = min(max(self.mired + step, low), high)
+        self._wait = 1
+
+    @property
+    def at_limit(self) -> bool:
+        """The setting is pinned at an end of its range."""
+        low, high = (1e6 / k for k in reversed(self.kelvin_range))
+        return not low + 1e-6 < self.mired < high - 1e-6
+
+    def prepare(self, frame: FrameContext) -> None:
+        kelvin = 1e6 / self.mired
+        kelvin = round(kelvin / self.kelvin_step) * self.kelvin_step
+        lo, hi = self.kelvin_range
+        frame.writes["white_balance_temperature"] = int(min(max(kelvin, lo), hi))

@@ -80,6 +80,7 @@ BINDINGS = (
     ControlBinding("sharpness", v4l2.V4L2_CID_SHARPNESS, ""),
     ControlBinding("auto_exposure", CID_AUTOEXPOSURE),
     ControlBinding("auto_white_balance", v4l2.V4L2_CID_AUTO_WHITE_BALANCE),
+    ControlBinding("white_balance_temperature", v4l2.V4L2_CID_WHITE_BALANCE_TEMPERATURE, "kelvin"),
     ControlBinding("auto_gain", v4l2.V4L2_CID_AUTOGAIN),
     ControlBinding("hflip", v4l2.V4L2_CID_HFLIP),
     ControlBinding("vflip", v4l2.V4L2_CID_VFLIP),

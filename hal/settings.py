@@ -32,6 +32,7 @@ CONTROL_NAMES: tuple[str, ...] = (
     "auto_gain",
     "hflip",
     "vflip",
+    "white_balance_temperature",  # kelvin; a webcam's or NAO V4's manual white balance
 )
 
 #: Controls that are switches rather than numbers.
@@ -71,6 +72,7 @@ class CameraSettings:
     auto_gain: bool | None = None
     hflip: bool | None = None
     vflip: bool | None = None
+    white_balance_temperature: int | None = None
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> CameraSettings:

@@ -59,6 +59,7 @@ BINDINGS = (
         from_device=lambda value: value != EXPOSURE_MANUAL,
     ),
     ControlBinding("auto_white_balance", v4l2.V4L2_CID_AUTO_WHITE_BALANCE),
+    ControlBinding("white_balance_temperature", v4l2.V4L2_CID_WHITE_BALANCE_TEMPERATURE, "kelvin"),
     ControlBinding("auto_gain", v4l2.V4L2_CID_AUTOGAIN),
     ControlBinding("hflip", v4l2.V4L2_CID_HFLIP),
     ControlBinding("vflip", v4l2.V4L2_CID_VFLIP),

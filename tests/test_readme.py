@@ -78,7 +78,7 @@ def test_the_first_run_recipe_on_the_emulated_nao_finds_the_ball(tmp_path, monke
     from vision.cli import main as vision
 
     monkeypatch.chdir(tmp_path)
-    block = re.search(r"so calibrate\nfirst.*?```sh\n(.*?)```", README, re.S).group(1)
+    block = re.search(r"so calibrate first.*?```sh\n(.*?)```", README, re.S).group(1)
     mains = {"camctl": camctl, "vision": vision}
     for line in block.splitlines():
         words = shlex.split(line)

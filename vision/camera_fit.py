@@ -23,18 +23,41 @@ from __future__ import annotations
 import hal
 from vision.config import CameraRecord
 
-#: Each auto mode, and the manual controls it takes over.
+#: Controls whose neutral point is the device's own: not carried over from another camera.
+PICTURE_CONTROLS = ("brightness", "contrast", "saturation", "hue", "sharpness")
+
+#: Each auto mode, and the ways of setting by hand what it does (a camera has one or another:
+#: red and blue gains, or a colour temperature).
 AUTO_MODES = {
-    "auto_exposure": ("exposure",),
-    "auto_gain": ("gain",),
-    "auto_white_balance": ("red_balance", "blue_balance"),
+    "auto_exposure": (("exposure",),),
+    "auto_gain": (("gain",),),
+    "auto_white_balance": (("red_balance", "blue_balance"), ("white_balance_temperature",)),
 }
 
 
 def fit_settings(
-    infos: dict[str, hal.ControlInfo], settings: hal.CameraSettings
+    infos: dict[str, hal.ControlInfo],
+    settings: hal.CameraSettings,
+    record: CameraRecord | None = None,
+    camera_info: hal.CameraInfo | None = None,
 ) -> tuple[hal.CameraSettings, list[str]]:
     """The part of ``settings`` a camera with controls ``infos`` has, and what is left out.
+
+    Parameters
+    ----------
+    infos : dict
+        The camera's ``control_info()``.
+    camera_info : hal.CameraInfo, optional
+        The camera's ``info`` (to tell whether ``record`` is this camera; without it, only the
+        control ranges are compared).
+    settings : hal.CameraSettings
+        What the config asks for.
+    record : CameraRecord, optional
+        The camera the settings were calibrated on. When it is another camera than this one,
+        the picture controls (``PICTURE_CONTROLS``: brightness, contrast, saturation, hue,
+        sharpness) are left to this camera too: their neutral points are the device's own (a
+        webcam's saturation 32 is a NAO's 128), and a range alike says nothing of the units.
+        Exposure and gain are still written: the calibration loops start from them.
 
     Returns
     -------
@@ -42,20 +65,23 @@ def fit_settings(
         The controls to write: those the camera has; an auto mode whose manual controls the
         camera lacks is switched on instead (when the camera has the mode).
     left_to_camera : list of str
-        The set controls the camera does not have, in ``CONTROL_NAMES`` order.
+        The set controls not written, in ``CONTROL_NAMES`` order.
     """
     wanted = settings.as_dict()
-    left = [name for name in wanted if name not in infos]
-    fitted = {name: value for name, value in wanted.items() if name in infos}
-    for mode, manual in AUTO_MODES.items():
-        if mode in infos and any(m in wanted and m not in infos for m in manual):
+    other_camera = record is not None and _differs(record, infos, camera_info)
+    left = [
+        name for name in wanted if name not in infos or (other_camera and name in PICTURE_CONTROLS)
+    ]
+    fitted = {name: value for name, value in wanted.items() if name not in left}
+    for mode, ways in AUTO_MODES.items():
+        asked = [way for way in ways if any(m in wanted for m in way)]
+        usable = [way for way in asked if all(m in wanted and m in fitted for m in way)]
+        if mode in infos and asked and not usable:
             fitted[mode] = True  # the camera's own loop does what the config cannot
     return hal.CameraSettings(**fitted), left
 
 
-def camera_record(camera: hal.Camera) -> CameraRecord:
-    """The record of ``camera`` for a config calibrated on it."""
-    infos = camera.control_info()
+def _record_of(info: hal.CameraInfo | None, infos: dict[str, hal.ControlInfo]) -> CameraRecord:
     ranges = tuple(
         (name, int(info.minimum), int(info.maximum))
         for name, info in infos.items()
@@ -63,11 +89,27 @@ def camera_record(camera: hal.Camera) -> CameraRecord:
     )
     order = {name: i for i, name in enumerate(hal.CONTROL_NAMES)}
     return CameraRecord(
-        camera.info.driver,
-        camera.info.card,
-        camera.info.kernel_driver,
+        "" if info is None else info.driver,
+        "" if info is None else info.card,
+        "" if info is None else info.kernel_driver,
         tuple(sorted(ranges, key=lambda r: order[r[0]])),
     )
+
+
+def camera_record(camera: hal.Camera) -> CameraRecord:
+    """The record of ``camera`` for a config calibrated on it."""
+    return _record_of(camera.info, camera.control_info())
+
+
+def _differs(record: CameraRecord, infos, info: hal.CameraInfo | None) -> bool:
+    here = _record_of(info, infos)
+    if info is not None and (record.backend, record.card, record.driver) != (
+        here.backend,
+        here.card,
+        here.driver,
+    ):
+        return True
+    return record.ranges != here.ranges
 
 
 def describe(record: CameraRecord) -> str:

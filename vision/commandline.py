@@ -31,7 +31,12 @@ def apply_config_settings(
     infos = camera.control_info()
     if not infos:
         return
-    fitted, left = fit_settings(infos, settings if settings is not None else config.camera)
+    fitted, left = fit_settings(
+        infos,
+        settings if settings is not None else config.camera,
+        config.calibrated_on,
+        camera.info,
+    )
     if left:
         print(f"{prog}: not on this camera, left to the camera: {', '.join(left)}", file=sys.stderr)
     why = None if force else mismatch(config.calibrated_on, camera)

@@ -44,7 +44,9 @@ from vision.errors import ConfigError
 
 FORMAT_NAME = "humanoid-vision-config"
 FORMAT_VERSION = 2
-READABLE_VERSIONS = (1, 2)  # 2 added [calibrated_on]
+READABLE_VERSIONS = (1, 2)  # 2 added [calibrated_on] and white_balance_temperature
+#: The controls a version 1 binary file stores (a fixed list; version 2 stores them all).
+V1_CONTROL_NAMES = CONTROL_NAMES[:14]
 MAX_CLASSES = 8  # one bit each in the uint8 index image
 TOML_SUFFIXES = (".toml",)
 BINARY_SUFFIXES = (".bin", ".conf")
@@ -493,10 +495,11 @@ def _decode_payload(p: memoryview, version: int = FORMAT_VERSION) -> dict[str, A
         pos += s.size
         return values
 
+    names = CONTROL_NAMES if version >= 2 else V1_CONTROL_NAMES
     (present,) = take("H")
-    values = take(f"{len(CONTROL_NAMES)}i")
+    values = take(f"{len(names)}i")
     camera = {}
-    for i, name in enumerate(CONTROL_NAMES):
+    for i, name in enumerate(names):
         if present >> i & 1:
             camera[name] = bool(values[i]) if name in BOOLEAN_CONTROLS else values[i]
     colours = {}

@@ -160,17 +160,48 @@ def test_tuning_files_round_trip_and_refuse_bad_input():
         parse_tuning("format = 'other'\n")
 
 
-def test_a_webcam_without_red_blue_balance_keeps_its_auto_white_balance():
-    """The thesis's Bioloid case: the webcam (through the real UVC backend on the emulated
-    driver) has no channel gains, so only the exposure loop runs."""
+@pytest.mark.parametrize("start_k", [2800, 4000, 6500])
+def test_a_webcam_balances_white_by_its_colour_temperature(start_k):
+    """The Bioloid's webcam (the real UVC backend on the emulated driver) has no channel gains
+    but a white-balance temperature: the white card comes neutral by that, from either end."""
     with hal.open_camera("uvc:///dev/video0?emulate=1&scenario=white-card") as camera:
         assert {"red_balance", "blue_balance"} <= set(camera.missing_controls())
-        result = calibrate(camera, default_config(), load_tuning())
-        assert result.settings.auto_white_balance is True
-        assert result.settings.auto_exposure is False
+        start = hal.CameraSettings(white_balance_temperature=start_k)
+        result = calibrate(camera, default_config(), load_tuning(), start=start)
+        s = result.settings
+        assert (s.auto_white_balance, s.auto_exposure) == (False, False)
         last = result.trace[-1]
         assert abs(last["soft_msv"] - load_tuning().exposure.target) <= 0.2
-        assert all(set(r["written"]) <= {"exposure", "gain"} for r in result.trace)
+        assert abs(last["v"] - last["u"]) <= load_tuning().white_balance.band
+        assert 4100 <= s.white_balance_temperature <= 4900  # the scene's light is 4500 K
+        assert result.converged_at <= 10
+        assert all(
+            set(r["written"]) <= {"exposure", "gain", "white_balance_temperature"}
+            for r in result.trace
+        )
+
+
+def test_a_camera_with_no_manual_white_balance_keeps_its_own():
+    import dataclasses
+
+    import v4l2
+
+    from hal.emulated import devices
+    from hal.emulated.kernel import EmulatedKernel
+    from hal.syscalls import installed
+
+    temperature = v4l2.V4L2_CID_WHITE_BALANCE_TEMPERATURE
+    plain = dataclasses.replace(
+        devices.UVC_WEBCAM,
+        controls=tuple(c for c in devices.UVC_WEBCAM.controls if c.cid != temperature),
+        to_source=lambda v: devices.UVC_WEBCAM.to_source({**v, temperature: 4500}),
+    )
+    kernel = EmulatedKernel()
+    devices.add_uvc(kernel, source="sim://spl?scenario=white-card", profile=plain)
+    with installed(kernel), hal.open_camera("uvc:///dev/video0") as camera:
+        result = calibrate(camera, default_config(), load_tuning())
+    assert result.settings.auto_white_balance is True
+    assert all(set(r["written"]) <= {"exposure", "gain"} for r in result.trace)
 
 
 def test_a_camera_without_exposure_control_is_refused_clearly(tmp_path):

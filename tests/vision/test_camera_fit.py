@@ -34,6 +34,12 @@ def test_a_webcam_gets_the_controls_it_has_and_keeps_its_own_white_balance():
         assert left == ["red_balance", "blue_balance", "hue", "auto_gain", "hflip", "vflip"]
         assert fitted.auto_white_balance is True and fitted.red_balance is None
         assert fitted.exposure == default_config().camera.exposure
+        # Said to be another camera's, the picture controls are left to this one as well.
+        config = default_config()
+        _, left = fit_settings(
+            camera.control_info(), config.camera, config.calibrated_on, camera.info
+        )
+        assert {"brightness", "contrast", "saturation", "sharpness"} <= set(left)
         camera.apply(fitted)  # every value is in the webcam's ranges
 
 
@@ -82,8 +88,8 @@ def test_vision_run_on_a_webcam_names_what_it_leaves_once(capsys):
     err = capsys.readouterr().err.splitlines()
     left = [line for line in err if "not on this camera" in line]
     assert left == [
-        "vision: not on this camera, left to the camera: red_balance, blue_balance, hue, "
-        "auto_gain, hflip, vflip"
+        "vision: not on this camera, left to the camera: red_balance, blue_balance, "
+        "brightness, contrast, saturation, hue, sharpness, auto_gain, hflip, vflip"
     ]
     assert sum("were calibrated on simulated NAO V3 camera (sim)" in line for line in err) == 1
     assert vision(["run", "--camera", UVC, "--frames", "2", "--force"]) == 0
@@ -116,3 +122,53 @@ def test_calibrate_then_run_on_the_emulated_nao_finds_the_ball(tmp_path, capsys)
         assert code == 0 and "calibrated on" not in out.err  # it is this camera's config now
         seen = int(re.search(r"ball in (\d+)", out.out).group(1))
         assert seen >= needed * frames, (scenario, seen)
+
+
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "nao:///dev/video0?emulate=1&scenario=static-ball",
+        "nao://?layout=v4&emulate=1&scenario=static-ball",
+        "uvc:///dev/video0?emulate=1&scenario=static-ball",
+    ],
+    ids=["nao-v3", "nao-v4", "uvc"],
+)
+def test_every_applying_command_runs_on_every_emulated_camera(tmp_path, capsys, uri):
+    """What the README says they print: one line for what is left to the camera (where
+    anything is), one for the camera the settings were made on, then their own output."""
+    commands = [
+        ["run", "--camera", uri, "--frames", "3"],
+        ["capture", "--camera", uri, "--frames", "1", "--out", str(tmp_path / "c")],
+        [
+            "record",
+            "--camera",
+            uri,
+            "--frames",
+            "2",
+            "--out",
+            str(tmp_path / "r.mcap"),
+            "--config",
+            "vision/data/default.toml",
+        ],
+    ]
+    for words in commands:
+        assert vision(words) == 0, words
+        out = capsys.readouterr()
+        lines = out.err.splitlines()
+        assert sum("not on this camera, left to the camera:" in line for line in lines) <= 1
+        assert (
+            sum("were calibrated on simulated NAO V3 camera (sim)" in line for line in lines) == 1
+        )
+    assert (
+        camctl(
+            [
+                "calibrate",
+                "--camera",
+                uri.replace("static-ball", "white-card"),
+                "--config",
+                str(tmp_path / "cam.toml"),
+            ]
+        )
+        == 0
+    )
+    assert "written to" in capsys.readouterr().out

@@ -31,8 +31,8 @@ fps           frame rate                                                  ``30``
 buffers       driver buffers in the ring                                  ``4``
 zero_copy     1: frames are views of the driver's buffers, valid until   ``0``
               the next capture (see ``hal.v4l2_camera``)
-emulate       1: the emulated NAO of ``hal.emulated.devices`` instead of the   ``0``
-              kernel's devices, showing ``scenario`` (and ``seed``)
+emulate       1: the emulated NAO (``hal.emulated.devices``) instead of   ``0``
+              the kernel's devices, showing ``scenario`` (and ``seed``)
 ============  ==========================================================  ====================
 """
 

@@ -13,6 +13,7 @@ in ``humanoid_vision.emulators`` named after the backend (``emulator``).
 from __future__ import annotations
 
 import importlib
+import logging
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from importlib.metadata import entry_points
@@ -55,7 +56,11 @@ def _discover() -> None:
         return
     _discovered = True
     for point in entry_points(group=CAMERA_PLUGINS):
-        scheme, target, summary = point.load()
+        try:
+            scheme, target, summary = point.load()
+        except Exception as exc:  # a broken plugin must not break every other scheme
+            logging.getLogger(__name__).warning("camera plugin %s: %r", point.value, exc)
+            continue
         _SCHEMES.setdefault(scheme, _Scheme(target, summary))
 
 

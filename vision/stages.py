@@ -41,7 +41,7 @@ class StageInputs(Mapping[str, Any]):
         self._data = data
 
     def __getitem__(self, key: str) -> Any:
-        if key not in self._stage.requires:
+        if key not in self._stage.requires:  # a few names: a tuple scan is as quick as a set
             raise VisionError(
                 f"pipeline stage {self._stage.name!r} read {key!r}, which it does not "
                 f"require (it requires {', '.join(self._stage.requires) or 'nothing'})"
@@ -79,14 +79,15 @@ def run_stages(stages: Sequence[Stage], data: dict[str, Any]) -> dict[str, float
     """Run ``stages`` in order on ``data`` (each adds what it provides); returns each stage's
     time in milliseconds."""
     timings: dict[str, float] = {}
+    clock = time.perf_counter_ns
     for stage in stages:
-        start = time.perf_counter_ns()
+        start = clock()
         result = stage.run(StageInputs(stage, data))
-        if result.keys() != set(stage.provides):
+        if len(result) != len(stage.provides) or not all(k in result for k in stage.provides):
             raise VisionError(
                 f"pipeline stage {stage.name!r} returned {', '.join(sorted(result)) or 'nothing'}"
                 f" but provides {', '.join(stage.provides)}"
             )
         data.update(result)
-        timings[stage.name] = (time.perf_counter_ns() - start) / 1e6
+        timings[stage.name] = (clock() - start) / 1e6
     return timings

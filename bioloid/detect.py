@@ -28,6 +28,7 @@ Coordinates are index-image pixels (320x240 for a 640x480 frame). Thresholds com
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -97,7 +98,7 @@ def load_micro_rato_profile(path: str | Path | None = None) -> MicroRatoProfile:
     else:
         source, text = str(path), Path(path).read_text()
     data = parse_toml(text, source, ConfigError)
-    profile = from_table(
+    profile: MicroRatoProfile = from_table(
         MicroRatoProfile,
         data,
         "top level",
@@ -197,9 +198,10 @@ class MicroRatoPipeline:
         self.profile = profile or load_micro_rato_profile()
         self.intrinsics = intrinsics
         self.lut = cached_lut(config)
-        self._pairs = [
-            (name, *(self._mask(c) for c in name.split("-"))) for name in self.profile.posts.pairs
-        ]
+        self._pairs: list[tuple[str, int, int]] = []
+        for name in self.profile.posts.pairs:
+            upper, lower = name.split("-")
+            self._pairs.append((name, self._mask(upper), self._mask(lower)))
         self._white, self._green = self._mask("white"), self._mask("green")
         # Any colour of a pair: a post's two bands have none of them directly around them.
         self._paint = 0
@@ -226,11 +228,11 @@ class MicroRatoPipeline:
 
     # --- stages ---------------------------------------------------------------------------
 
-    def _index_image(self, d):
+    def _index_image(self, d: Mapping[str, Any]) -> dict[str, Any]:
         index = index_image(d["yuyv"], self.lut)
         return {"index": index, "height": index.shape[0]}
 
-    def _scan_pairs(self, d):
+    def _scan_pairs(self, d: Mapping[str, Any]) -> dict[str, Any]:
         r, step = self.profile.posts, self.profile.scan_step
         found = {}
         for name, a, b in self._pairs:
@@ -262,7 +264,7 @@ class MicroRatoPipeline:
             keep &= ((index[below, rows[:, 0]] & self._paint) == 0) | (rows[:, 4] + k >= h)
         return rows[keep]
 
-    def _clusters(self, d):
+    def _clusters(self, d: Mapping[str, Any]) -> dict[str, Any]:
         """Lines of one pair in neighbouring columns whose A/B boundary lies within
         ``cluster_distance`` of the cluster's: one cluster per post."""
         r = self.profile.posts
@@ -279,7 +281,7 @@ class MicroRatoPipeline:
         }
         return {"clusters": clusters}
 
-    def _posts(self, d):
+    def _posts(self, d: Mapping[str, Any]) -> dict[str, Any]:
         r, step = self.profile.posts, self.profile.scan_step
         posts, beacon = [], None
         for name, groups in d["clusters"].items():
@@ -326,7 +328,9 @@ class MicroRatoPipeline:
                 posts.append(best)
         return {"posts": posts, "beacon": beacon}
 
-    def _bands_match(self, g, len_a, len_b, height: int) -> bool:
+    def _bands_match(
+        self, g: np.ndarray, len_a: np.ndarray, len_b: np.ndarray, height: int
+    ) -> bool:
         """A post's (and the beacon's) two colours are equally high; a colour cut off by the
         image's top or bottom edge is not held to it."""
         if g[:, 1].min() <= 0 or g[:, 4].max() >= height - 1:
@@ -334,7 +338,7 @@ class MicroRatoPipeline:
         ratio = float(np.median(len_a)) / max(float(np.median(len_b)), 1.0)
         return 1.0 / self.profile.posts.max_band_ratio <= ratio <= self.profile.posts.max_band_ratio
 
-    def _walls(self, d):
+    def _walls(self, d: Mapping[str, Any]) -> dict[str, Any]:
         w = self.profile.walls
         rows = scan_pairs(
             d["index"],
@@ -368,4 +372,5 @@ def ground_points(points: np.ndarray, pose: CameraPose, intrinsics: Intrinsics) 
     left, and the points are robot-relative). Rows above the horizon are dropped."""
     full = points[:, :2] * 2 + 0.5  # index-image pixel centres at full resolution
     ground, hit = ground_intersections(pose, full, intrinsics)
-    return ground[hit]
+    selected: np.ndarray = ground[hit]
+    return selected

@@ -19,6 +19,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import hal
 from bioloid.behaviour import MazeBehaviour
@@ -29,6 +30,9 @@ from hal.robots import RobotState
 from hal.robots.bioloid import HEAD_JOINTS, WEBCAM, camera_pose, head_angles, head_joints
 from hal.servo import DynamixelBus
 from vision.camera_fit import fit_settings, mismatch
+
+if TYPE_CHECKING:
+    from hal.recording import Recorder
 
 POSE_S = 0.125  # simulated seconds per gait pose: two steps a second
 MAX_STEPS_PER_ROUND = 500
@@ -74,7 +78,14 @@ def robot_description_path() -> Path:
 class MazeLoop:
     """One step at a time: gait poses out through the servo HAL, one frame in, a decision."""
 
-    def __init__(self, robot: Robot, camera, behaviour: MazeBehaviour, pipeline, transmit):
+    def __init__(
+        self,
+        robot: Robot,
+        camera: hal.Camera,
+        behaviour: MazeBehaviour,
+        pipeline: MicroRatoPipeline,
+        transmit: Callable[[dict[str, float]], None],
+    ) -> None:
         self.robot, self.camera, self.behaviour, self.pipeline = robot, camera, behaviour, pipeline
         self.transmit = transmit  # sends one pose and lets its time pass
         self.command, self.pan, self.tilt, self.swing = WalkCommand(), 0.0, 0.0, "r"
@@ -85,7 +96,7 @@ class MazeLoop:
         self.transmit(pose)
         self.time_s += POSE_S
 
-    def step(self):
+    def step(self) -> hal.Frame:
         head = head_joints(self.pan, self.tilt)
         c = self.command
         for pose in [standing_pose()] if c.is_standing else step_poses(c, self.swing):
@@ -101,7 +112,13 @@ class MazeLoop:
         return frame
 
 
-def run_rounds(loop: MazeLoop, max_steps: int, recorder, on_step, check) -> None:
+def run_rounds(
+    loop: MazeLoop,
+    max_steps: int,
+    recorder: Recorder | None,
+    on_step: Callable[[int, str], None] | None,
+    check: Callable[[int], bool],
+) -> None:
     """Round one, then (if ``check(1)`` allows) round two; ``check(n)`` records the outcome."""
     for round_number in (1, 2):
         if round_number == 2:
@@ -161,7 +178,7 @@ def run_robot(
             camera,
             MazeBehaviour(WEBCAM),
             MicroRatoPipeline(config, intrinsics=WEBCAM),
-            lambda pose: (robot.set_pose(pose), time.sleep(POSE_S)),
+            lambda pose: _send_and_wait(robot, pose),
         )
         beacon_time = 0.0
 
@@ -181,9 +198,19 @@ def run_robot(
     return result
 
 
-def open_recorder(stack: contextlib.ExitStack, record, info):
+def _send_and_wait(robot: Robot, pose: dict[str, float]) -> None:
+    """On the robot, a pose's time passes on the wall clock."""
+    robot.set_pose(pose)
+    time.sleep(POSE_S)
+
+
+def open_recorder(
+    stack: contextlib.ExitStack, record: str | Path | None, info: hal.CameraInfo
+) -> Recorder | None:
+    """A recorder for ``record`` closed with ``stack``, or None when there is nothing to keep."""
     if record is None:
         return None
     from hal.recording import Recorder
 
-    return stack.enter_context(Recorder(record, info))
+    recorder: Recorder = stack.enter_context(Recorder(record, info))
+    return recorder

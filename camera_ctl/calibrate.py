@@ -88,7 +88,8 @@ def calibrate(
     if not balance and "auto_white_balance" in infos:
         manual["auto_white_balance"] = True
     wanted = (start or config.camera).as_dict()
-    first = hal.CameraSettings(**{k: v for k, v in wanted.items() if k in infos}).replace(**manual)
+    first = hal.CameraSettings.from_mapping({k: v for k, v in wanted.items() if k in infos})
+    first = first.replace(**manual)
     camera.apply(first)
     session = Session(
         infos,
@@ -149,7 +150,7 @@ def calibrate(
             and (not white.reference_valid(stats) or (white.at_limit and not white.in_band(stats)))
         )
         no_white_frames = no_white_frames + 1 if unusable else 0
-        if no_white_frames >= 5:
+        if no_white_frames >= 5 and rect is not None:
             raise CalibrationError(
                 f"no white reference visible in the rectangle x={rect.x} y={rect.y} "
                 f"width={rect.width} height={rect.height} (mean luma {stats.white_y:.0f}, "

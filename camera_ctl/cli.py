@@ -87,6 +87,18 @@ def _calibrate(args: argparse.Namespace) -> int:
         f"(held {args.hold}): exposure {s.exposure}, gain {s.gain}, "
         f"{_white_balance_text(s.as_dict())}; written to {path}"
     )
+    if args.plot:  # after the save: a picture that fails loses no calibration
+        from vision.plots import plot_calibration
+
+        t = tuning
+        plot_calibration(
+            result.trace,
+            args.plot,
+            msv_target=t.exposure.target,
+            msv_band=t.exposure.band,
+            uv_target=t.white_balance.target,
+            uv_band=t.white_balance.band,
+        )
     return 0
 
 
@@ -239,6 +251,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cal.add_argument("--tuning", help="tuning file (default: the packaged sim-nao.toml)")
     cal.add_argument("--trace", help="write a JSON-lines trace of every frame here")
+    cal.add_argument(
+        "--plot", metavar="FILE", help="draw the run: MSV and U/V with their bands, the writes"
+    )
     cal.add_argument(
         "--start",
         choices=STARTS,

@@ -89,7 +89,9 @@ class ExposureControl:
         return abs(stats.soft_msv - self.tuning.target) <= self.tuning.band
 
     def log_exposure_of(self, settings: hal.CameraSettings) -> float:
-        return log_total_exposure(settings.exposure, settings.gain, self.tuning.gain_offset)
+        return log_total_exposure(
+            settings.exposure or 0, settings.gain or 0, self.tuning.gain_offset
+        )
 
     def process(self, frame: FrameContext) -> None:
         """Move the log total exposure toward the target; record the MSV's error."""

@@ -26,6 +26,7 @@ class _WhiteReference:
         t = self.tuning
         return (
             stats.white_y is not None
+            and stats.white_y_std is not None
             and t.min_white_y <= stats.white_y <= t.max_white_y
             and stats.white_y_std <= t.max_white_std
         )
@@ -34,6 +35,7 @@ class _WhiteReference:
         t = self.tuning
         return (
             stats.u is not None
+            and stats.v is not None
             and abs(stats.u - t.target) <= t.band
             and abs(stats.v - t.target) <= t.band
         )
@@ -90,6 +92,8 @@ class WhiteBalanceControl(_WhiteReference):
         1 however far from neutral the reference starts, where a fixed U/V-per-gain slope
         badly underestimates a strongly tinted white.
         """
+        if stats.white_y is None or stats.u is None or stats.v is None:
+            raise ValueError("gain_errors needs a white reference's statistics")
         y, u, v = stats.white_y, stats.u - 128.0, stats.v - 128.0
         r = min(max(y + 1.403 * v, 1.0), 254.0)
         g = min(max(y - 0.344 * u - 0.714 * v, 1.0), 254.0)
@@ -161,7 +165,11 @@ class TemperatureWhiteBalance(_WhiteReference):
         self._wait = 0
 
     def in_band(self, stats: FrameStatistics) -> bool:
-        return stats.u is not None and abs(stats.v - stats.u) <= self.tuning.band
+        return (
+            stats.u is not None
+            and stats.v is not None
+            and abs(stats.v - stats.u) <= self.tuning.band
+        )
 
     def process(self, frame: FrameContext) -> None:
         stats = frame.stats
@@ -170,6 +178,8 @@ class TemperatureWhiteBalance(_WhiteReference):
             return
         if self._wait:
             self._wait -= 1
+            return
+        if stats.u is None or stats.v is None:  # reference_valid holds, so this cannot be
             return
         error = stats.v - stats.u
         slope = MIRED_SLOPE

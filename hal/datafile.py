@@ -70,8 +70,8 @@ class Checker:
     def integer(self, value: Any, where: str, lo: int, hi: int, meaning: str = "") -> int:
         """A whole number in ``lo..hi`` (``meaning`` is added to the fix, e.g. a unit)."""
         whole = not isinstance(value, bool) and isinstance(value, int)
-        return self._in_range(
-            value, whole, where, lo, hi, ("an integer", "a whole number"), meaning
+        return int(
+            self._in_range(value, whole, where, lo, hi, ("an integer", "a whole number"), meaning)
         )
 
     def number(self, value: Any, where: str, lo: float, hi: float, meaning: str = "") -> float:
@@ -81,7 +81,16 @@ class Checker:
         )
         return float(self._in_range(value, real, where, lo, hi, ("a number", "a number"), meaning))
 
-    def _in_range(self, value, right_type, where, lo, hi, kind: tuple[str, str], meaning: str):
+    def _in_range(
+        self,
+        value: Any,
+        right_type: bool,
+        where: str,
+        lo: float,
+        hi: float,
+        kind: tuple[str, str],
+        meaning: str,
+    ) -> Any:
         """``kind``: what the value is not (the problem) and what to give (the fix)."""
         span = f"{_show(lo)}..{_show(hi)}"
         fix = f"give {kind[1]} in {span}{meaning}"
@@ -141,7 +150,7 @@ def _value(value: Any, default: Any, where: str, check: Checker, non_negative: b
 
 
 def from_table(
-    cls,
+    cls: type[Any],
     data: Any,
     where: str,
     source: str,
@@ -149,7 +158,7 @@ def from_table(
     non_negative: bool = False,
     sections: Mapping[str, type] | None = None,
     error: type[Exception] = DataFileError,
-):
+) -> Any:
     """Build dataclass ``cls`` from TOML table ``data`` (keys not given keep their default).
 
     ``sections`` maps keys whose values are nested tables to their dataclasses; ``where`` is

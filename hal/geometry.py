@@ -107,7 +107,8 @@ class CameraPose:
         cls, position: tuple[float, float, float], yaw: float, pitch: float, roll: float = 0.0
     ) -> CameraPose:
         """A pose from yaw (left positive), pitch (down positive) and roll, in radians."""
-        return cls(tuple(map(float, position)), rot_z(yaw) @ rot_y(pitch) @ rot_x(roll))
+        x, y, z = (float(c) for c in position)
+        return cls((x, y, z), rot_z(yaw) @ rot_y(pitch) @ rot_x(roll))
 
     @property
     def angles(self) -> tuple[float, float, float]:

@@ -23,9 +23,9 @@ from __future__ import annotations
 import contextlib
 import math
 import threading
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 from hal.errors import HalError
 
@@ -227,7 +227,7 @@ class DynamixelBus:
         """The servo's model number (12 for an AX-12A)."""
         _check_id(servo_id)
         model, _ = self._exchange(servo_id, "ping", self._packets.ping, self._port, servo_id)
-        return model
+        return int(model)
 
     def scan(self, ids: Iterable[int] = range(254)) -> list[int]:
         """The ids among ``ids`` that answer a ping (a silent id costs about 34 ms)."""
@@ -248,7 +248,7 @@ class DynamixelBus:
         read = p.read1ByteTxRx if size == 1 else p.read2ByteTxRx
         what = f"read of address {address}"
         value, _ = self._exchange(servo_id, what, read, self._port, servo_id, address)
-        return value
+        return int(value)
 
     def write_raw(self, servo_id: int, address: int, size: int, raw: int) -> None:
         """Write ``raw`` as ``size`` (1 or 2) bytes at ``address`` and wait for the status."""
@@ -303,7 +303,9 @@ class DynamixelBus:
 
     # --- internals ------------------------------------------------------------------------
 
-    def _exchange(self, servo_id: int, what: str, call, *args):
+    def _exchange(
+        self, servo_id: int, what: str, call: Callable[..., Any], *args: Any
+    ) -> tuple[Any, int]:
         """An instruction and its status packet, tried again up to ``retries`` times when the
         status is lost or corrupt; returns ``(value, error)`` of the SDK call."""
         for attempt in range(self.retries + 1):
@@ -318,7 +320,7 @@ class DynamixelBus:
             return value, error
         raise AssertionError("unreachable")
 
-    def _transact(self, what: str, call, *args):
+    def _transact(self, what: str, call: Callable[..., Any], *args: Any) -> Any:
         """One SDK transaction under the port's lock. A failing port (unplugged, closed) is a
         ``ServoCommError``, and the SDK's "port in use" flag is released, so the next call
         works once the port does."""

@@ -85,14 +85,15 @@ class CameraSettings:
         items = ((name, getattr(self, name)) for name in CONTROL_NAMES)
         return {k: v for k, v in items if include_unset or v is not None}
 
-    def replace(self, **changes: int | bool | None) -> CameraSettings:
+    def replace(self, **changes: Any) -> CameraSettings:
         """A copy with some controls changed; unknown names raise ``ControlError``."""
         _refuse_unknown(changes)
         return dataclasses.replace(self, **changes)
 
     def merged_over(self, base: CameraSettings) -> CameraSettings:
         """These settings where set, ``base`` where these are unset."""
-        return dataclasses.replace(base, **self.as_dict())
+        changes: dict[str, Any] = self.as_dict()
+        return dataclasses.replace(base, **changes)
 
 
 @dataclass(frozen=True, slots=True)

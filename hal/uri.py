@@ -69,7 +69,8 @@ def emulator(backend: str) -> Callable[[CameraUri], Any]:
     URI, it returns the ``hal.syscalls.Syscalls`` layer with that backend's emulated devices."""
     for point in entry_points(group=EMULATOR_PLUGINS):
         if point.name == backend:
-            return point.load()
+            hook: Callable[[CameraUri], Any] = point.load()
+            return hook
     raise CameraUriError(
         f"emulate=1: no emulator for {backend}:// is installed (entry point group "
         f"{EMULATOR_PLUGINS!r}); reinstall the package"

@@ -1,22 +1,97 @@
-"""notebooks/pi_tuning.ipynb runs from top to bottom, and its simulation matches the camera."""
+"""notebooks/pi_tuning.ipynb is stored executed, with its plots, and its outputs never go stale:
+re-executing it (nbclient, a fresh kernel) draws the figures it stores, within a tolerance for
+font rendering, and its model still matches the camera."""
 
 from __future__ import annotations
 
+import base64
+import io
 import json
+import sys
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pytest
 
-NOTEBOOK = Path(__file__).resolve().parent.parent / "notebooks" / "pi_tuning.ipynb"
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOK = ROOT / "notebooks" / "pi_tuning.ipynb"
+sys.path.insert(0, str(ROOT / "tools"))
+
+nbformat = pytest.importorskip("nbformat")
 
 
-def test_the_tuning_notebook_runs_and_its_model_matches_the_camera():
-    matplotlib.use("Agg")
-    cells = json.loads(NOTEBOOK.read_text())["cells"]
-    namespace: dict = {}
-    for cell in cells:
-        if cell["cell_type"] == "code":
-            exec(compile("".join(cell["source"]), f"{NOTEBOOK.name}", "exec"), namespace)
-    assert namespace["plant"].delay_frames == 1
-    assert namespace["gains"].settling_frames <= 4
-    assert namespace["comparison_rms"] < 0.35
+def figures(notebook) -> list[np.ndarray]:
+    from PIL import Image
+
+    found = []
+    for cell in notebook.cells:
+        if cell.cell_type != "code":
+            continue
+        for output in cell.outputs:
+            png = output.get("data", {}).get("image/png")
+            if png:
+                image = Image.open(io.BytesIO(base64.b64decode(png))).convert("L")
+                found.append(np.asarray(image, dtype=np.float64))
+    return found
+
+
+@pytest.fixture(scope="module")
+def executed():
+    from execute_notebook import execute
+
+    stored = nbformat.read(NOTEBOOK, as_version=4)
+    check = nbformat.v4.new_code_cell(
+        "import json\n"
+        "print('CHECK ' + json.dumps({'delay': plant.delay_frames,"
+        " 'settling': gains.settling_frames, 'rms': float(comparison_rms)}))"
+    )
+    copy = NOTEBOOK.parent / ".pi_tuning.check.ipynb"
+    stored_copy = nbformat.from_dict(json.loads(json.dumps(stored)))
+    stored_copy.cells.append(check)
+    nbformat.write(stored_copy, copy)
+    try:
+        return stored, execute(copy)
+    finally:
+        copy.unlink(missing_ok=True)
+
+
+def test_the_notebook_is_stored_with_its_plots(executed):
+    stored, fresh = executed
+    assert len(figures(stored)) >= 1
+    kinds = [
+        [output.output_type for output in cell.outputs]
+        for cell in stored.cells
+        if cell.cell_type == "code"
+    ]
+    again = [
+        [output.output_type for output in cell.outputs]
+        for cell in fresh.cells[: len(stored.cells)]
+        if cell.cell_type == "code"
+    ]
+    assert kinds == again  # every output it makes is stored, and nothing else
+
+
+def test_re_executing_it_draws_the_stored_figures(executed):
+    stored, fresh = executed
+    before, after = figures(stored), figures(fresh)
+    assert len(before) == len(after)
+    for old, new in zip(before, after, strict=True):
+        assert old.shape == new.shape
+        # Same curves, same axes: grey levels agree to within font rendering.
+        assert np.abs(old - new).mean() < 4.0
+        assert (np.abs(old - new) > 64).mean() < 0.02
+
+
+def test_its_model_still_matches_the_camera(executed):
+    _, fresh = executed
+    text = "".join(
+        output.get("text", "")
+        for cell in fresh.cells
+        if cell.cell_type == "code"
+        for output in cell.outputs
+        if output.output_type == "stream"
+    )
+    values = json.loads(text.split("CHECK ", 1)[1].splitlines()[0])
+    assert values["delay"] == 1
+    assert values["settling"] <= 4
+    assert values["rms"] < 0.35

@@ -78,7 +78,7 @@ def fit_settings(
         usable = [way for way in asked if all(m in wanted and m in fitted for m in way)]
         if mode in infos and asked and not usable:
             fitted[mode] = True  # the camera's own loop does what the config cannot
-    return hal.CameraSettings(**fitted), left
+    return hal.CameraSettings.from_mapping(fitted), left
 
 
 def _record_of(info: hal.CameraInfo | None, infos: dict[str, hal.ControlInfo]) -> CameraRecord:
@@ -101,7 +101,9 @@ def camera_record(camera: hal.Camera) -> CameraRecord:
     return _record_of(camera.info, camera.control_info())
 
 
-def _differs(record: CameraRecord, infos, info: hal.CameraInfo | None) -> bool:
+def _differs(
+    record: CameraRecord, infos: dict[str, hal.ControlInfo], info: hal.CameraInfo | None
+) -> bool:
     here = _record_of(info, infos)
     if info is not None and (record.backend, record.card, record.driver) != (
         here.backend,

@@ -295,6 +295,11 @@ def _eval(args: argparse.Namespace) -> int:
     ) as progress:
         result = evaluate(pipeline, uri, frames, progress)
     print(json.dumps(result.figures()) if args.json else result.report())
+    if args.plot:
+        from vision.plots import plot_evaluation
+
+        plot_evaluation(result.scenario, result.by_distance, args.plot)
+        print(f"plotted detection against distance to {args.plot}", file=sys.stderr)
     return 0
 
 
@@ -374,6 +379,9 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-tracking", action="store_true", help="score raw detections, without the ball tracker"
     )
     evaluation.add_argument("--json", action="store_true", help="print one JSON object")
+    evaluation.add_argument(
+        "--plot", metavar="FILE", help="draw detection rate and error against ball distance"
+    )
     evaluation.set_defaults(run=_eval)
 
     capture = commands.add_parser("capture", help="save frames as PNG with ground truth JSON")

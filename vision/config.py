@@ -294,7 +294,9 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
                 )
         colours.append(ColourClass(name, bit, hue, sat, val))
     colours.sort(key=lambda c: c.bit)
-    return Config(CameraSettings(**camera), tuple(colours), white_reference, ignore, record)
+    return Config(
+        CameraSettings.from_mapping(camera), tuple(colours), white_reference, ignore, record
+    )
 
 
 def _text(check: Checker, value: Any, where: str) -> str:
@@ -431,11 +433,11 @@ def to_binary(config: Config) -> bytes:
     payload += struct.pack("<B", record is not None)
     if record is not None:
         for text in (record.backend, record.card, record.driver):
-            raw = text.encode()
-            payload += struct.pack("<B", len(raw)) + raw
+            encoded = text.encode()
+            payload += struct.pack("<B", len(encoded)) + encoded
         payload += struct.pack("<B", len(record.ranges))
-        for name, lo, hi in record.ranges:
-            payload += struct.pack("<Bii", CONTROL_NAMES.index(name), lo, hi)
+        for control, lo, hi in record.ranges:
+            payload += struct.pack("<Bii", CONTROL_NAMES.index(control), lo, hi)
     body = _HEADER.pack(_MAGIC, FORMAT_VERSION, 0, len(payload)) + bytes(payload)
     return body + _CRC.pack(zlib.crc32(body))
 
@@ -488,7 +490,7 @@ def _decode_payload(p: memoryview, version: int = FORMAT_VERSION) -> dict[str, A
         pos += n
         return raw.decode()
 
-    def take(fmt: str) -> tuple:
+    def take(fmt: str) -> tuple[Any, ...]:
         nonlocal pos
         s = struct.Struct("<" + fmt)
         values = s.unpack_from(p, pos)
@@ -521,22 +523,23 @@ def _decode_payload(p: memoryview, version: int = FORMAT_VERSION) -> dict[str, A
         dict(zip(("x", "y", "width", "height"), take("HHHH"), strict=True))
         for _ in range(has_white + n_ignore)
     ]
-    record = None
+    record: dict[str, Any] | None = None
     if version >= 2:
         (has_record,) = take("B")
         if has_record > 1:
             raise IndexError("camera-record flag is neither 0 nor 1")
         if has_record:
-            record = {"backend": text(), "card": text(), "driver": text(), "ranges": {}}
+            ranges: dict[str, list[int]] = {}
+            record = {"backend": text(), "card": text(), "driver": text(), "ranges": ranges}
             (n_ranges,) = take("B")
             for _ in range(n_ranges):
                 index, lo, hi = take("Bii")
                 if index >= len(CONTROL_NAMES):
                     raise IndexError(f"control number {index} is unknown")
                 name = CONTROL_NAMES[index]
-                if name in record["ranges"]:
+                if name in ranges:
                     raise ValueError(f"the range of {name} appears twice")
-                record["ranges"][name] = [lo, hi]
+                ranges[name] = [lo, hi]
     if pos != len(p):
         raise IndexError("trailing bytes after the last rectangle")
     data: dict[str, Any] = {"format": FORMAT_NAME, "version": version, "camera": camera}

@@ -44,6 +44,8 @@ class Evaluation:
     goal_seen: int = 0
     goal_errors: list[float] = field(default_factory=list)
     pipeline_ms: list[float] = field(default_factory=list)
+    #: Per frame where the ball should be seen: (ground distance m, found, centre error px).
+    by_distance: list[tuple[float, bool, float | None]] = field(default_factory=list)
 
     def figures(self) -> dict[str, float | int | str | None]:
         def median(values):
@@ -108,12 +110,14 @@ def score_frame(ev: Evaluation, frame, detections) -> None:
     radius = None if truth.ball_radius_px is None else max(truth.ball_radius_px / 2, 2.0)
     should = truth.ball_visible_fraction >= 0.5 and centre is not None
     ev.ball_should_be_seen += should
+    found, error = False, None
     if ball is not None:
         right = (
             centre is not None and truth.ball_visible and math.dist(ball.centre, centre) <= radius
         )
         if right and should:
             ev.ball_right += 1
+            found, error = True, math.dist(ball.centre, centre)
         if not right and (not truth.ball_visible or centre is not None):
             ev.ball_false_positives += 1
         if right and not ball.tracked:
@@ -124,6 +128,8 @@ def score_frame(ev: Evaluation, frame, detections) -> None:
                 ev.range_errors.append(abs(ball.distance_m - true_range) / true_range)
             if ball.position_m is not None:
                 ev.ground_errors.append(math.dist(ball.position_m, truth.ball_position_m[:2]))
+    if should and truth.ball_distance_m is not None:
+        ev.by_distance.append((truth.ball_distance_m, found, error))
     by_goal: dict[str, list] = {}
     for post in truth.posts:
         if post.visible:

@@ -25,6 +25,7 @@ import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
 from vision.clusters import Blob
+from vision.profile import BallRules, GoalRules
 
 
 @dataclass(frozen=True, slots=True)
@@ -100,7 +101,7 @@ def validate_ball(
     blobs: list[Blob],
     ends: Callable[[int], np.ndarray],
     boundary: np.ndarray,
-    rules,
+    rules: BallRules,
     image_shape: tuple[int, int],
 ) -> tuple[Ball | None, list[Blob]]:
     """Pick the ball among orange blobs.
@@ -150,7 +151,9 @@ def validate_ball(
     return best, candidates
 
 
-def validate_goal(colour: str, blobs: list[Blob], boundary: np.ndarray, rules) -> Goal | None:
+def validate_goal(
+    colour: str, blobs: list[Blob], boundary: np.ndarray, rules: GoalRules
+) -> Goal | None:
     """The goal of ``colour`` among its blobs, or None."""
     posts = []
     for blob in blobs:

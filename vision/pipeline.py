@@ -29,6 +29,7 @@ Every run returns the detections and how long each stage took.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -61,7 +62,7 @@ class Detections:
     """What the pipeline saw in one frame (index-image pixels, 320x240 for a NAO frame)."""
 
     ball: Ball | None
-    ball_candidates: tuple = ()
+    ball_candidates: tuple[Any, ...] = ()
     goals: tuple[Goal, ...] = ()
     line_points: LinePoints = field(default_factory=lambda: LinePoints(np.empty((0, 2))))
     boundary: np.ndarray | None = None
@@ -178,7 +179,7 @@ class Pipeline:
     def _mask(self, name: str) -> int:
         return colour_mask(self.config, name, f"profile {self.profile.name!r}")
 
-    def _spec(self, rules, colour: str) -> ScanSpec:
+    def _spec(self, rules: Any, colour: str) -> ScanSpec:
         background = 0
         for name in rules.background:
             background |= self._mask(name)
@@ -210,25 +211,25 @@ class Pipeline:
             index=data["index"] if keep_index else None,
         )
 
-    def _index_image(self, d):
+    def _index_image(self, d: Mapping[str, Any]) -> dict[str, Any]:
         yuyv = d["yuyv"]
         shape = (yuyv.shape[0] // 2, yuyv.shape[1] // 4)
         if self._index_buffer is None or self._index_buffer.shape != shape:
             self._index_buffer = np.empty(shape, dtype=np.uint8)
         return {"index": index_image(yuyv, self.lut, out=self._index_buffer)}
 
-    def _field_boundary(self, d):
+    def _field_boundary(self, d: Mapping[str, Any]) -> dict[str, Any]:
         return {"boundary": field_boundary(d["index"], self._field)}
 
-    def _scan_horizontal(self, d):
+    def _scan_horizontal(self, d: Mapping[str, Any]) -> dict[str, Any]:
         found = scan(d["index"], HORIZONTAL, self._horizontal_table, self.profile.scan_step)
         return {"horizontal": found.named(self._horizontal_names)}
 
-    def _scan_vertical(self, d):
+    def _scan_vertical(self, d: Mapping[str, Any]) -> dict[str, Any]:
         found = scan(d["index"], VERTICAL, self._vertical_table, self.profile.scan_step)
         return {"vertical": found.named(self._vertical_names)}
 
-    def _ball(self, d):
+    def _ball(self, d: Mapping[str, Any]) -> dict[str, Any]:
         rules = self.profile.ball
         rows = d["horizontal"].of("ball")
         step = self.profile.scan_step
@@ -243,7 +244,7 @@ class Pipeline:
         )
         return {"ball_detected": ball, "ball_candidates": candidates}
 
-    def _goals(self, d):
+    def _goals(self, d: Mapping[str, Any]) -> dict[str, Any]:
         rules = self.profile.goal
         goals = []
         for colour in self._goal_colours:
@@ -260,7 +261,7 @@ class Pipeline:
                 goals.append(goal)
         return {"goals": goals}
 
-    def _line_points(self, d):
+    def _line_points(self, d: Mapping[str, Any]) -> dict[str, Any]:
         white_h = d["horizontal"].of("lines")
         white_v = d["vertical"].of("lines")
         points = np.concatenate(
@@ -275,7 +276,7 @@ class Pipeline:
             points = points[points[:, 1] >= boundary[cols]]
         return {"line_points": LinePoints(points)}
 
-    def _ball_position(self, d):
+    def _ball_position(self, d: Mapping[str, Any]) -> dict[str, Any]:
         ball = d["ball_detected"]
         if ball is None:
             return {"ball_located": None}
@@ -293,8 +294,9 @@ class Pipeline:
             )
         return {"ball_located": replace(ball, distance_m=distance, position_m=position)}
 
-    def _ball_tracking(self, d):
+    def _ball_tracking(self, d: Mapping[str, Any]) -> dict[str, Any]:
         ball = d["ball_located"]
+        assert self.tracker is not None  # the stage exists only when tracking
         result = self.tracker.update(None if ball is None else ball.centre)
         if result is None:
             return {"ball_tracked": None}

@@ -77,7 +77,7 @@ _SECTIONS = {"ball": BallRules, "goal": GoalRules, "lines": LineRules, "tracking
 
 def parse_profile(text: str, source: str = "<string>") -> Profile:
     data = parse_toml(text, source, ConfigError)
-    return from_table(
+    profile: Profile = from_table(
         Profile,
         data,
         "top level",
@@ -86,6 +86,7 @@ def parse_profile(text: str, source: str = "<string>") -> Profile:
         sections=_SECTIONS,
         error=ConfigError,
     )
+    return profile
 
 
 def builtin_profiles() -> tuple[str, ...]:

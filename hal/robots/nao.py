@@ -51,7 +51,8 @@ def camera_pose(state: RobotState, camera: str = "lower") -> CameraPose:
     neck = np.array([state.x, state.y, 0.0]) + body @ np.array([0.0, 0.0, NECK_HEIGHT + state.bob])
     position = neck + head @ np.asarray(offset)
     rotation = head @ rot_y(mount_pitch) @ rot_x(mount_roll)
-    return CameraPose(tuple(float(c) for c in position), rotation)
+    x, y, z = (float(c) for c in position)
+    return CameraPose((x, y, z), rotation)
 
 
 def head_camera_pose(head_yaw: float, head_pitch: float, camera: str = "lower") -> CameraPose:

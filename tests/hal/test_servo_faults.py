@@ -6,7 +6,6 @@ status packets are tried again and counted."""
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 import serial
@@ -32,18 +31,17 @@ def emulated():
         yield bus
 
 
-def ping_after(port: str, garbage: bytes, timeout: float = 0.2) -> tuple[bytes, float]:
+def ping_after(port: str, garbage: bytes, timeout: float = 0.2) -> tuple[bytes, int]:
     """Send ``garbage``, then a PING of servo 1 (trying twice, as a host does after a timeout);
-    return what came back and how long it took."""
+    return what came back and how many tries it took."""
     with serial.Serial(port, 1_000_000, timeout=timeout) as s:
         s.write(garbage)
-        start = time.monotonic()
-        for _ in range(2):
+        tries, reply = 0, b""
+        while tries < 2 and not reply:
+            tries += 1
             s.write(PING_1)
             reply = s.read(6)
-            if reply:
-                break
-        return reply, time.monotonic() - start
+        return reply, tries
 
 
 @pytest.mark.parametrize(
@@ -58,9 +56,9 @@ def ping_after(port: str, garbage: bytes, timeout: float = 0.2) -> tuple[bytes, 
     ids=["length-0", "truncated-header", "big-length", "all-ff", "noise"],
 )
 def test_after_garbage_a_ping_is_answered_at_once(emulated, garbage):
-    reply, took = ping_after(emulated.port, garbage)
+    reply, tries = ping_after(emulated.port, garbage)
     assert reply == PONG_1
-    assert took < 0.25  # one retry at most, not ~40 pings swallowed
+    assert tries == 1  # answered at the first ping, not after ~40 swallowed ones
 
 
 def test_a_whole_packet_with_a_bad_checksum_gets_its_error_and_the_bus_goes_on(emulated):

@@ -47,9 +47,6 @@ def fit_settings(
     ----------
     infos : dict
         The camera's ``control_info()``.
-    camera_info : hal.CameraInfo, optional
-        The camera's ``info`` (to tell whether ``record`` is this camera; without it, only the
-        control ranges are compared).
     settings : hal.CameraSettings
         What the config asks for.
     record : CameraRecord, optional
@@ -58,6 +55,9 @@ def fit_settings(
         sharpness) are left to this camera too: their neutral points are the device's own (a
         webcam's saturation 32 is a NAO's 128), and a range alike says nothing of the units.
         Exposure and gain are still written: the calibration loops start from them.
+    camera_info : hal.CameraInfo, optional
+        The camera's ``info`` (to tell whether ``record`` is this camera; without it, only the
+        control ranges are compared).
 
     Returns
     -------
@@ -83,8 +83,8 @@ def fit_settings(
 
 def _record_of(info: hal.CameraInfo | None, infos: dict[str, hal.ControlInfo]) -> CameraRecord:
     ranges = tuple(
-        (name, int(info.minimum), int(info.maximum))
-        for name, info in infos.items()
+        (name, int(control.minimum), int(control.maximum))
+        for name, control in infos.items()
         if name not in hal.BOOLEAN_CONTROLS
     )
     order = {name: i for i, name in enumerate(hal.CONTROL_NAMES)}

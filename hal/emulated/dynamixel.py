@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import os
 import select
+import sys
 import threading
 import time
 import tty
@@ -412,7 +413,10 @@ class EmulatedServoBus:
                 try:
                     reply, delay_s = self._handle(raw)
                 except Exception as exc:  # a bug here must not silence the bus for good
-                    print(f"emulated AX-12A bus: dropped packet {raw.hex(' ')}: {exc!r}")
+                    print(
+                        f"emulated AX-12A bus: dropped packet {raw.hex(' ')}: {exc!r}",
+                        file=sys.stderr,
+                    )
                     continue
                 if reply:
                     due = max(time.monotonic() + delay_s, pending[-1][0] if pending else 0.0)

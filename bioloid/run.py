@@ -29,7 +29,7 @@ from hal.robot import Robot, load_robot_description
 from hal.robots import RobotState
 from hal.robots.bioloid import HEAD_JOINTS, WEBCAM, camera_pose, head_angles, head_joints
 from hal.servo import DynamixelBus
-from vision.camera_fit import fit_settings, mismatch
+from vision.camera_fit import apply_config
 
 if TYPE_CHECKING:
     from hal.recording import Recorder
@@ -158,14 +158,7 @@ def run_robot(
     result = RunResult(seed=-1)
     with contextlib.ExitStack() as stack:
         camera = stack.enter_context(hal.open_camera(camera_uri))
-        infos = camera.control_info()
-        if infos:
-            settings, left = fit_settings(infos, config.camera, config.calibrated_on, camera.info)
-            if left:
-                notes(f"not on this camera, left to the camera: {', '.join(left)}")
-            if (why := mismatch(config.calibrated_on, camera)) and not force:
-                notes(f"these camera settings were {why}; calibrate them on this camera")
-            camera.apply(settings)
+        apply_config(camera, config, notes=notes, force=force)
         bus = stack.enter_context(
             DynamixelBus(servo_port, description.baudrate, retries=BUS_RETRIES)
         )

@@ -23,8 +23,8 @@ import hal
 from camera_ctl.calibrate import calibrate
 from camera_ctl.errors import CameraControlError, ServiceError
 from camera_ctl.tuning import load_tuning, save_tuning
-from vision.camera_fit import camera_record, fit_settings
-from vision.commandline import add_force_option, apply_config_settings, positive_int, run
+from vision.camera_fit import camera_record, config_notes, fit_settings, left_note
+from vision.commandline import add_force_option, positive_int, run
 from vision.config import default_config, load_config, save_config
 from vision.errors import VisionError
 
@@ -59,10 +59,7 @@ def _calibrate(args: argparse.Namespace) -> int:
                 camera.control_info(), start or config.camera, config.calibrated_on, camera.info
             )
             if left:
-                print(
-                    f"camctl: not on this camera, left to the camera: {', '.join(left)}",
-                    file=sys.stderr,
-                )
+                print(f"camctl: {left_note(left)}", file=sys.stderr)
             record = camera_record(camera)
             result = calibrate(
                 camera,
@@ -178,7 +175,9 @@ def _daemon(args: argparse.Namespace) -> int:
     tuning = load_tuning(args.tuning)
     socket_path = Path(args.socket) if args.socket else default_socket_path()
     with hal.open_camera(args.camera) as camera:
-        apply_config_settings(camera, config, force=args.force, prog="camctl")
+        # The service writes its own start (auto modes off); here only what to tell the user.
+        for text in config_notes(camera, config, force=args.force)[1]:
+            print(f"camctl: {text}", file=sys.stderr)
         calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=args.white)
         print(f"camctl daemon on {args.camera}, control socket {socket_path}", flush=True)
         count = serve(

@@ -20,8 +20,10 @@ the range, as before.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import hal
-from vision.config import CameraRecord
+from vision.config import CameraRecord, Config
 
 #: Controls whose neutral point is the device's own: not carried over from another camera.
 PICTURE_CONTROLS = ("brightness", "contrast", "saturation", "hue", "sharpness")
@@ -104,14 +106,15 @@ def camera_record(camera: hal.Camera) -> CameraRecord:
 def _differs(
     record: CameraRecord, infos: dict[str, hal.ControlInfo], info: hal.CameraInfo | None
 ) -> bool:
+    """Whether ``record`` is another camera than this one (without ``info``, by the ranges)."""
     here = _record_of(info, infos)
-    if info is not None and (record.backend, record.card, record.driver) != (
-        here.backend,
-        here.card,
-        here.driver,
-    ):
+    if info is not None and _identity(record) != _identity(here):
         return True
     return record.ranges != here.ranges
+
+
+def _identity(record: CameraRecord) -> tuple[str, str, str]:
+    return record.backend, record.card, record.driver
 
 
 def describe(record: CameraRecord) -> str:
@@ -126,7 +129,7 @@ def mismatch(record: CameraRecord | None, camera: hal.Camera) -> str | None:
     if record is None:
         return None
     here = camera_record(camera)
-    if (record.backend, record.card, record.driver) != (here.backend, here.card, here.driver):
+    if _identity(record) != _identity(here):
         return f"calibrated on {describe(record)}, this is {describe(here)}"
     then = {name: (lo, hi) for name, lo, hi in record.ranges}
     now = {name: (lo, hi) for name, lo, hi in here.ranges}
@@ -138,3 +141,48 @@ def mismatch(record: CameraRecord | None, camera: hal.Camera) -> str | None:
     if changed:
         return f"calibrated on a camera with other control ranges ({'; '.join(changed)})"
     return None
+
+
+def left_note(left: list[str]) -> str:
+    """The one line that names what a camera was left to do itself."""
+    return f"not on this camera, left to the camera: {', '.join(left)}"
+
+
+def apply_config(
+    camera: hal.Camera,
+    config: Config,
+    *,
+    notes: Callable[[str], None],
+    force: bool = False,
+    settings: hal.CameraSettings | None = None,
+) -> None:
+    """Write a config's camera settings (or ``settings``) as every command does: the controls
+    the camera has (``fit_settings``), ``notes`` hearing once what is left to the camera, and,
+    unless ``force``, that the settings were calibrated on another camera (``mismatch``). A
+    camera without controls (a recording, a webcam read through OpenCV) is left alone."""
+    if not camera.control_info():
+        return
+    fitted, said = config_notes(camera, config, force=force, settings=settings)
+    for text in said:
+        notes(text)
+    camera.apply(fitted)
+
+
+def config_notes(
+    camera: hal.Camera,
+    config: Config,
+    *,
+    force: bool = False,
+    settings: hal.CameraSettings | None = None,
+) -> tuple[hal.CameraSettings, list[str]]:
+    """What ``apply_config`` would write, and the lines it would say (see there)."""
+    wanted = settings if settings is not None else config.camera
+    fitted, left = fit_settings(camera.control_info(), wanted, config.calibrated_on, camera.info)
+    said = [left_note(left)] if left else []
+    why = None if force else mismatch(config.calibrated_on, camera)
+    if why:
+        said.append(
+            f"these camera settings were {why}; calibrate them on this camera with "
+            f'camctl calibrate --camera "{camera.info.uri}" (--force silences this)'
+        )
+    return fitted, said

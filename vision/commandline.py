@@ -22,31 +22,16 @@ def apply_config_settings(
     prog: str = "vision",
     settings: hal.CameraSettings | None = None,
 ) -> None:
-    """Write a config's camera settings (or ``settings``) as every command does: the controls
-    the camera has, the others named once on one line; and one line when the settings were
-    calibrated on another camera, unless ``force`` (``vision.camera_fit``). A camera without
-    controls (a recording, a webcam read through OpenCV) is left alone."""
-    from vision.camera_fit import fit_settings, mismatch
+    """``vision.camera_fit.apply_config``, its notes one line each on stderr after ``prog``."""
+    from vision.camera_fit import apply_config
 
-    infos = camera.control_info()
-    if not infos:
-        return
-    fitted, left = fit_settings(
-        infos,
-        settings if settings is not None else config.camera,
-        config.calibrated_on,
-        camera.info,
+    apply_config(
+        camera,
+        config,
+        force=force,
+        settings=settings,
+        notes=lambda text: print(f"{prog}: {text}", file=sys.stderr),
     )
-    if left:
-        print(f"{prog}: not on this camera, left to the camera: {', '.join(left)}", file=sys.stderr)
-    why = None if force else mismatch(config.calibrated_on, camera)
-    if why:
-        print(
-            f"{prog}: these camera settings were {why}; calibrate them on this camera with "
-            f'camctl calibrate --camera "{camera.info.uri}" (--force silences this)',
-            file=sys.stderr,
-        )
-    camera.apply(fitted)
 
 
 def add_force_option(parser: argparse.ArgumentParser) -> None:

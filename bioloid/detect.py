@@ -36,7 +36,6 @@ from typing import Any
 
 import numpy as np
 
-from hal.datafile import from_table, parse_toml
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
 from vision.clusters import chain_lines
 from vision.config import Config, load_config
@@ -44,6 +43,7 @@ from vision.errors import ConfigError
 from vision.index import index_image
 from vision.lut import cached_lut
 from vision.pipeline import colour_mask
+from vision.profile import parse_rules
 from vision.scanlines import VERTICAL, scan_pairs
 from vision.stages import Stage, check_data_flow, run_stages
 
@@ -97,16 +97,7 @@ def load_micro_rato_profile(path: str | Path | None = None) -> MicroRatoProfile:
         text = resources.files("bioloid").joinpath("data/micro-rato-profile.toml").read_text()
     else:
         source, text = str(path), Path(path).read_text()
-    data = parse_toml(text, source, ConfigError)
-    profile: MicroRatoProfile = from_table(
-        MicroRatoProfile,
-        data,
-        "top level",
-        source,
-        non_negative=True,
-        sections={"posts": PairRules, "walls": WallRules},
-        error=ConfigError,
-    )
+    profile = parse_rules(MicroRatoProfile, text, source, {"posts": PairRules, "walls": WallRules})
     for pair in profile.posts.pairs:
         if pair.count("-") != 1:
             raise ConfigError(f"{source}: posts.pairs: {pair!r} is not COLOUR-COLOUR")

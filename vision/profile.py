@@ -6,12 +6,16 @@ the file, the field and the accepted keys, like the configuration file.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import TypeVar
 
 from hal.datafile import from_table, parse_toml
 from vision.errors import ConfigError
+
+T = TypeVar("T")
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,18 +79,18 @@ class Profile:
 _SECTIONS = {"ball": BallRules, "goal": GoalRules, "lines": LineRules, "tracking": TrackingRules}
 
 
-def parse_profile(text: str, source: str = "<string>") -> Profile:
+def parse_rules(cls: type[T], text: str, source: str, sections: Mapping[str, type]) -> T:
+    """A profile of detection thresholds (any pipeline's): TOML text into ``cls``, whose
+    ``sections`` are tables of their own, every number >= 0; errors are ``ConfigError``."""
     data = parse_toml(text, source, ConfigError)
-    profile: Profile = from_table(
-        Profile,
-        data,
-        "top level",
-        source,
-        non_negative=True,
-        sections=_SECTIONS,
-        error=ConfigError,
+    rules: T = from_table(
+        cls, data, "top level", source, non_negative=True, sections=sections, error=ConfigError
     )
-    return profile
+    return rules
+
+
+def parse_profile(text: str, source: str = "<string>") -> Profile:
+    return parse_rules(Profile, text, source, _SECTIONS)
 
 
 def builtin_profiles() -> tuple[str, ...]:

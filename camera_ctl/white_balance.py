@@ -159,6 +159,8 @@ class TemperatureWhiteBalance(_WhiteReference):
         self.tuning = session.tuning.white_balance
         self.kelvin_range = (max(info.minimum, 1000), info.maximum)
         self.kelvin_step = max(info.step, 1)
+        # The same range in mired (the warm end is the high end).
+        self.mired_range = (1e6 / self.kelvin_range[1], 1e6 / self.kelvin_range[0])
         start = session.start.white_balance_temperature or info.default
         self.mired = 1e6 / min(max(start, self.kelvin_range[0]), self.kelvin_range[1])
         self._acted: tuple[float, float] | None = None  # (mired, error) of the last step
@@ -189,14 +191,14 @@ class TemperatureWhiteBalance(_WhiteReference):
                 slope = seen
         step = min(max(-error / slope, -MAX_MIRED_STEP), MAX_MIRED_STEP)
         self._acted = (self.mired, error)
-        low, high = (1e6 / k for k in reversed(self.kelvin_range))
+        low, high = self.mired_range
         self.mired = min(max(self.mired + step, low), high)
         self._wait = 1
 
     @property
     def at_limit(self) -> bool:
         """The setting is pinned at an end of its range."""
-        low, high = (1e6 / k for k in reversed(self.kelvin_range))
+        low, high = self.mired_range
         return not low + 1e-6 < self.mired < high - 1e-6
 
     def prepare(self, frame: FrameContext) -> None:

@@ -47,7 +47,7 @@ def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
 
 def _remove_stale_temporaries(directory: Path, name: str) -> None:
     """Remove the temporary files that writes of ``name`` killed mid-way left behind: only
-    files of this function's own naming (``.NAME.PID.XXXX.tmp``) whose writer process is gone,
+    files of this function's own naming (``.NAME.PID.<random>.tmp``) whose writer process is gone,
     so nothing anyone else made is touched."""
     prefix = f".{name}."
     try:

@@ -15,7 +15,7 @@ import numpy as np
 from vision.errors import VisionError
 
 
-def _figure(rows: int):
+def _figure(rows: int) -> tuple[Any, Any, Any]:
     import matplotlib
 
     matplotlib.use("Agg")

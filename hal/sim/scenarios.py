@@ -41,7 +41,6 @@ from hal.sim.scene import Box, Material, RobotPlacement, Scene, SplField
 from hal.spl import BALL_RADIUS_M
 
 FRAME_RATE = 30.0
-BALL_RADIUS = BALL_RADIUS_M
 
 
 @dataclass(frozen=True, slots=True)
@@ -101,7 +100,7 @@ def _static_ball(hold: int, seed: int) -> Scenario:
     def state_at(i: int) -> SceneState:
         step = i // hold
         ball = (start.x + STATIC_BALL_DISTANCES[step], start.y + float(lateral[step]))
-        return SceneState(look_at(start, (*ball, BALL_RADIUS)), ball)
+        return SceneState(look_at(start, (*ball, BALL_RADIUS_M)), ball)
 
     return Scenario("static-ball", "still robot, ball at 0.4..2.7 m", hold * 9, state_at)
 
@@ -123,7 +122,7 @@ def _ball_toward(seed: int) -> Scenario:
         t = i / FRAME_RATE
         # The head follows the ball with two frames of lag, as a tracking loop does.
         seen = at(distance(max(t - 2.0 / FRAME_RATE, 0.0)))
-        return SceneState(look_at(start, (*seen, BALL_RADIUS)), at(distance(t)))
+        return SceneState(look_at(start, (*seen, BALL_RADIUS_M)), at(distance(t)))
 
     # 2.6 s to stop at the robot's feet, then held there until the 3 s sequence repeats.
     return Scenario("ball-toward", "ball rolled at a still robot from 2 m", 90, state_at)
@@ -136,7 +135,7 @@ def _walk_to_ball(seed: int) -> Scenario:
     def state_at(i: int) -> SceneState:
         t = i / FRAME_RATE
         body = RobotState(start_x + speed * t, 0.1 * (1 - t / (frames / FRAME_RATE)), 0.0)
-        body = look_at(body, (*ball, BALL_RADIUS))
+        body = look_at(body, (*ball, BALL_RADIUS_M))
         return SceneState(gait(body, t), ball)
 
     return Scenario(
@@ -154,7 +153,7 @@ def _dribble(seed: int) -> Scenario:
             body.x + 0.17 + 0.05 * math.sin(2 * math.pi * 0.5 * t),
             body.y + 0.04 * math.sin(2 * math.pi * 0.3 * t + phase),
         )
-        head = look_at(body, (*ball, BALL_RADIUS), image_offset=0.0)
+        head = look_at(body, (*ball, BALL_RADIUS_M), image_offset=0.0)
         return SceneState(gait(head, t), ball)
 
     return Scenario(
@@ -208,7 +207,7 @@ def _lighting_step(seed: int) -> Scenario:
 
     def state_at(i: int) -> SceneState:
         return SceneState(
-            look_at(start, (*ball, BALL_RADIUS)), ball, light=1.0 if i < frames // 2 else 0.5
+            look_at(start, (*ball, BALL_RADIUS_M)), ball, light=1.0 if i < frames // 2 else 0.5
         )
 
     return Scenario(
@@ -226,7 +225,7 @@ def _white_card(seed: int) -> Scenario:
     up so that it fills the white-reference rectangle at the top middle of the image."""
     start = RobotState(-2.6, 0.0, 0.0)
     ball = (start.x + 1.0, float(np.random.default_rng([seed, 1008]).uniform(-0.1, 0.1)))
-    robot = look_at(start, (*ball, BALL_RADIUS))
+    robot = look_at(start, (*ball, BALL_RADIUS_M))
     pose = camera_pose(robot, "lower")
     x, y, w, h = WHITE_REFERENCE
     distance = 0.8

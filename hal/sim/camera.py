@@ -17,6 +17,11 @@ delay         frames from a control write to the first frame showing   ``1``
               it (1 = the next frame)
 camera        ``lower`` or ``upper``                                   ``lower``
 hold          frames per ball distance in ``static-ball``              ``10``
+sensor        the sensor model: ``default`` (clean) or ``nao-v3`` (the    the scenario's
+              real NAO V3 module's colours and noise); see                (``nao-v3`` for
+              ``hal.sim.sensor.SENSORS``                                  far-ball,
+                                                                          ball-in-goal,
+                                                                          ball-at-feet)
 realtime      1 to pace frames at 30 fps on the wall clock (a late       ``0``
               reader gets the newest frame; the sequence skips the
               dropped ones), 0 to deliver them as fast as they are
@@ -54,7 +59,14 @@ from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_set
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
-from hal.sim.sensor import SIM_CONTROLS, SensorModel, auto_update, default_settings
+from hal.sim.sensor import (
+    SENSORS,
+    SIM_CONTROLS,
+    SensorModel,
+    SensorParameters,
+    auto_update,
+    default_settings,
+)
 from hal.sim.truth import make_truth
 from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
@@ -79,6 +91,7 @@ URI_PARAMETERS = {
     "delay": "frames >= 1",
     "camera": "lower or upper",
     "hold": "frames >= 1",
+    "sensor": "one of " + ", ".join(SENSORS),
     "realtime": "0 or 1",
 }
 
@@ -120,6 +133,10 @@ class SimCamera:
         Pace ``capture`` to the frame rate on the wall clock.
     uri : str
         The URI it was opened with (for ``info``).
+    intrinsics : Intrinsics, optional
+        The camera's pinhole model (default: the NAO's).
+    sensor : SensorParameters, optional
+        The sensor model's constants (default: the clean ``default`` sensor).
     """
 
     def __init__(
@@ -135,6 +152,7 @@ class SimCamera:
         realtime: bool = False,
         uri: str = "sim://spl",
         intrinsics: Intrinsics | None = None,
+        sensor: SensorParameters | None = None,
     ) -> None:
         if delay < 1:
             raise ValueError(f"control delay must be at least 1 frame, not {delay}")
@@ -149,7 +167,7 @@ class SimCamera:
         self.realtime = realtime
         self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
         self._renderer = Renderer(scenario.scene, self.intrinsics)
-        self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed)
+        self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed, sensor)
         self._period_s = self._sensor.params.frame_period_s
         self.info = CameraInfo(
             uri,
@@ -364,12 +382,14 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
     scenario_name = _parse("scenario", str, "static-ball", lambda s: s in SCENARIO_NAMES)
     seed = _parse("seed", int, 0, lambda v: 0 <= v < 2**63)
     hold = _parse("hold", int, 10, lambda v: v >= 1)
+    scenario = make_scenario(scenario_name, seed, hold=hold)
+    sensor = _parse("sensor", str, scenario.sensor, lambda v: v in SENSORS)
     flicker = Flicker(
         depth=_parse("flicker", float, 0.1, lambda v: 0.0 <= v <= 1.0),
         mains_hz=_parse("mains", float, 50.0, lambda v: v in (50.0, 60.0)),
     )
     return SimCamera(
-        make_scenario(scenario_name, seed, hold=hold),
+        scenario,
         seed=seed,
         light=_parse("light", parse_light, 1.0, lambda v: math.isfinite(v) and v > 0),
         temperature_k=_parse("temperature", float, 4500.0, lambda v: 1500 <= v <= 15000),
@@ -378,4 +398,5 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
         camera=_parse("camera", str, "lower", lambda v: v in CAMERAS),
         realtime=_parse("realtime", int, 0, lambda v: v in (0, 1)) == 1,
         uri=uri.text,
+        sensor=SENSORS[sensor],
     )

@@ -16,6 +16,25 @@ The chain is the one inside a CMOS camera module, in this order:
    ``brightness - 128`` on Y), saturation (``saturation / 128``), hue rotation, optional
    sharpening, flips, 4:2:2 chroma subsampling and YUYV packing.
 
+Sensors differ in what a real module adds to that chain, and ``SENSORS`` names the ones the
+simulator has (``sim://spl?sensor=NAME``):
+
+``default``
+    A clean sensor: the chain above and nothing else. Smooth colours, so a colour table and
+    run-length scans see few distinct values and few runs.
+``nao-v3``
+    What the NAO V3's camera module does to the same light, fitted to HSV statistics measured
+    on real NAO V3 frames of an SPL field (carpet H 95-130 peaking near 105, S 45-130,
+    V 55-130; ball H 12-29, S 140-255, V 155-255; white lines S below 45, V above 135, pale and
+    grey-yellow): spectral crosstalk between the colour channels (low saturation, the carpet's
+    hue pulled toward yellow), a weaker blue response (whites grey-yellow under a white balance
+    made for the clean sensor), veiling glare from the lens (a share of the frame's mean light
+    on every pixel: lifted blacks, low contrast), a soft lens (so a 4 px ball's edge blurs into
+    the carpet), chroma filtered across neighbouring pixel pairs by the ISP, and the noise of a
+    small pixel: a small full well, more read noise, fixed-pattern column offsets and row
+    noise. The result has the distinct colours and short runs that make a full colour table
+    miss the cache and scan lines cost more on real frames.
+
 Control ranges are the thesis's (section 4.3): exposure, gain, red and blue chroma, brightness
 0-255, contrast 0-127. The sensor's own auto modes (``auto_exposure``, ``auto_gain``,
 ``auto_white_balance``) behave as the NAO's did in the thesis's Fig. 4.11: the exposure loop
@@ -94,6 +113,20 @@ class SensorParameters:
         Exponent of the ISP's tone curve (output = input ** (1 / gamma)).
     rows_blanking : int
         Extra line times per frame beyond the visible rows (sets the rolling-shutter line time).
+    colour_matrix : tuple of tuple of float, optional
+        Raw channel ``c`` sees ``sum(colour_matrix[c][k] * light[k])``: spectral crosstalk and
+        the channels' own responses (None: the identity).
+    veiling_glare : float
+        Share of the frame's mean light that stray light in the lens adds to every pixel.
+    lens_blur : float
+        Weight of each neighbour in the optics' 3x3 point spread (0: a sharp lens; 0.25 is
+        about a Gaussian of 0.6 px).
+    chroma_filter : bool
+        The ISP low-passes U and V across neighbouring macropixels (``[1 2 1] / 4``).
+    column_noise_dn : float
+        RMS of a fixed offset per column (the column amplifiers' mismatch), DN after the gain.
+    row_noise_dn : float
+        RMS of a fresh offset per row and frame (supply noise), DN after the gain.
     """
 
     frame_period_s: float = 1.0 / 30.0
@@ -106,6 +139,45 @@ class SensorParameters:
     adc_max: int = 1023
     gamma: float = 2.2
     rows_blanking: int = 20
+    colour_matrix: tuple[tuple[float, float, float], ...] | None = None
+    veiling_glare: float = 0.0
+    lens_blur: float = 0.0
+    chroma_filter: bool = False
+    column_noise_dn: float = 0.0
+    row_noise_dn: float = 0.0
+
+
+#: The sensors ``sim://spl?sensor=NAME`` offers (see the module docstring).
+SENSORS: dict[str, SensorParameters] = {
+    "default": SensorParameters(),
+    # Fitted with tests/hal/test_sim_sensor.py::test_nao_v3_colours_match_real_frames: the
+    # packaged config's settings on the ``static-ball`` view give the real frames' HSV ranges.
+    "nao-v3": SensorParameters(
+        sensitivity=45000.0,
+        electrons_per_dn=4.0,
+        read_noise_e=14.0,
+        adc_noise_dn=1.2,
+        gamma=2.0,
+        colour_matrix=(
+            (0.68, 0.19, 0.02),
+            (0.06, 0.88, 0.06),
+            (0.03, 0.14, 0.624),
+        ),
+        veiling_glare=0.04,
+        lens_blur=0.25,
+        chroma_filter=True,
+        column_noise_dn=1.5,
+        row_noise_dn=0.8,
+    ),
+}
+
+
+def sensor_parameters(name: str) -> SensorParameters:
+    """The parameters of sensor ``name``; a ``ValueError`` lists the known ones."""
+    try:
+        return SENSORS[name]
+    except KeyError:
+        raise ValueError(f"unknown sensor {name!r}; known: {', '.join(SENSORS)}") from None
 
 
 @dataclass(frozen=True, slots=True)
@@ -153,6 +225,13 @@ class SensorModel:
         codes = np.arange(p.adc_max + 1, dtype=np.float64)
         linear = np.clip((codes - p.black_level_dn) / (p.adc_max - p.black_level_dn), 0.0, 1.0)
         self._tone_lut = (255.0 * linear ** (1.0 / p.gamma)).astype(np.float32)
+        self._column_offsets = (
+            (np.random.default_rng([seed, 7]).standard_normal(width) * p.column_noise_dn).astype(
+                np.float32
+            )
+            if p.column_noise_dn
+            else None
+        )
         shape = (3, height, width)  # channel-planar, see RenderResult
         self._signal = np.empty(shape, dtype=np.float32)
         self._work = np.empty(shape, dtype=np.float32)
@@ -195,14 +274,26 @@ class SensorModel:
 
         ``radiance`` and the result are channel-planar, ``(3, H, W)``.
         """
-        scale = (
-            illuminant
-            * self.channel_gains(settings)
-            * np.float32(self.params.sensitivity * self.exposure_time_s(settings))
+        p = self.params
+        gains = self.channel_gains(settings) * np.float32(
+            p.sensitivity * self.exposure_time_s(settings)
         )
         out = np.empty(radiance.shape, dtype=np.float32) if out is None else out
+        if p.colour_matrix is None:
+            for c in range(3):
+                np.multiply(radiance[c], np.float32(illuminant[c] * gains[c]), out=out[c])
+        else:
+            # Each raw channel sees a mix of the light's channels (crosstalk), then its gain.
+            mix = np.asarray(p.colour_matrix, dtype=np.float32) * illuminant[None, :]
+            for c in range(3):
+                np.multiply(radiance[0], np.float32(mix[c, 0] * gains[c]), out=out[c])
+                for k in (1, 2):
+                    out[c] += radiance[k] * np.float32(mix[c, k] * gains[c])
+        if p.veiling_glare:
+            # Stray light spreads a share of the whole frame's light evenly over the image.
+            for c in range(3):
+                out[c] += np.float32(p.veiling_glare * float(out[c, ::8, ::8].mean()))
         for c in range(3):
-            np.multiply(radiance[c], np.float32(scale[c]), out=out[c])
             if row_factors is not None:
                 out[c] *= row_factors[:, None]
         return out
@@ -249,6 +340,8 @@ class SensorModel:
             fraction = t_exp / p.frame_period_s
             radiance = motion_blur(radiance, blur_px[0] * fraction, blur_px[1] * fraction)
         signal = self.expected_signal(radiance, settings, illuminant, rows, out=self._signal)
+        if p.lens_blur:
+            _soften(signal, p.lens_blur, self._work)
 
         # Noise variance in DN^2: gain^2 * (shot + read^2) / e_per_dn^2 + adc^2, where the
         # shot term in electrons is signal / gain * e_per_dn. Computed in place in
@@ -265,6 +358,12 @@ class SensorModel:
             n *= noise[c]
             n += signal[c]
         noisy += np.float32(p.black_level_dn + 0.5)
+        if self._column_offsets is not None:
+            noisy += self._column_offsets
+        if p.row_noise_dn:
+            rng = np.random.default_rng([self.seed, frame_index, 11])  # a fresh draw per frame
+            rows_noise = rng.standard_normal(self.height, dtype=np.float32)
+            noisy += (rows_noise * np.float32(p.row_noise_dn))[None, :, None]
         np.clip(noisy, 0.0, p.adc_max, out=noisy)
         np.copyto(self._codes, noisy, casting="unsafe")  # truncation: the ADC's quantisation
         rgb = np.take(self._tone_lut, self._codes, out=self._rgb)  # (3, H, W), 0..255
@@ -288,6 +387,8 @@ class SensorModel:
         u = 0.282 * (b[:, 0::2] + b[:, 1::2]) - 0.564 * yp
         v = 0.3565 * (r[:, 0::2] + r[:, 1::2]) - 0.713 * yp
 
+        if self.params.chroma_filter:
+            u, v = _low_pass_rows(u), _low_pass_rows(v)
         sat = settings.saturation / 128.0
         if settings.hue:
             h = math.radians(settings.hue)
@@ -320,6 +421,34 @@ class SensorModel:
 def _to_byte(a: np.ndarray) -> np.ndarray:
     """Round-half-up already added by the caller; clip and truncate to bytes."""
     return np.clip(a, 0.0, 255.0).astype(np.uint8)
+
+
+def _low_pass_rows(a: np.ndarray) -> np.ndarray:
+    """``[1 2 1] / 4`` along each row, the ends repeated."""
+    out = a * np.float32(0.5)
+    out[:, 1:] += a[:, :-1] * np.float32(0.25)
+    out[:, :-1] += a[:, 1:] * np.float32(0.25)
+    out[:, 0] += a[:, 0] * np.float32(0.25)
+    out[:, -1] += a[:, -1] * np.float32(0.25)
+    return out
+
+
+def _soften(planes: np.ndarray, weight: float, work: np.ndarray) -> None:
+    """A lens's point spread on planar ``(3, H, W)`` light, in place: ``[w, 1 - 2w, w]``
+    horizontally then vertically (``work``: a scratch array of the same shape)."""
+    centre, side = np.float32(1.0 - 2.0 * weight), np.float32(weight)
+    for axis in (2, 1):
+        np.multiply(planes, centre, out=work)
+        ahead = [slice(None)] * 3
+        behind = [slice(None)] * 3
+        ahead[axis], behind[axis] = slice(1, None), slice(None, -1)
+        work[tuple(ahead)] += planes[tuple(behind)] * side
+        work[tuple(behind)] += planes[tuple(ahead)] * side
+        edge = [slice(None)] * 3
+        for end in (0, -1):
+            edge[axis] = end
+            work[tuple(edge)] += planes[tuple(edge)] * side
+        planes[:] = work
 
 
 def _sharpen(y: np.ndarray, amount: float) -> np.ndarray:

@@ -84,6 +84,7 @@ class Renderer:
         self.intrinsics = intrinsics
         self._directions = intrinsics.pixel_directions()
         self._objects: list[SceneObject] = scene.objects()
+        self._nets = scene.nets()
         self._segments = scene.spl.line_segments() if scene.spl_markings else np.empty((0, 4))
         self._cache_key: tuple | None = None
         self._cache: RenderResult | None = None
@@ -148,7 +149,35 @@ class Renderer:
 
         for obj in self._objects:
             self._draw_object(obj, pose, o, d, depth, material, radiance)
-        return RenderResult(np.ascontiguousarray(radiance.transpose(2, 0, 1)), material, depth)
+        planar = np.ascontiguousarray(radiance.transpose(2, 0, 1))
+        for net in self._nets:
+            window = self._window(pose, *net.bounds())
+            if window is not None:
+                self._draw_net(
+                    net,
+                    o,
+                    d[window],
+                    depth[window],
+                    material[window],
+                    planar[(slice(None), *window)],
+                )
+        return RenderResult(planar, material, depth)
+
+    def _draw_net(self, net, o, d, depth, material, planes, only=None) -> None:
+        """Blend ``net`` over the pixels of a window (``d``, ``depth``, ``material`` and planar
+        ``planes`` are views of it; ``only``: a mask of the pixels to touch) where it lies in
+        front of what they show; a pixel mostly string shows the net's material."""
+        t, alpha = net.cover(o, d, self.intrinsics.focal_px)
+        front = (t < depth) & (alpha > 0.0)
+        if only is not None:
+            front &= only
+        if not front.any():
+            return
+        a = alpha[front]
+        # Strings face every way: shade them as a surface lit from above at 45 degrees.
+        lit = ALBEDO[net.material][:, None] * np.float32(AMBIENT + 0.5 * DIFFUSE)
+        planes[:, front] = planes[:, front] * (1.0 - a) + lit * a
+        material[front] = np.where(a >= 0.5, net.material, material[front])
 
     def _shade_floor(self, p, d, depth, floor, material, radiance) -> None:
         # The floor fills a band of rows below the horizon: work on whole rows there with
@@ -298,4 +327,7 @@ class Renderer:
             material[window][closer] = Material.BALL
             shaded = ALBEDO[Material.BALL][:, None] * _shade(normal[closer])
             planes[:, closer] = shaded
+            # A net in front of the ball (seen through the goal's side) covers it again.
+            for net in self._nets:
+                self._draw_net(net, o, dw, depth[window], material[window], planes, closer)
         return RenderResult(radiance, material, depth)

@@ -23,6 +23,24 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
     The thesis's calibration set-up: a still robot, and a white card held up so that it fills
     the white-reference rectangle at the top middle of the image.
 
+Three more show how real frames defeat a ball detector tuned on clean ones, and are seen
+through the ``nao-v3`` sensor unless the URI names another:
+
+``far-ball``
+    Still robot, ball still at 2.5 to 6 m (``FAR_BALL_DISTANCES``), then rolling from 6 m back
+    to 2.5 m; a white robot near the ball's path. At 320x240 the ball's radius is 4.7 px at
+    2.5 m and 2 px at 6 m.
+``ball-in-goal``
+    Robot 2.7 to 3.7 m in front of the sky-blue goal, the ball in front of, on and behind the
+    goal line: the net's white mesh behind and above it, its green base frame, a white goalie
+    beside it.
+``ball-at-feet``
+    The ball at the robot's feet on the centre line, head bent fully down: the robot's own white
+    feet and a dark red band of its shell across the bottom of the frame.
+
+``no-ball`` also has the distractors of a real hall on the carpet: a red hoop lying on it and a
+robot with dark red feet.
+
 A scenario repeats after ``length`` frames, so a camera on it never runs dry.
 """
 
@@ -35,12 +53,23 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from hal.robots import RobotState
+from hal.robots.nao import HEAD_PITCH_LIMITS, camera_pose, look_at
 from hal.robots.nao import INTRINSICS as NAO
-from hal.robots.nao import camera_pose, look_at
-from hal.sim.scene import Box, Material, RobotPlacement, Scene, SplField
+from hal.sim.scene import (
+    Box,
+    Material,
+    RobotPlacement,
+    Scene,
+    SceneObject,
+    SplField,
+    feet_objects,
+    hoop_objects,
+)
 from hal.spl import BALL_RADIUS_M
 
 FRAME_RATE = 30.0
+#: The head bent fully down.
+HEAD_DOWN = HEAD_PITCH_LIMITS[1]
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,7 +104,9 @@ DEFAULT_ROBOTS = (
 class Scenario:
     """A named sequence: its scene, its length in frames, and its state at each frame.
 
-    ``moving`` says whether the camera moves (then every frame is rendered afresh and blurred).
+    ``moving`` says whether the camera moves (then every frame is rendered afresh and blurred);
+    ``sensor`` names the sensor model it is seen through unless the URI names another
+    (``hal.sim.sensor.SENSORS``).
     """
 
     name: str
@@ -84,6 +115,7 @@ class Scenario:
     state_at: Callable[[int], SceneState]
     moving: bool = False
     scene: Scene = field(default_factory=lambda: Scene(robots=DEFAULT_ROBOTS))
+    sensor: str = "default"
 
     def state(self, index: int) -> SceneState:
         """State at frame ``index``, repeating after ``length`` frames."""
@@ -182,6 +214,11 @@ def _goal_view(seed: int) -> Scenario:
     )
 
 
+#: The no-ball scenario's red-footed robot and red hoop, on the carpet near the turning robot.
+RED_FOOTED_ROBOT = RobotPlacement(-1.0, 0.4, "red")
+HOOP_CENTRE = (0.9, 0.5)
+
+
 def _no_ball(seed: int) -> Scenario:
     turn0 = float(np.random.default_rng([seed, 1006]).uniform(0, 2 * math.pi))
     frames = 180
@@ -191,12 +228,126 @@ def _no_ball(seed: int) -> Scenario:
         robot = RobotState(0.0, -0.5, heading, head_pitch=math.radians(-28.0))
         return SceneState(robot, None)
 
+    red_feet = feet_objects(RED_FOOTED_ROBOT.x, RED_FOOTED_ROBOT.y, Material.ROBOT_RED, "red-feet")
+    extra = (*red_feet, *hoop_objects(HOOP_CENTRE))
     return Scenario(
         "no-ball",
         "no ball; the robot turns on the spot among distractors",
         frames,
         state_at,
         moving=True,
+        scene=Scene(robots=(*DEFAULT_ROBOTS, RED_FOOTED_ROBOT), extra=extra),
+    )
+
+
+FAR_BALL_DISTANCES = (2.5, 3.0, 3.5, 4.0, 4.5, 5.0, 5.5, 6.0)
+
+
+def _far_ball(seed: int) -> Scenario:
+    rng = np.random.default_rng([seed, 1009])
+    start = RobotState(-3.0, -1.5, 0.0)
+    bearing = math.radians(25.0) + float(rng.uniform(-0.05, 0.05))
+    hold, roll_frames = 12, 90
+    lateral = rng.uniform(-0.1, 0.1, len(FAR_BALL_DISTANCES))
+
+    def at(d: float, offset: float) -> tuple[float, float]:
+        return (
+            start.x + d * math.cos(bearing) - offset * math.sin(bearing),
+            start.y + d * math.sin(bearing) + offset * math.cos(bearing),
+        )
+
+    still = hold * len(FAR_BALL_DISTANCES)
+
+    def state_at(i: int) -> SceneState:
+        if i < still:
+            ball = at(FAR_BALL_DISTANCES[i // hold], float(lateral[i // hold]))
+        else:
+            # Rolled back toward the robot at a steady 1.2 m/s along a slightly skew line.
+            t = (i - still) / FRAME_RATE
+            d = max(6.0 - 1.2 * t, 2.5)
+            ball = at(d, 0.15 * (6.0 - d) / 3.5)
+        return SceneState(look_at(start, (*ball, BALL_RADIUS_M)), ball)
+
+    # A white robot a little beside the ball's path, at about 4 m.
+    beside = at(4.2, 0.45)
+    scene = Scene(robots=(*DEFAULT_ROBOTS, RobotPlacement(*beside, "blue")))
+    return Scenario(
+        "far-ball",
+        "still robot, ball at 2.5..6 m, still then rolling",
+        still + roll_frames,
+        state_at,
+        scene=scene,
+        sensor="nao-v3",
+    )
+
+
+def _ball_in_goal(seed: int) -> Scenario:
+    rng = np.random.default_rng([seed, 1010])
+    spl = SplField()
+    goal_line = -spl.half_length
+    # (robot x, ball x) pairs: the ball in front of, on and behind the sky-blue goal's line.
+    placements = [
+        (robot_x, goal_line + offset) for robot_x in (-0.3, 0.4) for offset in (0.25, 0.0, -0.25)
+    ]
+    hold = 15
+    lateral = rng.uniform(-0.5, 0.5, len(placements))
+    robot_y = rng.uniform(-0.3, 0.3, len(placements))
+
+    def state_at(i: int) -> SceneState:
+        k = i // hold
+        robot_x, ball_x = placements[k]
+        robot = RobotState(robot_x, float(robot_y[k]), math.pi)
+        ball = (ball_x, float(lateral[k]))
+        return SceneState(look_at(robot, (*ball, BALL_RADIUS_M)), ball)
+
+    goalie = RobotPlacement(goal_line + 0.15, 0.35, "blue")
+    return Scenario(
+        "ball-in-goal",
+        "ball in front of, on and behind the goal line, the net behind it",
+        hold * len(placements),
+        state_at,
+        scene=Scene(robots=(*DEFAULT_ROBOTS, goalie)),
+        sensor="nao-v3",
+    )
+
+
+def own_body_objects(robot: RobotState) -> list[SceneObject]:
+    """What a NAO's lower camera sees of its own body when it looks down: the white toes of its
+    feet and the dark red shell over them (for a robot facing +x)."""
+    feet = feet_objects(robot.x, robot.y, Material.ROBOT, "own-foot")
+    # The lower camera, bent fully down, sees the ground from 7 cm ahead of the ankles: the
+    # toes and the front of the shell over them.
+    shell = Box(
+        (robot.x + 0.05, robot.y - 0.1, 0.045),
+        (robot.x + 0.085, robot.y + 0.1, 0.06),
+        Material.ROBOT_RED,
+        name="own-shell",
+    )
+    return [*feet, shell]
+
+
+def _ball_at_feet(seed: int) -> Scenario:
+    phase = float(np.random.default_rng([seed, 1011]).uniform(0, 2 * math.pi))
+    # On the centre line (x = 0), which runs across the image, away from the centre circle.
+    robot = RobotState(-0.2, -1.2, 0.0)
+    frames = 90
+
+    def state_at(i: int) -> SceneState:
+        t = i / FRAME_RATE
+        ball = (
+            robot.x + 0.2 + 0.04 * math.sin(2 * math.pi * 0.4 * t + phase),
+            robot.y + 0.07 * math.sin(2 * math.pi * 0.25 * t),
+        )
+        head = replace(robot, head_pitch=HEAD_DOWN)
+        return SceneState(head, ball)
+
+    return Scenario(
+        "ball-at-feet",
+        "the ball at the robot's feet on a line, the robot's feet and ankles in view",
+        frames,
+        state_at,
+        scene=Scene(robots=DEFAULT_ROBOTS, extra=tuple(own_body_objects(robot))),
+        sensor="nao-v3",
     )
 
 
@@ -264,6 +415,9 @@ SCENARIO_NAMES = (
     "no-ball",
     "lighting-step",
     "white-card",
+    "far-ball",
+    "ball-in-goal",
+    "ball-at-feet",
 )
 
 
@@ -293,6 +447,9 @@ def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
         "no-ball": lambda: _no_ball(seed),
         "lighting-step": lambda: _lighting_step(seed),
         "white-card": lambda: _white_card(seed),
+        "far-ball": lambda: _far_ball(seed),
+        "ball-in-goal": lambda: _ball_in_goal(seed),
+        "ball-at-feet": lambda: _ball_at_feet(seed),
     }
     if name not in builders:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")

@@ -1,5 +1,9 @@
 """The simulated world: an SPL 2011 field in a hall, its objects and their materials.
 
+Goals have nets: a white mesh (5 cm squares of 3 mm string) over the back, sides and top, on a
+green base frame, seen through as a real net is (``Net``: drawn over whatever lies behind it,
+the ball included, in proportion to the string's share of each pixel).
+
 Dimensions follow the 2010-2011 SPL rules: a 6 x 4 m field of
 50 mm white lines on green carpet with a 0.7 m border, a centre circle of 1250 mm outer
 diameter, 600 x 2200 mm penalty areas, penalty marks 1.8 m from the goal lines, a yellow and a
@@ -51,6 +55,10 @@ class Material(enum.IntEnum):
     POST_BLUE = 21
     POST_YELLOW = 22
     BEACON_ORANGE = 23
+    NET = 24
+    GOAL_BASE = 25
+    ROBOT_RED = 26
+    RED_HOOP = 27
 
 
 #: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
@@ -80,6 +88,12 @@ ALBEDO[Material.PINK] = (0.80, 0.16, 0.42)
 ALBEDO[Material.POST_BLUE] = (0.04, 0.20, 0.62)
 ALBEDO[Material.POST_YELLOW] = (0.78, 0.62, 0.05)
 ALBEDO[Material.BEACON_ORANGE] = (0.85, 0.22, 0.03)
+# Distractors of real SPL fields: a goal's white net on a green-painted base frame, the dark red
+# parts of a red NAO's shell, and a red plastic hoop lying on the carpet.
+ALBEDO[Material.NET] = (0.75, 0.75, 0.72)
+ALBEDO[Material.GOAL_BASE] = (0.05, 0.21, 0.06)
+ALBEDO[Material.ROBOT_RED] = (0.30, 0.035, 0.04)
+ALBEDO[Material.RED_HOOP] = (0.70, 0.08, 0.04)
 
 #: Materials that lie on the ground plane (they receive the ball's shadow).
 GROUND_MATERIALS = (Material.FLOOR, Material.CARPET, Material.LINE)
@@ -101,6 +115,7 @@ class SplField:
     post_diameter: float = 0.1
     goal_height: float = 0.8
     goal_inner_width: float = 1.4
+    goal_depth: float = 0.5
     ball_diameter: float = 2 * BALL_RADIUS_M
 
     @property
@@ -247,6 +262,36 @@ class RobotPlacement:
     team: str  # "red" or "blue"
 
 
+def hoop_objects(centre: tuple[float, float], radius: float = 0.4) -> list[SceneObject]:
+    """A red plastic hoop lying on the floor, as a ring of touching spheres (no torus in the
+    ray caster): a thin red-orange ellipse in the image, the round shape a ball rule fears."""
+    tube = 0.015
+    count = max(12, round(2 * np.pi * radius / (1.6 * tube)))
+    return [
+        Sphere(
+            (centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a), tube),
+            tube,
+            Material.RED_HOOP,
+            name="red-hoop",
+        )
+        for a in np.linspace(0.0, 2 * np.pi, count, endpoint=False)
+    ]
+
+
+def feet_objects(x: float, y: float, material: Material, name: str) -> list[SceneObject]:
+    """The two foot shells of a NAO standing at ``(x, y)`` facing +x (axis-aligned boxes of a
+    foot's size: 16 x 9 x 4.5 cm, toes 11 cm ahead of the ankles)."""
+    return [
+        Box(
+            (x - 0.05, y + side * 0.055 - 0.045, 0.0),
+            (x + 0.11, y + side * 0.055 + 0.045, 0.045),
+            material,
+            name=name,
+        )
+        for side in (1.0, -1.0)
+    ]
+
+
 def robot_objects(robot: RobotPlacement) -> list[SceneObject]:
     """A NAO as primitives: white legs and torso (57 cm tall), grey joints, a team band."""
     marker = Material.RED_MARKER if robot.team == "red" else Material.BLUE_MARKER
@@ -267,6 +312,72 @@ def robot_objects(robot: RobotPlacement) -> list[SceneObject]:
     return [body, head]
 
 
+@dataclass(frozen=True, slots=True)
+class Net:
+    """A flat rectangle of net: the plane ``axis = at``, spanning ``lo`` to ``hi`` along the two
+    other axes (in axis order); square mesh of ``period`` with strings ``string`` thick (m)."""
+
+    axis: int
+    at: float
+    lo: tuple[float, float]
+    hi: tuple[float, float]
+    period: float = 0.05
+    string: float = 0.003
+    material: Material = Material.NET
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        lo, hi = np.empty(3), np.empty(3)
+        others = [i for i in range(3) if i != self.axis]
+        lo[self.axis] = hi[self.axis] = self.at
+        for k, i in enumerate(others):
+            lo[i], hi[i] = self.lo[k], self.hi[k]
+        return lo, hi
+
+    def cover(self, o: np.ndarray, d: np.ndarray, focal_px: float) -> tuple[np.ndarray, np.ndarray]:
+        """Distance along each ray ``d`` (..., 3) to the net and the share of the pixel the
+        strings cover there (0 where the ray misses it).
+
+        A pixel's footprint on the net is ``t / focal_px`` across; a string covers the share
+        of it that the string's width overlaps, so a far net fades to an even veil instead of
+        aliasing into stripes.
+        """
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = (self.at - o[self.axis]) / d[..., self.axis]
+        others = [i for i in range(3) if i != self.axis]
+        inside = t > 1e-6
+        hit = o + np.where(inside, t, 0.0)[..., None] * d
+        alpha_miss = np.ones(t.shape, dtype=np.float32)
+        footprint = np.maximum(np.abs(np.where(inside, t, 0.0)) / focal_px, 1e-4)
+        # Obliquity stretches the footprint along the plane.
+        footprint = footprint / np.maximum(np.abs(d[..., self.axis]), 0.2)
+        for k, i in enumerate(others):
+            inside &= (hit[..., i] >= self.lo[k]) & (hit[..., i] <= self.hi[k])
+            phase = hit[..., i] / self.period
+            gap = np.abs(phase - np.round(phase)) * self.period  # to the nearest string's axis
+            overlap = np.clip((self.string / 2 + footprint / 2 - gap) / footprint, 0.0, 1.0)
+            alpha_miss *= 1.0 - np.minimum(overlap, self.string / footprint)
+        alpha = np.where(inside, 1.0 - alpha_miss, 0.0).astype(np.float32)
+        return np.where(inside, t, np.inf).astype(np.float32), alpha
+
+
+def goal_nets(spl: SplField) -> list[Net]:
+    """Each goal's net: back, two sides and top, between the posts' axes and ``goal_depth``
+    behind them."""
+    nets = []
+    h, w = spl.goal_height, spl.post_offset_y
+    for side in (1.0, -1.0):
+        front = side * (spl.half_length + spl.goal_line_to_post_axis)
+        back = side * (spl.half_length + spl.goal_line_to_post_axis + spl.goal_depth)
+        x0, x1 = min(front, back), max(front, back)
+        nets += [
+            Net(0, back, (-w, 0.0), (w, h)),
+            Net(1, w, (x0, 0.0), (x1, h)),
+            Net(1, -w, (x0, 0.0), (x1, h)),
+            Net(2, h, (x0, -w), (x1, w)),
+        ]
+    return nets
+
+
 def goal_objects(spl: SplField) -> list[SceneObject]:
     objects: list[SceneObject] = []
     h = spl.goal_height
@@ -275,6 +386,20 @@ def goal_objects(spl: SplField) -> list[SceneObject]:
         (-1.0, Material.SKY_BLUE_GOAL, "sky-blue"),
     ):
         x = side * (spl.half_length + spl.goal_line_to_post_axis)
+        back = side * (spl.half_length + spl.goal_line_to_post_axis + spl.goal_depth)
+        x0, x1 = min(x, back), max(x, back)
+        w, board, t = spl.post_offset_y, 0.08, 0.02
+        # The net's base frame on the floor: a low green board along the back and both sides.
+        objects += [
+            Box(
+                (min(back, back + side * t), -w, 0.0),
+                (max(back, back + side * t), w, board),
+                Material.GOAL_BASE,
+                name=f"{name}-base",
+            ),
+            Box((x0, w - t, 0.0), (x1, w, board), Material.GOAL_BASE, name=f"{name}-base"),
+            Box((x0, -w, 0.0), (x1, -w + t, board), Material.GOAL_BASE, name=f"{name}-base"),
+        ]
         for y in (spl.post_offset_y, -spl.post_offset_y):
             objects.append(
                 Cylinder(
@@ -380,6 +505,10 @@ class Scene:
     spl_markings: bool = True
     #: Half extent (x, y) of the green carpet, metres; the SPL field's carpet if None.
     carpet: tuple[float, float] | None = None
+
+    def nets(self) -> list[Net]:
+        """The see-through nets (drawn over everything else, the ball included)."""
+        return goal_nets(self.spl) if self.spl_markings else []
 
     @property
     def carpet_half_extent(self) -> tuple[float, float]:

@@ -290,6 +290,8 @@ def _eval(args: argparse.Namespace) -> int:
     frames = args.frames or make_scenario(args.scenario, args.seed).length
     pipeline = Pipeline(_load(args.config), args.profile, track=not args.no_tracking)
     uri = f"sim://spl?scenario={args.scenario}&seed={args.seed}"
+    if args.sensor:
+        uri += f"&sensor={args.sensor}"
     with tqdm(
         total=frames, unit="frame", disable=not sys.stderr.isatty(), desc=args.scenario
     ) as progress:
@@ -372,6 +374,9 @@ def build_parser() -> argparse.ArgumentParser:
     evaluation.add_argument("--seed", type=int, default=1, help="scenario seed (default 1)")
     evaluation.add_argument(
         "--frames", type=positive_int, help="frames (default: the scenario's length)"
+    )
+    evaluation.add_argument(
+        "--sensor", help="sensor model: default or nao-v3 (default: the scenario's own)"
     )
     evaluation.add_argument("--config", help="config file (default: the packaged one)")
     evaluation.add_argument("--profile", default="nao-soccer", help="detection profile")

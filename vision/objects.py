@@ -2,11 +2,7 @@
 
 Coordinates are index-image pixels ``(x, y)``.
 
-Ball: orange blobs at least ``min_area`` large, roughly round, not above the field boundary
-(orange things off the field: boxes, posters, people); of those, the one closest to the robot
-(the bottom-centre of the image, as the thesis does without a pose). Its centre and radius come
-from a circle fitted to the scan lines' ends, which stays right when the ball's shaded underside
-or a line in front of it drops out of the orange class.
+Ball: found by ``vision.ball`` from the index image; ``Ball`` is what the pipeline reports.
 
 Goal: blobs of a goal colour whose base stands on the field; with two or more posts, the two
 whose bases lie closest to one height (the thesis's "parallel" posts) form the goal and its
@@ -17,15 +13,13 @@ Line points: the centres of white scan lines below the field boundary.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
 from vision.clusters import Blob
-from vision.profile import BallRules, GoalRules
+from vision.profile import GoalRules
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,83 +66,8 @@ class LinePoints:
         return len(self.points)
 
 
-def fit_circle(points: np.ndarray) -> tuple[float, float, float] | None:
-    """Least-squares (Kasa) circle through ``(n, 2)`` points: ``(cx, cy, r)`` or None.
-
-    Solves ``x^2 + y^2 = p x + q y + c`` by its 3x3 normal equations.
-    """
-    if len(points) < 3:
-        return None
-    x, y = points[:, 0], points[:, 1]
-    a = np.column_stack([x, y, np.ones_like(x)])
-    b = x * x + y * y
-    try:
-        p, q, c = np.linalg.solve(a.T @ a, a.T @ b)
-    except np.linalg.LinAlgError:
-        return None
-    cx, cy = p / 2.0, q / 2.0
-    r2 = c + cx * cx + cy * cy
-    if not np.isfinite(r2) or r2 <= 0:
-        return None
-    return float(cx), float(cy), float(math.sqrt(r2))
-
-
 def _boundary_at(boundary: np.ndarray, x: float) -> float:
     return float(boundary[min(max(round(x), 0), boundary.size - 1)])
-
-
-def validate_ball(
-    blobs: list[Blob],
-    ends: Callable[[int], np.ndarray],
-    boundary: np.ndarray,
-    rules: BallRules,
-    image_shape: tuple[int, int],
-) -> tuple[Ball | None, list[Blob]]:
-    """Pick the ball among orange blobs.
-
-    Parameters
-    ----------
-    blobs : list of Blob
-    ends : callable
-        ``ends(i)`` gives blob ``i``'s scan-line ends as ``(n, 2)`` points (asked only for
-        blobs that pass the size test).
-    boundary : numpy.ndarray
-        Field boundary row per column.
-    rules : BallRules
-    image_shape : tuple of int
-        ``(h, w)`` of the index image.
-
-    Returns
-    -------
-    ball : Ball or None
-    candidates : list of Blob
-        Blobs that passed the size, shape and field tests (the thesis's small circles).
-    """
-    h, w = image_shape
-    robot = (w / 2.0, float(h))
-    best, best_d, candidates = None, math.inf, []
-    for i, blob in enumerate(blobs):
-        if blob.area < rules.min_area:
-            continue
-        aspect = blob.width / max(blob.height, 1)
-        if aspect > rules.max_aspect or 1.0 / aspect > rules.max_aspect:
-            continue
-        size = max(blob.width, blob.height) / 2.0
-        fit = fit_circle(ends(i))
-        if fit is not None and 0.3 * size <= fit[2] <= 1.5 * size:
-            # Line ends are pixel centres; the ball's edge lies half a pixel beyond them.
-            cx, cy, radius = fit[0], fit[1], fit[2] + 0.5
-        else:
-            cx = (blob.bbox[0] + blob.bbox[2]) / 2.0
-            cy = (blob.bbox[1] + blob.bbox[3]) / 2.0
-            radius = size
-        if cy < _boundary_at(boundary, cx) - rules.boundary_margin:
-            continue
-        candidates.append(blob)
-        d = math.hypot(cx - robot[0], cy - robot[1])
-        if d < best_d:
-            best, best_d = Ball((cx, cy), radius, blob.area), d
-    return best, candidates
 
 
 def validate_goal(

@@ -11,7 +11,7 @@ index_image        yuyv                         index
 field_boundary     index                        boundary
 scan_horizontal    index                        horizontal
 scan_vertical      index                        vertical
-ball               horizontal, boundary, index  ball_detected, ball_candidates
+ball               index, boundary, pose        ball_detected, ball_candidates
 goals              horizontal, boundary         goals
 line_points        horizontal, vertical,        line_points
                    boundary
@@ -22,8 +22,9 @@ ball_tracking      ball_located                 ball_tracked
 ``pose`` (the camera's ``hal.CameraPose``, or None) is given with the frame, like ``yuyv``.
 The reported ball is the last refinement the pipeline has (``ball_tracked``, or
 ``ball_located`` without tracking). A stage sees only what it requires and each datum has one
-provider (``vision.stages``). The horizontal scan lines are found for named specs: ``ball``,
-``goal:<colour>`` for each goal colour, ``lines``; the vertical ones for ``lines``.
+provider (``vision.stages``). The horizontal scan lines are found for named specs:
+``goal:<colour>`` for each goal colour and ``lines``; the vertical ones for ``lines``. The ball
+is found from the index image itself (``vision.ball``), not from scan lines.
 Every run returns the detections and how long each stage took.
 """
 
@@ -37,6 +38,7 @@ import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
 from hal.spl import BALL_RADIUS_M
+from vision.ball import BallDetector
 from vision.clusters import cluster, make_blobs
 from vision.config import Config
 from vision.errors import VisionError
@@ -48,7 +50,6 @@ from vision.objects import (
     LinePoints,
     distance_from_size,
     ground_position,
-    validate_ball,
     validate_goal,
 )
 from vision.profile import Profile, load_profile
@@ -130,10 +131,15 @@ class Pipeline:
         self._index_buffer: np.ndarray | None = None
         p = self.profile
         self._field = self._mask(p.field_colour)
-        self._ball_mask = self._mask(p.ball.colour)
+        self._ball = BallDetector(
+            p.ball,
+            self._mask(p.ball.colour),
+            self._masks(p.ball.background),
+            self._masks(p.ball.reject),
+            self._field,
+        )
         self._goal_colours = tuple(c for c in p.goal.colours if c in config.names)
-        horizontal = {"ball": self._spec(p.ball, p.ball.colour)}
-        horizontal |= {f"goal:{c}": self._spec(p.goal, c) for c in self._goal_colours}
+        horizontal = {f"goal:{c}": self._spec(p.goal, c) for c in self._goal_colours}
         horizontal["lines"] = self._spec(p.lines, p.lines.colour)
         vertical = {"lines": self._spec(p.lines, p.lines.colour)}
         self._horizontal_names, self._vertical_names = tuple(horizontal), tuple(vertical)
@@ -148,9 +154,9 @@ class Pipeline:
             Stage("scan_vertical", ("index",), ("vertical",), self._scan_vertical),
             Stage(
                 "ball",
-                ("horizontal", "boundary", "index"),
+                ("index", "boundary", "pose"),
                 ("ball_detected", "ball_candidates"),
-                self._ball,
+                self._find_ball,
             ),
             Stage("goals", ("horizontal", "boundary"), ("goals",), self._goals),
             Stage(
@@ -179,13 +185,16 @@ class Pipeline:
     def _mask(self, name: str) -> int:
         return colour_mask(self.config, name, f"profile {self.profile.name!r}")
 
+    def _masks(self, names: tuple[str, ...]) -> int:
+        mask = 0
+        for name in names:
+            mask |= self._mask(name)
+        return mask
+
     def _spec(self, rules: Any, colour: str) -> ScanSpec:
-        background = 0
-        for name in rules.background:
-            background |= self._mask(name)
         return ScanSpec(
             self._mask(colour),
-            background,
+            self._masks(rules.background),
             rules.before,
             rules.colour_min,
             rules.after,
@@ -229,19 +238,11 @@ class Pipeline:
         found = scan(d["index"], VERTICAL, self._vertical_table, self.profile.scan_step)
         return {"vertical": found.named(self._vertical_names)}
 
-    def _ball(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        rules = self.profile.ball
-        rows = d["horizontal"].of("ball")
-        step = self.profile.scan_step
-        labels, stats = cluster(rows, HORIZONTAL, step=step, distance=rules.cluster_distance)
-
-        def ends(i: int) -> np.ndarray:
-            member = rows[labels == i]
-            return np.concatenate([member[:, [1, 0]], member[:, [2, 0]]]).astype(float)
-
-        ball, candidates = validate_ball(
-            make_blobs(rules.colour, stats, step), ends, d["boundary"], rules, d["index"].shape
+    def _find_ball(self, d: Mapping[str, Any]) -> dict[str, Any]:
+        found, candidates = self._ball.detect(
+            d["index"], d["boundary"], d["pose"], self.intrinsics, BALL_RADIUS_M
         )
+        ball = None if found is None else Ball(found.centre, found.radius, found.area)
         return {"ball_detected": ball, "ball_candidates": candidates}
 
     def _goals(self, d: Mapping[str, Any]) -> dict[str, Any]:

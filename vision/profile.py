@@ -20,16 +20,25 @@ T = TypeVar("T")
 
 @dataclass(frozen=True, slots=True)
 class BallRules:
+    """Thresholds of ``vision.ball`` (index-image pixels; shares are 0..1)."""
+
     colour: str = "orange"
     background: tuple[str, ...] = ("green", "white")
-    before: int = 5
-    after: int = 5
-    window: int = 20
-    colour_min: int = 2
-    min_area: int = 45
-    cluster_distance: float = 15.0
+    reject: tuple[str, ...] = ("red",)
+    seed_step: int = 2
+    reach: int = 2
+    min_area: int = 5
     max_aspect: float = 3.0
+    max_overhang: float = 0.2
+    min_visible: float = 0.25
+    min_fill: float = 0.8
+    min_roundness: float = 0.7
+    min_background: float = 0.3
+    max_reject: float = 0.2
+    max_own_colour: float = 0.3
     boundary_margin: float = 4.0
+    size_tolerance: float = 1.25
+    pose_pitch_error_deg: float = 1.0
 
 
 @dataclass(frozen=True, slots=True)

@@ -11,7 +11,7 @@ import pytest
 from vision.clusters import blobs_from
 from vision.config import default_config
 from vision.errors import ConfigError, VisionError
-from vision.objects import fit_circle, ground_position
+from vision.objects import ground_position
 from vision.pipeline import Pipeline
 from vision.profile import TrackingRules, load_profile, parse_profile
 from vision.stages import Stage, check_data_flow
@@ -60,14 +60,6 @@ def test_clusters_keep_apart_what_is_apart_and_a_tall_post_together():
     assert len(blobs_from("post", tall, step=2, distance=15, join_touching=True)) == 1
 
 
-def test_circle_fit_recovers_centre_and_radius():
-    t = np.linspace(0, np.pi, 9)  # only the upper half is seen
-    pts = np.column_stack([40 + 7 * np.cos(t), 30 - 7 * np.sin(t)])
-    cx, cy, r = fit_circle(pts)
-    assert (cx, cy, r) == pytest.approx((40, 30, 7), abs=1e-6)
-    assert fit_circle(pts[:2]) is None
-
-
 def test_ball_is_found_with_its_centre_and_radius(pipeline):
     image = field()
     disc(image, 80.3, 70.6, 6, MASK["orange"])
@@ -95,10 +87,77 @@ def test_the_ball_nearest_the_robot_wins_and_off_field_orange_is_ignored(pipelin
     assert len(d.ball_candidates) == 2
 
 
-def test_small_orange_specks_are_not_a_ball(pipeline):
+def test_a_far_ball_of_two_pixels_radius_is_found_and_noise_specks_are_not(pipeline):
     image = field()
-    disc(image, 80, 70, 2, MASK["orange"])
-    assert pipeline.process(synthetic_yuyv(image)).ball is None
+    disc(image, 80, 70, 2.3, MASK["orange"])  # a ball 5 m away at 320x240
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is not None and math.dist(d.ball.centre, (80, 70)) < 0.8
+    specks = field()
+    specks[70:72, 80:82] = MASK["orange"]  # four pixels: noise, not a ball
+    specks[40, 30] = specks[90, 120] = MASK["orange"]
+    assert pipeline.process(synthetic_yuyv(specks)).ball is None
+
+
+def test_a_ball_half_hidden_by_a_foot_keeps_its_centre_and_radius(pipeline):
+    image = field()
+    disc(image, 80, 70, 12, MASK["orange"])
+    image[70:90, 60:100] = MASK["white"]  # the robot's own toe over the ball's lower half
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is not None
+    assert math.dist(d.ball.centre, (80, 70)) < 1.0
+    assert d.ball.radius == pytest.approx(12.5, abs=1.0)
+
+
+def test_a_ball_cut_by_the_image_border_is_fitted_by_its_round_edge(pipeline):
+    image = field()
+    disc(image, 150, 80, 15, MASK["orange"])  # a third of it beyond the right border
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is not None and d.ball.radius == pytest.approx(15.5, abs=1.0)
+    assert math.dist(d.ball.centre, (150, 80)) < 1.0
+
+
+def test_a_hoops_arc_and_orange_on_a_red_shell_are_not_balls(pipeline):
+    for inner, rule in ((18, "min_visible"), (14, "min_fill")):
+        hoop = field()
+        disc(hoop, 80, 70, 20, MASK["orange"])
+        disc(hoop, 80, 70, inner, MASK["green"])  # a ring 2 (or 6) pixels thick
+        d = pipeline.process(synthetic_yuyv(hoop))
+        assert d.ball is None
+        assert [c.rejected_by for c in d.ball_candidates] == [rule]
+    shell = field()
+    shell[60:90, 50:110] = MASK["red"]
+    disc(shell, 80, 60, 4, MASK["orange"])  # an orange-looking rim of a red robot's foot
+    d = pipeline.process(synthetic_yuyv(shell))
+    assert d.ball is None and d.ball_candidates[0].rejected_by == "max_reject"
+
+
+def test_orange_seen_through_a_net_is_one_thing_not_many_small_balls(pipeline):
+    image = field()
+    image[30:46, 20:140] = MASK["orange"]  # an orange mat behind a goal, on the field's edge
+    image[30:46, 24:140:5] = MASK["white"]  # the net's strings, one pixel wide
+    image[34:46:5, 20:140] = MASK["white"]
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is None
+    assert len(d.ball_candidates) == 1 and d.ball_candidates[0].rejected_by == "max_aspect"
+
+
+def test_with_the_pose_a_ball_of_the_wrong_size_for_its_place_is_refused():
+    from hal.robots import RobotState
+    from hal.robots.nao import camera_pose
+    from vision.ball import expected_radius
+
+    pipeline = Pipeline(CONFIG, track=False, lut=mask_lut())
+    pose = camera_pose(RobotState(head_pitch=0.3))
+    image = field()
+    # This test's index images are 160 px wide: a ball's radius at (80, 90) in them.
+    right = expected_radius(80.0, 90.0, image.shape[1], pose, pipeline.intrinsics, 0.0325)
+    disc(image, 80, 90, right, MASK["orange"])
+    assert pipeline.process(synthetic_yuyv(image), pose).ball is not None
+    huge = field()
+    disc(huge, 80, 90, 1.6 * right, MASK["orange"])
+    d = pipeline.process(synthetic_yuyv(huge), pose)
+    assert d.ball is None and d.ball_candidates[0].rejected_by == "size_tolerance"
+    assert pipeline.process(synthetic_yuyv(huge)).ball is not None  # no pose: no size check
 
 
 def test_two_posts_make_a_goal_at_their_midpoint_and_one_post_its_base(pipeline):
@@ -172,7 +231,7 @@ def test_a_config_without_the_profiles_colours_is_refused():
 
 
 def test_profiles_refuse_unknown_keys_and_wrong_types():
-    assert load_profile("nao-soccer").ball.min_area == 45
+    assert load_profile("nao-soccer").ball.min_area == 5
     with pytest.raises(ConfigError, match="ball: unknown key 'min_size'"):
         parse_profile("[ball]\nmin_size = 3\n", "p.toml")
     with pytest.raises(ConfigError, match=r"goal\.min_area: expected a whole number"):

@@ -7,14 +7,26 @@ at the same working resolution and with the same rules: subsample the 640x480 YU
 per colour class (two for a hue range that wraps), ``connectedComponentsWithStats`` for the
 ball and goal colours, the same field-boundary, size and nearest-ball rules.
 
-Frames: simulated NAO frames in a ring of four buffers, as a V4L2 mmap driver hands them out;
-the "cold" figure reads each frame from main memory for the first time. Also printed: the LUT
-build, one class's rebuild (live colour calibration), and what numba's first call costs (a
-one-off per machine: compiled code is cached on disk).
+Two sets of frames, each run through ours and the baseline frame by frame alternately:
 
-Targets (issue 6): index image <= 0.1 ms, whole pipeline <= 0.3 ms median, >= 4x the OpenCV way.
+``smooth``
+    The clean sensor (``sensor=default``) in a ring of four buffers, as a V4L2 mmap driver
+    hands them out.
+``nao-v3``
+    The ``nao-v3`` sensor (a real NAO V3 module's colours and noise) on every scenario, in so
+    many distinct buffers that together they exceed the largest CPU cache, each read once per
+    pass: what a robot's driver delivers. Real, noisy colours spread over many table entries
+    and break rows into many short runs.
 
-Run: python benchmarks/vision_pipeline.py [--frames N] [--json]
+Per set: our pipeline with the full 2^24 table and with each coarse table (``vision.lut``),
+each alternating with the baseline in a run of its own; its stages, the baseline, the speed-up
+(over the baseline of the same run), and how many index pixels each coarse table classifies
+differently from the full one. Also: the LUT build, one class's rebuild (live colour
+calibration), and what numba's first call costs (a one-off per machine: code is cached on disk).
+
+Targets (issue 13): whole pipeline <= 0.3 ms median and >= 4x the OpenCV way, on both sets.
+
+Run: python benchmarks/vision_pipeline.py [--passes N] [--json]
 """
 
 from __future__ import annotations
@@ -23,6 +35,7 @@ import argparse
 import json
 import statistics
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -34,7 +47,27 @@ from vision.lut import LutEditor, build_lut
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
 
-SCENARIOS = ("static-ball", "goal-view", "walk-to-ball", "no-ball")
+STAGES = (
+    "index_image",
+    "field_boundary",
+    "scan_horizontal",
+    "scan_vertical",
+    "ball",
+    "goals",
+    "line_points",
+    "ball_position",
+)
+SMOOTH_SCENARIOS = ("static-ball", "goal-view", "walk-to-ball", "no-ball")
+NOISY_SCENARIOS = (
+    "static-ball",
+    "goal-view",
+    "walk-to-ball",
+    "no-ball",
+    "far-ball",
+    "ball-in-goal",
+    "ball-at-feet",
+    "dribble",
+)
 
 
 class OpenCvPipeline:
@@ -101,112 +134,176 @@ class OpenCvPipeline:
         return ball, goals, points
 
 
-def median_ms(fn, frames) -> float:
-    times = []
-    for f in frames:
-        start = time.perf_counter()
-        fn(f)
-        times.append(time.perf_counter() - start)
-    return 1e3 * statistics.median(times)
+def cache_bytes() -> int:
+    """Size of the largest CPU cache (sysfs), or 64 MiB when it cannot be read."""
+    sizes = []
+    for path in Path("/sys/devices/system/cpu/cpu0/cache").glob("index*/size"):
+        text = path.read_text().strip()
+        unit = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30}.get(text[-1:], 1)
+        sizes.append(int(text.rstrip("KMG")) * unit)
+    return max(sizes, default=64 << 20)
 
 
-def run(repeats: int) -> dict[str, float]:
+def frames_of(sensor: str, scenarios, per_scenario: int, config) -> list[np.ndarray]:
+    frames = []
+    for name in scenarios:
+        with hal.open_camera(f"sim://spl?scenario={name}&seed=3&sensor={sensor}") as camera:
+            camera.apply(config.camera)
+            for i in range(per_scenario * 5):
+                frame = camera.capture()
+                if i % 5 == 0:  # frames apart from each other, not neighbours
+                    frames.append(frame.yuyv.copy())
+    return frames
+
+
+def alternate(runners: dict, buffers, passes: int) -> dict[str, list[float]]:
+    """Each runner on each buffer in turn, frame by frame; seconds per call."""
+    times: dict[str, list[float]] = {name: [] for name in runners}
+    for _ in range(passes):
+        for buf in buffers():
+            for name, fn in runners.items():
+                start = time.perf_counter()
+                fn(buf)
+                times[name].append(time.perf_counter() - start)
+    return times
+
+
+def run(passes: int) -> dict[str, float]:
     config = default_config()
     profile = load_profile("nao-soccer")
     r: dict[str, float] = {}
 
     start = time.perf_counter()
-    lut = build_lut(config)
+    full = build_lut(config)
     r["lut_build_first_call_s"] = time.perf_counter() - start  # includes loading numba code
     start = time.perf_counter()
-    lut = build_lut(config)
+    full = build_lut(config)
     r["lut_build_s"] = time.perf_counter() - start
+    tables = {8: full}
+    for bits in (7, 6, 5):
+        start = time.perf_counter()
+        tables[bits] = build_lut(config, bits)
+        r[f"lut{bits}_build_s"] = time.perf_counter() - start
     editor = LutEditor(config)
     start = time.perf_counter()
     editor.set_class(config.colour("orange"))
     r["lut_class_rebuild_ms"] = 1e3 * (time.perf_counter() - start)
 
-    frames = []
-    for name in SCENARIOS:
-        with hal.open_camera(f"sim://spl?scenario={name}&seed=3") as camera:
-            camera.apply(config.camera)
-            frames += [camera.capture().yuyv for _ in range(4)]
-    ring = [np.empty_like(frames[0]) for _ in range(4)]
+    smooth = frames_of("default", SMOOTH_SCENARIOS, 4, config)
+    noisy = frames_of("nao-v3", NOISY_SCENARIOS, 6, config)
+    ring = [np.empty_like(smooth[0]) for _ in range(4)]
 
-    def through_ring(fn):
-        # Each frame is copied into the next ring buffer (as the driver's DMA would write it),
-        # then processed.
-        times = []
-        for _ in range(repeats):
-            for i, f in enumerate(frames):
-                buf = ring[i % 4]
-                np.copyto(buf, f)
-                start = time.perf_counter()
-                fn(buf)
-                times.append(time.perf_counter() - start)
-        return 1e3 * statistics.median(times)
+    def smooth_buffers():
+        # Each frame is copied into the next ring buffer (as the driver's DMA would write it).
+        for i, f in enumerate(smooth):
+            buf = ring[i % 4]
+            np.copyto(buf, f)
+            yield buf
+
+    copies = max(1, -(-2 * cache_bytes() // (len(noisy) * noisy[0].nbytes)))
+    copies = min(copies, (1 << 30) // (len(noisy) * noisy[0].nbytes) + 1)  # at most ~1 GiB
+    pool = [f.copy() for _ in range(copies) for f in noisy]
+    r["noisy_distinct_frames"] = len(noisy)
+    r["noisy_buffers_mib"] = len(pool) * noisy[0].nbytes / (1 << 20)
+    r["largest_cache_mib"] = cache_bytes() / (1 << 20)
 
     start = time.perf_counter()
-    ours = Pipeline(config, profile, track=False, lut=lut)
-    ours.process(frames[0])
+    pipelines = {
+        bits: Pipeline(config, profile, track=False, lut=table) for bits, table in tables.items()
+    }
+    pipelines[8].process(smooth[0])
     r["pipeline_first_call_s"] = time.perf_counter() - start
     baseline = OpenCvPipeline(config, profile)
-    baseline.process(frames[0])
-    out = np.empty((240, 320), np.uint8)
+    baseline.process(smooth[0])
+    stage_times: dict[int, dict[str, list[float]]] = {bits: {} for bits in pipelines}
 
-    r["index_ms_median"] = through_ring(lambda f: index_image(f, lut, out))
-    r["pipeline_ms_median"] = through_ring(lambda f: ours.process(f))
-    r["baseline_ms_median"] = through_ring(baseline.process)
-    tracked = Pipeline(config, profile, track=True, lut=lut)
-    r["pipeline_with_tracking_ms_median"] = through_ring(lambda f: tracked.process(f))
+    def ours(bits):
+        def process(buf):
+            d = pipelines[bits].process(buf)
+            for name, ms in d.timings_ms.items():
+                stage_times[bits].setdefault(name, []).append(ms)
 
-    cold = [f.copy() for f in frames for _ in range(8)]  # 64 distinct buffers, 20 MB
-    r["index_cold_ms_median"] = median_ms(lambda f: index_image(f, lut, out), cold)
-    cold = [f.copy() for f in frames for _ in range(8)]
-    r["pipeline_cold_ms_median"] = median_ms(ours.process, cold)
-    cold = [f.copy() for f in frames for _ in range(8)]
-    r["baseline_cold_ms_median"] = median_ms(baseline.process, cold)
+        return process
 
-    r["speedup"] = r["baseline_ms_median"] / r["pipeline_ms_median"]
-    r["speedup_cold"] = r["baseline_cold_ms_median"] / r["pipeline_cold_ms_median"]
-    agree = sum((ours.process(f).ball is None) == (baseline.process(f)[0] is None) for f in frames)
-    r["ball_agreement_fraction"] = agree / len(frames)
+    for label, buffers, n in (("smooth", smooth_buffers, passes), ("noisy", lambda: pool, 1)):
+        baselines = []
+        for bits in pipelines:
+            # One table at a time beside the baseline: tables of other sizes in between would
+            # evict this one from the cache, which no robot does.
+            stage_times[bits] = {}
+            times = alternate({"ours": ours(bits), "opencv": baseline.process}, buffers, n)
+            ms = 1e3 * statistics.median(times["ours"])
+            opencv = 1e3 * statistics.median(times["opencv"])
+            baselines.append(opencv)
+            r[f"{label}_lut{bits}_ms"] = ms
+            r[f"{label}_lut{bits}_speedup"] = opencv / ms
+            for stage, values in stage_times[bits].items():
+                r[f"{label}_lut{bits}_{stage}_ms"] = statistics.median(values)
+        r[f"{label}_opencv_ms"] = statistics.median(baselines)
+    # How differently each coarse table classifies the noisy frames' pixels.
+    reference = [index_image(f, full) for f in noisy]
+    for bits in (7, 6, 5):
+        differ = sum(
+            int((index_image(f, tables[bits]) != ref).sum())
+            for f, ref in zip(noisy, reference, strict=True)
+        )
+        r[f"lut{bits}_pixels_differing_fraction"] = differ / sum(ref.size for ref in reference)
+    agree = sum(
+        (pipelines[6].process(f).ball is None) == (pipelines[8].process(f).ball is None)
+        for f in noisy
+    )
+    r["lut6_ball_agreement_fraction"] = agree / len(noisy)
     return r
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=20, help="passes over the 16 frames")
+    parser.add_argument("--passes", type=int, default=20, help="passes over the smooth frames")
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     cv2.setNumThreads(1)  # one core, like ours
-    r = run(args.repeats)
+    r = run(args.passes)
     if args.json:
         print(json.dumps({k: round(v, 4) for k, v in r.items()}))
         return 0
     print(
-        f"LUT build {r['lut_build_s']:.3f} s (first call {r['lut_build_first_call_s']:.2f} s),"
-        f" one class rebuilt {r['lut_class_rebuild_ms']:.1f} ms; pipeline's first call "
-        f"{r['pipeline_first_call_s']:.2f} s (numba, cached on disk)"
-    )
-    print(f"{'per frame, median':34} {'ring':>9} {'cold':>9}   target")
-    print(
-        f"{'index image':34} {r['index_ms_median']:7.3f}ms {r['index_cold_ms_median']:7.3f}ms"
-        f"   <= 0.1 ms"
+        f"LUT build {r['lut_build_s']:.3f} s (first call {r['lut_build_first_call_s']:.2f} s; "
+        f"6 bits {r['lut6_build_s']:.2f} s), one class rebuilt {r['lut_class_rebuild_ms']:.1f} ms;"
+        f" pipeline's first call {r['pipeline_first_call_s']:.2f} s (numba, cached on disk)"
     )
     print(
-        f"{'pipeline (ours)':34} {r['pipeline_ms_median']:7.3f}ms "
-        f"{r['pipeline_cold_ms_median']:7.3f}ms   <= 0.3 ms"
+        f"nao-v3 frames: {r['noisy_distinct_frames']:.0f} distinct, in "
+        f"{r['noisy_buffers_mib']:.0f} MiB of buffers (largest cache {r['largest_cache_mib']:.0f}"
+        " MiB)"
     )
+    print(f"{'per frame, median':30} {'smooth':>9} {'nao-v3':>9}   target")
+    for bits in (8, 7, 6, 5):
+        name = "full table (2^24)" if bits == 8 else f"{bits}-bit table (2^{3 * bits})"
+        print(
+            f"{'pipeline, ' + name:30} {r[f'smooth_lut{bits}_ms']:7.3f}ms "
+            f"{r[f'noisy_lut{bits}_ms']:7.3f}ms   <= 0.3 ms"
+        )
+        if bits in (8, 6):
+            for stage in STAGES:
+                print(
+                    f"{'   ' + stage:30} {r[f'smooth_lut{bits}_{stage}_ms']:7.3f}ms "
+                    f"{r[f'noisy_lut{bits}_{stage}_ms']:7.3f}ms"
+                )
+    print(f"{'OpenCV baseline':30} {r['smooth_opencv_ms']:7.3f}ms {r['noisy_opencv_ms']:7.3f}ms")
+    for bits in (8, 6):
+        print(
+            f"{f'speed-up, {bits}-bit table':30} {r[f'smooth_lut{bits}_speedup']:8.1f}x "
+            f"{r[f'noisy_lut{bits}_speedup']:8.1f}x   >= 4x"
+        )
+    for bits in (7, 6, 5):
+        print(
+            f"{bits}-bit table: {100 * r[f'lut{bits}_pixels_differing_fraction']:.2f} % of "
+            "nao-v3 index pixels classified unlike the full table"
+        )
     print(
-        f"{'pipeline + ball tracking (filterpy)':34} {r['pipeline_with_tracking_ms_median']:7.3f}ms"
+        f"ball found / not found alike with the 6-bit and the full table in "
+        f"{100 * r['lut6_ball_agreement_fraction']:.0f} % of nao-v3 frames"
     )
-    print(
-        f"{'OpenCV baseline':34} {r['baseline_ms_median']:7.3f}ms "
-        f"{r['baseline_cold_ms_median']:7.3f}ms"
-    )
-    print(f"{'speedup':34} {r['speedup']:8.1f}x {r['speedup_cold']:8.1f}x   >= 4x")
-    print(f"ball found / not found alike in {100 * r['ball_agreement_fraction']:.0f} % of frames")
     return 0
 
 

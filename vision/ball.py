@@ -40,7 +40,9 @@ the thesis.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numba
 import numpy as np
@@ -78,7 +80,9 @@ class BallCandidate:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _components(index, colour, field, step, reach, boundary, margin, visited, stack, stats, points):
+def _components(
+    index, words, colour, field, step, reach, boundary, margin, visited, stack, stats, points
+):
     """Flood every component of ``colour`` met on the seed grid; edge pixels into ``points``.
 
     Pixels up to ``reach`` apart (Chebyshev distance) are connected, so an orange thing seen
@@ -91,69 +95,100 @@ def _components(index, colour, field, step, reach, boundary, margin, visited, st
     visited[:] = 0
     n = 0
     npts = 0
+    # Rows are read 8 pixels at a time (``words``: the index rows as uint64, zero-padded to
+    # whole words): a word with no pixel of the colour is skipped at once, and most are.
+    pattern = np.uint64(colour) * np.uint64(0x0101010101010101)
     for r in range(0, h, step):
-        for c in range(0, w, step):
-            if (index[r, c] & colour) == 0 or visited[r, c] != 0:
+        row = words[r]
+        for k in range(row.size):
+            if (row[k] & pattern) == 0:
                 continue
-            if r < boundary[c] - margin:
-                continue
-            if n >= stats.shape[0]:
-                return n, npts
-            visited[r, c] = 1
-            stack[0] = r * w + c
-            top = 1
-            area = 0
-            sx = 0.0
-            sy = 0.0
-            x0, y0, x1, y1 = w, h, -1, -1
-            start = npts
-            while top > 0:
-                top -= 1
-                p = stack[top]
-                y = p // w
-                x = p - y * w
-                area += 1
-                sx += x
-                sy += y
-                x0 = min(x0, x)
-                x1 = max(x1, x)
-                y0 = min(y0, y)
-                y1 = max(y1, y)
-                edge = False
-                on_field = False
-                for dy in range(-reach, reach + 1):
-                    ny = y + dy
-                    if ny < 0 or ny >= h:
-                        continue
-                    for dx in range(-reach, reach + 1):
-                        nx = x + dx
-                        if nx < 0 or nx >= w or (dx == 0 and dy == 0):
-                            continue
-                        if index[ny, nx] & colour:
-                            if visited[ny, nx] == 0:
-                                visited[ny, nx] = 1
-                                stack[top] = ny * w + nx
-                                top += 1
-                        elif abs(dx) + abs(dy) == 1:
-                            edge = True  # a 4-neighbour inside the image is not the colour
-                            if index[ny, nx] & field:
-                                on_field = True
-                if edge and npts < points.shape[0]:
-                    points[npts, 0] = x
-                    points[npts, 1] = y
-                    points[npts, 2] = 1.0 if on_field else 0.0
-                    npts += 1
-            stats[n, _AREA] = area
-            stats[n, _SX] = sx
-            stats[n, _SY] = sy
-            stats[n, _X0] = x0
-            stats[n, _Y0] = y0
-            stats[n, _X1] = x1
-            stats[n, _Y1] = y1
-            stats[n, _P0] = start
-            stats[n, _P1] = npts
-            n += 1
+            for c in range(8 * k, min(8 * k + 8, w)):
+                if (index[r, c] & colour) == 0 or visited[r, c] != 0:
+                    continue
+                if r < boundary[c] - margin:
+                    continue
+                if n >= stats.shape[0]:
+                    return n, npts
+                n, npts = _flood(
+                    index, colour, field, reach, r, c, visited, stack, stats, points, n, npts
+                )
     return n, npts
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _flood(index, colour, field, reach, r, c, visited, stack, stats, points, n, npts):
+    """Flood the component holding pixel ``(r, c)`` into row ``n`` of ``stats``."""
+    h, w = index.shape
+    visited[r, c] = 1
+    stack[0] = r * w + c
+    top = 1
+    area = 0
+    sx = 0.0
+    sy = 0.0
+    x0, y0, x1, y1 = w, h, -1, -1
+    start = npts
+    while top > 0:
+        top -= 1
+        p = stack[top]
+        y = p // w
+        x = p - y * w
+        area += 1
+        sx += x
+        sy += y
+        x0 = min(x0, x)
+        x1 = max(x1, x)
+        y0 = min(y0, y)
+        y1 = max(y1, y)
+        # The 8 neighbours join the component; an edge pixel (a 4-neighbour inside
+        # the image is not the colour) also reaches across gaps up to `reach` wide.
+        edge = False
+        on_field = False
+        for dy in range(-1, 2):
+            ny = y + dy
+            if ny < 0 or ny >= h:
+                continue
+            for dx in range(-1, 2):
+                nx = x + dx
+                if nx < 0 or nx >= w or (dx == 0 and dy == 0):
+                    continue
+                if index[ny, nx] & colour:
+                    if visited[ny, nx] == 0:
+                        visited[ny, nx] = 1
+                        stack[top] = ny * w + nx
+                        top += 1
+                elif dx == 0 or dy == 0:
+                    edge = True
+                    if index[ny, nx] & field:
+                        on_field = True
+        if edge and reach > 1:
+            for dy in range(-reach, reach + 1):
+                ny = y + dy
+                if ny < 0 or ny >= h:
+                    continue
+                for dx in range(-reach, reach + 1):
+                    nx = x + dx
+                    if nx < 0 or nx >= w or (abs(dx) <= 1 and abs(dy) <= 1):
+                        continue
+                    if (index[ny, nx] & colour) and visited[ny, nx] == 0:
+                        visited[ny, nx] = 1
+                        stack[top] = ny * w + nx
+                        top += 1
+        if edge and npts < points.shape[0]:
+            points[npts, 0] = x
+            points[npts, 1] = y
+            points[npts, 2] = 1.0 if on_field else 0.0
+            npts += 1
+    stats[n, _AREA] = area
+    stats[n, _SX] = sx
+    stats[n, _SY] = sy
+    stats[n, _X0] = x0
+    stats[n, _Y0] = y0
+    stats[n, _X1] = x1
+    stats[n, _Y1] = y1
+    stats[n, _P0] = start
+    stats[n, _P1] = npts
+    return n + 1, npts
 
 
 @numba.njit(cache=True, inline="always")
@@ -209,6 +244,18 @@ def _circumcircle(ax, ay, bx, by, cx, cy):
     return x, y, math.hypot(ax - x, ay - y)
 
 
+@numba.njit(cache=True, inline="always")
+def _on_circle(points, cx, cy, r, stride):
+    """How many points lie within ``max(1, 0.08 r)`` of the circle."""
+    tolerance = max(1.0, 0.08 * r)
+    count = 0
+    for q in range(0, points.shape[0], stride):
+        dx, dy = points[q, 0] - cx, points[q, 1] - cy
+        if abs(math.sqrt(dx * dx + dy * dy) - r) <= tolerance:
+            count += 1
+    return count
+
+
 @numba.njit(cache=True)
 def _robust_circle(points, max_radius, trials):
     """The circle most edge points agree with, refitted to them by least squares.
@@ -223,6 +270,12 @@ def _robust_circle(points, max_radius, trials):
     n = points.shape[0]
     if n < 3:
         return 0.0, 0.0, -1.0
+    # Most balls are in full view: when the plain fit has 90 % of the points on it, it is the
+    # circle, and the search below is not needed.
+    keep = np.ones(n, dtype=np.bool_)
+    cx, cy, r = _kasa(points, keep)
+    if 0.0 < r <= max_radius and _on_circle(points, cx, cy, r, 1) >= 0.9 * n:
+        return cx, cy, r
     mx = 0.0
     my = 0.0
     for i in range(n):
@@ -237,6 +290,9 @@ def _robust_circle(points, max_radius, trials):
     best = -1
     bx = by = br = 0.0
     stride = max(1, n // trials)
+    # Score against at most 64 edge points spread round the edge: a large ball has hundreds.
+    every = max(1, n // 64)
+    scored = points[order[::every]]
     for span in (3, 4, 6):  # triples spread over a third, a quarter, a sixth of the edge
         step = max(n // span, 1)
         for start in range(0, n, stride):
@@ -246,19 +302,15 @@ def _robust_circle(points, max_radius, trials):
             )
             if r <= 0.0 or r > max_radius:
                 continue
-            tolerance = max(1.0, 0.08 * r)
-            inliers = 0
-            for q in range(n):
-                if abs(math.hypot(points[q, 0] - x, points[q, 1] - y) - r) <= tolerance:
-                    inliers += 1
+            inliers = _on_circle(scored, x, y, r, 1)
             if inliers > best:
                 best, bx, by, br = inliers, x, y, r
     if best < 3:
         return 0.0, 0.0, -1.0
-    keep = np.empty(n, dtype=np.bool_)
     tolerance = max(1.0, 0.08 * br)
     for q in range(n):
-        keep[q] = abs(math.hypot(points[q, 0] - bx, points[q, 1] - by) - br) <= tolerance
+        dx, dy = points[q, 0] - bx, points[q, 1] - by
+        keep[q] = abs(math.sqrt(dx * dx + dy * dy) - br) <= tolerance
     cx, cy, r = _kasa(points, keep)
     return (cx, cy, r) if r > 0.0 else (bx, by, br)
 
@@ -272,8 +324,9 @@ def _fill(index, colour, field, cx, cy, r):
     seen = 0
     hits = 0
     r2 = r * r
-    for y in range(max(int(cy - r), 0), min(int(cy + r) + 1, h)):
-        for x in range(max(int(cx - r), 0), min(int(cx + r) + 1, w)):
+    step = 1 if r < 8.0 else 2  # a share: every other row and column of a large ball will do
+    for y in range(max(int(cy - r), 0), min(int(cy + r) + 1, h), step):
+        for x in range(max(int(cx - r), 0), min(int(cx + r) + 1, w), step):
             if (x - cx) ** 2 + (y - cy) ** 2 <= r2:
                 v = index[y, x]
                 if v & colour:
@@ -329,6 +382,122 @@ def _ring(index, cx, cy, radius, colour, background, reject):
     return bg / seen, rj / seen, own / seen
 
 
+#: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
+RULES = (
+    "max_aspect",
+    "max_overhang",
+    "min_visible",
+    "min_fill",
+    "min_roundness",
+    "min_background",
+    "max_reject",
+    "max_own_colour",
+    "boundary_margin",
+    "size_tolerance",
+)
+# Columns of the per-candidate measurements.
+_CX, _CY, _R, _FILL, _VISIBLE, _OVERHANG, _ROUND, _BG, _RJ, _OWN, _FAILED = range(11)
+
+
+@numba.njit(cache=True)
+def _measure_all(index, stats, n, points, min_area, masks, limits, boundary, out, kept):
+    """Measure every component of at least ``min_area`` pixels and try the rules on it.
+
+    ``masks``: colour, field, background, reject. ``limits``: the thresholds in ``RULES``
+    order (all but the size check, which needs the pose). ``out`` rows: the measurements, and
+    the index of the first rule failed (-1: none). Returns the number of rows written; row
+    ``k`` of ``out`` belongs to component ``kept[k]``.
+    """
+    colour, field, background, reject = masks[0], masks[1], masks[2], masks[3]
+    m = 0
+    for i in range(n):
+        area = stats[i, _AREA]
+        if area < min_area:
+            continue
+        x0, y0, x1, y1 = stats[i, _X0], stats[i, _Y0], stats[i, _X1], stats[i, _Y1]
+        bw, bh = x1 - x0 + 1.0, y1 - y0 + 1.0
+        size = max(bw, bh) / 2.0
+        edge = points[int(stats[i, _P0]) : int(stats[i, _P1])]
+        cx, cy, r = _robust_circle(edge, 1.5 * size, 8)
+        if 0.3 * size <= r <= 1.5 * size:
+            # Edge pixels are pixel centres; the ball's edge lies half a pixel beyond them.
+            r += 0.5
+        else:
+            cx, cy, r = stats[i, _SX] / area, stats[i, _SY] / area, size
+        fill = _fill(index, colour, field, cx, cy, r)
+        visible = area / (math.pi * r * r)
+        # How far the component's pixels (their centres) reach beyond the circle.
+        overhang = max(max(cx - r - x0, x1 - cx - r), max(cy - r - y0, y1 - cy - r))
+        roundness, _ = _roundness(edge, cx, cy, r)
+        bg, rj, own = _ring(index, cx, cy, r + 1.0 + 0.15 * r, colour, background, reject)
+        column = min(max(round(cx), 0), boundary.size - 1)
+        failed = -1
+        if max(bw / bh, bh / bw) > limits[0]:
+            failed = 0
+        elif overhang > 1.0 + limits[1] * r:
+            failed = 1
+        elif visible < limits[2]:
+            failed = 2
+        elif fill < limits[3]:
+            failed = 3
+        elif roundness < limits[4]:
+            failed = 4
+        elif bg < limits[5]:
+            failed = 5
+        elif rj > limits[6]:
+            failed = 6
+        elif own > limits[7]:
+            failed = 7
+        elif cy < boundary[column] - limits[8]:
+            failed = 8
+        row = out[m]
+        row[_CX], row[_CY], row[_R] = cx, cy, r
+        row[_FILL], row[_VISIBLE], row[_OVERHANG], row[_ROUND] = fill, visible, overhang, roundness
+        row[_BG], row[_RJ], row[_OWN], row[_FAILED] = bg, rj, own, failed
+        kept[m] = i
+        m += 1
+    return m
+
+
+class BallCandidates(Sequence[BallCandidate]):
+    """The candidates of one frame: measured in one compiled pass, made objects when read."""
+
+    def __init__(self, measured: np.ndarray, boxes: np.ndarray, areas: np.ndarray) -> None:
+        self._measured, self._boxes, self._areas = measured, boxes, areas
+
+    def __len__(self) -> int:
+        return len(self._measured)
+
+    @overload
+    def __getitem__(self, i: int) -> BallCandidate: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[BallCandidate]: ...
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        row = self._measured[i]
+        failed = int(row[_FAILED])
+        return BallCandidate(
+            (float(row[_CX]), float(row[_CY])),
+            float(row[_R]),
+            int(self._areas[i]),
+            tuple(int(v) for v in self._boxes[i]),  # type: ignore[arg-type]
+            round(float(row[_FILL]), 3),
+            round(float(row[_VISIBLE]), 3),
+            round(float(row[_OVERHANG]), 3),
+            round(float(row[_ROUND]), 3),
+            round(float(row[_BG]), 3),
+            round(float(row[_RJ]), 3),
+            round(float(row[_OWN]), 3),
+            failed < 0,
+            RULES[failed] if failed >= 0 else "",
+        )
+
+    def __repr__(self) -> str:
+        return f"BallCandidates({list(self)!r})"
+
+
 class BallDetector:
     """Finds the ball in index images of one size (buffers are kept between frames).
 
@@ -343,8 +512,21 @@ class BallDetector:
 
     def __init__(self, rules, colour: int, background: int, reject: int, field: int) -> None:
         self.rules = rules
-        self.colour, self.background, self.reject = colour, background, reject
-        self.field = field
+        self._masks = np.array([colour, field, background, reject], dtype=np.int64)
+        self._limits = np.array(
+            [
+                rules.max_aspect,
+                rules.max_overhang,
+                rules.min_visible,
+                rules.min_fill,
+                rules.min_roundness,
+                rules.min_background,
+                rules.max_reject,
+                rules.max_own_colour,
+                rules.boundary_margin,
+            ],
+            dtype=np.float64,
+        )
         self._shape: tuple[int, int] | None = None
 
     def _buffers(self, shape: tuple[int, int]) -> None:
@@ -354,6 +536,8 @@ class BallDetector:
             self._stack = np.empty(h * w, dtype=np.int32)
             self._points = np.empty((h * w, 3), dtype=np.float64)
             self._stats = np.empty((MAX_COMPONENTS, 9), dtype=np.float64)
+            self._measured = np.empty((MAX_COMPONENTS, 11), dtype=np.float64)
+            self._kept = np.empty(MAX_COMPONENTS, dtype=np.intp)
             self._shape = shape
 
     def detect(
@@ -363,7 +547,7 @@ class BallDetector:
         pose: CameraPose | None = None,
         intrinsics: Intrinsics | None = None,
         ball_radius_m: float = 0.0325,
-    ) -> tuple[BallCandidate | None, list[BallCandidate]]:
+    ) -> tuple[BallCandidate | None, BallCandidates]:
         """The ball and every candidate measured, in index-image pixels.
 
         Parameters
@@ -383,8 +567,9 @@ class BallDetector:
         self._buffers(index.shape)
         n, _ = _components(
             index,
-            self.colour,
-            self.field,
+            _words(index),
+            self._masks[0],
+            self._masks[1],
             max(int(rules.seed_step), 1),
             max(int(rules.reach), 1),
             boundary,
@@ -394,87 +579,52 @@ class BallDetector:
             self._stats,
             self._points,
         )
-        h, w = index.shape
-        robot = (w / 2.0, float(h))
-        best, best_d, candidates = None, math.inf, []
-        for i in range(n):
-            s = self._stats[i]
-            area = int(s[_AREA])
-            if area < rules.min_area:
-                continue
-            candidate = self._measure(index, s, area, boundary, pose, intrinsics, ball_radius_m)
-            candidates.append(candidate)
-            if candidate.accepted:
-                d = math.hypot(candidate.centre[0] - robot[0], candidate.centre[1] - robot[1])
-                if d < best_d:
-                    best, best_d = candidate, d
-        return best, candidates
-
-    def _measure(self, index, s, area, boundary, pose, intrinsics, ball_radius_m) -> BallCandidate:
-        rules = self.rules
-        bbox = (int(s[_X0]), int(s[_Y0]), int(s[_X1]), int(s[_Y1]))
-        bw, bh = bbox[2] - bbox[0] + 1, bbox[3] - bbox[1] + 1
-        size = max(bw, bh) / 2.0
-        points = self._points[int(s[_P0]) : int(s[_P1])]
-        cx, cy, r = _robust_circle(points, 1.5 * size, 24)
-        if 0.3 * size <= r <= 1.5 * size:
-            # Edge pixels are pixel centres; the ball's edge lies half a pixel beyond them.
-            r += 0.5
-        else:
-            cx, cy, r = s[_SX] / area, s[_SY] / area, size
-        fill = _fill(index, self.colour, self.field, cx, cy, r)
-        visible = area / (math.pi * r * r)
-        # How far the component's pixels (their centres) reach beyond the circle.
-        overhang = max(cx - r - bbox[0], bbox[2] - cx - r, cy - r - bbox[1], bbox[3] - cy - r)
-        roundness, _ = _roundness(points, cx, cy, r)
-        ring = r + 1.0 + 0.15 * r
-        background, reject, own = _ring(
-            index, cx, cy, ring, self.colour, self.background, self.reject
+        boxes = self._stats[:n, _X0 : _Y1 + 1].astype(np.int32)
+        areas = self._stats[:n, _AREA].astype(np.int32)
+        m = _measure_all(
+            index,
+            self._stats,
+            n,
+            self._points,
+            float(rules.min_area),
+            self._masks,
+            self._limits,
+            boundary,
+            self._measured,
+            self._kept,
         )
+        kept = self._kept[:m]
+        measured = self._measured[:m].copy()
+        h, w = index.shape
+        best, best_d = None, math.inf
+        for k in range(m):
+            row = measured[k]
+            if row[_FAILED] >= 0:
+                continue
+            cx, cy, r = row[_CX], row[_CY], row[_R]
+            if pose is not None and intrinsics is not None and rules.size_tolerance > 0:
+                low, high = expected_radius_range(
+                    cx, cy, w, pose, intrinsics, ball_radius_m, rules.pose_pitch_error_deg
+                )
+                # (high is 0 above the horizon: no ball there)
+                if not low / rules.size_tolerance <= r <= high * rules.size_tolerance:
+                    row[_FAILED] = RULES.index("size_tolerance")
+                    continue
+            d = math.hypot(cx - w / 2.0, cy - h)  # nearest the robot: the image's bottom middle
+            if d < best_d:
+                best, best_d = k, d
+        candidates = BallCandidates(measured, boxes[kept], areas[kept])
+        return (None if best is None else candidates[best]), candidates
 
-        def made(accepted: bool, why: str = "") -> BallCandidate:
-            return BallCandidate(
-                (float(cx), float(cy)),
-                float(r),
-                area,
-                bbox,
-                round(fill, 3),
-                round(visible, 3),
-                round(float(overhang), 3),
-                round(roundness, 3),
-                round(background, 3),
-                round(reject, 3),
-                round(own, 3),
-                accepted,
-                why,
-            )
 
-        if max(bw / bh, bh / bw) > rules.max_aspect:
-            return made(False, "max_aspect")
-        if overhang > 1.0 + rules.max_overhang * r:
-            return made(False, "max_overhang")
-        if visible < rules.min_visible:
-            return made(False, "min_visible")
-        if fill < rules.min_fill:
-            return made(False, "min_fill")
-        if roundness < rules.min_roundness:
-            return made(False, "min_roundness")
-        if background < rules.min_background:
-            return made(False, "min_background")
-        if reject > rules.max_reject:
-            return made(False, "max_reject")
-        if own > rules.max_own_colour:
-            return made(False, "max_own_colour")
-        column = min(max(round(cx), 0), boundary.size - 1)
-        if cy < boundary[column] - rules.boundary_margin:
-            return made(False, "boundary_margin")
-        if pose is not None and intrinsics is not None and rules.size_tolerance > 0:
-            low, high = expected_radius_range(
-                cx, cy, index.shape[1], pose, intrinsics, ball_radius_m, rules.pose_pitch_error_deg
-            )
-            if not low / rules.size_tolerance <= r <= high * rules.size_tolerance:
-                return made(False, "size_tolerance")  # (high is 0 above the horizon)
-        return made(True)
+def _words(index: np.ndarray) -> np.ndarray:
+    """The index image's rows as uint64 words (a view when its width is a multiple of 8)."""
+    h, w = index.shape
+    if w % 8 == 0 and index.flags.c_contiguous:
+        return index.view(np.uint64)
+    padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
+    padded[:, :w] = index
+    return padded.view(np.uint64)
 
 
 def expected_radius_range(

@@ -16,7 +16,7 @@ import numba
 import numpy as np
 
 from vision.config import Config
-from vision.lut import LUT_SIZE
+from vision.lut import lut_bits_of
 
 
 def _check(yuyv: np.ndarray, lut: np.ndarray) -> None:
@@ -25,8 +25,9 @@ def _check(yuyv: np.ndarray, lut: np.ndarray) -> None:
             f"expected a YUYV frame, uint8 of shape (H, 2W) with W even; got {yuyv.dtype} "
             f"{yuyv.shape}"
         )
-    if lut.dtype != np.uint8 or lut.shape != (LUT_SIZE,):
-        raise ValueError(f"expected a LUT of {LUT_SIZE} uint8 entries, got {lut.dtype} {lut.shape}")
+    if lut.dtype != np.uint8:
+        raise ValueError(f"expected a uint8 colour table, got {lut.dtype}")
+    lut_bits_of(lut)
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -41,21 +42,43 @@ def _subsampled(words, lut, out):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _full(yuyv, lut, out):
+def _subsampled_coarse(words, lut, keep, y_up, u_down, v_down, out):
+    # The top bits of Y0, U and V moved into place with masks and shifts of one type (uint32):
+    # index = (Y0 >> s) << 2b | (U >> s) << b | V >> s for b bits, s = 8 - b.
+    u_keep = keep << np.uint32(8)
+    rows, cols = out.shape
+    for r in range(rows):
+        src = words[2 * r]
+        dst = out[r]
+        for c in range(cols):
+            x = src[c]
+            dst[c] = lut[((x & keep) << y_up) | ((x & u_keep) >> u_down) | (x >> v_down)]
+
+
+def _coarse_shifts(bits: int) -> tuple[np.uint32, ...]:
+    s = 8 - bits
+    return tuple(np.uint32(v) for v in ((0xFF >> s) << s, 2 * bits - s, 8 + s - bits, 24 + s))
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _full(yuyv, lut, bits, out):
+    s = np.uint32(8 - bits)
+    b = np.uint32(bits)
     rows, cols = out.shape
     for r in range(rows):
         src = yuyv[r]
         for m in range(cols // 2):
-            uv = (np.uint32(src[4 * m + 1]) << 8) | np.uint32(src[4 * m + 3])
-            out[r, 2 * m] = lut[(np.uint32(src[4 * m]) << 16) | uv]
-            out[r, 2 * m + 1] = lut[(np.uint32(src[4 * m + 2]) << 16) | uv]
+            uv = ((np.uint32(src[4 * m + 1]) >> s) << b) | (np.uint32(src[4 * m + 3]) >> s)
+            out[r, 2 * m] = lut[((np.uint32(src[4 * m]) >> s) << (2 * b)) | uv]
+            out[r, 2 * m + 1] = lut[((np.uint32(src[4 * m + 2]) >> s) << (2 * b)) | uv]
 
 
 def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
     """Colour masks at half resolution: ``(H/2, W/2)`` uint8 from a YUYV ``(H, 2W)`` frame.
 
     Output pixel ``(r, c)`` is the LUT entry of row ``2r``'s macropixel ``c`` (its first luma).
-    Pass ``out`` to reuse a buffer.
+    ``lut`` is a full or a coarse table (``vision.lut``; its size says which). Pass ``out`` to
+    reuse a buffer.
     """
     _check(yuyv, lut)
     h, w2 = yuyv.shape
@@ -65,7 +88,11 @@ def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None
     elif out.shape != shape or out.dtype != np.uint8:
         raise ValueError(f"out must be uint8 of shape {shape}, got {out.dtype} {out.shape}")
     words = np.ascontiguousarray(yuyv).view(np.uint32)
-    _subsampled(words, lut, out)
+    bits = lut_bits_of(lut)
+    if bits == 8:
+        _subsampled(words, lut, out)
+    else:
+        _subsampled_coarse(words, lut, *_coarse_shifts(bits), out)
     return out
 
 
@@ -73,7 +100,7 @@ def index_image_full(yuyv: np.ndarray, lut: np.ndarray) -> np.ndarray:
     """Colour masks at full resolution, ``(H, W)`` uint8."""
     _check(yuyv, lut)
     out = np.empty((yuyv.shape[0], yuyv.shape[1] // 2), dtype=np.uint8)
-    _full(yuyv, lut, out)
+    _full(yuyv, lut, lut_bits_of(lut), out)
     return out
 
 

@@ -1,4 +1,5 @@
-"""The colour look-up table (thesis section 4.5): 2^24 entries indexed ``Y << 16 | U << 8 | V``.
+"""The colour look-up table (thesis section 4.5): 2^24 entries indexed ``Y << 16 | U << 8 | V``,
+or a coarser one of ``2 ** (3 * bits)`` entries indexed by the top ``bits`` of each channel.
 
 Each entry is the "colour mask" of that YUV value: bit ``b`` is set when the value falls in the
 HSV box of the colour class with bit ``b`` (several classes may claim one colour). Entries are
@@ -6,9 +7,15 @@ computed through exactly the conversions of ``vision.colorspace`` (the thesis's 
 clipped to bytes, then RGB -> HSV), in float32 like the numpy versions, so the table and
 ``ColourClass.contains(yuv_to_hsv(...))`` agree on every entry.
 
+A coarse table (``bits`` 5 to 7; B-Human uses 6 bits, 64x64x64, rUNSWift 7) gives each cell of
+``2 ** (3 * (8 - bits))`` YUV values the classes most of them have, a bit-by-bit majority over
+the full table. It is what stays in the cache: 256 KiB at 6 bits against 16 MiB, which matters
+on real, noisy frames whose colours are spread over many entries (``benchmarks/
+vision_pipeline.py`` measures both, and how many pixels they classify differently).
+
 Building the whole table takes a fraction of a second with numba and is cached on disk by a
-hash of the colour ranges. For live colour calibration, ``LutEditor`` keeps the HSV of every
-entry in memory, so changing one class's ranges only reruns its comparisons.
+hash of the colour ranges and the resolution. For live colour calibration, ``LutEditor`` keeps
+the HSV of every entry in memory, so changing one class's ranges only reruns its comparisons.
 """
 
 from __future__ import annotations
@@ -25,6 +32,8 @@ from vision.atomic import atomic_write
 from vision.config import ColourClass, Config
 
 LUT_SIZE = 1 << 24
+#: Channel resolutions a table may have: 8 is the full table.
+LUT_BITS = (5, 6, 7, 8)
 #: Bumped whenever the conversion behind the table changes, so old cached tables are not used.
 LUT_FORMAT = 1
 
@@ -130,16 +139,68 @@ def channel_bits(colours) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return hue, sat, val
 
 
-def build_lut(config: Config) -> np.ndarray:
-    """The full table for a configuration's colour classes, ``(2**24,)`` uint8."""
+@numba.njit(cache=True)
+def _coarsen(full, shift, out):
+    """Each cell of ``out`` gets every class held by at least half of its full-table entries."""
+    bits = 8 - shift
+    side = 1 << shift
+    half = (side * side * side + 1) // 2
+    counts = np.zeros(8, dtype=np.int32)
+    for cell in range(out.size):
+        y0 = (cell >> (2 * bits)) << shift
+        u0 = ((cell >> bits) & ((1 << bits) - 1)) << shift
+        v0 = (cell & ((1 << bits) - 1)) << shift
+        counts[:] = 0
+        for y in range(y0, y0 + side):
+            for u in range(u0, u0 + side):
+                base = (y << 16) | (u << 8)
+                for v in range(v0, v0 + side):
+                    m = full[base | v]
+                    for b in range(8):
+                        if m & (1 << b):
+                            counts[b] += 1
+        mask = 0
+        for b in range(8):
+            if counts[b] >= half:
+                mask |= 1 << b
+        out[cell] = mask
+
+
+def check_lut_bits(bits: int) -> int:
+    if bits not in LUT_BITS:
+        raise ValueError(f"a colour table has 5 to 8 bits per channel, not {bits}")
+    return bits
+
+
+def lut_bits_of(lut: np.ndarray) -> int:
+    """The channel resolution of a table from its size; a ``ValueError`` for any other size."""
+    for bits in LUT_BITS:
+        if lut.shape == (1 << (3 * bits),):
+            return bits
+    raise ValueError(
+        f"expected a colour table of 2**15, 2**18, 2**21 or 2**24 entries, got {lut.shape}"
+    )
+
+
+def build_lut(config: Config, bits: int = 8) -> np.ndarray:
+    """The table for a configuration's colour classes: ``(2 ** (3 * bits),)`` uint8, the full
+    one for ``bits = 8``."""
+    check_lut_bits(bits)
     lut = np.empty(LUT_SIZE, dtype=np.uint8)
     _build(lut, *channel_bits(config.colours))
-    return lut
+    if bits == 8:
+        return lut
+    coarse = np.empty(1 << (3 * bits), dtype=np.uint8)
+    _coarsen(lut, 8 - bits, coarse)
+    return coarse
 
 
-def lut_key(config: Config) -> str:
-    """Hash of what the table depends on: the classes' bits and ranges and the LUT format."""
+def lut_key(config: Config, bits: int = 8) -> str:
+    """Hash of what the table depends on: the classes' bits and ranges, the resolution and
+    the LUT format."""
     text = repr((LUT_FORMAT, [(c.bit, c.hue, c.saturation, c.value) for c in config.colours]))
+    if bits != 8:
+        text += f" bits={bits}"  # the full table keeps the key it always had
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
@@ -153,22 +214,25 @@ def default_cache_dir() -> Path:
     return Path(base) / "humanoid-vision"
 
 
-def cached_lut(config: Config, cache_dir: Path | None = None) -> np.ndarray:
-    """The table for ``config``, from the disk cache when it is there, else built and stored.
+def cached_lut(config: Config, cache_dir: Path | None = None, bits: int = 8) -> np.ndarray:
+    """The table for ``config`` (``bits`` per channel), from the disk cache when it is there,
+    else built and stored.
 
     A cache that cannot be written (a read-only robot file system) is logged and skipped; a
     cached file of the wrong size is rebuilt.
     """
+    check_lut_bits(bits)
+    size = 1 << (3 * bits)
     directory = default_cache_dir() if cache_dir is None else Path(cache_dir)
-    path = directory / f"lut-{lut_key(config)}.bin"
+    path = directory / f"lut-{lut_key(config, bits)}.bin"
     try:
         lut = np.fromfile(path, dtype=np.uint8)
-        if lut.size == LUT_SIZE:
+        if lut.size == size:
             return lut
-        log.warning("%s has %d entries, not %d: rebuilding it", path, lut.size, LUT_SIZE)
+        log.warning("%s has %d entries, not %d: rebuilding it", path, lut.size, size)
     except (FileNotFoundError, NotADirectoryError):
         pass
-    lut = build_lut(config)
+    lut = build_lut(config, bits)
     try:
         directory.mkdir(parents=True, exist_ok=True)
         atomic_write(path, lut.tobytes())

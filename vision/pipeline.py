@@ -30,10 +30,11 @@ Every run returns the detections and how long each stage took.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numba
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
@@ -63,7 +64,7 @@ class Detections:
     """What the pipeline saw in one frame (index-image pixels, 320x240 for a NAO frame)."""
 
     ball: Ball | None
-    ball_candidates: tuple[Any, ...] = ()
+    ball_candidates: Sequence[Any] = ()
     goals: tuple[Goal, ...] = ()
     line_points: LinePoints = field(default_factory=lambda: LinePoints(np.empty((0, 2))))
     boundary: np.ndarray | None = None
@@ -112,7 +113,8 @@ class Pipeline:
     track : bool
         Track the ball across frames (a pipeline is then stateful: one per camera).
     lut : numpy.ndarray, optional
-        A ready table (skips the build or cache look-up).
+        A ready table, full or coarse (skips the build or cache look-up; by default the
+        profile's ``lut_bits`` choose the table).
     """
 
     def __init__(
@@ -127,7 +129,7 @@ class Pipeline:
         self.config = config
         self.profile = load_profile(profile) if isinstance(profile, str) else profile
         self.intrinsics = intrinsics or Intrinsics.nao()
-        self.lut = cached_lut(config) if lut is None else lut
+        self.lut = cached_lut(config, bits=self.profile.lut_bits) if lut is None else lut
         self._index_buffer: np.ndarray | None = None
         p = self.profile
         self._field = self._mask(p.field_colour)
@@ -212,7 +214,7 @@ class Pipeline:
         timings = run_stages(self.stages, data)
         return Detections(
             ball=data[self._ball_output],
-            ball_candidates=tuple(data["ball_candidates"]),
+            ball_candidates=data["ball_candidates"],
             goals=tuple(data["goals"]),
             line_points=data["line_points"],
             boundary=data["boundary"],
@@ -246,35 +248,20 @@ class Pipeline:
         return {"ball_detected": ball, "ball_candidates": candidates}
 
     def _goals(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        rules = self.profile.goal
-        goals = []
+        rules, boundary, goals = self.profile.goal, d["boundary"], []
         for colour in self._goal_colours:
+            rows = d["horizontal"].of(f"goal:{colour}")
+            if not len(rows):
+                continue  # most frames show one goal colour or none
             step = self.profile.scan_step
-            _, stats = cluster(
-                d["horizontal"].of(f"goal:{colour}"),
-                HORIZONTAL,
-                step=step,
-                distance=rules.cluster_distance,
-            )
-            blobs = make_blobs(colour, stats, step)
-            goal = validate_goal(colour, blobs, d["boundary"], rules)
+            _, stats = cluster(rows, HORIZONTAL, step=step, distance=rules.cluster_distance)
+            goal = validate_goal(colour, make_blobs(colour, stats, step), boundary, rules)
             if goal is not None:
                 goals.append(goal)
         return {"goals": goals}
 
     def _line_points(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        white_h = d["horizontal"].of("lines")
-        white_v = d["vertical"].of("lines")
-        points = np.concatenate(
-            [
-                np.column_stack([(white_h[:, 1] + white_h[:, 2]) / 2.0, white_h[:, 0]]),
-                np.column_stack([white_v[:, 0], (white_v[:, 1] + white_v[:, 2]) / 2.0]),
-            ]
-        ).astype(np.float32)
-        boundary = d["boundary"]
-        if len(points):
-            cols = np.clip(np.rint(points[:, 0]).astype(int), 0, boundary.size - 1)
-            points = points[points[:, 1] >= boundary[cols]]
+        points = line_points(d["horizontal"].of("lines"), d["vertical"].of("lines"), d["boundary"])
         return {"line_points": LinePoints(points)}
 
     def _ball_position(self, d: Mapping[str, Any]) -> dict[str, Any]:
@@ -307,6 +294,32 @@ class Pipeline:
             return {"ball_tracked": ball}
         # No detection, or one the gate rejected as an outlier: report the track's prediction.
         return {"ball_tracked": Ball((x, y), self._last_radius, 0, tracked=True)}
+
+
+@numba.njit(cache=True)
+def _line_centres(horizontal, vertical, boundary, out):
+    n = 0
+    last = boundary.size - 1
+    for i in range(horizontal.shape[0]):
+        x = 0.5 * (horizontal[i, 1] + horizontal[i, 2])
+        y = float(horizontal[i, 0])
+        if y >= boundary[min(max(int(x + 0.5), 0), last)]:
+            out[n, 0], out[n, 1] = x, y
+            n += 1
+    for i in range(vertical.shape[0]):
+        x = float(vertical[i, 0])
+        y = 0.5 * (vertical[i, 1] + vertical[i, 2])
+        if y >= boundary[min(max(int(x + 0.5), 0), last)]:
+            out[n, 0], out[n, 1] = x, y
+            n += 1
+    return n
+
+
+def line_points(horizontal: np.ndarray, vertical: np.ndarray, boundary: np.ndarray) -> np.ndarray:
+    """Centres ``(x, y)`` of white scan lines (rows ``line, start, end, count``) on or below
+    the field boundary: ``(n, 2)`` float32, horizontal lines first."""
+    out = np.empty((len(horizontal) + len(vertical), 2), dtype=np.float32)
+    return out[: _line_centres(horizontal, vertical, boundary, out)]
 
 
 def colour_mask(config: Config, name: str, needed_by: str) -> int:

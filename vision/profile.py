@@ -79,6 +79,7 @@ class Profile:
     name: str = "nao-soccer"
     field_colour: str = "green"
     scan_step: int = 2
+    lut_bits: int = 8
     ball: BallRules = field(default_factory=BallRules)
     goal: GoalRules = field(default_factory=GoalRules)
     lines: LineRules = field(default_factory=LineRules)
@@ -99,7 +100,10 @@ def parse_rules(cls: type[T], text: str, source: str, sections: Mapping[str, typ
 
 
 def parse_profile(text: str, source: str = "<string>") -> Profile:
-    return parse_rules(Profile, text, source, _SECTIONS)
+    profile = parse_rules(Profile, text, source, _SECTIONS)
+    if profile.lut_bits not in (5, 6, 7, 8):
+        raise ConfigError(f"{source}: lut_bits must be 5, 6, 7 or 8, not {profile.lut_bits}")
+    return profile
 
 
 def builtin_profiles() -> tuple[str, ...]:

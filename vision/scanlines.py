@@ -115,19 +115,26 @@ def specs_array(specs) -> np.ndarray:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _runs(px, n, values, starts):
-    """Run-length encode one line: ``values[i]`` held from ``starts[i]`` to ``starts[i+1]``."""
+def _runs(px, n, relevant, values, starts):
+    """Run-length encode one line's ``relevant`` bits: ``values[i]`` held from ``starts[i]``
+    to ``starts[i+1]``. Returns the number of runs and the OR of all values.
+
+    Bits no spec reads are dropped first, so that a noisy row whose pixels flip between
+    classes no scan looks at is one run, not dozens.
+    """
     m = 0
     prev = -1
+    present = 0
     for pos in range(n):
-        v = px[pos]
+        v = px[pos] & relevant
         if v != prev:
             values[m] = v
             starts[m] = pos
             m += 1
             prev = v
+            present |= v
     starts[m] = n
-    return m
+    return m, present
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -193,6 +200,9 @@ def _scan(index, direction, step, first, specs, out):
     buffer = np.empty(n, dtype=np.uint8)
     values = np.empty(n, dtype=np.uint8)
     starts = np.empty(n + 1, dtype=np.int32)
+    relevant = 0
+    for k in range(specs.shape[0]):
+        relevant |= specs[k, 0] | specs[k, 1]
     count = 0
     for line in range(first, lines, step):
         if direction == 0:
@@ -201,9 +211,10 @@ def _scan(index, direction, step, first, specs, out):
             for i in range(n):
                 buffer[i] = index[i, line]
             px = buffer
-        m = _runs(px, n, values, starts)
+        m, present = _runs(px, n, relevant, values, starts)
         for k in range(specs.shape[0]):
-            count = _scan_runs(values, starts, m, n, line, k, specs[k], out, count)
+            if present & specs[k, 0]:  # a line without the colour has no transition of it
+                count = _scan_runs(values, starts, m, n, line, k, specs[k], out, count)
     return count
 
 

@@ -290,7 +290,9 @@ def _ball_in_goal(seed: int) -> Scenario:
         (robot_x, goal_line + offset) for robot_x in (-0.3, 0.4) for offset in (0.25, 0.0, -0.25)
     ]
     hold = 15
-    lateral = rng.uniform(-0.5, 0.5, len(placements))
+    # Beside the goalie (at y = 0.45), never behind it: a ball it hides is no test of the
+    # detector, and a tracker rightly coasts it.
+    lateral = rng.uniform(-0.5, 0.1, len(placements))
     robot_y = rng.uniform(-0.3, 0.3, len(placements))
 
     def state_at(i: int) -> SceneState:
@@ -300,7 +302,7 @@ def _ball_in_goal(seed: int) -> Scenario:
         ball = (ball_x, float(lateral[k]))
         return SceneState(look_at(robot, (*ball, BALL_RADIUS_M)), ball)
 
-    goalie = RobotPlacement(goal_line + 0.15, 0.35, "blue")
+    goalie = RobotPlacement(goal_line + 0.15, 0.45, "blue")
     return Scenario(
         "ball-in-goal",
         "ball in front of, on and behind the goal line, the net behind it",

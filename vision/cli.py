@@ -278,6 +278,28 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def frames_or_directory(text: str) -> int | Path:
+    """``--frames`` of ``vision eval``: a count of simulated frames, or a directory of labelled
+    frames (anything that is not a whole number; write ``./30`` for a directory named 30)."""
+    if text.strip().isdigit():
+        return positive_int(text)
+    return Path(text)
+
+
+def _eval_frames(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from vision.labelled import evaluate_frames, load_labels
+    from vision.pipeline import Pipeline
+
+    frames = len(load_labels(args.frames_dir))  # checks the labels before the slow part
+    pipeline = Pipeline(_load(args.config), args.profile, track=False)
+    with tqdm(total=frames, unit="frame", disable=not sys.stderr.isatty()) as progress:
+        result = evaluate_frames(pipeline, args.frames_dir, progress)
+    print(json.dumps(result.figures()) if args.json else result.report())
+    return 0
+
+
 def _eval(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -285,6 +307,16 @@ def _eval(args: argparse.Namespace) -> int:
     from vision.evaluate import evaluate
     from vision.pipeline import Pipeline
 
+    if isinstance(args.frames, Path):
+        args.frames_dir = args.frames
+        if args.scenario or args.plot or args.sensor:
+            raise VisionError(
+                "--frames DIR scores labelled frames: --scenario, --sensor and "
+                "--plot are for the simulator"
+            )
+        return _eval_frames(args)
+    if args.scenario is None:
+        raise VisionError("give --scenario NAME (the simulator) or --frames DIR (labelled frames)")
     if args.scenario not in SCENARIO_NAMES:
         raise VisionError(f"unknown scenario {args.scenario!r}; known: {', '.join(SCENARIO_NAMES)}")
     frames = args.frames or make_scenario(args.scenario, args.seed).length
@@ -370,10 +402,14 @@ def build_parser() -> argparse.ArgumentParser:
     run_command.set_defaults(run=_run)
 
     evaluation = commands.add_parser("eval", help="score the pipeline on a simulated scenario")
-    evaluation.add_argument("--scenario", required=True, help="static-ball, ball-toward, ...")
+    evaluation.add_argument("--scenario", help="static-ball, ball-toward, ... (the simulator)")
     evaluation.add_argument("--seed", type=int, default=1, help="scenario seed (default 1)")
     evaluation.add_argument(
-        "--frames", type=positive_int, help="frames (default: the scenario's length)"
+        "--frames",
+        type=frames_or_directory,
+        metavar="N|DIR",
+        help="N: simulated frames (default: the scenario's length); DIR: score your own "
+        "labelled frames instead (DIR/labels.json, see the README)",
     )
     evaluation.add_argument(
         "--sensor", help="sensor model: default or nao-v3 (default: the scenario's own)"

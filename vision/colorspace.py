@@ -44,6 +44,23 @@ def yuv_to_rgb(yuv: np.ndarray) -> np.ndarray:
     return np.clip(rgb + 0.5, 0.0, 255.0).astype(np.uint8)
 
 
+def rgb_to_yuyv(rgb: np.ndarray) -> np.ndarray:
+    """RGB ``(H, W, 3)`` uint8 (``W`` even) to the YUYV ``(H, 2W)`` bytes a camera delivers: the
+    inverse of ``yuv_to_rgb`` (Y from BT.601's weights, U and V from the same factors), each
+    pixel pair's chroma averaged, rounded and clipped to bytes."""
+    rgb = np.asarray(rgb, dtype=np.float32)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    y = 0.299 * r + 0.587 * g + 0.114 * b
+    u = (b - y) / 1.773 + 128.0
+    v = (r - y) / 1.403 + 128.0
+    h, w = y.shape
+    out = np.empty((h, 2 * w), dtype=np.uint8)
+    out[:, 0::2] = np.clip(y + 0.5, 0.0, 255.0)
+    out[:, 1::4] = np.clip(0.5 * (u[:, 0::2] + u[:, 1::2]) + 0.5, 0.0, 255.0)
+    out[:, 3::4] = np.clip(0.5 * (v[:, 0::2] + v[:, 1::2]) + 0.5, 0.0, 255.0)
+    return out
+
+
 def yuyv_to_grey(yuyv: np.ndarray) -> np.ndarray:
     """The luma plane of a YUYV frame, ``(H, W)`` uint8 (a copy)."""
     return np.ascontiguousarray(yuyv[:, 0::2])

@@ -153,9 +153,9 @@ SENSORS: dict[str, SensorParameters] = {
     # Fitted with tests/hal/test_sim_sensor.py::test_nao_v3_colours_match_real_frames: the
     # packaged config's settings on the ``static-ball`` view give the real frames' HSV ranges.
     "nao-v3": SensorParameters(
-        sensitivity=45000.0,
+        sensitivity=50000.0,
         electrons_per_dn=4.0,
-        read_noise_e=14.0,
+        read_noise_e=20.0,
         adc_noise_dn=1.2,
         gamma=2.0,
         colour_matrix=(
@@ -166,8 +166,8 @@ SENSORS: dict[str, SensorParameters] = {
         veiling_glare=0.04,
         lens_blur=0.25,
         chroma_filter=True,
-        column_noise_dn=1.5,
-        row_noise_dn=0.8,
+        column_noise_dn=2.0,
+        row_noise_dn=1.0,
     ),
 }
 

@@ -162,3 +162,37 @@ def test_cylinder_hits_lie_on_its_side_within_its_extent(direction):
         hit = o + t[0] * d[0]
         assert math.hypot(hit[0] - 1.0, hit[1] - 0.2) == pytest.approx(0.05, abs=1e-4)
         assert -1e-4 <= hit[2] <= 0.8 + 1e-4
+
+
+def test_a_ball_behind_a_goal_net_shows_through_it_veiled():
+    spl = SPL
+    # Looking into the yellow goal from its side, through the side net, at a ball inside.
+    ball = (spl.half_length + 0.25, 0.0)
+    y_side = spl.post_offset_y
+    pose = CameraPose.from_angles((ball[0], y_side + 1.0, 0.3), -math.pi / 2, math.radians(15))
+    renderer = Renderer(Scene(), NAO)
+    netted = renderer.render(pose, ball)
+    bare = Renderer(Scene(spl_markings=False), NAO).render(pose, ball)
+    seen = netted.material == Material.BALL
+    assert seen.any(), "a net is a mesh: the ball shows between the strings"
+    assert (netted.material == Material.NET).any()
+    # Where the ball shows, the strings' share of each pixel veils it: paler, not the same.
+    veiled = netted.radiance[:, seen].mean(axis=1)
+    plain = bare.radiance[:, bare.material == Material.BALL].mean(axis=1)
+    assert veiled[2] > plain[2] * 1.2  # white strings add blue to an orange ball
+    assert seen.sum() < (bare.material == Material.BALL).sum()
+
+
+def test_a_far_net_fades_to_an_even_veil_instead_of_stripes():
+    net = SplField()
+    from hal.sim.scene import goal_nets
+
+    back = goal_nets(net)[0]  # the yellow goal's back panel
+    o = np.array([0.0, 0.0, 0.4])
+    targets = np.stack(
+        [np.full(200, back.at), np.linspace(-0.5, 0.5, 200), np.full(200, 0.4)], axis=1
+    )
+    d = targets - o
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    _, alpha = back.cover(o, d, NAO.focal_px / 8)  # pixels 8x larger than the mesh's strings
+    assert 0.05 < alpha.mean() < 0.3 and alpha.std() < 0.05

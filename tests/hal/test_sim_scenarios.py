@@ -156,3 +156,59 @@ def test_a_late_reader_of_a_realtime_camera_gets_the_newest_frame():
         assert b.sequence > a.sequence  # never a stale frame twice; a slow reader skips
         period_ns = (b.timestamp_ns - a.timestamp_ns) / (b.sequence - a.sequence)
         assert period_ns == pytest.approx(1e9 / 30, abs=1e3)
+
+
+def test_far_ball_holds_the_ball_from_2_5_to_6_m_then_rolls_it_back():
+    from hal.sim.scenarios import FAR_BALL_DISTANCES
+
+    scenario = make_scenario("far-ball", seed=1)
+    assert scenario.sensor == "nao-v3"
+    with hal.open_camera("sim://spl?scenario=far-ball&seed=1") as camera:
+        truths = [camera.capture().truth for _ in range(scenario.length)]
+    still = [t.ball_distance_m for t in truths[: 12 * len(FAR_BALL_DISTANCES)]]
+    assert still[0] == pytest.approx(2.5, abs=0.11) and still[-1] == pytest.approx(6.0, abs=0.11)
+    rolling = [t.ball_distance_m for t in truths[12 * len(FAR_BALL_DISTANCES) :]]
+    assert rolling[0] > 5.5 and rolling[-1] < 2.6
+    assert all(t.ball_visible_fraction > 0.9 for t in truths)
+    # 4.7 px at 2.5 m down to about 2 px at 6 m, in the 320x240 index image.
+    radii = [t.ball_radius_px / 2 for t in truths]
+    assert max(radii) == pytest.approx(4.7, abs=0.3) and min(radii) == pytest.approx(2.0, abs=0.2)
+
+
+def test_ball_in_goal_puts_the_ball_before_on_and_behind_the_goal_line_with_the_net_behind():
+    from hal.sim.scene import Material
+
+    spl = make_scenario("ball-in-goal", seed=1).scene.spl
+    line = -spl.half_length
+    with hal.open_camera("sim://spl?scenario=ball-in-goal&seed=1") as camera:
+        frames = [camera.capture() for _ in range(90)]
+    xs = {round(f.truth.ball_position_m[0] - line, 2) for f in frames}
+    assert xs == {0.25, 0.0, -0.25}
+    behind = [f for f in frames if f.truth.ball_position_m[0] < line]
+    assert all((f.truth.material == Material.NET).any() for f in behind)
+    assert all((f.truth.material == Material.GOAL_BASE).any() for f in behind)
+    assert all(f.truth.ball_visible_fraction > 0.5 for f in frames)
+
+
+def test_ball_at_feet_shows_the_robots_own_toes_and_red_shell_at_the_bottom():
+    from hal.sim.scene import Material
+
+    with hal.open_camera("sim://spl?scenario=ball-at-feet&seed=1") as camera:
+        frames = [camera.capture() for _ in range(30)]
+    for frame in frames:
+        bottom = frame.truth.material[-60:]  # the lowest eighth of the frame
+        assert (bottom == Material.ROBOT).mean() > 0.15
+        assert (bottom == Material.ROBOT_RED).mean() > 0.15
+        assert frame.truth.ball_visible_fraction == 1.0
+        assert frame.truth.ball_radius_px / 2 > 25  # a ball at the feet: some 40 px at 320x240
+        assert (frame.truth.material == Material.LINE).sum() > 1000  # lying on a line
+
+
+def test_no_ball_shows_a_red_hoop_and_red_feet():
+    from hal.sim.scene import Material
+
+    seen = set()
+    with hal.open_camera("sim://spl?scenario=no-ball&seed=1") as camera:
+        for _ in range(180):
+            seen |= set(np.unique(camera.capture().truth.material[::4, ::4]).tolist())
+    assert {Material.RED_HOOP, Material.ROBOT_RED} <= seen

@@ -171,3 +171,52 @@ def test_auto_mode_loses_the_colours_of_interest(open_manual):
     for material, name in ((Material.CARPET, "green"), (Material.LINE, "white")):
         assert classified(good, material, name) > 0.95
         assert classified(bad, material, name) < 0.2
+
+
+def test_nao_v3_colours_match_real_frames():
+    """The nao-v3 sensor under the packaged settings gives the HSV ranges measured on real NAO
+    V3 frames of an SPL field (H in degrees, S and V 0..255): medians inside those ranges."""
+    from hal.sim.scene import Material
+    from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
+    from vision.config import default_config
+
+    real = {  # material: (H, S, V) ranges measured on the real frames
+        Material.CARPET: ((95, 130), (45, 130), (55, 130)),
+        Material.BALL: ((12, 29), (140, 255), (155, 255)),
+        Material.LINE: ((0, 360), (0, 45), (135, 255)),
+    }
+    hsv, material = [], []
+    with hal.open_camera("sim://spl?scenario=static-ball&seed=1&sensor=nao-v3") as camera:
+        camera.apply(default_config().camera)
+        for i in range(90):
+            frame = camera.capture()
+            if i % 10 == 5:  # one frame of each ball distance
+                hsv.append(yuv_to_hsv(yuyv_to_yuv444(frame.yuyv)))
+                material.append(frame.truth.material)
+    hsv, material = np.concatenate(hsv), np.concatenate(material)
+    for mat, ranges in real.items():
+        values = hsv[material == mat]
+        for channel, (lo, hi) in enumerate(ranges):
+            median = float(np.median(values[:, channel]))
+            assert lo <= median <= hi, (mat.name, channel, median)
+    # Pale, grey-yellow whites: the lines' hue is yellowish, not the clean sensor's grey.
+    assert 35 <= np.median(hsv[material == Material.LINE][:, 0]) <= 90
+
+
+def test_nao_v3_frames_hold_several_times_the_colours_of_clean_ones():
+    from vision.config import default_config
+
+    def distinct(sensor):
+        with hal.open_camera(f"sim://spl?scenario=static-ball&seed=1&sensor={sensor}") as cam:
+            cam.apply(default_config().camera)
+            cam.capture()
+            yuyv = cam.capture().yuyv[::2]
+        words = yuyv.reshape(yuyv.shape[0], -1, 4).astype(np.uint32)
+        return len(np.unique(words[..., 0] << 16 | words[..., 1] << 8 | words[..., 3]))
+
+    assert distinct("nao-v3") > 2 * distinct("default")
+
+
+def test_an_unknown_sensor_is_refused_with_the_known_ones():
+    with pytest.raises(hal.CameraUriError, match="sensor"):
+        hal.open_camera("sim://spl?sensor=nao-v9")

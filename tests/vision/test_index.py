@@ -33,7 +33,7 @@ def test_lut_is_indexed_by_y_u_v():
 def test_bad_shapes_are_refused_with_the_expected_form():
     with pytest.raises(ValueError, match=r"\(H, 2W\) with W even"):
         index_image(np.zeros((4, 6), np.uint8), identity_lut())
-    with pytest.raises(ValueError, match="colour table of 2..15, 2..18, 2..21 or 2..24 entries"):
+    with pytest.raises(ValueError, match=r"colour table of 2\*\*15, 2\*\*18, .* entries"):
         index_image(np.zeros((4, 8), np.uint8), np.zeros(10, np.uint8))
     with pytest.raises(ValueError, match="out must be uint8 of shape"):
         index_image(np.zeros((4, 8), np.uint8), identity_lut(), out=np.empty((3, 3), np.uint8))

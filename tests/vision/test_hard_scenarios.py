@@ -1,0 +1,46 @@
+"""The cases real NAO frames defeated the thesis's ball rule with, held to the issue's targets.
+
+Each scenario is seen through its own sensor (``nao-v3``: a real NAO V3 module's colours and
+noise) with the packaged config and profile, as ``vision eval`` runs it.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from hal.sim.scenarios import make_scenario
+from vision.config import default_config
+from vision.evaluate import evaluate
+from vision.pipeline import Pipeline
+
+
+def _evaluate(scenario: str, sensor: str = ""):
+    pipeline = Pipeline(default_config())
+    uri = f"sim://spl?scenario={scenario}&seed=1" + (f"&sensor={sensor}" if sensor else "")
+    return evaluate(pipeline, uri, make_scenario(scenario, 1).length)
+
+
+def test_far_balls_are_found_out_to_5_m():
+    ev = _evaluate("far-ball")
+    near = [found for distance, found, _ in ev.by_distance if distance <= 5.05]
+    assert len(near) > 100
+    assert sum(near) / len(near) >= 0.9
+    assert ev.ball_false_positives <= 0.01 * ev.frames
+
+
+def test_a_ball_in_front_of_on_and_behind_the_goal_line_is_found():
+    ev = _evaluate("ball-in-goal")
+    assert ev.ball_right / ev.ball_should_be_seen >= 0.9
+    assert ev.ball_false_positives <= 0.01 * ev.frames
+
+
+def test_a_ball_at_the_robots_feet_is_always_found():
+    ev = _evaluate("ball-at-feet")
+    assert ev.ball_right == ev.ball_should_be_seen == ev.frames
+    assert ev.ball_false_positives == 0
+
+
+@pytest.mark.parametrize("sensor", ["default", "nao-v3"])
+def test_a_red_hoop_and_red_feet_are_not_balls(sensor):
+    ev = _evaluate("no-ball", sensor)
+    assert ev.ball_false_positives <= 0.01 * ev.frames

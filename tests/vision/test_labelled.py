@@ -1,0 +1,132 @@
+"""``vision eval --frames DIR``: a user's own labelled frames, scored as the simulator is."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import hal
+from vision.cli import main
+from vision.colorspace import rgb_to_yuyv, yuyv_to_rgb
+from vision.config import default_config
+
+
+def _labels(frames):
+    return {"format": "humanoid-vision-labels", "version": 1, "frames": frames}
+
+
+@pytest.fixture(scope="module")
+def frames_dir(tmp_path_factory):
+    """Real-looking frames a user might label: PNGs of the nao-v3 sensor, one recording."""
+    from PIL import Image
+
+    directory = tmp_path_factory.mktemp("labelled")
+    frames = []
+    config = default_config()
+    uri = "sim://spl?scenario=far-ball&seed=2"
+    with hal.open_camera(uri) as camera:
+        camera.apply(config.camera)
+        for i in range(100):
+            frame = camera.capture()
+            if i % 10:
+                continue
+            name = f"{i:04d}.png"
+            Image.fromarray(yuyv_to_rgb(frame.yuyv)).save(directory / name)
+            (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
+            frames.append({"file": name, "balls": [{"x": x, "y": y, "r": r}]})
+    with hal.open_camera("sim://spl?scenario=no-ball&seed=2") as camera:
+        camera.apply(config.camera)
+        for i in range(3):
+            Image.fromarray(yuyv_to_rgb(camera.capture().yuyv)).save(directory / f"none{i}.png")
+            frames.append({"file": f"none{i}.png", "balls": []})
+    assert (
+        main(
+            [
+                "record",
+                "--camera",
+                "sim://spl?scenario=ball-at-feet&seed=2",
+                "--out",
+                str(directory / "feet.mcap"),
+                "--frames",
+                "3",
+            ]
+        )
+        == 0
+    )
+    with hal.open_camera("sim://spl?scenario=ball-at-feet&seed=2") as camera:
+        camera.apply(config.camera)
+        truth = [camera.capture().truth for _ in range(3)]
+    (x, y), r = truth[2].ball_center_px, truth[2].ball_radius_px
+    frames.append({"file": "feet.mcap", "index": 2, "balls": [{"x": x, "y": y, "r": r}]})
+    (directory / "labels.json").write_text(json.dumps(_labels(frames)))
+    return directory
+
+
+def test_rgb_to_yuyv_inverts_the_thesis_conversion():
+    rgb = np.random.default_rng(1).integers(30, 220, (8, 16, 3), dtype=np.uint8)
+    rgb[:, 1::2] = rgb[:, 0::2]  # pairs of equal pixels: their shared chroma is exact
+    back = yuyv_to_rgb(rgb_to_yuyv(rgb)).astype(int)
+    assert np.abs(back - rgb).max() <= 2
+
+
+def test_eval_frames_scores_png_and_recorded_frames(frames_dir, capsys):
+    assert main(["eval", "--frames", str(frames_dir), "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["frames"] == 14 and figures["balls_fully_visible"] == 11
+    assert figures["frames_without_ball"] == 3
+    # PNG round trips lose a little (8-bit RGB, chroma averaged again): still every far ball.
+    assert figures["ball_detection_rate"] >= 0.9
+    assert figures["false_balls"] == 0
+    assert figures["ball_centre_error_px_median"] < 1.0
+
+
+def test_a_ball_reported_where_none_is_labelled_is_a_false_ball(frames_dir, tmp_path, capsys):
+    labels = json.loads((frames_dir / "labels.json").read_text())
+    for frame in labels["frames"]:
+        frame["file"] = str(frames_dir / frame["file"])
+        frame["balls"] = []  # the labeller saw no ball anywhere
+    (tmp_path / "labels.json").write_text(json.dumps(labels))
+    assert main(["eval", "--frames", str(tmp_path), "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["balls_fully_visible"] == 0 and figures["ball_detection_rate"] is None
+    assert figures["false_balls"] >= 10
+    assert figures["false_ball_rate_without_ball"] == pytest.approx(
+        figures["false_balls"] / 14, abs=1e-4
+    )
+
+
+@pytest.mark.parametrize(
+    ("labels", "message"),
+    [
+        (None, "labels.json: not found"),
+        ("{not json", "not JSON"),
+        (_labels([]), '"frames" must be a non-empty list'),
+        (_labels([{"file": "missing.png"}]), "'missing.png' is not a file"),
+        (_labels([{"file": "a.png", "balls": [{"x": 1, "y": 2}]}]), "needs numbers x, y and r"),
+        (_labels([{"file": "a.png", "when": 3}]), "unknown key 'when'"),
+        (_labels([{"file": "a.png", "balls": [{"x": 1, "y": 2, "r": -3}]}]), "radius > 0"),
+        ({"format": "other"}, '"format": "humanoid-vision-labels"'),
+    ],
+)
+def test_bad_labels_are_one_clear_line_and_exit_1(labels, message, tmp_path, capsys):
+    (tmp_path / "a.png").write_bytes(b"")
+    if labels is not None:
+        text = labels if isinstance(labels, str) else json.dumps(labels)
+        (tmp_path / "labels.json").write_text(text)
+    assert main(["eval", "--frames", str(tmp_path)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err and "Traceback" not in err
+
+
+def test_a_frame_that_is_not_an_image_is_named(tmp_path, capsys):
+    (tmp_path / "a.png").write_bytes(b"not a png")
+    (tmp_path / "labels.json").write_text(json.dumps(_labels([{"file": "a.png"}])))
+    assert main(["eval", "--frames", str(tmp_path)]) == 1
+    assert "a.png: not a readable PNG" in capsys.readouterr().err
+
+
+def test_eval_wants_a_scenario_or_frames(capsys):
+    assert main(["eval"]) == 1
+    assert "give --scenario NAME (the simulator) or --frames DIR" in capsys.readouterr().err

@@ -1,0 +1,265 @@
+"""Accuracy of the ball detector on a user's own labelled frames (``vision eval --frames DIR``).
+
+The simulator shows what it was made to show; a team's own field shows what matters. A frames
+directory holds images or recordings and one ``labels.json`` naming the balls in them:
+
+.. code-block:: json
+
+    {
+      "format": "humanoid-vision-labels",
+      "version": 1,
+      "frames": [
+        {"file": "0001.png", "balls": [{"x": 212.5, "y": 301.0, "r": 9.5}]},
+        {"file": "0002.png", "balls": []},
+        {"file": "run.mcap", "index": 40, "balls": [{"x": 80, "y": 400, "r": 31, "full": false}]}
+      ]
+    }
+
+``file`` is a PNG (RGB, or grey; any size with an even width) or an MCAP recording of
+``vision record`` (``index``: the frame's place in it, from 0), relative to the directory.
+Each ball is its centre ``x, y`` and radius ``r`` in that image's own pixels; ``full`` (default
+true) says it is fully in view: a partly hidden ball is neither required nor counted false. A
+PNG becomes the YUYV bytes a camera would deliver (BT.601 as ``vision.colorspace``, chroma of
+each pixel pair averaged).
+
+Scored as ``vision.evaluate`` scores the simulator, in index-image pixels (half the image's
+size): a reported ball is **right** when its centre lies in a labelled ball's disc (radius at
+least 2 px); the **detection rate** counts fully visible labelled balls found right; a reported
+ball that is not right is a **false ball**. Frames are unrelated, so no tracking, and no camera
+pose: the size check is off.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import statistics
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from vision.colorspace import rgb_to_yuyv
+from vision.errors import VisionError
+from vision.pipeline import Pipeline
+
+LABELS_FILE = "labels.json"
+LABELS_FORMAT = "humanoid-vision-labels"
+
+
+@dataclass(frozen=True, slots=True)
+class LabelledBall:
+    x: float
+    y: float
+    r: float
+    full: bool = True
+
+
+@dataclass(frozen=True, slots=True)
+class LabelledFrame:
+    file: str
+    index: int | None
+    balls: tuple[LabelledBall, ...]
+
+
+def _fail(where: str, what: str) -> VisionError:
+    return VisionError(f"{where}: {what}")
+
+
+def load_labels(directory: str | Path) -> list[LabelledFrame]:
+    """The frames of ``directory/labels.json``, checked: a ``VisionError`` names the file, the
+    frame and what is wrong."""
+    directory = Path(directory)
+    path = directory / LABELS_FILE
+    if not directory.is_dir():
+        raise VisionError(f"{directory}: no such directory of labelled frames")
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise VisionError(
+            f"{path}: not found; a frames directory needs a {LABELS_FILE} "
+            "(the format is in vision/labelled.py and the README)"
+        ) from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise VisionError(f"{path}: not JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("format") != LABELS_FORMAT:
+        raise _fail(str(path), f'expected an object with "format": "{LABELS_FORMAT}"')
+    if data.get("version") != 1:
+        raise _fail(str(path), f"version {data.get('version')!r} is not one this reads (1)")
+    frames = data.get("frames")
+    if not isinstance(frames, list) or not frames:
+        raise _fail(str(path), '"frames" must be a non-empty list')
+    out = []
+    for k, item in enumerate(frames):
+        where = f"{path}, frame {k}"
+        if not isinstance(item, dict) or not isinstance(item.get("file"), str):
+            raise _fail(where, 'each frame needs a "file" (a string)')
+        unknown = set(item) - {"file", "index", "balls"}
+        if unknown:
+            raise _fail(where, f"unknown key {sorted(unknown)[0]!r} (file, index, balls)")
+        file = item["file"]
+        if not (directory / file).is_file():
+            raise _fail(where, f"{file!r} is not a file in {directory}")
+        index = item.get("index")
+        is_recording = file.endswith(".mcap")
+        if is_recording and (not isinstance(index, int) or isinstance(index, bool) or index < 0):
+            raise _fail(where, f'{file!r} is a recording: give the frame as "index" (>= 0)')
+        if not is_recording and index is not None:
+            raise _fail(where, f'"index" is for recordings; {file!r} is an image')
+        if not is_recording and not file.lower().endswith(".png"):
+            raise _fail(where, f"{file!r}: frames are .png images or .mcap recordings")
+        balls = item.get("balls", [])
+        if not isinstance(balls, list):
+            raise _fail(where, '"balls" must be a list')
+        out.append(LabelledFrame(file, index, tuple(_ball(where, b) for b in balls)))
+    return out
+
+
+def _ball(where: str, item: Any) -> LabelledBall:
+    if not isinstance(item, dict) or set(item) - {"x", "y", "r", "full"}:
+        raise _fail(where, 'each ball is {"x": .., "y": .., "r": .., "full": true/false}')
+    try:
+        x, y, r = (float(item[k]) for k in ("x", "y", "r"))
+    except (KeyError, TypeError, ValueError):
+        raise _fail(where, "a ball needs numbers x, y and r") from None
+    if not all(math.isfinite(v) for v in (x, y, r)) or r <= 0:
+        raise _fail(where, f"a ball needs finite x, y and a radius > 0, not {x}, {y}, {r}")
+    full = item.get("full", True)
+    if not isinstance(full, bool):
+        raise _fail(where, '"full" is true or false')
+    return LabelledBall(x, y, r, full)
+
+
+def frame_yuyv(directory: Path, frame: LabelledFrame) -> np.ndarray:
+    """The YUYV bytes of a labelled frame."""
+    path = directory / frame.file
+    if frame.index is None:
+        from PIL import Image, UnidentifiedImageError
+
+        try:
+            with Image.open(path) as image:
+                rgb = np.asarray(image.convert("RGB"))
+        except (UnidentifiedImageError, OSError) as exc:
+            raise VisionError(f"{path}: not a readable PNG ({exc})") from None
+        if rgb.shape[1] % 4 or rgb.shape[0] % 2:
+            raise VisionError(
+                f"{path}: {rgb.shape[1]}x{rgb.shape[0]}: the width must be a multiple of 4 and "
+                "the height even (YUYV pairs pixels; the index image halves both)"
+            )
+        return rgb_to_yuyv(rgb)
+    from hal.errors import HalError
+    from hal.recording import RecordingReader
+
+    count = 0
+    try:
+        for count, recorded in enumerate(RecordingReader(path).scan().frames(None), start=1):
+            if count - 1 == frame.index:
+                return recorded.yuyv
+    except HalError as exc:
+        raise VisionError(f"{path}: {exc}") from None
+    raise VisionError(f"{path}: has no frame {frame.index} (it has {count})")
+
+
+@dataclass
+class LabelledEvaluation:
+    directory: str
+    frames: int = 0
+    balls_full: int = 0
+    balls_found: int = 0
+    frames_without_ball: int = 0
+    false_balls: int = 0
+    false_in_frames_without_ball: int = 0
+    centre_errors: list[float] = field(default_factory=list)
+    pipeline_ms: list[float] = field(default_factory=list)
+    #: Per frame: file, index, labelled balls, what was reported, right or not.
+    records: list[dict[str, Any]] = field(default_factory=list)
+
+    def figures(self) -> dict[str, Any]:
+        def rate(n, d):
+            return round(n / d, 4) if d else None
+
+        return {
+            "frames_dir": self.directory,
+            "frames": self.frames,
+            "balls_fully_visible": self.balls_full,
+            "ball_detection_rate": rate(self.balls_found, self.balls_full),
+            "false_balls": self.false_balls,
+            "false_balls_per_frame": rate(self.false_balls, self.frames),
+            "frames_without_ball": self.frames_without_ball,
+            "false_ball_rate_without_ball": rate(
+                self.false_in_frames_without_ball, self.frames_without_ball
+            ),
+            "ball_centre_error_px_median": round(statistics.median(self.centre_errors), 3)
+            if self.centre_errors
+            else None,
+            "pipeline_ms_median": round(statistics.median(self.pipeline_ms), 4)
+            if self.pipeline_ms
+            else None,
+        }
+
+    def report(self) -> str:
+        f = self.figures()
+
+        def pct(x):
+            return "n/a" if x is None else f"{100 * x:.1f} %"
+
+        return "\n".join(
+            [
+                f"{self.directory}: {self.frames} labelled frames",
+                f"ball: {self.balls_full} fully visible, found {self.balls_found} "
+                f"({pct(f['ball_detection_rate'])}); false balls {self.false_balls} "
+                f"({pct(f['false_balls_per_frame'])} of frames); in the "
+                f"{self.frames_without_ball} frames without a ball: "
+                f"{pct(f['false_ball_rate_without_ball'])}",
+                f"  centre error median {f['ball_centre_error_px_median']} px (index image)",
+            ]
+        )
+
+
+def iter_frames(
+    directory: Path, labels: list[LabelledFrame]
+) -> Iterator[tuple[LabelledFrame, np.ndarray]]:
+    for frame in labels:
+        yield frame, frame_yuyv(directory, frame)
+
+
+def evaluate_frames(pipeline: Pipeline, directory: str | Path, progress=None) -> LabelledEvaluation:
+    """Run ``pipeline`` on every labelled frame of ``directory`` and score the ball."""
+    directory = Path(directory)
+    labels = load_labels(directory)
+    ev = LabelledEvaluation(str(directory))
+    for frame, yuyv in iter_frames(directory, labels):
+        detections = pipeline.process(yuyv)
+        scale = 0.5  # the index image has half the frame's rows and columns
+        ev.frames += 1
+        ev.pipeline_ms.append(sum(detections.timings_ms.values()))
+        balls = [(b.x * scale, b.y * scale, max(b.r * scale, 2.0), b.full) for b in frame.balls]
+        ev.balls_full += sum(b[3] for b in balls)
+        if not balls:
+            ev.frames_without_ball += 1
+        ball = detections.ball
+        right = None
+        if ball is not None:
+            hit = [b for b in balls if math.dist(ball.centre, b[:2]) <= b[2]]
+            right = bool(hit)
+            if hit:
+                if hit[0][3]:
+                    ev.balls_found += 1
+                ev.centre_errors.append(math.dist(ball.centre, hit[0][:2]))
+            else:
+                ev.false_balls += 1
+                ev.false_in_frames_without_ball += not balls
+        ev.records.append(
+            {
+                "file": frame.file,
+                "index": frame.index,
+                "balls": [[round(v, 2) for v in b[:3]] for b in balls],
+                "reported": None if ball is None else [round(c, 2) for c in ball.centre],
+                "right": right,
+            }
+        )
+        if progress is not None:
+            progress.update()
+    return ev

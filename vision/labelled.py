@@ -177,7 +177,7 @@ class LabelledEvaluation:
     records: list[dict[str, Any]] = field(default_factory=list)
 
     def figures(self) -> dict[str, Any]:
-        def rate(n, d):
+        def rate(n: int, d: int) -> float | None:
             return round(n / d, 4) if d else None
 
         return {
@@ -202,7 +202,7 @@ class LabelledEvaluation:
     def report(self) -> str:
         f = self.figures()
 
-        def pct(x):
+        def pct(x: float | None) -> str:
             return "n/a" if x is None else f"{100 * x:.1f} %"
 
         return "\n".join(
@@ -225,7 +225,9 @@ def iter_frames(
         yield frame, frame_yuyv(directory, frame)
 
 
-def evaluate_frames(pipeline: Pipeline, directory: str | Path, progress=None) -> LabelledEvaluation:
+def evaluate_frames(
+    pipeline: Pipeline, directory: str | Path, progress: Any = None
+) -> LabelledEvaluation:
     """Run ``pipeline`` on every labelled frame of ``directory`` and score the ball."""
     directory = Path(directory)
     labels = load_labels(directory)

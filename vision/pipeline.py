@@ -34,7 +34,6 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
-import numba
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
@@ -54,7 +53,15 @@ from vision.objects import (
     validate_goal,
 )
 from vision.profile import Profile, load_profile
-from vision.scanlines import HORIZONTAL, VERTICAL, ScanSpec, field_boundary, scan, specs_array
+from vision.scanlines import (
+    HORIZONTAL,
+    VERTICAL,
+    ScanSpec,
+    field_boundary,
+    line_points,
+    scan,
+    specs_array,
+)
 from vision.stages import Stage, check_data_flow, run_stages
 from vision.tracking import BallTracker
 
@@ -294,32 +301,6 @@ class Pipeline:
             return {"ball_tracked": ball}
         # No detection, or one the gate rejected as an outlier: report the track's prediction.
         return {"ball_tracked": Ball((x, y), self._last_radius, 0, tracked=True)}
-
-
-@numba.njit(cache=True)
-def _line_centres(horizontal, vertical, boundary, out):
-    n = 0
-    last = boundary.size - 1
-    for i in range(horizontal.shape[0]):
-        x = 0.5 * (horizontal[i, 1] + horizontal[i, 2])
-        y = float(horizontal[i, 0])
-        if y >= boundary[min(max(int(x + 0.5), 0), last)]:
-            out[n, 0], out[n, 1] = x, y
-            n += 1
-    for i in range(vertical.shape[0]):
-        x = float(vertical[i, 0])
-        y = 0.5 * (vertical[i, 1] + vertical[i, 2])
-        if y >= boundary[min(max(int(x + 0.5), 0), last)]:
-            out[n, 0], out[n, 1] = x, y
-            n += 1
-    return n
-
-
-def line_points(horizontal: np.ndarray, vertical: np.ndarray, boundary: np.ndarray) -> np.ndarray:
-    """Centres ``(x, y)`` of white scan lines (rows ``line, start, end, count``) on or below
-    the field boundary: ``(n, 2)`` float32, horizontal lines first."""
-    out = np.empty((len(horizontal) + len(vertical), 2), dtype=np.float32)
-    return out[: _line_centres(horizontal, vertical, boundary, out)]
 
 
 def colour_mask(config: Config, name: str, needed_by: str) -> int:

@@ -238,6 +238,35 @@ def scan_vertical(index, specs, step: int = 2) -> ScanLines:
     return scan(index, VERTICAL, specs, step)
 
 
+# --- line points ----------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def _line_centres(horizontal, vertical, boundary, out):
+    n = 0
+    last = boundary.size - 1
+    for i in range(horizontal.shape[0]):
+        x = 0.5 * (horizontal[i, 1] + horizontal[i, 2])
+        y = float(horizontal[i, 0])
+        if y >= boundary[min(max(int(x + 0.5), 0), last)]:
+            out[n, 0], out[n, 1] = x, y
+            n += 1
+    for i in range(vertical.shape[0]):
+        x = float(vertical[i, 0])
+        y = 0.5 * (vertical[i, 1] + vertical[i, 2])
+        if y >= boundary[min(max(int(x + 0.5), 0), last)]:
+            out[n, 0], out[n, 1] = x, y
+            n += 1
+    return n
+
+
+def line_points(horizontal: np.ndarray, vertical: np.ndarray, boundary: np.ndarray) -> np.ndarray:
+    """Centres ``(x, y)`` of white scan lines (rows ``line, start, end, count``) on or below
+    the field boundary: ``(n, 2)`` float32, horizontal lines first."""
+    out = np.empty((len(horizontal) + len(vertical), 2), dtype=np.float32)
+    return out[: _line_centres(horizontal, vertical, boundary, out)]
+
+
 # --- colour pairs (Bioloid posts) -----------------------------------------------------------
 
 

@@ -1,0 +1,391 @@
+"""The compiled kernels of ``vision.ball``: components, circle fits, the measurements.
+
+numba code, kept apart from the typed API of ``vision.ball`` (which calls ``components`` and
+``measure_all``); see that module for what each measurement means.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+# Columns of the component statistics.
+AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
+# Columns of the per-candidate measurements (FAILED: the index of the first rule failed in
+# vision.ball.RULES, -1 for none).
+CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, FAILED = range(11)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def components(
+    index, words, colour, field, step, reach, boundary, margin, visited, stack, stats, points
+):
+    """Flood every component of ``colour`` met on the seed grid; edge pixels into ``points``.
+
+    Pixels up to ``reach`` apart (Chebyshev distance) are connected, so an orange thing seen
+    through a net's strings, or broken by noise, is one component and not a crowd of small
+    round ones. ``points`` rows are ``x, y, 1 if the pixel touches the carpet (field) else 0``.
+
+    Returns the number of components and of points written.
+    """
+    h, w = index.shape
+    visited[:] = 0
+    n = 0
+    npts = 0
+    # Rows are read 8 pixels at a time (``words``: the index rows as uint64, zero-padded to
+    # whole words): a word with no pixel of the colour is skipped at once, and most are.
+    pattern = np.uint64(colour) * np.uint64(0x0101010101010101)
+    for r in range(0, h, step):
+        row = words[r]
+        for k in range(row.size):
+            if (row[k] & pattern) == 0:
+                continue
+            for c in range(8 * k, min(8 * k + 8, w)):
+                if (index[r, c] & colour) == 0 or visited[r, c] != 0:
+                    continue
+                if r < boundary[c] - margin:
+                    continue
+                if n >= stats.shape[0]:
+                    return n, npts
+                n, npts = _flood(
+                    index, colour, field, reach, r, c, visited, stack, stats, points, n, npts
+                )
+    return n, npts
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _flood(index, colour, field, reach, r, c, visited, stack, stats, points, n, npts):
+    """Flood the component holding pixel ``(r, c)`` into row ``n`` of ``stats``."""
+    h, w = index.shape
+    visited[r, c] = 1
+    stack[0] = r * w + c
+    top = 1
+    area = 0
+    sx = 0.0
+    sy = 0.0
+    x0, y0, x1, y1 = w, h, -1, -1
+    start = npts
+    while top > 0:
+        top -= 1
+        p = stack[top]
+        y = p // w
+        x = p - y * w
+        area += 1
+        sx += x
+        sy += y
+        x0 = min(x0, x)
+        x1 = max(x1, x)
+        y0 = min(y0, y)
+        y1 = max(y1, y)
+        # The 8 neighbours join the component; an edge pixel (a 4-neighbour inside
+        # the image is not the colour) also reaches across gaps up to `reach` wide.
+        edge = False
+        on_field = False
+        for dy in range(-1, 2):
+            ny = y + dy
+            if ny < 0 or ny >= h:
+                continue
+            for dx in range(-1, 2):
+                nx = x + dx
+                if nx < 0 or nx >= w or (dx == 0 and dy == 0):
+                    continue
+                if index[ny, nx] & colour:
+                    if visited[ny, nx] == 0:
+                        visited[ny, nx] = 1
+                        stack[top] = ny * w + nx
+                        top += 1
+                elif dx == 0 or dy == 0:
+                    edge = True
+                    if index[ny, nx] & field:
+                        on_field = True
+        if edge and reach > 1:
+            for dy in range(-reach, reach + 1):
+                ny = y + dy
+                if ny < 0 or ny >= h:
+                    continue
+                for dx in range(-reach, reach + 1):
+                    nx = x + dx
+                    if nx < 0 or nx >= w or (abs(dx) <= 1 and abs(dy) <= 1):
+                        continue
+                    if (index[ny, nx] & colour) and visited[ny, nx] == 0:
+                        visited[ny, nx] = 1
+                        stack[top] = ny * w + nx
+                        top += 1
+        if edge and npts < points.shape[0]:
+            points[npts, 0] = x
+            points[npts, 1] = y
+            points[npts, 2] = 1.0 if on_field else 0.0
+            npts += 1
+    stats[n, AREA] = area
+    stats[n, SX] = sx
+    stats[n, SY] = sy
+    stats[n, X0] = x0
+    stats[n, Y0] = y0
+    stats[n, X1] = x1
+    stats[n, Y1] = y1
+    stats[n, P0] = start
+    stats[n, P1] = npts
+    return n + 1, npts
+
+
+@numba.njit(cache=True, inline="always")
+def _det3(a, b, c, d, e, f, g, h, i):
+    """Determinant of the 3x3 matrix with rows (a, b, c), (d, e, f), (g, h, i)."""
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+@numba.njit(cache=True)
+def _kasa(points, keep):
+    """Least-squares circle through the kept points: (cx, cy, r), r < 0 when it fails."""
+    n = 0
+    sx = sy = sxx = syy = sxy = sxz = syz = sz = 0.0
+    for i in range(points.shape[0]):
+        if not keep[i]:
+            continue
+        x, y = points[i, 0], points[i, 1]
+        z = x * x + y * y
+        n += 1
+        sx += x
+        sy += y
+        sxx += x * x
+        syy += y * y
+        sxy += x * y
+        sxz += x * z
+        syz += y * z
+        sz += z
+    if n < 3:
+        return 0.0, 0.0, -1.0
+    # Normal equations of x^2 + y^2 = p x + q y + c (a symmetric 3x3), by Cramer's rule.
+    det = _det3(sxx, sxy, sx, sxy, syy, sy, sx, sy, float(n))
+    if abs(det) < 1e-9:
+        return 0.0, 0.0, -1.0
+    p = _det3(sxz, sxy, sx, syz, syy, sy, sz, sy, float(n)) / det
+    q = _det3(sxx, sxz, sx, sxy, syz, sy, sx, sz, float(n)) / det
+    c = _det3(sxx, sxy, sxz, sxy, syy, syz, sx, sy, sz) / det
+    cx, cy = p / 2.0, q / 2.0
+    r2 = c + cx * cx + cy * cy
+    if not r2 > 0.0:
+        return 0.0, 0.0, -1.0
+    return cx, cy, math.sqrt(r2)
+
+
+@numba.njit(cache=True, inline="always")
+def _circumcircle(ax, ay, bx, by, cx, cy):
+    """The circle through three points: (x, y, r), r < 0 when they are collinear."""
+    d = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by))
+    if abs(d) < 1e-9:
+        return 0.0, 0.0, -1.0
+    a2, b2, c2 = ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy
+    x = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d
+    y = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d
+    return x, y, math.hypot(ax - x, ay - y)
+
+
+@numba.njit(cache=True, inline="always")
+def _on_circle(points, cx, cy, r, stride):
+    """How many points lie within ``max(1, 0.08 r)`` of the circle."""
+    tolerance = max(1.0, 0.08 * r)
+    count = 0
+    for q in range(0, points.shape[0], stride):
+        dx, dy = points[q, 0] - cx, points[q, 1] - cy
+        if abs(math.sqrt(dx * dx + dy * dy) - r) <= tolerance:
+            count += 1
+    return count
+
+
+@numba.njit(cache=True)
+def _robust_circle(points, max_radius, trials):
+    """The circle most edge points agree with, refitted to them by least squares.
+
+    Edge points sorted by angle around their centroid; circles through three points a third,
+    a quarter or a sixth of the way round from each other (so that some triple lies on the
+    visible arc alone), for ``trials`` starting points each; the one with the most
+    points within ``max(1, 0.08 r)`` of it wins (a visible arc outvotes the straight edge of
+    whatever hides the rest of the ball), then Kasa's fit to those points. Circles larger than
+    ``max_radius`` are not considered. Returns (cx, cy, r), r < 0 when no circle is found.
+    """
+    n = points.shape[0]
+    if n < 3:
+        return 0.0, 0.0, -1.0
+    # Most balls are in full view: when the plain fit has 90 % of the points on it, it is the
+    # circle, and the search below is not needed.
+    keep = np.ones(n, dtype=np.bool_)
+    cx, cy, r = _kasa(points, keep)
+    if 0.0 < r <= max_radius and _on_circle(points, cx, cy, r, 1) >= 0.9 * n:
+        return cx, cy, r
+    mx = 0.0
+    my = 0.0
+    for i in range(n):
+        mx += points[i, 0]
+        my += points[i, 1]
+    mx /= n
+    my /= n
+    angles = np.empty(n)
+    for i in range(n):
+        angles[i] = math.atan2(points[i, 1] - my, points[i, 0] - mx)
+    order = np.argsort(angles)
+    best = -1
+    bx = by = br = 0.0
+    stride = max(1, n // trials)
+    # Score against at most 64 edge points spread round the edge: a large ball has hundreds.
+    every = max(1, n // 64)
+    scored = points[order[::every]]
+    for span in (3, 4, 6):  # triples spread over a third, a quarter, a sixth of the edge
+        step = max(n // span, 1)
+        for start in range(0, n, stride):
+            i, j, k = order[start], order[(start + step) % n], order[(start + 2 * step) % n]
+            x, y, r = _circumcircle(
+                points[i, 0], points[i, 1], points[j, 0], points[j, 1], points[k, 0], points[k, 1]
+            )
+            if r <= 0.0 or r > max_radius:
+                continue
+            inliers = _on_circle(scored, x, y, r, 1)
+            if inliers > best:
+                best, bx, by, br = inliers, x, y, r
+    if best < 3:
+        return 0.0, 0.0, -1.0
+    tolerance = max(1.0, 0.08 * br)
+    for q in range(n):
+        dx, dy = points[q, 0] - bx, points[q, 1] - by
+        keep[q] = abs(math.sqrt(dx * dx + dy * dy) - br) <= tolerance
+    cx, cy, r = _kasa(points, keep)
+    return (cx, cy, r) if r > 0.0 else (bx, by, br)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _fill(index, colour, field, cx, cy, r):
+    """Share of ``colour`` among the circle's pixels of ``colour`` or ``field`` (the carpet
+    showing through): what hides part of a ball (a foot, a post, its own shadow) counts neither
+    way, the carpet inside a hoop counts against it."""
+    h, w = index.shape
+    seen = 0
+    hits = 0
+    r2 = r * r
+    step = 1 if r < 8.0 else 2  # a share: every other row and column of a large ball will do
+    for y in range(max(int(cy - r), 0), min(int(cy + r) + 1, h), step):
+        for x in range(max(int(cx - r), 0), min(int(cx + r) + 1, w), step):
+            if (x - cx) ** 2 + (y - cy) ** 2 <= r2:
+                v = index[y, x]
+                if v & colour:
+                    hits += 1
+                    seen += 1
+                elif v & field:
+                    seen += 1
+    return hits / seen if seen else 0.0
+
+
+@numba.njit(cache=True)
+def _roundness(points, cx, cy, r):
+    """Share of the edge pixels that touch the carpet lying on the circle (within a pixel),
+    and how many touch it: where a ball meets the carpet its edge is round; a straight edge
+    there is a box or a mat, whatever hides the rest of it."""
+    touching = 0
+    on_circle = 0
+    for i in range(points.shape[0]):
+        if points[i, 2] > 0.0:
+            touching += 1
+            # Edge pixels are pixel centres half a pixel inside the edge (r has that added).
+            if abs(math.hypot(points[i, 0] - cx, points[i, 1] - cy) - (r - 0.5)) <= 1.0:
+                on_circle += 1
+    return (on_circle / touching if touching else 1.0), touching
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _ring(index, cx, cy, radius, colour, background, reject):
+    """Shares of ``background``, ``reject`` and ``colour`` pixels on a circle of ``radius``
+    (the part inside the image); all zero when none of it is."""
+    h, w = index.shape
+    samples = max(16, int(2.0 * math.pi * radius))
+    seen = 0
+    bg = 0
+    rj = 0
+    own = 0
+    for k in range(samples):
+        a = 2.0 * math.pi * k / samples
+        x = round(cx + radius * math.cos(a))
+        y = round(cy + radius * math.sin(a))
+        if x < 0 or x >= w or y < 0 or y >= h:
+            continue
+        v = index[y, x]
+        seen += 1
+        if v & colour:
+            own += 1
+        elif v & reject:
+            rj += 1
+        elif v & background:
+            bg += 1
+    if seen == 0:
+        return 0.0, 0.0, 0.0
+    return bg / seen, rj / seen, own / seen
+
+
+@numba.njit(cache=True)
+def measure_all(index, stats, n, points, min_area, masks, limits, boundary, out, kept):
+    """Measure every component of at least ``min_area`` pixels and try the rules on it.
+
+    ``masks``: colour, field, background, reject. ``limits``: the thresholds in ``RULES``
+    order (all but the size check, which needs the pose). ``out`` rows: the measurements, and
+    the index of the first rule failed (-1: none). Returns the number of rows written; row
+    ``k`` of ``out`` belongs to component ``kept[k]``.
+    """
+    colour, field, background, reject = masks[0], masks[1], masks[2], masks[3]
+    m = 0
+    for i in range(n):
+        area = stats[i, AREA]
+        if area < min_area:
+            continue
+        x0, y0, x1, y1 = stats[i, X0], stats[i, Y0], stats[i, X1], stats[i, Y1]
+        bw, bh = x1 - x0 + 1.0, y1 - y0 + 1.0
+        size = max(bw, bh) / 2.0
+        edge = points[int(stats[i, P0]) : int(stats[i, P1])]
+        cx, cy, r = _robust_circle(edge, 1.5 * size, 8)
+        if 0.3 * size <= r <= 1.5 * size:
+            # Edge pixels are pixel centres; the ball's edge lies half a pixel beyond them.
+            r += 0.5
+        else:
+            cx, cy, r = stats[i, SX] / area, stats[i, SY] / area, size
+        fill = _fill(index, colour, field, cx, cy, r)
+        visible = area / (math.pi * r * r)
+        # How far the component's pixels (their centres) reach beyond the circle.
+        overhang = max(max(cx - r - x0, x1 - cx - r), max(cy - r - y0, y1 - cy - r))
+        roundness, _ = _roundness(edge, cx, cy, r)
+        bg, rj, own = _ring(index, cx, cy, r + 1.0 + 0.15 * r, colour, background, reject)
+        column = min(max(round(cx), 0), boundary.size - 1)
+        failed = -1
+        if max(bw / bh, bh / bw) > limits[0]:
+            failed = 0
+        elif overhang > 1.0 + limits[1] * r:
+            failed = 1
+        elif visible < limits[2]:
+            failed = 2
+        elif fill < limits[3]:
+            failed = 3
+        elif roundness < limits[4]:
+            failed = 4
+        elif bg < limits[5]:
+            failed = 5
+        elif rj > limits[6]:
+            failed = 6
+        elif own > limits[7]:
+            failed = 7
+        elif cy < boundary[column] - limits[8]:
+            failed = 8
+        row = out[m]
+        row[CX], row[CY], row[R] = cx, cy, r
+        row[FILL], row[VISIBLE], row[OVERHANG], row[ROUND] = fill, visible, overhang, roundness
+        row[BG], row[RJ], row[OWN], row[FAILED] = bg, rj, own, failed
+        kept[m] = i
+        m += 1
+    return m
+
+
+def words(index: np.ndarray) -> np.ndarray:
+    """The index image's rows as uint64 words (a view when its width is a multiple of 8)."""
+    h, w = index.shape
+    if w % 8 == 0 and index.flags.c_contiguous:
+        return index.view(np.uint64)
+    padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
+    padded[:, :w] = index
+    return padded.view(np.uint64)

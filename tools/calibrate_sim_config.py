@@ -10,6 +10,10 @@ This is how the default was made, so it can be made again when the simulator cha
    (no edge pixels, which are mixtures), from the 0.5th to the 99.5th percentile, widened by a
    margin so the ranges tolerate the noise and lighting of other scenes.
 
+The packaged default's colour classes were then widened by hand so that they hold the
+``nao-v3`` sensor's colours too (``sim://spl?sensor=nao-v3``): sampled on both sensors, this
+tool's margins make the classes overlap (orange with red and yellow, green with white).
+
 Run: python tools/calibrate_sim_config.py [--out vision/data/default.toml]
 """
 

@@ -29,6 +29,16 @@ from vision.pipeline import Pipeline
 GOAL_TOLERANCE_PX = 3.0
 
 
+def median(values: list[float]) -> float | None:
+    """The median rounded to 4 places, None for no values (a figure that was not measured)."""
+    return round(statistics.median(values), 4) if values else None
+
+
+def rate(n: int, d: int) -> float | None:
+    """``n / d`` rounded to 4 places, None when nothing was counted (``d == 0``)."""
+    return round(n / d, 4) if d else None
+
+
 @dataclass
 class Evaluation:
     scenario: str
@@ -48,12 +58,6 @@ class Evaluation:
     by_distance: list[tuple[float, bool, float | None]] = field(default_factory=list)
 
     def figures(self) -> dict[str, float | int | str | None]:
-        def median(values):
-            return round(statistics.median(values), 4) if values else None
-
-        def rate(n, d):
-            return round(n / d, 4) if d else None
-
         return {
             "scenario": self.scenario,
             "frames": self.frames,

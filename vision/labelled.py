@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import json
 import math
-import statistics
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,6 +42,7 @@ import numpy as np
 
 from vision.colorspace import rgb_to_yuyv
 from vision.errors import VisionError
+from vision.evaluate import median, rate
 from vision.pipeline import Pipeline
 
 LABELS_FILE = "labels.json"
@@ -177,9 +177,6 @@ class LabelledEvaluation:
     records: list[dict[str, Any]] = field(default_factory=list)
 
     def figures(self) -> dict[str, Any]:
-        def rate(n: int, d: int) -> float | None:
-            return round(n / d, 4) if d else None
-
         return {
             "frames_dir": self.directory,
             "frames": self.frames,
@@ -191,12 +188,8 @@ class LabelledEvaluation:
             "false_ball_rate_without_ball": rate(
                 self.false_in_frames_without_ball, self.frames_without_ball
             ),
-            "ball_centre_error_px_median": round(statistics.median(self.centre_errors), 3)
-            if self.centre_errors
-            else None,
-            "pipeline_ms_median": round(statistics.median(self.pipeline_ms), 4)
-            if self.pipeline_ms
-            else None,
+            "ball_centre_error_px_median": median(self.centre_errors),
+            "pipeline_ms_median": median(self.pipeline_ms),
         }
 
     def report(self) -> str:

@@ -278,16 +278,19 @@ def _fill(index, colour, field, cx, cy, r):
 
 @numba.njit(cache=True)
 def _roundness(points, cx, cy, r):
-    """Share of the edge pixels that touch the carpet lying on the circle (within a pixel),
-    and how many touch it: where a ball meets the carpet its edge is round; a straight edge
-    there is a box or a mat, whatever hides the rest of it."""
+    """Share of the edge pixels that touch the carpet lying on the circle (within a pixel, or
+    a tenth of the radius: noise makes a large ball's edge ragged), and how many touch it:
+    where a ball meets the carpet its edge is round; a straight edge there is a box or a mat,
+    whatever hides the rest of it."""
     touching = 0
     on_circle = 0
+    tolerance = max(1.0, 0.1 * r)
     for i in range(points.shape[0]):
         if points[i, 2] > 0.0:
             touching += 1
             # Edge pixels are pixel centres half a pixel inside the edge (r has that added).
-            if abs(math.hypot(points[i, 0] - cx, points[i, 1] - cy) - (r - 0.5)) <= 1.0:
+            dx, dy = points[i, 0] - cx, points[i, 1] - cy
+            if abs(math.sqrt(dx * dx + dy * dy) - (r - 0.5)) <= tolerance:
                 on_circle += 1
     return (on_circle / touching if touching else 1.0), touching
 

@@ -8,9 +8,9 @@ often in front of a goal's white net and green base; and a ball at the robot's f
 line with the robot's own white toes and red shell below it. So here:
 
 1. **Candidates** are the components of the ball's colour in the index image (pixels up to
-   ``reach`` apart connected: across a net's string or a noisy pixel), seeded from a grid of
-   every ``seed_step``-th row and column at or below the field boundary (a ball whose centre is
-   on the field has pixels there), each flooded whole.
+   ``reach`` apart connected: across a net's string or a noisy pixel), seeded from every
+   ``seed_step``-th row at or below the field boundary (a ball whose centre is on the field
+   has pixels there), each flooded whole.
 2. **Circle**: the circle most of the component's edge pixels agree with (circles through
    three edge pixels spread round the component, scored by the edge pixels near them), refitted
    by least squares (Kasa) to those, so that a ball partly hidden by a robot's foot, a post or a
@@ -46,7 +46,7 @@ from typing import overload
 
 import numpy as np
 
-from hal.geometry import CameraPose, Intrinsics, ground_intersections
+from hal.geometry import CameraPose, Intrinsics
 from vision import _ball_kernels as kernels
 from vision.profile import BallRules
 
@@ -290,11 +290,16 @@ def expected_radius(
     The ray through the pixel meets the plane of the ball's centre at the ball; its distance
     from the camera gives the apparent radius (pinhole: ``focal * R / distance``).
     """
+    # hal.geometry.ground_intersections for one pixel, in scalars: numpy's per-call overhead
+    # for a single point is most of the ball stage's cost with a pose.
     scale = index_width / intrinsics.width
-    points, hit = ground_intersections(
-        pose, np.array([[x / scale, y / scale]]), intrinsics, ball_radius_m
-    )
-    if not hit[0]:
-        return None
-    distance = math.dist((*points[0, :2], ball_radius_m), pose.position)
-    return intrinsics.focal_px * scale * ball_radius_m / max(distance, 1e-6)
+    f = intrinsics.focal_px
+    ray = (1.0, (intrinsics.cx - x / scale) / f, (intrinsics.cy - y / scale) / f)
+    rotation = pose.rotation
+    down = sum(float(rotation[2, k]) * ray[k] for k in range(3))  # world z of the ray
+    height = pose.position[2] - ball_radius_m
+    if down >= -1e-9 or height <= 0.0:
+        return None  # at or above the horizon, or the camera below the ball's centre
+    t = height / -down  # along the (unnormalised) ray to the centre's plane
+    distance = t * math.sqrt(sum(c * c for c in ray))
+    return f * scale * ball_radius_m / max(distance, 1e-6)

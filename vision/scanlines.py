@@ -17,6 +17,7 @@ few pixels, by a run of colour B.
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 
 import numba
@@ -225,9 +226,21 @@ def scan(index: np.ndarray, direction: int, specs, step: int = 2, first: int = 0
     if step < 1 or first < 0:
         raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
     table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
-    out = np.empty((MAX_LINES, 5), dtype=np.int32)
+    out = _scratch()
     n = _scan(index, direction, step, first, table, out)
     return ScanLines(direction, out[:n].copy())
+
+
+_SCRATCH = threading.local()
+
+
+def _scratch() -> np.ndarray:
+    """The kernels' output buffer, one per thread: 160 KiB allocated afresh on every call
+    was an mmap, page faults and a munmap per scan."""
+    out = getattr(_SCRATCH, "out", None)
+    if out is None:
+        out = _SCRATCH.out = np.empty((MAX_LINES, 5), dtype=np.int32)
+    return out
 
 
 def scan_horizontal(index, specs, step: int = 2) -> ScanLines:

@@ -120,7 +120,7 @@ class SensorParameters:
         Share of the frame's mean light that stray light in the lens adds to every pixel.
     lens_blur : float
         Weight of each neighbour in the optics' 3x3 point spread (0: a sharp lens; 0.25 is
-        about a Gaussian of 0.6 px).
+        about a Gaussian of 0.7 px).
     chroma_filter : bool
         The ISP low-passes U and V across neighbouring macropixels (``[1 2 1] / 4``).
     column_noise_dn : float
@@ -170,14 +170,6 @@ SENSORS: dict[str, SensorParameters] = {
         row_noise_dn=1.0,
     ),
 }
-
-
-def sensor_parameters(name: str) -> SensorParameters:
-    """The parameters of sensor ``name``; a ``ValueError`` lists the known ones."""
-    try:
-        return SENSORS[name]
-    except KeyError:
-        raise ValueError(f"unknown sensor {name!r}; known: {', '.join(SENSORS)}") from None
 
 
 @dataclass(frozen=True, slots=True)

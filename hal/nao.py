@@ -32,7 +32,8 @@ buffers       driver buffers in the ring                                  ``4``
 zero_copy     1: frames are views of the driver's buffers, valid until   ``0``
               the next capture (see ``hal.v4l2_camera``)
 emulate       1: the emulated NAO (``hal.emulated.devices``) instead of   ``0``
-              the kernel's devices, showing ``scenario`` (and ``seed``)
+              the kernel's devices, showing ``scenario`` (``seed``,
+              ``sensor``) of ``sim://spl``
 ============  ==========================================================  ====================
 """
 
@@ -102,6 +103,7 @@ URI_PARAMETERS = {
     "emulate": "0 or 1",
     "scenario": "with emulate=1: the sim://spl scenario",
     "seed": "with emulate=1: the sim://spl seed",
+    "sensor": "with emulate=1: the sim://spl sensor (default or nao-v3)",
 }
 
 
@@ -276,8 +278,8 @@ def open_nao_camera(uri: CameraUri) -> NaoCamera:
     syscalls = None
     if p.flag("emulate"):
         syscalls = emulator("nao")(uri)
-    elif "scenario" in uri.params or "seed" in uri.params:
-        raise p.error("scenario", "only with emulate=1")
+    elif emulated := [k for k in ("scenario", "seed", "sensor") if k in uri.params]:
+        raise p.error(emulated[0], "only with emulate=1")
     return NaoCamera(
         uri.text,
         layout=layout,

@@ -12,8 +12,8 @@ A device that cannot stream through mmap (no ``V4L2_CAP_STREAMING``) is read thr
 to YUYV, no controls (everything stays in auto mode). ``opencv=1`` forces that path.
 
 Parameters: ``width``, ``height``, ``fps``, ``buffers``, ``zero_copy`` as for ``nao://``;
-``opencv`` (0 or 1); ``emulate=1`` (with ``scenario``, ``seed``) for the emulated webcam of
-``hal.emulated.devices``.
+``opencv`` (0 or 1); ``emulate=1`` (with ``scenario``, ``seed``, ``sensor``) for the emulated
+webcam of ``hal.emulated.devices``.
 """
 
 from __future__ import annotations
@@ -75,6 +75,7 @@ URI_PARAMETERS = {
     "emulate": "0 or 1",
     "scenario": "with emulate=1: the sim://spl scenario",
     "seed": "with emulate=1: the sim://spl seed",
+    "sensor": "with emulate=1: the sim://spl sensor (default or nao-v3)",
 }
 
 CAMERA_NAME = "webcam"
@@ -217,8 +218,8 @@ def open_uvc_camera(uri: CameraUri) -> UvcCamera | OpenCvCamera:
     syscalls: Syscalls | None = None
     if p.flag("emulate"):
         syscalls = emulator("uvc")(uri)
-    elif "scenario" in uri.params or "seed" in uri.params:
-        raise p.error("scenario", "only with emulate=1")
+    elif emulated := [k for k in ("scenario", "seed", "sensor") if k in uri.params]:
+        raise p.error(emulated[0], "only with emulate=1")
     path = uri.path or "/dev/video0"
     stream = p.stream()
     if p.flag("opencv") or not _can_stream(path, syscalls):

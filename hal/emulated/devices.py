@@ -27,6 +27,7 @@ from hal.emulated.v4l2_driver import DriverProfile, EmulatedControl, EmulatedVid
 from hal.sim.camera import SimCamera, open_spl_camera
 from hal.sim.illumination import illuminant_rgb
 from hal.sim.scenarios import SCENARIO_NAMES
+from hal.sim.sensor import SENSORS
 from hal.uri import CameraUri, parse_uri
 from hal.uri_params import UriParams
 
@@ -294,15 +295,20 @@ def add_uvc(
 _SOURCE_PARAMETERS = {
     "scenario": f"with emulate=1: a sim://spl scenario ({', '.join(SCENARIO_NAMES)})",
     "seed": "with emulate=1: the sim://spl seed, a whole number >= 0",
+    "sensor": f"with emulate=1: the sim://spl sensor ({', '.join(SENSORS)})",
 }
 
 
 def _sim_source(uri: CameraUri) -> str:
-    """The ``sim://spl`` URI an emulated device shows (the URI's ``scenario`` and ``seed``)."""
+    """The ``sim://spl`` URI an emulated device shows (the URI's ``scenario``, ``seed`` and
+    ``sensor``; without ``sensor``, the scenario's own)."""
     p = UriParams(uri, _SOURCE_PARAMETERS)
     scenario = p.choice("scenario", SCENARIO_NAMES, "static-ball")
     seed = p.integer("seed", 0, 0, 2**63 - 1)
-    return f"sim://spl?scenario={scenario}&seed={seed}"
+    source = f"sim://spl?scenario={scenario}&seed={seed}"
+    if "sensor" in uri.params:
+        source += f"&sensor={p.choice('sensor', tuple(SENSORS), 'default')}"
+    return source
 
 
 def emulated_nao_kernel(uri: CameraUri) -> EmulatedKernel:

@@ -180,3 +180,19 @@ def test_the_fixture_covers_cameras_opened_in_other_threads(emulated_nao):
     thread.start()
     thread.join(timeout=10)
     assert seen["frame"].sequence in emulated_nao.video.recent  # the emulated device's frame
+
+
+def test_emulate_shows_the_scenario_through_the_sensor_the_uri_names():
+    import numpy as np
+
+    def frame(extra):
+        with hal.open_camera(f"nao:///dev/video0?emulate=1&scenario=static-ball{extra}") as cam:
+            return cam.capture().yuyv
+
+    clean, real = frame(""), frame("&sensor=nao-v3")
+    assert not np.array_equal(clean, real)
+    assert np.array_equal(clean, frame("&sensor=default"))
+    with pytest.raises(hal.CameraUriError, match="sensor"):
+        hal.open_camera("nao:///dev/video0?sensor=nao-v3")  # only with emulate=1
+    with pytest.raises(hal.CameraUriError, match="sensor"):
+        hal.open_camera("nao:///dev/video0?emulate=1&sensor=nao-v9")

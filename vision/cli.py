@@ -286,16 +286,16 @@ def frames_or_directory(text: str) -> int | Path:
     return Path(text)
 
 
-def _eval_frames(args: argparse.Namespace) -> int:
+def _eval_frames(args: argparse.Namespace, directory: Path) -> int:
     from tqdm import tqdm
 
     from vision.labelled import evaluate_frames, load_labels
     from vision.pipeline import Pipeline
 
-    frames = len(load_labels(args.frames_dir))  # checks the labels before the slow part
+    labels = load_labels(directory)  # checked before the slow part: the pipeline's build
     pipeline = Pipeline(_load(args.config), args.profile, track=False)
-    with tqdm(total=frames, unit="frame", disable=not sys.stderr.isatty()) as progress:
-        result = evaluate_frames(pipeline, args.frames_dir, progress)
+    with tqdm(total=len(labels), unit="frame", disable=not sys.stderr.isatty()) as progress:
+        result = evaluate_frames(pipeline, directory, progress, labels)
     print(json.dumps(result.figures()) if args.json else result.report())
     return 0
 
@@ -308,13 +308,12 @@ def _eval(args: argparse.Namespace) -> int:
     from vision.pipeline import Pipeline
 
     if isinstance(args.frames, Path):
-        args.frames_dir = args.frames
         if args.scenario or args.plot or args.sensor:
             raise VisionError(
                 "--frames DIR scores labelled frames: --scenario, --sensor and "
                 "--plot are for the simulator"
             )
-        return _eval_frames(args)
+        return _eval_frames(args, args.frames)
     if args.scenario is None:
         raise VisionError("give --scenario NAME (the simulator) or --frames DIR (labelled frames)")
     if args.scenario not in SCENARIO_NAMES:

@@ -132,34 +132,56 @@ def _ball(where: str, item: Any) -> LabelledBall:
     return LabelledBall(x, y, r, full)
 
 
-def frame_yuyv(directory: Path, frame: LabelledFrame) -> np.ndarray:
-    """The YUYV bytes of a labelled frame."""
-    path = directory / frame.file
-    if frame.index is None:
-        from PIL import Image, UnidentifiedImageError
+def _png_yuyv(path: Path) -> np.ndarray:
+    from PIL import Image, UnidentifiedImageError
 
-        try:
-            with Image.open(path) as image:
-                rgb = np.asarray(image.convert("RGB"))
-        except (UnidentifiedImageError, OSError) as exc:
-            raise VisionError(f"{path}: not a readable PNG ({exc})") from None
-        if rgb.shape[1] % 4 or rgb.shape[0] % 2:
-            raise VisionError(
-                f"{path}: {rgb.shape[1]}x{rgb.shape[0]}: the width must be a multiple of 4 and "
-                "the height even (YUYV pairs pixels; the index image halves both)"
-            )
-        return rgb_to_yuyv(rgb)
+    try:
+        with Image.open(path) as image:
+            rgb = np.asarray(image.convert("RGB"))
+    except (UnidentifiedImageError, OSError) as exc:
+        raise VisionError(f"{path}: not a readable PNG ({exc})") from None
+    if rgb.shape[1] % 4 or rgb.shape[0] % 2:
+        raise VisionError(
+            f"{path}: {rgb.shape[1]}x{rgb.shape[0]}: the width must be a multiple of 4 and "
+            "the height even (YUYV pairs pixels; the index image halves both)"
+        )
+    return rgb_to_yuyv(rgb)
+
+
+def _recorded_yuyv(path: Path, wanted: set[int]) -> dict[int, np.ndarray]:
+    """The frames ``wanted`` (their places in the recording) of one recording, in one read."""
     from hal.errors import HalError
     from hal.recording import RecordingReader
 
+    found: dict[int, np.ndarray] = {}
     count = 0
     try:
         for count, recorded in enumerate(RecordingReader(path).scan().frames(None), start=1):
-            if count - 1 == frame.index:
-                return recorded.yuyv
+            if count - 1 in wanted:
+                found[count - 1] = recorded.yuyv
+                if len(found) == len(wanted):
+                    return found
     except HalError as exc:
         raise VisionError(f"{path}: {exc}") from None
-    raise VisionError(f"{path}: has no frame {frame.index} (it has {count})")
+    missing = min(wanted - set(found))
+    raise VisionError(f"{path}: has no frame {missing} (it has {count})")
+
+
+def iter_frames(
+    directory: Path, labels: list[LabelledFrame]
+) -> Iterator[tuple[LabelledFrame, np.ndarray]]:
+    """Each labelled frame with its YUYV bytes, in the labels' order; each recording is read
+    once, however many of its frames are labelled."""
+    recordings: dict[str, dict[int, np.ndarray]] = {}
+    for frame in labels:
+        path = directory / frame.file
+        if frame.index is None:
+            yield frame, _png_yuyv(path)
+            continue
+        if frame.file not in recordings:
+            wanted = {f.index for f in labels if f.file == frame.file and f.index is not None}
+            recordings[frame.file] = _recorded_yuyv(path, wanted)
+        yield frame, recordings[frame.file][frame.index]
 
 
 @dataclass
@@ -211,19 +233,16 @@ class LabelledEvaluation:
         )
 
 
-def iter_frames(
-    directory: Path, labels: list[LabelledFrame]
-) -> Iterator[tuple[LabelledFrame, np.ndarray]]:
-    for frame in labels:
-        yield frame, frame_yuyv(directory, frame)
-
-
 def evaluate_frames(
-    pipeline: Pipeline, directory: str | Path, progress: Any = None
+    pipeline: Pipeline,
+    directory: str | Path,
+    progress: Any = None,
+    labels: list[LabelledFrame] | None = None,
 ) -> LabelledEvaluation:
-    """Run ``pipeline`` on every labelled frame of ``directory`` and score the ball."""
+    """Run ``pipeline`` on every labelled frame of ``directory`` and score the ball
+    (``labels``: the directory's, when the caller has read them already)."""
     directory = Path(directory)
-    labels = load_labels(directory)
+    labels = load_labels(directory) if labels is None else labels
     ev = LabelledEvaluation(str(directory))
     for frame, yuyv in iter_frames(directory, labels):
         detections = pipeline.process(yuyv)

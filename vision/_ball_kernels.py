@@ -184,11 +184,11 @@ def _circumcircle(ax, ay, bx, by, cx, cy):
 
 
 @numba.njit(cache=True, inline="always")
-def _on_circle(points, cx, cy, r, stride):
+def _on_circle(points, cx, cy, r):
     """How many points lie within ``max(1, 0.08 r)`` of the circle."""
     tolerance = max(1.0, 0.08 * r)
     count = 0
-    for q in range(0, points.shape[0], stride):
+    for q in range(points.shape[0]):
         dx, dy = points[q, 0] - cx, points[q, 1] - cy
         if abs(math.sqrt(dx * dx + dy * dy) - r) <= tolerance:
             count += 1
@@ -213,7 +213,7 @@ def _robust_circle(points, max_radius, trials):
     # circle, and the search below is not needed.
     keep = np.ones(n, dtype=np.bool_)
     cx, cy, r = _kasa(points, keep)
-    if 0.0 < r <= max_radius and _on_circle(points, cx, cy, r, 1) >= 0.9 * n:
+    if 0.0 < r <= max_radius and _on_circle(points, cx, cy, r) >= 0.9 * n:
         return cx, cy, r
     mx = 0.0
     my = 0.0
@@ -241,7 +241,7 @@ def _robust_circle(points, max_radius, trials):
             )
             if r <= 0.0 or r > max_radius:
                 continue
-            inliers = _on_circle(scored, x, y, r, 1)
+            inliers = _on_circle(scored, x, y, r)
             if inliers > best:
                 best, bx, by, br = inliers, x, y, r
     if best < 3:
@@ -279,7 +279,7 @@ def _fill(index, colour, field, cx, cy, r):
 @numba.njit(cache=True)
 def _roundness(points, cx, cy, r):
     """Share of the edge pixels that touch the carpet lying on the circle (within a pixel, or
-    a tenth of the radius: noise makes a large ball's edge ragged), and how many touch it:
+    a tenth of the radius: noise makes a large ball's edge ragged; 1 when none touches it):
     where a ball meets the carpet its edge is round; a straight edge there is a box or a mat,
     whatever hides the rest of it."""
     touching = 0
@@ -292,7 +292,7 @@ def _roundness(points, cx, cy, r):
             dx, dy = points[i, 0] - cx, points[i, 1] - cy
             if abs(math.sqrt(dx * dx + dy * dy) - (r - 0.5)) <= tolerance:
                 on_circle += 1
-    return (on_circle / touching if touching else 1.0), touching
+    return on_circle / touching if touching else 1.0
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -353,7 +353,7 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, out,
         visible = area / (math.pi * r * r)
         # How far the component's pixels (their centres) reach beyond the circle.
         overhang = max(max(cx - r - x0, x1 - cx - r), max(cy - r - y0, y1 - cy - r))
-        roundness, _ = _roundness(edge, cx, cy, r)
+        roundness = _roundness(edge, cx, cy, r)
         bg, rj, own = _ring(index, cx, cy, r + 1.0 + 0.15 * r, colour, background, reject)
         column = min(max(round(cx), 0), boundary.size - 1)
         failed = -1

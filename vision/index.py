@@ -19,7 +19,8 @@ from vision.config import Config
 from vision.lut import lut_bits_of
 
 
-def _check(yuyv: np.ndarray, lut: np.ndarray) -> None:
+def _check(yuyv: np.ndarray, lut: np.ndarray) -> int:
+    """Refuse what is not a YUYV frame and a colour table; the table's bits per channel."""
     if yuyv.dtype != np.uint8 or yuyv.ndim != 2 or yuyv.shape[1] % 4:
         raise ValueError(
             f"expected a YUYV frame, uint8 of shape (H, 2W) with W even; got {yuyv.dtype} "
@@ -27,7 +28,7 @@ def _check(yuyv: np.ndarray, lut: np.ndarray) -> None:
         )
     if lut.dtype != np.uint8:
         raise ValueError(f"expected a uint8 colour table, got {lut.dtype}")
-    lut_bits_of(lut)
+    return lut_bits_of(lut)
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -80,7 +81,7 @@ def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None
     ``lut`` is a full or a coarse table (``vision.lut``; its size says which). Pass ``out`` to
     reuse a buffer.
     """
-    _check(yuyv, lut)
+    bits = _check(yuyv, lut)
     h, w2 = yuyv.shape
     shape = (h // 2, w2 // 4)
     if out is None:
@@ -88,7 +89,6 @@ def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None
     elif out.shape != shape or out.dtype != np.uint8:
         raise ValueError(f"out must be uint8 of shape {shape}, got {out.dtype} {out.shape}")
     words = np.ascontiguousarray(yuyv).view(np.uint32)
-    bits = lut_bits_of(lut)
     if bits == 8:
         _subsampled(words, lut, out)
     else:
@@ -98,9 +98,9 @@ def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None
 
 def index_image_full(yuyv: np.ndarray, lut: np.ndarray) -> np.ndarray:
     """Colour masks at full resolution, ``(H, W)`` uint8."""
-    _check(yuyv, lut)
+    bits = _check(yuyv, lut)
     out = np.empty((yuyv.shape[0], yuyv.shape[1] // 2), dtype=np.uint8)
-    _full(yuyv, lut, lut_bits_of(lut), out)
+    _full(yuyv, lut, bits, out)
     return out
 
 

@@ -14,6 +14,7 @@ from typing import TypeVar
 
 from hal.datafile import from_table, parse_toml
 from vision.errors import ConfigError
+from vision.lut import LUT_BITS
 
 T = TypeVar("T")
 
@@ -101,7 +102,7 @@ def parse_rules(cls: type[T], text: str, source: str, sections: Mapping[str, typ
 
 def parse_profile(text: str, source: str = "<string>") -> Profile:
     profile = parse_rules(Profile, text, source, _SECTIONS)
-    if profile.lut_bits not in (5, 6, 7, 8):
+    if profile.lut_bits not in LUT_BITS:
         raise ConfigError(f"{source}: lut_bits must be 5, 6, 7 or 8, not {profile.lut_bits}")
     return profile
 

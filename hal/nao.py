@@ -47,8 +47,8 @@ import v4l2
 from hal.errors import CameraSelectError, DeviceError
 from hal.settings import CameraSettings
 from hal.syscalls import Syscalls, current
-from hal.uri import CameraUri, check_params, emulator
-from hal.uri_params import UriParams
+from hal.uri import CameraUri, check_params
+from hal.uri_params import EMULATED_VIEW, UriParams
 from hal.v4l2 import V4l2Device
 from hal.v4l2_camera import ControlBinding, V4l2Camera
 
@@ -100,10 +100,7 @@ URI_PARAMETERS = {
     "fps": "frames per second",
     "buffers": "2..32",
     "zero_copy": "0 or 1",
-    "emulate": "0 or 1",
-    "scenario": "with emulate=1: the sim://spl scenario",
-    "seed": "with emulate=1: the sim://spl seed",
-    "sensor": "with emulate=1: the sim://spl sensor (default or nao-v3)",
+    **EMULATED_VIEW,
 }
 
 
@@ -275,11 +272,7 @@ def open_nao_camera(uri: CameraUri) -> NaoCamera:
     check_params(uri, URI_PARAMETERS)
     p = UriParams(uri, URI_PARAMETERS)
     layout = p.choice("layout", ("v3", "v4"), "v3")
-    syscalls = None
-    if p.flag("emulate"):
-        syscalls = emulator("nao")(uri)
-    elif emulated := [k for k in ("scenario", "seed", "sensor") if k in uri.params]:
-        raise p.error(emulated[0], "only with emulate=1")
+    syscalls = p.emulated("nao")
     return NaoCamera(
         uri.text,
         layout=layout,

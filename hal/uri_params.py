@@ -7,7 +7,16 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from hal.errors import CameraUriError
-from hal.uri import CameraUri
+from hal.uri import CameraUri, emulator
+
+#: The parameters of a device backend's ``emulate=1``: the ``sim://spl`` view its emulated
+#: device shows (``hal.emulated.devices`` reads them).
+EMULATED_VIEW = {
+    "emulate": "0 or 1",
+    "scenario": "with emulate=1: the sim://spl scenario",
+    "seed": "with emulate=1: the sim://spl seed",
+    "sensor": "with emulate=1: the sim://spl sensor (default or nao-v3)",
+}
 
 
 class UriParams:
@@ -52,6 +61,16 @@ class UriParams:
 
     def flag(self, name: str, default: bool = False) -> bool:
         return self.parsed(name, int, int(default), lambda v: v in (0, 1)) == 1
+
+    def emulated(self, backend: str) -> Any:
+        """With ``emulate=1``, the system calls of ``backend``'s emulated kernel
+        (``hal.uri.emulator``); else None, refusing the view's parameters (``EMULATED_VIEW``)."""
+        if self.flag("emulate"):
+            return emulator(backend)(self.uri)
+        given = [k for k in EMULATED_VIEW if k != "emulate" and k in self.uri.params]
+        if given:
+            raise self.error(given[0], "only with emulate=1")
+        return None
 
     def choice(self, name: str, options: Sequence[str], default: str) -> str:
         return self.parsed(name, str, default, lambda v: v in options)

@@ -35,8 +35,8 @@ from hal.errors import (
 from hal.frame import Frame
 from hal.settings import CONTROL_NAMES, CameraSettings, ControlInfo, refuse_writes
 from hal.syscalls import Syscalls, current
-from hal.uri import CameraUri, check_params, emulator
-from hal.uri_params import UriParams
+from hal.uri import CameraUri, check_params
+from hal.uri_params import EMULATED_VIEW, UriParams
 from hal.v4l2 import V4l2Device
 from hal.v4l2_camera import ControlBinding, V4l2Camera
 
@@ -72,10 +72,7 @@ URI_PARAMETERS = {
     "buffers": "2..32",
     "zero_copy": "0 or 1",
     "opencv": "0 or 1",
-    "emulate": "0 or 1",
-    "scenario": "with emulate=1: the sim://spl scenario",
-    "seed": "with emulate=1: the sim://spl seed",
-    "sensor": "with emulate=1: the sim://spl sensor (default or nao-v3)",
+    **EMULATED_VIEW,
 }
 
 CAMERA_NAME = "webcam"
@@ -215,11 +212,7 @@ def open_uvc_camera(uri: CameraUri) -> UvcCamera | OpenCvCamera:
     """Open a ``uvc://`` URI (see the module docstring for its parameters)."""
     check_params(uri, URI_PARAMETERS)
     p = UriParams(uri, URI_PARAMETERS)
-    syscalls: Syscalls | None = None
-    if p.flag("emulate"):
-        syscalls = emulator("uvc")(uri)
-    elif emulated := [k for k in ("scenario", "seed", "sensor") if k in uri.params]:
-        raise p.error(emulated[0], "only with emulate=1")
+    syscalls: Syscalls | None = p.emulated("uvc")
     path = uri.path or "/dev/video0"
     stream = p.stream()
     if p.flag("opencv") or not _can_stream(path, syscalls):

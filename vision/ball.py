@@ -214,8 +214,6 @@ class BallDetector:
             self._stats,
             self._points,
         )
-        boxes = self._stats[:n, kernels.X0 : kernels.Y1 + 1].astype(np.int32)
-        areas = self._stats[:n, kernels.AREA].astype(np.int32)
         m = kernels.measure_all(
             index,
             self._stats,
@@ -228,7 +226,7 @@ class BallDetector:
             self._measured,
             self._kept,
         )
-        kept = self._kept[:m]
+        kept = self._stats[self._kept[:m]]  # the components measured (a copy)
         measured = self._measured[:m].copy()
         h, w = index.shape
         best, best_d = None, math.inf
@@ -248,7 +246,11 @@ class BallDetector:
             d = math.hypot(cx - w / 2.0, cy - h)  # nearest the robot: the image's bottom middle
             if d < best_d:
                 best, best_d = k, d
-        candidates = BallCandidates(measured, boxes[kept], areas[kept])
+        candidates = BallCandidates(
+            measured,
+            kept[:, kernels.X0 : kernels.Y1 + 1].astype(np.int32),
+            kept[:, kernels.AREA].astype(np.int32),
+        )
         return (None if best is None else candidates[best]), candidates
 
 

@@ -285,9 +285,8 @@ class SensorModel:
             # Stray light spreads a share of the whole frame's light evenly over the image.
             for c in range(3):
                 out[c] += np.float32(p.veiling_glare * float(out[c, ::8, ::8].mean()))
-        for c in range(3):
-            if row_factors is not None:
-                out[c] *= row_factors[:, None]
+        if row_factors is not None:
+            out *= row_factors[None, :, None]
         return out
 
     def expose(

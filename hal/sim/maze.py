@@ -36,7 +36,7 @@ from hal.robots import RobotState
 from hal.robots.bioloid import FOOTPRINT_RADIUS, WEBCAM, camera_pose
 from hal.sim.camera import SimCamera, View, parse_light
 from hal.sim.illumination import Flicker
-from hal.sim.scene import Box, Cylinder, Hall, Material, Scene
+from hal.sim.scene import Box, Cylinder, Hall, Lighting, Material, Scene
 from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
 
@@ -188,6 +188,9 @@ class Maze:
             spl_markings=False,
             carpet=(HALF_X + 0.4, HALF_Y + 0.4),
             extra=tuple(self.objects()),
+            # Evenly lit, as the Micro-Rato detectors and runs were measured; the SPL hall's
+            # shade and tints have not been measured in the maze.
+            lighting=Lighting(),
         )
 
 

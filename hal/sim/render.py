@@ -9,6 +9,14 @@ only over their image-space bounding boxes.
 Shading is Lambertian under an overhead light plus an ambient term, which is how a sports hall
 lit from the ceiling looks: horizontal surfaces bright, vertical ones at about half, the ball
 bright on top and dark below, with a soft contact shadow on the carpet.
+
+On the floor the two terms have the colours of the scene's ``Lighting``: where a body hides
+the lamps overhead, the warmer light bounced from the hall is left. Objects cast hard shadows
+on the floor (their bounding boxes swept along the light; an upright cylinder as the square of
+its area), and so does the robot carrying the camera; the ball's contact shadow, which also
+falls on its tee, takes the lamps' light first. Objects themselves are lit by lamps on every
+side of a real hall and keep the illuminant's colour. Line paint mirrors the hall's sheen the
+more the flatter it is seen, after Schlick's approximation of the Fresnel term.
 """
 
 from __future__ import annotations
@@ -19,7 +27,7 @@ import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
 from hal.sim.raycast import intersect_sphere
-from hal.sim.scene import ALBEDO, GROUND_MATERIALS, Material, Scene, SceneObject
+from hal.sim.scene import ALBEDO, GROUND_MATERIALS, Cylinder, Material, Scene, SceneObject
 
 #: Direction toward the hall's lights (mostly overhead).
 LIGHT_DIRECTION = np.array([0.25, 0.15, 1.0]) / np.linalg.norm([0.25, 0.15, 1.0])
@@ -30,6 +38,12 @@ CEILING_SHADING = 0.35
 #: Darkening at the centre of the ball's contact shadow, and its width in ball radii.
 SHADOW_DEPTH = 0.6
 SHADOW_WIDTH = 1.1
+#: Objects lower than this (m) cast no shadow worth drawing (a hoop's tube, a mat).
+MIN_CASTER_HEIGHT = 0.03
+#: The robot carrying the camera, as a shadow caster: half its body's width (m) and how far
+#: below the camera its body ends (the head).
+OWN_BODY_HALF_WIDTH = 0.09
+OWN_BODY_BELOW_CAMERA = 0.08
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,6 +82,42 @@ def _shade(normal: np.ndarray) -> np.ndarray:
     return AMBIENT + DIFFUSE * np.maximum(lambert, 0.0)
 
 
+def _casters(objects: list[SceneObject]) -> np.ndarray:
+    """Shadow-casting boxes ``(n, 6)``: lo xyz, hi xyz of each object tall enough to cast one;
+    an upright cylinder becomes the square of its cross-section's area."""
+    boxes = []
+    for obj in objects:
+        lo, hi = obj.bounds()
+        if hi[2] < MIN_CASTER_HEIGHT:
+            continue
+        if isinstance(obj, Cylinder) and obj.axis == 2:
+            half = obj.radius * np.sqrt(np.pi) / 2.0
+            lo = np.array([obj.centre[0] - half, obj.centre[1] - half, lo[2]])
+            hi = np.array([obj.centre[0] + half, obj.centre[1] + half, hi[2]])
+        boxes.append(np.concatenate([lo, hi]))
+    return np.array(boxes, dtype=np.float64).reshape(-1, 6)
+
+
+def shadowed(x: np.ndarray, y: np.ndarray, box: np.ndarray, drift: np.ndarray) -> np.ndarray:
+    """Which floor points ``(x, y)`` the box ``(lo xyz, hi xyz)`` hides from a lamp.
+
+    A point is in shadow when the ray from it toward the lamp passes through the box: when
+    some height ``z`` within the box's has ``(x, y) + z * drift`` inside its footprint,
+    ``drift`` being the ray's horizontal run per metre of height.
+    """
+    z_lo = np.full(x.shape, box[2])
+    z_hi = np.full(x.shape, box[5])
+    for p, k in ((x, 0), (y, 1)):
+        if abs(drift[k]) > 1e-9:
+            a, b = (box[k] - p) / drift[k], (box[k + 3] - p) / drift[k]
+            np.maximum(z_lo, np.minimum(a, b), out=z_lo)
+            np.minimum(z_hi, np.maximum(a, b), out=z_hi)
+        else:
+            outside = (p < box[k]) | (p > box[k + 3])
+            z_hi[outside] = -np.inf
+    return z_lo <= z_hi
+
+
 class Renderer:
     """Renders a ``Scene`` through a pinhole camera.
 
@@ -86,6 +136,14 @@ class Renderer:
         self._objects: list[SceneObject] = scene.objects()
         self._nets = scene.nets()
         self._segments = scene.spl.line_segments() if scene.spl_markings else np.empty((0, 4))
+        lighting = scene.lighting
+        tint = np.asarray(lighting.ambient_tint, dtype=np.float64)
+        # On the floor: the bounced light and the lamps' (the complement of its tint, so that
+        # lit floor sees the illuminant itself: white balance is set on the lit carpet).
+        level = AMBIENT + DIFFUSE * LIGHT_DIRECTION[2]
+        self._floor_ambient = (AMBIENT * tint).astype(np.float32)
+        self._floor_direct = (level - AMBIENT * tint).astype(np.float32)
+        self._casters = _casters(self._objects) if lighting.shadows else np.empty((0, 6))
         self._cache_key: tuple | None = None
         self._cache: RenderResult | None = None
 
@@ -145,7 +203,7 @@ class Renderer:
         radiance[:] = ALBEDO[material] * shading[..., None]
         lamp = material == Material.LAMP
         radiance[lamp] = ALBEDO[Material.LAMP]
-        self._shade_floor(p, d, depth, floor, material, radiance)
+        self._shade_floor(pose, p, d, floor, material, radiance)
 
         for obj in self._objects:
             self._draw_object(obj, pose, o, d, depth, material, radiance)
@@ -179,7 +237,7 @@ class Renderer:
         planes[:, front] = planes[:, front] * (1.0 - a) + lit * a
         material[front] = np.where(a >= 0.5, net.material, material[front])
 
-    def _shade_floor(self, p, d, depth, floor, material, radiance) -> None:
+    def _shade_floor(self, pose, p, d, floor, material, radiance) -> None:
         # The floor fills a band of rows below the horizon: work on whole rows there with
         # plain array arithmetic (cheaper than gathering masked pixels), then keep floor pixels.
         rows = np.flatnonzero(floor.any(axis=1))
@@ -197,12 +255,53 @@ class Renderer:
         carpet = ALBEDO[Material.CARPET]
         albedo = np.where(on_carpet[..., None], carpet, ALBEDO[Material.FLOOR])
         albedo += coverage[..., None] * (ALBEDO[Material.LINE] - carpet)
-        ground_shading = np.float32(AMBIENT + DIFFUSE * float(LIGHT_DIRECTION[2]))
+        lit = self._floor_light(pose, x, y)
+        shading = self._floor_ambient + lit[..., None] * self._floor_direct
+        ground = albedo * shading
+        lighting = self.scene.lighting
+        if lighting.line_gloss > 0.0:
+            # After Schlick's Fresnel term: the paint mirrors more of the hall the flatter it is
+            # seen, and (a rough sheen, not a mirror) nothing seen from above.
+            cos = np.clip(-d[band, :, 2], 0.0, 1.0)
+            fresnel = (1.0 - cos) ** lighting.sheen_exponent
+            share = (lighting.line_gloss * fresnel * coverage)[..., None]
+            line_lit = ALBEDO[Material.LINE] * shading
+            ground += share * (np.asarray(lighting.sheen, np.float32) - line_lit)
         mat = np.where(on_carpet, Material.CARPET, Material.FLOOR).astype(np.uint8)
         mat[coverage >= 0.5] = Material.LINE
         keep = floor[band]
-        np.copyto(radiance[band], albedo * ground_shading, where=keep[..., None])
+        np.copyto(radiance[band], ground, where=keep[..., None])
         np.copyto(material[band], mat, where=keep)
+
+    def _floor_light(self, pose: CameraPose, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Share of the lamps' light reaching each floor point ``(x, y)``: 0 in a shadow.
+
+        Each body is shadowed from the ceiling lamp nearest above it: a hall has lamps on
+        every side, so whichever way the robot faces, one may lie behind it and throw its
+        shadow ahead, where its camera looks.
+        """
+        lit = np.ones(x.shape, np.float32)
+        if not self.scene.lighting.shadows:
+            return lit
+        cx, cy, cz = pose.position
+        half = OWN_BODY_HALF_WIDTH
+        body = np.array(
+            [cx - half, cy - half, 0.0, cx + half, cy + half, cz - OWN_BODY_BELOW_CAMERA]
+        )
+        hall = self.scene.hall
+        for box in (*self._casters, body):
+            centre = 0.5 * (box[:2] + box[3:5])
+            lamp = np.round(centre / hall.lamp_spacing) * hall.lamp_spacing
+            drift = (lamp - centre) / hall.height
+            # Only the floor points that can lie in this box's shadow.
+            reach = np.outer([box[2], box[5]], drift)
+            lo = box[:2] - reach.max(axis=0)
+            hi = box[3:5] - reach.min(axis=0)
+            near = (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
+            if not near.any():
+                continue
+            lit[near] *= ~shadowed(x[near], y[near], box, drift)
+        return lit
 
     def _line_coverage(
         self, x: np.ndarray, y: np.ndarray, inv_fx: np.ndarray, inv_fy: np.ndarray
@@ -318,8 +417,12 @@ class Renderer:
             r2 = ((hit[:, 0] - shadow_xy[0]) ** 2 + (hit[:, 1] - shadow_xy[1]) ** 2) / (
                 SHADOW_WIDTH * radius
             ) ** 2
-            factor = (1.0 - SHADOW_DEPTH * np.exp(-r2)).astype(np.float32)
-            planes[:, ground] *= factor
+            # The contact shadow takes the lamps' light first: what is left is the warmer
+            # bounced light, so it darkens the channels by their share of direct light.
+            weight = self._floor_direct / (self._floor_direct + self._floor_ambient)
+            weight = weight / weight.mean()
+            factor = 1.0 - SHADOW_DEPTH * np.exp(-r2)[None, :] * weight[:, None]
+            planes[:, ground] *= factor.astype(np.float32)
         t, normal = intersect_sphere(o, dw, centre, radius)
         closer = t < depth[window]
         if closer.any():

@@ -9,8 +9,9 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
     Ball rolled at the standing robot from 2 m (1 m/s, slowing on the carpet), stopped 0.25 m
     in front of it.
 ``walk-to-ball``
-    Robot walking (0.2 m/s) from 2.2 m to 0.3 m of a still ball; the gait bobs, rolls and
-    sways the camera, and the motion blurs the image.
+    Robot walking (0.2 m/s) from 2.2 m to 0.3 m of a still ball on its white tee, toward the
+    yellow goal 5.7 to 3.5 m away; the gait bobs, rolls and sways the camera, and the motion
+    blurs the image.
 ``dribble``
     Robot walking with the ball just ahead of its feet, the head bent fully down.
 ``goal-view``
@@ -18,7 +19,7 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
 ``no-ball``
     No ball: the robot turns on the spot, seeing goals, robots and the off-field distractors.
 ``lighting-step``
-    Still robot and ball; the light halves in the middle of the sequence.
+    Still robot and ball (on its tee); the light halves in the middle of the sequence.
 ``white-card``
     The thesis's calibration set-up: a still robot, and a white card held up so that it fills
     the white-reference rectangle at the top middle of the image.
@@ -37,6 +38,11 @@ through the ``nao-v3`` sensor unless the URI names another:
 ``ball-at-feet``
     The ball at the robot's feet on the centre line, head bent fully down: the robot's own white
     feet and a dark red band of its shell across the bottom of the frame.
+
+``centre-circle``
+    No goal in view: the robot walks from its own goal area toward the centre circle, sweeping
+    its head, lines 5 m away along the top of the frame, where the paint, seen at a grazing
+    angle, turns bluish (``hal.sim.scene.SPL_HALL``); the yellow goal just above the frame.
 
 ``no-ball`` also has the distractors of a real hall on the carpet: a red hoop lying on it and a
 robot with dark red feet.
@@ -64,6 +70,7 @@ from hal.sim.scene import (
     SplField,
     feet_objects,
     hoop_objects,
+    tee_objects,
 )
 from hal.spl import BALL_RADIUS_M
 
@@ -171,7 +178,12 @@ def _walk_to_ball(seed: int) -> Scenario:
         return SceneState(gait(body, t), ball)
 
     return Scenario(
-        "walk-to-ball", "robot walking 2.2 m to a still ball", frames, state_at, moving=True
+        "walk-to-ball",
+        "robot walking 2.2 m to a still ball on a tee",
+        frames,
+        state_at,
+        moving=True,
+        scene=Scene(robots=DEFAULT_ROBOTS, extra=tuple(tee_objects(ball))),
     )
 
 
@@ -364,7 +376,38 @@ def _lighting_step(seed: int) -> Scenario:
         )
 
     return Scenario(
-        "lighting-step", "still scene; the light halves at the middle frame", frames, state_at
+        "lighting-step",
+        "still scene; the light halves at the middle frame",
+        frames,
+        state_at,
+        scene=Scene(robots=DEFAULT_ROBOTS, extra=tuple(tee_objects(ball))),
+    )
+
+
+def _centre_circle(seed: int) -> Scenario:
+    rng = np.random.default_rng([seed, 1012])
+    y0 = float(rng.uniform(-0.4, 0.4))
+    phase = float(rng.uniform(0, 2 * math.pi))
+    frames, speed = 150, 0.1
+    # From the robot's own goal area, the ground 5 m ahead held at the frame's top edge: the
+    # centre circle in the upper half, the side lines 5 m away (bluish) at the top, the far
+    # penalty area and the yellow goal just above it.
+    far = (2.2, y0, 0.0)
+
+    def state_at(i: int) -> SceneState:
+        t = i / FRAME_RATE
+        body = RobotState(-2.8 + speed * t, y0, 0.0)
+        head = look_at(body, far, image_offset=-0.5)
+        sweep = 0.25 * math.sin(2 * math.pi * 0.25 * t + phase)
+        return SceneState(gait(replace(head, head_yaw=head.head_yaw + sweep), t), None)
+
+    return Scenario(
+        "centre-circle",
+        "no goal in view; walking toward the centre circle, its far side along the frame's top",
+        frames,
+        state_at,
+        moving=True,
+        sensor="nao-v3",
     )
 
 
@@ -420,6 +463,7 @@ SCENARIO_NAMES = (
     "far-ball",
     "ball-in-goal",
     "ball-at-feet",
+    "centre-circle",
 )
 
 
@@ -452,6 +496,7 @@ def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
         "far-ball": lambda: _far_ball(seed),
         "ball-in-goal": lambda: _ball_in_goal(seed),
         "ball-at-feet": lambda: _ball_at_feet(seed),
+        "centre-circle": lambda: _centre_circle(seed),
     }
     if name not in builders:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")

@@ -15,6 +15,12 @@ red): the things a ball or goal detector must learn to reject.
 Materials carry linear-RGB reflectances under the sensor's own channel responses; the
 illuminant's colour and intensity are applied by the sensor model, so a render does not depend
 on the lighting and can be cached.
+
+A hall's light is not one colour (``Lighting``): the lamps overhead are cooler than the light
+bounced off its walls and floor, so floor the lamps do not reach (a robot's shadow, the ball's
+contact shadow on its white tee) is yellowish once the camera is white-balanced on the lit
+carpet; and line paint, glossier than carpet, mirrors the hall's cool upper walls and windows
+where it is seen at a grazing angle, so a far line turns bluish.
 """
 
 from __future__ import annotations
@@ -25,7 +31,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.sim import raycast
-from hal.spl import BALL_RADIUS_M
+from hal.spl import BALL_RADIUS_M, GOAL_HEIGHT_M, GOAL_INNER_WIDTH_M, GOAL_POST_DIAMETER_M
 
 
 class Material(enum.IntEnum):
@@ -59,6 +65,7 @@ class Material(enum.IntEnum):
     GOAL_BASE = 25
     ROBOT_RED = 26
     RED_HOOP = 27
+    TEE = 28
 
 
 #: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
@@ -94,9 +101,10 @@ ALBEDO[Material.NET] = (0.75, 0.75, 0.72)
 ALBEDO[Material.GOAL_BASE] = (0.05, 0.21, 0.06)
 ALBEDO[Material.ROBOT_RED] = (0.30, 0.035, 0.04)
 ALBEDO[Material.RED_HOOP] = (0.70, 0.08, 0.04)
+ALBEDO[Material.TEE] = (0.80, 0.80, 0.78)  # the white plastic ring a still ball sits on
 
-#: Materials that lie on the ground plane (they receive the ball's shadow).
-GROUND_MATERIALS = (Material.FLOOR, Material.CARPET, Material.LINE)
+#: Materials that lie on the ground plane, and the ball's tee: they receive the ball's shadow.
+GROUND_MATERIALS = (Material.FLOOR, Material.CARPET, Material.LINE, Material.TEE)
 
 
 @dataclass(frozen=True, slots=True)
@@ -112,9 +120,9 @@ class SplField:
     penalty_width: float = 2.2
     penalty_mark_distance: float = 1.8
     mark_size: float = 0.1
-    post_diameter: float = 0.1
-    goal_height: float = 0.8
-    goal_inner_width: float = 1.4
+    post_diameter: float = GOAL_POST_DIAMETER_M
+    goal_height: float = GOAL_HEIGHT_M
+    goal_inner_width: float = GOAL_INNER_WIDTH_M
     goal_depth: float = 0.5
     ball_diameter: float = 2 * BALL_RADIUS_M
 
@@ -278,6 +286,16 @@ def hoop_objects(centre: tuple[float, float], radius: float = 0.4) -> list[Scene
     ]
 
 
+#: The tee: a ring a little wider than the ball, which shows as a white rim around its base.
+TEE_RADIUS = 0.036
+TEE_HEIGHT = 0.012
+
+
+def tee_objects(ball: tuple[float, float]) -> list[SceneObject]:
+    """The white tee under a ball lying still at ``ball`` (a kick-off's or a test's)."""
+    return [Cylinder(2, ball, TEE_RADIUS, (0.0, TEE_HEIGHT), Material.TEE, name="tee")]
+
+
 def feet_objects(x: float, y: float, material: Material, name: str) -> list[SceneObject]:
     """The two foot shells of a NAO standing at ``(x, y)`` facing +x (axis-aligned boxes of a
     foot's size: 16 x 9 x 4.5 cm, toes 11 cm ahead of the ankles)."""
@@ -437,6 +455,45 @@ def goal_posts(spl: SplField) -> list[tuple[str, str, float, float]]:
 
 
 @dataclass(frozen=True, slots=True)
+class Lighting:
+    """How the hall's light falls, relative to the illuminant's colour (the sensor's business).
+
+    Attributes
+    ----------
+    ambient_tint : tuple of float
+        Colour of the bounced (ambient) light relative to the illuminant; the lamps' direct
+        light takes the complement, so a lit horizontal surface sees the illuminant itself.
+    shadows : bool
+        Objects (and the robot carrying the camera) shadow the floor from the lamps.
+    line_gloss : float
+        Share of the light line paint mirrors at a fully grazing angle, scaled down toward
+        the vertical as ``(1 - cos)^sheen_exponent`` (Schlick's Fresnel term has 5; a rough
+        paint's sheen rises later, only where it is seen very flat: far away).
+    sheen_exponent : float
+    sheen : tuple of float
+        Radiance of what the paint mirrors at a grazing angle, relative to the illuminance.
+    """
+
+    ambient_tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    shadows: bool = False
+    line_gloss: float = 0.0
+    sheen_exponent: float = 5.0
+    sheen: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+#: An SPL hall: warm bounced light, cool lamps, glossy paint seen very flat bluish. Fitted to
+#: the real NAO V3 frames' figures through the ``nao-v3`` sensor: white lines of hue 43-92 and
+#: saturation 11-38 (of 255) near the robot, yellower in shade; lines 5 m and more away bluish.
+SPL_HALL = Lighting(
+    ambient_tint=(1.12, 1.0, 0.78),
+    shadows=True,
+    line_gloss=0.7,
+    sheen_exponent=20.0,
+    sheen=(0.2, 1.1, 3.2),
+)
+
+
+@dataclass(frozen=True, slots=True)
 class Poster:
     """A coloured rectangle on a wall: wall index (0 +x, 1 -x, 2 +y, 3 -y), span along the
     wall, height range."""
@@ -505,6 +562,7 @@ class Scene:
     spl_markings: bool = True
     #: Half extent (x, y) of the green carpet, metres; the SPL field's carpet if None.
     carpet: tuple[float, float] | None = None
+    lighting: Lighting = SPL_HALL
 
     def nets(self) -> list[Net]:
         """The see-through nets (drawn over everything else, the ball included)."""

@@ -22,12 +22,14 @@ class PostTruth:
     ``base_px`` is the projection of the point where the post's axis meets the ground, in
     full-resolution pixels ``(u, v)``; ``visible`` is true when that point is inside the image
     and the post itself (not something in front of it) is what the pixel just above it shows.
+    ``radius_px`` is the post's apparent radius at its base (None when behind the camera).
     """
 
     goal: str
     side: str
     base_px: tuple[float, float] | None
     visible: bool
+    radius_px: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,6 +108,7 @@ class GroundTruth:
                     "side": p.side,
                     "base_px": _floats(p.base_px),
                     "visible": p.visible,
+                    "radius_px": p.radius_px,
                 }
                 for p in self.posts
             ],
@@ -168,12 +171,13 @@ def make_truth(
     posts = []
     for goal, side, x, y in goal_posts(spl):
         px, depth = pose.project(np.array([x, y, 0.0]), intrinsics)
-        base = visible = None
+        base = visible = radius = None
         if depth > 0:
             base = flip(px)
+            radius = float(intrinsics.focal_px * spl.post_radius / depth)
             u, v = int(np.rint(px[0])), int(np.rint(px[1])) - 2
             visible = bool(0 <= u < w and 0 <= v < h and material[v, u] == _POST_MATERIAL[goal])
-        posts.append(PostTruth(goal, side, base, bool(visible)))
+        posts.append(PostTruth(goal, side, base, bool(visible), radius))
 
     flips = (slice(None, None, -1 if vflip else 1), slice(None, None, -1 if hflip else 1))
     material = material[flips]

@@ -170,11 +170,16 @@ def _describe(sequence: int, detections) -> str:
             where += f" {ball.distance_m:.2f} m away"
         parts.append(where)
     for goal in detections.goals:
-        parts.append(
+        where = (
             f"| {goal.colour} goal, {len(goal.posts)} post"
             f"{'s' if len(goal.posts) > 1 else ''} at ({goal.centre[0]:.1f}, "
             f"{goal.centre[1]:.1f})"
         )
+        if goal.distance_m is not None and goal.bearing_rad is not None:
+            where += (
+                f" {goal.distance_m:.2f} m away, bearing {math.degrees(goal.bearing_rad):.1f} deg"
+            )
+        parts.append(where)
     parts.append(
         f"| {len(detections.line_points)} line points "
         f"| {sum(detections.timings_ms.values()):.3f} ms"

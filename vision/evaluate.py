@@ -11,10 +11,16 @@ halved). Per frame:
   outside the true disc;
 * the goal is **seen** in frames where both posts of one goal are visible, when a goal of that
   colour with two posts is reported and its centre lies within 3 px of the true midpoint of the
-  two posts' bases.
+  two posts' bases;
+* a **false goal** is a frame where a reported goal has a post that stands on no true post of
+  its colour: its base's column lies more than ``GOAL_TOLERANCE_PX`` plus the post's apparent
+  radius from every post of that goal whose axis is in front of the camera. A post hidden at
+  its base but seen above is a true post.
 
 Distances: the size-based range is compared with the true camera-to-ball distance; the
-ground-plane position (the pipeline gets the true camera pose) with the true ball position.
+ground-plane position (the pipeline gets the true camera pose) with the true ball position; a
+goal's ground position (from both posts, or one post and its crossbar), and its bearing from
+the camera, with the true centre of that goal's posts, for goals that are not false.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ import statistics
 from dataclasses import dataclass, field
 
 import hal
+from hal.sim.scene import SplField, goal_posts
 from vision.pipeline import Pipeline
 
 GOAL_TOLERANCE_PX = 3.0
@@ -53,6 +60,9 @@ class Evaluation:
     goal_frames: int = 0
     goal_seen: int = 0
     goal_errors: list[float] = field(default_factory=list)
+    goal_false_frames: int = 0
+    goal_position_errors: list[float] = field(default_factory=list)
+    goal_bearing_errors: list[float] = field(default_factory=list)
     pipeline_ms: list[float] = field(default_factory=list)
     #: Per frame where the ball should be seen: (ground distance m, found, centre error px).
     by_distance: list[tuple[float, bool, float | None]] = field(default_factory=list)
@@ -70,6 +80,11 @@ class Evaluation:
             "goal_both_posts_frames": self.goal_frames,
             "goal_detection_rate": rate(self.goal_seen, self.goal_frames),
             "goal_midpoint_error_px_median": median(self.goal_errors),
+            "goal_false_frames": self.goal_false_frames,
+            "goal_false_rate": rate(self.goal_false_frames, self.frames),
+            "goal_located_frames": len(self.goal_position_errors),
+            "goal_position_error_m_median": median(self.goal_position_errors),
+            "goal_bearing_error_deg_median": median(self.goal_bearing_errors),
             "pipeline_ms_median": median(self.pipeline_ms),
         }
 
@@ -94,7 +109,11 @@ class Evaluation:
                 f"median error {num(f['ball_ground_error_m_median'], ' m')}",
                 f"goal: both posts visible in {self.goal_frames} frames, seen in {self.goal_seen} "
                 f"({pct(f['goal_detection_rate'])}); midpoint error median "
-                f"{num(f['goal_midpoint_error_px_median'], ' px')}",
+                f"{num(f['goal_midpoint_error_px_median'], ' px')}; false goal in "
+                f"{self.goal_false_frames} frames ({pct(f['goal_false_rate'])}); located in "
+                f"{f['goal_located_frames']} frames, position median error "
+                f"{num(f['goal_position_error_m_median'], ' m')}, bearing "
+                f"{num(f['goal_bearing_error_deg_median'], ' deg')}",
                 f"pipeline: {num(f['pipeline_ms_median'], ' ms')} median per frame",
             ]
         )
@@ -149,6 +168,37 @@ def score_frame(ev: Evaluation, frame, detections) -> None:
             error = math.dist(goal.centre, mid)
             ev.goal_errors.append(error)
             ev.goal_seen += error <= GOAL_TOLERANCE_PX
+    false = False
+    for goal in detections.goals:
+        if not all(_on_true_post(p.base[0], goal.colour, truth.posts) for p in goal.posts):
+            false = True
+        elif goal.position_m is not None:
+            _score_goal_position(ev, goal, truth.camera_pose)
+    ev.goal_false_frames += false
+
+
+def _score_goal_position(ev: Evaluation, goal, pose) -> None:
+    posts = [
+        (x, y)
+        for colour, _, x, y in goal_posts(SplField())
+        if colour == goal.colour.replace("_", "-")
+    ]
+    cx, cy = sum(p[0] for p in posts) / 2, sum(p[1] for p in posts) / 2
+    ev.goal_position_errors.append(math.dist(goal.position_m, (cx, cy)))
+    yaw = pose.angles[0]
+    bearing = math.atan2(cy - pose.position[1], cx - pose.position[0]) - yaw
+    error = (goal.bearing_rad - bearing + math.pi) % (2 * math.pi) - math.pi
+    ev.goal_bearing_errors.append(abs(math.degrees(error)))
+
+
+def _on_true_post(x: float, colour: str, posts) -> bool:
+    """Whether index-image column ``x`` lies on a true post of goal ``colour``."""
+    for post in posts:
+        if post.goal.replace("-", "_") != colour or post.base_px is None:
+            continue
+        if abs(x - post.base_px[0] / 2) <= GOAL_TOLERANCE_PX + post.radius_px / 2:
+            return True
+    return False
 
 
 def evaluate(pipeline: Pipeline, uri: str, frames: int, progress=None) -> Evaluation:

@@ -12,7 +12,7 @@ field_boundary     index                        boundary
 scan_horizontal    index                        horizontal
 scan_vertical      index                        vertical
 ball               index, boundary, pose        ball_detected, ball_candidates
-goals              horizontal, boundary         goals
+goals              index, boundary, pose        goals, post_candidates
 line_points        horizontal, vertical,        line_points
                    boundary
 ball_position      ball_detected, index, pose   ball_located
@@ -22,14 +22,15 @@ ball_tracking      ball_located                 ball_tracked
 ``pose`` (the camera's ``hal.CameraPose``, or None) is given with the frame, like ``yuyv``.
 The reported ball is the last refinement the pipeline has (``ball_tracked``, or
 ``ball_located`` without tracking). A stage sees only what it requires and each datum has one
-provider (``vision.stages``). The horizontal scan lines are found for named specs:
-``goal:<colour>`` for each goal colour and ``lines``; the vertical ones for ``lines``. The ball
-is found from the index image itself (``vision.ball``), not from scan lines.
+provider (``vision.stages``). The scan lines are found for the named spec ``lines`` (white
+paint), horizontal and vertical. The ball and the goals are found from the index image itself
+(``vision.ball``, ``vision.goals``), not from scan lines.
 Every run returns the detections and how long each stage took.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -39,19 +40,12 @@ import numpy as np
 from hal.geometry import CameraPose, Intrinsics
 from hal.spl import BALL_RADIUS_M
 from vision.ball import BallDetector
-from vision.clusters import cluster, make_blobs
 from vision.config import Config
 from vision.errors import VisionError
+from vision.goals import Goal, GoalDetector
 from vision.index import index_image
 from vision.lut import cached_lut
-from vision.objects import (
-    Ball,
-    Goal,
-    LinePoints,
-    distance_from_size,
-    ground_position,
-    validate_goal,
-)
+from vision.objects import Ball, LinePoints, distance_from_size, ground_position
 from vision.profile import Profile, load_profile
 from vision.scanlines import (
     HORIZONTAL,
@@ -73,6 +67,7 @@ class Detections:
     ball: Ball | None
     ball_candidates: Sequence[Any] = ()
     goals: tuple[Goal, ...] = ()
+    post_candidates: tuple[Any, ...] = ()
     line_points: LinePoints = field(default_factory=lambda: LinePoints(np.empty((0, 2))))
     boundary: np.ndarray | None = None
     timings_ms: dict[str, float] = field(default_factory=dict)
@@ -98,6 +93,13 @@ class Detections:
                     "colour": g.colour,
                     "centre": [round(c, 2) for c in g.centre],
                     "posts": [[round(c, 2) for c in p.base] for p in g.posts],
+                    "position_m": None
+                    if g.position_m is None
+                    else [round(c, 3) for c in g.position_m],
+                    "distance_m": None if g.distance_m is None else round(g.distance_m, 3),
+                    "bearing_deg": None
+                    if g.bearing_rad is None
+                    else round(math.degrees(g.bearing_rad), 2),
                 }
                 for g in self.goals
             ],
@@ -147,9 +149,13 @@ class Pipeline:
             self._masks(p.ball.reject),
             self._field,
         )
-        self._goal_colours = tuple(c for c in p.goal.colours if c in config.names)
-        horizontal = {f"goal:{c}": self._spec(p.goal, c) for c in self._goal_colours}
-        horizontal["lines"] = self._spec(p.lines, p.lines.colour)
+        self._goal = GoalDetector(
+            p.goal,
+            {c: self._mask(c) for c in p.goal.colours if c in config.names},
+            self._field,
+            self._masks(p.goal.base_colours),
+        )
+        horizontal = {"lines": self._spec(p.lines, p.lines.colour)}
         vertical = {"lines": self._spec(p.lines, p.lines.colour)}
         self._horizontal_names, self._vertical_names = tuple(horizontal), tuple(vertical)
         self._horizontal_table = specs_array(horizontal.values())
@@ -167,7 +173,9 @@ class Pipeline:
                 ("ball_detected", "ball_candidates"),
                 self._find_ball,
             ),
-            Stage("goals", ("horizontal", "boundary"), ("goals",), self._goals),
+            Stage(
+                "goals", ("index", "boundary", "pose"), ("goals", "post_candidates"), self._goals
+            ),
             Stage(
                 "line_points",
                 ("horizontal", "vertical", "boundary"),
@@ -223,6 +231,7 @@ class Pipeline:
             ball=data[self._ball_output],
             ball_candidates=data["ball_candidates"],
             goals=tuple(data["goals"]),
+            post_candidates=tuple(data["post_candidates"]),
             line_points=data["line_points"],
             boundary=data["boundary"],
             timings_ms=timings,
@@ -255,17 +264,8 @@ class Pipeline:
         return {"ball_detected": ball, "ball_candidates": candidates}
 
     def _goals(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        rules, boundary, goals = self.profile.goal, d["boundary"], []
-        for colour in self._goal_colours:
-            rows = d["horizontal"].of(f"goal:{colour}")
-            if not len(rows):
-                continue  # most frames show one goal colour or none
-            step = self.profile.scan_step
-            _, stats = cluster(rows, HORIZONTAL, step=step, distance=rules.cluster_distance)
-            goal = validate_goal(colour, make_blobs(colour, stats, step), boundary, rules)
-            if goal is not None:
-                goals.append(goal)
-        return {"goals": goals}
+        goals, candidates = self._goal.detect(d["index"], d["boundary"], d["pose"], self.intrinsics)
+        return {"goals": goals, "post_candidates": candidates}
 
     def _line_points(self, d: Mapping[str, Any]) -> dict[str, Any]:
         points = line_points(d["horizontal"].of("lines"), d["vertical"].of("lines"), d["boundary"])

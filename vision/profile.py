@@ -44,16 +44,25 @@ class BallRules:
 
 @dataclass(frozen=True, slots=True)
 class GoalRules:
+    """Thresholds of ``vision.goals`` (index-image pixels; shares are 0..1)."""
+
     colours: tuple[str, ...] = ("yellow", "sky_blue")
-    background: tuple[str, ...] = ("green",)
-    before: int = 10
-    after: int = 10
-    window: int = 20
-    colour_min: int = 3
-    min_area: int = 12
-    cluster_distance: float = 15.0
-    boundary_margin: float = 8.0
-    min_post_separation: float = 8.0
+    base_colours: tuple[str, ...] = ("green", "white")
+    max_gap: int = 2
+    min_run: int = 4
+    edge_margin: int = 4
+    min_rise: float = 2.0
+    min_cut_height: int = 20
+    min_elongation: float = 2.0
+    base_rows: int = 4
+    min_carpet: float = 0.5
+    min_sink: float = 1.0
+    min_colour: float = 0.45
+    width_tolerance: float = 1.6
+    spacing_tolerance: float = 0.3
+    min_width_ratio: float = 0.4
+    max_width_ratio: float = 2.0
+    min_crossbar: float = 0.6
 
 
 @dataclass(frozen=True, slots=True)

@@ -160,20 +160,6 @@ def test_with_the_pose_a_ball_of_the_wrong_size_for_its_place_is_refused():
     assert pipeline.process(synthetic_yuyv(huge)).ball is not None  # no pose: no size check
 
 
-def test_two_posts_make_a_goal_at_their_midpoint_and_one_post_its_base(pipeline):
-    image = field()
-    image[20:40] = MASK["green"]  # carpet behind the posts
-    image[5:60, 40:46] = MASK["yellow"]
-    image[5:60, 110:116] = MASK["yellow"]
-    d = pipeline.process(synthetic_yuyv(image))
-    goal = next(g for g in d.goals if g.colour == "yellow")
-    assert len(goal.posts) == 2
-    assert goal.centre == pytest.approx((78.0, 58.0), abs=1.0)
-    image[5:60, 110:116] = MASK["green"]
-    goal = next(g for g in pipeline.process(synthetic_yuyv(image)).goals)
-    assert len(goal.posts) == 1 and goal.centre == pytest.approx((43.0, 58.0), abs=1.0)
-
-
 def test_line_points_lie_on_the_lines_below_the_field_edge(pipeline):
     image = field()
     image[80:83, :] = MASK["white"]
@@ -234,8 +220,8 @@ def test_profiles_refuse_unknown_keys_and_wrong_types():
     assert load_profile("nao-soccer").ball.min_area == 5
     with pytest.raises(ConfigError, match="ball: unknown key 'min_size'"):
         parse_profile("[ball]\nmin_size = 3\n", "p.toml")
-    with pytest.raises(ConfigError, match=r"goal\.min_area: expected a whole number"):
-        parse_profile("[goal]\nmin_area = 'big'\n", "p.toml")
+    with pytest.raises(ConfigError, match=r"goal\.min_run: expected a whole number"):
+        parse_profile("[goal]\nmin_run = 'big'\n", "p.toml")
     with pytest.raises(ConfigError, match="unknown profile 'basketball'"):
         load_profile("basketball")
 

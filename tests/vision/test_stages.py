@@ -109,7 +109,7 @@ def test_scan_specs_are_found_by_name(soccer_frame):
     data = {"yuyv": soccer_frame[0], "pose": None}
     run_stages(pipeline.stages[:3], data)
     horizontal = data["horizontal"]
-    assert horizontal.names == ("goal:yellow", "goal:sky_blue", "lines")
+    assert horizontal.names == ("lines",)
     assert horizontal.of("lines").shape[1] == 4  # line, start, end, count
     with pytest.raises(KeyError, match="no scan spec 'net'"):
         horizontal.of("net")

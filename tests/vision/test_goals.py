@@ -1,0 +1,156 @@
+"""Goal posts and goals (vision.goals): the post rules on hand-built index images, and the
+goal's place on the field from simulated frames with the camera's pose."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import hal
+from hal.sim.scene import SplField, goal_posts
+from tests.vision.test_detection import CONFIG, MASK, field, mask_lut, synthetic_yuyv
+from vision.goals import POST_RULES
+from vision.pipeline import Pipeline
+
+YELLOW, SKY, GREEN, WHITE = MASK["yellow"], MASK["sky_blue"], MASK["green"], MASK["white"]
+
+
+@pytest.fixture(scope="module")
+def pipeline():
+    return Pipeline(CONFIG, track=False, lut=mask_lut())
+
+
+def candidates(pipeline, image, colour):
+    d = pipeline.process(synthetic_yuyv(image))
+    return d, [c for c in d.post_candidates if c.colour == colour]
+
+
+def goal_posts_of(image):
+    """A field whose carpet edge is at row 20 with a yellow goal: posts at columns 40-45 and
+    110-115 from row 5 to their bases on the carpet at row 59."""
+    image[5:60, 40:46] = YELLOW
+    image[5:60, 110:116] = YELLOW
+    return image
+
+
+def test_a_post_rises_above_the_carpet_edge_and_stands_on_the_carpet(pipeline):
+    image = field()
+    image[5:60, 40:46] = YELLOW
+    _, found = candidates(pipeline, image, "yellow")
+    (post,) = found
+    assert post.accepted and (post.x0, post.x1, post.top, post.base) == (40, 45, 5, 59)
+    assert post.rise == 15 and post.sink == 39 and post.carpet == 1.0
+
+
+def test_bluish_paint_on_the_carpet_is_no_post_however_tall_it_looks(pipeline):
+    image = field()
+    image[30:33, 10:150] = SKY  # a far line seen at a grazing angle, across the frame
+    image[40:70, 70:73] = SKY  # a line running away from the robot: tall and thin
+    d, found = candidates(pipeline, image, "sky_blue")
+    assert d.goals == ()
+    assert {c.rejected_by for c in found} == {"min_rise"}
+    assert all(c.rise < 0 for c in found)  # both lie below the carpet's far edge
+
+
+def test_paint_at_the_top_edge_of_a_frame_full_of_carpet_is_no_post(pipeline):
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[0:6, 50:60] = SKY
+    d, (found,) = candidates(pipeline, image, "sky_blue")
+    assert d.goals == () and found.rejected_by == "min_rise"
+    image[:] = GREEN
+    image[0:40, 50:56] = SKY  # tall and thin: a post seen from close by, its top cut
+    d, (found,) = candidates(pipeline, image, "sky_blue")
+    assert found.accepted and found.cut_by_top
+
+
+def test_a_poster_on_the_wall_behind_the_goal_does_not_stand_on_the_carpet(pipeline):
+    image = field()
+    image[16:20] = WHITE  # the wall's lower part passes for white
+    image[2:15, 100:104] = YELLOW
+    d, (found,) = candidates(pipeline, image, "yellow")
+    assert d.goals == () and found.rejected_by == "min_carpet" and found.sink < 0
+
+
+def test_a_shaded_line_classed_yellow_is_no_post(pipeline):
+    image = field()
+    image[70:76, 20:140] = WHITE
+    image[70:76, 60:90] = YELLOW  # its shaded stretch
+    d, (found,) = candidates(pipeline, image, "yellow")
+    assert d.goals == () and found.rejected_by == "min_rise"
+
+
+def test_a_post_keeps_its_colour_along_its_height(pipeline):
+    image = field()
+    image[5:60, 40:46] = YELLOW
+    image[5:20, 41:46] = 0  # the top quarter mostly something else: a yellow thing's corner
+    _, (found,) = candidates(pipeline, image, "yellow")
+    assert found.rejected_by == "min_colour" and found.colour_fill < 0.45
+
+
+def test_two_posts_joined_by_a_crossbar_make_a_goal_at_their_bases_midpoint(pipeline):
+    image = goal_posts_of(field())
+    image[5:9, 46:110] = YELLOW  # the crossbar
+    d = pipeline.process(synthetic_yuyv(image))
+    (goal,) = d.goals
+    assert len(goal.posts) == 2 and goal.centre == pytest.approx((77.5, 59.0))
+    assert goal.posts[0].crossbar == 1 and goal.posts[1].crossbar == -1
+
+
+def test_two_posts_whose_tops_are_in_view_without_a_crossbar_are_not_one_goal(pipeline):
+    d = pipeline.process(synthetic_yuyv(goal_posts_of(field())))
+    (goal,) = d.goals
+    assert len(goal.posts) == 1  # the better post alone
+
+
+def test_posts_cut_by_the_frame_need_no_crossbar_but_the_right_separation(pipeline):
+    image = goal_posts_of(field())
+    image[0:5, 40:46] = YELLOW
+    image[0:5, 110:116] = YELLOW
+    (goal,) = pipeline.process(synthetic_yuyv(image)).goals
+    assert len(goal.posts) == 2
+    # Posts 6 px wide only 20 px apart are no goal of 1.5 m between 0.1 m posts.
+    near = field()
+    near[0:60, 40:46] = YELLOW
+    near[0:60, 66:72] = YELLOW
+    (goal,) = pipeline.process(synthetic_yuyv(near)).goals
+    assert len(goal.posts) == 1
+
+
+def test_every_rule_is_in_the_profile_with_its_measurement():
+    from vision.profile import GoalRules
+
+    names = set(GoalRules.__dataclass_fields__)
+    assert set(POST_RULES) <= names
+
+
+def _true_centre(colour: str) -> tuple[float, float]:
+    posts = [(x, y) for c, _, x, y in goal_posts(SplField()) if c == colour]
+    return (sum(p[0] for p in posts) / 2, sum(p[1] for p in posts) / 2)
+
+
+def test_the_goal_is_placed_on_the_field_from_both_posts_or_one_post_and_its_crossbar():
+    """goal-view: the head turns from one post in view to both; the pipeline has the pose."""
+    pipeline = Pipeline(CONFIG, track=False)
+    centre = _true_centre("yellow")
+    by_posts = {1: [], 2: []}
+    with hal.open_camera("sim://spl?scenario=goal-view&seed=1") as camera:
+        camera.apply(CONFIG.camera)
+        for _ in range(90):
+            frame = camera.capture()
+            pose = frame.truth.camera_pose
+            for goal in pipeline.process(frame.yuyv, pose).goals:
+                if goal.position_m is None:
+                    continue
+                error = math.dist(goal.position_m, centre)
+                bearing = math.atan2(centre[1] - pose.position[1], centre[0] - pose.position[0])
+                bearing_error = (goal.bearing_rad - (bearing - pose.angles[0]) + math.pi) % (
+                    2 * math.pi
+                ) - math.pi
+                by_posts[len(goal.posts)].append((error, abs(bearing_error)))
+    assert len(by_posts[2]) >= 40 and len(by_posts[1]) >= 5
+    for n, tolerance_m in ((2, 0.05), (1, 0.25)):
+        errors = np.array(by_posts[n])
+        assert np.median(errors[:, 0]) < tolerance_m, n
+        assert np.median(errors[:, 1]) < math.radians(3.0), n

@@ -1,0 +1,546 @@
+"""Goal detection: posts as tall columns of a goal colour that stand on the carpet and rise
+above its far edge, paired by the goal's known shape.
+
+The thesis finds posts from horizontal scan lines with green on both sides of the goal colour,
+clustered, a post being a cluster whose base touches the field. On real NAO V3 frames that rule
+reports a goal in 17 % of the frames that show none: a far white line seen at a grazing angle
+turns bluish and is classed "sky-blue" (the carpet above it looks like a post's base), the
+shaded side of a near line and the white tee under the ball reach "yellow" (the ``centre-circle``
+scenario, ``walk-to-ball``'s tee and the ``SPL_HALL``'s shade reproduce them). A post is not
+just a patch of a goal's colour; it has a shape and a place. So here, per goal colour:
+
+1. **Columns**: in every column of the index image, the longest vertical run of the colour
+   (gaps of up to ``max_gap`` pixels bridged: noise, a net's string in front).
+2. **Candidates**: neighbouring columns whose runs overlap, at least ``min_run`` pixels long,
+   joined into one candidate: its columns ``x0..x1``, its top (the highest run's top) and its
+   base (the median of the runs' bottoms, so that a line touching one column does not lower it).
+3. **Rules**, in order (``POST_RULES``); each candidate keeps what was measured:
+
+   * ``min_rise``: it rises above the carpet's far edge (the highest field boundary over the
+     candidate and a margin beside it, so a wide near post's own notch does not count) by this
+     many pixels: a line on the carpet never rises above the carpet. Where the carpet reaches
+     the image's top row, that cannot be seen: the candidate must then be at least
+     ``min_cut_height`` tall;
+   * ``min_elongation``: height over width (a post is eight times taller than wide; a line
+     seen at a grazing angle is wider than tall); not asked of a post the image's top edge
+     cuts above the carpet's edge, whose visible part may be short;
+   * ``min_carpet``: it stands on the carpet: in this share of its columns, carpet or line
+     (``base_colours``) lies within ``base_rows`` below its base; the base lies at least
+     ``min_sink`` below the carpet's far edge (a poster on the wall behind the goal ends
+     above it, on the wall, whose paint may well pass for white); and the image's bottom edge
+     does not cut it;
+   * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
+     above a line below is not one post).
+
+4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
+   distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
+   apart within ``spacing_tolerance``; without it, the separation against the posts' widths,
+   since both scale with distance), bases at similar heights, and when both tops are in view,
+   a crossbar of the colour joining them (``min_crossbar``). Without such a pair, the tallest
+   post alone, with the side its crossbar leaves toward when it is seen.
+
+With the pose, the goal's centre on the ground and its distance and bearing from the camera
+come from both posts' bases, or from one post and the direction its crossbar takes.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from hal.geometry import CameraPose, Intrinsics, ground_intersections
+from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
+from vision.profile import GoalRules
+
+#: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
+POST_RULES = ("min_rise", "min_elongation", "min_carpet", "min_colour", "width_tolerance")
+
+#: Quarters of a post's height whose colour fill is checked.
+_SEGMENTS = 4
+
+
+@numba.njit(cache=True, boundscheck=False)
+def column_runs(
+    index: np.ndarray,
+    colour: int,
+    max_gap: int,
+    tops: np.ndarray,
+    bottoms: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged):
+    its first and last row and its colour pixels (``tops[x] = -1`` where the column has none)."""
+    h, w = index.shape
+    for x in range(w):
+        best_len, best_top, best_bottom, best_count = 0, -1, -1, 0
+        top, last, count, gap = -1, -1, 0, 0
+        for y in range(h):
+            if index[y, x] & colour:
+                if top < 0:
+                    top = y
+                    count = 0
+                last = y
+                count += 1
+                gap = 0
+            elif top >= 0:
+                gap += 1
+                if gap > max_gap:
+                    if last - top + 1 > best_len:
+                        best_len, best_top, best_bottom, best_count = (
+                            last - top + 1,
+                            top,
+                            last,
+                            count,
+                        )
+                    top, gap = -1, 0
+        if top >= 0 and last - top + 1 > best_len:
+            best_top, best_bottom, best_count = top, last, count
+        tops[x], bottoms[x], counts[x] = best_top, best_bottom, best_count
+
+
+@dataclass(frozen=True, slots=True)
+class PostCandidate:
+    """A column group of a goal colour and what the post rules measured on it (index px).
+
+    ``rise`` is how far its top lies above the carpet's far edge (negative: below it), ``sink``
+    how far its base lies below that edge;
+    ``carpet`` the share of carpet or line just below its base; ``colour`` the least fill of
+    its colour over the quarters of its height; ``expected_width`` a post's width where its
+    base stands (with the camera's pose). ``paired_only``: rejected alone, but a post when it
+    pairs with another into a goal (see ``POST_RULES``).
+    """
+
+    colour: str
+    x0: int
+    x1: int
+    top: int
+    base: int
+    rise: float
+    sink: float
+    cut_by_top: bool
+    elongation: float
+    carpet: float
+    colour_fill: float
+    expected_width: float | None
+    accepted: bool
+    rejected_by: str = ""
+    paired_only: bool = False
+
+    @property
+    def width(self) -> int:
+        return self.x1 - self.x0 + 1
+
+    @property
+    def height(self) -> int:
+        return self.base - self.top + 1
+
+    @property
+    def base_point(self) -> tuple[float, float]:
+        """Where the post's axis meets the carpet: the middle of its bottom."""
+        return (0.5 * (self.x0 + self.x1), float(self.base))
+
+
+@dataclass(frozen=True, slots=True)
+class GoalPost:
+    """An accepted post: its colour, the base point, its top row, width and colour area.
+
+    ``crossbar`` is -1 or +1 when a crossbar leaves its top toward smaller or larger x (the
+    other post's side), 0 when none is seen.
+    """
+
+    colour: str
+    base: tuple[float, float]
+    area: int
+    top: float = 0.0
+    width: float = 0.0
+    crossbar: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class Goal:
+    """A goal of one colour: its posts (one or two, left to right) and its centre in the image
+    (the midpoint of the two bases, or the single post's base).
+
+    With the camera's pose: ``position_m``, the goal's centre on the ground in the pose's
+    frame (None when one post is seen without its crossbar: the side is unknown);
+    ``distance_m`` and ``bearing_rad`` (left positive, from the camera's heading) of that
+    centre from the camera.
+    """
+
+    colour: str
+    posts: tuple[GoalPost, ...]
+    centre: tuple[float, float]
+    position_m: tuple[float, float] | None = None
+    distance_m: float | None = None
+    bearing_rad: float | None = None
+
+
+class GoalDetector:
+    """Goal posts and goals of each goal colour (see the module's text).
+
+    Parameters
+    ----------
+    rules : GoalRules
+    colours : dict of str to int
+        Each goal colour's index-image bit.
+    field, base : int
+        Masks of the carpet's colour and of what may lie below a post's base.
+    """
+
+    def __init__(self, rules: GoalRules, colours: dict[str, int], field: int, base: int) -> None:
+        self.rules = rules
+        self.colours = colours
+        self.field = field
+        self.base_mask = base
+        self._runs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def _buffers(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._runs is None or self._runs[0].size != width:
+            self._runs = tuple(np.empty(width, dtype=np.int32) for _ in range(3))  # type: ignore[assignment]
+        assert self._runs is not None
+        return self._runs
+
+    def detect(
+        self,
+        index: np.ndarray,
+        boundary: np.ndarray,
+        pose: CameraPose | None = None,
+        intrinsics: Intrinsics | None = None,
+    ) -> tuple[list[Goal], list[PostCandidate]]:
+        """The goals in one index image and every post candidate with its measurements.
+
+        ``intrinsics`` is the full-resolution camera model (needed with ``pose``).
+        """
+        goals, candidates = [], []
+        for name, mask in self.colours.items():
+            found = self.candidates(index, boundary, name, mask, pose, intrinsics)
+            candidates += found
+            posts = [c for c in found if c.accepted or c.paired_only]
+            if posts:
+                goal = self._goal(index, name, mask, posts, pose, intrinsics)
+                if goal is not None:
+                    goals.append(goal)
+        return goals, candidates
+
+    # --- posts ----------------------------------------------------------------------------
+
+    def candidates(
+        self,
+        index: np.ndarray,
+        boundary: np.ndarray,
+        name: str,
+        mask: int,
+        pose: CameraPose | None = None,
+        intrinsics: Intrinsics | None = None,
+    ) -> list[PostCandidate]:
+        """Column groups of colour ``mask`` measured against the post rules (the width rule
+        only with the camera's ``pose`` and full-resolution ``intrinsics``)."""
+        r = self.rules
+        tops, bottoms, counts = self._buffers(index.shape[1])
+        column_runs(index, mask, r.max_gap, tops, bottoms, counts)
+        long = (tops >= 0) & (bottoms - tops + 1 >= r.min_run)
+        out = []
+        for x0, x1 in _groups(long, tops, bottoms):
+            top = int(tops[x0 : x1 + 1].min())
+            base = int(np.median(bottoms[x0 : x1 + 1]))
+            expected = _expected_width(x0, x1, base, index.shape[1], pose, intrinsics)
+            out.append(self._measure(index, boundary, name, mask, x0, x1, top, base, expected))
+        return out
+
+    def _measure(
+        self,
+        index: np.ndarray,
+        boundary: np.ndarray,
+        name: str,
+        mask: int,
+        x0: int,
+        x1: int,
+        top: int,
+        base: int,
+        expected: float | None,
+    ) -> PostCandidate:
+        r = self.rules
+        h, w = index.shape
+        width, height = x1 - x0 + 1, base - top + 1
+        pad = width + r.edge_margin
+        edge = float(boundary[max(x0 - pad, 0) : min(x1 + pad, w - 1) + 1].min())
+        rise = edge - top
+        cut = top <= 0
+        below = index[base + 1 : min(base + 1 + r.base_rows, h), x0 : x1 + 1]
+        # Per column, carpet or line within the rows below: a goal line seen at a grazing
+        # angle may lie between, classed as nothing or even as the goal's colour.
+        carpet = float(np.mean(((below & self.base_mask) != 0).any(axis=0))) if below.size else 0.0
+        fill = 1.0
+        for k in range(_SEGMENTS):
+            a = top + (height * k) // _SEGMENTS
+            b = max(top + (height * (k + 1)) // _SEGMENTS, a + 1)
+            fill = min(fill, float(np.mean((index[a:b, x0 : x1 + 1] & mask) != 0)))
+        failed = ""
+        # Cut by the image's top edge, a post shows only its lower part, whose shape says
+        # little; that it rises above the carpet's edge says it stands up. Where the carpet
+        # fills the top row too, neither can be seen: it must then be tall and thin.
+        edge_seen = edge >= r.min_rise
+        fits = expected is None or (
+            expected / r.width_tolerance - 1.0 <= width <= expected * r.width_tolerance + 1.0
+        )
+        short_cut = cut and not edge_seen and height < r.min_cut_height
+        if not (rise >= r.min_rise if edge_seen else height >= r.min_cut_height):
+            failed = "min_rise"
+        elif not (cut and edge_seen) and height < r.min_elongation * width:
+            failed = "min_elongation"
+        elif carpet < r.min_carpet or base >= h - 1 or base - edge < r.min_sink:
+            failed = "min_carpet"
+        elif fill < r.min_colour:
+            failed = "min_colour"
+        elif not fits:
+            failed = "width_tolerance"
+        # The lower end of a post far away, below a frame's top edge the carpet also reaches:
+        # too short to be sure of alone, a post where its pair is found (with the pose).
+        paired_only = (
+            failed == "min_rise"
+            and short_cut
+            and expected is not None
+            and fits
+            and carpet >= r.min_carpet
+            and fill >= r.min_colour
+            and base < h - 1
+        )
+        return PostCandidate(
+            name,
+            x0,
+            x1,
+            top,
+            base,
+            round(rise, 1),
+            round(base - edge, 1),
+            cut,
+            round(height / width, 2),
+            round(carpet, 3),
+            round(fill, 3),
+            None if expected is None else round(expected, 2),
+            not failed,
+            failed,
+            paired_only,
+        )
+
+    # --- goals ----------------------------------------------------------------------------
+
+    def _goal(
+        self,
+        index: np.ndarray,
+        name: str,
+        mask: int,
+        posts: list[PostCandidate],
+        pose: CameraPose | None,
+        intrinsics: Intrinsics | None,
+    ) -> Goal | None:
+        r = self.rules
+        best = None
+        for i in range(len(posts)):
+            for j in range(i + 1, len(posts)):
+                a, b = sorted((posts[i], posts[j]), key=lambda p: p.x0)
+                if not self._spacing_fits(a, b, pose, intrinsics, index.shape[1]):
+                    continue
+                bar = self._crossbar_between(index, mask, a, b)
+                if bar is not None and bar < r.min_crossbar:
+                    continue
+                score = abs(a.base - b.base) / max(a.height, b.height)
+                if best is None or score < best[0]:
+                    best = (score, a, b)
+        if best is not None:
+            _, a, b = best
+            left, right = self._post(a, index, mask, +1), self._post(b, index, mask, -1)
+            centre = (0.5 * (left.base[0] + right.base[0]), 0.5 * (left.base[1] + right.base[1]))
+            goal = Goal(name, (left, right), centre)
+        else:
+            tallest = max(posts, key=lambda p: (p.height, p.width))
+            post = self._post(tallest, index, mask, 0)
+            goal = Goal(name, (post,), post.base)
+        if pose is not None and intrinsics is not None:
+            goal = self._locate(goal, pose, intrinsics, index.shape[1])
+        return goal
+
+    def _post(self, c: PostCandidate, index: np.ndarray, mask: int, side: int) -> GoalPost:
+        """``side``: the side the other post was found on (0: none, so look for a crossbar)."""
+        crossbar = side
+        if side == 0 and c.top > 0:
+            crossbar = self._crossbar_side(index, mask, c)
+        area = int(c.width * c.height * c.colour_fill)
+        return GoalPost(c.colour, c.base_point, area, float(c.top), float(c.width), crossbar)
+
+    def _spacing_fits(
+        self,
+        a: PostCandidate,
+        b: PostCandidate,
+        pose: CameraPose | None,
+        intrinsics: Intrinsics | None,
+        width: int,
+    ) -> bool:
+        r = self.rules
+        if pose is not None and intrinsics is not None:
+            scale = intrinsics.width / width
+            points, hit = ground_intersections(
+                pose, np.array([a.base_point, b.base_point]) * scale, intrinsics
+            )
+            if hit.all():
+                spacing = float(np.hypot(*(points[0] - points[1])))
+                return (
+                    abs(spacing - GOAL_POST_SPACING_M) <= r.spacing_tolerance * GOAL_POST_SPACING_M
+                )
+        # Without a pose: both the separation and the widths scale as one over the distance.
+        # A goal seen obliquely looks narrower (cos of the angle), a 2 px post's width is
+        # coarse: hence the wide band.
+        ratio = (b.base_point[0] - a.base_point[0]) / (0.5 * (a.width + b.width))
+        expected = GOAL_POST_SPACING_M / GOAL_POST_DIAMETER_M
+        return r.min_width_ratio * expected <= ratio <= r.max_width_ratio * expected
+
+    def _crossbar_between(
+        self, index: np.ndarray, mask: int, a: PostCandidate, b: PostCandidate
+    ) -> float | None:
+        """Share of the columns between the posts with the colour near the line joining their
+        tops, or None when a top is cut by the image's edge (the crossbar may be out of view)."""
+        if a.top <= 0 or b.top <= 0 or b.x0 - a.x1 < 2:
+            return None
+        xs = np.arange(a.x1 + 1, b.x0)
+        rows = np.rint(np.interp(xs, [a.x1, b.x0], [a.top, b.top])).astype(int)
+        return _bar_share(index, mask, xs, rows, max(a.width, b.width))
+
+    def _crossbar_side(self, index: np.ndarray, mask: int, c: PostCandidate) -> int:
+        """-1 or +1 when a crossbar leaves the post's top toward smaller or larger x."""
+        reach = max(4 * c.width, 6)
+        w = index.shape[1]
+        best, side = self.rules.min_crossbar, 0
+        for s, xs in (
+            (-1, np.arange(c.x0 - 1, max(c.x0 - 1 - reach, -1), -1)),
+            (1, np.arange(c.x1 + 1, min(c.x1 + 1 + reach, w))),
+        ):
+            if xs.size < 3:
+                continue
+            share = _bar_share(index, mask, xs, np.full(xs.size, c.top), c.width)
+            if share >= best:
+                best, side = share, s
+        return side
+
+    def _locate(self, goal: Goal, pose: CameraPose, intrinsics: Intrinsics, width: int) -> Goal:
+        scale = intrinsics.width / width
+        bases = np.array([p.base for p in goal.posts]) * scale
+        points, hit = ground_intersections(pose, bases, intrinsics)
+        if not hit.all():
+            return goal
+        if len(goal.posts) == 2:
+            centre = points.mean(axis=0)
+        else:
+            post = goal.posts[0]
+            if post.crossbar == 0:
+                return goal
+            # The crossbar's direction on the ground: its axis's plane, at the post's top and
+            # a post's width further along it.
+            top = (
+                np.array(
+                    [
+                        [post.base[0], post.top],
+                        [post.base[0] + post.crossbar * 3 * post.width, post.top],
+                    ]
+                )
+                * scale
+            )
+            # The camera may be below the crossbar: its rays then meet the crossbar's plane
+            # going up, which is why this is not ground_intersections.
+            bar = _plane_points(pose, top, intrinsics, GOAL_HEIGHT_M)
+            if bar is None:
+                return goal
+            direction = bar[1] - bar[0]
+            norm = float(np.hypot(*direction))
+            if norm < 1e-9:
+                return goal
+            centre = points[0] + direction / norm * (GOAL_POST_SPACING_M / 2.0)
+        dx, dy = centre[0] - pose.position[0], centre[1] - pose.position[1]
+        yaw = pose.angles[0]
+        bearing = (math.atan2(dy, dx) - yaw + math.pi) % (2 * math.pi) - math.pi
+        return Goal(
+            goal.colour,
+            goal.posts,
+            goal.centre,
+            (float(centre[0]), float(centre[1])),
+            float(math.hypot(dx, dy)),
+            float(bearing),
+        )
+
+
+def _expected_width(
+    x0: int,
+    x1: int,
+    base: int,
+    width: int,
+    pose: CameraPose | None,
+    intrinsics: Intrinsics | None,
+) -> float | None:
+    """A post's width in index-image pixels where a base at ``(x0..x1, base)`` stands, from
+    the camera's pose (None without it, or when the base lies above the horizon)."""
+    if pose is None or intrinsics is None:
+        return None
+    scale = intrinsics.width / width
+    point = np.array([[0.5 * (x0 + x1), base]]) * scale
+    ground, hit = ground_intersections(pose, point, intrinsics)
+    if not hit[0]:
+        return None
+    _, depth = pose.project(np.array([*ground[0], 0.0]), intrinsics)
+    return float(intrinsics.focal_px * GOAL_POST_DIAMETER_M / max(float(depth), 1e-6) / scale)
+
+
+def _plane_points(
+    pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics, height_m: float
+) -> np.ndarray | None:
+    """Where the rays through ``pixels`` meet the horizontal plane at ``height_m``, whichever
+    side of the camera's horizon they point to (None where a ray runs parallel to it)."""
+    f = intrinsics.focal_px
+    cam = np.stack(
+        [
+            np.full(len(pixels), f),
+            intrinsics.cx - pixels[:, 0],
+            intrinsics.cy - pixels[:, 1],
+        ],
+        axis=1,
+    )
+    rays = cam @ pose.rotation.T
+    if np.any(np.abs(rays[:, 2]) < 1e-9):
+        return None
+    t = (height_m - pose.position[2]) / rays[:, 2]
+    points: np.ndarray = np.asarray(pose.position)[:2] + t[:, None] * rays[:, :2]
+    return points
+
+
+def _bar_share(
+    index: np.ndarray, mask: int, xs: np.ndarray, rows: np.ndarray, thickness: float
+) -> float:
+    """Share of columns ``xs`` with colour ``mask`` within ``thickness`` rows of ``rows``."""
+    h = index.shape[0]
+    half = max(int(thickness), 2)
+    hits = 0
+    for x, y in zip(xs, rows, strict=True):
+        a, b = max(y - half, 0), min(y + half + 1, h)
+        hits += bool(np.any(index[a:b, x] & mask))
+    return hits / len(xs)
+
+
+def _groups(long: np.ndarray, tops: np.ndarray, bottoms: np.ndarray) -> Iterator[tuple[int, int]]:
+    """``(x0, x1)`` of runs of neighbouring long columns that end on about the same row (a
+    post's columns all stand on its base; a crossbar's end higher up)."""
+    start = None
+    for x in range(long.size):
+        if start is not None and (not long[x] or not _same_post(tops, bottoms, x - 1, x)):
+            yield start, x - 1
+            start = None
+        if long[x] and start is None:
+            start = x
+    if start is not None:
+        yield start, long.size - 1
+
+
+def _same_post(tops: np.ndarray, bottoms: np.ndarray, a: int, b: int) -> bool:
+    shorter = min(bottoms[a] - tops[a], bottoms[b] - tops[b]) + 1
+    return bool(abs(int(bottoms[a]) - int(bottoms[b])) <= max(2, shorter // 4))

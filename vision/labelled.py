@@ -1,7 +1,9 @@
-"""Accuracy of the ball detector on a user's own labelled frames (``vision eval --frames DIR``).
+"""Accuracy of the ball and goal detectors on a user's own labelled frames (``vision eval
+--frames DIR``).
 
 The simulator shows what it was made to show; a team's own field shows what matters. A frames
-directory holds images or recordings and one ``labels.json`` naming the balls in them:
+directory holds images or recordings and one ``labels.json`` naming the balls in them, and
+optionally the goals:
 
 .. code-block:: json
 
@@ -9,8 +11,8 @@ directory holds images or recordings and one ``labels.json`` naming the balls in
       "format": "humanoid-vision-labels",
       "version": 1,
       "frames": [
-        {"file": "0001.png", "balls": [{"x": 212.5, "y": 301.0, "r": 9.5}]},
-        {"file": "0002.png", "balls": []},
+        {"file": "0001.png", "balls": [{"x": 212.5, "y": 301.0, "r": 9.5}], "goals": []},
+        {"file": "0002.png", "balls": [], "goals": ["sky_blue"]},
         {"file": "run.mcap", "index": 40, "balls": [{"x": 80, "y": 400, "r": 31, "full": false}]}
       ]
     }
@@ -20,13 +22,17 @@ directory holds images or recordings and one ``labels.json`` naming the balls in
 Each ball is its centre ``x, y`` and radius ``r`` in that image's own pixels; ``full`` (default
 true) says it is fully in view: a partly hidden ball is neither required nor counted false. A
 PNG becomes the YUYV bytes a camera would deliver (BT.601 as ``vision.colorspace``, chroma of
-each pixel pair averaged).
+each pixel pair averaged). ``goals``, when given, lists the colours (the config's class names)
+of the goals the frame shows, at least one post of each; a frame without the key is not scored
+for goals.
 
 Scored as ``vision.evaluate`` scores the simulator, in index-image pixels (half the image's
 size): a reported ball is **right** when its centre lies in a labelled ball's disc (radius at
 least 2 px); the **detection rate** counts fully visible labelled balls found right; a reported
-ball that is not right is a **false ball**. Frames are unrelated, so no tracking, and no camera
-pose: the size check is off.
+ball that is not right is a **false ball**. A goal is **found** in a frame labelled with it
+when a goal of that colour is reported; a reported goal of a colour the frame's ``goals`` lack
+is a **false goal**. Frames are unrelated, so no tracking, and no camera pose: the size checks
+are off.
 """
 
 from __future__ import annotations
@@ -62,6 +68,8 @@ class LabelledFrame:
     file: str
     index: int | None
     balls: tuple[LabelledBall, ...]
+    #: The goal colours the frame shows; None: not labelled for goals.
+    goals: tuple[str, ...] | None = None
 
 
 def _fail(where: str, what: str) -> VisionError:
@@ -96,9 +104,9 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
         where = f"{path}, frame {k}"
         if not isinstance(item, dict) or not isinstance(item.get("file"), str):
             raise _fail(where, 'each frame needs a "file" (a string)')
-        unknown = set(item) - {"file", "index", "balls"}
+        unknown = set(item) - {"file", "index", "balls", "goals"}
         if unknown:
-            raise _fail(where, f"unknown key {sorted(unknown)[0]!r} (file, index, balls)")
+            raise _fail(where, f"unknown key {sorted(unknown)[0]!r} (file, index, balls, goals)")
         file = item["file"]
         if not (directory / file).is_file():
             raise _fail(where, f"{file!r} is not a file in {directory}")
@@ -113,7 +121,19 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
         balls = item.get("balls", [])
         if not isinstance(balls, list):
             raise _fail(where, '"balls" must be a list')
-        out.append(LabelledFrame(file, index, tuple(_ball(where, b) for b in balls)))
+        goals = item.get("goals")
+        if goals is not None and (
+            not isinstance(goals, list) or not all(isinstance(g, str) for g in goals)
+        ):
+            raise _fail(where, '"goals" must be a list of colour names, like ["sky_blue"]')
+        out.append(
+            LabelledFrame(
+                file,
+                index,
+                tuple(_ball(where, b) for b in balls),
+                None if goals is None else tuple(goals),
+            )
+        )
     return out
 
 
@@ -194,6 +214,11 @@ class LabelledEvaluation:
     false_balls: int = 0
     false_in_frames_without_ball: int = 0
     centre_errors: list[float] = field(default_factory=list)
+    frames_with_goal: int = 0
+    goals_found: int = 0
+    frames_without_goal: int = 0
+    false_goal_frames: int = 0
+    false_goal_in_frames_without_goal: int = 0
     pipeline_ms: list[float] = field(default_factory=list)
     #: Per frame: file, index, labelled balls, what was reported, right or not.
     records: list[dict[str, Any]] = field(default_factory=list)
@@ -211,6 +236,13 @@ class LabelledEvaluation:
                 self.false_in_frames_without_ball, self.frames_without_ball
             ),
             "ball_centre_error_px_median": median(self.centre_errors),
+            "frames_with_goal": self.frames_with_goal,
+            "goal_detection_rate": rate(self.goals_found, self.frames_with_goal),
+            "frames_without_goal": self.frames_without_goal,
+            "false_goal_frames": self.false_goal_frames,
+            "false_goal_rate_without_goal": rate(
+                self.false_goal_in_frames_without_goal, self.frames_without_goal
+            ),
             "pipeline_ms_median": median(self.pipeline_ms),
         }
 
@@ -229,6 +261,11 @@ class LabelledEvaluation:
                 f"{self.frames_without_ball} frames without a ball: "
                 f"{pct(f['false_ball_rate_without_ball'])}",
                 f"  centre error median {f['ball_centre_error_px_median']} px (index image)",
+                f"goal: in {self.frames_with_goal} frames, found in {self.goals_found} "
+                f"({pct(f['goal_detection_rate'])}); a false goal in {self.false_goal_frames} "
+                f"frames, {self.false_goal_in_frames_without_goal} of them among the "
+                f"{self.frames_without_goal} without a goal "
+                f"({pct(f['false_goal_rate_without_goal'])})",
             ]
         )
 
@@ -265,6 +302,18 @@ def evaluate_frames(
             else:
                 ev.false_balls += 1
                 ev.false_in_frames_without_ball += not balls
+        reported_goals = sorted({g.colour for g in detections.goals})
+        if frame.goals is not None:
+            shown = set(frame.goals)
+            if shown:
+                ev.frames_with_goal += 1
+                ev.goals_found += bool(shown & set(reported_goals))
+            else:
+                ev.frames_without_goal += 1
+            # A goal of a colour not shown is false, in any labelled frame; counted per frame.
+            false = bool(set(reported_goals) - shown)
+            ev.false_goal_frames += false
+            ev.false_goal_in_frames_without_goal += false and not shown
         ev.records.append(
             {
                 "file": frame.file,
@@ -272,6 +321,8 @@ def evaluate_frames(
                 "balls": [[round(v, 2) for v in b[:3]] for b in balls],
                 "reported": None if ball is None else [round(c, 2) for c in ball.centre],
                 "right": right,
+                "goals": None if frame.goals is None else list(frame.goals),
+                "reported_goals": reported_goals,
             }
         )
         if progress is not None:

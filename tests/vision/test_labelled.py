@@ -97,6 +97,40 @@ def test_a_ball_reported_where_none_is_labelled_is_a_false_ball(frames_dir, tmp_
     )
 
 
+def test_goals_are_scored_in_frames_labelled_for_them(tmp_path, capsys):
+    """Frames showing the yellow goal and frames of the centre circle showing none; the
+    labeller's word is all the score has (no ground truth, no pose)."""
+    from PIL import Image
+
+    config = default_config()
+    frames = []
+    for uri, goals, keep in (
+        ("sim://spl?scenario=goal-view&seed=1", ["yellow"], range(50, 90, 8)),
+        ("sim://spl?scenario=centre-circle&seed=1", [], range(0, 150, 30)),
+    ):
+        with hal.open_camera(uri) as camera:
+            camera.apply(config.camera)
+            for i in range(max(keep) + 1):
+                frame = camera.capture()
+                if i in keep:
+                    name = f"{frame.truth.scenario}-{i}.png"
+                    Image.fromarray(yuyv_to_rgb(frame.yuyv)).save(tmp_path / name)
+                    frames.append({"file": name, "goals": goals})
+    frames.append({"file": frames[0]["file"]})  # not labelled for goals: not scored
+    (tmp_path / "labels.json").write_text(json.dumps(_labels(frames)))
+    assert main(["eval", "--frames", str(tmp_path), "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["frames_with_goal"] == 5 and figures["frames_without_goal"] == 5
+    assert figures["goal_detection_rate"] == 1.0
+    assert figures["false_goal_frames"] == 0 and figures["false_goal_rate_without_goal"] == 0.0
+    for frame in frames[:5]:
+        frame["goals"] = ["sky_blue"]  # labelled wrong: the yellow goal is then false
+    (tmp_path / "labels.json").write_text(json.dumps(_labels(frames)))
+    assert main(["eval", "--frames", str(tmp_path), "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["goal_detection_rate"] == 0.0 and figures["false_goal_frames"] == 5
+
+
 @pytest.mark.parametrize(
     ("labels", "message"),
     [
@@ -106,6 +140,7 @@ def test_a_ball_reported_where_none_is_labelled_is_a_false_ball(frames_dir, tmp_
         (_labels([{"file": "missing.png"}]), "'missing.png' is not a file"),
         (_labels([{"file": "a.png", "balls": [{"x": 1, "y": 2}]}]), "needs numbers x, y and r"),
         (_labels([{"file": "a.png", "when": 3}]), "unknown key 'when'"),
+        (_labels([{"file": "a.png", "goals": "yellow"}]), '"goals" must be a list of colour'),
         (_labels([{"file": "a.png", "balls": [{"x": 1, "y": 2, "r": -3}]}]), "radius > 0"),
         ({"format": "other"}, '"format": "humanoid-vision-labels"'),
     ],

@@ -30,7 +30,13 @@ just a patch of a goal's colour; it has a shape and a place. So here, per goal c
      above it, on the wall, whose paint may well pass for white); and the image's bottom edge
      does not cut it;
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
-     above a line below is not one post).
+     above a line below is not one post);
+   * ``width_tolerance``: with the camera's pose, its width is a post's where its base
+     stands (not asked of a post the image's side edge cuts).
+
+   A candidate cut by the top edge where the carpet reaches the top row too, shorter than
+   ``min_cut_height`` but passing the other rules, is a post only as one of a pair
+   (``paired_only``): the lower end of a far goal's posts as a walking robot looks down.
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -46,8 +52,9 @@ come from both posts' bases, or from one post and the direction its crossbar tak
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numba
 import numpy as np
@@ -59,8 +66,8 @@ from vision.profile import GoalRules
 #: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
 POST_RULES = ("min_rise", "min_elongation", "min_carpet", "min_colour", "width_tolerance")
 
-#: Quarters of a post's height whose colour fill is checked.
-_SEGMENTS = 4
+#: Most column groups one colour is searched for in a frame (the rest are ignored).
+MAX_GROUPS = 160
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -100,6 +107,76 @@ def column_runs(
         if top >= 0 and last - top + 1 > best_len:
             best_top, best_bottom, best_count = top, last, count
         tops[x], bottoms[x], counts[x] = best_top, best_bottom, best_count
+
+
+#: Columns of ``measure_groups``'s rows.
+_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL = range(7)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def measure_groups(
+    index: np.ndarray,
+    colour: int,
+    base_colours: int,
+    boundary: np.ndarray,
+    tops: np.ndarray,
+    bottoms: np.ndarray,
+    min_run: int,
+    edge_margin: int,
+    base_rows: int,
+    out: np.ndarray,
+) -> int:
+    """Group neighbouring long columns ending on about the same row (a post's columns all
+    stand on its base; a crossbar's end higher up) and measure each group: its columns, top
+    (the highest run's) and base (the median bottom: a line touching one column does not
+    lower it), the carpet's far edge over it and beside it, the share of its columns with
+    ``base_colours`` within ``base_rows`` below the base, and the least fill of its colour
+    over the quarters of its height. Rows into ``out``; returns how many."""
+    h, w = index.shape
+    n = 0
+    x = 0
+    while x < w and n < out.shape[0]:
+        if tops[x] < 0 or bottoms[x] - tops[x] + 1 < min_run:
+            x += 1
+            continue
+        x0 = x
+        x += 1
+        while x < w and tops[x] >= 0 and bottoms[x] - tops[x] + 1 >= min_run:
+            shorter = min(bottoms[x - 1] - tops[x - 1], bottoms[x] - tops[x]) + 1
+            if abs(bottoms[x - 1] - bottoms[x]) > max(2, shorter // 4):
+                break
+            x += 1
+        x1 = x - 1
+        top = tops[x0]
+        for c in range(x0, x1 + 1):
+            top = min(top, tops[c])
+        base = int(np.median(bottoms[x0 : x1 + 1].astype(np.float64)))
+        width = x1 - x0 + 1
+        pad = width + edge_margin
+        edge = boundary[max(x0 - pad, 0)]
+        for c in range(max(x0 - pad, 0), min(x1 + pad, w - 1) + 1):
+            edge = min(edge, boundary[c])
+        on_carpet = 0
+        for c in range(x0, x1 + 1):
+            for y in range(base + 1, min(base + 1 + base_rows, h)):
+                if index[y, c] & base_colours:
+                    on_carpet += 1
+                    break
+        height = base - top + 1
+        fill = 1.0
+        for k in range(4):
+            a = top + (height * k) // 4
+            b = max(top + (height * (k + 1)) // 4, a + 1)
+            hits = 0
+            for y in range(a, b):
+                for c in range(x0, x1 + 1):
+                    if index[y, c] & colour:
+                        hits += 1
+            fill = min(fill, hits / ((b - a) * width))
+        out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
+        out[n, _EDGE], out[n, _CARPET], out[n, _FILL] = edge, on_carpet / width, fill
+        n += 1
+    return n
 
 
 @dataclass(frozen=True, slots=True)
@@ -142,6 +219,82 @@ class PostCandidate:
     def base_point(self) -> tuple[float, float]:
         """Where the post's axis meets the carpet: the middle of its bottom."""
         return (0.5 * (self.x0 + self.x1), float(self.base))
+
+
+class PostCandidates(Sequence[PostCandidate]):
+    """One colour's measured column groups, each made a ``PostCandidate`` when read: most
+    frames have dozens, of which a detector needs the few that pass."""
+
+    def __init__(
+        self,
+        colour: str,
+        rows: np.ndarray,
+        expected: np.ndarray,
+        failed: np.ndarray,
+        paired: np.ndarray,
+    ) -> None:
+        self.colour = colour
+        self._rows, self._expected, self._failed, self._paired = rows, expected, failed, paired
+
+    def __len__(self) -> int:
+        return len(self._rows)
+
+    @overload
+    def __getitem__(self, i: int) -> PostCandidate: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[PostCandidate]: ...
+    def __getitem__(self, i: int | slice) -> PostCandidate | list[PostCandidate]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        row = self._rows[i]
+        x0, x1, top, base = (int(v) for v in row[:4])
+        edge, expected, failed = float(row[_EDGE]), float(self._expected[i]), int(self._failed[i])
+        return PostCandidate(
+            self.colour,
+            x0,
+            x1,
+            top,
+            base,
+            round(edge - top, 1),
+            round(base - edge, 1),
+            top <= 0,
+            round((base - top + 1) / (x1 - x0 + 1), 2),
+            round(float(row[_CARPET]), 3),
+            round(float(row[_FILL]), 3),
+            None if math.isnan(expected) else round(expected, 2),
+            failed < 0,
+            "" if failed < 0 else POST_RULES[failed],
+            bool(self._paired[i]),
+        )
+
+    def posts(self) -> list[PostCandidate]:
+        """The candidates accepted, or posts in a pair only."""
+        return [self[int(k)] for k in np.flatnonzero((self._failed < 0) | self._paired)]
+
+
+class Chained(Sequence[PostCandidate]):
+    """Several colours' candidates read as one sequence."""
+
+    def __init__(self, parts: list[PostCandidates]) -> None:
+        self._parts = parts
+
+    def __len__(self) -> int:
+        return sum(len(p) for p in self._parts)
+
+    @overload
+    def __getitem__(self, i: int) -> PostCandidate: ...
+    @overload
+    def __getitem__(self, i: slice) -> list[PostCandidate]: ...
+    def __getitem__(self, i: int | slice) -> PostCandidate | list[PostCandidate]:
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        if i < 0:
+            i += len(self)
+        for part in self._parts:
+            if 0 <= i < len(part):
+                return part[i]
+            i -= len(part)
+        raise IndexError("post candidate index out of range")
 
 
 @dataclass(frozen=True, slots=True)
@@ -197,6 +350,7 @@ class GoalDetector:
         self.field = field
         self.base_mask = base
         self._runs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._measured = np.empty((MAX_GROUPS, 7), dtype=np.float64)
 
     def _buffers(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._runs is None or self._runs[0].size != width:
@@ -210,21 +364,23 @@ class GoalDetector:
         boundary: np.ndarray,
         pose: CameraPose | None = None,
         intrinsics: Intrinsics | None = None,
-    ) -> tuple[list[Goal], list[PostCandidate]]:
-        """The goals in one index image and every post candidate with its measurements.
+    ) -> tuple[list[Goal], Sequence[PostCandidate]]:
+        """The goals in one index image and every post candidate with its measurements (a
+        sequence that makes each candidate's record only when it is read).
 
         ``intrinsics`` is the full-resolution camera model (needed with ``pose``).
         """
-        goals, candidates = [], []
+        goals: list[Goal] = []
+        candidates: list[PostCandidates] = []
         for name, mask in self.colours.items():
             found = self.candidates(index, boundary, name, mask, pose, intrinsics)
-            candidates += found
-            posts = [c for c in found if c.accepted or c.paired_only]
+            candidates.append(found)
+            posts = found.posts()
             if posts:
                 goal = self._goal(index, name, mask, posts, pose, intrinsics)
                 if goal is not None:
                     goals.append(goal)
-        return goals, candidates
+        return goals, Chained(candidates)
 
     # --- posts ----------------------------------------------------------------------------
 
@@ -236,96 +392,72 @@ class GoalDetector:
         mask: int,
         pose: CameraPose | None = None,
         intrinsics: Intrinsics | None = None,
-    ) -> list[PostCandidate]:
+    ) -> PostCandidates:
         """Column groups of colour ``mask`` measured against the post rules (the width rule
         only with the camera's ``pose`` and full-resolution ``intrinsics``)."""
         r = self.rules
         tops, bottoms, counts = self._buffers(index.shape[1])
         column_runs(index, mask, r.max_gap, tops, bottoms, counts)
-        long = (tops >= 0) & (bottoms - tops + 1 >= r.min_run)
-        out = []
-        for x0, x1 in _groups(long, tops, bottoms):
-            top = int(tops[x0 : x1 + 1].min())
-            base = int(np.median(bottoms[x0 : x1 + 1]))
-            expected = _expected_width(x0, x1, base, index.shape[1], pose, intrinsics)
-            out.append(self._measure(index, boundary, name, mask, x0, x1, top, base, expected))
-        return out
+        rows = self._measured
+        n = measure_groups(
+            index,
+            mask,
+            self.base_mask,
+            boundary.astype(np.float64),
+            tops,
+            bottoms,
+            r.min_run,
+            r.edge_margin,
+            r.base_rows,
+            rows,
+        )
+        rows = rows[:n].copy()
+        expected = _expected_widths(rows, index.shape[1], pose, intrinsics)
+        if expected is None:
+            expected = np.full(n, np.nan)
+        failed, paired = self._judge(rows, expected, *index.shape)
+        return PostCandidates(name, rows, expected, failed, paired)
 
-    def _measure(
-        self,
-        index: np.ndarray,
-        boundary: np.ndarray,
-        name: str,
-        mask: int,
-        x0: int,
-        x1: int,
-        top: int,
-        base: int,
-        expected: float | None,
-    ) -> PostCandidate:
+    def _judge(
+        self, rows: np.ndarray, expected: np.ndarray, h: int, w: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The post rules on measured groups: per group the first rule failed (an index into
+        ``POST_RULES``, -1: none) and whether it is a post only in a pair."""
         r = self.rules
-        h, w = index.shape
-        width, height = x1 - x0 + 1, base - top + 1
-        pad = width + r.edge_margin
-        edge = float(boundary[max(x0 - pad, 0) : min(x1 + pad, w - 1) + 1].min())
-        rise = edge - top
+        top, base = rows[:, _TOP], rows[:, _BASE]
+        edge, carpet, fill = rows[:, _EDGE], rows[:, _CARPET], rows[:, _FILL]
+        width, height = rows[:, _X1] - rows[:, _X0] + 1, base - top + 1
         cut = top <= 0
-        below = index[base + 1 : min(base + 1 + r.base_rows, h), x0 : x1 + 1]
-        # Per column, carpet or line within the rows below: a goal line seen at a grazing
-        # angle may lie between, classed as nothing or even as the goal's colour.
-        carpet = float(np.mean(((below & self.base_mask) != 0).any(axis=0))) if below.size else 0.0
-        fill = 1.0
-        for k in range(_SEGMENTS):
-            a = top + (height * k) // _SEGMENTS
-            b = max(top + (height * (k + 1)) // _SEGMENTS, a + 1)
-            fill = min(fill, float(np.mean((index[a:b, x0 : x1 + 1] & mask) != 0)))
-        failed = ""
         # Cut by the image's top edge, a post shows only its lower part, whose shape says
         # little; that it rises above the carpet's edge says it stands up. Where the carpet
         # fills the top row too, neither can be seen: it must then be tall and thin.
         edge_seen = edge >= r.min_rise
-        fits = expected is None or (
-            expected / r.width_tolerance - 1.0 <= width <= expected * r.width_tolerance + 1.0
+        # A post cut by the image's side edge shows only part of its width.
+        side_cut = (rows[:, _X0] <= 0) | (rows[:, _X1] >= w - 1)
+        with np.errstate(invalid="ignore"):
+            fits = (
+                np.isnan(expected)
+                | side_cut
+                | (
+                    (expected / r.width_tolerance - 1.0 <= width)
+                    & (width <= expected * r.width_tolerance + 1.0)
+                )
+            )
+        checks = (
+            np.where(edge_seen, edge - top >= r.min_rise, height >= r.min_cut_height),
+            (cut & edge_seen) | (height >= r.min_elongation * width),
+            (carpet >= r.min_carpet) & (base < h - 1) & (base - edge >= r.min_sink),
+            fill >= r.min_colour,
+            fits,
         )
-        short_cut = cut and not edge_seen and height < r.min_cut_height
-        if not (rise >= r.min_rise if edge_seen else height >= r.min_cut_height):
-            failed = "min_rise"
-        elif not (cut and edge_seen) and height < r.min_elongation * width:
-            failed = "min_elongation"
-        elif carpet < r.min_carpet or base >= h - 1 or base - edge < r.min_sink:
-            failed = "min_carpet"
-        elif fill < r.min_colour:
-            failed = "min_colour"
-        elif not fits:
-            failed = "width_tolerance"
+        failed = np.full(len(rows), -1, dtype=np.int64)
+        for k in range(len(checks) - 1, -1, -1):  # the first rule failed wins
+            failed[~checks[k]] = k
         # The lower end of a post far away, below a frame's top edge the carpet also reaches:
         # too short to be sure of alone, a post where its pair is found (with the pose).
-        paired_only = (
-            failed == "min_rise"
-            and short_cut
-            and expected is not None
-            and fits
-            and carpet >= r.min_carpet
-            and fill >= r.min_colour
-            and base < h - 1
-        )
-        return PostCandidate(
-            name,
-            x0,
-            x1,
-            top,
-            base,
-            round(rise, 1),
-            round(base - edge, 1),
-            cut,
-            round(height / width, 2),
-            round(carpet, 3),
-            round(fill, 3),
-            None if expected is None else round(expected, 2),
-            not failed,
-            failed,
-            paired_only,
-        )
+        paired = (failed == 0) & cut & ~edge_seen & ~np.isnan(expected)
+        paired &= checks[2] & checks[3] & checks[4]
+        return failed, paired
 
     # --- goals ----------------------------------------------------------------------------
 
@@ -407,7 +539,7 @@ class GoalDetector:
             return None
         xs = np.arange(a.x1 + 1, b.x0)
         rows = np.rint(np.interp(xs, [a.x1, b.x0], [a.top, b.top])).astype(int)
-        return _bar_share(index, mask, xs, rows, max(a.width, b.width))
+        return _bar_share(index, mask, xs, rows, float(max(a.width, b.width)))
 
     def _crossbar_side(self, index: np.ndarray, mask: int, c: PostCandidate) -> int:
         """-1 or +1 when a crossbar leaves the post's top toward smaller or larger x."""
@@ -420,7 +552,7 @@ class GoalDetector:
         ):
             if xs.size < 3:
                 continue
-            share = _bar_share(index, mask, xs, np.full(xs.size, c.top), c.width)
+            share = _bar_share(index, mask, xs, np.full(xs.size, c.top), float(c.width))
             if share >= best:
                 best, side = share, s
         return side
@@ -471,25 +603,21 @@ class GoalDetector:
         )
 
 
-def _expected_width(
-    x0: int,
-    x1: int,
-    base: int,
-    width: int,
-    pose: CameraPose | None,
-    intrinsics: Intrinsics | None,
-) -> float | None:
-    """A post's width in index-image pixels where a base at ``(x0..x1, base)`` stands, from
-    the camera's pose (None without it, or when the base lies above the horizon)."""
+def _expected_widths(
+    rows: np.ndarray, width: int, pose: CameraPose | None, intrinsics: Intrinsics | None
+) -> np.ndarray | None:
+    """A post's width in index-image pixels where each group's base stands, from the camera's
+    pose (None without it; NaN where the base lies above the horizon)."""
     if pose is None or intrinsics is None:
         return None
     scale = intrinsics.width / width
-    point = np.array([[0.5 * (x0 + x1), base]]) * scale
-    ground, hit = ground_intersections(pose, point, intrinsics)
-    if not hit[0]:
-        return None
-    _, depth = pose.project(np.array([*ground[0], 0.0]), intrinsics)
-    return float(intrinsics.focal_px * GOAL_POST_DIAMETER_M / max(float(depth), 1e-6) / scale)
+    points = np.stack([0.5 * (rows[:, _X0] + rows[:, _X1]), rows[:, _BASE]], axis=1) * scale
+    ground, hit = ground_intersections(pose, points, intrinsics)
+    _, depth = pose.project(
+        np.concatenate([ground, np.zeros((len(ground), 1))], axis=1), intrinsics
+    )
+    expected: np.ndarray = intrinsics.focal_px * GOAL_POST_DIAMETER_M / np.maximum(depth, 1e-6)
+    return np.where(hit, expected / scale, np.nan)
 
 
 def _plane_points(
@@ -514,6 +642,7 @@ def _plane_points(
     return points
 
 
+@numba.njit(cache=True, boundscheck=False)
 def _bar_share(
     index: np.ndarray, mask: int, xs: np.ndarray, rows: np.ndarray, thickness: float
 ) -> float:
@@ -521,26 +650,10 @@ def _bar_share(
     h = index.shape[0]
     half = max(int(thickness), 2)
     hits = 0
-    for x, y in zip(xs, rows, strict=True):
-        a, b = max(y - half, 0), min(y + half + 1, h)
-        hits += bool(np.any(index[a:b, x] & mask))
-    return hits / len(xs)
-
-
-def _groups(long: np.ndarray, tops: np.ndarray, bottoms: np.ndarray) -> Iterator[tuple[int, int]]:
-    """``(x0, x1)`` of runs of neighbouring long columns that end on about the same row (a
-    post's columns all stand on its base; a crossbar's end higher up)."""
-    start = None
-    for x in range(long.size):
-        if start is not None and (not long[x] or not _same_post(tops, bottoms, x - 1, x)):
-            yield start, x - 1
-            start = None
-        if long[x] and start is None:
-            start = x
-    if start is not None:
-        yield start, long.size - 1
-
-
-def _same_post(tops: np.ndarray, bottoms: np.ndarray, a: int, b: int) -> bool:
-    shorter = min(bottoms[a] - tops[a], bottoms[b] - tops[b]) + 1
-    return bool(abs(int(bottoms[a]) - int(bottoms[b])) <= max(2, shorter // 4))
+    for k in range(xs.size):
+        x, y = xs[k], rows[k]
+        for yy in range(max(y - half, 0), min(y + half + 1, h)):
+            if index[yy, x] & mask:
+                hits += 1
+                break
+    return hits / xs.size

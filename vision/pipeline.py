@@ -67,7 +67,7 @@ class Detections:
     ball: Ball | None
     ball_candidates: Sequence[Any] = ()
     goals: tuple[Goal, ...] = ()
-    post_candidates: tuple[Any, ...] = ()
+    post_candidates: Sequence[Any] = ()
     line_points: LinePoints = field(default_factory=lambda: LinePoints(np.empty((0, 2))))
     boundary: np.ndarray | None = None
     timings_ms: dict[str, float] = field(default_factory=dict)
@@ -231,7 +231,7 @@ class Pipeline:
             ball=data[self._ball_output],
             ball_candidates=data["ball_candidates"],
             goals=tuple(data["goals"]),
-            post_candidates=tuple(data["post_candidates"]),
+            post_candidates=data["post_candidates"],
             line_points=data["line_points"],
             boundary=data["boundary"],
             timings_ms=timings,

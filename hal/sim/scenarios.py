@@ -41,8 +41,8 @@ through the ``nao-v3`` sensor unless the URI names another:
 
 ``centre-circle``
     No goal in view: the robot walks from its own goal area toward the centre circle, sweeping
-    its head, lines 5 m away along the top of the frame, where the paint, seen at a grazing
-    angle, turns bluish (``hal.sim.scene.SPL_HALL``); the yellow goal just above the frame.
+    its head, lines 4 m and more away along the top of the frame, where the paint, seen at a grazing
+    angle, turns bluish (``hal.sim.scene.SPL_HALL``); the yellow goal above the frame.
 
 ``no-ball`` also has the distractors of a real hall on the carpet: a red hoop lying on it and a
 robot with dark red feet.
@@ -389,10 +389,10 @@ def _centre_circle(seed: int) -> Scenario:
     y0 = float(rng.uniform(-0.4, 0.4))
     phase = float(rng.uniform(0, 2 * math.pi))
     frames, speed = 150, 0.1
-    # From the robot's own goal area, the ground 5 m ahead held at the frame's top edge: the
-    # centre circle in the upper half, the side lines 5 m away (bluish) at the top, the far
+    # From the robot's own goal area, the ground 4.2 m ahead held at the frame's top edge: the
+    # centre circle in the upper half, the side lines far away (bluish) at the top, the far
     # penalty area and the yellow goal just above it.
-    far = (2.2, y0, 0.0)
+    far = (1.4, y0, 0.0)
 
     def state_at(i: int) -> SceneState:
         t = i / FRAME_RATE
@@ -403,7 +403,7 @@ def _centre_circle(seed: int) -> Scenario:
 
     return Scenario(
         "centre-circle",
-        "no goal in view; walking toward the centre circle, its far side along the frame's top",
+        "no goal in view; walking toward the centre circle, far lines along the frame's top",
         frames,
         state_at,
         moving=True,

@@ -40,14 +40,13 @@ the thesis.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import overload
 
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
 from vision import _ball_kernels as kernels
+from vision.lazy import LazySequence
 from vision.profile import BallRules
 
 #: Most components one frame is searched for (the rest are ignored, never overrun).
@@ -92,7 +91,7 @@ RULES = (
 )
 
 
-class BallCandidates(Sequence[BallCandidate]):
+class BallCandidates(LazySequence[BallCandidate]):
     """The candidates of one frame: measured in one compiled pass, made objects when read."""
 
     def __init__(self, measured: np.ndarray, boxes: np.ndarray, areas: np.ndarray) -> None:
@@ -101,14 +100,7 @@ class BallCandidates(Sequence[BallCandidate]):
     def __len__(self) -> int:
         return len(self._measured)
 
-    @overload
-    def __getitem__(self, i: int) -> BallCandidate: ...
-    @overload
-    def __getitem__(self, i: slice) -> list[BallCandidate]: ...
-
-    def __getitem__(self, i: int | slice) -> BallCandidate | list[BallCandidate]:
-        if isinstance(i, slice):
-            return [self[k] for k in range(*i.indices(len(self)))]
+    def _make(self, i: int) -> BallCandidate:
         row = self._measured[i]
         failed = int(row[kernels.FAILED])
         return BallCandidate(

@@ -54,13 +54,13 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import overload
 
 import numba
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
+from vision.lazy import LazySequence
 from vision.profile import GoalRules
 
 #: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
@@ -221,7 +221,7 @@ class PostCandidate:
         return (0.5 * (self.x0 + self.x1), float(self.base))
 
 
-class PostCandidates(Sequence[PostCandidate]):
+class PostCandidates(LazySequence[PostCandidate]):
     """One colour's measured column groups, each made a ``PostCandidate`` when read: most
     frames have dozens, of which a detector needs the few that pass."""
 
@@ -239,13 +239,7 @@ class PostCandidates(Sequence[PostCandidate]):
     def __len__(self) -> int:
         return len(self._rows)
 
-    @overload
-    def __getitem__(self, i: int) -> PostCandidate: ...
-    @overload
-    def __getitem__(self, i: slice) -> list[PostCandidate]: ...
-    def __getitem__(self, i: int | slice) -> PostCandidate | list[PostCandidate]:
-        if isinstance(i, slice):
-            return [self[k] for k in range(*i.indices(len(self)))]
+    def _make(self, i: int) -> PostCandidate:
         row = self._rows[i]
         x0, x1, top, base = (int(v) for v in row[:4])
         edge, expected, failed = float(row[_EDGE]), float(self._expected[i]), int(self._failed[i])
@@ -272,7 +266,7 @@ class PostCandidates(Sequence[PostCandidate]):
         return [self[int(k)] for k in np.flatnonzero((self._failed < 0) | self._paired)]
 
 
-class Chained(Sequence[PostCandidate]):
+class Chained(LazySequence[PostCandidate]):
     """Several colours' candidates read as one sequence."""
 
     def __init__(self, parts: list[PostCandidates]) -> None:
@@ -281,20 +275,12 @@ class Chained(Sequence[PostCandidate]):
     def __len__(self) -> int:
         return sum(len(p) for p in self._parts)
 
-    @overload
-    def __getitem__(self, i: int) -> PostCandidate: ...
-    @overload
-    def __getitem__(self, i: slice) -> list[PostCandidate]: ...
-    def __getitem__(self, i: int | slice) -> PostCandidate | list[PostCandidate]:
-        if isinstance(i, slice):
-            return [self[k] for k in range(*i.indices(len(self)))]
-        if i < 0:
-            i += len(self)
+    def _make(self, i: int) -> PostCandidate:
         for part in self._parts:
-            if 0 <= i < len(part):
+            if i < len(part):
                 return part[i]
             i -= len(part)
-        raise IndexError("post candidate index out of range")
+        raise IndexError(i)
 
 
 @dataclass(frozen=True, slots=True)

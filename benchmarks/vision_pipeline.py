@@ -5,7 +5,9 @@ validation (numba kernels). The baseline is what a competent user writes with Op
 at the same working resolution and with the same rules: subsample the 640x480 YUYV frame to
 320x240 the same way (every other row, one macropixel per pixel), YCrCb -> BGR -> HSV, ``inRange``
 per colour class (two for a hue range that wraps), ``connectedComponentsWithStats`` for the
-ball and goal colours, the same field-boundary, size and nearest-ball rules.
+ball and goal colours, the same field-boundary, size and nearest-ball rules, and the post rules
+of ``vision.goals`` on the components' boxes (rise above the carpet's edge, elongation, carpet
+below, fill; pairs by separation against width: the benchmark has no camera pose).
 
 Two sets of frames, each run through ours and the baseline frame by frame alternately:
 
@@ -117,17 +119,45 @@ class OpenCvPipeline:
             if d < best:
                 best, ball = d, (cx, cy, max(bw, bh) / 2)
         goals = []
-        for colour in p.goal.colours:
-            n, _, stats, cents = cv2.connectedComponentsWithStats(self.mask(hsv, colour))
-            posts = [
-                (cents[i][0], stats[i][1] + stats[i][3] - 1)
-                for i in range(1, n)
-                if stats[i][4] >= p.goal.min_area
-                and stats[i][1] + stats[i][3] - 1
-                >= boundary[int(cents[i][0])] - p.goal.boundary_margin
+        g = p.goal
+        base_mask = np.zeros_like(green)
+        for name in g.base_colours:
+            base_mask |= self.mask(hsv, name)
+        for colour in g.colours:
+            n, _, stats, _ = cv2.connectedComponentsWithStats(self.mask(hsv, colour))
+            posts = []
+            for i in range(1, n):
+                x, top, bw, bh, area = stats[i]
+                if bh < g.min_run:
+                    continue
+                base = top + bh - 1
+                pad = bw + g.edge_margin
+                edge = boundary[max(x - pad, 0) : min(x + bw + pad, w)].min()
+                edge_seen = edge >= g.min_rise
+                if not (edge - top >= g.min_rise if edge_seen else bh >= g.min_cut_height):
+                    continue
+                if not (top <= 0 and edge_seen) and bh < g.min_elongation * bw:
+                    continue
+                below = base_mask[base + 1 : base + 1 + g.base_rows, x : x + bw]
+                carpet = below.any(axis=0).mean() if below.size else 0.0
+                if carpet < g.min_carpet or base >= h - 1 or base - edge < g.min_sink:
+                    continue
+                if area < g.min_colour * bw * bh:
+                    continue
+                posts.append((x + bw / 2, base, bw))
+            # Pairs by the separation against the widths (the benchmark has no pose).
+            spacing = 15.0
+            pairs = [
+                (a, b)
+                for a in posts
+                for b in posts
+                if a[0] < b[0]
+                and g.min_width_ratio * spacing
+                <= (b[0] - a[0]) / (0.5 * (a[2] + b[2]))
+                <= g.max_width_ratio * spacing
             ]
-            if posts:
-                goals.append(posts[:2])
+            if pairs or posts:
+                goals.append(pairs[0] if pairs else posts[:1])
         white = self.mask(hsv, p.lines.colour)
         rows = np.arange(h)[:, None]
         points = np.argwhere((white[::2, ::2] > 0) & (rows[::2] >= boundary[None, ::2]))

@@ -77,36 +77,29 @@ def column_runs(
     max_gap: int,
     tops: np.ndarray,
     bottoms: np.ndarray,
-    counts: np.ndarray,
+    scratch: np.ndarray,
 ) -> None:
-    """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged):
-    its first and last row and its colour pixels (``tops[x] = -1`` where the column has none)."""
+    """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged): its
+    first and last row (``tops[x] = -1`` where the column has none). Read row by row, as the
+    image lies in memory, with each column's open run in ``scratch`` (3, w)."""
     h, w = index.shape
+    start, last, best = scratch[0], scratch[1], scratch[2]
     for x in range(w):
-        best_len, best_top, best_bottom, best_count = 0, -1, -1, 0
-        top, last, count, gap = -1, -1, 0, 0
-        for y in range(h):
-            if index[y, x] & colour:
-                if top < 0:
-                    top = y
-                    count = 0
-                last = y
-                count += 1
-                gap = 0
-            elif top >= 0:
-                gap += 1
-                if gap > max_gap:
-                    if last - top + 1 > best_len:
-                        best_len, best_top, best_bottom, best_count = (
-                            last - top + 1,
-                            top,
-                            last,
-                            count,
-                        )
-                    top, gap = -1, 0
-        if top >= 0 and last - top + 1 > best_len:
-            best_top, best_bottom, best_count = top, last, count
-        tops[x], bottoms[x], counts[x] = best_top, best_bottom, best_count
+        tops[x], bottoms[x], start[x], last[x], best[x] = -1, -1, -1, -1, 0
+    for y in range(h):
+        row = index[y]
+        for x in range(w):
+            if row[x] & colour:
+                if start[x] < 0:
+                    start[x] = y
+                last[x] = y
+            elif start[x] >= 0 and y - last[x] > max_gap:
+                if last[x] - start[x] + 1 > best[x]:
+                    best[x], tops[x], bottoms[x] = last[x] - start[x] + 1, start[x], last[x]
+                start[x] = -1
+    for x in range(w):
+        if start[x] >= 0 and last[x] - start[x] + 1 > best[x]:
+            tops[x], bottoms[x] = start[x], last[x]
 
 
 #: Columns of ``measure_groups``'s rows.
@@ -340,8 +333,11 @@ class GoalDetector:
 
     def _buffers(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._runs is None or self._runs[0].size != width:
-            self._runs = tuple(np.empty(width, dtype=np.int32) for _ in range(3))  # type: ignore[assignment]
-        assert self._runs is not None
+            self._runs = (
+                np.empty(width, dtype=np.int32),
+                np.empty(width, dtype=np.int32),
+                np.empty((3, width), dtype=np.int32),
+            )
         return self._runs
 
     def detect(
@@ -382,8 +378,8 @@ class GoalDetector:
         """Column groups of colour ``mask`` measured against the post rules (the width rule
         only with the camera's ``pose`` and full-resolution ``intrinsics``)."""
         r = self.rules
-        tops, bottoms, counts = self._buffers(index.shape[1])
-        column_runs(index, mask, r.max_gap, tops, bottoms, counts)
+        tops, bottoms, scratch = self._buffers(index.shape[1])
+        column_runs(index, mask, r.max_gap, tops, bottoms, scratch)
         rows = self._measured
         n = measure_groups(
             index,
@@ -398,17 +394,23 @@ class GoalDetector:
             rows,
         )
         rows = rows[:n].copy()
-        expected = _expected_widths(rows, index.shape[1], pose, intrinsics)
-        if expected is None:
-            expected = np.full(n, np.nan)
-        failed, paired = self._judge(rows, expected, *index.shape)
+        failed, paired = self._judge(rows, *index.shape)
+        # A post's width where it stands, for those the other rules leave (few: the ground
+        # projection costs more than all the rules).
+        expected = np.full(n, np.nan)
+        need = (failed < 0) | paired
+        if need.any():
+            widths = _expected_widths(rows[need], index.shape[1], pose, intrinsics)
+            if widths is not None:
+                expected[need] = widths
+        fits = self._fits(rows, expected, index.shape[1])
+        failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
+        paired &= ~np.isnan(expected) & fits
         return PostCandidates(name, rows, expected, failed, paired)
 
-    def _judge(
-        self, rows: np.ndarray, expected: np.ndarray, h: int, w: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The post rules on measured groups: per group the first rule failed (an index into
-        ``POST_RULES``, -1: none) and whether it is a post only in a pair."""
+    def _judge(self, rows: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+        """The post rules but the width's on measured groups: per group the first rule failed
+        (an index into ``POST_RULES``, -1: none), and whether it may be a post in a pair."""
         r = self.rules
         top, base = rows[:, _TOP], rows[:, _BASE]
         edge, carpet, fill = rows[:, _EDGE], rows[:, _CARPET], rows[:, _FILL]
@@ -418,32 +420,33 @@ class GoalDetector:
         # little; that it rises above the carpet's edge says it stands up. Where the carpet
         # fills the top row too, neither can be seen: it must then be tall and thin.
         edge_seen = edge >= r.min_rise
-        # A post cut by the image's side edge shows only part of its width.
-        side_cut = (rows[:, _X0] <= 0) | (rows[:, _X1] >= w - 1)
-        with np.errstate(invalid="ignore"):
-            fits = (
-                np.isnan(expected)
-                | side_cut
-                | (
-                    (expected / r.width_tolerance - 1.0 <= width)
-                    & (width <= expected * r.width_tolerance + 1.0)
-                )
-            )
         checks = (
             np.where(edge_seen, edge - top >= r.min_rise, height >= r.min_cut_height),
             (cut & edge_seen) | (height >= r.min_elongation * width),
             (carpet >= r.min_carpet) & (base < h - 1) & (base - edge >= r.min_sink),
             fill >= r.min_colour,
-            fits,
         )
         failed = np.full(len(rows), -1, dtype=np.int64)
         for k in range(len(checks) - 1, -1, -1):  # the first rule failed wins
             failed[~checks[k]] = k
         # The lower end of a post far away, below a frame's top edge the carpet also reaches:
-        # too short to be sure of alone, a post where its pair is found (with the pose).
-        paired = (failed == 0) & cut & ~edge_seen & ~np.isnan(expected)
-        paired &= checks[2] & checks[3] & checks[4]
+        # too short to be sure of alone, a post where its pair is found (with the pose, when
+        # its width fits too).
+        paired = (failed == 0) & cut & ~edge_seen & checks[2] & checks[3]
         return failed, paired
+
+    def _fits(self, rows: np.ndarray, expected: np.ndarray, w: int) -> np.ndarray:
+        """Whether each group is as wide as a post where it stands (true where that is not
+        known, and for a post the image's side edge cuts: it shows part of its width)."""
+        r = self.rules
+        width = rows[:, _X1] - rows[:, _X0] + 1
+        side_cut = (rows[:, _X0] <= 0) | (rows[:, _X1] >= w - 1)
+        with np.errstate(invalid="ignore"):
+            within = (expected / r.width_tolerance - 1.0 <= width) & (
+                width <= expected * r.width_tolerance + 1.0
+            )
+        fits: np.ndarray = np.isnan(expected) | side_cut | within
+        return fits
 
     # --- goals ----------------------------------------------------------------------------
 

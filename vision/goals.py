@@ -5,15 +5,17 @@ The thesis finds posts from horizontal scan lines with green on both sides of th
 clustered, a post being a cluster whose base touches the field. On real NAO V3 frames that rule
 reports a goal in 17 % of the frames that show none: a far white line seen at a grazing angle
 turns bluish and is classed "sky-blue" (the carpet above it looks like a post's base), the
-shaded side of a near line and the white tee under the ball reach "yellow" (the ``centre-circle``
-scenario, ``walk-to-ball``'s tee and the ``SPL_HALL``'s shade reproduce them). A post is not
-just a patch of a goal's colour; it has a shape and a place. So here, per goal colour:
+shaded side of a near line and the white tee under the ball reach "yellow" (the simulator's
+``SPL_HALL`` light, ``walk-to-ball``'s tee and ``centre-circle`` aim at these; the tests also
+build them as index images). A post is not just a patch of a goal's colour; it has a shape and
+a place. So here, per goal colour:
 
 1. **Columns**: in every column of the index image, the longest vertical run of the colour
    (gaps of up to ``max_gap`` pixels bridged: noise, a net's string in front).
-2. **Candidates**: neighbouring columns whose runs overlap, at least ``min_run`` pixels long,
-   joined into one candidate: its columns ``x0..x1``, its top (the highest run's top) and its
-   base (the median of the runs' bottoms, so that a line touching one column does not lower it).
+2. **Candidates**: neighbouring columns whose runs are at least ``min_run`` pixels long and end
+   on about the same row, joined into one candidate (``measure_groups``): its columns
+   ``x0..x1``, its top (the highest run's top) and its base (the median of the runs' bottoms, so
+   that a line touching one column does not lower it).
 3. **Rules**, in order (``POST_RULES``); each candidate keeps what was measured:
 
    * ``min_rise``: it rises above the carpet's far edge (the highest field boundary over the

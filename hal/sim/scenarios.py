@@ -41,8 +41,8 @@ through the ``nao-v3`` sensor unless the URI names another:
 
 ``centre-circle``
     No goal in view: the robot walks from its own goal area toward the centre circle, sweeping
-    its head, lines 4 m and more away along the top of the frame, where the paint, seen at a grazing
-    angle, turns bluish (``hal.sim.scene.SPL_HALL``); the yellow goal above the frame.
+    its head, lines 4 m and more away along the top of the frame, where the paint, seen at a
+    grazing angle, turns bluish (``hal.sim.scene.SPL_HALL``); the yellow goal above the frame.
 
 ``no-ball`` also has the distractors of a real hall on the carpet: a red hoop lying on it and a
 robot with dark red feet.

@@ -470,6 +470,7 @@ class Lighting:
         the vertical as ``(1 - cos)^sheen_exponent`` (Schlick's Fresnel term has 5; a rough
         paint's sheen rises later, only where it is seen very flat: far away).
     sheen_exponent : float
+        How sharply the sheen rises toward grazing angles (see ``line_gloss``).
     sheen : tuple of float
         Radiance of what the paint mirrors at a grazing angle, relative to the illuminance.
     """
@@ -483,7 +484,7 @@ class Lighting:
 
 #: An SPL hall: warm bounced light, cool lamps, glossy paint seen very flat bluish. Fitted to
 #: the real NAO V3 frames' figures through the ``nao-v3`` sensor: white lines of hue 43-92 and
-#: saturation 11-38 (of 255) near the robot, yellower in shade; lines 5 m and more away bluish.
+#: saturation 11-38 (of 255) near the robot, yellower in shade; lines 4 m and more away bluish.
 SPL_HALL = Lighting(
     ambient_tint=(1.12, 1.0, 0.78),
     shadows=True,

@@ -38,8 +38,8 @@ CEILING_SHADING = 0.35
 #: Darkening at the centre of the ball's contact shadow, and its width in ball radii.
 SHADOW_DEPTH = 0.6
 SHADOW_WIDTH = 1.1
-#: Objects lower than this (m) cast no shadow worth drawing (a hoop's tube, a mat).
-MIN_CASTER_HEIGHT = 0.03
+#: Objects lower than this (m) cast no shadow worth drawing (a hoop's 3 cm tube, a mat).
+MIN_CASTER_HEIGHT = 0.035
 #: The robot carrying the camera, as a shadow caster: half its body's width (m) and how far
 #: below the camera its body ends (the head).
 OWN_BODY_HALF_WIDTH = 0.09
@@ -255,7 +255,7 @@ class Renderer:
         carpet = ALBEDO[Material.CARPET]
         albedo = np.where(on_carpet[..., None], carpet, ALBEDO[Material.FLOOR])
         albedo += coverage[..., None] * (ALBEDO[Material.LINE] - carpet)
-        lit = self._floor_light(pose, x, y)
+        lit = self._floor_light(pose, band, x, y)
         shading = self._floor_ambient + lit[..., None] * self._floor_direct
         ground = albedo * shading
         lighting = self.scene.lighting
@@ -273,12 +273,16 @@ class Renderer:
         np.copyto(radiance[band], ground, where=keep[..., None])
         np.copyto(material[band], mat, where=keep)
 
-    def _floor_light(self, pose: CameraPose, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Share of the lamps' light reaching each floor point ``(x, y)``: 0 in a shadow.
+    def _floor_light(
+        self, pose: CameraPose, band: slice, x: np.ndarray, y: np.ndarray
+    ) -> np.ndarray:
+        """Share of the lamps' light reaching each floor point ``(x, y)`` of the image rows
+        ``band``: 0 in a shadow.
 
         Each body is shadowed from the ceiling lamp nearest above it: a hall has lamps on
         every side, so whichever way the robot faces, one may lie behind it and throw its
-        shadow ahead, where its camera looks.
+        shadow ahead, where its camera looks. Each shadow is worked out only over the pixels
+        its ground rectangle covers.
         """
         lit = np.ones(x.shape, np.float32)
         if not self.scene.lighting.shadows:
@@ -293,14 +297,25 @@ class Renderer:
             centre = 0.5 * (box[:2] + box[3:5])
             lamp = np.round(centre / hall.lamp_spacing) * hall.lamp_spacing
             drift = (lamp - centre) / hall.height
-            # Only the floor points that can lie in this box's shadow.
+            # The ground rectangle that can lie in this box's shadow, and its pixels.
             reach = np.outer([box[2], box[5]], drift)
             lo = box[:2] - reach.max(axis=0)
             hi = box[3:5] - reach.min(axis=0)
-            near = (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
+            window = self._window(pose, np.array([*lo, 0.0]), np.array([*hi, 0.0]))
+            if window is None:
+                continue
+            rows = slice(
+                max(window[0].start, band.start) - band.start,
+                max(min(window[0].stop, band.stop) - band.start, 0),
+            )
+            if rows.start >= rows.stop:
+                continue
+            wx, wy = x[rows, window[1]], y[rows, window[1]]
+            near = (wx >= lo[0]) & (wx <= hi[0]) & (wy >= lo[1]) & (wy <= hi[1])
             if not near.any():
                 continue
-            lit[near] *= ~shadowed(x[near], y[near], box, drift)
+            patch = lit[rows, window[1]]
+            patch[near] *= ~shadowed(wx[near], wy[near], box, drift)
         return lit
 
     def _line_coverage(

@@ -262,11 +262,12 @@ class Renderer:
         if lighting.line_gloss > 0.0:
             # After Schlick's Fresnel term: the paint mirrors more of the hall the flatter it is
             # seen, and (a rough sheen, not a mirror) nothing seen from above.
-            cos = np.clip(-d[band, :, 2], 0.0, 1.0)
+            paint = coverage > 0.0  # a few percent of the floor's pixels
+            cos = np.clip(-d[band, :, 2][paint], 0.0, 1.0)
             fresnel = (1.0 - cos) ** lighting.sheen_exponent
-            share = (lighting.line_gloss * fresnel * coverage)[..., None]
-            line_lit = ALBEDO[Material.LINE] * shading
-            ground += share * (np.asarray(lighting.sheen, np.float32) - line_lit)
+            share = (lighting.line_gloss * fresnel * coverage[paint])[:, None]
+            line_lit = ALBEDO[Material.LINE] * shading[paint]
+            ground[paint] += share * (np.asarray(lighting.sheen, np.float32) - line_lit)
         mat = np.where(on_carpet, Material.CARPET, Material.FLOOR).astype(np.uint8)
         mat[coverage >= 0.5] = Material.LINE
         keep = floor[band]
@@ -445,7 +446,13 @@ class Renderer:
             material[window][closer] = Material.BALL
             shaded = ALBEDO[Material.BALL][:, None] * _shade(normal[closer])
             planes[:, closer] = shaded
-            # A net in front of the ball (seen through the goal's side) covers it again.
+            # A net in front of the ball (seen through the goal's side) covers it again; only
+            # a net whose pixels reach the ball's window can.
             for net in self._nets:
+                seen = self._window(pose, *net.bounds())
+                if seen is None or not all(
+                    a.start < b.stop and b.start < a.stop for a, b in zip(seen, window, strict=True)
+                ):
+                    continue
                 self._draw_net(net, o, dw, depth[window], material[window], planes, closer)
         return RenderResult(radiance, material, depth)

@@ -10,7 +10,7 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
     in front of it.
 ``walk-to-ball``
     Robot walking (0.2 m/s) from 2.2 m to 0.3 m of a still ball on its white tee, toward the
-    yellow goal 5.7 to 3.5 m away; the gait bobs, rolls and sways the camera, and the motion
+    yellow goal 5.7 to 3.8 m away; the gait bobs, rolls and sways the camera, and the motion
     blurs the image.
 ``dribble``
     Robot walking with the ball just ahead of its feet, the head bent fully down.

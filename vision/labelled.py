@@ -280,6 +280,14 @@ def evaluate_frames(
     (``labels``: the directory's, when the caller has read them already)."""
     directory = Path(directory)
     labels = load_labels(directory) if labels is None else labels
+    known = set(pipeline.config.names)
+    for frame in labels:
+        unknown = sorted(set(frame.goals or ()) - known)
+        if unknown:
+            raise VisionError(
+                f"{directory / LABELS_FILE}, {frame.file}: goal colour {unknown[0]!r} is not a "
+                f"colour class of the config ({', '.join(sorted(known))})"
+            )
     ev = LabelledEvaluation(str(directory))
     for frame, yuyv in iter_frames(directory, labels):
         detections = pipeline.process(yuyv)

@@ -141,6 +141,7 @@ def test_goals_are_scored_in_frames_labelled_for_them(tmp_path, capsys):
         (_labels([{"file": "a.png", "balls": [{"x": 1, "y": 2}]}]), "needs numbers x, y and r"),
         (_labels([{"file": "a.png", "when": 3}]), "unknown key 'when'"),
         (_labels([{"file": "a.png", "goals": "yellow"}]), '"goals" must be a list of colour'),
+        (_labels([{"file": "a.png", "goals": ["skyblue"]}]), "'skyblue' is not a colour class"),
         (_labels([{"file": "a.png", "balls": [{"x": 1, "y": 2, "r": -3}]}]), "radius > 0"),
         ({"format": "other"}, '"format": "humanoid-vision-labels"'),
     ],

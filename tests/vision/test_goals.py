@@ -118,11 +118,13 @@ def test_posts_cut_by_the_frame_need_no_crossbar_but_the_right_separation(pipeli
     assert len(goal.posts) == 1
 
 
-def test_every_rule_is_in_the_profile_with_its_measurement():
-    from vision.profile import GoalRules
+def test_every_rule_a_candidate_can_fail_is_a_key_of_the_packaged_profile():
+    """``rejected_by`` names the profile key to look at (and to tune)."""
+    import tomllib
+    from importlib import resources
 
-    names = set(GoalRules.__dataclass_fields__)
-    assert set(POST_RULES) <= names
+    text = resources.files("vision").joinpath("data/profiles/nao-soccer.toml").read_text()
+    assert set(POST_RULES) <= set(tomllib.loads(text)["goal"])
 
 
 def _true_centre(colour: str) -> tuple[float, float]:

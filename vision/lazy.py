@@ -3,6 +3,7 @@ candidates in one compiled pass, and most frames nobody reads their records."""
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from collections.abc import Sequence
 from typing import TypeVar, overload
 
@@ -13,11 +14,13 @@ class LazySequence(Sequence[T]):
     """A sequence of ``len(self)`` items, item ``i`` made by ``_make(i)`` when read (slices
     and negative indices as a list's)."""
 
+    @abstractmethod
     def __len__(self) -> int:
-        raise NotImplementedError
+        """How many items there are."""
 
+    @abstractmethod
     def _make(self, i: int) -> T:
-        raise NotImplementedError
+        """Item ``i``, ``0 <= i < len(self)``."""
 
     @overload
     def __getitem__(self, i: int) -> T: ...

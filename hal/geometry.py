@@ -142,6 +142,23 @@ class CameraPose:
         return np.stack([u, v], axis=-1), depth
 
 
+def _world_rays(pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics) -> np.ndarray:
+    """The rays through full-resolution pixels ``(n, 2)`` in the pose's frame, ``(n, 3)``
+    (not unit length: one metre along the optical axis)."""
+    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
+    f = intrinsics.focal_px
+    rays = np.stack(
+        [
+            np.ones(len(pixels)),
+            (intrinsics.cx - pixels[:, 0]) / f,
+            (intrinsics.cy - pixels[:, 1]) / f,
+        ],
+        axis=1,
+    )
+    world: np.ndarray = rays @ pose.rotation.T
+    return world
+
+
 def ground_intersections(
     pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics, height_m: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -166,20 +183,26 @@ def ground_intersections(
         bool ``(n,)``: the ray points down to the plane (not at or above the horizon, and the
         camera is above the plane).
     """
-    pixels = np.asarray(pixels, dtype=np.float64).reshape(-1, 2)
-    f = intrinsics.focal_px
-    rays = np.stack(
-        [
-            np.ones(len(pixels)),
-            (intrinsics.cx - pixels[:, 0]) / f,
-            (intrinsics.cy - pixels[:, 1]) / f,
-        ],
-        axis=1,
-    )
-    world = rays @ pose.rotation.T
+    world = _world_rays(pose, pixels, intrinsics)
     origin = np.asarray(pose.position, dtype=np.float64)
     above = origin[2] - height_m
     hit = (world[:, 2] < -1e-6) & (above > 0)
     with np.errstate(divide="ignore", invalid="ignore"):
         t = np.where(hit, -above / world[:, 2], 0.0)
+    return world[:, :2] * t[:, None] + origin[:2], hit
+
+
+def plane_intersections(
+    pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics, height_m: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where the rays through full-resolution pixels meet the horizontal plane at ``height_m``
+    ahead of the camera, whether they point down to it or up (a goal's crossbar above a NAO's
+    camera): as ``ground_intersections``, ``hit`` false where a ray runs parallel to the
+    plane or meets it only behind the camera."""
+    world = _world_rays(pose, pixels, intrinsics)
+    origin = np.asarray(pose.position, dtype=np.float64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (height_m - origin[2]) / world[:, 2]
+    hit = (np.abs(world[:, 2]) > 1e-9) & (t > 0)
+    t = np.where(hit, t, 0.0)
     return world[:, :2] * t[:, None] + origin[:2], hit

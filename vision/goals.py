@@ -60,7 +60,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from hal.geometry import CameraPose, Intrinsics, ground_intersections
+from hal.geometry import CameraPose, Intrinsics, ground_intersections, plane_intersections
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
 from vision.lazy import LazySequence
 from vision.profile import GoalRules
@@ -182,8 +182,9 @@ class PostCandidate:
     how far its base lies below that edge;
     ``carpet`` the share of carpet or line just below its base; ``colour`` the least fill of
     its colour over the quarters of its height; ``expected_width`` a post's width where its
-    base stands (with the camera's pose). ``paired_only``: rejected alone, but a post when it
-    pairs with another into a goal (see ``POST_RULES``).
+    base stands and ``ground_m`` where that is on the ground, in the pose's frame (with the
+    camera's pose, for the candidates the other rules leave). ``paired_only``: rejected alone,
+    but a post when it pairs with another into a goal (see ``POST_RULES``).
     """
 
     colour: str
@@ -201,6 +202,7 @@ class PostCandidate:
     accepted: bool
     rejected_by: str = ""
     paired_only: bool = False
+    ground_m: tuple[float, float] | None = None
 
     @property
     def width(self) -> int:
@@ -225,11 +227,13 @@ class PostCandidates(LazySequence[PostCandidate]):
         colour: str,
         rows: np.ndarray,
         expected: np.ndarray,
+        ground: np.ndarray,
         failed: np.ndarray,
         paired: np.ndarray,
     ) -> None:
         self.colour = colour
-        self._rows, self._expected, self._failed, self._paired = rows, expected, failed, paired
+        self._rows, self._expected, self._ground = rows, expected, ground
+        self._failed, self._paired = failed, paired
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -238,6 +242,7 @@ class PostCandidates(LazySequence[PostCandidate]):
         row = self._rows[i]
         x0, x1, top, base = (int(v) for v in row[:4])
         edge, expected, failed = float(row[_EDGE]), float(self._expected[i]), int(self._failed[i])
+        ground = self._ground[i]
         return PostCandidate(
             self.colour,
             x0,
@@ -254,6 +259,7 @@ class PostCandidates(LazySequence[PostCandidate]):
             failed < 0,
             "" if failed < 0 else POST_RULES[failed],
             bool(self._paired[i]),
+            None if math.isnan(expected) else (float(ground[0]), float(ground[1])),
         )
 
     def posts(self) -> list[PostCandidate]:
@@ -397,18 +403,20 @@ class GoalDetector:
         )
         rows = rows[:n].copy()
         failed, paired = self._judge(rows, *index.shape)
-        # A post's width where it stands, for those the other rules leave (few: the ground
-        # projection costs more than all the rules).
+        # Where a post's base stands and its width there, for those the other rules leave
+        # (few: the ground projection costs more than all the rules); pairing and placing
+        # the goal use the same ground points.
         expected = np.full(n, np.nan)
+        ground = np.full((n, 2), np.nan)
         need = (failed < 0) | paired
-        if need.any():
-            widths = _expected_widths(rows[need], index.shape[1], pose, intrinsics)
-            if widths is not None:
-                expected[need] = widths
+        if need.any() and pose is not None and intrinsics is not None:
+            ground[need], expected[need] = _ground_and_width(
+                rows[need], index.shape[1], pose, intrinsics
+            )
         fits = self._fits(rows, expected, index.shape[1])
         failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
         paired &= ~np.isnan(expected) & fits
-        return PostCandidates(name, rows, expected, failed, paired)
+        return PostCandidates(name, rows, expected, ground, failed, paired)
 
     def _judge(self, rows: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
         """The post rules but the width's on measured groups: per group the first rule failed
@@ -466,7 +474,7 @@ class GoalDetector:
         for i in range(len(posts)):
             for j in range(i + 1, len(posts)):
                 a, b = sorted((posts[i], posts[j]), key=lambda p: p.x0)
-                if not self._spacing_fits(a, b, pose, intrinsics, index.shape[1]):
+                if not self._spacing_fits(a, b):
                     continue
                 bar = self._crossbar_between(index, mask, a, b)
                 if bar is not None and bar < r.min_crossbar:
@@ -478,13 +486,16 @@ class GoalDetector:
             _, a, b = best
             left, right = self._post(a, index, mask, +1), self._post(b, index, mask, -1)
             centre = (0.5 * (left.base[0] + right.base[0]), 0.5 * (left.base[1] + right.base[1]))
-            goal = Goal(name, (left, right), centre)
+            goal, chosen = Goal(name, (left, right), centre), [a, b]
         else:
             tallest = max(posts, key=lambda p: (p.height, p.width))
             post = self._post(tallest, index, mask, 0)
-            goal = Goal(name, (post,), post.base)
+            goal, chosen = Goal(name, (post,), post.base), [tallest]
         if pose is not None and intrinsics is not None:
-            goal = self._locate(goal, pose, intrinsics, index.shape[1])
+            grounds = [c.ground_m for c in chosen]
+            if all(g is not None for g in grounds):
+                points = np.array(grounds, dtype=np.float64)
+                goal = self._locate(goal, points, pose, intrinsics, index.shape[1])
         return goal
 
     def _post(self, c: PostCandidate, index: np.ndarray, mask: int, side: int) -> GoalPost:
@@ -495,25 +506,11 @@ class GoalDetector:
         area = int(c.width * c.height * c.colour_fill)
         return GoalPost(c.colour, c.base_point, area, float(c.top), float(c.width), crossbar)
 
-    def _spacing_fits(
-        self,
-        a: PostCandidate,
-        b: PostCandidate,
-        pose: CameraPose | None,
-        intrinsics: Intrinsics | None,
-        width: int,
-    ) -> bool:
+    def _spacing_fits(self, a: PostCandidate, b: PostCandidate) -> bool:
         r = self.rules
-        if pose is not None and intrinsics is not None:
-            scale = intrinsics.width / width
-            points, hit = ground_intersections(
-                pose, np.array([a.base_point, b.base_point]) * scale, intrinsics
-            )
-            if hit.all():
-                spacing = float(np.hypot(*(points[0] - points[1])))
-                return (
-                    abs(spacing - GOAL_POST_SPACING_M) <= r.spacing_tolerance * GOAL_POST_SPACING_M
-                )
+        if a.ground_m is not None and b.ground_m is not None:  # with the camera's pose
+            spacing = math.dist(a.ground_m, b.ground_m)
+            return abs(spacing - GOAL_POST_SPACING_M) <= r.spacing_tolerance * GOAL_POST_SPACING_M
         # Without a pose: both the separation and the widths scale as one over the distance.
         # A goal seen obliquely looks narrower (cos of the angle), a 2 px post's width is
         # coarse: hence the wide band.
@@ -548,12 +545,16 @@ class GoalDetector:
                 best, side = share, s
         return side
 
-    def _locate(self, goal: Goal, pose: CameraPose, intrinsics: Intrinsics, width: int) -> Goal:
+    def _locate(
+        self,
+        goal: Goal,
+        points: np.ndarray,
+        pose: CameraPose,
+        intrinsics: Intrinsics,
+        width: int,
+    ) -> Goal:
+        """``goal`` with its place on the field, from its posts' ground ``points``."""
         scale = intrinsics.width / width
-        bases = np.array([p.base for p in goal.posts]) * scale
-        points, hit = ground_intersections(pose, bases, intrinsics)
-        if not hit.all():
-            return goal
         if len(goal.posts) == 2:
             centre = points.mean(axis=0)
         else:
@@ -561,7 +562,7 @@ class GoalDetector:
             if post.crossbar == 0:
                 return goal
             # The crossbar's direction on the ground: its axis's plane, at the post's top and
-            # a post's width further along it.
+            # three post widths further along it.
             top = (
                 np.array(
                     [
@@ -573,8 +574,8 @@ class GoalDetector:
             )
             # The camera may be below the crossbar: its rays then meet the crossbar's plane
             # going up, which is why this is not ground_intersections.
-            bar = _plane_points(pose, top, intrinsics, GOAL_HEIGHT_M)
-            if bar is None:
+            bar, hit = plane_intersections(pose, top, intrinsics, GOAL_HEIGHT_M)
+            if not hit.all():
                 return goal
             direction = bar[1] - bar[0]
             norm = float(np.hypot(*direction))
@@ -594,43 +595,20 @@ class GoalDetector:
         )
 
 
-def _expected_widths(
-    rows: np.ndarray, width: int, pose: CameraPose | None, intrinsics: Intrinsics | None
-) -> np.ndarray | None:
-    """A post's width in index-image pixels where each group's base stands, from the camera's
-    pose (None without it; NaN where the base lies above the horizon)."""
-    if pose is None or intrinsics is None:
-        return None
+def _ground_and_width(
+    rows: np.ndarray, width: int, pose: CameraPose, intrinsics: Intrinsics
+) -> tuple[np.ndarray, np.ndarray]:
+    """Where each group's base stands on the ground, ``(n, 2)`` in the pose's frame, and a
+    post's width there in index-image pixels, ``(n,)``; NaN where the base lies above the
+    horizon."""
     scale = intrinsics.width / width
     points = np.stack([0.5 * (rows[:, _X0] + rows[:, _X1]), rows[:, _BASE]], axis=1) * scale
     ground, hit = ground_intersections(pose, points, intrinsics)
     _, depth = pose.project(
         np.concatenate([ground, np.zeros((len(ground), 1))], axis=1), intrinsics
     )
-    expected: np.ndarray = intrinsics.focal_px * GOAL_POST_DIAMETER_M / np.maximum(depth, 1e-6)
-    return np.where(hit, expected / scale, np.nan)
-
-
-def _plane_points(
-    pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics, height_m: float
-) -> np.ndarray | None:
-    """Where the rays through ``pixels`` meet the horizontal plane at ``height_m``, whichever
-    side of the camera's horizon they point to (None where a ray runs parallel to it)."""
-    f = intrinsics.focal_px
-    cam = np.stack(
-        [
-            np.full(len(pixels), f),
-            intrinsics.cx - pixels[:, 0],
-            intrinsics.cy - pixels[:, 1],
-        ],
-        axis=1,
-    )
-    rays = cam @ pose.rotation.T
-    if np.any(np.abs(rays[:, 2]) < 1e-9):
-        return None
-    t = (height_m - pose.position[2]) / rays[:, 2]
-    points: np.ndarray = np.asarray(pose.position)[:2] + t[:, None] * rays[:, :2]
-    return points
+    expected = intrinsics.focal_px * GOAL_POST_DIAMETER_M / np.maximum(depth, 1e-6) / scale
+    return np.where(hit[:, None], ground, np.nan), np.where(hit, expected, np.nan)
 
 
 @numba.njit(cache=True, boundscheck=False)

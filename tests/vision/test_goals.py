@@ -127,6 +127,23 @@ def test_every_rule_a_candidate_can_fail_is_a_key_of_the_packaged_profile():
     assert set(POST_RULES) <= set(tomllib.loads(text)["goal"])
 
 
+def test_rays_meet_a_plane_above_the_camera_going_up_and_never_behind_it():
+    """The crossbar's plane lies above a NAO's camera: ground_intersections refuses it,
+    plane_intersections finds it ahead and refuses the rays that meet it only behind."""
+    from hal.geometry import CameraPose, Intrinsics, ground_intersections, plane_intersections
+
+    nao = Intrinsics.nao()
+    up = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, math.radians(-45))  # looking 45 deg up
+    centre = np.array([[nao.cx, nao.cy]])
+    points, hit = plane_intersections(up, centre, nao, 0.8)
+    assert hit.all() and points[0] == pytest.approx((0.3, 0.0), abs=1e-9)
+    assert not ground_intersections(up, centre, nao, 0.8)[1].any()
+    down = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, math.radians(45))
+    assert not plane_intersections(down, centre, nao, 0.8)[1].any()  # behind the camera
+    points, hit = plane_intersections(down, centre, nao, 0.0)
+    assert hit.all() and points[0] == pytest.approx(ground_intersections(down, centre, nao)[0][0])
+
+
 def _true_centre(colour: str) -> tuple[float, float]:
     posts = [(x, y) for c, _, x, y in goal_posts(SplField()) if c == colour]
     return (sum(p[0] for p in posts) / 2, sum(p[1] for p in posts) / 2)

@@ -177,13 +177,19 @@ def score_frame(ev: Evaluation, frame, detections) -> None:
     ev.goal_false_frames += false
 
 
+def _goal_centres() -> dict[str, tuple[float, float]]:
+    """Each goal's centre on the simulated field, by its colour class's name."""
+    posts: dict[str, list[tuple[float, float]]] = {}
+    for colour, _, x, y in goal_posts(SplField()):
+        posts.setdefault(colour.replace("-", "_"), []).append((x, y))
+    return {c: (sum(p[0] for p in ps) / 2, sum(p[1] for p in ps) / 2) for c, ps in posts.items()}
+
+
+GOAL_CENTRES = _goal_centres()
+
+
 def _score_goal_position(ev: Evaluation, goal, pose) -> None:
-    posts = [
-        (x, y)
-        for colour, _, x, y in goal_posts(SplField())
-        if colour == goal.colour.replace("_", "-")
-    ]
-    cx, cy = sum(p[0] for p in posts) / 2, sum(p[1] for p in posts) / 2
+    cx, cy = GOAL_CENTRES[goal.colour]
     ev.goal_position_errors.append(math.dist(goal.position_m, (cx, cy)))
     yaw = pose.angles[0]
     bearing = math.atan2(cy - pose.position[1], cx - pose.position[0]) - yaw

@@ -144,6 +144,9 @@ class Renderer:
         self._floor_ambient = (AMBIENT * tint).astype(np.float32)
         self._floor_direct = (level - AMBIENT * tint).astype(np.float32)
         self._casters = _casters(self._objects) if lighting.shadows else np.empty((0, 6))
+        # The ball's contact shadow darkens each channel by its share of the lamps' light.
+        weight = self._floor_direct / (self._floor_direct + self._floor_ambient)
+        self._contact_weight = weight / weight.mean()
         self._cache_key: tuple | None = None
         self._cache: RenderResult | None = None
 
@@ -434,10 +437,8 @@ class Renderer:
                 SHADOW_WIDTH * radius
             ) ** 2
             # The contact shadow takes the lamps' light first: what is left is the warmer
-            # bounced light, so it darkens the channels by their share of direct light.
-            weight = self._floor_direct / (self._floor_direct + self._floor_ambient)
-            weight = weight / weight.mean()
-            factor = 1.0 - SHADOW_DEPTH * np.exp(-r2)[None, :] * weight[:, None]
+            # bounced light.
+            factor = 1.0 - SHADOW_DEPTH * np.exp(-r2)[None, :] * self._contact_weight[:, None]
             planes[:, ground] *= factor.astype(np.float32)
         t, normal = intersect_sphere(o, dw, centre, radius)
         closer = t < depth[window]

@@ -13,12 +13,19 @@ light         intensity relative to a normal hall, or dim (0.3),       ``normal`
 temperature   colour temperature of the light, kelvin (1500..15000)    ``4500``
 flicker       mains flicker depth, 0 (none) .. 1                       ``0.1``
 mains         mains frequency, 50 or 60 Hz                             ``50``
-delay         frames from a control write to the first frame showing   ``1``
-              it (1 = the next frame)
+delay         frames from a control write to the first frame showing   the sensor's
+              it (1 = the next frame), for every control               (1; ``imx219``:
+                                                                       exposure 2, the
+                                                                       rest 1)
+report        which settings a frame carries: ``exposed`` (those it    ``exposed``
+              was exposed with, which only a simulator knows) or
+              ``written`` (the last written, as a V4L2 camera reports)
 camera        ``lower`` or ``upper``                                   ``lower``
 hold          frames per ball distance in ``static-ball``              ``10``
-sensor        the sensor model: ``default`` (clean) or ``nao-v3`` (the    the scenario's
-              real NAO V3 module's colours and noise); see                (``nao-v3`` for
+sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the      the scenario's
+              real NAO V3 module's colours and noise) or ``imx219``       (``nao-v3`` for
+              (another module: pedestal left in, reciprocal gain,
+              offset chroma gains, exposure a frame late); see
               ``hal.sim.sensor.SENSORS``                                  far-ball,
                                                                           ball-in-goal,
                                                                           ball-at-feet)
@@ -72,6 +79,7 @@ from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
 
 LIGHT_LEVELS = {"dim": 0.3, "normal": 1.0, "bright": 3.0}
+REPORTS = ("exposed", "written")
 CAMERAS = ("lower", "upper")
 
 #: Controls each auto mode takes over.
@@ -79,6 +87,13 @@ AUTO_GOVERNS = {
     "auto_exposure": ("exposure",),
     "auto_gain": ("gain",),
     "auto_white_balance": ("red_balance", "blue_balance"),
+}
+
+#: The auto modes that govern each control.
+_MODES_OF = {
+    control: tuple(m for m, governed in AUTO_GOVERNS.items() if control in governed)
+    for controls in AUTO_GOVERNS.values()
+    for control in controls
 }
 
 URI_PARAMETERS = {
@@ -89,6 +104,7 @@ URI_PARAMETERS = {
     "flicker": "0..1",
     "mains": "50 or 60",
     "delay": "frames >= 1",
+    "report": "exposed or written",
     "camera": "lower or upper",
     "hold": "frames >= 1",
     "sensor": "one of " + ", ".join(SENSORS),
@@ -125,8 +141,12 @@ class SimCamera:
         Colour temperature of the light.
     flicker : Flicker
         Mains flicker.
-    delay : int
-        Frames from a control write to the first frame exposed with it (>= 1).
+    delay : int, optional
+        Frames from a control write to the first frame exposed with it (>= 1), for every
+        control (default: the sensor's ``control_delays``, else 1).
+    report : str
+        ``"exposed"``: each frame carries the settings it was exposed with; ``"written"``: the
+        settings last written, all a V4L2 driver can say.
     camera : str
         ``"lower"`` or ``"upper"``.
     realtime : bool
@@ -147,15 +167,18 @@ class SimCamera:
         light: float = 1.0,
         temperature_k: float = 4500.0,
         flicker: Flicker | None = None,
-        delay: int = 1,
+        delay: int | None = None,
+        report: str = "exposed",
         camera: str = "lower",
         realtime: bool = False,
         uri: str = "sim://spl",
         intrinsics: Intrinsics | None = None,
         sensor: SensorParameters | None = None,
     ) -> None:
-        if delay < 1:
+        if delay is not None and delay < 1:
             raise ValueError(f"control delay must be at least 1 frame, not {delay}")
+        if report not in REPORTS:
+            raise ValueError(f"report {report!r}; use one of {', '.join(REPORTS)}")
         if camera not in self.CAMERAS:
             raise CameraSelectError(f"unknown camera {camera!r}; this device has {self.CAMERAS}")
         self.scenario = scenario
@@ -163,11 +186,15 @@ class SimCamera:
         self.light = light
         self.temperature_k = temperature_k
         self.flicker = flicker or Flicker()
-        self.delay = delay
+        self.report = report
         self.realtime = realtime
         self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
         self._renderer = Renderer(scenario.scene, self.intrinsics)
         self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed, sensor)
+        own = self._sensor.params.control_delays
+        self.delay = 1 if delay is None else delay
+        #: Controls whose delay is not ``delay`` (the sensor's own, unless a delay was given).
+        self.delays: dict[str, int] = dict(own) if delay is None and own else {}
         self._period_s = self._sensor.params.frame_period_s
         self.info = CameraInfo(
             uri,
@@ -273,12 +300,19 @@ class SimCamera:
             flicker=self.flicker,
             blur_px=view.blur_px,
         )
-        changes = auto_update(self._sensor, settings, stats)
+        # The firmware's loops run on what the sensor does now, but one switched off meanwhile
+        # writes nothing more: its last values must not land on top of the manual ones.
+        changes = {
+            control: value
+            for control, value in auto_update(self._sensor, settings, stats).items()
+            if all(getattr(self._requested, mode) for mode in _MODES_OF[control])
+        }
         if changes:
             self._requested = self._requested.replace(**changes)
             self._schedule(changes)
         truth = self._truth(view, settings)
         self._sequence += 1
+        reported = settings if self.report == "exposed" else self._requested
         return Frame(
             yuyv,
             self.intrinsics.width,
@@ -286,7 +320,7 @@ class SimCamera:
             timestamp_ns,
             index,
             self._camera,
-            settings,
+            reported,
             truth,
         )
 
@@ -328,8 +362,11 @@ class SimCamera:
 
     def _schedule(self, values: dict[str, Any]) -> None:
         # A write between frames k-1 and k with delay d first shows in frame k + d - 1.
-        if values:
-            self._pending.append((self._sequence + self.delay - 1, values))
+        by_delay: dict[int, dict[str, Any]] = {}
+        for control, value in values.items():
+            by_delay.setdefault(self.delays.get(control, self.delay), {})[control] = value
+        for delay, part in sorted(by_delay.items()):
+            self._pending.append((self._sequence + delay - 1, part))
 
     def _settle(self, index: int) -> CameraSettings:
         due = [values for at, values in self._pending if at <= index]
@@ -394,7 +431,8 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
         light=_parse("light", parse_light, 1.0, lambda v: math.isfinite(v) and v > 0),
         temperature_k=_parse("temperature", float, 4500.0, lambda v: 1500 <= v <= 15000),
         flicker=flicker,
-        delay=_parse("delay", int, 1, lambda v: v >= 1),
+        delay=_parse("delay", int, None, lambda v: v >= 1),
+        report=_parse("report", str, "exposed", lambda v: v in REPORTS),
         camera=_parse("camera", str, "lower", lambda v: v in CAMERAS),
         realtime=_parse("realtime", int, 0, lambda v: v in (0, 1)) == 1,
         uri=uri.text,

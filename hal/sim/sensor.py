@@ -127,6 +127,22 @@ class SensorParameters:
         RMS of a fixed offset per column (the column amplifiers' mismatch), DN after the gain.
     row_noise_dn : float
         RMS of a fresh offset per row and frame (supply noise), DN after the gain.
+    isp_black_level_dn : int or None
+        The pedestal the ISP subtracts before its tone curve (None: all of ``black_level_dn``).
+        A module whose ISP leaves it in (0) lifts every black and compresses the picture's
+        answer to light: the tone curve sees ``black + signal``.
+    gain_law : str
+        How the gain control maps to analogue gain: ``"linear"`` (``1 + gain / 16``, the
+        NAO's) or ``"reciprocal"`` (``256 / (256 - 0.9 gain)``, the law of imx219-class
+        sensors' gain register, 1x to 9.7x).
+    gain_quantum : float
+        The analogue gain is rounded down to a multiple of this (0: not quantised).
+    balance_offset, balance_per_code : float
+        A red or blue code ``c`` gives the channel gain ``balance_offset + balance_per_code c``
+        (the NAO: ``c / 64``; an offset law such as ``0.25 + 1.75 c / 255`` elsewhere).
+    control_delays : tuple of (str, int), optional
+        Frames from a write to the first frame exposed with it, per control, for a module whose
+        controls do not all take effect together (None: the camera's one delay for all).
     """
 
     frame_period_s: float = 1.0 / 30.0
@@ -145,6 +161,12 @@ class SensorParameters:
     chroma_filter: bool = False
     column_noise_dn: float = 0.0
     row_noise_dn: float = 0.0
+    isp_black_level_dn: int | None = None
+    gain_law: str = "linear"
+    gain_quantum: float = 0.0
+    balance_offset: float = 0.0
+    balance_per_code: float = 1.0 / 64.0
+    control_delays: tuple[tuple[str, int], ...] | None = None
 
 
 #: The sensors ``sim://spl?sensor=NAME`` offers (see the module docstring).
@@ -169,6 +191,27 @@ SENSORS: dict[str, SensorParameters] = {
         column_noise_dn=2.0,
         row_noise_dn=1.0,
     ),
+    # A camera module unlike the NAO's, for camera control to hold on (issue 12): the ISP
+    # leaves the 64-code pedestal (16 in 8 bits) in front of its tone curve, the gain register
+    # has the reciprocal law quantised to 1/16, red and blue have an offset law, and exposure
+    # takes effect a frame after gain, as imx219-class sensors do.
+    "imx219": SensorParameters(
+        sensitivity=30000.0,
+        black_level_dn=64,
+        isp_black_level_dn=0,
+        gain_law="reciprocal",
+        gain_quantum=1.0 / 16.0,
+        balance_offset=0.25,
+        balance_per_code=1.75 / 255.0,
+        control_delays=(("exposure", 2), ("gain", 1)),
+    ),
+}
+
+
+#: Gain laws (``SensorParameters.gain_law``): analogue gain of a gain code.
+GAIN_LAWS = {
+    "linear": lambda code: 1.0 + code / 16.0,
+    "reciprocal": lambda code: 256.0 / (256.0 - 0.9 * code),
 }
 
 
@@ -214,8 +257,11 @@ class SensorModel:
             max(self._POOL_SIZE, 2 * width * height * 3), dtype=np.float32
         )
         p = self.params
+        if p.gain_law not in GAIN_LAWS:
+            raise ValueError(f"gain law {p.gain_law!r}; use one of {', '.join(GAIN_LAWS)}")
         codes = np.arange(p.adc_max + 1, dtype=np.float64)
-        linear = np.clip((codes - p.black_level_dn) / (p.adc_max - p.black_level_dn), 0.0, 1.0)
+        removed = p.black_level_dn if p.isp_black_level_dn is None else p.isp_black_level_dn
+        linear = np.clip((codes - removed) / (p.adc_max - removed), 0.0, 1.0)
         self._tone_lut = (255.0 * linear ** (1.0 / p.gamma)).astype(np.float32)
         self._column_offsets = (
             (np.random.default_rng([seed, 7]).standard_normal(width) * p.column_noise_dn).astype(
@@ -229,6 +275,7 @@ class SensorModel:
         self._work = np.empty(shape, dtype=np.float32)
         self._codes = np.empty(shape, dtype=np.uint16)
         self._rgb = np.empty(shape, dtype=np.float32)
+        self._gain_table: np.ndarray | None = None
 
     # --- the controls' physical meaning ---------------------------------------------------
 
@@ -236,15 +283,37 @@ class SensorModel:
         p = self.params
         return settings.exposure / 255.0 * p.max_exposure_fraction * p.frame_period_s
 
-    @staticmethod
-    def analogue_gain(gain: int) -> float:
-        return 1.0 + gain / 16.0
+    def analogue_gain(self, gain: float) -> float:
+        """The analogue gain a gain code stands for (``SensorParameters.gain_law``)."""
+        p = self.params
+        factor = GAIN_LAWS[p.gain_law](gain)
+        if p.gain_quantum:
+            factor = max(math.floor(factor / p.gain_quantum + 1e-9) * p.gain_quantum, 1.0)
+        return factor
+
+    def gain_code(self, factor: float) -> int:
+        """The gain code (0..255) whose analogue gain is nearest ``factor``."""
+        if self._gain_table is None:
+            self._gain_table = np.array([self.analogue_gain(c) for c in range(256)])
+        return int(np.argmin(np.abs(self._gain_table - factor)))
+
+    def balance_code(self, gain: float) -> float:
+        """The red or blue code of a channel gain (``balance_gain``'s inverse)."""
+        return (gain - self.params.balance_offset) / self.params.balance_per_code
+
+    def balance_gain(self, code: float) -> float:
+        """The red or blue channel gain a balance code stands for."""
+        return self.params.balance_offset + self.params.balance_per_code * code
 
     def channel_gains(self, settings: CameraSettings) -> np.ndarray:
         """Total analogue gain of the red, green and blue channels, ``(3,)``."""
         a = self.analogue_gain(settings.gain)
         return np.array(
-            [a * settings.red_balance / 64.0, a, a * settings.blue_balance / 64.0],
+            [
+                a * self.balance_gain(settings.red_balance),
+                a,
+                a * self.balance_gain(settings.blue_balance),
+            ],
             dtype=np.float32,
         )
 
@@ -504,14 +573,15 @@ def auto_update(
             changes["exposure"] = exposure
         if settings.auto_gain:
             needed = total / max(exposure, 1)
-            changes["gain"] = round(min(max((needed - 1.0) * 16.0, 0.0), 255.0))
+            changes["gain"] = model.gain_code(needed)
     if settings.auto_white_balance:
         r, g, b = (float(x) for x in stats.raw_means)
         for name, channel, current in (
             ("red_balance", r, settings.red_balance),
             ("blue_balance", b, settings.blue_balance),
         ):
-            target = 64.0 * g / max(channel, 1e-6)  # grey world: this channel's mean = green's
+            # Grey world: this channel's mean is made green's.
+            target = model.balance_code(g / max(channel, 1e-6))
             value = current + AUTO_SPEED * (target - current)
             changes[name] = round(min(max(value, 0.0), 255.0))
     return changes

@@ -134,6 +134,20 @@ def test_flicker_makes_bands_unless_exposure_is_whole_flicker_periods():
     assert np.allclose(steady, 1.0, atol=1e-5)
 
 
+_MANUAL = {
+    "gain": 0,
+    "red_balance": 64,
+    "blue_balance": 64,
+    "brightness": 128,
+    "contrast": 64,
+    "saturation": 128,
+    "hue": 0,
+    "sharpness": 0,
+    "hflip": False,
+    "vflip": False,
+}
+
+
 @pytest.mark.parametrize("delay", [1, 2])
 def test_a_control_write_shows_after_the_configured_delay(delay, open_manual):
     camera = open_manual(f"sim://spl?scenario=lighting-step&delay={delay}")
@@ -144,6 +158,49 @@ def test_a_control_write_shows_after_the_configured_delay(delay, open_manual):
     darker = [f.luma.mean() < 0.85 * before.luma.mean() for f in after]
     halved = [f.settings.exposure == before.settings.exposure // 2 for f in after]
     assert darker == halved == [False] * (delay - 1) + [True, True]
+
+
+def test_the_imx219_module_takes_gain_a_frame_before_exposure(open_manual):
+    camera = open_manual("sim://spl?scenario=lighting-step&sensor=imx219&flicker=0")
+    for _ in range(3):
+        before = camera.capture()
+    camera.apply({"exposure": before.settings.exposure // 2})
+    exposure_step = [camera.capture().luma.mean() for _ in range(3)]
+    camera.apply({"gain": 200})
+    gain_step = [camera.capture().luma.mean() for _ in range(3)]
+    base = before.luma.mean()
+    assert [y < base - 3 for y in exposure_step] == [False, True, True]
+    assert [y > exposure_step[-1] + 3 for y in gain_step] == [True, True, True]
+
+
+def test_a_v4l2_style_camera_reports_what_was_written_not_what_exposed(open_manual):
+    camera = open_manual("sim://spl?scenario=white-card&sensor=imx219&report=written")
+    camera.capture()
+    camera.apply({"exposure": 40})
+    shown = camera.capture()
+    assert shown.settings.exposure == 40  # written: exposure takes two frames to show
+    exposed = open_manual("sim://spl?scenario=white-card&sensor=imx219")
+    exposed.capture()
+    exposed.apply({"exposure": 40})
+    assert exposed.capture().settings.exposure != 40
+    with pytest.raises(hal.CameraUriError, match="report"):
+        hal.open_camera("sim://spl?report=guessed")
+
+
+def test_the_imx219_module_s_chain_is_unlike_the_nao_s():
+    from hal.sim.sensor import SENSORS, SensorModel
+
+    model = SensorModel(8, 8, 0, SENSORS["imx219"])
+    assert model.analogue_gain(0) == 1.0 and model.analogue_gain(255) == pytest.approx(9.625)
+    gains = {model.analogue_gain(c) for c in range(0, 18)}
+    assert gains == {1.0, 1.0625}  # quantised to 1/16: the first step is 17 codes wide
+    assert model.balance_gain(0) == 0.25 and model.balance_gain(255) == pytest.approx(2.0)
+    # The pedestal stays in front of the tone curve: black is not 0.
+    dark = np.zeros((3, 8, 8), np.float32)
+    yuyv, _ = model.expose(
+        dark, hal.CameraSettings(**{**_MANUAL, "exposure": 10}), np.ones(3), frame_index=0
+    )
+    assert yuyv[:, 0::2].mean() > 60
 
 
 def test_auto_mode_loses_the_colours_of_interest(open_manual):

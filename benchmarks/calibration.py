@@ -1,13 +1,22 @@
-"""Self-calibration speed on the simulated camera, against a libcamera-style baseline.
+"""Self-calibration speed on two camera plants, against a libcamera-style baseline.
+
+Plants (``sim://spl``, both reporting only the settings last written, as every V4L2 camera
+does): the simulated NAO camera (``sensor=default``: one frame of delay, no black level, gain
+``1 + code/16``, red/blue ``code/64``) and an imx219-class module unlike it
+(``sensor=imx219``: the pedestal left before the tone curve, reciprocal gain quantised to
+1/16, red/blue ``0.25 + 1.75 code/255``, exposure a frame after gain). Tunings: the packaged
+one alone, and what ``camctl identify`` + ``camctl tune`` make for that camera (done here, in
+the same run, from the frames alone).
 
 Starts: the camera's own auto mode (after 20 frames of it), every loop control at 0, every one
-at its maximum, and 20 random ones; lights: dim, normal, bright, each at 3000 K and 6500 K;
-control delays of 1 and 2 frames. For each delay the tuning is what a user gets from
-``camctl tune`` on a trace recorded at that delay (done here, in the same run).
+at its maximum, and 20 random ones; lights: dim, normal, bright, each at 3500 K and 6500 K.
+(At 3000 K the imx219's blue gain, 2x at most, cannot make the card neutral: no loop can.)
 
 Measured per run: frames until both loops are in band (interpolated MSV 2.5 +/- 0.2; the white
-card's U and V in [125, 129]) and stay there for 10 frames; the overshoot of the MSV past its
-band; the ball-detection rate on the 10 frames that follow.
+card's U and V in [125, 129]) and stay there for 10 frames; how far the MSV and U/V went past
+their bands on the far side of the target; the ball-detection rate on the 10 frames that
+follow. And the daemon on ``lighting-step`` (the light halves at frame 60 and doubles back at
+120): frames until the MSV is back in band after each step, and band crossings after that.
 
 Baseline: what libcamera's software-ISP AGC and AWB do, re-implemented from their description:
 the same 5-region MSV and 2.5 +/- 0.2 dead band; when too dark, exposure (then gain) times 1.1
@@ -17,7 +26,9 @@ same criterion.
 
 Also printed: what the per-frame statistics cost (the daemon computes them on every frame).
 
-Targets (issue 3): median <= 8 frames, worst <= 15 frames from every start.
+Targets (issue 12): median <= 8, worst <= 15 frames after identify + tune on that camera;
+<= 12 / <= 20 with the packaged tuning alone; the daemon back in band within 6 frames with at
+most one crossing.
 
 Run: python benchmarks/calibration.py [--random-starts N] [--stats-only] [--json]
 """
@@ -27,27 +38,31 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-from contextlib import suppress
 
 import numpy as np
 
 import hal
 from camera_ctl.calibrate import MANUAL, CalibrationError, calibrate
+from camera_ctl.daemon import ContinuousCalibration
 from camera_ctl.design import tune
-from camera_ctl.stats import luma_histogram, mean_sample_value, measure
+from camera_ctl.identify import excite, identify
+from camera_ctl.stats import luma_histogram, mean_sample_value, measure, tone_of
 from camera_ctl.tuning import Tuning, load_tuning
 from vision.config import default_config
 from vision.pipeline import Pipeline
 
 LIGHTS = ("dim", "normal", "bright")
-TEMPERATURES = (3000, 6500)
-DELAYS = (1, 2)
+TEMPERATURES = (3500, 6500)
+PLANTS = ("default", "imx219")
 HOLD = 10
 MAX_FRAMES = 80
 
 
-def uri(light, temperature, delay):
-    return f"sim://spl?scenario=white-card&light={light}&temperature={temperature}&delay={delay}"
+def uri(light, temperature, sensor, scenario="white-card"):
+    return (
+        f"sim://spl?scenario={scenario}&light={light}&temperature={temperature}"
+        f"&sensor={sensor}&report=written"
+    )
 
 
 def starts(count: int) -> dict[str, hal.CameraSettings | str]:
@@ -71,21 +86,12 @@ def start_settings(camera, start, config):
     return start.merged_over(config.camera)
 
 
-def tuning_for(delay: int, base: Tuning, config) -> Tuning:
-    """What camctl tune gives for a camera with this delay (trace from an all-zero start)."""
-    records = []
-    # A trace that did not converge still identifies the plant.
-    with hal.open_camera(uri("normal", 4500, delay)) as camera, suppress(CalibrationError):
-        calibrate(
-            camera,
-            config,
-            base,
-            start=start_settings(camera, starts(0)["zeros"], config),
-            hold=HOLD,
-            max_frames=MAX_FRAMES,
-            on_frame=records.append,
-        )
-    return tune(records, base)[0]
+def identified_tuning(sensor: str, base: Tuning, config) -> Tuning:
+    """What camctl identify + camctl tune make for this camera, from its frames alone."""
+    with hal.open_camera(uri("normal", 4500, sensor)) as camera:
+        observations, delays = excite(camera, config)
+        found = identify(observations, delays, camera.control_info(), camera.info.fps)
+    return tune(found.plant, base)[0]
 
 
 def ball_rate(camera, pipeline, frames=10) -> float:
@@ -106,6 +112,7 @@ def in_band(stats, tuning) -> bool:
 
 
 def run_ours(camera, start, config, tuning):
+    """Frames to converge (None: it did not), MSV overshoot, U/V overshoot."""
     frames = []
     try:
         result = calibrate(
@@ -120,18 +127,22 @@ def run_ours(camera, start, config, tuning):
         converged = result.converged_at
     except CalibrationError:
         converged = None
-    return converged, msv_overshoot([r["soft_msv"] for r in frames], tuning)
+    w = tuning.white_balance
+    uv = max(overshoot([r[c] for r in frames if r[c] is not None], w.target, w.band) for c in "uv")
+    msv = overshoot([r["soft_msv"] for r in frames], tuning.exposure.target, tuning.exposure.band)
+    return converged, msv, uv
 
 
-def msv_overshoot(msvs, tuning) -> float:
-    """How far the MSV went past its band on the far side of the target, after first
+def overshoot(values, target, band) -> float:
+    """How far a signal went past its band on the far side of the target, after first
     reaching the target (0 when it never crossed)."""
-    target, band = tuning.exposure.target, tuning.exposure.band
-    side = np.sign(target - msvs[0])
-    crossed = [i for i, m in enumerate(msvs) if np.sign(target - m) != side]
+    if not values:
+        return 0.0
+    side = np.sign(target - values[0])
+    crossed = [i for i, m in enumerate(values) if np.sign(target - m) != side]
     if side == 0 or not crossed:
         return 0.0
-    return max(0.0, max(-side * (target - m) for m in msvs[crossed[0] :]) - band)
+    return max(0.0, max(-side * (target - m) for m in values[crossed[0] :]) - band)
 
 
 def exposure_frames(msvs, tuning):
@@ -159,7 +170,7 @@ def run_baseline(camera, start, config, tuning):
     run, msvs = 0, []
     for index in range(MAX_FRAMES + HOLD):
         frame = camera.capture()
-        stats = measure(frame.yuyv, white, gamma=tuning.plant.gamma)
+        stats = measure(frame.yuyv, white, **tone_of(tuning.plant))
         msvs.append(stats.soft_msv)
         if in_band(stats, tuning):
             run += 1
@@ -214,7 +225,7 @@ def statistics_cost(config) -> dict[str, float]:
 
     from camera_ctl.daemon import ContinuousCalibration
 
-    with hal.open_camera(uri("normal", 4500, 1)) as camera:
+    with hal.open_camera(uri("normal", 4500, "default")) as camera:
         camera.apply(config.camera)
         frames = [camera.capture() for _ in range(4)]
         infos = camera.control_info()
@@ -236,6 +247,32 @@ def statistics_cost(config) -> dict[str, float]:
     return costs
 
 
+def daemon_steps(sensor: str, tuning: Tuning, config, white: str) -> dict[str, int | None]:
+    """The daemon on lighting-step: frames back in band after the light halves (frame 60)
+    and doubles (120), and band crossings after each."""
+    with hal.open_camera(uri("normal", 4500, sensor, "lighting-step")) as camera:
+        camera.apply(config.camera)
+        daemon = ContinuousCalibration(camera.control_info(), config, tuning, white=white)
+        msvs = []
+        for _ in range(180):
+            writes = daemon.step(camera.capture())
+            if writes:
+                camera.apply(writes)
+            msvs.append(daemon.last_stats.soft_msv)
+    t = tuning.exposure
+    result: dict[str, int | None] = {}
+    for name, start in (("halved", 61), ("doubled", 121)):
+        inside = [abs(m - t.target) <= t.band for m in msvs[start : start + 59]]
+        back = inside.index(True) if True in inside else None
+        result[f"{name}_back_frames"] = back
+        result[f"{name}_crossings"] = (
+            None
+            if back is None
+            else sum(a != b for a, b in zip(inside[back:], inside[back + 1 :], strict=False))
+        )
+    return result
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--random-starts", type=int, default=20)
@@ -254,46 +291,48 @@ def main() -> int:
             f"rectangle, {costs['stats_lut_white_ms_median']:.3f} ms with LUT white pixels"
         )
         return 0
-    base = Tuning()  # the untuned starting values: tune_for() identifies from them
     packaged = load_tuning()
     pipeline = Pipeline(config, track=False)
-    ours, baseline, baseline_exposure, overshoot, rates = [], [], [], [], []
-    per_delay = {}
-    for delay in DELAYS:
-        tuning = (
-            packaged if delay == packaged.plant.delay_frames else tuning_for(delay, base, config)
-        )
-        mine = []
+    result: dict = dict(costs)
+    rates = []
+    for sensor in PLANTS:
+        tunings = {"packaged": packaged, "identified": identified_tuning(sensor, packaged, config)}
+        for name, tuning in tunings.items():
+            frames, msv_over, uv_over = [], [], []
+            for light in LIGHTS:
+                for temperature in TEMPERATURES:
+                    for start in starts(args.random_starts).values():
+                        with hal.open_camera(uri(light, temperature, sensor)) as camera:
+                            first = start_settings(camera, start, config)
+                            converged, msv, uv = run_ours(camera, first, config, tuning)
+                            if converged is not None:
+                                rates.append(ball_rate(camera, pipeline))
+                        frames.append(converged)
+                        msv_over.append(msv)
+                        uv_over.append(uv)
+            result[f"{sensor}_{name}"] = {
+                **summarise(frames),
+                "msv_overshoot_median": statistics.median(msv_over),
+                "msv_overshoot_worst": max(msv_over),
+                "uv_overshoot_median": statistics.median(uv_over),
+                "uv_overshoot_worst": max(uv_over),
+                **{
+                    f"daemon_{white}": daemon_steps(sensor, tuning, config, white)
+                    for white in ("none", "lut")
+                },
+            }
+        baseline, baseline_exposure = [], []
         for light in LIGHTS:
             for temperature in TEMPERATURES:
                 for start in starts(args.random_starts).values():
-                    with hal.open_camera(uri(light, temperature, delay)) as camera:
+                    with hal.open_camera(uri(light, temperature, sensor)) as camera:
                         first = start_settings(camera, start, config)
-                        frames, over = run_ours(camera, first, config, tuning)
-                        mine.append(frames)
-                        overshoot.append(over)
-                        if frames is not None:
-                            rates.append(ball_rate(camera, pipeline))
-                    with hal.open_camera(uri(light, temperature, delay)) as camera:
-                        first = start_settings(camera, start, config)
-                        both, exposure_only = run_baseline(camera, first, config, tuning)
-                        baseline.append(both)
-                        baseline_exposure.append(exposure_only)
-        ours += mine
-        per_delay[f"delay_{delay}"] = summarise(mine)
-    result = {
-        **costs,
-        "ours": summarise(ours),
-        "baseline": summarise(baseline),
-        "baseline_exposure_only": summarise(baseline_exposure),
-        **per_delay,
-        "msv_overshoot_median": statistics.median(overshoot),
-        "ball_detection_rate_after": statistics.mean(rates) if rates else None,
-    }
-    o = result["ours"]
-    b = result["baseline_exposure_only"]
-    if o["frames_median"] and b["frames_median"]:
-        result["exposure_speedup_median"] = b["frames_median"] / o["frames_median"]
+                        both, exposure_only = run_baseline(camera, first, config, packaged)
+                    baseline.append(both)
+                    baseline_exposure.append(exposure_only)
+        result[f"{sensor}_baseline"] = summarise(baseline)
+        result[f"{sensor}_baseline_exposure_only"] = summarise(baseline_exposure)
+    result["ball_detection_rate_after"] = statistics.mean(rates) if rates else None
     if args.json:
         print(json.dumps(result))
         return 0
@@ -301,23 +340,37 @@ def main() -> int:
         f"statistics per frame: {costs['stats_ms_median']:.3f} ms with the white rectangle, "
         f"{costs['stats_lut_white_ms_median']:.3f} ms with LUT white pixels"
     )
-    print(f"{'':22} {'runs':>5} {'converged':>10} {'median':>7} {'worst':>6}")
-    for name in ("ours", "delay_1", "delay_2", "baseline", "baseline_exposure_only"):
-        r = result[name]
-        print(
-            f"{name:22} {r['runs']:5d} {r['converged']:10d} {r['frames_median']!s:>7} "
-            f"{r['frames_worst']!s:>6}"
-        )
     print(
-        f"targets: median <= 8, worst <= 15 frames; MSV overshoot past the band (median) "
-        f"{result['msv_overshoot_median']:.3f}; ball detected in "
+        f"{'':34} {'runs':>5} {'converged':>10} {'median':>7} {'worst':>6} "
+        f"{'MSV over':>9} {'U/V over':>9}"
+    )
+    for sensor in PLANTS:
+        for name in ("packaged", "identified", "baseline", "baseline_exposure_only"):
+            r = result[f"{sensor}_{name}"]
+            over = (
+                f"{r['msv_overshoot_worst']:9.3f} {r['uv_overshoot_worst']:9.2f}"
+                if "msv_overshoot_worst" in r
+                else ""
+            )
+            print(
+                f"{sensor + ' ' + name:34} {r['runs']:5d} {r['converged']:10d} "
+                f"{r['frames_median']!s:>7} {r['frames_worst']!s:>6} {over}"
+            )
+    print("daemon on lighting-step: frames back in band after the light halves / doubles")
+    for sensor in PLANTS:
+        for name in ("packaged", "identified"):
+            for white in ("none", "lut"):
+                d = result[f"{sensor}_{name}"][f"daemon_{white}"]
+                print(
+                    f"  {sensor} {name:10} --white {white:4}: {d['halved_back_frames']} "
+                    f"({d['halved_crossings']} crossings) / {d['doubled_back_frames']} "
+                    f"({d['doubled_crossings']} crossings)"
+                )
+    print(
+        "targets: identified median <= 8, worst <= 15; packaged <= 12 / <= 20 frames; daemon "
+        f"<= 6 frames, <= 1 crossing. Ball detected in "
         f"{100 * (result['ball_detection_rate_after'] or 0):.0f} % of frames after"
     )
-    if "exposure_speedup_median" in result:
-        print(
-            f"baseline's exposure loop alone / ours (both loops), median frames: "
-            f"{result['exposure_speedup_median']:.1f}x"
-        )
     return 0
 
 

@@ -8,12 +8,17 @@ wants next into the same context. What one algorithm learns of a frame that anot
 passed through the context, not through the caller: the exposure loop records how far the
 MSV is from its target (``msv_error``), and the white balance waits for it to be small.
 
+A controller cannot ask a camera which settings exposed a frame: a V4L2 driver reports only
+what was last written. Each keeps its own ``WriteHistory`` and the delays of the camera's model
+(``camera_ctl.plant``), and so knows what a frame was exposed with from its sequence number.
+
 ``run_step`` is the step the one-shot calibration (``camera_ctl.calibrate``) and the daemon
 (``camera_ctl.daemon``) share: every algorithm's ``process``, then every ``prepare``.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
@@ -53,8 +58,9 @@ class FrameContext:
     ----------
     stats : FrameStatistics
         This frame's statistics.
-    exposed_with : hal.CameraSettings
-        The settings the frame reports; a controller adds what it wrote since.
+    sequence : int
+        The frame's sequence number (frames dropped in between count: delays are in frames of
+        the sensor).
     msv_error : float or None
         Written by the exposure loop: the soft MSV minus its target.
     writes : dict
@@ -62,9 +68,52 @@ class FrameContext:
     """
 
     stats: FrameStatistics
-    exposed_with: hal.CameraSettings
+    sequence: int
     msv_error: float | None = None
     writes: dict[str, int] = field(default_factory=dict)
+
+
+class WriteHistory:
+    """The values a controller wrote, and the frame after which it wrote each.
+
+    With the camera's delays it tells which value exposed a frame: a write made after frame
+    ``k`` with a delay of ``d`` frames is first seen in frame ``k + d``.
+
+    Parameters
+    ----------
+    start : mapping of str to float
+        The values in effect before the first write.
+    delays : mapping of str to int
+        Frames of delay of each control.
+    """
+
+    KEEP = 16  # writes remembered per control: far more than any delay
+
+    def __init__(self, start: Mapping[str, float], delays: Mapping[str, int]) -> None:
+        self._delays = dict(delays)
+        self._writes: dict[str, deque[tuple[int, float]]] = {
+            name: deque([(-(2**62), value)], maxlen=self.KEEP) for name, value in start.items()
+        }
+
+    def write(self, sequence: int, values: Mapping[str, float]) -> None:
+        """``values`` were written after frame ``sequence``."""
+        for name, value in values.items():
+            writes = self._writes[name]
+            if writes[-1][1] != value:
+                writes.append((sequence, value))
+
+    def in_effect(self, name: str, sequence: int) -> float:
+        """The value of ``name`` that exposed frame ``sequence``."""
+        shown = sequence - self._delays[name]
+        value = self._writes[name][0][1]
+        for at, written in self._writes[name]:
+            if at > shown:
+                break
+            value = written
+        return value
+
+    def last(self, name: str) -> float:
+        return self._writes[name][-1][1]
 
 
 class Algorithm(Protocol):
@@ -78,10 +127,11 @@ class Algorithm(Protocol):
 
 
 def run_step(
-    algorithms: Sequence[Algorithm], stats: FrameStatistics, exposed_with: hal.CameraSettings
+    algorithms: Sequence[Algorithm], stats: FrameStatistics, sequence: int
 ) -> FrameContext:
-    """One control step: every algorithm processes the frame, then each prepares its writes."""
-    frame = FrameContext(stats, exposed_with)
+    """One control step on frame ``sequence``: every algorithm processes the frame, then each
+    prepares its writes."""
+    frame = FrameContext(stats, sequence)
     for algorithm in algorithms:
         algorithm.process(frame)
     for algorithm in algorithms:

@@ -18,7 +18,7 @@ import hal
 from camera_ctl.algorithm import Algorithm, Session, run_step
 from camera_ctl.errors import CalibrationError
 from camera_ctl.exposure import ExposureControl
-from camera_ctl.stats import measure
+from camera_ctl.stats import measure, tone_of
 from camera_ctl.tuning import Tuning
 from camera_ctl.white_balance import TemperatureWhiteBalance, WhiteBalanceControl
 from vision.config import Config
@@ -110,10 +110,10 @@ def calibrate(
     run_start, dark_frames, no_white_frames = None, 0, 0
     for count in range(1, max_frames + 1):
         frame = camera.capture()
-        stats = measure(frame.yuyv, rect_tuple, gamma=tuning.plant.gamma)
+        stats = measure(frame.yuyv, rect_tuple, **tone_of(tuning.plant))
         in_band = exposure.in_band(stats) and (rect is None or white.in_band(stats))
         run_start = (run_start if run_start is not None else frame.sequence) if in_band else None
-        writes = run_step(algorithms, stats, frame.settings).writes
+        writes = run_step(algorithms, stats, frame.sequence).writes
         record = {
             "sequence": frame.sequence,
             "settings": frame.settings.as_dict(),
@@ -150,6 +150,18 @@ def calibrate(
             and (not white.reference_valid(stats) or (white.at_limit and not white.in_band(stats)))
         )
         no_white_frames = no_white_frames + 1 if unusable else 0
+        if no_white_frames >= 5 and rect is not None and white.reference_valid(stats):
+            pinned = (
+                ", ".join(f"{k} {v}" for k, v in white.controls().items())
+                if isinstance(white, WhiteBalanceControl)
+                else "the white-balance temperature"
+            )
+            raise CalibrationError(
+                f"no white reference visible in the rectangle x={rect.x} y={rect.y} "
+                f"width={rect.width} height={rect.height}: what is there cannot be made neutral "
+                f"(U {stats.u:.0f}, V {stats.v:.0f}) with {pinned} at the end of a range; hold "
+                "a white card there, or the light is too far from white for this camera"
+            )
         if no_white_frames >= 5 and rect is not None:
             raise CalibrationError(
                 f"no white reference visible in the rectangle x={rect.x} y={rect.y} "
@@ -161,6 +173,6 @@ def calibrate(
     last = trace[-1]
     raise CalibrationError(
         f"no convergence within {max_frames} frames (last MSV "
-        f"{last['soft_msv']:.2f}, U {last['u']}, V {last['v']}); record "
-        "a trace with --trace and retune with camctl tune"
+        f"{last['soft_msv']:.2f}, U {last['u']}, V {last['v']}); model this camera with "
+        "camctl identify and design its loops with camctl tune"
     )

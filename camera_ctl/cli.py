@@ -1,7 +1,8 @@
 """The ``camctl`` command: camera self-calibration and the tuning of its loops.
 
 ``camctl calibrate``   one-shot calibration; writes the settings into the config atomically
-``camctl tune``        identify the plant in a calibration trace and design the PI gains
+``camctl identify``    drive the camera through a short excitation and write its model
+``camctl tune``        design the PI gains for a camera model with python-control
 ``camctl daemon``      continuous calibration with a local control socket
 ``camctl status`` / ``lock`` / ``unlock`` / ``set CONTROL=VALUE``   talk to the daemon
 
@@ -126,16 +127,71 @@ def _start_settings(start: str, camera, config) -> hal.CameraSettings | None:
     return config.camera.replace(**{n: pick(infos[n]) for n in names if n in infos})
 
 
+def _identify(args: argparse.Namespace) -> int:
+    from camera_ctl.identify import excite, identify
+    from camera_ctl.plant import save_plant
+
+    path = Path(args.config) if args.config else None
+    config = load_config(path) if path is not None else default_config()
+
+    def on_phase(phase: str, frames: int) -> None:
+        print(f"camctl identify: {phase} (frame {frames})", file=sys.stderr, flush=True)
+
+    with hal.open_camera(args.camera) as camera:
+        observations, delays = excite(camera, config, max_frames=args.max_frames, on_phase=on_phase)
+        found = identify(observations, delays, camera.control_info(), camera.info.fps)
+    p = found.plant
+    save_plant(p, args.out, comment=f"Identified on {args.camera} in {found.frames} frames.")
+    report = {
+        "frames": found.frames,
+        "tone_residual_luma": round(found.tone_residual, 3),
+        "notes": found.notes,
+        "plant": dataclasses.asdict(p),
+    }
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    print(
+        f"identified in {found.frames} frames: delays exposure {p.exposure_delay}, gain "
+        f"{p.gain_delay}, red/blue {p.balance_delay} frame(s); tone curve gamma {p.gamma:.2f} "
+        f"with black level {p.black_level:.4f} (fit to {found.tone_residual:.2f} grey "
+        f"levels); gain {p.gain_factors[-1]:.2f}x at code {p.gain_codes[-1]:.0f}"
+        + (f" in steps of {p.gain_quantum:g}" if p.gain_quantum else "")
+        + f"; red/blue gain proportional to code + {p.red_offset:.1f} / + {p.blue_offset:.1f}"
+        + (
+            f"; flicker {p.flicker_hz:.0f} Hz, depth {100 * p.flicker_depth:.1f} %"
+            if p.flicker_depth
+            else "; no flicker seen"
+        )
+        + f"; MSV model mismatch {p.mismatch[0]:.2f}..{p.mismatch[1]:.2f}"
+    )
+    for note in found.notes:
+        print(f"camctl identify: {note}", file=sys.stderr)
+    print(f"wrote {args.out}; next: camctl tune --plant {args.out} --out tuning.toml")
+    return 0
+
+
 def _tune(args: argparse.Namespace) -> int:
-    from camera_ctl.design import plot_steps, read_trace, tune
+    from camera_ctl.design import plot_steps, tune
+    from camera_ctl.plant import load_plant
 
     base = load_tuning(args.tuning)
-    tuning, exposure, white = tune(read_trace(args.trace), base)
-    p = tuning.plant
+    plant = load_plant(args.plant)
+    tuning, exposure, white, notes = tune(
+        plant,
+        base,
+        max_pole=args.max_pole,
+        max_overshoot=args.max_overshoot,
+        accept_best=args.accept_best,
+        delays=args.delays,
+    )
+    for note in notes:
+        print(f"camctl tune: accepted a design that misses a bound: {note}", file=sys.stderr)
+    plant = tuning.plant
     print(
-        f"plant: delay {p.delay_frames} frame(s), gamma {p.gamma:.2f}, MSV-change mismatch "
-        f"{p.mismatch[0]:.2f}..{p.mismatch[1]:.2f}, V per ln(red gain) "
-        f"{p.v_per_log_red:.1f}, U per ln(blue gain) {p.u_per_log_blue:.1f}"
+        f"plant: delays exposure {plant.exposure_delay}, gain {plant.gain_delay}, red/blue "
+        f"{plant.balance_delay}; gamma {plant.gamma:.2f}, black level {plant.black_level:.4f}; "
+        f"MSV-change mismatch {plant.mismatch[0]:.2f}..{plant.mismatch[1]:.2f}"
     )
     for name, d in (("exposure", exposure), ("white balance", white)):
         print(
@@ -143,12 +199,37 @@ def _tune(args: argparse.Namespace) -> int:
             f"frames, overshoot {100 * d.overshoot:.1f} %, largest pole {d.max_pole:.2f}"
         )
     if args.out:
-        save_tuning(tuning, args.out, comment=f"Identified from {args.trace}.")
+        save_tuning(tuning, args.out, comment=f"Designed for {args.plant}.")
         print(f"wrote {args.out}")
     if args.plot:
         plot_steps(args.plot, tuning)
         print(f"saved the step responses to {args.plot}")
     return 0
+
+
+def _delay_range(text: str) -> tuple[int, int]:
+    """An ``argparse`` type: ``LOW-HIGH`` frames of delay, 1 <= LOW <= HIGH <= 4."""
+    low, _, high = text.partition("-")
+    try:
+        pair = (int(low), int(high or low))
+    except ValueError:
+        pair = (0, 0)
+    if not 1 <= pair[0] <= pair[1] <= 4:
+        raise argparse.ArgumentTypeError(
+            f"expected a delay range LOW-HIGH in frames, 1 <= LOW <= HIGH <= 4, got {text!r}"
+        )
+    return pair
+
+
+def _fraction(text: str) -> float:
+    """An ``argparse`` type: a number in (0, 1)."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not 0 < value < 1:
+        raise argparse.ArgumentTypeError(f"expected a number between 0 and 1, got {text!r}")
+    return value
 
 
 def _frame_rate(text: str) -> float:
@@ -269,11 +350,56 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--max-frames", type=positive_int, default=60)
     cal.add_argument("--verbose", action="store_true", help="one line per frame even off a TTY")
     cal.set_defaults(run=_calibrate)
-    tune = commands.add_parser("tune", help="identify the plant in a trace, design the gains")
-    tune.add_argument("--trace", required=True, help="trace from camctl calibrate --trace")
+    ident = commands.add_parser(
+        "identify", help="drive the camera through an excitation, write its model"
+    )
+    ident.add_argument("--camera", default=DEFAULT_CAMERA, help=f"default {DEFAULT_CAMERA}")
+    ident.add_argument(
+        "--config",
+        help="config file: start exposure, white-reference rectangle (default: the packaged one)",
+    )
+    ident.add_argument(
+        "--out", default="plant.toml", help="camera model file to write (default plant.toml)"
+    )
+    ident.add_argument(
+        "--max-frames",
+        type=positive_int,
+        default=200,
+        help="stop with an error rather than take more frames (default 200)",
+    )
+    ident.add_argument("--json", action="store_true", help="print the model as JSON")
+    ident.set_defaults(run=_identify)
+    tune = commands.add_parser("tune", help="design the PI gains for a camera model")
+    tune.add_argument("--plant", required=True, help="camera model from camctl identify")
     tune.add_argument("--tuning", help="tuning to start from (default: the packaged one)")
     tune.add_argument("--out", help="write the new tuning file here")
     tune.add_argument("--plot", help="save the exposure loop's step responses (PNG)")
+    tune.add_argument(
+        "--max-pole",
+        type=_fraction,
+        default=0.95,
+        help="largest closed-loop pole magnitude allowed over the model's uncertainty "
+        "(default 0.95)",
+    )
+    tune.add_argument(
+        "--max-overshoot",
+        type=_fraction,
+        default=0.10,
+        help="largest step overshoot allowed, a fraction (default 0.10)",
+    )
+    tune.add_argument(
+        "--accept-best",
+        action="store_true",
+        help="when no gains meet the bounds, write the best stable design (and say what it "
+        "misses) instead of failing",
+    )
+    tune.add_argument(
+        "--delays",
+        type=_delay_range,
+        metavar="LOW-HIGH",
+        help="the delay is not known, only its range (for a tuning meant for cameras not "
+        "identified yet): the loops assume HIGH frames and the design holds for each",
+    )
     tune.set_defaults(run=_tune)
 
     daemon = commands.add_parser("daemon", help="continuous calibration with a control socket")

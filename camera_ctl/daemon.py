@@ -2,8 +2,11 @@
 
 ``ContinuousCalibration`` runs the one-shot loops (``camera_ctl.calibrate``) on every frame
 it is given, with hysteresis: while the picture is in band it writes nothing; it starts
-searching only when the MSV leaves a wider band (or U/V theirs) for two frames running, and
-stops once both are back in the narrow band for three. Statistics are the cheap per-frame ones
+searching only when the MSV leaves a wider band, the linear light level moves by a fifth from
+where it converged, or U/V leave theirs, for two frames running, and stops once both are back
+in the narrow band for three. The light level is measured after the camera model's black level
+and tone curve: on a camera that leaves its black level in, halving the light moves the MSV by
+less than the wide band, never the light level. Statistics are the cheap per-frame ones
 (a strided histogram and a rectangle's mean). The white reference is the configured rectangle,
 or the pixels the colour table classifies as white (field lines, for a robot on the field with
 no card in front of it), or none (exposure only).
@@ -20,6 +23,7 @@ calibration runs; the hysteresis numbers are tuning (``[daemon]`` of the tuning 
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Any
 
 import numpy as np
@@ -29,12 +33,15 @@ from camera_ctl.algorithm import Algorithm, Session, run_step
 from camera_ctl.calibrate import MANUAL
 from camera_ctl.errors import CameraControlError
 from camera_ctl.exposure import ExposureControl
-from camera_ctl.stats import FrameStatistics, lut_white, measure
+from camera_ctl.stats import FrameStatistics, WhitePixels, lut_white, measure, tone_of
 from camera_ctl.tuning import Tuning
 from camera_ctl.white_balance import WhiteBalanceControl
 from vision.config import Config
 
 WHITE_SOURCES = ("rect", "lut", "none")
+#: The least share of its pixels at convergence the LUT's white class may keep (and the inverse
+#: the most it may grow by) and still be taken for the same white reference.
+WHITE_KEPT = 0.6
 LOOP_CONTROLS = ("exposure", "gain", "red_balance", "blue_balance")
 
 
@@ -87,6 +94,10 @@ class ContinuousCalibration:
         self._out_frames = 0
         self._in_frames = 0
         self._last_written: dict[str, int] = {}
+        self._converged_level = math.nan
+        self._last_white: WhitePixels | None = None
+        self._white_reference: WhitePixels | None = None
+        self.white_note = ""
         self.last_stats: FrameStatistics | None = None
         self.settings: hal.CameraSettings | None = None
         self.reloads = -1  # reload() counts itself, including this first load
@@ -168,18 +179,48 @@ class ContinuousCalibration:
     # --- frames -----------------------------------------------------------------------------
 
     def statistics(self, frame: hal.Frame) -> FrameStatistics:
-        gamma = self.tuning.plant.gamma
+        tone = tone_of(self.tuning.plant)
         if self.white_source == "rect":
             r = self.config.white_reference
-            return measure(frame.yuyv, (r.x, r.y, r.width, r.height), gamma=gamma)
-        stats = measure(frame.yuyv, gamma=gamma)
+            return measure(frame.yuyv, (r.x, r.y, r.width, r.height), **tone)
+        stats = measure(frame.yuyv, **tone)
         if self.white_source == "lut":
             from vision.index import index_image
 
             white = (index_image(frame.yuyv, self.lut) & self._white_mask) != 0
-            u, v, white_y, white_std = lut_white(frame.yuyv, white)
-            stats = dataclasses.replace(stats, u=u, v=v, white_y=white_y, white_y_std=white_std)
+            self._last_white = lut_white(frame.yuyv, white)
+            found = self._check_white(self._last_white)
+            if found is not None:
+                # The white class is many objects at many brightnesses: the spread that says
+                # whether they are one colour is the chroma's (``WhitePixels``).
+                stats = dataclasses.replace(
+                    stats, u=found.u, v=found.v, white_y=found.y, white_y_std=found.chroma_std
+                )
         return stats
+
+    def _check_white(self, found: WhitePixels | None) -> WhitePixels | None:
+        """The LUT's white pixels if they are still the reference they were at convergence.
+
+        When the light changes, the table's white class first loses its dimmed pixels (or takes
+        in others) until the exposure is back: the pixels left are other objects, of another
+        colour, and balancing on them drives the white balance off. So the class is checked
+        against its own statistics at the last convergence: at least ``WHITE_KEPT`` of as many
+        pixels, and not more than 1 / ``WHITE_KEPT`` as many. Until it is again, the white
+        balance holds (and ``status`` says why).
+        """
+        reference = self._white_reference
+        if found is None or reference is None:
+            self.white_note = "" if found is not None else "no pixels classified white"
+            return found
+        share = found.count / reference.count
+        if WHITE_KEPT <= share <= 1.0 / WHITE_KEPT:
+            self.white_note = ""
+            return found
+        self.white_note = (
+            f"the white class holds {found.count} pixels, {reference.count} at the last "
+            "convergence: holding the white balance until it is the same white again"
+        )
+        return None
 
     def _in(self, stats: FrameStatistics, msv_width: float, uv_width: float) -> bool:
         t = self.tuning
@@ -200,7 +241,9 @@ class ContinuousCalibration:
             return {}
         t = self.tuning
         if self.state == "converged":
-            outside = not self._in(stats, t.daemon.msv_leave, t.daemon.uv_leave)
+            outside = not self._in(stats, t.daemon.msv_leave, t.daemon.uv_leave) or (
+                self._level_moved(stats)
+            )
             self._out_frames = self._out_frames + 1 if outside else 0
             if self._out_frames < t.daemon.leave_frames:
                 return {}
@@ -209,8 +252,11 @@ class ContinuousCalibration:
         self._in_frames = self._in_frames + 1 if inside else 0
         if self._in_frames >= t.daemon.enter_frames:
             self.state, self._out_frames, self.reason = "converged", 0, ""
+            self._converged_level = stats.level
+            if self.white_source == "lut" and self._last_white is not None:
+                self._white_reference = self._last_white
             return {}
-        writes = run_step(self.algorithms, stats, frame.settings).writes
+        writes = run_step(self.algorithms, stats, frame.sequence).writes
         if self.exposure.at_maximum and stats.soft_msv < t.exposure.target - t.exposure.band:
             self.state, self.reason = "failed", "too dark at maximum exposure and gain"
         elif self.state == "failed":
@@ -222,6 +268,13 @@ class ContinuousCalibration:
         }
         self._last_written.update(changed)
         return changed
+
+    def _level_moved(self, stats: FrameStatistics) -> bool:
+        """The light has changed since convergence by more than ``daemon.level_leave`` (ln)."""
+        then, now = self._converged_level, stats.level
+        if not (then > 0 and now > 0):  # nan or black: nothing to compare
+            return False
+        return abs(math.log(now / then)) > self.tuning.daemon.level_leave
 
     def status(self) -> dict[str, Any]:
         s = self.last_stats
@@ -236,4 +289,5 @@ class ContinuousCalibration:
             "msv_5_region": None if s is None else round(s.msv, 3),
             "u": None if s is None or s.u is None else round(s.u, 2),
             "v": None if s is None or s.v is None else round(s.v, 2),
+            "white": self.white_note,
         }

@@ -1,39 +1,41 @@
-"""Plant identification from a calibration trace, and PI design with python-control.
+"""PI design with python-control for an identified camera model (``camctl tune``).
 
 **Plant.** The exposure loop sees, after ``d`` frames of delay, a change of the interpolated
 MSV of ``rho * s * dx`` for a change ``dx`` of log total exposure, where ``s`` is the
-sensitivity the frame's histogram predicts (``camera_ctl.stats``) and ``rho`` the mismatch
-between prediction and camera (1 for a perfect model). The controller divides its error by
-``s``, so what it must be robust to is the normalised plant ``P(z) = rho z^-d`` over the range
-of ``rho`` the trace shows. The white-balance loops measure their error in log channel gain
-through the tone curve (``WhiteBalanceControl.gain_errors``), where the plant gain is about 1;
-identification still reports how the reference's V (U) moves per unit of log red (blue) gain
-near neutral (``v_per_log_red``, ``u_per_log_blue``), as a check on the camera.
+sensitivity the frame's histogram predicts (``camera_ctl.stats``, through the model's tone
+curve and black level) and ``rho`` the mismatch between prediction and camera (1 for a perfect
+model). The controller divides its error by ``s``, so what it must be robust to is the
+normalised plant ``P(z) = rho z^-d`` over the range of ``rho`` the model carries
+(``Plant.mismatch``, measured by ``camctl identify``). The white-balance loops measure their
+error in log channel gain through the model (``WhiteBalanceControl.gain_errors``), where the
+plant gain is about 1; they are designed for +/- 30 % around it.
 
-``identify`` reads all of that off a trace written by ``camctl calibrate --trace``: the delay
-from when written controls show up in the frames, the tone curve's ``gamma`` from luma against
-exposure, ``rho`` from measured over predicted MSV changes, the chroma slopes by regression.
-
-**Design.** For the identified delay, ``design`` searches the PI gains ``(kp, ki)`` of the
+**Design.** For the model's delay, ``design`` searches the PI gains ``(kp, ki)`` of the
 incremental controller ``C(z) = kp + ki / (1 - z^-1)`` for the fastest step response of
 ``C P / (1 + C P)`` whose closed-loop poles stay inside a circle of radius ``max_pole`` and
 whose overshoot stays under ``max_overshoot`` for every ``rho`` in the range: stability is
 judged on the poles over the whole range, never on a single gain margin (python-control can
-report an infinite margin for this one-frame-delay loop where the true one is finite).
+report an infinite margin for this one-frame-delay loop where the true one is finite). When no
+gains meet both bounds, ``DesignError`` says which bound the best stable design misses, by how
+much, and carries that design, for the user to accept or to widen the bounds.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import control as ct
 import numpy as np
+from scipy.signal import lfilter
 
-from camera_ctl.tuning import Plant, Tuning, log_total_exposure
-from vision.errors import ConfigError
+from camera_ctl.errors import CameraControlError
+from camera_ctl.plant import Plant
+from camera_ctl.tuning import Tuning
+
+#: The chroma loops' plant-gain range: the model's linearisation is good to about this.
+WHITE_MISMATCH = (0.7, 1.3)
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,22 +66,66 @@ def _delay(frames: int, gain: float = 1.0) -> ct.TransferFunction:
 
 
 def closed_loop(
-    kp: float, ki: float, rho: float, delay: int, predictor: bool = True
+    kp: float,
+    ki: float,
+    rho: float,
+    delay: int,
+    predictor: bool = True,
+    model_delay: int | None = None,
 ) -> ct.TransferFunction:
     """From the target to the measured (normalised) MSV, for the incremental PI
     ``C(z) = kp + ki / (1 - z^-1)`` and the plant ``rho z^-delay`` (dt = 1 frame).
 
     With ``predictor`` (a Smith predictor, as ``ExposureControl`` runs) the controller adds to
     each measurement the modelled effect of the writes it has made that the frame does not show
-    yet, so it closes its loop through ``z^-1 + (rho - 1) z^-delay``: a one-frame loop when the
-    model is right, the full delay only in the part the model gets wrong.
+    yet, for a camera it believes has ``model_delay`` frames of delay (default: ``delay``, the
+    model is right). It closes its loop through ``z^-1 + rho z^-delay - z^-model_delay``: a
+    one-frame loop when the model is right, the full delay only in the part it gets wrong.
     """
+    model_delay = delay if model_delay is None else model_delay
     controller = ct.tf([kp + ki, -kp], [1.0, -1.0], dt=1)
     plant = _delay(delay, rho)
-    if not predictor or delay == 1:
+    if not predictor or (delay == 1 and model_delay == 1):
         return ct.feedback(controller * plant, 1)
-    seen = _delay(1) + _delay(delay, rho - 1.0)
+    seen = _delay(1) + _delay(delay, rho) - _delay(model_delay)
     return plant * ct.feedback(controller, seen)
+
+
+def loop_polynomials(
+    kp: float,
+    ki: float,
+    rho: float,
+    delay: int,
+    predictor: bool = True,
+    model_delay: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Numerator and denominator of ``closed_loop`` in powers of ``q = z^-1``, written out by
+    hand.
+
+    With ``Cn = (kp + ki) - kp q`` the loop is ``rho q^delay Cn / ((1 - q) + Cn F)``, where
+    ``F`` is the feedback path: ``q + rho q^delay - q^model_delay`` with the predictor,
+    ``rho q^delay`` without. The design's search runs on these (thousands of candidates at a
+    few microseconds each); ``closed_loop``, built by python-control, checks and reports the
+    design found. The two are the same loop (``tests/camera_ctl/test_design.py``).
+    """
+    model_delay = delay if model_delay is None else model_delay
+    controller = np.array([kp + ki, -kp])
+    feedback = np.zeros(max(delay, model_delay) + 1)
+    feedback[delay] += rho
+    if predictor:
+        feedback[1] += 1.0
+        feedback[model_delay] -= 1.0
+    denominator = np.convolve(controller, feedback)
+    denominator[:2] += [1.0, -1.0]
+    numerator = rho * np.concatenate((np.zeros(delay), controller))
+    return numerator, denominator
+
+
+def _metrics(num: np.ndarray, den: np.ndarray, frames: int = 80) -> tuple[int, float]:
+    y = lfilter(num, den, np.ones(frames))
+    outside = np.nonzero(np.abs(y - 1.0) > 0.05)[0]
+    settling = int(outside[-1] + 1) if outside.size else 0
+    return settling, float(max(y.max() - 1.0, 0.0))
 
 
 def step_metrics(system: ct.TransferFunction, frames: int = 80) -> tuple[int, float]:
@@ -91,37 +137,100 @@ def step_metrics(system: ct.TransferFunction, frames: int = 80) -> tuple[int, fl
     return settling, float(max(y.max() - 1.0, 0.0))
 
 
+class DesignError(CameraControlError):
+    """No PI gains meet the bounds. ``best`` is the best stable design (None when no gains on
+    the grid are stable over the whole range), ``missed`` says which bound it misses by how
+    much."""
+
+    def __init__(self, message: str, best: Design | None, missed: list[str]) -> None:
+        super().__init__(message)
+        self.best = best
+        self.missed = missed
+
+
 def design(
     delay: int,
     mismatch: tuple[float, float],
     *,
     max_pole: float = 0.95,
     max_overshoot: float = 0.10,
+    also_delays: tuple[int, ...] = (),
 ) -> Design:
     """The fastest PI for ``rho z^-delay`` that meets the pole and overshoot bounds for every
-    ``rho`` in ``mismatch`` (checked at both ends and the nominal 1)."""
+    ``rho`` in ``mismatch`` (checked at both ends and the nominal 1), with a predictor for
+    ``delay`` frames; and, when ``also_delays`` are given, on cameras with those delays too (a
+    tuning for cameras not yet identified, whose delay is not known).
+
+    Raises
+    ------
+    DesignError
+        No gains meet both bounds (see there).
+    """
     rhos = sorted({mismatch[0], 1.0, mismatch[1]})
+    cases = [(r, d) for d in sorted({delay, *also_delays}) for r in rhos]
     best: Design | None = None
+    closest: tuple[float, Design] | None = None  # (worst relative excess, design)
     for ki in np.arange(0.05, 1.501, 0.025):
         for kp in np.arange(-0.3, 0.601, 0.05):
             if kp + ki < 0.02:  # no action on the current error: not a useful controller
                 continue
-            poles = [np.abs(closed_loop(kp, ki, r, delay).poles()).max() for r in rhos]
-            if max(poles) > max_pole:
+            loops = {(r, d): loop_polynomials(kp, ki, r, d, model_delay=delay) for r, d in cases}
+            poles = max(np.abs(np.roots(den)).max() for _, den in loops.values())
+            if poles >= 1.0:
                 continue
-            overshoot = max(step_metrics(closed_loop(kp, ki, r, delay))[1] for r in rhos)
-            if overshoot > max_overshoot:
+            metrics = {case: _metrics(*loop) for case, loop in loops.items()}
+            overshoot = max(m[1] for m in metrics.values())
+            settling = metrics[(1.0, delay)][0]
+            candidate = Design(
+                round(float(kp), 4), round(float(ki), 4), settling, overshoot, float(poles)
+            )
+            if poles <= max_pole and overshoot <= max_overshoot:
+                if best is None or (settling, -ki) < (best.settling_frames, -best.ki):
+                    best = candidate
                 continue
-            settling = step_metrics(closed_loop(kp, ki, 1.0, delay))[0]
-            candidate = Design(float(kp), float(ki), settling, overshoot, float(max(poles)))
-            if best is None or (settling, -ki) < (best.settling_frames, -best.ki):
-                best = candidate
-    if best is None:
-        raise ValueError(
-            f"no PI gains meet the bounds for delay {delay} and mismatch "
-            f"{mismatch}; widen max_pole or max_overshoot"
+            excess = max(
+                (poles - max_pole) / max(1.0 - max_pole, 1e-6),
+                (overshoot - max_overshoot) / max(max_overshoot, 1e-6),
+            )
+            if closest is None or (excess, settling) < (closest[0], closest[1].settling_frames):
+                closest = (excess, candidate)
+    if best is not None:
+        return _checked(best, cases, delay)
+    where = f"delay {delay} and mismatch {mismatch[0]:.2f}..{mismatch[1]:.2f}"
+    if also_delays:
+        where += f" (and cameras of delay {', '.join(map(str, sorted(set(also_delays))))})"
+    if closest is None:
+        raise DesignError(f"no PI gains are stable for {where}", None, [])
+    found = _checked(closest[1], cases, delay)
+    missed = []
+    if found.max_pole > max_pole:
+        missed.append(
+            f"largest pole {found.max_pole:.3f} against --max-pole {max_pole:g} "
+            f"({found.max_pole - max_pole:.3f} over)"
         )
-    return best
+    if found.overshoot > max_overshoot:
+        missed.append(
+            f"overshoot {100 * found.overshoot:.1f} % against --max-overshoot "
+            f"{max_overshoot:g} ({100 * (found.overshoot - max_overshoot):.1f} points over)"
+        )
+    raise DesignError(
+        f"no PI gains meet the bounds for {where}: the best stable design (kp {found.kp:.3f}, "
+        f"ki {found.ki:.3f}, settling {found.settling_frames} frames) misses "
+        f"{' and '.join(missed)}; accept it with --accept-best, or widen the bound",
+        found,
+        missed,
+    )
+
+
+def _checked(found: Design, cases: list[tuple[float, int]], delay: int) -> Design:
+    """``found``'s figures as python-control computes them for the loop (``closed_loop``)."""
+    loops = {(r, d): closed_loop(found.kp, found.ki, r, d, model_delay=delay) for r, d in cases}
+    return dataclasses.replace(
+        found,
+        settling_frames=step_metrics(loops[(1.0, delay)])[0],
+        overshoot=max(step_metrics(loop)[1] for loop in loops.values()),
+        max_pole=float(max(np.abs(loop.poles()).max() for loop in loops.values())),
+    )
 
 
 def stable_range(
@@ -131,97 +240,86 @@ def stable_range(
     return np.array([np.abs(closed_loop(kp, ki, r, delay, predictor).poles()).max() for r in rhos])
 
 
-# --- identification ---------------------------------------------------------------------------
-
-
-def read_trace(path: str | Path) -> list[dict]:
-    """Records of a JSON-lines trace (``camctl calibrate --trace``)."""
-    records = []
+def _design_or_best(
+    delay: int,
+    mismatch: tuple[float, float],
+    accept_best: bool,
+    also_delays: tuple[int, ...],
+    **bounds: float,
+) -> tuple[Design, str]:
     try:
-        with open(path) as handle:
-            for number, line in enumerate(handle, 1):
-                if line.strip():
-                    try:
-                        records.append(json.loads(line))
-                    except json.JSONDecodeError as exc:
-                        raise ConfigError(
-                            f"{path}:{number}: not a JSON record ({exc.msg})"
-                        ) from None
-    except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    if len(records) < 6:
-        raise ConfigError(
-            f"{path}: {len(records)} records; identification needs a trace of "
-            "at least 6 frames that moves the controls"
-        )
-    return records
+        return design(delay, mismatch, also_delays=also_delays, **bounds), ""
+    except DesignError as exc:
+        if not accept_best or exc.best is None:
+            raise
+        return exc.best, " and ".join(exc.missed)
 
 
-def _log_exposure(settings: dict, gain_offset: float) -> float:
-    return log_total_exposure(settings["exposure"], settings["gain"], gain_offset)
+def tune(
+    plant: Plant,
+    base: Tuning,
+    *,
+    max_pole: float = 0.95,
+    max_overshoot: float = 0.10,
+    accept_best: bool = False,
+    delays: tuple[int, int] | None = None,
+) -> tuple[Tuning, Design, Design, list[str]]:
+    """Design both loops for a camera model (``camctl identify``).
 
+    Parameters
+    ----------
+    plant : Plant
+    base : Tuning
+        The tuning whose other values are kept.
+    max_pole, max_overshoot : float
+        Bounds every design must meet over the model's uncertainty.
+    accept_best : bool
+        When no gains meet the bounds, take the best stable design (the notes say what it
+        misses) rather than raise.
+    delays : (int, int), optional
+        The camera's control delay is not known, only that it lies in this range (a tuning
+        for cameras not identified yet): the model takes the largest for every control, and
+        each design must hold on cameras of every delay in the range.
 
-def identify(records: list[dict], gain_offset: float = 16.0) -> Plant:
-    """The plant seen in a trace (see the module docstring)."""
-    # Delay: after how many frames written values are the ones in effect.
-    votes = {}
-    for lag in (1, 2, 3):
-        votes[lag] = sum(
-            records[i + lag]["settings"]["exposure"] == records[i]["written"]["exposure"]
-            and records[i + lag]["settings"]["gain"] == records[i]["written"]["gain"]
-            for i in range(len(records) - lag)
-            if records[i]["written"]["exposure"] != records[i]["settings"]["exposure"]
-            or records[i]["written"]["gain"] != records[i]["settings"]["gain"]
-        )
-    delay = max(votes, key=lambda lag: (votes[lag], -lag))
-    x = np.array([_log_exposure(r["settings"], gain_offset) for r in records])
-    y = np.array([r["mean_y"] for r in records])
-    linear = (y > 15) & (y < 170)
-    gamma = 2.2
-    if linear.sum() >= 3 and np.ptp(x[linear]) > 0.3:
-        slope = np.polyfit(x[linear], np.log(y[linear]), 1)[0]
-        gamma = float(min(max(1.0 / slope, 1.0), 4.0)) if slope > 0 else gamma
-    soft = np.array([r["soft_msv"] for r in records])
-    sens = np.array([r["sensitivity"] for r in records])
-    dx, ds = np.diff(x), np.diff(soft)
-    moved = (np.abs(dx) > 0.05) & (sens[:-1] > 0.05)
-    ratios = ds[moved] / (sens[:-1][moved] * dx[moved])
-    ratios = ratios[np.isfinite(ratios) & (ratios > 0)]
-    mismatch = (0.6, 1.6)
-    if ratios.size >= 3:
-        lo, hi = np.percentile(ratios, [10, 90])
-        mismatch = (float(min(lo, 1.0)), float(max(hi, 1.0)))
-    chroma = {}
-    for control, channel, default in (("red_balance", "v", 28.0), ("blue_balance", "u", 26.0)):
-        g = np.log(np.maximum([r["settings"][control] for r in records], 1))
-        c = np.array([np.nan if r[channel] is None else r[channel] for r in records])
-        # Only frames where the white is well exposed and its chroma in the linear range:
-        # a dark or clipped white reads grey whatever the channel gains.
-        ok = (
-            np.isfinite(c)
-            & (np.abs(c - 128.0) <= 30.0)
-            & np.array([r["white_y"] is not None and 60 <= r["white_y"] <= 240 for r in records])
-        )
-        chroma[control] = default
-        if ok.sum() >= 4 and np.ptp(g[ok]) > 0.1:
-            slope = float(np.polyfit(g[ok], c[ok], 1)[0])
-            chroma[control] = slope if slope > 1 else default
-    return Plant(delay, gamma, mismatch, chroma["red_balance"], chroma["blue_balance"])
+    Returns
+    -------
+    tuning : Tuning
+        ``base`` with the model and the designed gains.
+    exposure, white : Design
+    notes : list of str
+        The bounds a design accepted with ``accept_best`` misses.
 
-
-def tune(records: list[dict], base: Tuning) -> tuple[Tuning, Design, Design]:
-    """Identify the plant in a trace and design both loops for it."""
-    plant = identify(records, base.exposure.gain_offset)
-    exposure = design(plant.delay_frames, plant.mismatch)
-    # The chroma loops: their slopes are fitted per camera, so plan for +/- 30 % error.
-    white = design(plant.delay_frames, (0.7, 1.3))
+    Raises
+    ------
+    DesignError
+        No gains meet the bounds, and ``accept_best`` is not given (or nothing is stable).
+    """
+    also: tuple[int, ...] = ()
+    if delays is not None:
+        low, high = delays
+        if not 1 <= low <= high:
+            raise ValueError(f"a delay range is 1 <= low <= high frames, not {low}..{high}")
+        plant = dataclasses.replace(plant, exposure_delay=high, gain_delay=high, balance_delay=high)
+        also = tuple(range(low, high + 1))
+    bounds = {"max_pole": max_pole, "max_overshoot": max_overshoot}
+    exposure, missed_e = _design_or_best(
+        plant.delay_frames, plant.mismatch, accept_best, also, **bounds
+    )
+    white, missed_w = _design_or_best(
+        plant.balance_delay, WHITE_MISMATCH, accept_best, also, **bounds
+    )
+    notes = [
+        f"{loop}: {text}"
+        for loop, text in (("exposure", missed_e), ("white balance", missed_w))
+        if text
+    ]
     tuning = dataclasses.replace(
         base,
         plant=plant,
         exposure=dataclasses.replace(base.exposure, kp=exposure.kp, ki=exposure.ki),
         white_balance=dataclasses.replace(base.white_balance, kp=white.kp, ki=white.ki),
     )
-    return tuning, exposure, white
+    return tuning, exposure, white, notes
 
 
 def plot_steps(path: str | Path, tuning: Tuning) -> None:

@@ -12,9 +12,16 @@ fast from any start and keep it stable:
   one gain step. No loop can be held in that band; the trace still records the 5-region MSV;
 * its gain is scheduled by the sensitivity that the frame's own histogram predicts, so the PI
   designed for the normalised plant (``camera_ctl.design``) holds over the whole range;
-* it is a Smith predictor: each frame says which settings it was exposed with, so the
-  controller adds to the measured MSV the modelled effect of the writes the frame does not show
-  yet, and a two-frame control delay costs little more than one.
+* it is a Smith predictor that keeps its own history of writes (``WriteHistory``): with the
+  delays of the camera's model it knows which of its writes a frame does not show yet, and adds
+  their modelled effect to the measured MSV, so a two-frame control delay costs little more
+  than one, on any camera (none has to say which settings exposed a frame);
+* it works in the camera model's terms (``camera_ctl.plant``): the sensitivity is predicted
+  with the black level removed, and the total exposure is exposure code times the measured
+  analogue gain of the gain code;
+* the band is the calibration's and the daemon's stopping rule, not the controller's: the PI
+  runs on every frame it is given, as designed, also while a transient passes through the band
+  (a PI reset each time it comes back in band is another, more overshooting loop).
 
 Its output splits into exposure and gain in the configured order (the thesis: gain first,
 exposure when gain saturates); the split follows the controller's total, so the hand-over is
@@ -25,11 +32,17 @@ from __future__ import annotations
 
 import math
 
-import hal
-from camera_ctl.algorithm import FrameContext, Session
+import numpy as np
+
+from camera_ctl.algorithm import FrameContext, Session, WriteHistory
 from camera_ctl.pi import PI
 from camera_ctl.stats import FrameStatistics
-from camera_ctl.tuning import analogue_gain, log_total_exposure
+
+#: Smallest change of log exposure between frames whose answer corrects the model (about 20 %).
+ANSWER_MIN_STEP = 0.2
+#: Below this share of the predicted MSV change, the picture is taken not to answer.
+DEAD_ANSWER = 0.3
+MIN_SHARE = 0.1
 
 
 class ExposureControl:
@@ -44,23 +57,39 @@ class ExposureControl:
         )
         t = session.tuning.exposure
         self.tuning = t
+        self.plant = plant = session.tuning.plant
         self.exposure_range = (max(infos["exposure"].minimum, 1), infos["exposure"].maximum)
         self.gain_range = (infos["gain"].minimum, infos["gain"].maximum)
         self._full_exposure, self._full_gain = self.exposure_range, self.gain_range
+        codes = np.arange(self.gain_range[0], self.gain_range[1] + 1)
+        self._gain_codes = codes
+        self._gain_factors = np.array([plant.gain_factor(float(c)) for c in codes])
         self.reference_exposure = min(
             max(reference_exposure, self.exposure_range[0]), self.exposure_range[1]
         )
         self.pi = PI(t.kp, t.ki, 0.0, 0.0)
-        self.log_exposure = log_total_exposure(
-            settings.exposure or 0, settings.gain or 0, t.gain_offset
+        start = {"exposure": settings.exposure or 0, "gain": settings.gain or 0}
+        self.history = WriteHistory(
+            start, {"exposure": plant.exposure_delay, "gain": plant.gain_delay}
         )
+        self.log_exposure = self._log_total(start["exposure"], start["gain"])
+        self._last_seen: tuple[float, float, float] | None = None
+        self._share = 1.0
         self._set_limits()
+
+    def _log_total(self, exposure: float, gain: float) -> float:
+        return math.log(max(exposure, 1.0) * self._factor(gain))
+
+    def _factor(self, gain: float) -> float:
+        lo, hi = self._gain_codes[0], self._gain_codes[-1]
+        if lo <= gain <= hi and float(gain).is_integer():
+            return float(self._gain_factors[int(gain) - lo])
+        return self.plant.gain_factor(gain)
 
     def _set_limits(self) -> None:
         """The PI's output range: log total exposure from both controls' ranges."""
-        offset = self.tuning.gain_offset
-        self.pi.minimum = log_total_exposure(self.exposure_range[0], self.gain_range[0], offset)
-        self.pi.maximum = log_total_exposure(self.exposure_range[1], self.gain_range[1], offset)
+        self.pi.minimum = self._log_total(self.exposure_range[0], self.gain_range[0])
+        self.pi.maximum = self._log_total(self.exposure_range[1], self.gain_range[1])
         self.log_exposure = self.pi.clamp(self.log_exposure)
 
     def hold(self, control: str, value: int | None) -> None:
@@ -78,9 +107,6 @@ class ExposureControl:
             self.gain_range = chosen
         self._set_limits()
 
-    def _factor(self, gain: float) -> float:
-        return analogue_gain(gain, self.tuning.gain_offset)
-
     @property
     def at_maximum(self) -> bool:
         return self.log_exposure >= self.pi.maximum - 1e-9
@@ -88,41 +114,67 @@ class ExposureControl:
     def in_band(self, stats: FrameStatistics) -> bool:
         return abs(stats.soft_msv - self.tuning.target) <= self.tuning.band
 
-    def log_exposure_of(self, settings: hal.CameraSettings) -> float:
-        return log_total_exposure(
-            settings.exposure or 0, settings.gain or 0, self.tuning.gain_offset
-        )
+    def seen_log_exposure(self, sequence: int) -> float:
+        """The log total exposure that exposed frame ``sequence``, from the write history."""
+        h = self.history
+        return self._log_total(h.in_effect("exposure", sequence), h.in_effect("gain", sequence))
 
     def process(self, frame: FrameContext) -> None:
         """Move the log total exposure toward the target; record the MSV's error."""
         t = self.tuning
-        stats, exposed_with = frame.stats, frame.exposed_with
+        stats = frame.stats
         frame.msv_error = stats.soft_msv - t.target
-        if self.in_band(stats):
-            self.pi.reset()  # hold still while in band: no writes, no drift
-            return
+        h = self.history
+        seen = self.seen_log_exposure(frame.sequence)
+        sensitivity = stats.sensitivity * self._answer(stats, seen)
         # Smith predictor: add what the writes this frame does not show yet will do.
-        pending = self.log_exposure - self.log_exposure_of(exposed_with)
-        predicted = stats.soft_msv + stats.sensitivity * pending
-        error = (t.target - predicted) / max(stats.sensitivity, t.min_sensitivity)
+        written = self._log_total(h.last("exposure"), h.last("gain"))
+        predicted = stats.soft_msv + sensitivity * (written - seen)
+        error = (t.target - predicted) / max(sensitivity, t.min_sensitivity)
         target = self.pi.compensate(self.log_exposure, error)
         step = min(max(target - self.log_exposure, -t.max_step), t.max_step)
         self.log_exposure += step
 
+    def _answer(self, stats: FrameStatistics, seen: float) -> float:
+        """The share of the predicted sensitivity to use: 1, unless the picture has stopped
+        answering the exposure.
+
+        The sensitivity comes from the model's tone curve. On a camera unlike the model (a
+        black level it does not know lifts the picture's floor, and there the MSV answers a
+        tenth of the prediction) the loop would creep up from dark in small steps. So when the
+        last exposure change of more than ``ANSWER_MIN_STEP`` in log exposure moved a dark
+        picture (MSV more than two bands below its target) by less than ``DEAD_ANSWER`` of the
+        prediction, the measured share is used (at least ``MIN_SHARE``) until the picture
+        answers again. A moderate mismatch is left to the
+        design's robustness: a share estimated through an unknown delay would only add noise.
+        """
+        last = self._last_seen
+        self._last_seen = (seen, stats.soft_msv, stats.sensitivity)
+        if last is None or abs(seen - last[0]) < ANSWER_MIN_STEP:
+            return self._share
+        predicted = 0.5 * (stats.sensitivity + last[2]) * (seen - last[0])
+        measured = (stats.soft_msv - last[1]) / predicted if abs(predicted) > 1e-3 else 1.0
+        dark = stats.soft_msv < self.tuning.target - 2.0 * self.tuning.band
+        self._share = max(measured, MIN_SHARE) if dark and measured < DEAD_ANSWER else 1.0
+        return self._share
+
     def prepare(self, frame: FrameContext) -> None:
-        frame.writes.update(self.controls())
+        controls = self.controls()
+        self.history.write(frame.sequence, controls)
+        frame.writes.update(controls)
 
     def controls(self) -> dict[str, int]:
         """The exposure and gain the loop's total stands for, split in the configured order."""
         total = math.exp(self.log_exposure)
-        lo_f, hi_f = self._factor(self.gain_range[0]), self._factor(self.gain_range[1])
+        lo, hi = self.gain_range
+        usable = self._gain_factors[lo - self._gain_codes[0] : hi - self._gain_codes[0] + 1]
+        lo_f, hi_f = float(usable[0]), float(usable[-1])
         if self.tuning.priority == "gain":
             factor = min(max(total / self.reference_exposure, lo_f), hi_f)
             exposure = min(max(total / factor, self.exposure_range[0]), self.exposure_range[1])
         else:
             exposure = min(max(total / lo_f, self.exposure_range[0]), self.exposure_range[1])
         exposure = round(exposure)
-        factor = min(max(total / exposure, lo_f), hi_f)
-        gain = round(factor * self.tuning.gain_offset - self.tuning.gain_offset)
-        gain = min(max(gain, self.gain_range[0]), self.gain_range[1])
+        factor = total / exposure
+        gain = lo + int(np.argmin(np.abs(usable - factor)))
         return {"exposure": int(exposure), "gain": int(gain)}

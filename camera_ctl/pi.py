@@ -11,7 +11,11 @@ state, what a position-form PI needs bolted on:
   no separate integrator to wind up while it is, so the loop comes off a limit at once;
 * **bumpless hand-over**: the controller starts from whatever value it is handed (the camera's
   current setting, or the other actuator's share when gain saturates and exposure takes over);
-* **reset**: forgets the previous error, so the next step has no proportional kick.
+* **reset**: the loop starts again from rest: the error before its next step is taken as 0,
+  so that step is ``(kp + ki) e``, exactly what ``C(z) = kp + ki / (1 - z^-1)`` gives for a
+  step from rest. (Taking the next error itself as the previous one, as this module once did,
+  drops the proportional term from the first step: the loop as coded is then not the loop as
+  designed, and overshoots more than the design says.)
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ class PI:
     ki: float
     minimum: float
     maximum: float
-    _previous_error: float | None = None
+    _previous_error: float = 0.0
 
     def __post_init__(self) -> None:
         if self.minimum > self.maximum:
@@ -47,13 +51,13 @@ class PI:
 
     def compensate(self, value: float, error: float) -> float:
         """The next output, from the current ``value`` and this frame's ``error``."""
-        previous = error if self._previous_error is None else self._previous_error
-        self._previous_error = error
+        previous, self._previous_error = self._previous_error, error
         output = value + self.kp * (error - previous) + self.ki * error
         return min(max(output, self.minimum), self.maximum)
 
     def reset(self) -> None:
-        self._previous_error = None
+        """Start again from rest (see the module docstring)."""
+        self._previous_error = 0.0
 
     def clamp(self, value: float) -> float:
         return min(max(value, self.minimum), self.maximum)

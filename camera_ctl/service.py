@@ -19,6 +19,9 @@ What comes in from outside never stops the service and never reaches it unchecke
   refused if someone else owns it); at start a stale socket left by a dead daemon is removed,
   anything else at that path is refused, never deleted.
 
+Only the controls the camera takes are written: one it refuses is named once and left alone
+(``apply_taken``).
+
 The loop runs at most at ``max_fps`` (30 by default), so a camera that does not pace its own
 frames (the simulator without ``realtime=1``) does not take a whole core.
 """
@@ -238,7 +241,8 @@ def serve(
     period = 1.0 / max_fps if max_fps > 0 else 0.0
     count = 0
     try:
-        camera.apply(calibration.start_settings(calibration.config))
+        refused: set[str] = set()
+        apply_taken(camera, calibration.start_settings(calibration.config).as_dict(), refused)
         while not stop.is_set() and (frames is None or count < frames):
             started = time.monotonic()
             while not commands.empty():
@@ -250,7 +254,7 @@ def serve(
             frame = camera.capture()
             writes = calibration.step(frame)
             if writes:
-                camera.apply(writes)
+                apply_taken(camera, writes, refused)
             with status_lock:
                 snapshot = calibration.status()
             count += 1
@@ -265,6 +269,28 @@ def serve(
             for sig, handler in previous.items():
                 signal.signal(sig, handler)
     return count
+
+
+def apply_taken(camera: hal.Camera, values: dict[str, Any], refused: set[str]) -> None:
+    """Write ``values``, all but the controls this camera refuses: each refused one is named
+    once on stderr, added to ``refused`` and not written again. (A config made on another
+    camera can name a control this one lists but will not take, a brightness a driver keeps
+    read-only, say: that is no reason for the daemon not to run.)"""
+    values = {k: v for k, v in values.items() if k not in refused}
+    if not values:
+        return
+    try:
+        camera.apply(values)
+        return
+    except hal.ControlError:
+        pass
+    # One at a time, the auto modes first: a manual control is refused while its mode is on.
+    for name in sorted(values, key=lambda n: not n.startswith("auto_")):
+        try:
+            camera.apply({name: values[name]})
+        except hal.ControlError as exc:
+            refused.add(name)
+            print(f"camctl daemon: not writing {name}: {exc}", file=sys.stderr, flush=True)
 
 
 def _reload(calibration: ContinuousCalibration, reload: Callable[[], Config], server) -> None:

@@ -16,8 +16,12 @@ near 128 (the thesis accepts 125..129).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from camera_ctl.plant import Plant
 
 MSV_REGIONS = 5
 
@@ -79,16 +83,40 @@ def soft_msv(histogram: np.ndarray) -> float:
     return float(np.dot(_SOFT_WEIGHT, histogram) / total) if total else float("nan")
 
 
-def soft_msv_sensitivity(histogram: np.ndarray, gamma: float) -> float:
+def soft_msv_sensitivity(histogram: np.ndarray, gamma: float, black_level: float = 0.0) -> float:
     """d(soft MSV) / d(ln total exposure) predicted from the histogram.
 
-    Under a tone curve ``Y ~ E ** (1 / gamma)`` a pixel at luma ``y`` moves by ``y / gamma``
-    per unit of ``ln E``; clipped and near-black pixels move the soft MSV not at all.
+    Under a tone curve ``Y = 255 (b + (1 - b) s) ** (1 / gamma)`` of a linear signal ``s``
+    proportional to the exposure, a pixel at luma ``y`` moves by ``y / gamma (1 - b / L)`` per
+    unit of ``ln E``, with ``L = (y / 255) ** gamma``: only the part of its light above the
+    black level ``b`` answers the exposure. Clipped and near-black pixels move the soft MSV not
+    at all.
     """
     total = histogram.sum()
     if not total:
         return 0.0
-    return float(np.dot(_SOFT_SLOPE * _LEVELS / gamma, histogram) / total)
+    return float(np.dot(_SOFT_SLOPE * _answer(gamma, black_level), histogram) / total)
+
+
+def _answer(gamma: float, black_level: float) -> np.ndarray:
+    """d(luma)/d(ln E) of each luma level (see ``soft_msv_sensitivity``)."""
+    levels = np.maximum(_LEVELS, 0.5)
+    if not black_level:
+        return _LEVELS / gamma
+    light = (levels / 255.0) ** gamma
+    return _LEVELS / gamma * np.clip(1.0 - black_level / light, 0.0, 1.0)
+
+
+def linear_level(histogram: np.ndarray, gamma: float, black_level: float = 0.0) -> float:
+    """Mean linear signal of a luma histogram (0..1 of full scale, the black level removed):
+    the quantity that halves when the light halves, on any camera (unlike luma or MSV, which a
+    black level and the tone curve compress)."""
+    total = histogram.sum()
+    if not total:
+        return float("nan")
+    light = (_LEVELS / 255.0) ** gamma
+    signal = np.maximum(light - black_level, 0.0) / (1.0 - black_level)
+    return float(np.dot(signal, histogram) / total)
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,9 +130,11 @@ class FrameStatistics:
     soft_msv : float
         The interpolated MSV (see ``soft_msv``).
     sensitivity : float
-        Predicted d(soft MSV)/d(ln exposure), for ``gamma`` given to ``measure``.
+        Predicted d(soft MSV)/d(ln exposure), for the tone curve given to ``measure``.
     mean_y : float
         Mean luma.
+    level : float
+        Mean linear signal, black level removed (``linear_level``).
     u, v, white_y, white_y_std : float or None
         Over the white-reference rectangle: mean U, V and luma, and the luma's spread.
     """
@@ -113,6 +143,7 @@ class FrameStatistics:
     soft_msv: float
     sensitivity: float
     mean_y: float
+    level: float = float("nan")
     u: float | None = None
     v: float | None = None
     white_y: float | None = None
@@ -124,9 +155,11 @@ def measure(
     white: tuple[int, int, int, int] | None = None,
     step: int = 2,
     gamma: float = 2.2,
+    black_level: float = 0.0,
 ) -> FrameStatistics:
     """All statistics of one frame (with a white-reference rectangle ``(x, y, w, h)``, its
-    chroma and luma too)."""
+    chroma and luma too), for the tone curve ``gamma`` with ``black_level``
+    (``camera_ctl.plant``)."""
     hist = luma_histogram(yuyv, step)
     mean_y = float(np.dot(_LEVELS, hist) / max(hist.sum(), 1))
     u = v = white_y = white_std = None
@@ -138,8 +171,9 @@ def measure(
     return FrameStatistics(
         mean_sample_value(hist),
         soft_msv(hist),
-        soft_msv_sensitivity(hist, gamma),
+        soft_msv_sensitivity(hist, gamma, black_level),
         mean_y,
+        linear_level(hist, gamma, black_level),
         u,
         v,
         white_y,
@@ -147,13 +181,47 @@ def measure(
     )
 
 
+class Tone(TypedDict):
+    """``measure``'s tone-curve arguments."""
+
+    gamma: float
+    black_level: float
+
+
+def tone_of(plant: Plant) -> Tone:
+    """``measure``'s tone-curve arguments from a camera model."""
+    return {"gamma": plant.gamma, "black_level": plant.black_level}
+
+
 MIN_WHITE_PIXELS = 40
 
 
-def lut_white(
-    yuyv: np.ndarray, white: np.ndarray
-) -> tuple[float | None, float | None, float | None, float | None]:
-    """Mean U, V, luma and luma spread of the unclipped pixels a colour table calls white.
+@dataclass(frozen=True, slots=True)
+class WhitePixels:
+    """The pixels a colour table calls white, as a white reference.
+
+    Attributes
+    ----------
+    count : int
+        Unclipped white pixels found.
+    u, v, y : float
+        Their mean U, V and luma.
+    chroma_std : float
+        The spread of their colour (RMS distance of U, V from the means). Their luma spreads
+        widely (lines near and far, lit and shaded), which says nothing of whether they are one
+        colour; the chroma does.
+    """
+
+    count: int
+    u: float
+    v: float
+    y: float
+    chroma_std: float
+
+
+def lut_white(yuyv: np.ndarray, white: np.ndarray) -> WhitePixels | None:
+    """The unclipped pixels a colour table calls white (None when fewer than
+    ``MIN_WHITE_PIXELS``).
 
     Parameters
     ----------
@@ -162,15 +230,13 @@ def lut_white(
     white : numpy.ndarray
         bool ``(H / 2, W / 2)``: the index-image pixels classified white (one per macropixel of
         every other row).
-
-    Returns
-    -------
-    tuple
-        ``(u, v, y, y_std)``, all None when fewer than ``MIN_WHITE_PIXELS`` are usable.
     """
     macro = yuyv[::2].reshape(yuyv.shape[0] // 2, -1, 4)[white]
     macro = macro[macro[:, 0] < 250]  # clipped whites carry no colour
     if len(macro) < MIN_WHITE_PIXELS:
-        return None, None, None, None
-    y = macro[:, 0].astype(float)
-    return float(macro[:, 1].mean()), float(macro[:, 3].mean()), float(y.mean()), float(y.std())
+        return None
+    u, v = macro[:, 1].astype(float), macro[:, 3].astype(float)
+    spread = float(np.sqrt(u.var() + v.var()))
+    return WhitePixels(
+        len(macro), float(u.mean()), float(v.mean()), float(macro[:, 0].mean()), spread
+    )

@@ -1,34 +1,25 @@
 """Tuning of the camera control loops: data, not code (``camera_ctl/data/*.toml``).
 
-``camctl tune`` writes these files from a recorded trace; the packaged ``sim-nao.toml`` was
-made that way for the simulated NAO camera.
+``camctl tune`` writes these files from a camera model (``camctl identify``,
+``camera_ctl.plant``); the packaged ``sim-nao.toml`` was made that way for the simulated NAO
+camera. A tuning file carries the model it was designed for in its ``[plant]`` table, so the
+loops that run it know the camera's delays, tone curve and control responses.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
+from camera_ctl.plant import Plant, plant_from_table, plant_table
 from hal.datafile import from_table, parse_toml, toml_document
 from vision.atomic import atomic_write
 from vision.errors import ConfigError
 
 FORMAT_NAME = "humanoid-vision-tuning"
-
-
-@dataclass(frozen=True, slots=True)
-class Plant:
-    """What identification found (see ``camera_ctl.design``). The chroma slopes are reported
-    for checking a camera; the loops use ``gamma`` and ``delay_frames``."""
-
-    delay_frames: int = 1
-    gamma: float = 2.2
-    mismatch: tuple[float, float] = (0.6, 1.6)
-    v_per_log_red: float = 28.0
-    u_per_log_blue: float = 26.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -42,7 +33,6 @@ class ExposureTuning:
     max_step: float = 1.386  # ln 4: at most four times (or a quarter) per frame
     min_sensitivity: float = 0.08
     priority: str = "gain"  # the thesis's order: gain first, exposure when gain saturates
-    gain_offset: float = 16.0  # analogue gain = (gain + offset) / offset
 
 
 @dataclass(frozen=True, slots=True)
@@ -61,12 +51,17 @@ class WhiteBalanceTuning:
 @dataclass(frozen=True, slots=True)
 class DaemonTuning:
     """Hysteresis of the continuous calibration (``camera_ctl.daemon``): once converged it
-    starts searching again only when the soft MSV is farther than ``msv_leave`` from its target
-    (or U or V farther than ``uv_leave`` from theirs) for ``leave_frames`` frames running, and
+    starts searching again only when the soft MSV is farther than ``msv_leave`` from its target,
+    the linear light level (``camera_ctl.stats.linear_level``: black level and tone curve undone)
+    has moved by more than ``level_leave`` in ln from where it converged (a fifth: halving the
+    light is 0.69 on any camera, where a black level can compress the MSV's answer to less than
+    ``msv_leave``), or U or V is farther than ``uv_leave`` from theirs, for ``leave_frames``
+    frames running, and
     it stops once both are within the narrow bands (``exposure.band``, ``white_balance.band``)
     for ``enter_frames`` frames running."""
 
     msv_leave: float = 0.35
+    level_leave: float = 0.2
     uv_leave: float = 4.0
     leave_frames: int = 2
     enter_frames: int = 3
@@ -82,22 +77,11 @@ class Tuning:
 
 
 _SECTIONS = {
-    "plant": Plant,
+    "plant": Plant,  # read by camera_ctl.plant.plant_from_table
     "exposure": ExposureTuning,
     "white_balance": WhiteBalanceTuning,
     "daemon": DaemonTuning,
 }
-
-
-def analogue_gain(gain: float, offset: float) -> float:
-    """The analogue gain factor a gain control value stands for: ``(gain + offset) / offset``
-    (``ExposureTuning.gain_offset``; the controllers' model of the sensor)."""
-    return (gain + offset) / offset
-
-
-def log_total_exposure(exposure: float, gain: float, offset: float) -> float:
-    """ln of the total exposure: exposure time (at least 1) times the analogue gain."""
-    return math.log(max(exposure, 1) * analogue_gain(gain, offset))
 
 
 def parse_tuning(text: str, source: str = "<string>") -> Tuning:
@@ -111,10 +95,13 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
         raise ConfigError(
             f"{source}: unknown section {unknown[0]!r}; sections: {', '.join(_SECTIONS)}"
         )
+    _translate_legacy(data)
     parts = {
         k: from_table(cls, data.get(k, {}), k, source, error=ConfigError)
         for k, cls in _SECTIONS.items()
+        if k != "plant"
     }
+    parts["plant"] = plant_from_table(data.get("plant", {}), "plant", source)
     tuning = Tuning(camera=camera, **parts)
     if tuning.exposure.priority not in ("gain", "exposure"):
         raise ConfigError(
@@ -124,11 +111,41 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
     return tuning
 
 
+def _translate_legacy(data: dict[str, Any]) -> None:
+    """Tuning files written before the camera model (issue 12) still load: their one delay is
+    every control's, their gain law ``(gain + offset) / offset`` becomes the gain response, and
+    the chroma slopes (reported, never used) are dropped."""
+    plant, exposure = data.get("plant"), data.get("exposure")
+    if isinstance(plant, dict):
+        plant = dict(plant)
+        delay = plant.pop("delay_frames", None)
+        if delay is not None:
+            for key in ("exposure_delay", "gain_delay", "balance_delay"):
+                plant.setdefault(key, delay)
+        plant.pop("v_per_log_red", None)
+        plant.pop("u_per_log_blue", None)
+        data["plant"] = plant
+    if isinstance(exposure, dict) and "gain_offset" in exposure:
+        exposure = dict(exposure)
+        offset = exposure.pop("gain_offset")
+        data["exposure"] = exposure
+        if isinstance(offset, int | float) and offset > 0:
+            plant = dict(data.get("plant") or {})
+            codes = Plant().gain_codes
+            plant.setdefault("gain_codes", list(codes))
+            plant.setdefault("gain_factors", [(c + offset) / offset for c in codes])
+            data["plant"] = plant
+
+
 def to_toml(tuning: Tuning, comment: str = "") -> str:
     """The tuning as a tuning file's text (``comment``: lines to put at its head)."""
     return toml_document(
         {"format": FORMAT_NAME, "version": 1, "camera": tuning.camera},
-        [(name, dataclasses.asdict(getattr(tuning, name)), "") for name in _SECTIONS],
+        [
+            (name, plant_table(tuning.plant) if name == "plant" else dataclasses.asdict(part), "")
+            for name in _SECTIONS
+            if (part := getattr(tuning, name)) is not None
+        ],
         comments=["Camera control tuning (written by camctl tune).", *comment.splitlines()],
     )
 

@@ -3,15 +3,19 @@
 ``WhiteBalanceControl`` drives the white reference's mean U and V to 127 (within [125, 129])
 with one PI each on the log of the blue and red channel gains, once the exposure is near its
 target (the exposure loop's ``msv_error`` in the frame context, within ``start_within``) and
-the reference is a bright, even, unclipped patch. Its error is the gain change the tone curve
-says each channel needs (``gain_errors``), so the loop is as fast far from neutral as near it.
+the reference is a bright, even, unclipped patch. Its error is the gain change the camera model
+says each channel needs (``gain_errors``: ratios of linear light, the black level removed), so
+the loop is as fast far from neutral as near it. The channel gain of a code is the model's
+(``code + offset``), and, as the exposure loop, it keeps its own history of writes for its
+predictor and runs as designed while in band; only its gating (exposure not near, no valid
+reference) restarts it from rest.
 """
 
 from __future__ import annotations
 
 import math
 
-from camera_ctl.algorithm import FrameContext, Session
+from camera_ctl.algorithm import FrameContext, Session, WriteHistory
 from camera_ctl.pi import PI
 from camera_ctl.stats import FrameStatistics
 from camera_ctl.tuning import WhiteBalanceTuning
@@ -53,24 +57,32 @@ class WhiteBalanceControl(_WhiteReference):
         infos, settings = session.infos, session.start
         t = session.tuning.white_balance
         self.tuning = t
+        # The loop works in ln(code + offset): codes whose channel gain is under one code's
+        # worth are left out (on a camera whose gain is proportional to the code, code 0 is no
+        # light at all, and the loop could never climb out of it by ratios).
         self.plant = session.tuning.plant
         self.ranges = {
-            name: (max(infos[name].minimum, 1), infos[name].maximum)
+            name: (
+                max(infos[name].minimum, math.ceil(1.0 - self.plant.balance_offset(name))),
+                infos[name].maximum,
+            )
             for name in ("red_balance", "blue_balance")
         }
+        plant = self.plant
         self.pis = {
-            name: PI(t.kp, t.ki, math.log(lo), math.log(hi))
+            name: PI(t.kp, t.ki, plant.log_balance(name, lo), plant.log_balance(name, hi))
             for name, (lo, hi) in self.ranges.items()
         }
+        start = {name: getattr(settings, name) or lo for name, (lo, _) in self.ranges.items()}
+        self.history = WriteHistory(start, dict.fromkeys(self.ranges, plant.balance_delay))
         self.log_gain = {
-            name: self.pis[name].clamp(math.log(max(getattr(settings, name) or 1, 1)))
-            for name in self.ranges
+            name: self.pis[name].clamp(plant.log_balance(name, start[name])) for name in self.ranges
         }
 
     def process(self, frame: FrameContext) -> None:
         """Move each channel gain toward a neutral white reference, once the exposure is near."""
-        stats, exposed_with = frame.stats, frame.exposed_with
-        if not (self.exposure_near(frame) and self.reference_valid(stats)) or self.in_band(stats):
+        stats = frame.stats
+        if not (self.exposure_near(frame) and self.reference_valid(stats)):
             for pi in self.pis.values():
                 pi.reset()
             return
@@ -78,7 +90,10 @@ class WhiteBalanceControl(_WhiteReference):
         for name, needed in errors.items():
             current = self.log_gain[name]
             # Smith predictor, as for the exposure: the writes not yet seen are on their way.
-            pending = current - math.log(max(getattr(exposed_with, name), 1))
+            h = self.history
+            pending = self.plant.log_balance(name, h.last(name)) - self.plant.log_balance(
+                name, h.in_effect(name, frame.sequence)
+            )
             target = self.pis[name].compensate(current, needed - pending)
             step = min(max(target - current, -self.tuning.max_step), self.tuning.max_step)
             self.log_gain[name] = current + step
@@ -87,10 +102,11 @@ class WhiteBalanceControl(_WhiteReference):
         """How far, in ln gain, each channel is from making the white reference neutral.
 
         The reference's mean Y, U, V give its gamma-encoded R', G', B' (the thesis's YUV->RGB);
-        under the tone curve ``R' ~ (gain * R) ** (1 / gamma)`` the red gain must change by
-        ``gamma * ln(G' / R')`` (blue likewise). In these units the loop's plant gain is about
-        1 however far from neutral the reference starts, where a fixed U/V-per-gain slope
-        badly underestimates a strongly tinted white.
+        the camera model turns each into linear light above black (``Plant.linear``), and the
+        red gain must change by ``ln(G / R)`` (blue likewise). (With no black level this is
+        ``gamma ln(G' / R')``; with one, the ratio of the encoded values understates the tint.)
+        In these units the loop's plant gain is about 1 however far from neutral the reference
+        starts, where a fixed U/V-per-gain slope badly underestimates a strongly tinted white.
         """
         if stats.white_y is None or stats.u is None or stats.v is None:
             raise ValueError("gain_errors needs a white reference's statistics")
@@ -98,18 +114,19 @@ class WhiteBalanceControl(_WhiteReference):
         r = min(max(y + 1.403 * v, 1.0), 254.0)
         g = min(max(y - 0.344 * u - 0.714 * v, 1.0), 254.0)
         b = min(max(y + 1.773 * u, 1.0), 254.0)
-        gamma = self.plant.gamma
-        return {"red_balance": gamma * math.log(g / r), "blue_balance": gamma * math.log(g / b)}
+        lr, lg, lb = (max(self.plant.linear(c), 1e-4) for c in (r, g, b))
+        return {"red_balance": math.log(lg / lr), "blue_balance": math.log(lg / lb)}
 
     def hold(self, control: str, value: int | None) -> None:
         """Keep ``control`` ("red_balance" or "blue_balance") at ``value`` (a manual override);
         ``None`` hands it back to the loop."""
         lo, hi = self.ranges[control]
         pi = self.pis[control]
+        log = self.plant.log_balance
         if value is None:
-            pi.minimum, pi.maximum = math.log(lo), math.log(hi)
+            pi.minimum, pi.maximum = log(control, lo), log(control, hi)
         else:
-            pi.minimum = pi.maximum = math.log(min(max(value, lo), hi))
+            pi.minimum = pi.maximum = log(control, min(max(value, lo), hi))
         self.log_gain[control] = pi.clamp(self.log_gain[control])
 
     @property
@@ -123,12 +140,15 @@ class WhiteBalanceControl(_WhiteReference):
         )
 
     def prepare(self, frame: FrameContext) -> None:
-        frame.writes.update(self.controls())
+        controls = self.controls()
+        self.history.write(frame.sequence, controls)
+        frame.writes.update(controls)
 
     def controls(self) -> dict[str, int]:
         """The red and blue balance the loop's log gains stand for, within their ranges."""
+        code = self.plant.balance_code
         return {
-            name: int(min(max(round(math.exp(x)), self.ranges[name][0]), self.ranges[name][1]))
+            name: int(min(max(round(code(name, x)), self.ranges[name][0]), self.ranges[name][1]))
             for name, x in self.log_gain.items()
         }
 

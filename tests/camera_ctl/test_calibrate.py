@@ -11,7 +11,7 @@ import hal
 from camera_ctl.calibrate import CalibrationError, calibrate
 from camera_ctl.cli import main
 from camera_ctl.design import stable_range
-from camera_ctl.tuning import Tuning, load_tuning, parse_tuning, save_tuning, to_toml
+from camera_ctl.tuning import load_tuning, parse_tuning, to_toml
 from vision.config import default_config, load_config, save_config
 from vision.errors import ConfigError
 
@@ -111,42 +111,51 @@ def test_a_failed_calibration_leaves_the_config_byte_for_byte(tmp_path, capsys, 
     assert path.read_bytes() == before
 
 
-def test_camctl_tune_identifies_designs_and_writes(tmp_path, capsys):
-    # A new camera with two frames of control delay: trace it with the untuned starting
-    # values (safe for that delay), then tune.
-    untuned = tmp_path / "untuned.toml"
-    save_tuning(Tuning(), untuned)
-    trace = tmp_path / "trace.jsonl"
-    assert (
-        main(
-            [
-                "calibrate",
-                "--config",
-                str(tmp_path / "c.toml"),
-                "--camera",
-                f"{CARD}&delay=2",
-                "--start",
-                "zeros",
-                "--trace",
-                str(trace),
-                "--tuning",
-                str(untuned),
-                "--max-frames",
-                "100",
-            ]
-        )
-        == 0
+def test_camctl_identify_then_tune_makes_a_camera_unlike_the_model_fast(tmp_path, capsys):
+    """The imx219-class module (pedestal left in, reciprocal gain, offset chroma, exposure a
+    frame late) reporting only what was written: identified from its frames and tuned, it
+    calibrates from every control at zero within the issue's target."""
+    camera = f"{CARD}&sensor=imx219&report=written&light=dim&temperature=6500"
+    plant, tuned, plot = tmp_path / "plant.toml", tmp_path / "tuned.toml", tmp_path / "step.png"
+    assert main(["identify", "--camera", camera, "--out", str(plant)]) == 0
+    said = capsys.readouterr()
+    assert "delays exposure 2, gain 1, red/blue 1" in said.out and "exposure (frame" in said.err
+    assert main(["tune", "--plant", str(plant), "--out", str(tuned), "--plot", str(plot)]) == 0
+    assert "predicted settling" in capsys.readouterr().out and plot.stat().st_size > 1000
+    tuning = load_tuning(tuned)
+    assert tuning.plant.exposure_delay == 2 and tuning.plant.black_level > 0.03
+    rhos = np.linspace(*tuning.plant.mismatch, 5)
+    assert (stable_range(tuning.exposure.kp, tuning.exposure.ki, 2, rhos) < 0.96).all()
+    with hal.open_camera(camera) as cam:
+        fast = calibrate(cam, default_config(), tuning, start=ZEROS, hold=5)
+    assert fast.converged_at <= 8
+
+
+def test_camctl_tune_says_which_bound_fails_and_can_accept_the_best(tmp_path, capsys):
+    from camera_ctl.plant import Plant, save_plant
+
+    plant = tmp_path / "plant.toml"
+    save_plant(Plant(exposure_delay=3, gain_delay=3, mismatch=(0.5, 2.0)), plant)
+    out = tmp_path / "t.toml"
+    assert main(["tune", "--plant", str(plant), "--max-pole", "0.3", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "largest pole" in err and "against --max-pole 0.3" in err and "--accept-best" in err
+    assert not out.exists()
+    args = ["tune", "--plant", str(plant), "--max-pole", "0.3", "--accept-best", "--out", str(out)]
+    assert main(args) == 0
+    assert "misses a bound: exposure: largest pole" in capsys.readouterr().err
+    assert load_tuning(out).plant.exposure_delay == 3
+
+
+def test_old_tuning_files_still_load():
+    old = (
+        'format = "humanoid-vision-tuning"\nversion = 1\n[plant]\ndelay_frames = 2\n'
+        "gamma = 1.8\nv_per_log_red = 25.0\n[exposure]\ngain_offset = 32\n"
     )
-    out = tmp_path / "tuned.toml"
-    plot = tmp_path / "step.png"
-    assert main(["tune", "--trace", str(trace), "--out", str(out), "--plot", str(plot)]) == 0
-    printed = capsys.readouterr().out
-    assert "plant: delay 2 frame(s)" in printed and "predicted settling" in printed
-    tuned = load_tuning(out)
-    assert tuned.plant.delay_frames == 2
-    rhos = np.linspace(*tuned.plant.mismatch, 5)
-    assert (stable_range(tuned.exposure.kp, tuned.exposure.ki, 2, rhos) < 0.96).all()
-    assert plot.stat().st_size > 1000
+    tuning = parse_tuning(old)
+    p = tuning.plant
+    assert (p.exposure_delay, p.gain_delay, p.balance_delay) == (2, 2, 2)
+    assert p.gain_factor(32) == pytest.approx(2.0)
 
 
 def test_tuning_files_round_trip_and_refuse_bad_input():

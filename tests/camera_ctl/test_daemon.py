@@ -31,23 +31,101 @@ def run(camera, calibration, frames):
     return log
 
 
+@pytest.fixture(scope="module")
+def imx219_tuning():
+    """What camctl identify + camctl tune make for the imx219-class module."""
+    from camera_ctl.design import tune
+    from camera_ctl.identify import excite, identify
+
+    with hal.open_camera("sim://spl?scenario=white-card&sensor=imx219&report=written") as cam:
+        observations, delays = excite(cam, default_config())
+        found = identify(observations, delays, cam.control_info(), cam.info.fps)
+    return tune(found.plant, load_tuning())[0]
+
+
 @pytest.mark.parametrize("white", ["none", "lut"])
-def test_lighting_step_back_in_band_quickly_without_oscillation(white):
-    config, tuning = default_config(), load_tuning()
-    with hal.open_camera("sim://spl?scenario=lighting-step&seed=2") as camera:
+@pytest.mark.parametrize("sensor", ["default", "imx219"])
+def test_light_halving_and_doubling_back_in_band_quickly_without_oscillation(
+    white, sensor, imx219_tuning
+):
+    config = default_config()
+    tuning = imx219_tuning if sensor == "imx219" else load_tuning()
+    uri = f"sim://spl?scenario=lighting-step&seed=2&sensor={sensor}&report=written"
+    with hal.open_camera(uri) as camera:
         camera.apply(config.camera)
         calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=white)
-        log = run(camera, calibration, 120)
+        log = run(camera, calibration, 180)  # the light halves at 60, doubles back at 120
     band = tuning.exposure.band
     in_band = [abs(msv - tuning.exposure.target) <= band for _, msv, _, _ in log]
-    after = in_band[61:]  # the light halves at frame 60
-    back = after.index(True)
-    assert back <= 6
-    crossings = sum(a != b for a, b in zip(after[back:], after[back + 1 :], strict=False))
-    assert crossings <= 1
+    for step in (60, 120):
+        after = in_band[step + 1 : step + 60]
+        back = after.index(True)
+        assert back <= 6
+        crossings = sum(a != b for a, b in zip(after[back:], after[back + 1 :], strict=False))
+        assert crossings <= 1
+        assert "converged" in [state for _, _, state, _ in log[step + 1 : step + 20]]
     # No writes while converged, and none at all in the steady first half once settled.
     assert not any(writes for _, _, state, writes in log if state == "converged")
     assert not any(writes for seq, _, _, writes in log if 15 <= seq < 60)
+
+
+def test_a_light_change_is_noticed_where_the_msv_hardly_moves(imx219_tuning):
+    """On a camera that leaves its black level in, halving the light moves the MSV by less than
+    the wide band; the linear light level, with the model's black level removed, halves."""
+    config = default_config()
+    uri = "sim://spl?scenario=lighting-step&sensor=imx219&report=written"
+    with hal.open_camera(uri) as camera:
+        camera.apply(config.camera)
+        calibration = ContinuousCalibration(camera.control_info(), config, imx219_tuning)
+        log = run(camera, calibration, 64)
+        msv_before, msv_after = log[58][1], log[60][1]
+    assert abs(msv_after - msv_before) < imx219_tuning.daemon.msv_leave  # the MSV alone: no
+    assert "searching" in [state for _, _, state, _ in log[60:64]]
+
+
+def test_the_lut_white_holds_while_the_white_class_is_not_its_reference():
+    config = default_config()
+    with hal.open_camera("sim://spl?scenario=lighting-step&seed=0") as camera:
+        camera.apply(config.camera)
+        calibration = ContinuousCalibration(
+            camera.control_info(), config, load_tuning(), white="lut"
+        )
+        log = run(camera, calibration, 61)
+        status = calibration.status()
+    # The frame the light halves, the class keeps only its brightest pixels: no white
+    # reference that frame, so the white balance writes nothing but exposure and gain.
+    assert "holding the white balance" in status["white"]
+    assert calibration.last_stats.u is None
+    assert set(log[-1][3]) <= {"exposure", "gain"}
+
+
+def test_a_control_the_camera_refuses_is_named_once_and_left_alone(tmp_path, capsys):
+    config = default_config()
+
+    class ReadOnlyBrightness:
+        """A camera that lists brightness but will not take it (a read-only V4L2 control)."""
+
+        def __init__(self, camera):
+            self.camera, self.refusals = camera, 0
+
+        def __getattr__(self, name):
+            return getattr(self.camera, name)
+
+        def apply(self, settings):
+            values = settings.as_dict() if hasattr(settings, "as_dict") else dict(settings)
+            if "brightness" in values:
+                self.refusals += 1
+                raise hal.ControlError("brightness: permission denied (read-only)")
+            self.camera.apply(values)
+
+    with hal.open_camera("sim://spl?scenario=white-card") as inner:
+        camera = ReadOnlyBrightness(inner)
+        calibration = ContinuousCalibration(camera.control_info(), config, load_tuning())
+        count = serve(camera, calibration, tmp_path / "c.sock", frames=20, max_fps=0)
+    assert count == 20 and camera.refusals == 2  # the whole start, then brightness alone
+    err = capsys.readouterr().err
+    assert err.count("not writing brightness") == 1
+    assert calibration.status()["state"] == "converged"
 
 
 def test_locked_means_no_writes_even_when_the_light_changes():
@@ -196,7 +274,7 @@ def test_one_step_serves_both_loops_through_the_frame_context():
         calibration = ContinuousCalibration(camera.control_info(), config, tuning)
         frame = camera.capture()
     stats = measure(frame.yuyv, (280, 20, 80, 40), gamma=tuning.plant.gamma)
-    context = run_step([calibration.exposure, Probe()], stats, frame.settings)
+    context = run_step([calibration.exposure, Probe()], stats, frame.sequence)
     # The exposure loop's error reaches the next algorithm's process; its writes reach prepare.
     assert order[0] == ("process", pytest.approx(stats.soft_msv - tuning.exposure.target))
     assert set(order[1][1]) == {"exposure", "gain"}

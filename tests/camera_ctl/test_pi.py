@@ -23,12 +23,12 @@ def test_output_is_clamped_and_does_not_wind_up():
     assert u == pytest.approx(4.0)
 
 
-def test_proportional_part_acts_on_the_change_of_error_and_reset_forgets_it():
+def test_proportional_part_acts_on_the_change_of_error_from_rest():
     pi = PI(kp=2.0, ki=0.0, minimum=-100, maximum=100)
-    assert pi.compensate(0.0, 1.0) == 0.0  # no previous error: no kick
-    assert pi.compensate(0.0, 3.0) == pytest.approx(4.0)
+    assert pi.compensate(0.0, 1.0) == pytest.approx(2.0)  # from rest: the error rose from 0
+    assert pi.compensate(2.0, 3.0) == pytest.approx(6.0)
     pi.reset()
-    assert pi.compensate(10.0, 7.0) == 10.0
+    assert pi.compensate(10.0, 7.0) == pytest.approx(24.0)  # rest again: e went 0 -> 7
 
 
 def test_hand_over_is_bumpless():

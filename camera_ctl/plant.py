@@ -1,0 +1,213 @@
+"""The camera as the loops see it: a model identified from its frames (``camctl identify``).
+
+A camera turns scene light into luma through its controls and its ISP. What the loops need of
+that chain, and what ``camera_ctl.identify`` measures, is:
+
+* **delays**: frames from a write to the first frame that shows it, per control (an imx219-class
+  sensor takes gain a frame before exposure);
+* **tone curve**: luma ``Y = 255 (b + (1 - b) s) ** (1 / gamma)`` of the linear signal ``s``
+  (0..1 of full scale), with ``b`` the black level the ISP leaves in front of the curve. A
+  camera that leaves its pedestal in (``b`` > 0) lifts every black and answers a change of
+  light with a smaller change of luma; ratios of luma are meaningless there, ratios of
+  ``linear(Y)`` are not;
+* **gain response**: the analogue gain of each gain code, as measured points (``gain_codes``,
+  ``gain_factors``), and the quantum the gain is rounded to, if any;
+* **red/blue response**: a channel gain proportional to ``code + offset`` (0 for the NAO's
+  ``code / 64``; 36.4 for a ``0.25 + 1.75 code / 255`` law);
+* **flicker**: the frequency and depth of the light's modulation seen in the rows;
+* **mismatch**: the range of the ratio between the MSV change the frame's histogram predicts and
+  the one the camera shows; the design must hold over it.
+
+Exposure time is taken to be proportional to its code (every sensor counts it in lines).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import overload
+
+import numpy as np
+
+from hal.datafile import from_table, parse_toml, toml_document
+from vision.atomic import atomic_write
+from vision.errors import ConfigError
+
+FORMAT_NAME = "humanoid-vision-plant"
+#: Points of the measured gain response.
+GAIN_POINTS = 9
+BALANCE_CONTROLS = ("red_balance", "blue_balance")
+
+_DEFAULT_GAIN_CODES = tuple(float(c) for c in np.linspace(0.0, 255.0, GAIN_POINTS))
+
+
+@dataclass(frozen=True, slots=True)
+class Plant:
+    """A camera's model (see the module docstring). The defaults are the simulated NAO camera
+    before identification: one frame of delay, gamma 2.2, no black level, gain ``1 + code/16``.
+
+    Attributes
+    ----------
+    exposure_delay, gain_delay, balance_delay : int
+        Frames from a write to the first frame exposed with it.
+    gamma : float
+        Exponent of the tone curve.
+    black_level : float
+        ``b``: the linear level (0..1 of full scale) the ISP leaves at black.
+    gain_codes, gain_factors : tuple of float
+        The gain response: analogue gain (1 at the lowest code) at each of ``GAIN_POINTS``
+        codes; linear in between, and extrapolated from the end segments.
+    gain_quantum : float
+        The analogue gain steps seen (0: none found).
+    red_offset, blue_offset : float
+        Channel gain proportional to ``code + offset``.
+    flicker_hz, flicker_depth : float
+        The light's modulation in the rows (0: none seen); depth is peak over mean.
+    mismatch : tuple of float
+        Range of measured over predicted MSV change.
+    """
+
+    exposure_delay: int = 1
+    gain_delay: int = 1
+    balance_delay: int = 1
+    gamma: float = 2.2
+    black_level: float = 0.0
+    gain_codes: tuple[float, ...] = _DEFAULT_GAIN_CODES
+    gain_factors: tuple[float, ...] = tuple((c + 16.0) / 16.0 for c in _DEFAULT_GAIN_CODES)
+    gain_quantum: float = 0.0
+    red_offset: float = 0.0
+    blue_offset: float = 0.0
+    flicker_hz: float = 0.0
+    flicker_depth: float = 0.0
+    mismatch: tuple[float, float] = (0.6, 1.6)
+
+    @property
+    def delay_frames(self) -> int:
+        """The exposure loop's delay: the later of exposure's and gain's."""
+        return max(self.exposure_delay, self.gain_delay)
+
+    def delay_of(self, control: str) -> int:
+        if control == "exposure":
+            return self.exposure_delay
+        if control == "gain":
+            return self.gain_delay
+        return self.balance_delay
+
+    # --- tone curve ------------------------------------------------------------------------
+
+    @overload
+    def linear(self, luma: float) -> float: ...
+
+    @overload
+    def linear(self, luma: np.ndarray) -> np.ndarray: ...
+
+    def linear(self, luma: float | np.ndarray) -> float | np.ndarray:
+        """The linear signal ``s`` (0..1, black removed) of luma values (float or array)."""
+        level = (np.clip(np.asarray(luma, dtype=np.float64), 0.0, 255.0) / 255.0) ** self.gamma
+        s = np.maximum(level - self.black_level, 0.0) / (1.0 - self.black_level)
+        return float(s) if np.ndim(s) == 0 else s
+
+    @overload
+    def luma(self, signal: float) -> float: ...
+
+    @overload
+    def luma(self, signal: np.ndarray) -> np.ndarray: ...
+
+    def luma(self, signal: float | np.ndarray) -> float | np.ndarray:
+        """Luma of linear signal ``s`` (``linear``'s inverse, clipped to 0..255)."""
+        s = np.clip(np.asarray(signal, dtype=np.float64), 0.0, 1.0)
+        y = 255.0 * (self.black_level + (1.0 - self.black_level) * s) ** (1.0 / self.gamma)
+        return float(y) if np.ndim(y) == 0 else y
+
+    # --- control responses -----------------------------------------------------------------
+
+    def gain_factor(self, code: float) -> float:
+        """Analogue gain of a gain code (relative to the lowest measured code)."""
+        codes, factors = self.gain_codes, self.gain_factors
+        if code <= codes[0]:
+            i = 0
+        elif code >= codes[-1]:
+            i = len(codes) - 2
+        else:
+            return float(np.interp(code, codes, factors))
+        slope = (factors[i + 1] - factors[i]) / max(codes[i + 1] - codes[i], 1e-9)
+        return max(factors[i] + slope * (code - codes[i]), 1e-3)
+
+    def gain_code(self, factor: float, low: int, high: int) -> int:
+        """The gain code in ``low..high`` whose analogue gain is nearest ``factor``."""
+        codes = np.arange(low, high + 1)
+        gains = np.array([self.gain_factor(c) for c in codes])
+        return int(codes[np.argmin(np.abs(gains - factor))])
+
+    def log_total_exposure(self, exposure: float, gain: float) -> float:
+        """ln of exposure code (at least 1) times analogue gain."""
+        return math.log(max(exposure, 1.0) * self.gain_factor(gain))
+
+    def balance_offset(self, control: str) -> float:
+        return self.red_offset if control == "red_balance" else self.blue_offset
+
+    def log_balance(self, control: str, code: float) -> float:
+        """ln of the channel gain a red or blue code stands for (up to a constant)."""
+        return math.log(max(code + self.balance_offset(control), 1e-3))
+
+    def balance_code(self, control: str, log_gain: float) -> float:
+        """``log_balance``'s inverse."""
+        return math.exp(log_gain) - self.balance_offset(control)
+
+
+def check_plant(plant: Plant, source: str) -> Plant:
+    """``plant`` if it describes a camera a loop can run on, else ``ConfigError``."""
+    problems = []
+    if min(plant.exposure_delay, plant.gain_delay, plant.balance_delay) < 1:
+        problems.append("delays are at least 1 frame")
+    if not 1.0 <= plant.gamma <= 4.0:
+        problems.append(f"gamma {plant.gamma} is outside 1..4")
+    if not 0.0 <= plant.black_level < 0.5:
+        problems.append(f"black_level {plant.black_level} is outside 0..0.5")
+    if np.any(np.diff(plant.gain_codes) <= 0) or np.any(np.diff(plant.gain_factors) < 0):
+        problems.append("gain_codes must rise and gain_factors must not fall")
+    if min(plant.gain_factors) <= 0:
+        problems.append("gain_factors are positive")
+    if not 0 < plant.mismatch[0] <= 1.0 <= plant.mismatch[1]:
+        problems.append(f"mismatch {list(plant.mismatch)} must hold 1 and be positive")
+    if problems:
+        raise ConfigError(f"{source}: not a camera model: {'; '.join(problems)}")
+    return plant
+
+
+def plant_from_table(table: dict, where: str, source: str) -> Plant:
+    return check_plant(from_table(Plant, table, where, source, error=ConfigError), source)
+
+
+def plant_table(plant: Plant) -> dict:
+    values = dataclasses.asdict(plant)
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+
+
+def save_plant(plant: Plant, path: str | Path, comment: str = "") -> None:
+    """Write a plant file (``camctl identify``), atomically."""
+    text = toml_document(
+        {"format": FORMAT_NAME, "version": 1},
+        [("plant", plant_table(plant), "")],
+        comments=["Camera model (written by camctl identify).", *comment.splitlines()],
+    )
+    atomic_write(path, text.encode())
+
+
+def load_plant(path: str | Path) -> Plant:
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+    data = parse_toml(text, str(path), ConfigError)
+    if data.pop("format", None) != FORMAT_NAME:
+        raise ConfigError(
+            f'{path}: not a camera model file (expected format = "{FORMAT_NAME}"; '
+            "camctl identify writes one)"
+        )
+    data.pop("version", None)
+    if set(data) != {"plant"}:
+        raise ConfigError(f"{path}: a camera model file holds one table, [plant]")
+    return plant_from_table(data["plant"], "plant", str(path))

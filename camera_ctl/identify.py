@@ -55,7 +55,9 @@ CLIP_LOW = 6.0
 AVERAGE = 3
 PROBE_FRAMES = 5  # frames watched after a step for its delay (delays of up to 4 frames)
 MAX_FRAMES = 200
+SAME_GAIN = 0.006  # two gains within this share of each other are one gain step
 GAMMAS = np.arange(1.2, 3.6, 0.01)
+FINE_GAIN_CODES = (3, 6, 12, 24)  # codes above the lowest, measured for the gain's steps
 PAD = 8  # zero padding of the row spectrum: a finer frequency than whole cycles per frame
 
 
@@ -265,7 +267,12 @@ def excite(
     hold_g = max(delays.get("gain", PROBE_FRAMES - 1), hold_e)
     # Each code at an exposure that keeps the median mid-grey: the start's exposure over the
     # gain the previous code showed (the fit divides the exposure out).
-    codes = np.unique(np.round(np.linspace(g_lo, g_hi, GAIN_POINTS)).astype(int))
+    # The sweep's points, and a few codes just above the lowest, where a quantised gain shows
+    # as codes that do nothing (an imx219-class register's first 1/16 step is 17 codes wide).
+    fine = [g_lo + k for k in FINE_GAIN_CODES if g_lo + k < g_hi]
+    codes = np.unique(
+        np.concatenate((np.round(np.linspace(g_lo, g_hi, GAIN_POINTS)), fine)).astype(int)
+    )
     measured_gain = 1.0
     for code in codes[1:]:
         level = min(max(round(exposure / measured_gain), e_lo), e_hi)
@@ -440,7 +447,9 @@ def identify(
         gain_factors = tuple(
             round(float(f), 4) for f in np.interp(grid, codes, factors / factors[0])
         )
-    quantum = _gain_quantum(factors / factors[0])
+    # The lowest code's gain is 1 by definition (measured in the exposure sweep, not the gain
+    # sweep): the steps are judged among the gain sweep's own measurements.
+    quantum = _gain_quantum(factors[1:] / factors[0])
 
     # Red and blue: channel gain proportional to code + offset.
     offsets = {}
@@ -493,16 +502,26 @@ def _as_dict(plant: Plant) -> dict[str, Any]:
 
 
 def _gain_quantum(factors: np.ndarray) -> float:
-    """The coarsest of 1/4, 1/8, 1/16, 1/32 that every measured gain below 3x sits on (0 when
-    none does: the gain looks continuous)."""
-    low = factors[(factors < 3.0) & (factors > 1.0 + 1e-3)]
+    """The analogue gain's step, when the gain is quantised (0 when it looks continuous).
+
+    ``factors``: the gains measured, in the order of their codes. Quantised, neighbouring codes
+    near the bottom give the same gain, then it jumps: two or more of the lowest measured codes
+    showing one gain (within ``SAME_GAIN``) mark it, and the
+    smallest jump between the distinct gains below 2x is the step, rounded to the nearest
+    1/2^n. A gain that rises with every code (the NAO's 1 + code/16) shows no repeats.
+    """
+    low = factors[factors < 2.0]
     if low.size < 3:
         return 0.0
-    for quantum in (0.25, 0.125, 0.0625, 0.03125):
-        steps = low / quantum
-        if np.all(np.abs(steps - np.round(steps)) < 0.12):
-            return quantum
-    return 0.0
+    repeats = np.abs(np.diff(low)) <= SAME_GAIN * low[:-1]
+    if not repeats.any():
+        return 0.0
+    distinct = np.unique(np.round(low[np.concatenate(([True], ~repeats))], 3))
+    jumps = np.diff(distinct)
+    jumps = jumps[jumps > SAME_GAIN]
+    if not jumps.size:
+        return 0.0
+    return float(2.0 ** np.round(np.log2(jumps.min())))
 
 
 def _mismatch(levels: list[list[Observation]], gamma: float, black: float) -> tuple:

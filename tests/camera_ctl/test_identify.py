@@ -60,6 +60,7 @@ def test_each_control_s_response_is_measured(identified):
     p = found.plant
     for code in (32, 96, 160, 224, 255):
         assert p.gain_factor(code) == pytest.approx(model.analogue_gain(code), rel=0.05)
+    assert p.gain_quantum == model.params.gain_quantum  # 1/16 steps, or none
     # Channel gain proportional to code + offset: 0 for the NAO's code / 64, 36.4 for
     # 0.25 + 1.75 code / 255.
     truth = model.params.balance_offset / model.params.balance_per_code

@@ -4,8 +4,10 @@
 and its sensitivity, the white reference's U and V); ``camera_ctl.pi`` is the thesis's PI
 controller; ``camera_ctl.algorithm`` is the shape of a control algorithm (libcamera's
 configure / process / prepare) and the step that runs them; ``camera_ctl.exposure`` and
-``camera_ctl.white_balance`` are the two algorithms; ``camera_ctl.design`` identifies the plant
-in a trace and designs the gains with python-control; ``camera_ctl.calibrate`` runs the loops
+``camera_ctl.white_balance`` are the two algorithms; ``camera_ctl.plant`` is the camera as the
+loops see it (delays, tone curve, black level, control responses), ``camera_ctl.identify``
+measures it from the camera's own frames, ``camera_ctl.design`` designs the gains for it with
+python-control; ``camera_ctl.calibrate`` runs the loops
 once, ``camera_ctl.daemon`` on every frame with hysteresis, and ``camera_ctl.service`` serves
 the daemon's control socket; ``camctl`` is the command. Errors derive from
 ``CameraControlError`` (``camera_ctl.errors``).
@@ -15,6 +17,7 @@ from camera_ctl.algorithm import Algorithm, FrameContext, Session, run_step
 from camera_ctl.calibrate import CalibrationResult, calibrate
 from camera_ctl.errors import CalibrationError, CameraControlError, ServiceError
 from camera_ctl.pi import PI
+from camera_ctl.plant import Plant, load_plant, save_plant
 from camera_ctl.stats import FrameStatistics, luma_histogram, mean_sample_value, measure
 from camera_ctl.tuning import Tuning, load_tuning
 
@@ -26,13 +29,16 @@ __all__ = [
     "CameraControlError",
     "FrameContext",
     "FrameStatistics",
+    "Plant",
     "ServiceError",
     "Session",
     "Tuning",
     "calibrate",
+    "load_plant",
     "load_tuning",
     "luma_histogram",
     "mean_sample_value",
     "measure",
     "run_step",
+    "save_plant",
 ]

@@ -23,6 +23,7 @@ from pathlib import Path
 import hal
 from camera_ctl.calibrate import calibrate
 from camera_ctl.errors import CameraControlError, ServiceError
+from camera_ctl.identify import MAX_FRAMES as IDENTIFY_FRAMES
 from camera_ctl.tuning import load_tuning, save_tuning
 from vision.camera_fit import camera_record, config_notes, fit_settings, left_note
 from vision.commandline import add_force_option, positive_int, run
@@ -364,8 +365,8 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument(
         "--max-frames",
         type=positive_int,
-        default=200,
-        help="stop with an error rather than take more frames (default 200)",
+        default=IDENTIFY_FRAMES,
+        help=f"stop with an error rather than take more frames (default {IDENTIFY_FRAMES})",
     )
     ident.add_argument("--json", action="store_true", help="print the model as JSON")
     ident.set_defaults(run=_identify)

@@ -10,8 +10,9 @@ says what is identified):
    is between ``DARKEST`` and ``BRIGHTEST``), the lowest gain;
 2. **exposure**: a step to half the exposure and back (its delay: the first frame whose luma
    moves by half the step), then a sweep over seven levels from twice to a sixteenth of it;
-3. **gain**: a step to the middle gain code at half the exposure (its delay), then a sweep of
-   ``GAIN_POINTS`` codes, each at an exposure that keeps the picture mid-grey;
+3. **gain**: a step to the middle gain code at an eighth of the exposure (its delay), then a
+   sweep of ``GAIN_POINTS`` codes and a few just above the lowest, each at an exposure that
+   keeps the picture mid-grey;
 4. **red, blue**: with the white reference well exposed, a step of red (the chroma delay),
    then five codes of each.
 
@@ -54,8 +55,12 @@ CLIPPED = 240.0  # a quantile above this (or below CLIP_LOW) carries no tone inf
 CLIP_LOW = 6.0
 AVERAGE = 3
 PROBE_FRAMES = 5  # frames watched after a step for its delay (delays of up to 4 frames)
-MAX_FRAMES = 200
-SAME_GAIN = 0.006  # two gains within this share of each other are one gain step
+MAX_FRAMES = 240  # 8 s at 30 fps: enough for delays of up to 3 frames
+#: A white reference stands at least this much further above the picture's darkest tenth than
+#: its median does.
+WHITER_THAN = 1.5
+SAME_GAIN = 0.006
+POOR_TONE_FIT = 3.0  # grey levels of RMS residual  # two gains within this share of each other are one gain step
 GAMMAS = np.arange(1.2, 3.6, 0.01)
 FINE_GAIN_CODES = (3, 6, 12, 24)  # codes above the lowest, measured for the gain's steps
 PAD = 8  # zero padding of the row spectrum: a finer frequency than whole cycles per frame
@@ -255,10 +260,10 @@ def excite(
         d.set(exposure=level)
         d.hold(hold_e + AVERAGE)
 
-    # Gain: a step from half the start's exposure (a step that shows on any gain law, and at
-    # worst clips a few frames), then the sweep.
+    # Gain: a step to the middle code from an eighth of the start's exposure (it shows on any
+    # gain law, and even the NAO's 9x there stays about as bright as the start), then the sweep.
     d.begin("gain")
-    d.set(exposure=half)
+    d.set(exposure=max(exposure // 8, e_lo))
     before = d.hold(hold_e + 1)[-1]
     d.set(gain=(g_lo + g_hi) // 2)
     gain_delay = _delay(before, d.hold(PROBE_FRAMES), _median_luma)
@@ -289,10 +294,13 @@ def excite(
     d.set(gain=g_lo, exposure=exposure)
     d.hold(hold_g)
 
+    before = d.observations[-1]
+    white_y = float(np.mean(before.white_rgb)) if before.white_rgb else 0.0
+    floor = float(before.quantiles[0])  # a rough black: the darkest tenth of the picture
+    if white_y - floor < WHITER_THAN * (_median_luma(before) - floor):
+        white = None  # the rectangle shows the scene, not a white card: identify() says so
     if white is not None:
         d.begin("balance")
-        before = d.observations[-1]
-        white_y = float(np.mean(before.white_rgb)) if before.white_rgb else 0.0
         if not 60.0 <= white_y <= 220.0:
             level = min(max(round(exposure * (150.0 / max(white_y, 1.0)) ** 2.2), e_lo), e_hi)
             d.set(exposure=level)
@@ -414,7 +422,9 @@ def identify(
     """The camera model from an excitation's frames (see the module docstring)."""
     notes = []
     for name in ("exposure", "gain", "balance"):
-        if name not in delays and (name != "balance" or any(o.white_rgb for o in observations)):
+        if name not in delays and (
+            name != "balance" or any(o.phase == "balance" for o in observations)
+        ):
             notes.append(f"the {name} step did not show; its delay is taken as 1 frame")
     exposure_levels = _levels(observations, "exposure")
     points = [
@@ -472,9 +482,20 @@ def identify(
                 offsets[name] = float(max(intercept / slope, 0.0))
             else:
                 notes.append(f"{name} did not move the white reference; offset taken as 0")
-        elif any(o.white_rgb for o in observations):
+        elif any(o.phase == "balance" for o in observations):
             notes.append(f"too few {name} levels were usable; offset taken as 0")
 
+    if residual > POOR_TONE_FIT:
+        notes.append(
+            f"the tone curve fits the frames to {residual:.1f} grey levels only: identify on a "
+            "view with bright and dark objects in it (a white card on the field)"
+        )
+    balanced = any(o.phase == "balance" for o in observations)
+    if all(n in infos for n in BALANCE_CONTROLS) and not balanced:
+        notes.append(
+            "red/blue not measured: the white-reference rectangle shows no white card (hold "
+            "one there and identify again); their offsets are taken as 0"
+        )
     mismatch = _mismatch(exposure_levels, gamma, black)
     plant = Plant(
         exposure_delay=delays.get("exposure", 1),

@@ -36,7 +36,7 @@ def test_the_delays_are_read_off_the_frames(identified):
     expected = {"default": (1, 1, 1), "imx219": (2, 1, 1)}[sensor]
     p = found.plant
     assert (p.exposure_delay, p.gain_delay, p.balance_delay) == expected
-    assert found.frames <= 200 and not found.notes
+    assert found.frames <= 200 and not found.notes  # of the 240 allowed
 
 
 def test_the_tone_curve_linearises_the_camera(identified):
@@ -102,3 +102,13 @@ def test_a_model_file_that_is_not_one_is_refused(tmp_path):
     bad.write_text('format = "humanoid-vision-tuning"\n')
     with pytest.raises(ConfigError, match="not a camera model file"):
         load_plant(bad)
+
+
+def test_without_a_white_card_the_red_blue_response_is_not_guessed():
+    with hal.open_camera("sim://spl?scenario=static-ball&report=written") as camera:
+        observations, delays = excite(camera, default_config())
+        found = identify(observations, delays, camera.control_info())
+    assert not any(o.phase == "balance" for o in observations)
+    assert any("red/blue not measured" in note for note in found.notes)
+    assert (found.plant.red_offset, found.plant.blue_offset) == (0.0, 0.0)
+    assert found.plant.exposure_delay == 1  # the rest is still measured

@@ -59,8 +59,8 @@ MAX_FRAMES = 240  # 8 s at 30 fps: enough for delays of up to 3 frames
 #: A white reference stands at least this much further above the picture's darkest tenth than
 #: its median does.
 WHITER_THAN = 1.5
-SAME_GAIN = 0.006
-POOR_TONE_FIT = 3.0  # grey levels of RMS residual  # two gains within this share of each other are one gain step
+SAME_GAIN = 0.006  # two gains within this share of each other are one gain step
+POOR_TONE_FIT = 3.0  # grey levels of RMS residual
 GAMMAS = np.arange(1.2, 3.6, 0.01)
 FINE_GAIN_CODES = (3, 6, 12, 24)  # codes above the lowest, measured for the gain's steps
 PAD = 8  # zero padding of the row spectrum: a finer frequency than whole cycles per frame

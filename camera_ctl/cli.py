@@ -17,7 +17,7 @@ import dataclasses
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import hal
@@ -222,26 +222,24 @@ def _delay_range(text: str) -> tuple[int, int]:
     return pair
 
 
-def _fraction(text: str) -> float:
-    """An ``argparse`` type: a number in (0, 1)."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not 0 < value < 1:
-        raise argparse.ArgumentTypeError(f"expected a number between 0 and 1, got {text!r}")
-    return value
+def _number_type(accepts: Callable[[float], bool], expected: str) -> Callable[[str], float]:
+    """An ``argparse`` type: a number that ``accepts`` takes (NaN never is), else the error
+    ``expected ..., got ...``."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not accepts(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+
+    return parse
 
 
-def _frame_rate(text: str) -> float:
-    """An ``argparse`` type: frames a second, above 0 and at most 1000."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = math.nan
-    if not 0 < value <= 1000:
-        raise argparse.ArgumentTypeError(f"expected frames a second in (0, 1000], got {text!r}")
-    return value
+_fraction = _number_type(lambda v: 0 < v < 1, "a number between 0 and 1")
+_frame_rate = _number_type(lambda v: 0 < v <= 1000, "frames a second in (0, 1000]")
 
 
 def _daemon(args: argparse.Namespace) -> int:

@@ -14,7 +14,8 @@ at its maximum, and 20 random ones; lights: dim, normal, bright, each at 3500 K 
 
 Measured per run: frames until both loops are in band (interpolated MSV 2.5 +/- 0.2; the white
 card's U and V in [125, 129]) and stay there for 10 frames; how far the MSV and U/V went past
-their bands on the far side of the target; the ball-detection rate on the 10 frames that
+their bands after swinging across them (from the third frame, when the start settings have
+reached the sensor); the ball-detection rate on the 10 frames that
 follow. And the daemon on ``lighting-step`` (the light halves at frame 60 and doubles back at
 120): frames until the MSV is back in band after each step, and band crossings after that.
 
@@ -56,6 +57,7 @@ TEMPERATURES = (3500, 6500)
 PLANTS = ("default", "imx219")
 HOLD = 10
 MAX_FRAMES = 80
+START_SHOWN = 2  # frames until a write has reached the sensor on both plants
 
 
 def uri(light, temperature, sensor, scenario="white-card"):
@@ -128,21 +130,34 @@ def run_ours(camera, start, config, tuning):
     except CalibrationError:
         converged = None
     w = tuning.white_balance
-    uv = max(overshoot([r[c] for r in frames if r[c] is not None], w.target, w.band) for c in "uv")
+    # Counted from the frame the start settings have reached the sensor on both plants (the
+    # first frames still show the camera's power-up or its last settings: not the loop's
+    # doing); U and V only from frames the white is judged on (a dark frame reads neutral).
+    frames = frames[START_SHOWN:]
+    near = [
+        r
+        for r in frames
+        if abs(r["soft_msv"] - tuning.exposure.target) <= w.start_within and r["u"] is not None
+    ]
+    uv = max(overshoot([r[c] for r in near], w.target, w.band) for c in "uv")
     msv = overshoot([r["soft_msv"] for r in frames], tuning.exposure.target, tuning.exposure.band)
     return converged, msv, uv
 
 
 def overshoot(values, target, band) -> float:
-    """How far a signal went past its band on the far side of the target, after first
-    reaching the target (0 when it never crossed)."""
-    if not values:
-        return 0.0
-    side = np.sign(target - values[0])
-    crossed = [i for i, m in enumerate(values) if np.sign(target - m) != side]
-    if side == 0 or not crossed:
-        return 0.0
-    return max(0.0, max(-side * (target - m) for m in values[crossed[0] :]) - band)
+    """How far a signal went past its band after swinging across it: the largest excursion
+    beyond the band of any frame from the first one outside it on the far side of where it was
+    outside before (0 when it never swung across). A slow approach from one side is none."""
+    worst, first_side, swung = 0.0, 0, False
+    for value in values:
+        if abs(value - target) <= band:
+            continue
+        side = 1 if value > target else -1
+        first_side = first_side or side
+        swung = swung or side != first_side
+        if swung:
+            worst = max(worst, abs(value - target) - band)
+    return worst
 
 
 def exposure_frames(msvs, tuning):

@@ -16,6 +16,7 @@ near 128 (the thesis accepts 125..129).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import TYPE_CHECKING, TypedDict
 
 import numpy as np
@@ -98,13 +99,22 @@ def soft_msv_sensitivity(histogram: np.ndarray, gamma: float, black_level: float
     return float(np.dot(_SOFT_SLOPE * _answer(gamma, black_level), histogram) / total)
 
 
+@lru_cache(maxsize=16)
 def _answer(gamma: float, black_level: float) -> np.ndarray:
-    """d(luma)/d(ln E) of each luma level (see ``soft_msv_sensitivity``)."""
+    """d(luma)/d(ln E) of each luma level (see ``soft_msv_sensitivity``); one tone curve's
+    table, made once."""
     levels = np.maximum(_LEVELS, 0.5)
     if not black_level:
         return _LEVELS / gamma
     light = (levels / 255.0) ** gamma
     return _LEVELS / gamma * np.clip(1.0 - black_level / light, 0.0, 1.0)
+
+
+@lru_cache(maxsize=16)
+def _signal(gamma: float, black_level: float) -> np.ndarray:
+    """The linear signal of each luma level, black level removed (one table per tone curve)."""
+    light = (_LEVELS / 255.0) ** gamma
+    return np.maximum(light - black_level, 0.0) / (1.0 - black_level)
 
 
 def linear_level(histogram: np.ndarray, gamma: float, black_level: float = 0.0) -> float:
@@ -114,9 +124,7 @@ def linear_level(histogram: np.ndarray, gamma: float, black_level: float = 0.0) 
     total = histogram.sum()
     if not total:
         return float("nan")
-    light = (_LEVELS / 255.0) ** gamma
-    signal = np.maximum(light - black_level, 0.0) / (1.0 - black_level)
-    return float(np.dot(signal, histogram) / total)
+    return float(np.dot(_signal(gamma, black_level), histogram) / total)
 
 
 @dataclass(frozen=True, slots=True)

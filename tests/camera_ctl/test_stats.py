@@ -46,3 +46,28 @@ def test_histogram_and_uv_read_the_right_bytes():
     assert stats.white_y == 200.0 and stats.white_y_std == 0.0
     with pytest.raises(ValueError, match="not inside the 8x4 image"):
         mean_uv(yuyv, 6, 0, 4, 1)
+
+
+def test_the_sensitivity_with_a_black_level_is_the_tone_curve_s_own_slope():
+    """A pixel's predicted answer to the exposure, black level removed, is the finite
+    difference of its luma under the camera model's tone curve."""
+    from camera_ctl.plant import Plant
+    from camera_ctl.stats import linear_level, soft_msv, soft_msv_sensitivity
+
+    plant = Plant(gamma=2.2, black_level=0.0626)
+    for signal in (0.05, 0.15, 0.4):
+        step = 0.02  # in ln exposure
+
+        def msv_at(s):
+            hist = np.zeros(256)
+            y = plant.luma(s)
+            low = int(np.floor(y))
+            hist[low], hist[low + 1] = low + 1 - y, y - low  # luma between two bins
+            return hist
+
+        slope = (soft_msv(msv_at(signal * np.exp(step))) - soft_msv(msv_at(signal))) / step
+        predicted = soft_msv_sensitivity(msv_at(signal), plant.gamma, plant.black_level)
+        assert predicted == pytest.approx(slope, rel=0.05)
+        # And the light level is the signal itself, the black level taken off.
+        level = linear_level(msv_at(signal), plant.gamma, plant.black_level)
+        assert level == pytest.approx(signal, rel=0.03)

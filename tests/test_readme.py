@@ -89,6 +89,21 @@ def test_the_first_run_recipe_on_the_emulated_nao_finds_the_ball(tmp_path, monke
     assert "calibrated on" not in out.err
 
 
+def test_the_camera_control_commands_run_as_written(tmp_path, monkeypatch, capsys):
+    import shlex
+
+    from camera_ctl.cli import main as camctl
+
+    monkeypatch.chdir(tmp_path)
+    block = re.search(r"## Camera self-calibration.*?```sh\n(.*?)```", README, re.S).group(1)
+    for line in block.splitlines():
+        words = shlex.split(line.split("#")[0])
+        assert words[0] == "camctl"
+        assert camctl(words[1:]) == 0, line
+    assert (tmp_path / "plant.toml").exists() and (tmp_path / "step.png").exists()
+    assert "calibrated in" in capsys.readouterr().out
+
+
 def test_the_mock_hal_example_runs(emulated_nao, capsys):
     code = re.search(r"### Mock-HAL unit tests.*?```python\n(.*?)```", README, re.S).group(1)
     namespace: dict = {}

@@ -145,8 +145,9 @@ class ExposureControl:
         last exposure change of more than ``ANSWER_MIN_STEP`` in log exposure moved a dark
         picture (MSV more than two bands below its target) by less than ``DEAD_ANSWER`` of the
         prediction, the measured share is used (at least ``MIN_SHARE``) until the picture
-        answers again. A moderate mismatch is left to the
-        design's robustness: a share estimated through an unknown delay would only add noise.
+        answers again. A moderate mismatch is left to the design's robustness: a share
+        estimated through an unknown delay only adds noise (measured: used everywhere, it made
+        the NAO camera's loop limit-cycle).
         """
         last = self._last_seen
         self._last_seen = (seen, stats.soft_msv, stats.sensitivity)

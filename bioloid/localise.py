@@ -10,7 +10,8 @@ The filter is filterpy's ``ExtendedKalmanFilter``:
 
 * **state** ``(x, y, heading)``: metres in the arena's frame, radians from its +x axis;
 * **motion** (``predict``): a step turns half its turn, walks its length, turns the other half;
-  the noise grows with the step (``OdometryNoise``);
+  the noise grows with the step (``OdometryNoise``); the covariance moves through the motion's
+  Jacobian (filterpy's ``predict``), the mean through the motion itself;
 * **measurement** (``observe``): the bearing and range of a known landmark,
   ``bearing = atan2(ly - y, lx - x) - heading``, ``range = hypot(lx - x, ly - y)``, bearing
   residuals wrapped to (-pi, pi]; a range is optional (a post cut by the image's edge gives
@@ -67,22 +68,6 @@ def wrap(angle: float) -> float:
     return math.atan2(math.sin(angle), math.cos(angle))
 
 
-class _PoseFilter(ExtendedKalmanFilter):  # type: ignore[misc]
-    """filterpy's EKF with the gait's motion model as its state transition."""
-
-    def predict_x(self, u: np.ndarray) -> None:
-        forward, turn = float(u[0]), float(u[1])
-        x, y, heading = self.x[:, 0]
-        middle = heading + turn / 2.0
-        self.x = np.array(
-            [
-                [x + forward * math.cos(middle)],
-                [y + forward * math.sin(middle)],
-                [wrap(heading + turn)],
-            ]
-        )
-
-
 class Localiser:
     """The robot's pose from odometry and sightings of known landmarks (module docstring).
 
@@ -111,7 +96,7 @@ class Localiser:
         self.landmarks = {name: (float(x), float(y)) for name, (x, y) in landmarks.items()}
         self.odometry = odometry or OdometryNoise()
         self.sighting = sighting or SightingNoise()
-        self._filter = _PoseFilter(dim_x=3, dim_z=2)
+        self._filter = ExtendedKalmanFilter(dim_x=3, dim_z=2)
         self._filter.x = np.array([[start[0]], [start[1]], [wrap(start[2])]], dtype=float)
         self._filter.P = np.diag(np.square(start_sigma)).astype(float)
         self.refused = 0
@@ -130,7 +115,7 @@ class Localiser:
     def predict(self, forward_m: float, turn_rad: float) -> None:
         """One step of the gait: ``forward_m`` walked, ``turn_rad`` turned (positive: left)."""
         f = self._filter
-        heading = float(f.x[2, 0])
+        x, y, heading = self.pose
         middle = heading + turn_rad / 2.0
         # Jacobian of the motion with respect to the state, and the noise of this step.
         f.F = np.array(
@@ -152,7 +137,16 @@ class Localiser:
         q[2, 2] = turn**2
         q[:2, 2] = q[2, :2] = turn**2 * side
         f.Q = q
-        f.predict(u=np.array([forward_m, turn_rad]))
+        f.predict()  # P <- F P F^T + Q, with F the motion's Jacobian at the pose
+        # The mean moves by the motion itself, not by its linearisation.
+        f.x = np.array(
+            [
+                [x + forward_m * math.cos(middle)],
+                [y + forward_m * math.sin(middle)],
+                [wrap(heading + turn_rad)],
+            ]
+        )
+        f.x_prior = f.x.copy()
 
     def expected(self, name: str) -> tuple[float, float]:
         """Bearing (radians, from the heading) and range (metres) of landmark ``name`` from the
@@ -181,7 +175,7 @@ class Localiser:
             return np.array([values if range_m is not None else values[:1]]).T
 
         def residual(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-            out = a - b
+            out: np.ndarray = a - b
             out[0, 0] = wrap(out[0, 0])
             return out
 

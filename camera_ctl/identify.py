@@ -48,6 +48,8 @@ from vision.config import Config
 
 #: Luma percentiles followed through the sweeps; the top ones reach the bright objects (the
 #: white card) that fix the upper part of the tone curve, which a carpet's percentiles never do.
+Rect = tuple[int, int, int, int]  # x, y, width, height of the white reference
+
 QUANTILES = np.array([10, 20, 30, 40, 50, 60, 70, 80, 90, 95, 98, 99.5])
 DARKEST, BRIGHTEST = 40.0, 160.0  # median luma the start and the gain sweep aim between
 MEDIAN = 4  # index of the 50th percentile in QUANTILES
@@ -105,7 +107,9 @@ class Identification:
     notes: list[str] = field(default_factory=list)
 
 
-def _observe(frame: hal.Frame, phase: str, settings: dict, white) -> Observation:
+def _observe(
+    frame: hal.Frame, phase: str, settings: dict[str, int], white: Rect | None
+) -> Observation:
     y = frame.yuyv[::2, 0::4]
     quantiles = np.percentile(y, QUANTILES)
     hist = luma_histogram(frame.yuyv, 2)
@@ -125,7 +129,14 @@ def _observe(frame: hal.Frame, phase: str, settings: dict, white) -> Observation
 class _Driver:
     """Writes settings, captures frames, counts them against the budget."""
 
-    def __init__(self, camera, settings: dict, white, max_frames: int, on_phase) -> None:
+    def __init__(
+        self,
+        camera: hal.Camera,
+        settings: dict[str, int],
+        white: Rect | None,
+        max_frames: int,
+        on_phase: Callable[[str, int], None] | None,
+    ) -> None:
         self.camera, self.settings, self.white = camera, dict(settings), white
         self.max_frames, self.on_phase = max_frames, on_phase
         self.observations: list[Observation] = []
@@ -158,7 +169,9 @@ def _median_luma(obs: Observation) -> float:
     return float(obs.quantiles[MEDIAN])
 
 
-def _delay(before: Observation, after: list[Observation], measure) -> int | None:
+def _delay(
+    before: Observation, after: list[Observation], measure: Callable[[Observation], float]
+) -> int | None:
     """Frames from a write to the first frame that moved by half of the whole step."""
     base, final = measure(before), measure(after[-1])
     if abs(final - base) < 2.0:
@@ -201,8 +214,8 @@ def excite(
     balance = all(n in infos for n in BALANCE_CONTROLS) and config.white_reference is not None
     rect = config.white_reference
     white = (rect.x, rect.y, rect.width, rect.height) if balance and rect is not None else None
-    start = {k: v for k, v in MANUAL.items() if k in infos}
-    exposure = min(max(config.camera.exposure or infos["exposure"].default, e_lo), e_hi)
+    start: dict[str, int | bool] = {k: v for k, v in MANUAL.items() if k in infos}
+    exposure = int(min(max(config.camera.exposure or infos["exposure"].default, e_lo), e_hi))
     start.update(exposure=exposure, gain=g_lo)
     if balance:
         for name in BALANCE_CONTROLS:
@@ -283,12 +296,12 @@ def excite(
         level = min(max(round(exposure / measured_gain), e_lo), e_hi)
         d.set(gain=int(code), exposure=level)
         got = d.hold(hold_g + AVERAGE)[-AVERAGE:]
-        median = np.mean([_median_luma(o) for o in got])
+        median = float(np.mean([_median_luma(o) for o in got]))
         if median > BRIGHTEST + 40 and level > e_lo:  # the guess was short: once more, darker
             level = max(round(level * BRIGHTEST / median / 2), e_lo)
             d.set(exposure=level)
             got = d.hold(hold_g + AVERAGE)[-AVERAGE:]
-            median = np.mean([_median_luma(o) for o in got])
+            median = float(np.mean([_median_luma(o) for o in got]))
         scale = (median / max(_median_luma(last), 1.0)) ** 2.2  # a rough gamma for the guess
         measured_gain = max(scale * exposure / level, measured_gain)
     d.set(gain=g_lo, exposure=exposure)
@@ -380,7 +393,9 @@ def fit_tone(points: list[tuple[float, np.ndarray]]) -> tuple[float, float, np.n
     return best
 
 
-def _flicker(observations: list[Observation], frame_rate: float, plant: Plant) -> tuple:
+def _flicker(
+    observations: list[Observation], frame_rate: float, plant: Plant
+) -> tuple[float, float]:
     """Frequency (Hz) and depth of the strongest row modulation, over every held level."""
     spectra = []
     for phase in ("exposure", "gain"):
@@ -545,7 +560,7 @@ def _gain_quantum(factors: np.ndarray) -> float:
     return float(2.0 ** np.round(np.log2(jumps.min())))
 
 
-def _mismatch(levels: list[list[Observation]], gamma: float, black: float) -> tuple:
+def _mismatch(levels: list[list[Observation]], gamma: float, black: float) -> tuple[float, float]:
     """The range of measured over predicted soft-MSV change between neighbouring exposure
     levels, widened by 15 % each way for what one sweep cannot show."""
     ratios = []

@@ -25,9 +25,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import overload
+from typing import Any, overload
 
 import numpy as np
 
@@ -138,7 +139,7 @@ class Plant:
     def gain_code(self, factor: float, low: int, high: int) -> int:
         """The gain code in ``low..high`` whose analogue gain is nearest ``factor``."""
         codes = np.arange(low, high + 1)
-        gains = np.array([self.gain_factor(c) for c in codes])
+        gains = np.array([self.gain_factor(float(c)) for c in codes])
         return int(codes[np.argmin(np.abs(gains - factor))])
 
     def log_total_exposure(self, exposure: float, gain: float) -> float:
@@ -177,11 +178,11 @@ def check_plant(plant: Plant, source: str) -> Plant:
     return plant
 
 
-def plant_from_table(table: dict, where: str, source: str) -> Plant:
+def plant_from_table(table: Mapping[str, Any], where: str, source: str) -> Plant:
     return check_plant(from_table(Plant, table, where, source, error=ConfigError), source)
 
 
-def plant_table(plant: Plant) -> dict:
+def plant_table(plant: Plant) -> dict[str, Any]:
     values = dataclasses.asdict(plant)
     return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
 

@@ -1,0 +1,99 @@
+"""The wall map (occupancy grid) and the planner on it."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from bioloid.plan import NoPath, plan
+from bioloid.wall_map import WallMap
+
+CLEARANCE = 0.12
+
+
+def wall_feet_of(pose, x0, y0, x1, y1, spacing=0.02):
+    """The feet of the wall segment (x0, y0)-(x1, y1) as a robot at ``pose`` sees them, in its
+    frame (x ahead, y left). (The tests' walls run along cell middles, x = 0.025 m and so on:
+    a wall on a cell boundary falls either side of it by rounding.)"""
+    x, y, heading = pose
+    n = max(int(math.hypot(x1 - x0, y1 - y0) / spacing), 2)
+    points = np.column_stack((np.linspace(x0, x1, n), np.linspace(y0, y1, n)))
+    c, s = math.cos(heading), math.sin(heading)
+    dx, dy = points[:, 0] - x, points[:, 1] - y
+    return np.column_stack((c * dx + s * dy, -s * dx + c * dy))
+
+
+def test_a_seen_wall_is_mapped_where_it_stands_and_the_floor_before_it_is_free():
+    walls = WallMap(2.0, 1.5)
+    pose = (-1.0, 0.0, 0.0)
+    for _ in range(2):
+        walls.add_view(pose, wall_feet_of(pose, 0.025, -0.5, 0.025, 0.5))
+    occupied = walls.occupied()
+    assert occupied[walls.cell(0.025, 0.0)] and occupied[walls.cell(0.03, 0.4)]
+    assert not occupied[walls.cell(-0.5, 0.0)]
+    assert walls.log_odds[walls.cell(-0.5, 0.0)] < 0  # seen through: free
+    assert occupied.sum() < 30  # the wall, not a smear
+
+
+def test_a_wall_seen_through_later_fades():
+    walls = WallMap(2.0, 1.5)
+    walls.add_view((-1.0, 0.0, 0.0), wall_feet_of((-1.0, 0.0, 0.0), 0.025, -0.2, 0.025, 0.2))
+    assert walls.occupied()[walls.cell(0.025, 0.0)]
+    # Later views see a wall further on, through where the first one was.
+    for _ in range(4):
+        walls.add_view((-1.0, 0.0, 0.0), wall_feet_of((-1.0, 0.0, 0.0), 1.025, -0.2, 1.025, 0.2))
+    assert not walls.occupied()[walls.cell(0.025, 0.0)]
+    assert walls.occupied()[walls.cell(1.025, 0.0)]
+
+
+def test_the_planner_goes_round_a_wall_and_keeps_its_clearance():
+    walls = WallMap(2.0, 1.5)
+    pose = (-1.5, 0.0, 0.0)
+    for _ in range(2):
+        walls.add_view(pose, wall_feet_of(pose, 0.025, -1.5, 0.025, 0.8))  # a wall with a gap north
+    path = plan(walls, (-1.5, 0.0), (1.5, 0.0), CLEARANCE)
+    assert path[-1] == (1.5, 0.0)
+    # The path passes the wall through the gap, and no point of it comes near the wall.
+    dense = np.array([(-1.5, 0.0), *path])
+    crossing = [
+        p for a, b in itertools.pairwise(dense) for p in np.linspace(a, b, 50) if abs(p[0]) < 0.03
+    ]
+    assert crossing and min(p[1] for p in crossing) > 0.8 + CLEARANCE - 0.05
+    blocked = walls.blocked(CLEARANCE)
+    for a, b in itertools.pairwise(dense[1:]):
+        for p in np.linspace(a, b, 50):
+            assert not blocked[walls.cell(*p)]
+
+
+def test_the_planner_says_so_when_the_walls_close_every_way():
+    walls = WallMap(2.0, 1.5)
+    pose = (-1.5, 0.0, 0.0)
+    for _ in range(2):
+        walls.add_view(pose, wall_feet_of(pose, 0.025, -1.5, 0.025, 1.5))
+    with pytest.raises(NoPath, match="close every way"):
+        plan(walls, (-1.5, 0.0), (1.5, 0.0), CLEARANCE)
+    with pytest.raises(NoPath, match=r"within 0\.12 m of a wall"):
+        plan(walls, (-1.5, 0.0), (0.05, 0.0), CLEARANCE)
+    with pytest.raises(NoPath, match="outside the arena"):
+        plan(walls, (-1.5, 0.0), (3.0, 0.0), CLEARANCE)
+
+
+def test_a_bump_marks_the_wall_ahead_and_the_next_plan_avoids_it():
+    walls = WallMap(2.0, 1.5)
+    straight = plan(walls, (-1.0, 0.0), (1.0, 0.0), CLEARANCE)
+    assert len(straight) == 1  # nothing in the way: straight to the goal
+    walls.add_bump((-0.2, 0.0, 0.0), reach_m=0.12)
+    assert walls.occupied()[walls.cell(-0.08, 0.0)]
+    around = plan(walls, (-1.0, 0.0), (1.0, 0.0), CLEARANCE)
+    assert len(around) > 1  # it turns to pass the bumped wall: the bump does not repeat there
+    for a, b in zip([(-1.0, 0.0), *around], around, strict=False):
+        for p in np.linspace(a, b, 50):
+            assert math.hypot(p[0] + 0.08, p[1]) > 0.1
+
+
+def test_bad_arenas_are_refused():
+    with pytest.raises(ValueError, match="positive sizes"):
+        WallMap(2.0, 1.5, cell_m=0)

@@ -116,6 +116,22 @@ class WriteHistory:
         return self._writes[name][-1][1]
 
 
+class FrameClock:
+    """Frame numbers the loops can count on: the camera's sequence number where it advances
+    (it counts the frames dropped in between, and the delays are in frames of the sensor), one
+    more than the last where it does not (a backend that leaves it at 0, or restarts it when
+    the stream restarts)."""
+
+    def __init__(self) -> None:
+        self._last: int | None = None
+
+    def tick(self, sequence: int) -> int:
+        """The number of the frame that carries ``sequence``."""
+        last = self._last
+        self._last = sequence if last is None or sequence > last else last + 1
+        return self._last
+
+
 class Algorithm(Protocol):
     """A camera control algorithm (see the module docstring)."""
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import hal
-from camera_ctl.algorithm import Algorithm, Session, run_step
+from camera_ctl.algorithm import Algorithm, FrameClock, Session, run_step
 from camera_ctl.errors import CalibrationError
 from camera_ctl.exposure import ExposureControl
 from camera_ctl.stats import measure, tone_of
@@ -108,12 +108,16 @@ def calibrate(
     rect_tuple = None if rect is None else (rect.x, rect.y, rect.width, rect.height)
     trace: list[dict[str, Any]] = []
     run_start, dark_frames, no_white_frames = None, 0, 0
+    clock = FrameClock()
+    first_index = None
     for count in range(1, max_frames + 1):
         frame = camera.capture()
+        index = clock.tick(frame.sequence)
+        first_index = index if first_index is None else first_index
         stats = measure(frame.yuyv, rect_tuple, **tone_of(tuning.plant))
         in_band = exposure.in_band(stats) and (rect is None or white.in_band(stats))
-        run_start = (run_start if run_start is not None else frame.sequence) if in_band else None
-        writes = run_step(algorithms, stats, frame.sequence).writes
+        run_start = (run_start if run_start is not None else index) if in_band else None
+        writes = run_step(algorithms, stats, index).writes
         record = {
             "sequence": frame.sequence,
             "settings": frame.settings.as_dict(),
@@ -129,8 +133,8 @@ def calibrate(
         trace.append(record)
         if on_frame is not None:
             on_frame(record)
-        if run_start is not None and frame.sequence - run_start + 1 >= hold:
-            return CalibrationResult(frame.settings, count, run_start - trace[0]["sequence"], trace)
+        if run_start is not None and index - run_start + 1 >= hold:
+            return CalibrationResult(frame.settings, count, run_start - first_index, trace)
         dark_frames = (
             dark_frames + 1
             if exposure.at_maximum

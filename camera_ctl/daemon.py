@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 import hal
-from camera_ctl.algorithm import Algorithm, Session, run_step
+from camera_ctl.algorithm import Algorithm, FrameClock, Session, run_step
 from camera_ctl.calibrate import MANUAL
 from camera_ctl.errors import CameraControlError
 from camera_ctl.exposure import ExposureControl
@@ -95,6 +95,7 @@ class ContinuousCalibration:
         self._in_frames = 0
         self._last_written: dict[str, int] = {}
         self._converged_level = math.nan
+        self._clock = FrameClock()
         self._last_white: WhitePixels | None = None
         self._white_reference: WhitePixels | None = None
         self.white_note = ""
@@ -235,6 +236,7 @@ class ContinuousCalibration:
 
     def step(self, frame: hal.Frame) -> dict[str, int]:
         """Process one frame; return the controls to write (empty while holding)."""
+        index = self._clock.tick(frame.sequence)  # every frame, held or not: delays count them
         stats = self.statistics(frame)
         self.last_stats, self.settings = stats, frame.settings
         if self.locked:
@@ -256,7 +258,7 @@ class ContinuousCalibration:
             if self.white_source == "lut" and self._last_white is not None:
                 self._white_reference = self._last_white
             return {}
-        writes = run_step(self.algorithms, stats, frame.sequence).writes
+        writes = run_step(self.algorithms, stats, index).writes
         if self.exposure.at_maximum and stats.soft_msv < t.exposure.target - t.exposure.band:
             self.state, self.reason = "failed", "too dark at maximum exposure and gain"
         elif self.state == "failed":

@@ -217,3 +217,25 @@ def test_a_camera_without_exposure_control_is_refused_clearly(tmp_path):
     with hal.open_camera("uvc:///dev/video0?emulate=1&opencv=1") as camera:
         with pytest.raises(CalibrationError, match="has no exposure or gain control"):
             calibrate(camera, default_config(), load_tuning())
+
+
+def test_a_backend_that_numbers_no_frames_calibrates_all_the_same():
+    """Some backends leave every frame's sequence at 0: the loops count frames themselves."""
+
+    class Unnumbered:
+        def __init__(self, camera):
+            self.camera = camera
+
+        def __getattr__(self, name):
+            return getattr(self.camera, name)
+
+        def capture(self, timeout: float = 1.0):
+            return dataclasses.replace(self.camera.capture(timeout), sequence=0)
+
+    uri = f"{CARD}&sensor=imx219&report=written&light=dim"
+    with hal.open_camera(uri) as numbered:
+        expected = calibrate(numbered, default_config(), load_tuning(), start=ZEROS, hold=5)
+    with hal.open_camera(uri) as camera:
+        result = calibrate(Unnumbered(camera), default_config(), load_tuning(), start=ZEROS, hold=5)
+    assert {r["sequence"] for r in result.trace} == {0}
+    assert result.converged_at == expected.converged_at

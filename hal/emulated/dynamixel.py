@@ -424,7 +424,14 @@ class EmulatedServoBus:
 
     def _handle(self, raw: bytes) -> tuple[bytes, float]:
         """One complete packet (header, id, length >= 2, body); the reply and its delay."""
-        self.packets_seen += 1
+        try:
+            return self._answer(raw)
+        finally:
+            # Counted once handled, which is what wait_for_packets promises: counted before,
+            # a test could advance the clock between the count and the write it waited for.
+            self.packets_seen += 1
+
+    def _answer(self, raw: bytes) -> tuple[bytes, float]:
         servo_id, length, instruction = raw[2], raw[3], raw[4]
         params = raw[5 : 3 + length]
         with self._lock:

@@ -22,13 +22,12 @@ report        which settings a frame carries: ``exposed`` (those it    ``exposed
               ``written`` (the last written, as a V4L2 camera reports)
 camera        ``lower`` or ``upper``                                   ``lower``
 hold          frames per ball distance in ``static-ball``              ``10``
-sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the      the scenario's
-              real NAO V3 module's colours and noise) or ``imx219``       (``nao-v3`` for
-              (another module: pedestal left in, reciprocal gain,
-              offset chroma gains, exposure a frame late); see
-              ``hal.sim.sensor.SENSORS``                                  far-ball,
-                                                                          ball-in-goal,
-                                                                          ball-at-feet)
+sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the scenario's
+              real NAO V3 module's colours and noise) or ``imx219``    (``nao-v3`` for
+              (another module: pedestal left in, reciprocal gain,      far-ball,
+              offset chroma gains, exposure a frame late); see         ball-in-goal,
+              ``hal.sim.sensor.SENSORS``                               ball-at-feet,
+                                                                       centre-circle)
 realtime      1 to pace frames at 30 fps on the wall clock (a late       ``0``
               reader gets the newest frame; the sequence skips the
               dropped ones), 0 to deliver them as fast as they are

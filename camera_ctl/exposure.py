@@ -61,9 +61,10 @@ class ExposureControl:
         self.exposure_range = (max(infos["exposure"].minimum, 1), infos["exposure"].maximum)
         self.gain_range = (infos["gain"].minimum, infos["gain"].maximum)
         self._full_exposure, self._full_gain = self.exposure_range, self.gain_range
-        codes = np.arange(self.gain_range[0], self.gain_range[1] + 1)
-        self._gain_codes = codes
-        self._gain_factors = np.array([plant.gain_factor(float(c)) for c in codes])
+        # The analogue gain of every code of the full range, for picking the code of a gain.
+        self._gain_factors = np.array(
+            [plant.gain_factor(float(c)) for c in range(self.gain_range[0], self.gain_range[1] + 1)]
+        )
         self.reference_exposure = min(
             max(reference_exposure, self.exposure_range[0]), self.exposure_range[1]
         )
@@ -72,24 +73,15 @@ class ExposureControl:
         self.history = WriteHistory(
             start, {"exposure": plant.exposure_delay, "gain": plant.gain_delay}
         )
-        self.log_exposure = self._log_total(start["exposure"], start["gain"])
+        self.log_exposure = self.plant.log_total_exposure(start["exposure"], start["gain"])
         self._last_seen: tuple[float, float, float] | None = None
         self._share = 1.0
         self._set_limits()
 
-    def _log_total(self, exposure: float, gain: float) -> float:
-        return math.log(max(exposure, 1.0) * self._factor(gain))
-
-    def _factor(self, gain: float) -> float:
-        lo, hi = self._gain_codes[0], self._gain_codes[-1]
-        if lo <= gain <= hi and float(gain).is_integer():
-            return float(self._gain_factors[int(gain) - lo])
-        return self.plant.gain_factor(gain)
-
     def _set_limits(self) -> None:
         """The PI's output range: log total exposure from both controls' ranges."""
-        self.pi.minimum = self._log_total(self.exposure_range[0], self.gain_range[0])
-        self.pi.maximum = self._log_total(self.exposure_range[1], self.gain_range[1])
+        self.pi.minimum = self.plant.log_total_exposure(self.exposure_range[0], self.gain_range[0])
+        self.pi.maximum = self.plant.log_total_exposure(self.exposure_range[1], self.gain_range[1])
         self.log_exposure = self.pi.clamp(self.log_exposure)
 
     def hold(self, control: str, value: int | None) -> None:
@@ -117,7 +109,9 @@ class ExposureControl:
     def seen_log_exposure(self, sequence: int) -> float:
         """The log total exposure that exposed frame ``sequence``, from the write history."""
         h = self.history
-        return self._log_total(h.in_effect("exposure", sequence), h.in_effect("gain", sequence))
+        return self.plant.log_total_exposure(
+            h.in_effect("exposure", sequence), h.in_effect("gain", sequence)
+        )
 
     def process(self, frame: FrameContext) -> None:
         """Move the log total exposure toward the target; record the MSV's error."""
@@ -128,7 +122,7 @@ class ExposureControl:
         seen = self.seen_log_exposure(frame.sequence)
         sensitivity = stats.sensitivity * self._answer(stats, seen)
         # Smith predictor: add what the writes this frame does not show yet will do.
-        written = self._log_total(h.last("exposure"), h.last("gain"))
+        written = self.plant.log_total_exposure(h.last("exposure"), h.last("gain"))
         predicted = stats.soft_msv + sensitivity * (written - seen)
         error = (t.target - predicted) / max(sensitivity, t.min_sensitivity)
         target = self.pi.compensate(self.log_exposure, error)
@@ -168,7 +162,8 @@ class ExposureControl:
         """The exposure and gain the loop's total stands for, split in the configured order."""
         total = math.exp(self.log_exposure)
         lo, hi = self.gain_range
-        usable = self._gain_factors[lo - self._gain_codes[0] : hi - self._gain_codes[0] + 1]
+        first = self._full_gain[0]
+        usable = self._gain_factors[lo - first : hi - first + 1]
         lo_f, hi_f = float(usable[0]), float(usable[-1])
         if self.tuning.priority == "gain":
             factor = min(max(total / self.reference_exposure, lo_f), hi_f)

@@ -89,13 +89,6 @@ class Plant:
         """The exposure loop's delay: the later of exposure's and gain's."""
         return max(self.exposure_delay, self.gain_delay)
 
-    def delay_of(self, control: str) -> int:
-        if control == "exposure":
-            return self.exposure_delay
-        if control == "gain":
-            return self.gain_delay
-        return self.balance_delay
-
     # --- tone curve ------------------------------------------------------------------------
 
     @overload
@@ -135,12 +128,6 @@ class Plant:
             return float(np.interp(code, codes, factors))
         slope = (factors[i + 1] - factors[i]) / max(codes[i + 1] - codes[i], 1e-9)
         return max(factors[i] + slope * (code - codes[i]), 1e-3)
-
-    def gain_code(self, factor: float, low: int, high: int) -> int:
-        """The gain code in ``low..high`` whose analogue gain is nearest ``factor``."""
-        codes = np.arange(low, high + 1)
-        gains = np.array([self.gain_factor(float(c)) for c in codes])
-        return int(codes[np.argmin(np.abs(gains - factor))])
 
     def log_total_exposure(self, exposure: float, gain: float) -> float:
         """ln of exposure code (at least 1) times analogue gain."""

@@ -99,8 +99,7 @@ class Plant:
 
     def linear(self, luma: float | np.ndarray) -> float | np.ndarray:
         """The linear signal ``s`` (0..1, black removed) of luma values (float or array)."""
-        level = (np.clip(np.asarray(luma, dtype=np.float64), 0.0, 255.0) / 255.0) ** self.gamma
-        s = np.maximum(level - self.black_level, 0.0) / (1.0 - self.black_level)
+        s = linear_signal(luma, self.gamma, self.black_level)
         return float(s) if np.ndim(s) == 0 else s
 
     @overload
@@ -143,6 +142,14 @@ class Plant:
     def balance_code(self, control: str, log_gain: float) -> float:
         """``log_balance``'s inverse."""
         return math.exp(log_gain) - self.balance_offset(control)
+
+
+def linear_signal(luma: float | np.ndarray, gamma: float, black_level: float) -> np.ndarray:
+    """The linear signal ``s`` (0..1 of full scale, black level removed) of luma values under
+    the tone curve ``Y = 255 (b + (1 - b) s) ** (1 / gamma)``: the one place that inverts it
+    (``Plant.linear``, ``camera_ctl.stats.linear_level``)."""
+    level = (np.clip(np.asarray(luma, dtype=np.float64), 0.0, 255.0) / 255.0) ** gamma
+    return np.maximum(level - black_level, 0.0) / (1.0 - black_level)
 
 
 def check_plant(plant: Plant, source: str) -> Plant:

@@ -17,12 +17,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
-from typing import TYPE_CHECKING, TypedDict
+from typing import TypedDict
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from camera_ctl.plant import Plant
+from camera_ctl.plant import Plant, linear_signal
 
 MSV_REGIONS = 5
 
@@ -113,8 +112,7 @@ def _answer(gamma: float, black_level: float) -> np.ndarray:
 @lru_cache(maxsize=16)
 def _signal(gamma: float, black_level: float) -> np.ndarray:
     """The linear signal of each luma level, black level removed (one table per tone curve)."""
-    light = (_LEVELS / 255.0) ** gamma
-    return np.maximum(light - black_level, 0.0) / (1.0 - black_level)
+    return linear_signal(_LEVELS, gamma, black_level)
 
 
 def linear_level(histogram: np.ndarray, gamma: float, black_level: float = 0.0) -> float:

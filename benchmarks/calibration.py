@@ -49,6 +49,7 @@ from camera_ctl.design import tune
 from camera_ctl.identify import excite, identify
 from camera_ctl.stats import luma_histogram, mean_sample_value, measure, tone_of
 from camera_ctl.tuning import Tuning, load_tuning
+from vision.colorspace import rgb_of_yuv
 from vision.config import default_config
 from vision.pipeline import Pipeline
 
@@ -205,10 +206,7 @@ def run_baseline(camera, start, config, tuning):
             else:
                 exposure = max(min(round(exposure * 0.9), exposure - 1), 1)
         rgb = frame.yuyv.reshape(frame.height, -1, 4)[::4, ::2].astype(float)
-        y, u, v = rgb[..., 0], rgb[..., 1] - 128.0, rgb[..., 3] - 128.0
-        means = np.array(
-            [(y + 1.403 * v).mean(), (y - 0.344 * u - 0.714 * v).mean(), (y + 1.773 * u).mean()]
-        )
+        means = np.array([c.mean() for c in rgb_of_yuv(rgb[..., 0], rgb[..., 1], rgb[..., 3])])
         red = min(means[1] / max(means[0], 1e-3), 4.0) * frame.settings.red_balance
         blue = min(means[1] / max(means[2], 1e-3), 4.0) * frame.settings.blue_balance
         camera.apply(

@@ -43,7 +43,8 @@ import hal
 from camera_ctl.calibrate import MANUAL
 from camera_ctl.errors import CalibrationError
 from camera_ctl.plant import BALANCE_CONTROLS, GAIN_POINTS, Plant, check_plant
-from camera_ctl.stats import luma_histogram, soft_msv, soft_msv_sensitivity
+from camera_ctl.stats import luma_histogram, reference_patch, soft_msv, soft_msv_sensitivity
+from vision.colorspace import rgb_of_yuv
 from vision.config import Config
 
 #: Luma percentiles followed through the sweeps; the top ones reach the bright objects (the
@@ -115,11 +116,8 @@ def _observe(
     hist = luma_histogram(frame.yuyv, 2)
     rgb = None
     if white is not None:
-        x, top, w, h = white
-        patch = frame.yuyv[top : top + h, 4 * (x // 2) : 4 * ((x + w + 1) // 2)]
-        yy, u, v = patch[:, 0::2].mean(), patch[:, 1::4].mean() - 128.0, patch[:, 3::4].mean()
-        v -= 128.0
-        rgb = (yy + 1.403 * v, yy - 0.344 * u - 0.714 * v, yy + 1.773 * u)
+        u, v, luma, _ = reference_patch(frame.yuyv, white)
+        rgb = rgb_of_yuv(luma, u, v)
     rows = frame.yuyv[:, 0::8].mean(axis=1)
     return Observation(
         frame.sequence, phase, dict(settings), quantiles, soft_msv(hist), hist, rgb, rows

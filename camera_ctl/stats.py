@@ -65,6 +65,17 @@ def mean_uv(yuyv: np.ndarray, x: int, y: int, width: int, height: int) -> tuple[
     return float(pairs[:, 1::4].mean()), float(pairs[:, 3::4].mean())
 
 
+def reference_patch(
+    yuyv: np.ndarray, white: tuple[int, int, int, int]
+) -> tuple[float, float, float, float]:
+    """Mean U, V and luma, and the luma's spread, over a white-reference rectangle
+    ``(x, y, width, height)`` of full-resolution pixels."""
+    u, v = mean_uv(yuyv, *white)
+    x, y, w, h = white
+    patch = yuyv[y : y + h, 2 * x : 2 * (x + w) : 2]
+    return u, v, float(patch.mean()), float(patch.std())
+
+
 # Interpolated MSV: each luma value's weight rises linearly from 1 at the centre of region 0
 # (25.6) to 5 at the centre of region 4 (230.4), so it equals the region number at each region's
 # centre. Unlike the 5-region MSV it does not jump when the carpet, most of an SPL view, crosses
@@ -170,10 +181,7 @@ def measure(
     mean_y = float(np.dot(_LEVELS, hist) / max(hist.sum(), 1))
     u = v = white_y = white_std = None
     if white is not None:
-        u, v = mean_uv(yuyv, *white)
-        x, y, w, h = white
-        patch = yuyv[y : y + h, 2 * x : 2 * (x + w) : 2]
-        white_y, white_std = float(patch.mean()), float(patch.std())
+        u, v, white_y, white_std = reference_patch(yuyv, white)
     return FrameStatistics(
         mean_sample_value(hist),
         soft_msv(hist),

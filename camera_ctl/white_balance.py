@@ -19,6 +19,7 @@ from camera_ctl.algorithm import FrameContext, Session, WriteHistory
 from camera_ctl.pi import PI
 from camera_ctl.stats import FrameStatistics
 from camera_ctl.tuning import WhiteBalanceTuning
+from vision.colorspace import rgb_of_yuv
 
 
 class _WhiteReference:
@@ -110,11 +111,8 @@ class WhiteBalanceControl(_WhiteReference):
         """
         if stats.white_y is None or stats.u is None or stats.v is None:
             raise ValueError("gain_errors needs a white reference's statistics")
-        y, u, v = stats.white_y, stats.u - 128.0, stats.v - 128.0
-        r = min(max(y + 1.403 * v, 1.0), 254.0)
-        g = min(max(y - 0.344 * u - 0.714 * v, 1.0), 254.0)
-        b = min(max(y + 1.773 * u, 1.0), 254.0)
-        lr, lg, lb = (max(self.plant.linear(c), 1e-4) for c in (r, g, b))
+        rgb = rgb_of_yuv(stats.white_y, stats.u, stats.v)
+        lr, lg, lb = (max(self.plant.linear(min(max(c, 1.0), 254.0)), 1e-4) for c in rgb)
         return {"red_balance": math.log(lg / lr), "blue_balance": math.log(lg / lb)}
 
     def hold(self, control: str, value: int | None) -> None:

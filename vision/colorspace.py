@@ -20,6 +20,8 @@ packed ``COLOR_YUV2RGB_YUY2`` assumes video range (Y in 16..235: R = 1.164 (Y - 
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 
@@ -34,13 +36,17 @@ def yuyv_to_yuv444(yuyv: np.ndarray) -> np.ndarray:
     return out
 
 
+def rgb_of_yuv(y: Any, u: Any, v: Any) -> tuple[Any, Any, Any]:
+    """R, G, B of Y, U, V (numbers or arrays, U and V centred on 128), unclipped floats: the
+    module's formulas, for means and single values as well as images."""
+    u, v = u - 128.0, v - 128.0
+    return y + 1.403 * v, y - 0.344 * u - 0.714 * v, y + 1.773 * u
+
+
 def yuv_to_rgb(yuv: np.ndarray) -> np.ndarray:
     """YUV ``(..., 3)`` (any numeric dtype, 0..255) to RGB uint8 ``(..., 3)``, clipped."""
     yuv = np.asarray(yuv, dtype=np.float32)
-    y = yuv[..., 0]
-    u = yuv[..., 1] - 128.0
-    v = yuv[..., 2] - 128.0
-    rgb = np.stack([y + 1.403 * v, y - 0.344 * u - 0.714 * v, y + 1.773 * u], axis=-1)
+    rgb = np.stack(rgb_of_yuv(yuv[..., 0], yuv[..., 1], yuv[..., 2]), axis=-1)
     return np.clip(rgb + 0.5, 0.0, 255.0).astype(np.uint8)
 
 

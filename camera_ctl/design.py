@@ -122,7 +122,11 @@ def loop_polynomials(
 
 
 def _metrics(num: np.ndarray, den: np.ndarray, frames: int = 80) -> tuple[int, float]:
-    y = lfilter(num, den, np.ones(frames))
+    return _settling_and_overshoot(lfilter(num, den, np.ones(frames)))
+
+
+def _settling_and_overshoot(y: np.ndarray) -> tuple[int, float]:
+    """Frames until a unit step response stays within 5 %, and its overshoot."""
     outside = np.nonzero(np.abs(y - 1.0) > 0.05)[0]
     settling = int(outside[-1] + 1) if outside.size else 0
     return settling, float(max(y.max() - 1.0, 0.0))
@@ -131,10 +135,7 @@ def _metrics(num: np.ndarray, den: np.ndarray, frames: int = 80) -> tuple[int, f
 def step_metrics(system: ct.TransferFunction, frames: int = 80) -> tuple[int, float]:
     """Settling frames (within 5 %) and overshoot of a unit step response."""
     response = ct.step_response(system, T=np.arange(frames))
-    y = np.squeeze(response.outputs)
-    outside = np.nonzero(np.abs(y - 1.0) > 0.05)[0]
-    settling = int(outside[-1] + 1) if outside.size else 0
-    return settling, float(max(y.max() - 1.0, 0.0))
+    return _settling_and_overshoot(np.squeeze(response.outputs))
 
 
 class DesignError(CameraControlError):

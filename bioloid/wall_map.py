@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from scipy.ndimage import binary_dilation
 
 HIT = 0.9  # log-odds a cell gains when a wall foot is seen in it
 MISS = 0.4  # log-odds a cell loses when the floor is seen through it
@@ -101,22 +102,9 @@ class WallMap:
         """bool grid: cells whose centre is nearer than ``clearance_m`` to a wall cell or to the
         arena's edge (where the robot's centre may not go)."""
         radius = math.ceil(clearance_m / self.cell_m)
-        wall = self.occupied()
-        out = wall.copy()
-        for dr in range(-radius, radius + 1):
-            for dc in range(-radius, radius + 1):
-                if dr * dr + dc * dc > radius * radius:
-                    continue
-                shifted = np.zeros_like(wall)
-                rows = slice(max(dr, 0), wall.shape[0] + min(dr, 0))
-                cols = slice(max(dc, 0), wall.shape[1] + min(dc, 0))
-                source = (
-                    slice(max(-dr, 0), wall.shape[0] - max(dr, 0)),
-                    slice(max(-dc, 0), wall.shape[1] - max(dc, 0)),
-                )
-                shifted[rows, cols] = wall[source]
-                out |= shifted
-        edge = radius
-        out[:edge, :] = out[-edge:, :] = True
-        out[:, :edge] = out[:, -edge:] = True
-        return out
+        offsets = np.arange(-radius, radius + 1)
+        disk = offsets[:, None] ** 2 + offsets[None, :] ** 2 <= radius * radius
+        out = binary_dilation(self.occupied(), structure=disk)
+        out[:radius, :] = out[-radius:, :] = True
+        out[:, :radius] = out[:, -radius:] = True
+        return np.asarray(out, dtype=bool)

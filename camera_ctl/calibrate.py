@@ -154,24 +154,25 @@ def calibrate(
             and (not white.reference_valid(stats) or (white.at_limit and not white.in_band(stats)))
         )
         no_white_frames = no_white_frames + 1 if unusable else 0
-        if no_white_frames >= 5 and rect is not None and white.reference_valid(stats):
+        if no_white_frames >= 5 and rect is not None:
+            where = (
+                f"no white reference visible in the rectangle x={rect.x} y={rect.y} "
+                f"width={rect.width} height={rect.height}"
+            )
+            if not white.reference_valid(stats):
+                raise CalibrationError(
+                    f"{where} (mean luma {stats.white_y:.0f}, spread {stats.white_y_std:.0f}, "
+                    f"U {stats.u:.0f}, V {stats.v:.0f}); hold a white card there and run again"
+                )
             pinned = (
                 ", ".join(f"{k} {v}" for k, v in white.controls().items())
                 if isinstance(white, WhiteBalanceControl)
                 else "the white-balance temperature"
             )
             raise CalibrationError(
-                f"no white reference visible in the rectangle x={rect.x} y={rect.y} "
-                f"width={rect.width} height={rect.height}: what is there cannot be made neutral "
-                f"(U {stats.u:.0f}, V {stats.v:.0f}) with {pinned} at the end of a range; hold "
-                "a white card there, or the light is too far from white for this camera"
-            )
-        if no_white_frames >= 5 and rect is not None:
-            raise CalibrationError(
-                f"no white reference visible in the rectangle x={rect.x} y={rect.y} "
-                f"width={rect.width} height={rect.height} (mean luma {stats.white_y:.0f}, "
-                f"spread {stats.white_y_std:.0f}, U {stats.u:.0f}, V {stats.v:.0f}); hold a "
-                "white card there and run again"
+                f"{where}: what is there cannot be made neutral (U {stats.u:.0f}, V "
+                f"{stats.v:.0f}) with {pinned} at the end of a range; hold a white card there, "
+                "or the light is too far from white for this camera"
             )
         camera.apply(writes)
     last = trace[-1]

@@ -228,16 +228,29 @@ def serve(
         except queue.Empty:
             return {"ok": False, "error": "the camera loop did not take the command in 5 s"}
 
-    _prepare_socket_path(socket_path)
-    server = _bind(socket_path, answer)
-    thread = threading.Thread(target=server.serve_forever, daemon=True)
-    thread.start()
     stop = stop or threading.Event()
     wants_reload = threading.Event()
+    main = threading.current_thread() is threading.main_thread()
     previous = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)}
-    if threading.current_thread() is threading.main_thread():
+
+    def restore_signals() -> None:
+        if main:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+
+    # The handlers go in before the socket exists: whoever sees the socket may signal the
+    # daemon at once, and a SIGHUP that came before its handler would kill the process.
+    if main:
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
         signal.signal(signal.SIGHUP, lambda *_: wants_reload.set())
+    try:
+        _prepare_socket_path(socket_path)
+        server = _bind(socket_path, answer)
+    except BaseException:
+        restore_signals()
+        raise
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
     period = 1.0 / max_fps if max_fps > 0 else 0.0
     count = 0
     try:
@@ -265,9 +278,7 @@ def serve(
         server.shutdown()
         server.server_close()
         socket_path.unlink(missing_ok=True)
-        if threading.current_thread() is threading.main_thread():
-            for sig, handler in previous.items():
-                signal.signal(sig, handler)
+        restore_signals()
     return count
 
 

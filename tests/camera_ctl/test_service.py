@@ -280,3 +280,28 @@ def test_sighup_with_a_bad_config_keeps_the_old_one(tmp_path):
         _, err = process.communicate(timeout=20)
     assert process.returncode == 0
     assert "reload failed, keeping the configuration in use" in err
+
+
+def test_the_daemon_takes_its_signals_before_its_socket_exists(tmp_path, monkeypatch):
+    """Whoever sees the socket may signal the daemon at once (the tests above do): a SIGHUP
+    before its handler would kill it. The handlers are in place when the socket is made, and
+    put back when the daemon stops."""
+    import camera_ctl.service as service
+    from camera_ctl.daemon import ContinuousCalibration
+    from camera_ctl.tuning import load_tuning
+    from vision.config import default_config
+
+    before = signal.getsignal(signal.SIGHUP)
+    at_bind = {}
+    real_bind = service._bind
+
+    def bind(path, answer):
+        at_bind["hup"] = signal.getsignal(signal.SIGHUP)
+        return real_bind(path, answer)
+
+    monkeypatch.setattr(service, "_bind", bind)
+    with hal.open_camera("sim://spl?scenario=white-card") as camera:
+        calibration = ContinuousCalibration(camera.control_info(), default_config(), load_tuning())
+        service.serve(camera, calibration, tmp_path / "s.sock", frames=1, max_fps=0)
+    assert at_bind["hup"] not in (before, signal.SIG_DFL)
+    assert signal.getsignal(signal.SIGHUP) == before

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
+from hal.micro_rato import BEACON
 from vision.clusters import chain_lines
 from vision.config import Config, load_config
 from vision.errors import ConfigError
@@ -54,7 +55,6 @@ CORNERS = {
     "pink-yellow": "south-west",
     "yellow-pink": "south-east",
 }
-BEACON = "orange-pink"
 
 
 @dataclass(frozen=True, slots=True)

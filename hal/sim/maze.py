@@ -1,6 +1,7 @@
 """The Micro-Rato maze (thesis section 5.2) and the Bioloid's webcam in it: ``sim://maze``.
 
-The world, in metres, origin at the arena's centre, x east, y north:
+The world, in metres, origin at the arena's centre, x east, y north (the arena's own figures,
+which the robot's navigation knows too, are in ``hal.micro_rato``):
 
 - a 4 x 3 m arena of white walls (0.15 m high, 0.05 m thick) on green carpet, with 2 to 4
   interior wall segments placed by the seed (always leaving a path from the start area to
@@ -32,6 +33,24 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from hal.geometry import CameraPose
+from hal.micro_rato import (
+    BEACON,
+    BEACON_AREA_RADIUS,
+    BEACON_HEIGHT,
+    BEACON_RADIUS,
+    BEACON_SPREAD,
+    CORNER_SIGNS,
+    HALF_X,
+    HALF_Y,
+    POST_BANDS,
+    POST_HEIGHT,
+    POST_RADIUS,
+    START_AREA_RADIUS,
+    WALL_HEIGHT,
+    WALL_THICKNESS,
+    post_places,
+    start_place,
+)
 from hal.robots import RobotState
 from hal.robots.bioloid import FOOTPRINT_RADIUS, WEBCAM, camera_pose
 from hal.sim.camera import SimCamera, View, parse_light
@@ -40,13 +59,6 @@ from hal.sim.scene import Box, Cylinder, Hall, Lighting, Material, Scene
 from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
 
-HALF_X, HALF_Y = 2.0, 1.5
-WALL_HEIGHT, WALL_THICKNESS = 0.15, 0.05
-POST_RADIUS, POST_HEIGHT = 0.05, 0.65
-POST_BANDS = ((0.25, 0.45), (0.45, 0.65))  # bottom, top
-BEACON_RADIUS, BEACON_HEIGHT = 0.06, 0.28
-BEACON_AREA_RADIUS = 0.40
-START_AREA_RADIUS = 0.35
 ROBOT_RADIUS = FOOTPRINT_RADIUS  # the Bioloid's, for collisions and path checks
 
 _COLOURS = {
@@ -56,13 +68,7 @@ _COLOURS = {
     "orange": Material.BEACON_ORANGE,
 }
 #: Corner posts: name (top-bottom), corner signs (x, y).
-POSTS = (
-    ("pink-blue", (1, 1)),
-    ("blue-pink", (-1, 1)),
-    ("pink-yellow", (-1, -1)),
-    ("yellow-pink", (1, -1)),
-)
-BEACON = "orange-pink"
+POSTS = tuple(CORNER_SIGNS.items())
 
 
 @dataclass(frozen=True, slots=True)
@@ -104,9 +110,7 @@ class Maze:
     start: tuple[float, float]
     start_heading: float
     posts: tuple[tuple[str, tuple[float, float]], ...] = field(
-        default_factory=lambda: tuple(
-            (name, (sx * (HALF_X + 0.1), sy * (HALF_Y + 0.1))) for name, (sx, sy) in POSTS
-        )
+        default_factory=lambda: tuple(post_places().items())
     )
 
     @property
@@ -203,9 +207,9 @@ def make_maze(seed: int) -> Maze:
         Wall(HALF_X, -HALF_Y, HALF_X, HALF_Y),
         Wall(-HALF_X, -HALF_Y, -HALF_X, HALF_Y),
     )
-    beacon = (float(rng.uniform(-0.2, 0.2)), float(rng.uniform(-0.2, 0.2)))
-    sx, sy = ((1, 1), (-1, 1), (-1, -1), (1, -1))[int(rng.integers(4))]
-    start = (sx * (HALF_X - 0.45), sy * (HALF_Y - 0.45))
+    spread = BEACON_SPREAD
+    beacon = (float(rng.uniform(-spread, spread)), float(rng.uniform(-spread, spread)))
+    start = start_place(POSTS[int(rng.integers(4))][0])
     heading = float(rng.uniform(-math.pi, math.pi))
     for _ in range(200):
         walls = list(outer)

@@ -8,7 +8,8 @@ foot was seen gains ``HIT``; every cell the camera saw floor through on the way 
 cells just ahead of the robot as wall with ``BUMP`` (a touch is surer than a sight).
 
 Cells are ``cell_m`` squares over the arena's rectangle, in its frame (x east, y north,
-metres); ``blocked`` inflates the walls by the robot's radius, which is what a planner needs.
+metres); ``room`` is each cell's distance to the nearest wall, and ``blocked`` the cells nearer
+a wall than the robot's clearance, which is what a planner needs.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy.ndimage import binary_dilation
+from scipy.ndimage import distance_transform_edt
 
 HIT = 0.9  # log-odds a cell gains when a wall foot is seen in it
 MISS = 0.4  # log-odds a cell loses when the floor is seen through it
@@ -34,12 +35,18 @@ class WallMap:
         The arena spans ``[-half_x, half_x] x [-half_y, half_y]`` metres.
     cell_m : float
         Cell size, metres.
+    edge_inset_m : float
+        How far inside the rectangle the arena's own walls stand (their half thickness when the
+        rectangle is their centre lines), metres.
     """
 
-    def __init__(self, half_x: float, half_y: float, cell_m: float = 0.05) -> None:
-        if cell_m <= 0 or half_x <= 0 or half_y <= 0:
+    def __init__(
+        self, half_x: float, half_y: float, cell_m: float = 0.05, edge_inset_m: float = 0.0
+    ) -> None:
+        if cell_m <= 0 or half_x <= 0 or half_y <= 0 or edge_inset_m < 0:
             raise ValueError("an arena and its cells have positive sizes")
         self.half_x, self.half_y, self.cell_m = half_x, half_y, cell_m
+        self.edge_inset_m = edge_inset_m
         self.shape = (math.ceil(2 * half_y / cell_m), math.ceil(2 * half_x / cell_m))
         self.log_odds = np.zeros(self.shape)
 
@@ -98,13 +105,27 @@ class WallMap:
         """bool grid: the cells taken for wall."""
         return self.log_odds > OCCUPIED
 
+    def room(self) -> np.ndarray:
+        """float grid: metres from each cell's centre to the nearest wall cell's centre or to
+        the arena's edge (less ``edge_inset_m``), whichever is nearer."""
+        occupied = self.occupied()
+        if occupied.any():
+            walls = distance_transform_edt(~occupied) * self.cell_m
+        else:
+            walls = np.full(self.shape, np.inf)
+        rows, cols = np.indices(self.shape)
+        to_edge = (
+            np.minimum.reduce(
+                [rows + 0.5, self.shape[0] - rows - 0.5, cols + 0.5, self.shape[1] - cols - 0.5]
+            )
+            * self.cell_m
+            - self.edge_inset_m
+        )
+        out: np.ndarray = np.minimum(walls, to_edge)
+        return out
+
     def blocked(self, clearance_m: float) -> np.ndarray:
         """bool grid: cells whose centre is nearer than ``clearance_m`` to a wall cell or to the
         arena's edge (where the robot's centre may not go)."""
-        radius = math.ceil(clearance_m / self.cell_m)
-        offsets = np.arange(-radius, radius + 1)
-        disk = offsets[:, None] ** 2 + offsets[None, :] ** 2 <= radius * radius
-        out = binary_dilation(self.occupied(), structure=disk)
-        out[:radius, :] = out[-radius:, :] = True
-        out[:, :radius] = out[:, -radius:] = True
-        return np.asarray(out, dtype=bool)
+        out: np.ndarray = self.room() < clearance_m
+        return out

@@ -97,3 +97,34 @@ def test_a_bump_marks_the_wall_ahead_and_the_next_plan_avoids_it():
 def test_bad_arenas_are_refused():
     with pytest.raises(ValueError, match="positive sizes"):
         WallMap(2.0, 1.5, cell_m=0)
+
+
+def test_a_robot_inside_a_walls_clearance_is_led_out_of_it_not_along_it():
+    walls = WallMap(2.0, 1.5)
+    pose = (-1.0, 0.0, 0.0)
+    for _ in range(2):
+        walls.add_view(pose, wall_feet_of(pose, 0.025, -0.6, 0.025, 0.6))
+    # Just bumped: 0.1 m from the wall, well inside a 0.25 m clearance.
+    path = plan(walls, (-0.075, 0.0), (-1.0, 1.0), 0.25)
+    room = walls.room()
+    here = room[walls.cell(-0.075, 0.0)]
+    dense = np.array([(-0.075, 0.0), *path])
+    along = [p for a, b in itertools.pairwise(dense) for p in np.linspace(a, b, 20)]
+    rooms = [room[walls.cell(*p)] for p in along]
+    # It never comes nearer the wall than it started, and it ends outside the clearance.
+    assert min(rooms) >= here - 1e-9
+    assert rooms[-1] >= 0.25
+
+
+def test_a_path_keeps_to_the_middle_of_a_passage_wider_than_its_clearance():
+    walls = WallMap(2.0, 1.5)
+    for pose, y in (((0.0, 0.0, math.pi / 2), 0.525), ((0.0, 0.0, -math.pi / 2), -0.525)):
+        for _ in range(2):
+            walls.add_view(pose, wall_feet_of(pose, -1.0, y, 1.0, y))
+    path = plan(walls, (-1.5, 0.3), (1.5, -0.3), 0.15)
+    dense = np.array([(-1.5, 0.3), *path])
+    inside = [
+        p for a, b in itertools.pairwise(dense) for p in np.linspace(a, b, 40) if -0.8 < p[0] < 0.8
+    ]
+    # Half a metre either side: the path stays near the middle, not at 0.15 m from a wall.
+    assert inside and max(abs(p[1]) for p in inside) < 0.25

@@ -8,16 +8,25 @@ a tenth.
 
 The filter is filterpy's ``ExtendedKalmanFilter``:
 
-* **state** ``(x, y, heading)``: metres in the arena's frame, radians from its +x axis;
-* **motion** (``predict``): a step turns half its turn, walks its length, turns the other half;
-  the noise grows with the step (``OdometryNoise``); the covariance moves through the motion's
-  Jacobian (filterpy's ``predict``), the mean through the motion itself;
+* **state** ``(x, y, heading, stride, drift)``: metres in the arena's frame, radians from its
+  +x axis, and two facts of this robot's gait that odometry gets wrong the same way every
+  step: the share of the commanded length a step really covers (feet slide back on carpet)
+  and the turn per metre walked it drifts by (one leg pushes harder). A biped's odometry is
+  off mostly by these, not by noise; left out, a robot that drifts 5 degrees a step turns
+  its believed heading away from the truth faster than the posts can pull it back, and then
+  the gate refuses the posts. The sightings make both observable, so the filter learns them
+  as it walks;
+* **motion** (``predict``): a step turns half its turn, walks ``stride`` times its length,
+  turns the other half; the turn adds ``drift`` times the length; the remaining noise grows
+  with the step (``OdometryNoise``); the covariance moves through the motion's Jacobian
+  (filterpy's ``predict``), the mean through the motion itself;
 * **measurement** (``observe``): the bearing and range of a known landmark,
   ``bearing = atan2(ly - y, lx - x) - heading``, ``range = hypot(lx - x, ly - y)``, bearing
   residuals wrapped to (-pi, pi]; a range is optional (a post cut by the image's edge gives
   only a bearing). A sighting whose Mahalanobis distance exceeds ``GATE`` is refused (a post
   taken for another, a reflection), so one bad detection cannot throw the pose across the
-  arena.
+  arena. ``LOST_AFTER`` refusals in a row mean the filter, not the posts, is wrong: its pose
+  uncertainty is widened (``LOST_SIGMA``) so the next sightings are taken again.
 
 Angles are radians, lengths metres.
 """
@@ -34,6 +43,10 @@ from filterpy.kalman import ExtendedKalmanFilter
 #: Mahalanobis distance beyond which a sighting is refused (chi-square with 2 degrees of
 #: freedom at 99.9 %: sqrt(13.8)).
 GATE = 3.7
+#: Refused sightings in a row after which the pose is taken to be lost.
+LOST_AFTER = 6
+#: How far a lost pose's uncertainty is widened: metres (x and y), radians (heading).
+LOST_SIGMA = (0.3, 0.3, math.radians(30.0))
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +66,29 @@ class OdometryNoise:
     forward_share: float = 0.15
     turn_share: float = 0.15
     turn_floor_rad: float = math.radians(1.5)
+
+
+@dataclass(frozen=True, slots=True)
+class GaitPrior:
+    """What is known of the robot's gait before it walks (standard deviations, and the
+    random walk each allows per step, so a gait that changes as the battery runs down is
+    followed).
+
+    Attributes
+    ----------
+    stride : float
+        Share of the commanded step length a step covers.
+    stride_sigma : float
+    drift_sigma_rad_per_m : float
+        Turn per metre walked, radians per metre (mean zero: either side).
+    walk_per_step : float
+        Random walk of both, per step (in their own units).
+    """
+
+    stride: float = 1.0
+    stride_sigma: float = 0.1
+    drift_sigma_rad_per_m: float = 0.6
+    walk_per_step: float = 0.002
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,6 +116,7 @@ class Localiser:
     start_sigma : (float, float, float)
         How uncertain that is (standard deviations).
     odometry, sighting : OdometryNoise, SightingNoise
+    gait : GaitPrior
     """
 
     def __init__(
@@ -90,61 +127,85 @@ class Localiser:
         *,
         odometry: OdometryNoise | None = None,
         sighting: SightingNoise | None = None,
+        gait: GaitPrior | None = None,
     ) -> None:
         if not landmarks:
             raise ValueError("a localiser needs at least one landmark at a known place")
         self.landmarks = {name: (float(x), float(y)) for name, (x, y) in landmarks.items()}
         self.odometry = odometry or OdometryNoise()
         self.sighting = sighting or SightingNoise()
-        self._filter = ExtendedKalmanFilter(dim_x=3, dim_z=2)
-        self._filter.x = np.array([[start[0]], [start[1]], [wrap(start[2])]], dtype=float)
-        self._filter.P = np.diag(np.square(start_sigma)).astype(float)
+        self.gait = gait or GaitPrior()
+        g = self.gait
+        self._filter = ExtendedKalmanFilter(dim_x=5, dim_z=2)
+        self._filter.x = np.array(
+            [[start[0]], [start[1]], [wrap(start[2])], [g.stride], [0.0]], dtype=float
+        )
+        sigmas = (*start_sigma, g.stride_sigma, g.drift_sigma_rad_per_m)
+        self._filter.P = np.diag(np.square(sigmas)).astype(float)
         self.refused = 0
+        self.lost = 0  # times the pose was taken to be lost
+        self._refused_in_row = 0
 
     @property
     def pose(self) -> tuple[float, float, float]:
         """x, y (metres), heading (radians)."""
-        x, y, heading = self._filter.x[:, 0]
+        x, y, heading = self._filter.x[:3, 0]
         return float(x), float(y), float(heading)
 
     @property
     def covariance(self) -> np.ndarray:
         """The pose's 3x3 covariance (m^2, m rad, rad^2)."""
-        return np.array(self._filter.P, dtype=float)
+        return np.array(self._filter.P[:3, :3], dtype=float)
+
+    @property
+    def stride(self) -> float:
+        """The share of the commanded step length a step covers, as learned so far."""
+        return float(self._filter.x[3, 0])
+
+    @property
+    def drift_rad_per_m(self) -> float:
+        """The turn per metre walked the gait drifts by (positive: left), as learned so far."""
+        return float(self._filter.x[4, 0])
 
     def predict(self, forward_m: float, turn_rad: float) -> None:
-        """One step of the gait: ``forward_m`` walked, ``turn_rad`` turned (positive: left)."""
+        """One step of the gait as commanded: ``forward_m`` walked (negative: backwards),
+        ``turn_rad`` turned (positive: left)."""
         f = self._filter
-        x, y, heading = self.pose
-        middle = heading + turn_rad / 2.0
+        x, y, heading, stride, drift = f.x[:, 0]
+        length = abs(forward_m)
+        walked = stride * forward_m
+        turned = turn_rad + drift * length
+        middle = heading + turned / 2.0
+        c, s = math.cos(middle), math.sin(middle)
         # Jacobian of the motion with respect to the state, and the noise of this step.
         f.F = np.array(
             [
-                [1.0, 0.0, -forward_m * math.sin(middle)],
-                [0.0, 1.0, forward_m * math.cos(middle)],
-                [0.0, 0.0, 1.0],
+                [1.0, 0.0, -walked * s, forward_m * c, -walked * s * length / 2.0],
+                [0.0, 1.0, walked * c, forward_m * s, walked * c * length / 2.0],
+                [0.0, 0.0, 1.0, 0.0, length],
+                [0.0, 0.0, 0.0, 1.0, 0.0],
+                [0.0, 0.0, 0.0, 0.0, 1.0],
             ]
         )
         n = self.odometry
-        along = n.forward_share * abs(forward_m)
+        along = n.forward_share * length
         turn = n.turn_share * abs(turn_rad) + n.turn_floor_rad
-        direction = np.array([math.cos(middle), math.sin(middle)])
-        q = np.zeros((3, 3))
+        direction = np.array([c, s])
+        q = np.zeros((5, 5))
         q[:2, :2] = along**2 * np.outer(direction, direction)
         # A turn error swings the step sideways and turns the heading.
-        side = np.array([-math.sin(middle), math.cos(middle)]) * forward_m / 2.0
+        side = np.array([-s, c]) * walked / 2.0
         q[:2, :2] += turn**2 * np.outer(side, side)
         q[2, 2] = turn**2
         q[:2, 2] = q[2, :2] = turn**2 * side
+        walk = self.gait.walk_per_step
+        q[3, 3] = walk**2
+        q[4, 4] = (walk / 0.05) ** 2  # per metre: a step is about 5 cm
         f.Q = q
         f.predict()  # P <- F P F^T + Q, with F the motion's Jacobian at the pose
         # The mean moves by the motion itself, not by its linearisation.
         f.x = np.array(
-            [
-                [x + forward_m * math.cos(middle)],
-                [y + forward_m * math.sin(middle)],
-                [wrap(heading + turn_rad)],
-            ]
+            [[x + walked * c], [y + walked * s], [wrap(heading + turned)], [stride], [drift]]
         )
         f.x_prior = f.x.copy()
 
@@ -166,7 +227,7 @@ class Localiser:
             dx, dy = lx - state[0, 0], ly - state[1, 0]
             q = max(dx * dx + dy * dy, 1e-6)
             r = math.sqrt(q)
-            rows = [[dy / q, -dx / q, -1.0], [-dx / r, -dy / r, 0.0]]
+            rows = [[dy / q, -dx / q, -1.0, 0.0, 0.0], [-dx / r, -dy / r, 0.0, 0.0, 0.0]]
             return np.array(rows if range_m is not None else rows[:1])
 
         def measure(state: np.ndarray) -> np.ndarray:
@@ -191,11 +252,21 @@ class Localiser:
         distance = math.sqrt(float((innovation.T @ np.linalg.solve(spread, innovation))[0, 0]))
         if distance > GATE:
             self.refused += 1
+            self._refused_in_row += 1
+            if self._refused_in_row >= LOST_AFTER:
+                self._widen()
             return False
+        self._refused_in_row = 0
         f.dim_z = z.shape[0]
         f.update(z, jacobian, measure, R=r, residual=residual)
         f.x[2, 0] = wrap(f.x[2, 0])
         return True
+
+    def _widen(self) -> None:
+        """Lost: the pose's uncertainty grows by ``LOST_SIGMA`` so sightings count again."""
+        self._filter.P[:3, :3] += np.diag(np.square(LOST_SIGMA))
+        self._refused_in_row = 0
+        self.lost += 1
 
     def _landmark(self, name: str) -> tuple[float, float]:
         try:

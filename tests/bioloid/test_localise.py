@@ -100,3 +100,53 @@ def test_unknown_landmarks_are_refused_clearly():
         localiser.observe("green-pink", 0.0, 1.0)
     with pytest.raises(ValueError, match="at least one landmark"):
         Localiser({}, start=(0.0, 0.0, 0.0))
+
+
+def test_the_filter_learns_a_gait_that_drifts_and_falls_short():
+    """A robot whose steps cover 88 % of their length and drift 4 degrees to the left each,
+    walking straight by its own commands: without learning both, its believed heading would
+    leave the truth by 4 degrees a step."""
+    rng = np.random.default_rng(3)
+    truth = [-1.5, -1.0, 0.2]
+    localiser = Localiser(POSTS, start=tuple(truth), start_sigma=(0.05, 0.05, 0.05))
+    step, share, drift = 0.045, 0.88, math.radians(4.0)
+    errors = []
+    for k in range(1, 161):
+        # It steers back toward heading 0.2 by its belief, as the behaviour does.
+        turn = max(-0.3, min(0.3, 0.2 - localiser.pose[2]))
+        walked, turned = step * share, turn + drift
+        middle = truth[2] + turned / 2
+        truth = [
+            truth[0] + walked * math.cos(middle),
+            truth[1] + walked * math.sin(middle),
+            truth[2] + turned,
+        ]
+        if truth[0] > 1.5:  # back to the west side, as a robot walking rounds would
+            truth[0] -= 3.0
+            localiser._filter.x[0, 0] -= 3.0
+        localiser.predict(step, turn)
+        if k % 3 == 0:
+            for name, (px, py) in POSTS.items():
+                bearing = wrap(math.atan2(py - truth[1], px - truth[0]) - truth[2])
+                if abs(bearing) < math.radians(100):
+                    noisy = bearing + math.radians(2.0) * rng.standard_normal()
+                    distance = math.hypot(px - truth[0], py - truth[1])
+                    localiser.observe(name, noisy, distance * (1 + 0.1 * rng.standard_normal()))
+        errors.append(math.hypot(localiser.pose[0] - truth[0], localiser.pose[1] - truth[1]))
+    assert max(errors[60:]) < 0.15
+    assert localiser.drift_rad_per_m * step == pytest.approx(drift, abs=math.radians(1.0))
+    assert localiser.stride == pytest.approx(share, abs=0.06)
+
+
+def test_a_filter_that_lost_its_heading_widens_and_takes_the_posts_again():
+    # It believes it faces east; it faces north. Every sighting is refused at first.
+    localiser = Localiser(POSTS, start=(0.0, 0.0, 0.0), start_sigma=(0.02, 0.02, 0.02))
+    true_heading = math.pi / 2
+    for _ in range(12):
+        for name, (px, py) in POSTS.items():
+            bearing = wrap(math.atan2(py, px) - true_heading)
+            if abs(bearing) < math.radians(100):
+                localiser.observe(name, bearing, math.hypot(px, py))
+    assert localiser.lost >= 1 and localiser.refused >= 6
+    assert abs(wrap(localiser.pose[2] - true_heading)) < math.radians(5)
+    assert math.hypot(*localiser.pose[:2]) < 0.15

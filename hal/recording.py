@@ -44,7 +44,7 @@ import mmap
 import os
 import struct
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -160,6 +160,10 @@ class Recorder:
     wall_offset_ns : int, optional
         Wall clock minus the frames' clock, for the log times (default: now; a repaired copy
         keeps its original's).
+    topics : mapping of str to (str, str), optional
+        More channels beside the camera's: topic to ``(schema name, ros2msg text)``, for what
+        the robot believed when it took the frames (``write_message``). ``frames()`` passes
+        over them; any ROS 2 MCAP reader decodes them.
 
     Raises
     ------
@@ -174,8 +178,13 @@ class Recorder:
         *,
         sync_interval_s: float = 1.0,
         wall_offset_ns: int | None = None,
+        topics: Mapping[str, tuple[str, str]] | None = None,
     ):
         self.path = Path(path)
+        extra = dict(topics or {})
+        for topic in extra:
+            if topic == DESCRIPTION_TOPIC or topic.startswith("/camera/"):
+                raise RecordingError(f"topic {topic} is the camera's own: choose another")
         try:
             self._file = open(self.path, "xb")
         except FileExistsError:
@@ -188,8 +197,9 @@ class Recorder:
         self._writer = Writer(self._file, chunk_size=1)
         self._schemas = {
             name: self._writer.register_msgdef(name, text)
-            for name, text in (IMAGE_SCHEMA, SETTINGS_SCHEMA, DESCRIPTION_SCHEMA)
+            for name, text in (IMAGE_SCHEMA, SETTINGS_SCHEMA, DESCRIPTION_SCHEMA, *extra.values())
         }
+        self._topic_schemas = {topic: name for topic, (name, _) in extra.items()}
         self._sync_interval_s = sync_interval_s
         self._last_sync = time.monotonic()
         self.frames = 0
@@ -197,14 +207,19 @@ class Recorder:
         self._wall_offset_ns = (
             time.time_ns() - time.monotonic_ns() if wall_offset_ns is None else wall_offset_ns
         )
-        topics = {DESCRIPTION_TOPIC: DESCRIPTION_SCHEMA[0]}
+        channel_schemas = {DESCRIPTION_TOPIC: DESCRIPTION_SCHEMA[0]}
         for camera in info.cameras:
-            topics[settings_topic(camera)] = SETTINGS_SCHEMA[0]
-            topics[image_topic(camera)] = IMAGE_SCHEMA[0]
-        channels = {topic: self._register(topic, schema) for topic, schema in topics.items()}
+            channel_schemas[settings_topic(camera)] = SETTINGS_SCHEMA[0]
+            channel_schemas[image_topic(camera)] = IMAGE_SCHEMA[0]
+        channel_schemas.update(self._topic_schemas)
+        channels = {t: self._register(t, schema) for t, schema in channel_schemas.items()}
         self._writer.add_metadata(
             CHANNEL_MAP,
-            {"channels": json.dumps({str(i): [t, topics[t]] for t, i in channels.items()})},
+            {
+                "channels": json.dumps(
+                    {str(i): [t, channel_schemas[t]] for t, i in channels.items()}
+                )
+            },
         )
         now = time.time_ns()
         self._writer.write_message(
@@ -278,6 +293,19 @@ class Recorder:
             sequence=seq,
         )
         self.frames += 1
+        self._flush()
+
+    def write_message(self, topic: str, message: Mapping[str, Any], timestamp_ns: int) -> None:
+        """Append one message on one of the ``topics`` given at creation, stamped on the
+        frames' clock (a frame's ``timestamp_ns`` ties it to that frame)."""
+        try:
+            schema = self._schemas[self._topic_schemas[topic]]
+        except KeyError:
+            raise RecordingError(
+                f"no topic {topic} in this recording; it has {', '.join(self._topic_schemas)}"
+            ) from None
+        t = timestamp_ns + self._wall_offset_ns
+        self._writer.write_message(topic, schema, dict(message), log_time=t, publish_time=t)
         self._flush()
 
     def close(self) -> None:

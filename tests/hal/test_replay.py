@@ -8,6 +8,7 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 import hal
+from hal.errors import RecordingError
 from hal.recording import Recorder, RecordingReader
 from vision.cli import main as vision
 
@@ -178,3 +179,34 @@ def test_each_camera_of_a_recording_replays_its_own_frames(tmp_path):
         replay.select("upper")
         assert replay.frame_count == 2
         assert [f.camera for f in (replay.capture(), replay.capture())] == ["upper", "upper"]
+
+
+NOTE_SCHEMA = ("test_msgs/msg/Note", "uint32 step\nstring text")
+
+
+def test_messages_beside_the_frames_replay_untouched_and_a_ros2_reader_decodes_them(tmp_path):
+    path = tmp_path / "notes.mcap"
+    with (
+        hal.open_camera("sim://spl?scenario=static-ball&seed=2") as cam,
+        Recorder(path, cam.info, topics={"/robot/note": NOTE_SCHEMA}) as rec,
+    ):
+        for step in range(3):
+            frame = cam.capture()
+            rec.write(frame)
+            rec.write_message("/robot/note", {"step": step, "text": f"n{step}"}, frame.timestamp_ns)
+        with pytest.raises(RecordingError, match="no topic /robot/other"):
+            rec.write_message("/robot/other", {}, 0)
+    with hal.open_camera(f"file://{path}?rate=fast") as replay:
+        assert [replay.capture().sequence for _ in range(3)] == [0, 1, 2]
+    with open(path, "rb") as file:
+        reader = make_reader(file, decoder_factories=[DecoderFactory()])
+        notes = [(m.step, m.text) for *_, m in reader.iter_decoded_messages(topics=["/robot/note"])]
+    assert notes == [(0, "n0"), (1, "n1"), (2, "n2")]
+
+
+def test_a_topic_of_the_cameras_own_is_refused_and_no_file_is_left(tmp_path):
+    path = tmp_path / "clash.mcap"
+    with hal.open_camera("sim://spl?scenario=static-ball&seed=2") as cam:
+        with pytest.raises(RecordingError, match="the camera's own"):
+            Recorder(path, cam.info, topics={"/camera/lower/image": NOTE_SCHEMA})
+    assert not path.exists()

@@ -30,8 +30,8 @@ STANDING_KNEE_DEG = 20.0  # a slight crouch
 
 @dataclass(frozen=True, slots=True)
 class WalkCommand:
-    """``forward`` in [0, 1] of the longest stride; ``turn`` in [-1, 1] of the fastest turn
-    (positive: left)."""
+    """``forward`` in [-1, 1] of the longest stride (negative: backwards); ``turn`` in [-1, 1]
+    of the fastest turn (positive: left)."""
 
     forward: float = 0.0
     turn: float = 0.0
@@ -73,7 +73,7 @@ def step_poses(command: WalkCommand, swing: str) -> list[dict[str, float]]:
     if swing not in ("r", "l"):
         raise ValueError(f"swing leg {swing!r}: expected 'r' or 'l'")
     stance = "l" if swing == "r" else "r"
-    a = MAX_STRIDE_DEG * min(max(command.forward, 0.0), 1.0)
+    a = MAX_STRIDE_DEG * min(max(command.forward, -1.0), 1.0)
     t = MAX_TURN_DEG * min(max(command.turn, -1.0), 1.0)
     sway = SWAY_DEG if stance == "l" else -SWAY_DEG
     lift = 0.0 if command.is_standing else LIFT_KNEE_DEG

@@ -101,6 +101,13 @@ class WallMap:
             if here is not None:
                 self.log_odds[here] = min(self.log_odds[here] + BUMP, LIMIT)
 
+    def forget(self, below: float) -> int:
+        """Clear the wall cells with less evidence than ``below`` (log-odds); returns how many
+        were cleared. A bump's cells (``BUMP``) outlast a forgetting below ``BUMP``."""
+        weak = self.occupied() & (self.log_odds < below)
+        self.log_odds[weak] = 0.0
+        return int(weak.sum())
+
     def occupied(self) -> np.ndarray:
         """bool grid: the cells taken for wall."""
         return self.log_odds > OCCUPIED

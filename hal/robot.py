@@ -177,6 +177,13 @@ class Robot:
         goals = {self.joints[n].id: self.joints[n].to_servo(a) for n, a in pose.items()}
         self.bus.sync_write("goal_position", goals)
 
+    def loads(self, names: list[str] | None = None) -> dict[str, float]:
+        """Present loads in percent of each servo's maximum torque (sign: the direction it is
+        pushed, as the servo reports it), read servo by servo."""
+        chosen = names or list(self.joints)
+        raw = self.bus.read_many([self.joints[n].id for n in chosen], "present_load")
+        return {n: float(raw[self.joints[n].id]) for n in chosen}
+
     def positions(self, names: list[str] | None = None) -> dict[str, float]:
         """Present joint angles in degrees, read servo by servo."""
         chosen = names or list(self.joints)

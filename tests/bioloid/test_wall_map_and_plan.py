@@ -128,3 +128,19 @@ def test_a_path_keeps_to_the_middle_of_a_passage_wider_than_its_clearance():
     ]
     # Half a metre either side: the path stays near the middle, not at 0.15 m from a wall.
     assert inside and max(abs(p[1]) for p in inside) < 0.25
+
+
+def test_forgetting_clears_walls_seen_once_and_keeps_those_seen_often_and_bumped():
+    walls = WallMap(2.0, 1.5)
+    pose = (-1.0, 0.0, 0.0)
+    walls.add_view(pose, wall_feet_of(pose, 0.025, -0.5, 0.025, 0.5))  # once
+    east = (1.8, 0.0, math.pi)  # from the other side: its rays do not cross the first wall
+    for _ in range(4):
+        walls.add_view(east, wall_feet_of(east, 1.025, -0.5, 1.025, 0.5))  # four times
+    walls.add_bump((-1.0, 1.0, 0.0), reach_m=0.12)
+    assert walls.occupied()[walls.cell(0.025, 0.0)]
+    cleared = walls.forget(below=2.5)
+    assert cleared > 0
+    occupied = walls.occupied()
+    assert not occupied[walls.cell(0.025, 0.0)]
+    assert occupied[walls.cell(1.025, 0.0)] and occupied[walls.cell(-0.88, 1.0)]

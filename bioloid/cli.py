@@ -2,7 +2,8 @@
 
 ``bioloid run``        Micro-Rato rounds one and two: in simulation by default (closed loop:
                        simulated webcam, emulated servos, walking model), or on a robot with
-                       ``--camera URI --servos PORT``
+                       ``--camera URI --servos PORT``; exits 0 when the runs ran, whatever
+                       their outcome, 1 when one could not (a dead bus, a missing camera)
 ``bioloid eval``       detection scores of posts, beacon and false posts on simulated mazes
 ``bioloid emulate``    an emulated AX-12A bus on a pseudo-terminal, for any Dynamixel tool
 
@@ -14,12 +15,18 @@ from __future__ import annotations
 import argparse
 import json
 import signal
+import statistics
 import sys
 import threading
 from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hal.servo import ServoError
 from vision.commandline import add_force_option, positive_int, run
+
+if TYPE_CHECKING:
+    from bioloid.run import RunResult
 
 
 def _ids(text: str) -> list[int]:
@@ -84,34 +91,84 @@ def _run(args: argparse.Namespace) -> int:
             "give both --camera and --servos to run a robot, or neither to run in simulation"
         )
     if args.camera is not None:
-        result = run_robot(args.camera, args.servos, record=args.record, force=args.force)
-        print(json.dumps(vars(result)) if args.json else result.summary())
-        return 0 if result.returned else 1
+        result = run_robot(
+            args.camera,
+            args.servos,
+            record=args.record,
+            force=args.force,
+            max_steps=args.max_steps,
+        )
+        print(json.dumps(result.as_dict()) if args.json else result.summary())
+        if args.plot is not None:
+            _plot(result, args.plot)
+        return 0
     seeds = args.seeds or [args.seed]
     if args.record and len(seeds) > 1:
         raise ServoError("--record keeps the frames of one run: give one --seed")
     results, failed = [], []
     for seed in seeds:
         try:
-            result = run_maze(seed, record=args.record)
+            result = run_maze(seed, record=args.record, max_steps=args.max_steps)
         except ServoError as exc:  # one maze's bus failure does not end the others
             failed.append(seed)
             print(f"maze {seed}: could not run: {exc}", file=sys.stderr, flush=True)
             continue
         results.append(result)
-        print(json.dumps(vars(result)) if args.json else result.summary(), flush=True)
+        print(json.dumps(result.as_dict()) if args.json else result.summary(), flush=True)
+        if args.plot is not None:
+            _plot(result, _plot_path(args.plot, seed, len(seeds) > 1))
     if len(results) + len(failed) > 1:
-        reached = [r for r in results if r.reached_beacon]
-        times = sorted(r.beacon_time_s for r in reached)
-        median = f", median time to the beacon {times[len(times) // 2]:.0f} s" if times else ""
-        summary = (
-            f"{len(results)} mazes: beacon reached in {len(reached)}, back in the start "
-            f"area in {sum(r.returned for r in results)}{median}"
-        )
-        if failed:
-            summary += f"; {len(failed)} could not run ({', '.join(map(str, failed))})"
-        print(summary, file=sys.stderr if args.json else sys.stdout)
-    return 0 if results and not failed and all(r.returned for r in results) else 1
+        print(batch_summary(results, failed), file=sys.stderr if args.json else sys.stdout)
+    # Completed runs are a success whatever their outcome; one that could not run is not.
+    return 1 if failed else 0
+
+
+def _plot_file(text: str) -> str:
+    """A plot file that can be written, refused before any run spends minutes on it."""
+    target = Path(text)
+    if target.suffix.lower() not in (".png", ".svg", ".pdf"):
+        raise argparse.ArgumentTypeError(f"expected a .png, .svg or .pdf file; got {text!r}")
+    if not target.parent.is_dir():
+        raise argparse.ArgumentTypeError(f"no directory {str(target.parent)!r} for {text!r}")
+    return text
+
+
+def _plot_path(path: str, seed: int, several: bool) -> str:
+    """``run.png`` for one maze, ``run-7.png`` and so on for several."""
+    if not several:
+        return path
+    target = Path(path)
+    return str(target.with_name(f"{target.stem}-{seed}{target.suffix}"))
+
+
+def _plot(result: RunResult, path: str) -> None:
+    from bioloid.plot import plot_run
+
+    written = plot_run(result, path)
+    print(f"plot of maze {result.seed}: {written}", file=sys.stderr, flush=True)
+
+
+def batch_summary(results: list[RunResult], failed: list[int]) -> str:
+    """One line over several runs: outcomes, median time to the beacon, bumps, pose error."""
+    reached = [r for r in results if r.reached_beacon]
+    times = [r.beacon_time_s for r in reached if r.beacon_time_s is not None]
+    parts = [
+        f"{len(results)} mazes: beacon reached in {len(reached)}, back in the start area in "
+        f"{sum(r.returned for r in results)}"
+    ]
+    if times:
+        parts.append(f"median time to the beacon {statistics.median(times):.0f} s")
+    if results:
+        bumps = [r.bumps for r in results]
+        median = statistics.median(bumps)
+        parts.append(f"wall bumps per run: median {median:.0f}, most {max(bumps)}")
+        errors = [r.final_pose_error_m for r in results if r.final_pose_error_m is not None]
+        if errors:
+            parts.append(f"median final pose error {statistics.median(errors):.2f} m")
+    summary = ", ".join(parts)
+    if failed:
+        summary += f"; {len(failed)} could not run ({', '.join(map(str, failed))})"
+    return summary
 
 
 def _eval(args: argparse.Namespace) -> int:
@@ -142,7 +199,20 @@ def build_parser() -> argparse.ArgumentParser:
     run_command.add_argument("--servos", help="servo bus port of a robot, e.g. /dev/ttyUSB0")
     run_command.add_argument("--seed", type=int, default=1, help="simulated maze (default 1)")
     run_command.add_argument("--seeds", type=_seeds, help="several mazes, e.g. 1-20")
-    run_command.add_argument("--record", help="keep the frames in an MCAP file")
+    run_command.add_argument(
+        "--record", help="keep the frames and what the robot believed in an MCAP file"
+    )
+    run_command.add_argument(
+        "--plot",
+        type=_plot_file,
+        help="draw the arena, the true and believed paths and the map (.png/.svg/.pdf)",
+    )
+    run_command.add_argument(
+        "--max-steps",
+        type=positive_int,
+        default=500,
+        help="steps a round may take before it counts as failed (default 500)",
+    )
     add_force_option(run_command)
     run_command.add_argument("--json", action="store_true", help="one JSON object per run")
     run_command.set_defaults(run=_run)

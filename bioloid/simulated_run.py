@@ -29,6 +29,7 @@ from bioloid.run import (
     POSE_S,
     MazeLoop,
     RunResult,
+    keep_beliefs,
     open_recorder,
     robot_description_path,
     run_rounds,
@@ -64,7 +65,7 @@ def run_maze(
         camera.apply(config.camera)
         robot = Robot(bus, description)
         robot.start()
-        walking = WalkingModel(maze, servos.register, description, seed)
+        walking = WalkingModel(maze, servos.register, description, seed, servos.apply_torque)
 
         def transmit(pose: dict[str, float]) -> None:
             # The SYNC_WRITE has no reply: wait until the bus has handled it, then let the
@@ -97,8 +98,18 @@ def run_maze(
             result.return_time_s = loop.time_s - beacon_time
             return True
 
-        step_hook = None if on_step is None else (lambda i, ph: on_step(i, ph, walking.state))
+        def step_hook(i: int, phase: str) -> None:
+            s = walking.state  # the truth, beside what the robot believes
+            loop.track[-1].true_pose = (s.x, s.y, s.heading)
+            if on_step is not None:
+                on_step(i, phase, s)
+
         run_rounds(loop, max_steps, recorder, step_hook, check)
         result.steps, result.bumps, result.bus_retries = loop.steps, walking.bumps, bus.retried
-        result.believed = list(loop.behaviour.log)
+        keep_beliefs(result, loop)
+        result.truth = {
+            "walls": [(w.x0, w.y0, w.x1, w.y1) for w in maze.walls],
+            "beacon": maze.beacon,
+            "start": maze.start,
+        }
     return result

@@ -12,7 +12,8 @@ which the robot's navigation knows too, are in ``hal.micro_rato``):
   colour order says which corner it marks;
 - the beacon near the centre: 0.28 m high, orange above pink (``orange-pink``), in a beacon area
   of radius ``BEACON_AREA_RADIUS``;
-- the start area, a circle in one of the corners (chosen by the seed).
+- the start area, a circle in one of the corners (chosen by the seed); the robot is put down
+  within 0.25 m of its centre, facing any way.
 
 The camera is a webcam (640x480, 60 degrees diagonal) on the Bioloid's head, 0.38 m above the
 floor, turned by the head's pan and tilt servos, with the NAO camera's sensor model behind it.
@@ -28,7 +29,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -112,6 +113,13 @@ class Maze:
     posts: tuple[tuple[str, tuple[float, float]], ...] = field(
         default_factory=lambda: tuple(post_places().items())
     )
+    #: Where in the start area the robot is put down (a person places it, not at the area's
+    #: exact centre); the centre when not given.
+    robot_start: tuple[float, float] | None = None
+
+    @property
+    def robot_start_place(self) -> tuple[float, float]:
+        return self.robot_start if self.robot_start is not None else self.start
 
     @property
     def interior_walls(self) -> tuple[Wall, ...]:
@@ -230,7 +238,12 @@ def make_maze(seed: int) -> Maze:
         if min(w.distance(*start) for w in inner) < START_AREA_RADIUS + 0.2:
             continue
         if maze.path_exists(ROBOT_RADIUS + 0.05):
-            return maze
+            # Put down anywhere within 0.25 m of the start area's centre (its own stream of
+            # numbers, so the mazes stay those of earlier versions).
+            put = np.random.default_rng((seed, 1))
+            r, a = 0.25 * math.sqrt(float(put.uniform())), float(put.uniform(-math.pi, math.pi))
+            robot = (start[0] + r * math.cos(a), start[1] + r * math.sin(a))
+            return replace(maze, robot_start=robot)
     raise RuntimeError(f"no passable maze for seed {seed}")  # not seen for seeds 0..999
 
 
@@ -348,7 +361,7 @@ class MazeCamera(SimCamera):
             raise ValueError(f"maze view {view!r}: expected one of {', '.join(VIEWS)}")
         self.maze = maze
         self.view = view
-        self.robot = RobotState(*maze.start, maze.start_heading)
+        self.robot = RobotState(*maze.robot_start_place, maze.start_heading)
         self._tour_rng_seed = seed
         super().__init__(
             _MazeScenario(maze), seed=seed, camera="webcam", uri=uri, intrinsics=WEBCAM, **kw

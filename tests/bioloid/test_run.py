@@ -2,17 +2,22 @@
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
 
+import numpy as np
 import pytest
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
 
 from bioloid.cli import main as bioloid
 from bioloid.gait import WalkCommand, standing_pose, step_poses
-from bioloid.run import robot_description_path
+from bioloid.run import BELIEF_TOPIC, robot_description_path
 from bioloid.simulated_run import run_maze
 from hal.emulated.dynamixel import EmulatedServoBus
+from hal.recording import RecordingReader
 from hal.robot import Robot, load_robot_description
 from hal.robots import RobotState
 from hal.servo import DynamixelBus
@@ -75,28 +80,108 @@ def test_standing_does_not_move_and_a_wall_stops_the_walk(body):
     assert walking.maze.clearance(walking.state.x, walking.state.y) > 0.05
 
 
+def test_a_backward_walk_moves_the_robot_back_by_its_stride(body):
+    walking, walk = body
+    start = walking.state
+    end = walk(WalkCommand(forward=-1.0), 4)
+    moved = math.hypot(end.x - start.x, end.y - start.y)
+    assert moved == pytest.approx(4 * WalkCommand(1.0).metres_per_step(), rel=0.2)
+    direction = math.atan2(start.y - end.y, start.x - end.x)  # from the end back to the start
+    assert abs((direction - start.heading + math.pi) % (2 * math.pi) - math.pi) < 0.15
+
+
+def test_a_wall_that_holds_the_body_loads_the_stance_hip_and_the_hal_reads_it():
+    description = load_robot_description(robot_description_path())
+    with (
+        EmulatedServoBus(description.ids, clock=lambda: 0.0) as servos,
+        DynamixelBus(servos.port) as bus,
+    ):
+        robot = Robot(bus, description)
+        robot.start()
+        walking = WalkingModel(make_maze(1), servos.register, description, 0, servos.apply_torque)
+        hips = ["r_hip_pitch", "l_hip_pitch"]
+
+        def step(k: int) -> float:
+            for pose in step_poses(WalkCommand(forward=1.0), "r" if k % 2 == 0 else "l"):
+                before = servos.packets_seen
+                robot.set_pose({**pose, "head_pan": 0.0, "head_tilt": 0.0})
+                servos.wait_for_packets(before + 1)
+                servos.advance(0.125)
+                walking.observe()
+            return max(abs(v) for v in robot.loads(hips).values())
+
+        assert step(0) < 5  # walking free: no load from outside
+        loads = []
+        for k in range(1, 120):
+            bumps = walking.bumps
+            load = step(k)
+            if walking.bumps > bumps:
+                loads.append(load)
+        assert loads and min(loads) > 30  # every step a wall stopped, the hip felt it
+
+
 def test_gait_poses_respect_the_joint_limits():
     description = load_robot_description(robot_description_path())
-    for command in (WalkCommand(1.0, 1.0), WalkCommand(1.0, -1.0), WalkCommand(0.0, 1.0)):
+    commands = (WalkCommand(1.0, 1.0), WalkCommand(1.0, -1.0), WalkCommand(0.0, 1.0))
+    for command in (*commands, WalkCommand(-1.0, 1.0), WalkCommand(-1.0, -1.0)):
         for swing in "rl":
             for pose in step_poses(command, swing):
                 for name, angle in pose.items():
                     description.joints[name].to_servo(angle)  # JointLimitError if beyond
 
 
-def test_a_maze_run_reaches_the_beacon_and_returns(tmp_path):
+def test_a_maze_run_reaches_the_beacon_and_returns_and_knows_where_it_is(tmp_path):
     record = tmp_path / "run.mcap"
     result = run_maze(4, record=record)
     assert result.reached_beacon and result.returned, result.believed
     assert result.bumps == 0
     assert result.beacon_time_s < 60
-    assert record.stat().st_size > 0
+    assert result.final_pose_error_m < 0.15
+    # Every step's record has the pose believed and its covariance once the start's post
+    # was seen, and the truth beside it.
+    known = [r for r in result.track if r.pose is not None]
+    assert len(known) > 0.9 * len(result.track)
+    assert all(np.asarray(r.covariance).shape == (3, 3) for r in known)
+    assert all(r.true_pose is not None for r in result.track)
+    # The recording holds the frames and, for a ROS 2 reader, what the robot believed.
+    frames = list(RecordingReader(record).frames(None))
+    with open(record, "rb") as file:
+        reader = make_reader(file, decoder_factories=[DecoderFactory()])
+        beliefs = [m for *_, m in reader.iter_decoded_messages(topics=[BELIEF_TOPIC])]
+    assert len(frames) == len(beliefs) == result.steps
+    last = beliefs[-1]
+    assert last.localised and last.phase == "home"
+    assert (last.x, last.y) == pytest.approx(result.track[-1].pose[:2])
+    assert list(last.covariance) == pytest.approx(np.ravel(result.track[-1].covariance))
 
 
-def test_bioloid_run_prints_the_outcome(capsys):
-    assert bioloid(["run", "--seed", "2"]) == 0
+def test_bioloid_run_prints_the_outcome_and_plots_it(capsys, tmp_path):
+    plot = tmp_path / "run.png"
+    assert bioloid(["run", "--seed", "2", "--plot", str(plot)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("maze 2: beacon reached in ") and "back in the start area" in out
+    assert plot.read_bytes().startswith(b"\x89PNG")
+    assert not list(tmp_path.glob(".*partial"))
+
+
+def test_a_run_that_ran_exits_0_whatever_its_outcome_and_says_what_happened(capsys):
+    # Five steps a round: the beacon is never reached, and still the run ran.
+    assert bioloid(["run", "--seed", "2", "--max-steps", "5", "--json"]) == 0
+    result = json.loads(capsys.readouterr().out)
+    assert result["reached_beacon"] is False and result["steps"] == 5
+    assert len(result["track"]) == 5
+    assert {"pose", "covariance", "true_pose", "phase", "time_s"} <= set(result["track"][0])
+    assert result["truth"]["start"] == list(make_maze(2).start)
+
+
+def test_a_plot_file_it_cannot_write_is_refused_before_the_run(capsys, tmp_path):
+    with pytest.raises(SystemExit) as exit_info:
+        bioloid(["run", "--plot", str(tmp_path / "run.gif")])
+    assert exit_info.value.code == 2
+    assert "expected a .png, .svg or .pdf file" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        bioloid(["run", "--plot", str(tmp_path / "nowhere" / "run.png")])
+    assert "no directory" in capsys.readouterr().err
 
 
 def test_bioloid_emulate_serves_dynamixel_tools_until_terminated():

@@ -64,6 +64,10 @@ HOME_POST_NEAR_M = 1.2
 #: heading that post's bearing gives from there. A robot put down 0.25 m off the centre is
 #: up to 20 degrees off that heading; the post's range and the other posts' bearings pull it in.
 START_SIGMA = (0.2, 0.2, math.radians(20.0))
+#: A start corner found from far posts must fit them within this (chi-square per sighting)
+#: and this many times better than the next corner.
+FAR_FIT_MAX = 4.0
+FAR_FIT_MARGIN = 5.0
 #: The beacon seen this near the robot's centre: the feet are well inside its area (radius 0.40).
 AT_BEACON_SIGHTED_M = 0.25
 AT_BEACON_BELIEVED_M = 0.2  # the robot's believed centre from the beacon's believed place
@@ -80,7 +84,7 @@ CLEARANCES_M = (FOOTPRINT_RADIUS + 0.1, FOOTPRINT_RADIUS + 0.05, FOOTPRINT_RADIU
 CONFIRMED_LOG_ODDS = 2.5
 LOOKAHEAD_M = 0.25
 WALK_BEARING = math.radians(20.0)  # walk at full stride when the aim is this near ahead
-SLOW_BEARING = math.radians(40.0)  # at half stride up to this
+SLOW_BEARING = math.radians(60.0)  # at half stride up to this
 BUMP_REACH_M = 0.12  # a bumped wall: its face is 0.10 m ahead of the robot's centre
 BACK_OFF_STEPS = 2
 #: Head tilt that shows the floor from 0.25 m ahead: the webcam sees 18 degrees either side of
@@ -219,27 +223,66 @@ class MazeBehaviour:
         if first:
             self.log.append(f"beacon seen near ({x:.2f}, {y:.2f})")
 
-    def _start_localising(self) -> bool:
-        """From the look-around's sightings: the start's post, hence the pose. False when the
-        start's post has not been seen."""
+    def _start_localising(self, swept: bool = False) -> bool:
+        """From the look-around's sightings: which start area the robot is in, hence the pose.
+        The start's own post seen near says it at once; after a whole sweep (``swept``), two
+        or more far posts can say it too, when one corner fits their bearings and ranges far
+        better than the others (a robot facing into the arena has its own post behind it,
+        and turning round to see it costs a quarter of round one). False when neither does."""
         near = [s for s in self._survey if s[2] is not None and s[2] < HOME_POST_NEAR_M]
-        if not near:
-            return False
-        name, bearing_then, _ = min(near, key=lambda s: s[2] or math.inf)
+        if near:
+            name, bearing_then, _ = min(near, key=lambda s: s[2] or math.inf)
+            px, py = post_place(name)
+            sx, sy = start_place(name)
+            heading = wrap(math.atan2(py - sy, px - sx) - (bearing_then - self._turned))
+            how = "seen near"
+        else:
+            corner = self._corner_from_far_posts() if swept else None
+            if corner is None:
+                return False
+            name, heading = corner
+            sx, sy = start_place(name)
+            how = "from the far posts"
         self.home_post = name
-        sx, sy = start_place(name)
-        px, py = post_place(name)
-        bearing = bearing_then - self._turned
-        heading = wrap(math.atan2(py - sy, px - sx) - bearing)
         self.localiser = Localiser(post_places(), (sx, sy, heading), START_SIGMA)
         for other, then, distance in self._survey:
             self.localiser.observe(other, then - self._turned, distance)
         x, y, h = self.localiser.pose
         self.log.append(
-            f"start area's corner post: {name}; at ({x:.2f}, {y:.2f}) facing "
+            f"start area's corner post: {name} ({how}); at ({x:.2f}, {y:.2f}) facing "
             f"{math.degrees(h):.0f} degrees"
         )
         return True
+
+    def _corner_from_far_posts(self) -> tuple[str, float] | None:
+        """The start corner whose place fits the sweep's sightings of two or more posts best,
+        and the heading they give from there; None unless it fits well and far better than
+        any other corner."""
+        sightings = [(n, b - self._turned, r) for n, b, r in self._survey if r is not None]
+        if len({n for n, _, _ in sightings}) < 2:
+            return None
+        bearing_sigma, range_share = math.radians(4.0), 0.2
+        fits = []
+        for corner in post_places():
+            sx, sy = start_place(corner)
+            headings = []
+            for name, bearing, _ in sightings:
+                px, py = post_place(name)
+                headings.append(math.atan2(py - sy, px - sx) - bearing)
+            heading = math.atan2(
+                sum(math.sin(h) for h in headings), sum(math.cos(h) for h in headings)
+            )
+            score = 0.0
+            for (name, _, distance), h in zip(sightings, headings, strict=True):
+                expected = math.dist((sx, sy), post_place(name))
+                score += (wrap(h - heading) / bearing_sigma) ** 2
+                score += ((distance - expected) / (range_share * expected)) ** 2
+            fits.append((score, corner, heading))
+        fits.sort()
+        (best, corner, heading), (second, _, _) = fits[0], fits[1]
+        if best > FAR_FIT_MAX * len(sightings) or second < FAR_FIT_MARGIN * max(best, 1.0):
+            return None
+        return corner, heading
 
     # --- deciding ------------------------------------------------------------------------
 
@@ -305,7 +348,7 @@ class MazeBehaviour:
             self._look_index += 1
             return WalkCommand(), pan, tilt
         self._look_index = 0
-        if self.localiser is None and not self._start_localising():
+        if self.localiser is None and not self._start_localising(swept=True):
             self._turn_steps = TURN_ROUND_STEPS - 1
             self.log.append("turning round to look for the start's post")
             return WalkCommand(turn=1.0), 0.0, tilt

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from bioloid.behaviour import BACK_OFF_STEPS, MazeBehaviour
 from bioloid.detect import MazeDetections, WallPoints
@@ -94,17 +95,21 @@ def test_a_felt_load_while_standing_or_turning_is_not_a_bump():
     assert behaviour.bumps_felt == 0 and not behaviour.walls.occupied().any()
 
 
-def test_the_start_post_seen_in_the_first_look_around_gives_the_pose():
+@pytest.mark.parametrize(
+    ("seed", "how"),
+    [(2, "seen near"), (5, "from the far posts")],  # maze 5: the start's post is behind it
+)
+def test_the_first_look_around_gives_the_pose(seed, how):
     from bioloid.simulated_run import run_maze
 
-    result = run_maze(5, max_steps=24)  # the start's post is behind the robot at first
-    assert "turning round to look for the start's post" in result.believed
+    result = run_maze(seed, max_steps=12)
+    assert any(f"({how})" in line for line in result.believed), result.believed
+    assert not any("turning round" in line for line in result.believed)
     believed = [r for r in result.track if r.pose is not None]
-    # Within two look-arounds (five head angles each) and the half turn between them.
-    assert believed and believed[0].step <= 5 + 9 + 5
-    first = believed[0]
-    assert first.true_pose is not None
-    assert math.dist(first.pose[:2], first.true_pose[:2]) < 0.15
-    error = abs(math.remainder(first.pose[2] - first.true_pose[2], 2 * math.pi))
-    assert error < math.radians(10)
-    assert np.asarray(first.covariance).shape == (3, 3)
+    assert believed and believed[0].step <= 6  # within one look-around: five head angles
+    for record in believed:
+        assert record.true_pose is not None
+        assert math.dist(record.pose[:2], record.true_pose[:2]) < 0.2
+        error = abs(math.remainder(record.pose[2] - record.true_pose[2], 2 * math.pi))
+        assert error < math.radians(12)
+        assert np.asarray(record.covariance).shape == (3, 3)

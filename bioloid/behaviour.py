@@ -7,7 +7,9 @@ behaviour keeps three beliefs, all in the arena's frame (``hal.micro_rato``):
   sees (bearing from the image column and the head's pan, range from the band height). It is
   unknown at first: the first look-around finds the start's corner post (the one seen nearer
   than ``HOME_POST_NEAR_M``: the start area's centre is 0.78 m from it, every other post is
-  2.5 m or more away), which gives the place and, with that post's bearing, the heading;
+  2.5 m or more away), which gives the place and, with that post's bearing, the heading; or,
+  when that post is behind the robot, the far posts whose bearings and ranges fit one start
+  corner far better than the others;
 - **the walls** (``bioloid.wall_map.WallMap``): the wall feet each frame shows, taken only from a
   pose known to ``MAP_SIGMA_M``; a bump (a hip servo's load: a wall holds the body, see
   ``bioloid.run``) marks the wall ahead, and the robot steps back;

@@ -27,7 +27,8 @@ from hal.sim.maze import make_maze
 
 @pytest.fixture
 def body():
-    """A robot on emulated servos in maze 1, standing at its start."""
+    """A robot on emulated servos in maze 1, standing at its start: the walking model, a
+    ``walk(command, steps)`` that walks it, and the robot on the HAL (to read its servos)."""
     description = load_robot_description(robot_description_path())
     with (
         EmulatedServoBus(description.ids, clock=lambda: 0.0) as servos,
@@ -35,7 +36,7 @@ def body():
     ):
         robot = Robot(bus, description)
         robot.start()
-        walking = WalkingModel(make_maze(1), servos.register, description, seed=0)
+        walking = WalkingModel(make_maze(1), servos.register, description, 0, servos.apply_torque)
 
         def walk(command: WalkCommand, steps: int) -> RobotState:
             for k in range(steps):
@@ -48,11 +49,11 @@ def body():
             return walking.state
 
         robot.set_pose(standing_pose())
-        yield walking, walk
+        yield walking, walk, robot
 
 
 def test_a_straight_walk_moves_the_robot_forward_by_its_stride(body):
-    walking, walk = body
+    walking, walk, _ = body
     start = walking.state
     end = walk(WalkCommand(forward=1.0), 10)
     moved = math.hypot(end.x - start.x, end.y - start.y)
@@ -62,7 +63,7 @@ def test_a_straight_walk_moves_the_robot_forward_by_its_stride(body):
 
 
 def test_turning_on_the_spot_turns_by_the_commanded_angle(body):
-    walking, walk = body
+    walking, walk, _ = body
     start = walking.state
     end = walk(WalkCommand(turn=-0.5), 6)
     turned = (end.heading - start.heading + math.pi) % (2 * math.pi) - math.pi
@@ -71,7 +72,7 @@ def test_turning_on_the_spot_turns_by_the_commanded_angle(body):
 
 
 def test_standing_does_not_move_and_a_wall_stops_the_walk(body):
-    walking, walk = body
+    walking, walk, _ = body
     start = walking.state
     assert walk(WalkCommand(), 4) == start
     for _ in range(30):  # 30 steps toward some wall: far more than the arena is wide
@@ -81,7 +82,7 @@ def test_standing_does_not_move_and_a_wall_stops_the_walk(body):
 
 
 def test_a_backward_walk_moves_the_robot_back_by_its_stride(body):
-    walking, walk = body
+    walking, walk, _ = body
     start = walking.state
     end = walk(WalkCommand(forward=-1.0), 4)
     moved = math.hypot(end.x - start.x, end.y - start.y)
@@ -90,34 +91,22 @@ def test_a_backward_walk_moves_the_robot_back_by_its_stride(body):
     assert abs((direction - start.heading + math.pi) % (2 * math.pi) - math.pi) < 0.15
 
 
-def test_a_wall_that_holds_the_body_loads_the_stance_hip_and_the_hal_reads_it():
-    description = load_robot_description(robot_description_path())
-    with (
-        EmulatedServoBus(description.ids, clock=lambda: 0.0) as servos,
-        DynamixelBus(servos.port) as bus,
-    ):
-        robot = Robot(bus, description)
-        robot.start()
-        walking = WalkingModel(make_maze(1), servos.register, description, 0, servos.apply_torque)
-        hips = ["r_hip_pitch", "l_hip_pitch"]
+def test_a_wall_that_holds_the_body_loads_the_stance_hip_and_the_hal_reads_it(body):
+    walking, walk, robot = body
+    hips = ["r_hip_pitch", "l_hip_pitch"]
 
-        def step(k: int) -> float:
-            for pose in step_poses(WalkCommand(forward=1.0), "r" if k % 2 == 0 else "l"):
-                before = servos.packets_seen
-                robot.set_pose({**pose, "head_pan": 0.0, "head_tilt": 0.0})
-                servos.wait_for_packets(before + 1)
-                servos.advance(0.125)
-                walking.observe()
-            return max(abs(v) for v in robot.loads(hips).values())
+    def hip_load() -> float:
+        return max(abs(v) for v in robot.loads(hips).values())
 
-        assert step(0) < 5  # walking free: no load from outside
-        loads = []
-        for k in range(1, 120):
-            bumps = walking.bumps
-            load = step(k)
-            if walking.bumps > bumps:
-                loads.append(load)
-        assert loads and min(loads) > 30  # every step a wall stopped, the hip felt it
+    walk(WalkCommand(forward=1.0), 1)
+    assert hip_load() < 5  # walking free: no load from outside
+    loads = []
+    for _ in range(120):
+        bumps = walking.bumps
+        walk(WalkCommand(forward=1.0), 1)
+        if walking.bumps > bumps:
+            loads.append(hip_load())
+    assert loads and min(loads) > 30  # every step a wall stopped, the hip felt it
 
 
 def test_gait_poses_respect_the_joint_limits():

@@ -38,7 +38,7 @@ from bioloid.detect import MazeDetections, Post
 from bioloid.gait import MAX_TURN_DEG, WalkCommand
 from bioloid.localise import Localiser, wrap
 from bioloid.plan import NoPath, plan
-from bioloid.wall_map import WallMap
+from bioloid.wall_map import WallMap, arena_points
 from hal.geometry import Intrinsics, ground_intersections
 from hal.micro_rato import (
     BEACON_HEIGHT,
@@ -104,6 +104,10 @@ class Belief:
     y: float
     heading: float
     covariance: np.ndarray
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return self.x, self.y, self.heading
 
     @property
     def sigma_m(self) -> float:
@@ -180,7 +184,7 @@ class MazeBehaviour:
             self._map_walls(belief, found.walls.ground_m)
         if bumped:
             self.bumps_felt += 1
-            self.walls.add_bump((belief.x, belief.y, belief.heading), BUMP_REACH_M)
+            self.walls.add_bump(belief.pose, BUMP_REACH_M)
             self._back_off = BACK_OFF_STEPS
             self.log.append(
                 f"bumped into a wall near ({belief.x:.2f}, {belief.y:.2f}): backing off"
@@ -191,11 +195,9 @@ class MazeBehaviour:
         pink takes the white of a wall's face in some light, and no wall stands that near it."""
         keep = np.hypot(feet[:, 0], feet[:, 1]) < WALL_RANGE_M
         if self.beacon_at is not None:
-            c, s = math.cos(belief.heading), math.sin(belief.heading)
-            x = belief.x + c * feet[:, 0] - s * feet[:, 1]
-            y = belief.y + s * feet[:, 0] + c * feet[:, 1]
-            keep &= np.hypot(x - self.beacon_at[0], y - self.beacon_at[1]) > BEACON_CLEAR_M
-        self.walls.add_view((belief.x, belief.y, belief.heading), feet[keep])
+            arena = arena_points(belief.pose, feet)
+            keep &= np.hypot(*(arena - self.beacon_at).T) > BEACON_CLEAR_M
+        self.walls.add_view(belief.pose, feet[keep])
 
     def _beacon_seen_at(self, beacon: Post, pan: float, tilt: float) -> np.ndarray | None:
         """The beacon's place relative to the robot (x ahead, y left, metres), from where the
@@ -212,9 +214,7 @@ class MazeBehaviour:
         return point[0] if hit[0] else None
 
     def _place_beacon(self, belief: Belief, seen: np.ndarray) -> None:
-        c, s = math.cos(belief.heading), math.sin(belief.heading)
-        x = belief.x + c * seen[0] - s * seen[1]
-        y = belief.y + s * seen[0] + c * seen[1]
+        x, y = arena_points(belief.pose, seen)[0]
         if max(abs(x), abs(y)) > BEACON_SPREAD + 0.3:
             return  # not where the beacon can stand
         weight = 1.0 / max(float(np.hypot(*seen)), 0.3) ** 2

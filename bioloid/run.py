@@ -2,9 +2,12 @@
 
 ``run_robot(camera_uri, servo_port)`` runs both Micro-Rato rounds with a camera and a servo bus:
 each step sends the gait's poses through the servo HAL (``hal.robot.Robot`` on
-``hal.servo.DynamixelBus``), reads the head servos' positions back, computes the webcam's pose
-from them (``hal.robots.bioloid``), takes a frame, and lets the behaviour decide. There is no
-ground truth: the outcome is what the behaviour believes.
+``hal.servo.DynamixelBus``), reads the head servos' positions and the hip servos' loads back
+(a hip loaded past ``BUMP_LOAD_PERCENT``: a wall held the body), computes the webcam's pose
+from the head (``hal.robots.bioloid``), takes a frame, and lets the behaviour decide. Each
+step leaves a ``StepRecord`` (the command, the head, the pose believed and its covariance),
+which a recording keeps beside the frame on ``BELIEF_TOPIC``. There is no ground truth: the
+outcome is what the behaviour believes.
 
 The same loop (``MazeLoop``) runs in simulation in ``bioloid.simulated_run``, where the camera
 is ``sim://maze`` and the servos are emulated; this module imports nothing of the simulator.
@@ -278,7 +281,7 @@ class MazeLoop:
                 pan,
                 tilt,
                 bumped,
-                None if belief is None else (belief.x, belief.y, belief.heading),
+                None if belief is None else belief.pose,
                 None if belief is None else belief.covariance.tolist(),
             )
         )

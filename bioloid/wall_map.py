@@ -26,6 +26,15 @@ LIMIT = 4.0
 OCCUPIED = 0.5  # log-odds above which a cell is taken for wall (p > 0.62)
 
 
+def arena_points(pose: tuple[float, float, float], points: np.ndarray) -> np.ndarray:
+    """Points ``(n, 2)`` in the robot's frame (x ahead, y left, metres) of a robot at ``pose``
+    (arena x, y, heading) in the arena's frame."""
+    x, y, heading = pose
+    c, s = math.cos(heading), math.sin(heading)
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    return np.column_stack((x + c * p[:, 0] - s * p[:, 1], y + s * p[:, 0] + c * p[:, 1]))
+
+
 class WallMap:
     """An occupancy grid of walls (see the module docstring).
 
@@ -71,11 +80,8 @@ class WallMap:
         feet = np.asarray(wall_feet, dtype=float).reshape(-1, 2)
         if not len(feet):
             return
-        x, y, heading = pose
-        c, s = math.cos(heading), math.sin(heading)
-        points = np.column_stack(
-            (x + c * feet[:, 0] - s * feet[:, 1], y + s * feet[:, 0] + c * feet[:, 1])
-        )
+        x, y, _ = pose
+        points = arena_points(pose, feet)
         hits = {c for c in (self.cell(px, py) for px, py in points) if c is not None}
         passed: set[tuple[int, int]] = set()
         for px, py in points:

@@ -1,7 +1,7 @@
 """The layers, as rules on the imports (docs/architecture.md).
 
 1. Packages point one way: ``hal`` imports none of ours, ``vision`` only ``hal``, ``camera_ctl``
-   ``hal`` and ``vision``, ``bioloid`` all three.
+   ``hal`` and ``vision``, ``bioloid`` all three, ``rtdb`` none of ours.
 2. The simulator (``hal.sim``) and the emulated devices (``hal.emulated``) implement the HAL's
    protocols; robot-side code never imports them. Only the command-line tools, the evaluation
    modules, the pytest plugin, and the tests, benchmarks, tools and docs scripts do.
@@ -18,8 +18,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("hal", "vision", "camera_ctl", "bioloid")
+PACKAGES = ("hal", "vision", "camera_ctl", "bioloid", "rtdb")
 ALLOWED = {
+    "rtdb": {"rtdb"},
     "hal": {"hal"},
     "vision": {"hal", "vision"},
     "camera_ctl": {"hal", "vision", "camera_ctl"},

@@ -1,0 +1,228 @@
+"""The real-time database in shared memory: values whole across processes, ages, processes
+that die, declarations that disagree."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from rtdb import RtDB, RtdbError, parse_schema
+from rtdb.cli import main as rtdb
+
+FORK = multiprocessing.get_context("fork")
+
+
+def declaration(**changes):
+    data = {
+        "rtdb": {"name": "test", "agents": 4},
+        "record": [
+            {"id": 1, "name": "ball", "format": "<?ff", "period_ms": 100, "shared": True},
+            # 64 bytes: eight copies of one counter, so a torn value shows.
+            {"id": 2, "name": "counter", "format": "<8Q", "period_ms": 10, "shared": True},
+            {
+                "id": 3,
+                "name": "walls",
+                "dtype": [["x", "f4", 4], ["n", "u1"]],
+                "period_ms": 200,
+                "shared": False,
+            },
+        ],
+    }
+    data["rtdb"].update(changes)
+    return parse_schema(data)
+
+
+@pytest.fixture
+def where(tmp_path):
+    return tmp_path
+
+
+def test_a_value_put_is_read_by_another_process_with_its_age(where):
+    schema = declaration()
+    with RtDB.open(schema, 2, directory=where) as mine:
+        assert mine.get(2, "ball") is None  # never written
+        mine.put("ball", (True, 1.5, -0.25))
+        queue = FORK.Queue()
+
+        def read() -> None:
+            with RtDB.open(schema, 3, directory=where) as theirs:
+                queue.put(tuple(theirs.get(2, "ball")))
+
+        process = FORK.Process(target=read)
+        process.start()
+        value, age_ms = queue.get(timeout=10)
+        process.join(10)
+        assert value == (True, 1.5, -0.25)
+        assert 0 <= age_ms < 5000
+        time.sleep(0.02)
+        assert mine.get(2, "ball").age_ms >= 20
+
+
+def test_local_records_stay_in_the_private_area_and_numpy_layouts_round_trip(where):
+    schema = declaration()
+    with RtDB.open(schema, 1, directory=where) as db:
+        walls = np.zeros((), dtype=schema.record("walls").dtype)
+        walls["x"] = [0.5, 1.0, 1.5, 2.0]
+        walls["n"] = 4
+        db.put("walls", walls)
+        got = db.get(1, "walls").value
+        assert got["n"] == 4 and list(got["x"]) == [0.5, 1.0, 1.5, 2.0]
+        with pytest.raises(RtdbError, match="local to this robot"):
+            db.get(2, "walls")
+        with pytest.raises(RtdbError, match=r"agents 1\.\.4"):
+            db.get(5, "ball")
+        with pytest.raises(RtdbError, match="no record 'goal'; this database has ball"):
+            db.put("goal", (1,))
+        with pytest.raises(RtdbError, match="does not fit"):
+            db.put("ball", ("far", 1.0))
+
+
+def test_the_last_process_to_close_removes_the_block_and_counts_are_right(where):
+    schema = declaration()
+    first = RtDB.open(schema, 1, directory=where)
+    second = RtDB.open(schema, 1, directory=where)
+    assert sorted(first.processes) == [os.getpid(), os.getpid()]
+    first.close()
+    assert second.path.exists()
+    second.close()
+    assert not second.path.exists()
+    with pytest.raises(RtdbError, match="closed"):
+        second.get(1, "ball")
+
+
+def test_a_process_with_another_declaration_is_refused_and_told_what_differs(where):
+    with RtDB.open(declaration(), 1, directory=where):
+        other = declaration()
+        changed = parse_schema(
+            {
+                "rtdb": {"name": "test", "agents": 4},
+                "record": [
+                    {"id": 1, "name": "ball", "format": "<?fff", "period_ms": 100},
+                    {"id": 2, "name": "counter", "format": "<8Q", "period_ms": 10},
+                ],
+            }
+        )
+        with pytest.raises(RtdbError, match=r"another declaration: records ball, walls differ"):
+            RtDB.open(changed, 1, directory=where)
+        with pytest.raises(RtdbError, match=r"4 agents there, 6 here"):
+            RtDB.open(declaration(agents=6), 5, directory=where)
+        with RtDB.open(other, 2, directory=where) as same:  # the same declaration attaches
+            assert len(same.processes) == 2
+
+
+def _writer(schema, where, puts, started) -> None:
+    with RtDB.open(schema, 1, directory=where) as db:
+        started.set()
+        for i in range(1, puts + 1):
+            db.put("counter", (i,) * 8)
+
+
+def _reader(schema, where, stop, results) -> None:
+    with RtDB.open(schema, 2, directory=where) as db:
+        reads, torn, seen, last = 0, 0, set(), 0
+        while not stop.is_set() or reads < 1000:
+            got = db.get(1, "counter")
+            if got is None:
+                continue
+            values = got.value
+            reads += 1
+            if len(set(values)) != 1 or values[0] < last:
+                torn += 1
+            last = values[0]
+            seen.add(values[0])
+        results.put((reads, torn, len(seen)))
+
+
+def test_readers_never_see_a_torn_value_while_a_writer_puts_at_full_speed(where):
+    schema = declaration()
+    keeper = RtDB.open(schema, 1, directory=where)  # keeps the block while the others come and go
+    try:
+        started, stop, results = FORK.Event(), FORK.Event(), FORK.Queue()
+        readers = [FORK.Process(target=_reader, args=(schema, where, stop, results)) for _ in "ab"]
+        writer = FORK.Process(target=_writer, args=(schema, where, 100_000, started))
+        for p in (*readers, writer):
+            p.start()
+        writer.join(120)
+        stop.set()
+        outcomes = [results.get(timeout=60) for _ in readers]
+        for p in readers:
+            p.join(10)
+        assert writer.exitcode == 0
+        for reads, torn, distinct in outcomes:
+            assert torn == 0
+            assert reads >= 1000 and distinct > 100  # they read while it wrote
+        assert keeper.get(1, "counter").value == (100_000,) * 8
+    finally:
+        keeper.close()
+
+
+def _forever(schema, where, started) -> None:
+    with RtDB.open(schema, 1, directory=where) as db:
+        i = 0
+        while True:
+            i += 1
+            db.put("counter", (i,) * 8)
+            if i == 1000:
+                started.set()
+
+
+def test_kill_9_of_a_writer_mid_stream_leaves_the_database_whole_and_the_count_right(where):
+    schema = declaration()
+    reader = RtDB.open(schema, 2, directory=where)
+    started = FORK.Event()
+    writer = FORK.Process(target=_forever, args=(schema, where, started))
+    writer.start()
+    assert started.wait(30)
+    assert writer.pid in reader.processes
+    os.kill(writer.pid, signal.SIGKILL)
+    writer.join(10)
+    value = reader.get(1, "counter").value
+    assert len(set(value)) == 1 and value[0] >= 1000  # the last whole value
+    assert reader.processes == [os.getpid()]  # the dead writer is no longer counted
+    # A new writer carries on where it stopped, and the last close still removes the block.
+    with RtDB.open(schema, 1, directory=where) as again:
+        again.put("counter", (7,) * 8)
+    assert reader.get(1, "counter").value == (7,) * 8
+    reader.close()
+    assert not reader.path.exists()
+
+
+def test_bad_declarations_are_refused_clearly(tmp_path):
+    with pytest.raises(RtdbError, match=r"agents must be 1..8"):
+        parse_schema({"rtdb": {"name": "x", "agents": 9}, "record": []})
+    with pytest.raises(RtdbError, match="give a struct 'format' or a numpy 'dtype'"):
+        parse_schema({"rtdb": {"name": "x", "agents": 2}, "record": [{"id": 1, "name": "a"}]})
+    with pytest.raises(RtdbError, match="bad layout"):
+        parse_schema(
+            {
+                "rtdb": {"name": "x", "agents": 2},
+                "record": [{"id": 1, "name": "a", "format": "<Z", "period_ms": 5}],
+            }
+        )
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[rtdb\n")
+    assert rtdb(["show", "--config", str(bad)]) == 1
+
+
+def test_rtdb_show_prints_every_record_of_every_agent_with_its_age(capsys, tmp_path, monkeypatch):
+    config = tmp_path / "team.toml"
+    config.write_text(
+        '[rtdb]\nname = "show-test"\nagents = 2\n'
+        '[[record]]\nid = 1\nname = "ball"\nformat = "<ff"\nperiod_ms = 100\n'
+    )
+    assert rtdb(["show", "--config", str(config)]) == 1
+    assert "no database 'show-test' is open" in capsys.readouterr().err
+    from rtdb import load_schema
+
+    with RtDB.open(load_schema(config), 1) as db:
+        db.put("ball", (1.0, 2.0))
+        assert rtdb(["show", "--config", str(config)]) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "database 'show-test': 2 agents, 1 processes attached"
+    assert out[1].startswith("ball") and "agent 1" in out[1] and out[1].endswith("(1.0, 2.0)")
+    assert out[2].startswith("ball") and out[2].endswith("never written")

@@ -45,6 +45,8 @@ MIN_KEY_BYTES = 16
 MAX_AGE_MS = 0xFFFF
 _HEADER = struct.Struct("<4sBBBBQ")
 _RECORD = struct.Struct("<BHH")
+HEADER_BYTES = _HEADER.size
+RECORD_HEADER_BYTES = _RECORD.size
 
 
 @dataclass(frozen=True)
@@ -90,7 +92,7 @@ class FrameWriter:
         for record, data, age_ms in records:
             if len(data) != record.size:
                 raise RtdbError(f"record {record.name!r} is {record.size} bytes; got {len(data)}")
-            age = min(max(int(age_ms), 0), MAX_AGE_MS)
+            age = min(max(round(age_ms), 0), MAX_AGE_MS)
             parts.append(_RECORD.pack(record.id, age, len(data)))
             parts.append(data)
         body = b"".join(parts)

@@ -1,0 +1,179 @@
+"""Four agent processes on loopback: their slots, one killed and the slots re-formed, records
+arriving with honest ages through lost frames. Bounded in time; loopback only."""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import random
+import signal
+import threading
+import time
+
+import numpy as np
+
+from rtdb import RtDB, parse_schema
+from rtdb.comm import Comm, Loopback
+
+FORK = multiprocessing.get_context("fork")
+KEY = b"a team key of at least 16 bytes"
+PERIOD_MS = 50
+SCHEMA = parse_schema(
+    {
+        "rtdb": {"name": "comm-test", "agents": 4},
+        "record": [
+            {"id": 1, "name": "ball", "format": "<BIq", "period_ms": PERIOD_MS},  # who, n, ns
+            {"id": 2, "name": "state", "format": "<BB", "period_ms": 500},
+        ],
+    }
+)
+
+
+def agent_process(agent, base_port, directory, seconds, lose_share, results):
+    with RtDB.open(SCHEMA, agent, directory=directory) as db:
+        stop = threading.Event()
+
+        def produce():
+            n = 0
+            while not stop.is_set():
+                n += 1
+                db.put("ball", (agent, n, time.monotonic_ns()))
+                db.put("state", (0, agent))
+                time.sleep(0.01)
+
+        producer = threading.Thread(target=produce, daemon=True)
+        producer.start()
+        rng = random.Random(agent)
+        comm = Comm(
+            db,
+            Loopback(agent, 4, base_port),
+            team=3,
+            key=KEY,
+            period_ms=PERIOD_MS,
+            lose=(lambda: rng.random() < lose_share) if lose_share else None,
+        )
+        stats = comm.run(seconds)
+        stop.set()
+        # What arrived from each team-mate: the age the database reports against the true
+        # age (the producer's clock is this machine's monotonic clock too).
+        ages = []
+        for other in range(1, 5):
+            if other == agent:
+                continue
+            got = db.get(other, "ball")
+            if got is not None:
+                true_age = (time.monotonic_ns() - got.value[2]) / 1e6
+                ages.append((other, got.age_ms, true_age))
+        results.put((agent, stats.slots_ns, stats.heard, dict(stats.dropped), ages))
+        comm.transport.close()
+
+
+def start_team(tmp_path, seconds, lose_share=0.0):
+    base = random.randint(20000, 50000)
+    results = FORK.Queue()
+    processes = {}
+    for agent in range(1, 5):
+        directory = tmp_path / f"robot{agent}"
+        directory.mkdir()
+        processes[agent] = FORK.Process(
+            target=agent_process,
+            args=(agent, base, directory, seconds, lose_share, results),
+        )
+        processes[agent].start()
+    return processes, results
+
+
+def gaps(slot_lists, lo_ns, hi_ns):
+    times = sorted(t for ts in slot_lists for t in ts if lo_ns <= t < hi_ns)
+    return np.diff(times) / 1e6
+
+
+def test_four_agents_share_the_round_and_re_form_it_when_one_is_killed(tmp_path):
+    t0 = time.monotonic_ns()
+    processes, results = start_team(tmp_path, seconds=3.0)
+    time.sleep(1.5)
+    os.kill(processes[4].pid, signal.SIGKILL)
+    outcome = {}
+    for _ in range(3):
+        agent, slots, heard, dropped, ages = results.get(timeout=30)
+        outcome[agent] = (slots, heard, dropped, ages)
+    for p in processes.values():
+        p.join(10)
+    slots = [outcome[a][0] for a in (1, 2, 3)]
+    # Four agents in steady state (0.8 to 1.4 s): a slot every 12.5 ms, none overlapping.
+    four = gaps([*slots], t0 + int(0.8e9), t0 + int(1.4e9))
+    # The killed agent's slots are not in the list: its neighbours' gaps are doubled there.
+    assert len(four) > 20
+    assert np.median(np.abs(four - PERIOD_MS / 4)) < 2.0, four
+    # After it fell silent (10 rounds, 0.5 s) the three re-form: 16.7 ms apart.
+    three = gaps(slots, t0 + int(2.3e9), t0 + int(3.0e9))
+    assert len(three) > 20
+    assert np.median(np.abs(three - PERIOD_MS / 3)) < 2.0, three
+    assert three.min() > 5.0  # no two slots at once
+    for agent in (1, 2, 3):
+        assert outcome[agent][1] > 50  # frames heard
+
+
+def test_records_arrive_with_honest_ages_when_a_fifth_of_the_frames_are_lost(tmp_path):
+    processes, results = start_team(tmp_path, seconds=2.0, lose_share=0.2)
+    outcome = [results.get(timeout=30) for _ in range(4)]
+    for p in processes.values():
+        p.join(10)
+    for _, _, heard, dropped, ages in outcome:
+        assert dropped.get("lost (test)", 0) > 10 and heard > 30
+        assert len(ages) == 3  # every team-mate's ball arrived
+        for _, reported, true in ages:
+            # The age carried over, plus the flight the round's phase gives, is the true one
+            # to within a few milliseconds (a slot is 12.5 ms; the ages are whole ms).
+            assert abs(reported - true) < 4.0, (reported, true)
+
+
+def test_rtdb_comm_runs_two_agents_and_refuses_a_short_key(tmp_path):
+    import subprocess
+    import sys
+
+    key = tmp_path / "team.key"
+    key.write_bytes(KEY)
+    config = tmp_path / "team.toml"
+    config.write_text(
+        '[rtdb]\nname = "cli-comm"\nagents = 2\n'
+        '[[record]]\nid = 1\nname = "ball"\nformat = "<ff"\nperiod_ms = 100\n'
+    )
+    base = random.randint(20000, 50000)
+
+    def agent(n: int) -> subprocess.Popen:
+        home = tmp_path / f"robot{n}"  # each agent its own robot: its own database
+        home.mkdir()
+        command = [sys.executable, "-m", "rtdb.cli", "comm", "--agent", str(n)]
+        command += ["--config", str(config), "--key-file", str(key), "--directory", str(home)]
+        command += ["--loopback", str(base), "--period-ms", "50", "--duration", "1.5"]
+        return subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    runs = [agent(1), agent(2)]
+    outputs = [p.communicate(timeout=30) for p in runs]
+    for p, (out, err) in zip(runs, outputs, strict=True):
+        assert p.returncode == 0, err
+        heard = int(out.split("heard ")[1].split(",")[0])
+        assert heard > 15, out
+    short = tmp_path / "short.key"
+    short.write_bytes(b"too short")
+    from rtdb.cli import main as rtdb
+
+    assert (
+        rtdb(
+            [
+                "comm",
+                "--agent",
+                "1",
+                "--config",
+                str(config),
+                "--key-file",
+                str(short),
+                "--loopback",
+                str(base),
+                "--duration",
+                "0.1",
+            ]
+        )
+        == 1
+    )

@@ -177,3 +177,50 @@ def test_rtdb_comm_runs_two_agents_and_refuses_a_short_key(tmp_path):
         )
         == 1
     )
+
+
+class Captured:
+    """A transport that keeps what it is given to send."""
+
+    def __init__(self) -> None:
+        import socket as sockets
+
+        self.sock = sockets.socket(sockets.AF_INET, sockets.SOCK_DGRAM)
+        self.sent: list[bytes] = []
+
+    def send(self, datagram: bytes) -> None:
+        self.sent.append(datagram)
+
+    def close(self) -> None:
+        self.sock.close()
+
+
+def test_the_schedule_sends_the_shortest_periods_first_and_keeps_to_the_budget(tmp_path):
+    schema = parse_schema(
+        {
+            "rtdb": {"name": "budget", "agents": 2},
+            "record": [
+                {"id": 1, "name": "fast", "format": "<8Q", "period_ms": 100},
+                {"id": 2, "name": "slow", "format": "<8Q", "period_ms": 1000},
+            ],
+        }
+    )
+    from rtdb.wire import FrameReader
+
+    with RtDB.open(schema, 1, directory=tmp_path) as db:
+        db.put("fast", (1,) * 8)
+        db.put("slow", (2,) * 8)
+        transport = Captured()
+        # 14 kbit/s and 100 ms rounds, one agent running: 175 bytes a round, 147 after IP and
+        # UDP; the frame's header and tag take 32 and each record 69: one fits, not two.
+        comm = Comm(db, transport, team=1, key=KEY, budget_kbit=14.0)
+        now = time.monotonic_ns()
+        comm._send(now)
+        comm._send(now + 100_000_000)
+        transport.close()
+    reader = FrameReader(schema, 1, 2, KEY)
+    first, second = (reader.read(d) for d in transport.sent)
+    assert [name for name, _, _ in first.records] == ["fast"]  # the shortest period first
+    assert [name for name, _, _ in second.records] == ["fast"]  # due again; slow still waits
+    assert comm.stats.deferred == 2
+    assert all(len(d) + 28 <= 175 for d in transport.sent)

@@ -105,8 +105,8 @@ def _text(value: object) -> str:
 def _directory_option(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--directory",
-        help="where the database block lives (default /dev/shm); several simulated robots on "
-        "one machine each need their own",
+        help="where the database block lives (default $HUMANOID_RTDB_DIR, else /dev/shm); "
+        "several simulated robots on one machine each need their own",
     )
 
 

@@ -24,7 +24,8 @@ leaves the count wrong only until the next open or close, and the last live proc
 removes the block.
 
 Ages are milliseconds on ``CLOCK_MONOTONIC`` (``time.monotonic_ns``), which every process on a
-machine shares. The block is a file in ``/dev/shm`` (the directory can be given, for tests).
+machine shares. The block is a file in ``/dev/shm``, or in the directory ``HUMANOID_RTDB_DIR``
+names (several simulated robots on one machine), or one given to ``RtDB.open``.
 """
 
 from __future__ import annotations
@@ -67,7 +68,14 @@ READ_TRIES = 1000
 CHECK_CRC = platform.machine().lower() not in ("x86_64", "amd64", "i386", "i686")
 
 
+#: Where the blocks live when a process does not say: this variable, else /dev/shm. Several
+#: simulated robots on one machine each set their own.
+DIRECTORY_VARIABLE = "HUMANOID_RTDB_DIR"
+
+
 def default_directory() -> Path:
+    if os.environ.get(DIRECTORY_VARIABLE):
+        return Path(os.environ[DIRECTORY_VARIABLE])
     shm = Path("/dev/shm")
     return shm if shm.is_dir() else Path(os.environ.get("TMPDIR", "/tmp"))
 

@@ -1,7 +1,7 @@
 """The layers, as rules on the imports (docs/architecture.md).
 
 1. Packages point one way: ``hal`` imports none of ours, ``vision`` only ``hal``, ``camera_ctl``
-   ``hal`` and ``vision``, ``bioloid`` all three, ``rtdb`` none of ours.
+   ``hal`` and ``vision``, ``bioloid`` all three; ``rtdb`` none of ours, and any may use it.
 2. The simulator (``hal.sim``) and the emulated devices (``hal.emulated``) implement the HAL's
    protocols; robot-side code never imports them. Only the command-line tools, the evaluation
    modules, the pytest plugin, and the tests, benchmarks, tools and docs scripts do.
@@ -22,9 +22,9 @@ PACKAGES = ("hal", "vision", "camera_ctl", "bioloid", "rtdb")
 ALLOWED = {
     "rtdb": {"rtdb"},
     "hal": {"hal"},
-    "vision": {"hal", "vision"},
-    "camera_ctl": {"hal", "vision", "camera_ctl"},
-    "bioloid": {"hal", "vision", "camera_ctl", "bioloid"},
+    "vision": {"hal", "vision", "rtdb"},
+    "camera_ctl": {"hal", "vision", "camera_ctl", "rtdb"},
+    "bioloid": {"hal", "vision", "camera_ctl", "bioloid", "rtdb"},
 }
 SIMULATOR = ("hal.sim", "hal.emulated")
 #: Modules of the packages that may use the simulator: they are not robot-side.

@@ -13,6 +13,7 @@ Errors are reported as one line on stderr with a non-zero exit status, never a t
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -251,22 +252,45 @@ def _run(args: argparse.Namespace) -> int:
         out.mkdir(parents=True, exist_ok=True)
     pipeline_ms, seen = [], 0
     start = time.perf_counter()
-    with hal.open_camera(args.camera) as camera:
+    with contextlib.ExitStack() as stack:
+        camera = stack.enter_context(hal.open_camera(args.camera))
+        board = None
+        if args.rtdb is not None:
+            from vision.team import TeamBoard
+
+            board = TeamBoard(args.rtdb)
+            stack.callback(board.close)
         _apply_config(camera, config, args)
         for _ in range(args.frames):
             try:
                 frame = camera.capture()
             except hal.EndOfRecording:
                 break  # a replayed recording shorter than --frames
-            detections = pipeline.process(
-                frame.yuyv, _camera_pose(frame, args.head), keep_index=out is not None
-            )
+            pose = _camera_pose(frame, args.head)
+            detections = pipeline.process(frame.yuyv, pose, keep_index=out is not None)
             pipeline_ms.append(sum(detections.timings_ms.values()))
             seen += detections.ball is not None
+            mate = None
+            if board is not None:
+                board.publish(detections, pose, pipeline.intrinsics)
+                mate = board.team_ball() if detections.ball is None else None
             if args.json:
-                print(json.dumps({"sequence": frame.sequence, **detections.to_json()}))
+                record = {"sequence": frame.sequence, **detections.to_json()}
+                if mate is not None:
+                    record["team_ball"] = {
+                        "agent": mate.agent,
+                        "age_ms": round(mate.age_ms, 1),
+                        "position_m": [round(c, 3) for c in mate.position_m],
+                    }
+                print(json.dumps(record))
             else:
-                print(_describe(frame.sequence, detections))
+                line = _describe(frame.sequence, detections)
+                if mate is not None:
+                    line += (
+                        f"; agent {mate.agent} sees the ball {mate.age_ms:.0f} ms ago at "
+                        f"{mate.position_m[0]:.2f}, {mate.position_m[1]:.2f} m from its feet"
+                    )
+                print(line)
             if out is not None:
                 _save_painted(out / f"painted_{frame.sequence:04d}.png", detections, config)
     elapsed = time.perf_counter() - start
@@ -402,6 +426,13 @@ def build_parser() -> argparse.ArgumentParser:
         "positions relative to the robot (default: the joints a simulated robot reports)",
     )
     run_command.add_argument("--json", action="store_true", help="one JSON object per frame")
+    run_command.add_argument(
+        "--rtdb",
+        type=positive_int,
+        metavar="AGENT",
+        help="publish the detections to the robot's real-time database as agent AGENT, and "
+        "report a team-mate's ball while this robot's is lost",
+    )
     add_force_option(run_command)
     run_command.set_defaults(run=_run)
 

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from bioloid.detect import MazeDetections, Post
+from bioloid.detect import MazeDetections, Post, bearing_of
 from bioloid.gait import MAX_TURN_DEG, WalkCommand
 from bioloid.localise import Localiser, wrap
 from bioloid.plan import NoPath, plan
@@ -153,8 +153,7 @@ class MazeBehaviour:
         return Belief(x, y, heading, self.localiser.covariance)
 
     def _bearing_of(self, post: Post, pan: float) -> float:
-        u_full = post.centre[0] * 2 + 0.5
-        return pan + math.atan2(self.intrinsics.cx - u_full, self.intrinsics.focal_px)
+        return bearing_of(post, pan, self.intrinsics)
 
     def _walked(self, command: WalkCommand) -> None:
         """Odometry of the step just taken."""

@@ -97,6 +97,7 @@ def _run(args: argparse.Namespace) -> int:
             record=args.record,
             force=args.force,
             max_steps=args.max_steps,
+            rtdb=args.rtdb,
         )
         print(json.dumps(result.as_dict()) if args.json else result.summary())
         if args.plot is not None:
@@ -108,7 +109,7 @@ def _run(args: argparse.Namespace) -> int:
     results, failed = [], []
     for seed in seeds:
         try:
-            result = run_maze(seed, record=args.record, max_steps=args.max_steps)
+            result = run_maze(seed, record=args.record, max_steps=args.max_steps, rtdb=args.rtdb)
         except ServoError as exc:  # one maze's bus failure does not end the others
             failed.append(seed)
             print(f"maze {seed}: could not run: {exc}", file=sys.stderr, flush=True)
@@ -212,6 +213,11 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive_int,
         default=500,
         help="steps a round may take before it counts as failed (default 500)",
+    )
+    run_command.add_argument(
+        "--rtdb",
+        action="store_true",
+        help="publish the posts, beacon, wall feet and pose to the robot's real-time database",
     )
     add_force_option(run_command)
     run_command.add_argument("--json", action="store_true", help="one JSON object per run")

@@ -28,6 +28,7 @@ Coordinates are index-image pixels (320x240 for a 640x480 frame). Thresholds com
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
@@ -355,6 +356,14 @@ class MicroRatoPipeline:
         if d["pose"] is not None and self.intrinsics is not None:
             ground = ground_points(points, d["pose"], self.intrinsics)
         return {"walls": WallPoints(points, ground)}
+
+
+def bearing_of(post: Post, pan: float, intrinsics: Intrinsics) -> float:
+    """A post's (or the beacon's) bearing from the body, radians, left positive: the head's
+    pan and where the post's centre is in the image (index-image pixels, half the frame's
+    width)."""
+    u_full = post.centre[0] * 2 + 0.5
+    return pan + math.atan2(intrinsics.cx - u_full, intrinsics.focal_px)
 
 
 def ground_points(points: np.ndarray, pose: CameraPose, intrinsics: Intrinsics) -> np.ndarray:

@@ -39,6 +39,7 @@ from hal.servo import DynamixelBus
 from vision.camera_fit import apply_config
 
 if TYPE_CHECKING:
+    from bioloid.board import MazeBoard
     from hal.recording import Recorder
 
 POSE_S = 0.125  # simulated seconds per gait pose: two steps a second
@@ -241,8 +242,10 @@ class MazeLoop:
         behaviour: MazeBehaviour,
         pipeline: MicroRatoPipeline,
         transmit: Callable[[dict[str, float]], None],
+        board: MazeBoard | None = None,
     ) -> None:
         self.robot, self.camera, self.behaviour, self.pipeline = robot, camera, behaviour, pipeline
+        self.board = board  # the robot's real-time database, when the run publishes to it
         self.transmit = transmit  # sends one pose and lets its time pass
         self.command, self.pan, self.tilt, self.swing = WalkCommand(), 0.0, 0.0, "r"
         self.time_s = 0.0
@@ -270,6 +273,8 @@ class MazeLoop:
         found = self.pipeline.process(frame.yuyv, own_pose)
         self.command, self.pan, self.tilt = self.behaviour.decide(found, pan, tilt, bumped)
         belief = self.behaviour.belief
+        if self.board is not None:
+            self.board.publish(found, pan, belief)
         self.track.append(
             StepRecord(
                 self.steps,
@@ -323,6 +328,7 @@ def run_robot(
     on_step: Callable[[int, str], None] | None = None,
     force: bool = False,
     notes: Callable[[str], None] = lambda text: print(f"bioloid: {text}", file=sys.stderr),
+    rtdb: bool = False,
 ) -> RunResult:
     """Both rounds with a real (or separately emulated) camera and servo bus, in real time.
 
@@ -351,6 +357,7 @@ def run_robot(
             MazeBehaviour(WEBCAM),
             MicroRatoPipeline(config, intrinsics=WEBCAM),
             lambda pose: _send_and_wait(robot, pose),
+            open_board(stack, rtdb),
         )
         beacon_time = 0.0
 
@@ -384,6 +391,17 @@ def _send_and_wait(robot: Robot, pose: dict[str, float]) -> None:
     """On the robot, a pose's time passes on the wall clock."""
     robot.set_pose(pose)
     time.sleep(POSE_S)
+
+
+def open_board(stack: contextlib.ExitStack, rtdb: bool) -> MazeBoard | None:
+    """The robot's real-time database for the run's records (closed with ``stack``), or None."""
+    if not rtdb:
+        return None
+    from bioloid.board import MazeBoard
+
+    board = MazeBoard(WEBCAM)
+    stack.callback(board.close)
+    return board
 
 
 def open_recorder(

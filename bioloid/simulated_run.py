@@ -30,6 +30,7 @@ from bioloid.run import (
     MazeLoop,
     RunResult,
     keep_beliefs,
+    open_board,
     open_recorder,
     robot_description_path,
     run_rounds,
@@ -49,6 +50,7 @@ def run_maze(
     max_steps: int = MAX_STEPS_PER_ROUND,
     record: str | Path | None = None,
     on_step: Callable[[int, str, RobotState], None] | None = None,
+    rtdb: bool = False,
 ) -> RunResult:
     """Both rounds in the simulated maze ``seed`` (see the module docstring)."""
     maze = make_maze(seed)
@@ -83,6 +85,7 @@ def run_maze(
             MazeBehaviour(WEBCAM),
             MicroRatoPipeline(config, intrinsics=WEBCAM),
             transmit,
+            open_board(stack, rtdb),
         )
         loop.send({**standing_pose(), "head_pan": 0.0, "head_tilt": 0.0})
         beacon_time = 0.0

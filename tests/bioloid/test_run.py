@@ -187,3 +187,27 @@ def test_bioloid_emulate_serves_dynamixel_tools_until_terminated():
     finally:
         process.terminate()
         assert process.wait(timeout=5) == 0
+
+
+def test_a_run_with_rtdb_puts_its_posts_beacon_walls_and_pose_on_the_database(
+    tmp_path, monkeypatch
+):
+    import math
+
+    from bioloid.board import schema_path
+    from rtdb import RtDB, load_schema
+
+    monkeypatch.setenv("HUMANOID_RTDB_DIR", str(tmp_path))
+    with RtDB.open(load_schema(schema_path()), 1) as reader:  # another process on the robot
+        result = run_maze(2, max_steps=2, rtdb=True)  # the first look sees the start post
+        pose = reader.get(1, "pose")
+        known, x, y, _, sigma = pose.value
+        assert known and (x, y) == pytest.approx(result.track[-1].pose[:2], abs=1e-5)
+        assert 0 < sigma < 0.3
+        posts = reader.get(1, "posts").value
+        assert posts["seen"].sum() >= 1
+        for i in np.flatnonzero(posts["seen"]):
+            assert abs(posts["bearing"][i]) < math.pi and posts["distance"][i] > 0
+        walls = reader.get(1, "walls").value
+        assert walls["n"] <= 64
+        assert reader.get(1, "beacon") is not None

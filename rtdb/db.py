@@ -208,6 +208,10 @@ class RtDB:
                 _write_header(block, schema, size)
             else:
                 block = mmap.mmap(fd, 0)
+                if block[: len(MAGIC)] == bytes(len(MAGIC)) and len(block) == size:
+                    # Its creator died between sizing it and writing its header (both under
+                    # the lock we now hold): nobody has used it.
+                    _write_header(block, schema, size)
                 _check_header(block, schema, size, path)
             db = cls(schema, agent, path, fd, block)
             db._register()

@@ -226,3 +226,16 @@ def test_rtdb_show_prints_every_record_of_every_agent_with_its_age(capsys, tmp_p
     assert out[0] == "database 'show-test': 2 agents, 1 processes attached"
     assert out[1].startswith("ball") and "agent 1" in out[1] and out[1].endswith("(1.0, 2.0)")
     assert out[2].startswith("ball") and out[2].endswith("never written")
+
+
+def test_a_block_whose_creator_died_before_writing_its_header_is_taken_over(where):
+    schema = declaration()
+    with RtDB.open(schema, 1, directory=where) as first:
+        path, size = first.path, first.path.stat().st_size
+    path.write_bytes(bytes(size))  # sized, never headed
+    with RtDB.open(schema, 1, directory=where) as db:
+        db.put("ball", (True, 0.0, 0.0))
+        assert db.get(1, "ball").value == (True, 0.0, 0.0)
+    path.write_bytes(b"something else entirely" * 400)
+    with pytest.raises(RtdbError, match="not a version-1 real-time database block"):
+        RtDB.open(schema, 1, directory=where)

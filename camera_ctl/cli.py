@@ -13,6 +13,7 @@ configuration file exactly as it was.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import math
@@ -254,14 +255,28 @@ def _daemon(args: argparse.Namespace) -> int:
     config = load()
     tuning = load_tuning(args.tuning)
     socket_path = Path(args.socket) if args.socket else default_socket_path()
-    with hal.open_camera(args.camera) as camera:
+    with contextlib.ExitStack() as stack:
+        camera = stack.enter_context(hal.open_camera(args.camera))
         # The service writes its own start (auto modes off); here only what to tell the user.
         for text in config_notes(camera, config, force=args.force)[1]:
             print(f"camctl: {text}", file=sys.stderr)
         calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=args.white)
+        publish = None
+        if args.rtdb is not None:
+            from camera_ctl.team import DaemonBoard
+
+            board = DaemonBoard(args.rtdb)
+            stack.callback(board.close)
+            publish = board.publish
         print(f"camctl daemon on {args.camera}, control socket {socket_path}", flush=True)
         count = serve(
-            camera, calibration, socket_path, frames=args.frames, reload=load, max_fps=args.fps
+            camera,
+            calibration,
+            socket_path,
+            frames=args.frames,
+            reload=load,
+            max_fps=args.fps,
+            on_status=publish,
         )
     print(f"stopped after {count} frames ({calibration.status()['state']})")
     return 0
@@ -424,6 +439,12 @@ def build_parser() -> argparse.ArgumentParser:
         "/tmp/camctl-UID/camctl.sock)",
     )
     daemon.add_argument("--frames", type=positive_int, help="stop after N frames")
+    daemon.add_argument(
+        "--rtdb",
+        type=positive_int,
+        metavar="AGENT",
+        help="publish the daemon's state to the robot's real-time database as agent AGENT",
+    )
     daemon.add_argument(
         "--fps",
         type=_frame_rate,

@@ -204,9 +204,11 @@ def serve(
     reload: Callable[[], Config] | None = None,
     max_fps: float = 30.0,
     stop: threading.Event | None = None,
+    on_status: Callable[[dict[str, Any]], None] | None = None,
 ) -> int:
     """Run ``calibration`` on ``camera`` until SIGTERM, ``stop`` or ``frames`` frames, answering
-    the control socket at ``socket_path``. Returns the number of frames processed.
+    the control socket at ``socket_path``; ``on_status`` hears the state after each frame (the
+    real-time database's publisher). Returns the number of frames processed.
 
     Raises
     ------
@@ -270,6 +272,8 @@ def serve(
                 apply_taken(camera, writes, refused)
             with status_lock:
                 snapshot = calibration.status()
+            if on_status is not None:
+                on_status(snapshot)
             count += 1
             rest = period - (time.monotonic() - started)
             if rest > 0:

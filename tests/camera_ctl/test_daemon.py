@@ -279,3 +279,20 @@ def test_one_step_serves_both_loops_through_the_frame_context():
     assert order[0] == ("process", pytest.approx(stats.soft_msv - tuning.exposure.target))
     assert set(order[1][1]) == {"exposure", "gain"}
     assert set(context.writes) == {"exposure", "gain"}
+
+
+def test_camctl_daemon_publishes_its_state_to_the_real_time_database(tmp_path, monkeypatch):
+    from camera_ctl.cli import main as camctl
+    from camera_ctl.team import team_schema_path
+    from rtdb import RtDB, load_schema
+
+    monkeypatch.setenv("HUMANOID_RTDB_DIR", str(tmp_path))
+    socket_path = tmp_path / "d.sock"
+    with RtDB.open(load_schema(team_schema_path()), 2) as reader:  # the robot's other process
+        args = ["daemon", "--socket", str(socket_path), "--white", "none", "--frames", "40"]
+        assert camctl([*args, "--rtdb", "2", "--fps", "1000"]) == 0
+        got = reader.get(2, "camera_ctl")
+    assert got is not None
+    state, msv, _, _, exposure, gain, _, _ = got.value
+    assert state in (0, 1)  # searching or converged: it ran
+    assert 0 < msv < 5 and exposure > 0 and gain >= 0

@@ -126,6 +126,12 @@ def _alive(pid: int, start: int) -> bool:
     return start == 0 or _start_time(pid) in (0, start)
 
 
+_new_tuple = tuple.__new__
+_u64_from, _buffer_from = _U64.unpack_from, _BUFFER.unpack_from
+_crc32, _monotonic_ns = zlib.crc32, time.monotonic_ns
+_TRIES = range(READ_TRIES)
+
+
 class Value(NamedTuple):
     """A record read: its value and its age in milliseconds."""
 
@@ -304,19 +310,21 @@ class RtDB:
         except KeyError:
             self._refuse(agent, record)  # a closed handle has no readers either
             raise
-        # _read, written out: a get is the hottest call of every process on the robot.
-        view, size = self._view, slot.size
-        for _ in range(READ_TRIES):
-            at = slot.buffers[_U64.unpack_from(view, slot.offset)[0] & 1]
-            before, stamp, crc = _BUFFER.unpack_from(view, at)
+        # _read, written out with its lookups bound once (module-level names): a get is the
+        # hottest call of every process on the robot.
+        view, size, offset, buffers = self._view, slot.size, slot.offset, slot.buffers
+        for _ in _TRIES:
+            at = buffers[_u64_from(view, offset)[0] & 1]
+            before, stamp, crc = _buffer_from(view, at)
             data = bytes(view[at + _BUFFER_HEAD : at + _BUFFER_HEAD + size])
-            if before & 1 or _U64.unpack_from(view, at)[0] != before:
+            if before & 1 or _u64_from(view, at)[0] != before:
                 continue
             if stamp == 0:
                 return None
-            if CHECK_CRC and zlib.crc32(data) != crc:
+            if CHECK_CRC and _crc32(data) != crc:
                 continue
-            return Value(decode(data), (time.monotonic_ns() - stamp) / 1e6)
+            # tuple.__new__ makes the same Value without NamedTuple's Python-level __new__.
+            return _new_tuple(Value, (decode(data), (_monotonic_ns() - stamp) / 1e6))
         raise RtdbError(f"a record of {self.path} changed under {READ_TRIES} reads in a row")
 
     def _refuse(self, agent: int, record: str) -> None:

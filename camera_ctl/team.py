@@ -9,18 +9,13 @@ is converged).
 from __future__ import annotations
 
 import math
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from rtdb import RtDB, load_schema
+from rtdb import RtDB, load_schema, team_schema_path
 
 STATES = ("searching", "converged", "failed", "locked")
 CONTROLS = ("exposure", "gain", "red_balance", "blue_balance")
-
-
-def team_schema_path() -> Path:
-    return Path(str(resources.files("rtdb").joinpath("data/team.toml")))
 
 
 class DaemonBoard:

@@ -7,6 +7,15 @@ of the other packages.
 
 from rtdb.db import RtDB, Value
 from rtdb.errors import RtdbError
-from rtdb.schema import Record, Schema, load_schema, parse_schema
+from rtdb.schema import Record, Schema, load_schema, parse_schema, team_schema_path
 
-__all__ = ["Record", "RtDB", "RtdbError", "Schema", "Value", "load_schema", "parse_schema"]
+__all__ = [
+    "Record",
+    "RtDB",
+    "RtdbError",
+    "Schema",
+    "Value",
+    "load_schema",
+    "parse_schema",
+    "team_schema_path",
+]

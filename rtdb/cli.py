@@ -13,20 +13,15 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Callable, Sequence
-from importlib import resources
 from pathlib import Path
 
 from rtdb.db import RtDB
 from rtdb.errors import RtdbError
-from rtdb.schema import load_schema
-
-
-def default_config() -> Path:
-    return Path(str(resources.files("rtdb").joinpath("data/team.toml")))
+from rtdb.schema import load_schema, team_schema_path
 
 
 def _show(args: argparse.Namespace) -> int:
-    schema = load_schema(args.config or default_config())
+    schema = load_schema(args.config or team_schema_path())
     with RtDB.open(schema, args.agent, create=False, directory=args.directory) as db:
         others = len(db.processes) - 1  # this one aside
         print(f"database {schema.name!r}: {schema.agents} agents, {others} processes attached")
@@ -42,7 +37,7 @@ def _show(args: argparse.Namespace) -> int:
 def _comm(args: argparse.Namespace) -> int:
     from rtdb.comm import Comm, Loopback, Multicast
 
-    schema = load_schema(args.config or default_config())
+    schema = load_schema(args.config or team_schema_path())
     try:
         key = Path(args.key_file).read_bytes().strip()
     except OSError as exc:

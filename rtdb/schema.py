@@ -33,6 +33,7 @@ import struct
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -119,6 +120,12 @@ class Schema:
     @property
     def digest(self) -> bytes:
         return hashlib.sha256(self.canonical.encode()).digest()
+
+
+def team_schema_path() -> Path:
+    """The SPL team's record declaration that ships with the package (``rtdb/data/team.toml``),
+    which the vision process and the calibration daemon publish to."""
+    return Path(str(resources.files("rtdb").joinpath("data/team.toml")))
 
 
 def load_schema(path: str | Path) -> Schema:

@@ -13,13 +13,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
-from rtdb import RtDB, load_schema
+from rtdb import RtDB, load_schema, team_schema_path
 from vision.pipeline import Detections
 
 #: A team-mate's ball older than this is not worth reporting (the ball moves).
@@ -27,10 +26,6 @@ TEAM_BALL_MAX_AGE_MS = 2000.0
 LINE_POINTS = 32  # as many as the record holds
 INDEX_SUBSAMPLE = 2  # vision.index makes the index image at half the frame's width and height
 NAN = float("nan")
-
-
-def team_schema_path() -> Path:
-    return Path(str(resources.files("rtdb").joinpath("data/team.toml")))
 
 
 @dataclass(frozen=True)

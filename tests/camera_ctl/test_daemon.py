@@ -283,8 +283,7 @@ def test_one_step_serves_both_loops_through_the_frame_context():
 
 def test_camctl_daemon_publishes_its_state_to_the_real_time_database(tmp_path, monkeypatch):
     from camera_ctl.cli import main as camctl
-    from camera_ctl.team import team_schema_path
-    from rtdb import RtDB, load_schema
+    from rtdb import RtDB, load_schema, team_schema_path
 
     monkeypatch.setenv("HUMANOID_RTDB_DIR", str(tmp_path))
     socket_path = tmp_path / "d.sock"

@@ -8,9 +8,9 @@ import math
 
 import pytest
 
-from rtdb import RtDB, load_schema
+from rtdb import RtDB, load_schema, team_schema_path
 from vision.cli import main as vision
-from vision.team import TeamBoard, team_schema_path
+from vision.team import TeamBoard
 
 
 @pytest.fixture

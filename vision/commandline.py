@@ -11,6 +11,7 @@ import sys
 from collections.abc import Sequence
 
 import hal
+from rtdb import RtdbError
 from vision.errors import VisionError
 
 
@@ -63,14 +64,14 @@ def run(
 ) -> int:
     """Parse ``argv`` and run the chosen subcommand's ``run`` function.
 
-    ``HalError``, ``VisionError``, ``OSError`` and the extra ``errors`` become one line
-    ``PROG: error: ...`` and exit status 1; Ctrl-C exits 130 with ``interrupted``.
+    ``HalError``, ``VisionError``, ``RtdbError``, ``OSError`` and the extra ``errors`` become
+    one line ``PROG: error: ...`` and exit status 1; Ctrl-C exits 130 with ``interrupted``.
     """
     args = parser.parse_args(argv)
     prog = parser.prog
     try:
         return args.run(args)
-    except (hal.HalError, VisionError, *errors) as exc:
+    except (hal.HalError, VisionError, RtdbError, *errors) as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:

@@ -89,3 +89,8 @@ def test_a_lost_ball_is_completed_by_a_team_mates_with_its_age(robot, capsys):
     team = frames[-1]["team_ball"]
     assert team["agent"] == 3 and team["position_m"] == pytest.approx([1.2, -0.1], abs=1e-6)
     assert 0 <= team["age_ms"] < 10_000
+
+
+def test_a_team_number_the_declaration_does_not_have_is_one_clear_error(robot, capsys):
+    assert vision(["run", "--frames", "1", "--rtdb", "9"]) == 1
+    assert capsys.readouterr().err.strip() == "vision: error: agent 9: this team has agents 1..4"

@@ -16,6 +16,7 @@ tests and for several agents on one machine, unicast to one loopback port per ag
 
 from __future__ import annotations
 
+import contextlib
 import select
 import socket
 import struct
@@ -81,10 +82,9 @@ class Loopback:
 
     def send(self, datagram: bytes) -> None:
         for peer in self.peers:
-            try:
+            # Refused: that agent is not running; it is the others' frames that count.
+            with contextlib.suppress(ConnectionRefusedError):
                 self.sock.sendto(datagram, peer)
-            except ConnectionRefusedError:
-                pass  # that agent is not running: it is the others' frames that count
 
     def close(self) -> None:
         self.sock.close()
@@ -131,6 +131,7 @@ class Comm:
         self.budget_kbit = budget_kbit
         self.lose = lose  # a test's way to lose a share of the frames heard
         self.stats = Stats()
+        self.reader.dropped = self.stats.dropped  # one count of every datagram dropped
         shared = [r for r in db.schema.records if r.shared]
         self._records = sorted(shared, key=lambda r: (r.period_ms, r.id))  # rate-monotonic
         self._due_ns = {r.name: 0 for r in self._records}
@@ -164,10 +165,7 @@ class Comm:
         if self.lose is not None and self.lose():
             self.stats.dropped["lost (test)"] += 1
             return
-        frame = self.reader.read(datagram)
-        self.stats.dropped = self.reader.dropped + Counter(
-            {k: v for k, v in self.stats.dropped.items() if k == "lost (test)"}
-        )
+        frame = self.reader.read(datagram)  # counts what it drops in stats.dropped
         if frame is None:
             return
         self.stats.heard += 1

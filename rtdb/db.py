@@ -118,11 +118,10 @@ def _start_time(pid: int) -> int:
 
 def _alive(pid: int, start: int) -> bool:
     try:
-        os.kill(pid, 0)
+        with contextlib.suppress(PermissionError):  # someone else's process: alive
+            os.kill(pid, 0)
     except ProcessLookupError:
         return False
-    except PermissionError:
-        pass  # someone else's process: alive
     return start == 0 or _start_time(pid) in (0, start)
 
 

@@ -56,10 +56,6 @@ class Record:
     shared: bool
 
     @property
-    def is_struct(self) -> bool:
-        return isinstance(self.layout, str)
-
-    @property
     def size(self) -> int:
         if isinstance(self.layout, str):
             return struct.calcsize(self.layout)

@@ -77,15 +77,13 @@ class Round:
         since = (now_ns - self.slot_ns(agent, now_ns)) % self.period_ns
         return since if since < self.period_ns // len(self.active(now_ns)) else 0
 
-    def heard(self, agent: int, at_ns: int, slot_age_ns: int = 0) -> None:
-        """A frame from ``agent`` arrived at ``at_ns``, ``slot_age_ns`` after its slot began
-        by its sender's clock (0 when it was sent at its slot's start)."""
+    def heard(self, agent: int, at_ns: int) -> None:
+        """A frame from ``agent`` arrived at ``at_ns`` (sent at its slot's start)."""
         before = self.active(at_ns)
         self.heard_ns[agent] = at_ns
         if self.active(at_ns) != before:
             return  # the slots change at the next send: this frame says nothing of them
-        began = at_ns - slot_age_ns
-        offset = began - self.slot_ns(agent, at_ns)
+        offset = at_ns - self.slot_ns(agent, at_ns)
         half = self.period_ns // 2  # an offset is the nearest round's
         offset = (offset + half) % self.period_ns - half
         self.offsets_ns.append(offset)

@@ -19,7 +19,7 @@ def run_team(agents, rounds, *, starts=None, latency_ns=200_000, drop=0.0, down=
     starts = starts or {a: int(rng.integers(0, PERIOD)) for a in agents}
     team = {a: Round(a, PERIOD, start_ns=starts[a]) for a in agents}
     sends = {a: [] for a in agents}
-    pending = []  # (arrival, receiver, sender, slot age)
+    pending = []  # (arrival, receiver, sender)
     nxt = {a: team[a].next_send_ns(0) for a in agents}
     end = rounds * PERIOD
     while True:
@@ -27,8 +27,8 @@ def run_team(agents, rounds, *, starts=None, latency_ns=200_000, drop=0.0, down=
         now = nxt[a]
         if now > end:
             break
-        for arrival, receiver, sender, age in sorted(p for p in pending if p[0] <= now):
-            team[receiver].heard(sender, arrival, age)
+        for arrival, receiver, sender in sorted(p for p in pending if p[0] <= now):
+            team[receiver].heard(sender, arrival)
         pending = [p for p in pending if p[0] > now]
         off = down and a in down and down[a][0] * PERIOD <= now < down[a][1] * PERIOD
         if not off:
@@ -38,7 +38,7 @@ def run_team(agents, rounds, *, starts=None, latency_ns=200_000, drop=0.0, down=
                     down and b in down and down[b][0] * PERIOD <= now < down[b][1] * PERIOD
                 ):
                     if rng.uniform() >= drop:
-                        pending.append((now + latency_ns, b, a, 0))
+                        pending.append((now + latency_ns, b, a))
         elif down[a][1] * PERIOD <= now + PERIOD:
             team[a] = Round(a, PERIOD, start_ns=now)  # it comes back knowing nothing
         team[a].advance()

@@ -48,6 +48,8 @@ import hal
 from camera_ctl.daemon import LOOP_CONTROLS, ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
 from vision.config import Config
+from vision.daemon_link import DaemonUnreachable, ask_daemon
+from vision.daemon_link import default_socket_path as default_socket_path  # camctl uses it
 from vision.errors import VisionError
 
 MAX_REQUEST_BYTES = 4096
@@ -57,15 +59,6 @@ BACKLOG = 256
 COMMANDS = ("status", "lock", "unlock", "set")
 #: A Unix socket's path holds at most this many bytes (sun_path is 108, with its NUL).
 MAX_SOCKET_PATH = 107
-
-
-def default_socket_path() -> Path:
-    """``$XDG_RUNTIME_DIR/camctl.sock``, else ``/tmp/camctl-UID/camctl.sock`` (a private
-    directory: ``/tmp`` itself is anyone's to squat in)."""
-    runtime = os.environ.get("XDG_RUNTIME_DIR")
-    if runtime:
-        return Path(runtime) / "camctl.sock"
-    return Path(f"/tmp/camctl-{os.getuid()}") / "camctl.sock"
 
 
 def check_request(request: Any) -> dict[str, Any]:
@@ -222,7 +215,8 @@ def serve(
     def answer(request: dict) -> dict:
         if request["command"] == "status":
             with status_lock:
-                return {"ok": True, **snapshot}
+                # The camera's URI lets a frame server tell whether this daemon tunes its camera.
+                return {"ok": True, "camera": camera.info.uri, **snapshot}
         done: queue.Queue = queue.Queue()
         commands.put((request, done))
         try:
@@ -341,30 +335,7 @@ def _run_command(calibration: ContinuousCalibration, camera, request: dict) -> d
 
 def send(socket_path: Path, request: dict, timeout: float = 5.0) -> dict:
     """One request to a running daemon; raises ``ServiceError`` when none listens."""
-    client = socket.socket(socket.AF_UNIX)
-    client.settimeout(timeout)
     try:
-        client.connect(str(socket_path))
-    except (FileNotFoundError, ConnectionRefusedError):
-        raise ServiceError(
-            f"no daemon listening on {socket_path}; start one with camctl daemon"
-        ) from None
-    except OSError as exc:
-        raise ServiceError(f"cannot reach a daemon at {socket_path}: {exc.strerror}") from None
-    with client:
-        # A busy daemon answers and closes before reading: its answer is still there to read.
-        with contextlib.suppress(BrokenPipeError, ConnectionResetError):
-            client.sendall((json.dumps(request) + "\n").encode())
-        data = b""
-        while not data.endswith(b"\n"):
-            try:
-                chunk = client.recv(65536)
-            except (ConnectionResetError, TimeoutError):
-                break
-            if not chunk:
-                break
-            data += chunk
-    try:
-        return json.loads(data)
-    except ValueError:
-        raise ServiceError(f"the daemon at {socket_path} sent no answer") from None
+        return ask_daemon(socket_path, request, timeout)
+    except DaemonUnreachable as exc:
+        raise ServiceError(str(exc)) from None

@@ -1,0 +1,265 @@
+"""Colour-calibration helpers behind the calibration page (``vision serve``, ``/calib``).
+
+Each function takes a frame's pixels as HSV (``vision.colorspace``: H in degrees 0..359, S and
+V 0..255) and returns ranges for a ``ColourClass``. Hue is an angle, so a hue range may wrap
+through 0 (``lo > hi``) and its percentiles are taken after cutting the circle at its widest
+empty gap, where no pixel of the class can be.
+
+The thesis's NaoCalib has the sliders and the pixel read-out; widening a class to a clicked
+pixel, setting one from a dragged region and the automatic proposals are additions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+from scipy import ndimage
+
+from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
+from vision.config import ColourClass, Config
+
+#: Percentiles a region's ranges span: a few stray pixels (an edge, a reflection) stay out.
+ROBUST_PERCENTILES = (3.0, 97.0)
+#: Slack added on each side of a region's ranges, in hue degrees and S/V levels: the frame's
+#: noise, so the next frame of the same object is still inside.
+HUE_MARGIN_DEG = 4
+SV_MARGIN = 10
+#: Pixels below these are too grey or too dark for their hue to mean anything.
+CHROMATIC_MIN_S = 40
+CHROMATIC_MIN_V = 30
+#: How alike a pixel must be to a clicked one to join its object (``propose_from_click``).
+CLICK_HUE_DEG = 20
+CLICK_SV = 70
+
+
+def frame_yuv_hsv(yuyv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pixel YUV ``(H, W, 3)`` uint8 and HSV ``(H, W, 3)`` int16 of a YUYV ``(H, 2W)``
+    frame, through exactly the conversions the colour table is built on."""
+    yuv = yuyv_to_yuv444(yuyv)
+    return yuv, yuv_to_hsv(yuv)
+
+
+def classes_holding(config: Config, hsv: np.ndarray) -> list[str]:
+    """The names of the classes whose box holds one HSV value ``(3,)``."""
+    return [c.name for c in config.colours if bool(c.contains(np.asarray(hsv)))]
+
+
+def _arc(lo: int, hi: int) -> int:
+    """Length in degrees of the hue range ``lo..hi`` (wrapping when ``lo > hi``), minus one."""
+    return (hi - lo) % 360
+
+
+def widen(colour: ColourClass, hsv: np.ndarray) -> ColourClass:
+    """``colour`` with its ranges grown just enough to hold the pixel ``hsv`` ``(3,)``.
+
+    The hue range grows on the side that adds fewer degrees; a pixel already inside leaves
+    the class as it is.
+    """
+    h, s, v = (int(c) for c in hsv)
+    if colour.contains(np.array([h, s, v])):
+        return colour
+    lo, hi = colour.hue
+    inside_hue = (_arc(lo, h) <= _arc(lo, hi)) if _arc(lo, hi) < 359 else True
+    if not inside_hue:
+        grow_low, grow_high = (lo - h) % 360, (h - hi) % 360
+        lo, hi = (h, hi) if grow_low <= grow_high else (lo, h)
+    return replace(
+        colour,
+        hue=(lo, hi),
+        saturation=(min(colour.saturation[0], s), max(colour.saturation[1], s)),
+        value=(min(colour.value[0], v), max(colour.value[1], v)),
+    )
+
+
+def hue_range(
+    hues: np.ndarray, percentiles: tuple[float, float] = ROBUST_PERCENTILES
+) -> tuple[int, int]:
+    """The hue range ``(lo, hi)`` in degrees holding the given percentiles of ``hues``.
+
+    The circle is cut in the middle of its widest gap without any of the hues, the hues are
+    unrolled from there, and the percentiles taken on the straight line; ``lo > hi`` when the
+    range passes through 0 (red).
+    """
+    hues = np.asarray(hues, dtype=np.int64).ravel() % 360
+    if hues.size == 0:
+        raise ValueError("no pixels to take a hue range from")
+    present = np.flatnonzero(np.bincount(hues, minlength=360))
+    gaps = np.diff(np.append(present, present[0] + 360))
+    widest = int(np.argmax(gaps))
+    cut = int(present[(widest + 1) % present.size])  # the first hue after the widest gap
+    unrolled = (hues - cut) % 360
+    lo, hi = np.percentile(unrolled, percentiles)
+    return int(np.floor(lo) + cut) % 360, int(np.ceil(hi) + cut) % 360
+
+
+def _span(values: np.ndarray, percentiles: tuple[float, float], margin: int) -> tuple[int, int]:
+    lo, hi = np.percentile(values, percentiles)
+    return max(int(np.floor(lo)) - margin, 0), min(int(np.ceil(hi)) + margin, 255)
+
+
+def class_from_pixels(
+    colour: ColourClass,
+    hsv: np.ndarray,
+    percentiles: tuple[float, float] = ROBUST_PERCENTILES,
+    *,
+    any_hue: bool = False,
+    margins: bool = True,
+) -> ColourClass:
+    """``colour`` with ranges spanning ``percentiles`` of the pixels ``hsv`` ``(..., 3)``,
+    plus the noise margins (unless ``margins`` is false); ``any_hue`` keeps every hue (white
+    and black have none)."""
+    pixels = np.asarray(hsv).reshape(-1, 3)
+    if len(pixels) == 0:
+        raise ValueError(f"no pixels to set {colour.name!r} from")
+    hue_margin, sv_margin = (HUE_MARGIN_DEG, SV_MARGIN) if margins else (0, 0)
+    if any_hue:
+        hue = (0, 359)
+    else:
+        lo, hi = hue_range(pixels[:, 0], percentiles)
+        if _arc(lo, hi) + 2 * hue_margin >= 359:
+            hue = (0, 359)
+        else:
+            hue = ((lo - hue_margin) % 360, (hi + hue_margin) % 360)
+    return replace(
+        colour,
+        hue=hue,
+        saturation=_span(pixels[:, 1], percentiles, sv_margin),
+        value=_span(pixels[:, 2], percentiles, sv_margin),
+    )
+
+
+def _chromatic(hsv: np.ndarray) -> np.ndarray:
+    return (hsv[..., 1] >= CHROMATIC_MIN_S) & (hsv[..., 2] >= CHROMATIC_MIN_V)
+
+
+def dominant_hue_mask(hsv: np.ndarray, *, bin_deg: int = 4, fall_to: float = 0.1) -> np.ndarray:
+    """The pixels of the frame's dominant hue cluster: chromatic pixels whose hue lies in the
+    run of histogram bins around the highest one that stay above ``fall_to`` of its count."""
+    chromatic = _chromatic(hsv)
+    hues = hsv[..., 0][chromatic]
+    if hues.size == 0:
+        raise ValueError("the frame has no coloured pixels: no dominant hue to propose")
+    bins = 360 // bin_deg
+    counts = np.bincount(hues // bin_deg, minlength=bins)[:bins].astype(float)
+    smooth = (np.roll(counts, 1) + counts + np.roll(counts, -1)) / 3.0
+    peak = int(np.argmax(smooth))
+    floor = fall_to * smooth[peak]
+    lo = hi = peak
+    while smooth[(lo - 1) % bins] > floor and (peak - lo) < bins // 2:
+        lo -= 1
+    while smooth[(hi + 1) % bins] > floor and (hi - peak) < bins // 2:
+        hi += 1
+    bin_of = hsv[..., 0] // bin_deg
+    in_run = ((bin_of - lo) % bins) <= (hi - lo)
+    return chromatic & in_run
+
+
+def propose_field(colour: ColourClass, hsv: np.ndarray) -> ColourClass:
+    """The field green: ``colour`` spanning the frame's dominant hue cluster."""
+    return class_from_pixels(colour, hsv[dominant_hue_mask(hsv)])
+
+
+def propose_white(colour: ColourClass, hsv: np.ndarray, field: ColourClass) -> ColourClass:
+    """White: pixels on the field that are less saturated than nearly all of it and brighter
+    than nearly all of it (lines, goal posts' feet, robots), given the field's class
+    ``field`` for this frame."""
+    on_field = field.contains(hsv)
+    if not on_field.any():
+        raise ValueError(
+            f"no pixel of the frame is in {field.name!r}: propose or set the field first"
+        )
+    field_s = np.percentile(hsv[..., 1][on_field], 5)
+    field_v = np.percentile(hsv[..., 2][on_field], 95)
+    # The lines lie on the field: only pixels with field in their column above them count,
+    # which leaves out the grey walls, the sky and the people beyond the field.
+    on_field_below = np.cumsum(on_field, axis=0) >= 3
+    white = on_field_below & (hsv[..., 1] < field_s) & (hsv[..., 2] > field_v)
+    if white.sum() < 20:
+        raise ValueError(
+            "nothing in the frame is brighter and greyer than the field: point the camera at "
+            "a line or a goal post"
+        )
+    # The candidates' edges blend into the field; the class keeps to their brighter, greyer
+    # part, and never reaches the field's own saturation and brightness.
+    s_max = min(int(np.percentile(hsv[..., 1][white], 90)) + SV_MARGIN, int(field_s) - 1)
+    v_min = max(int(np.percentile(hsv[..., 2][white], 10)) - SV_MARGIN, int(field_v) + 1)
+    return replace(
+        colour, hue=(0, 359), saturation=(0, max(s_max, 0)), value=(min(v_min, 255), 255)
+    )
+
+
+def object_mask(hsv: np.ndarray, x: int, y: int) -> np.ndarray:
+    """The connected pixels around ``(x, y)`` whose colour is close to that pixel's."""
+    h0, s0, v0 = (int(c) for c in hsv[y, x])
+    hue_off = np.abs(((hsv[..., 0].astype(np.int32) - h0) + 180) % 360 - 180)
+    alike = (
+        (hue_off <= CLICK_HUE_DEG)
+        & (np.abs(hsv[..., 1].astype(np.int32) - s0) <= CLICK_SV)
+        & (np.abs(hsv[..., 2].astype(np.int32) - v0) <= CLICK_SV)
+    )
+    labels, _ = ndimage.label(alike)
+    mask: np.ndarray = labels == labels[y, x]
+    return mask
+
+
+def _bounds(colour: ColourClass) -> list[int]:
+    return [*colour.hue, *colour.saturation, *colour.value]
+
+
+def _with_bounds(colour: ColourClass, b: list[int]) -> ColourClass:
+    return replace(colour, hue=(b[0], b[1]), saturation=(b[2], b[3]), value=(b[4], b[5]))
+
+
+def grow_margins(colour: ColourClass, others: np.ndarray, tolerance: int) -> ColourClass:
+    """Widen each of ``colour``'s six bounds by up to its noise margin, one step at a time,
+    stopping a bound before the step that would take in more than ``tolerance`` of the
+    ``others`` pixels (``(n, 3)`` HSV that are not the object): the margin where nothing else
+    is, a tight edge where something else is close (an orange ball beside a yellow post)."""
+    steps = [(-1, HUE_MARGIN_DEG * 2), (1, HUE_MARGIN_DEG * 2)] + [
+        (-2, SV_MARGIN),
+        (2, SV_MARGIN),
+    ] * 2
+    bounds = _bounds(colour)
+    held = int(colour.contains(others).sum())
+    for k, (step, most) in enumerate(steps):
+        for _ in range(abs(most // step)):
+            trial = list(bounds)
+            trial[k] = (trial[k] + step) % 360 if k < 2 else min(max(trial[k] + step, 0), 255)
+            if k < 2 and _arc(trial[0], trial[1]) < _arc(bounds[0], bounds[1]):
+                break  # the hue range would wrap round onto itself
+            count = int(_with_bounds(colour, trial).contains(others).sum())
+            if count - held > tolerance:
+                break
+            bounds, held = trial, count
+    return _with_bounds(colour, bounds)
+
+
+def propose_from_click(colour: ColourClass, hsv: np.ndarray, x: int, y: int) -> ColourClass:
+    """``colour`` set from the object clicked at ``(x, y)`` (the ball).
+
+    The object is the connected region of pixels like the clicked one; its core (its edge
+    pixels blend with what surrounds it) gives the robust percentiles, and each bound then
+    takes its noise margin only as far as no other part of the frame comes in.
+    """
+    h, w = hsv.shape[:2]
+    if not (0 <= x < w and 0 <= y < h):
+        raise ValueError(f"pixel ({x}, {y}) is outside the {w}x{h} frame")
+    region = object_mask(hsv, x, y)
+    core = ndimage.binary_erosion(region, iterations=1)
+    if core.sum() < 20:
+        core = region
+    tight = class_from_pixels(colour, hsv[core], margins=False)
+    others = hsv[~ndimage.binary_dilation(region, iterations=2)]
+    return grow_margins(tight, others, tolerance=max(2, int(core.sum()) // 200))
+
+
+def histograms(hsv: np.ndarray, step: int = 2) -> dict[str, list[int]]:
+    """The frame's H (4-degree bins), S and V (4-level bins) histograms, over every
+    ``step``-th pixel each way."""
+    sample = hsv[::step, ::step].reshape(-1, 3)
+    return {
+        "h": np.bincount(sample[:, 0] // 4, minlength=90)[:90].tolist(),
+        "s": np.bincount(sample[:, 1] // 4, minlength=64)[:64].tolist(),
+        "v": np.bincount(sample[:, 2] // 4, minlength=64)[:64].tolist(),
+    }

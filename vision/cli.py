@@ -4,6 +4,7 @@
 ``vision eval``             accuracy of the pipeline on a simulated scenario
 ``vision capture``          frames from a camera to PNG, with ground truth as JSON
 ``vision record``           frames from a camera to an MCAP recording (replay: file://FILE)
+``vision serve``            the vision loop with its viewer and colour calibration in a browser
 ``vision config show``      print a configuration file
 ``vision config convert``   convert a configuration between TOML and binary
 
@@ -154,6 +155,94 @@ def _recording_repair(args: argparse.Namespace) -> int:
     return 0
 
 
+# --- serve -----------------------------------------------------------------------------------
+
+
+def _config_to_edit(path: Path | None) -> Config:
+    """The configuration ``vision serve`` starts from: ``path``'s, or the packaged one when
+    ``path`` does not exist yet (saving creates it). A path that could never be saved is
+    refused now, not after a calibration."""
+    if path is None:
+        return default_config()
+    encoding_for(path)
+    if path.exists():
+        return load_config(path)
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise VisionError(
+            f"{path}: {parent} is not a directory, so a calibration could not be saved"
+        )
+    print(
+        f"vision: {path} does not exist yet: starting from the packaged configuration; "
+        "saving on the calibration page creates it",
+        file=sys.stderr,
+    )
+    return default_config()
+
+
+def _serve(args: argparse.Namespace) -> int:
+    import asyncio
+    import logging
+    import socket
+
+    from vision.daemon_link import default_socket_path
+    from vision.frame_server import FrameServer, make_server, serve_until_stopped
+    from vision.live_calibration import LiveCalibration
+    from vision.pipeline import Pipeline
+
+    logging.basicConfig(level=logging.WARNING, format="vision serve: %(message)s")
+    path = Path(args.config) if args.config else None
+    config = _config_to_edit(path)
+    pipeline = Pipeline(config, args.profile)
+    with contextlib.ExitStack() as stack:
+        before_frame = None
+        if args.rtdb is not None:
+            from vision.team import TeamBoard
+
+            board = TeamBoard(args.rtdb)
+            stack.callback(board.close)
+
+            def before_frame(frame, found, pose) -> None:
+                board.publish(found, pose, pipeline.intrinsics)
+
+        server = make_server(
+            args.camera,
+            pipeline,
+            LiveCalibration(config, path),
+            max_fps=args.max_fps,
+            pose_of=lambda frame: _camera_pose(frame, args.head),
+            before_frame=before_frame,
+            host=args.host,
+            port=args.port,
+            record_dir=Path(args.record_dir),
+            camctl_socket=None
+            if args.no_camctl
+            else Path(args.camctl_socket or default_socket_path()),
+        )
+        stack.callback(server.vision.stop)
+        assert server.vision.camera is not None
+        _apply_config(server.vision.camera, config, args)
+
+        def announce(server: FrameServer) -> None:
+            def shown(page: str) -> str:
+                url = server.url(page)
+                if args.host in ("0.0.0.0", "::"):  # every address: name this machine
+                    url = url.replace("127.0.0.1", socket.gethostname(), 1)
+                return url
+
+            print(f"vision serve: {args.camera}: viewer on {shown('/')}", flush=True)
+            print(f"vision serve: colour calibration on {shown('/calib')}", flush=True)
+            if server.require_token:
+                print(
+                    f"vision serve: every page and stream needs the token {server.token}",
+                    flush=True,
+                )
+            print("vision serve: Ctrl-C stops", flush=True)
+
+        asyncio.run(serve_until_stopped(server, announce))
+    return 0
+
+
 # --- run and eval ----------------------------------------------------------------------------
 
 
@@ -191,19 +280,9 @@ def _describe(sequence: int, detections) -> str:
 def _save_painted(path: Path, detections, config) -> None:
     from PIL import Image
 
-    from vision.index import draw_circle, draw_cross, paint
+    from vision.painting import paint_detections
 
-    image = paint(detections.index, config).copy()
-    for x, y in detections.line_points.points:
-        draw_cross(image, x, y, 1, (0, 0, 0))
-    for goal in detections.goals:
-        for post in goal.posts:
-            draw_cross(image, *post.base, 3, (255, 0, 0))
-        draw_cross(image, *goal.centre, 5, (0, 200, 0))
-    if detections.ball is not None:
-        b = detections.ball
-        draw_circle(image, *b.centre, b.radius, (0, 0, 0) if not b.tracked else (255, 0, 255))
-    Image.fromarray(image).save(path)
+    Image.fromarray(paint_detections(detections.index, detections, config)).save(path)
 
 
 def head_angles(text: str) -> tuple[float, float]:
@@ -435,6 +514,59 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_force_option(run_command)
     run_command.set_defaults(run=_run)
+
+    serve = commands.add_parser(
+        "serve",
+        help="serve the vision loop to a browser: viewer (/) and colour calibration (/calib)",
+    )
+    serve.add_argument(
+        "--camera", default=DEFAULT_CAMERA, help=f"camera URI (default {DEFAULT_CAMERA})"
+    )
+    serve.add_argument(
+        "--config",
+        help="config file to use and to save the calibration to (created on the first save if "
+        "it does not exist; default: the packaged one, which is never written)",
+    )
+    serve.add_argument(
+        "--profile", default="nao-soccer", help="detection profile (default nao-soccer)"
+    )
+    serve.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to listen on (default 127.0.0.1, this machine only; any other needs the "
+        "token printed at start)",
+    )
+    serve.add_argument(
+        "--port", type=int, default=5000, help="port (default 5000; 0: any free one)"
+    )
+    serve.add_argument(
+        "--max-fps", type=float, default=30.0, help="most frames a second (default 30; 0: no limit)"
+    )
+    serve.add_argument(
+        "--head",
+        type=head_angles,
+        metavar="YAW,PITCH",
+        help="the NAO's head joints (as vision run)",
+    )
+    serve.add_argument(
+        "--record-dir",
+        default="recordings",
+        help="where the viewer's record button writes (default ./recordings)",
+    )
+    serve.add_argument(
+        "--camctl-socket",
+        metavar="PATH",
+        help="the calibration daemon whose state the viewer shows (default: camctl's own)",
+    )
+    serve.add_argument("--no-camctl", action="store_true", help="do not look for the daemon")
+    serve.add_argument(
+        "--rtdb",
+        type=positive_int,
+        metavar="AGENT",
+        help="publish to the real-time database (as vision run)",
+    )
+    add_force_option(serve)
+    serve.set_defaults(run=_serve)
 
     evaluation = commands.add_parser("eval", help="score the pipeline on a simulated scenario")
     evaluation.add_argument("--scenario", help="static-ball, ball-toward, ... (the simulator)")

@@ -1,0 +1,172 @@
+"""A Python client of the frame server (``vision serve``): what the browser pages do, from a
+script or a notebook.
+
+>>> import asyncio
+>>> from vision.frame_client import FrameClient
+>>> async def one_ball():
+...     async with await FrameClient.connect("http://127.0.0.1:5000") as client:
+...         await client.request("subscribe", streams=["index"])
+...         frame = await client.next_frame({"index"})
+...         return frame.record["detections"]["ball"], frame.index().shape
+
+Every server message is decoded by ``vision.stream_protocol``; replies are matched to their
+requests by ``id``, and everything else waits in ``messages`` in the order it came.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import itertools
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import aiohttp
+import numpy as np
+
+from vision.errors import VisionError
+from vision.stream_protocol import Message, MessageType, unpack, unpack_index
+
+#: The stream each image message belongs to.
+STREAM_OF = {
+    MessageType.RAW_JPEG: "raw",
+    MessageType.RAW_PNG: "raw",
+    MessageType.INDEX: "index",
+    MessageType.PAINTED_PNG: "painted",
+}
+
+
+@dataclass
+class ReceivedFrame:
+    """One frame's messages: its JSON record and the images of the streams asked for, each
+    with the ``time.monotonic_ns()`` it arrived."""
+
+    sequence: int
+    timestamp_ns: int
+    record: dict[str, Any]
+    images: dict[str, Message] = field(default_factory=dict)
+    arrived_ns: dict[str, int] = field(default_factory=dict)
+
+    def index(self) -> np.ndarray:
+        return unpack_index(self.images["index"].payload)
+
+    def rgb(self, stream: str = "raw") -> np.ndarray:
+        """A raw or painted image, decoded (``(h, w, 3)`` uint8)."""
+        import io
+
+        from PIL import Image
+
+        return np.asarray(Image.open(io.BytesIO(self.images[stream].payload)).convert("RGB"))
+
+
+class FrameClient:
+    """One WebSocket connection to a frame server; build it with ``connect``."""
+
+    def __init__(self, session: aiohttp.ClientSession, ws: aiohttp.ClientWebSocketResponse):
+        self._session = session
+        self.ws = ws
+        self.hello: dict[str, Any] = {}
+        self.messages: asyncio.Queue[tuple[int, Message]] = asyncio.Queue()
+        self._replies: dict[int, asyncio.Future[dict[str, Any]]] = {}
+        self._ids = itertools.count(1)
+        self._reader: asyncio.Task[None] | None = None
+        self.closed = asyncio.Event()
+
+    @classmethod
+    async def connect(
+        cls, url: str, *, token: str | None = None, origin: str | None = None, timeout: float = 10.0
+    ) -> FrameClient:
+        """Connect to the server at ``url`` (``http://HOST:PORT``) and read its hello."""
+        base = url.rstrip("/")
+        ws_url = base.replace("http://", "ws://", 1).replace("https://", "wss://", 1) + "/ws"
+        headers = {"Origin": origin} if origin else {}
+        if token:
+            headers["Authorization"] = f"token {token}"
+        session = aiohttp.ClientSession()
+        try:
+            ws = await session.ws_connect(
+                ws_url, headers=headers, max_msg_size=0, timeout=aiohttp.ClientWSTimeout(timeout)
+            )
+        except aiohttp.WSServerHandshakeError as exc:
+            await session.close()
+            raise VisionError(f"{url} refused the connection: {exc.status} {exc.message}") from None
+        except (aiohttp.ClientError, OSError) as exc:
+            await session.close()
+            raise VisionError(f"cannot connect to {url}: {exc}") from None
+        client = cls(session, ws)
+        first = await asyncio.wait_for(ws.receive(), timeout)
+        if first.type is not aiohttp.WSMsgType.BINARY:
+            await client.close()
+            raise VisionError(f"{url} sent no hello ({first.type.name})")
+        hello = unpack(first.data)
+        if hello.type is not MessageType.HELLO:
+            await client.close()
+            raise VisionError(f"{url} began with {hello.type.name}, not HELLO")
+        client.hello = hello.payload
+        client._reader = asyncio.create_task(client._read())
+        return client
+
+    async def __aenter__(self) -> FrameClient:
+        return self
+
+    async def __aexit__(self, *exc: object) -> None:
+        await self.close()
+
+    async def close(self) -> None:
+        if self._reader is not None:
+            self._reader.cancel()
+            with contextlib.suppress(asyncio.CancelledError):
+                await self._reader
+        await self.ws.close()
+        await self._session.close()
+
+    async def _read(self) -> None:
+        try:
+            async for raw in self.ws:
+                if raw.type is not aiohttp.WSMsgType.BINARY:
+                    break
+                message = unpack(raw.data)
+                now = time.monotonic_ns()
+                if message.type is MessageType.REPLY and message.payload.get("id") in self._replies:
+                    future = self._replies.pop(message.payload["id"])
+                    if not future.done():
+                        future.set_result(message.payload)
+                else:
+                    self.messages.put_nowait((now, message))
+        finally:
+            self.closed.set()
+            for future in self._replies.values():
+                if not future.done():
+                    future.set_exception(VisionError("the server closed the connection"))
+
+    async def request(self, kind: str, timeout: float = 10.0, **fields: Any) -> dict[str, Any]:
+        """Send one request and wait for its reply (``ok`` says whether it was done)."""
+        request_id = next(self._ids)
+        future: asyncio.Future[dict[str, Any]] = asyncio.get_running_loop().create_future()
+        self._replies[request_id] = future
+        await self.ws.send_json({"type": kind, "id": request_id, **fields})
+        return await asyncio.wait_for(future, timeout)
+
+    async def next_frame(
+        self, streams: set[str] | frozenset[str] = frozenset(), timeout: float = 10.0
+    ) -> ReceivedFrame:
+        """The next frame whose record and every stream in ``streams`` arrived (frames that
+        lack one are passed over)."""
+        deadline = time.monotonic() + timeout
+        frame: ReceivedFrame | None = None
+        while True:
+            rest = deadline - time.monotonic()
+            if rest <= 0:
+                raise TimeoutError(f"no complete frame with {sorted(streams)} in {timeout} s")
+            arrived, message = await asyncio.wait_for(self.messages.get(), rest)
+            if message.type is MessageType.FRAME:
+                frame = ReceivedFrame(message.sequence, message.timestamp_ns, message.payload)
+                frame.arrived_ns["frame"] = arrived
+            elif message.type in STREAM_OF and frame is not None:
+                if message.sequence == frame.sequence:
+                    stream = STREAM_OF[message.type]
+                    frame.images[stream] = message
+                    frame.arrived_ns[stream] = arrived
+            if frame is not None and streams <= frame.images.keys():
+                return frame

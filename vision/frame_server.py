@@ -1,0 +1,897 @@
+"""The frame server (thesis chapter 3 and Appendix B): the vision loop, served to browsers.
+
+``vision serve`` runs a ``vision.vision_loop.VisionLoop`` and an aiohttp server beside it:
+
+* ``/`` the viewer page, ``/calib`` the colour-calibration page, ``/static/...`` their scripts;
+* ``/ws`` the WebSocket both pages and the Python client (``vision.frame_client``) speak
+  (``vision.stream_protocol``, ``docs/frame_server.md``);
+* ``/status`` the loop's frame count and rate, as JSON (monitoring and the benchmark).
+
+aiohttp is the asyncio server here because it does HTTP, WebSocket (with a message-size
+limit, heartbeats and per-connection back-pressure) and static pages in one well-kept
+package, with no framework on top.
+
+Each client gets the newest frame only. Its sender waits for the next snapshot, encodes the
+streams it subscribed to (in a thread pool, never on the vision thread, and once per frame
+however many clients want the same stream) and sends them; while a client is slow, the frames
+it could not take are skipped and counted (``dropped``), and a client that stops reading
+blocks only its own sender.
+
+Requests (text messages, one JSON object each, with ``type`` and an optional ``id`` echoed in
+the reply): ``subscribe`` (streams, ``raw_format`` jpeg or png, ``quality`` 1..100,
+``max_fps``), ``freeze`` (on), ``pixel`` (x, y), ``histograms``, ``set_class`` (name, and
+any of hue, saturation, value as [min, max]), ``widen`` (name, x, y), ``region`` (name,
+rect [x0, y0, x1, y1]), ``auto`` (what: field, white or ball; x, y for the ball), ``save``,
+``record`` (on). Pixel coordinates are the camera frame's. A request that is not such an
+object closes its connection (logged); one that is well formed but cannot be done (an unknown
+class, a range outside 0..255) is answered with ``ok: false`` and the reason.
+
+Security: bound to a loopback address, the server answers only requests addressed to a
+loopback name (against DNS rebinding). Bound elsewhere, every page, stream and action needs the
+token printed at start, given as ``?token=`` (the page then keeps it in a cookie), as an
+``Authorization: token ...`` header or as that cookie. A WebSocket upgrade from a browser
+must come from the server's own origin.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import hmac
+import io
+import ipaddress
+import json
+import logging
+import secrets
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Awaitable, Callable
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from aiohttp import WSMsgType, web
+
+import hal
+from hal.geometry import CameraPose
+from vision import colour_tools
+from vision.colorspace import yuyv_to_rgb
+from vision.daemon_link import DaemonUnreachable, ask_daemon
+from vision.errors import VisionError
+from vision.index import index_image, palette
+from vision.live_calibration import LiveCalibration, class_json
+from vision.painting import paint_detections
+from vision.pipeline import Detections, Pipeline
+from vision.profile import Profile
+from vision.stream_protocol import (
+    MAX_CLIENT_MESSAGE,
+    VERSION,
+    MessageType,
+    pack,
+    pack_index,
+    pack_json,
+)
+from vision.vision_loop import Snapshot, VisionLoop
+
+log = logging.getLogger(__name__)
+
+STREAMS = ("frame", "raw", "index", "painted")
+REQUESTS = (
+    "subscribe",
+    "freeze",
+    "pixel",
+    "histograms",
+    "set_class",
+    "widen",
+    "region",
+    "auto",
+    "save",
+    "record",
+)
+PAGES = {"/": "viewer.html", "/calib": "calib.html"}
+STATIC = ("common.js", "viewer.js", "calib.js", "style.css")
+TOKEN_COOKIE = "humanoid_vision_token"
+LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")
+#: Encoded images kept for clients that ask for the same frame a moment later.
+ENCODED_CACHE = 24
+#: A client silent this long (no pong) is closed: heartbeats find dead laptops.
+HEARTBEAT_S = 20.0
+CAMCTL_POLL_S = 1.0
+#: How long a request that needs a frame waits for the camera's first one.
+FIRST_FRAME_S = 10.0
+
+
+class Malformed(ValueError):
+    """A client message that is not a request of this protocol."""
+
+
+def is_loopback(host: str) -> bool:
+    if host in LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def _host_name(host_header: str) -> str:
+    """The name in a ``Host`` header, without its port (``[::1]:5000`` -> ``::1``)."""
+    if host_header.startswith("["):
+        return host_header[1 : host_header.find("]")]
+    return host_header.rsplit(":", 1)[0] if host_header.count(":") == 1 else host_header
+
+
+def _int(request: dict[str, Any], key: str, lo: int, hi: int) -> int:
+    value = request.get(key)
+    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
+        raise Malformed(f"{request['type']}: {key} must be a whole number {lo}..{hi}")
+    return value
+
+
+def _pair(value: Any, what: str) -> tuple[int, int]:
+    if (
+        not isinstance(value, list)
+        or len(value) != 2
+        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    ):
+        raise Malformed(f"{what} must be [min, max] as whole numbers")
+    return value[0], value[1]
+
+
+def parse_request(text: str) -> dict[str, Any]:
+    """A client's text message as a request, or ``Malformed`` saying what is wrong with it."""
+    try:
+        request = json.loads(text)
+    except ValueError as exc:
+        raise Malformed(f"not JSON ({exc})") from None
+    if not isinstance(request, dict):
+        raise Malformed(f"a request is a JSON object, got {type(request).__name__}")
+    kind = request.get("type")
+    if kind not in REQUESTS:
+        raise Malformed(f"unknown request type {kind!r}; types: {', '.join(REQUESTS)}")
+    if "name" in request and not isinstance(request["name"], str):
+        raise Malformed(f"{kind}: name must be text")
+    if kind == "subscribe":
+        streams = request.get("streams", [])
+        if not isinstance(streams, list) or not all(s in STREAMS for s in streams):
+            raise Malformed(f"subscribe: streams must be a list of {', '.join(STREAMS)}")
+        if request.get("raw_format", "jpeg") not in ("jpeg", "png"):
+            raise Malformed("subscribe: raw_format must be jpeg or png")
+        if "quality" in request:
+            _int(request, "quality", 1, 100)
+        if "max_fps" in request:
+            _int(request, "max_fps", 0, 120)
+    elif kind in ("freeze", "record"):
+        if not isinstance(request.get("on"), bool):
+            raise Malformed(f"{kind}: on must be true or false")
+    elif kind in ("pixel", "widen") or (kind == "auto" and request.get("what") == "ball"):
+        _int(request, "x", 0, 65535)
+        _int(request, "y", 0, 65535)
+    if kind == "set_class":
+        for key in ("hue", "saturation", "value"):
+            if key in request:
+                _pair(request[key], f"set_class: {key}")
+    elif kind == "region":
+        rect = request.get("rect")
+        if (
+            not isinstance(rect, list)
+            or len(rect) != 4
+            or not all(isinstance(v, int) and not isinstance(v, bool) for v in rect)
+        ):
+            raise Malformed("region: rect must be [x0, y0, x1, y1] as whole numbers")
+    elif kind == "auto" and request.get("what") not in ("field", "white", "ball"):
+        raise Malformed("auto: what must be field, white or ball")
+    if kind in ("set_class", "widen", "region") and "name" not in request:
+        raise Malformed(f"{kind}: name the colour class")
+    return request
+
+
+@dataclass(eq=False)
+class _Client:
+    ws: web.WebSocketResponse
+    peer: str
+    streams: frozenset[str] = frozenset({"frame"})
+    raw_format: str = "jpeg"
+    quality: int = 75
+    max_fps: int = 0
+    frozen: Snapshot | None = None
+    sent_sequence: int = 0
+    sent_lut: int = -1
+    sent_at: float = 0.0
+    dropped: int = 0
+    wake: asyncio.Event = field(default_factory=asyncio.Event)
+    send_lock: asyncio.Lock = field(default_factory=asyncio.Lock)
+
+
+class FrameServer:
+    """The web side of ``vision serve``.
+
+    Parameters
+    ----------
+    loop : VisionLoop
+        The vision loop, opened (its camera's description is known), not yet started.
+    calibration : LiveCalibration
+        The configuration the calibration page edits and saves.
+    profile : Profile
+        The detection profile (which classes are the field, the lines and the ball).
+    host, port : str, int
+        Where to listen (port 0: any free port; ``port`` holds it after ``start``).
+    require_token : bool, optional
+        Default: when ``host`` is not a loopback address.
+    token : str, optional
+        Default: a new random one.
+    record_dir : Path
+        Where recordings started from the viewer go.
+    camctl_socket : Path, optional
+        The calibration daemon's socket whose state the viewer shows (None: none).
+    """
+
+    def __init__(
+        self,
+        loop: VisionLoop,
+        calibration: LiveCalibration,
+        profile: Profile,
+        *,
+        host: str = "127.0.0.1",
+        port: int = 5000,
+        require_token: bool | None = None,
+        token: str | None = None,
+        record_dir: Path = Path("recordings"),
+        camctl_socket: Path | None = None,
+    ) -> None:
+        self.vision = loop
+        self.calibration = calibration
+        self.profile = profile
+        self.host, self.port = host, port
+        self.loopback = is_loopback(host)
+        self.require_token = (not self.loopback) if require_token is None else require_token
+        self.token = token or secrets.token_urlsafe(24)
+        self.record_dir = record_dir
+        self.camctl_socket = camctl_socket
+        self.clients: set[_Client] = set()
+        self.latest: Snapshot | None = None
+        self.lut = loop.pipeline.lut
+        self.lut_version = 0
+        self.camctl: dict[str, Any] | None = None
+        self.failure: str | None = None
+        self._palette = palette(calibration.config)
+        self._encoded: OrderedDict[tuple[Any, ...], asyncio.Future[bytes]] = OrderedDict()
+        self._frame_json: tuple[int, int, dict[str, Any]] | None = None
+        self._pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="encode")
+        self._edits = ThreadPoolExecutor(max_workers=1, thread_name_prefix="lut")
+        self._aio: asyncio.AbstractEventLoop | None = None
+        self._runner: web.AppRunner | None = None
+        self._tasks: list[asyncio.Task[Any]] = []
+        self._background: set[asyncio.Future[Any]] = set()
+        self.stopped = asyncio.Event()
+        self._first_frame = asyncio.Event()
+
+    # --- the app ------------------------------------------------------------------------------
+
+    def app(self) -> web.Application:
+        app = web.Application(middlewares=[self._guard], client_max_size=MAX_CLIENT_MESSAGE)
+        for route in PAGES:
+            app.router.add_get(route, self._page)
+        app.router.add_get("/static/{name}", self._static)
+        app.router.add_get("/status", self._status)
+        app.router.add_get("/ws", self._websocket)
+        return app
+
+    async def start(self) -> None:
+        """Start the vision loop and listen; ``VisionError`` if the port cannot be had."""
+        self._aio = asyncio.get_running_loop()
+        self._runner = web.AppRunner(self.app(), access_log=None, handle_signals=False)
+        await self._runner.setup()
+        site = web.TCPSite(self._runner, self.host, self.port)
+        try:
+            await site.start()
+        except OSError as exc:
+            await self._runner.cleanup()
+            raise VisionError(
+                f"cannot listen on {self.host}:{self.port} ({exc.strerror}); "
+                "give another --port or --host"
+            ) from None
+        server = site._server
+        if self.port == 0 and server is not None:
+            sockets = getattr(server, "sockets", None) or []
+            self.port = sockets[0].getsockname()[1]
+        aio = self._aio
+
+        def failed(why: str) -> None:  # called on the vision thread
+            aio.call_soon_threadsafe(self._fail, why)
+
+        self.vision.start(on_failure=failed)
+        if self.camctl_socket is not None:
+            self._tasks.append(asyncio.create_task(self._poll_camctl()))
+
+    async def stop(self) -> None:
+        for task in self._tasks:
+            task.cancel()
+        for client in list(self.clients):
+            with contextlib.suppress(Exception):
+                await asyncio.wait_for(client.ws.close(), 1.0)
+        await asyncio.get_running_loop().run_in_executor(None, self.vision.stop)
+        if self._runner is not None:
+            await self._runner.cleanup()
+        self._pool.shutdown(wait=False, cancel_futures=True)
+        self._edits.shutdown(wait=False, cancel_futures=True)
+
+    def url(self, page: str = "/") -> str:
+        host = f"[{self.host}]" if ":" in self.host else self.host
+        if host in ("0.0.0.0", "[::]"):
+            host = "127.0.0.1"
+        address = f"http://{host}:{self.port}{page}"
+        return f"{address}?token={self.token}" if self.require_token else address
+
+    def publish(self, snapshot: Snapshot) -> None:
+        """The vision loop's ``on_frame``: hand the snapshot to the event loop's thread."""
+        assert self._aio is not None
+        self._aio.call_soon_threadsafe(self._new_snapshot, snapshot)
+
+    def _new_snapshot(self, snapshot: Snapshot) -> None:
+        self.latest = snapshot
+        self._first_frame.set()
+        for client in self.clients:
+            client.wake.set()
+
+    def _fail(self, why: str) -> None:
+        self.failure = why
+        self.stopped.set()
+
+    # --- security ---------------------------------------------------------------------------
+
+    @web.middleware
+    async def _guard(
+        self, request: web.Request, handler: Callable[[web.Request], Awaitable[web.StreamResponse]]
+    ) -> web.StreamResponse:
+        if self.loopback and not is_loopback(_host_name(request.host)):
+            log.warning(
+                "refused %s %s: Host %r is not loopback", request.remote, request.path, request.host
+            )
+            raise web.HTTPForbidden(text="this server answers only on its loopback address\n")
+        if self.require_token:
+            given = (
+                request.query.get("token")
+                or request.cookies.get(TOKEN_COOKIE)
+                or request.headers.get("Authorization", "").removeprefix("token ").strip()
+            )
+            if not given or not hmac.compare_digest(given.encode(), self.token.encode()):
+                log.warning(
+                    "refused %s %s: %s token",
+                    request.remote,
+                    request.path,
+                    "wrong" if given else "no",
+                )
+                raise web.HTTPForbidden(
+                    text="this server needs its token: open the address it printed at start\n"
+                )
+        response = await handler(request)
+        if (
+            self.require_token
+            and "token" in request.query
+            and not isinstance(response, web.WebSocketResponse)
+        ):
+            response.set_cookie(TOKEN_COOKIE, self.token, httponly=True, samesite="Strict")
+        return response
+
+    # --- pages ---------------------------------------------------------------------------
+
+    @staticmethod
+    def _web_file(name: str) -> bytes:
+        return resources.files("vision").joinpath(f"web/{name}").read_bytes()
+
+    async def _page(self, request: web.Request) -> web.Response:
+        body = self._web_file(PAGES[request.path])
+        return web.Response(
+            body=body,
+            content_type="text/html",
+            charset="utf-8",
+            headers={"Cache-Control": "no-store", "X-Frame-Options": "DENY"},
+        )
+
+    async def _static(self, request: web.Request) -> web.Response:
+        name = request.match_info["name"]
+        if name not in STATIC:
+            raise web.HTTPNotFound()
+        kind = "text/css" if name.endswith(".css") else "text/javascript"
+        return web.Response(body=self._web_file(name), content_type=kind, charset="utf-8")
+
+    async def _status(self, request: web.Request) -> web.Response:
+        return web.json_response(
+            {
+                "frames": self.vision.frames,
+                "monotonic_s": time.monotonic(),
+                "loop_fps": round(self.vision.fps(), 2),
+                "clients": len(self.clients),
+                "lut_version": self.lut_version,
+                "error": self.failure,
+            }
+        )
+
+    # --- WebSocket --------------------------------------------------------------------------
+
+    async def _websocket(self, request: web.Request) -> web.WebSocketResponse:
+        origin = request.headers.get("Origin")
+        if origin is not None and origin != f"{request.scheme}://{request.host}":
+            log.warning("refused a WebSocket from %s: origin %s", request.remote, origin)
+            raise web.HTTPForbidden(text="a WebSocket from another site is refused\n")
+        ws = web.WebSocketResponse(
+            max_msg_size=MAX_CLIENT_MESSAGE, heartbeat=HEARTBEAT_S, compress=False
+        )
+        await ws.prepare(request)
+        client = _Client(ws, peer=str(request.remote))
+        self.clients.add(client)
+        await self._send(client, [pack_json(MessageType.HELLO, self._hello())])
+        sender = asyncio.create_task(self._send_frames(client))
+        try:
+            async for message in ws:
+                if message.type == WSMsgType.TEXT:
+                    try:
+                        req = parse_request(message.data)
+                    except Malformed as exc:
+                        log.warning("closed %s: %s", client.peer, exc)
+                        await ws.close(code=1008, message=b"malformed request")
+                        break
+                    reply = await self._answer(client, req)
+                    await self._send(client, [pack_json(MessageType.REPLY, reply)])
+                elif message.type == WSMsgType.BINARY:
+                    log.warning("closed %s: a binary message (requests are JSON text)", client.peer)
+                    await ws.close(code=1003, message=b"requests are JSON text")
+                    break
+                elif message.type == WSMsgType.ERROR:
+                    log.warning("closed %s: %s", client.peer, ws.exception())
+                    break
+        finally:
+            sender.cancel()
+            self.clients.discard(client)
+        return ws
+
+    async def _send(self, client: _Client, messages: list[bytes]) -> None:
+        async with client.send_lock:
+            for data in messages:
+                await client.ws.send_bytes(data)
+
+    def _hello(self) -> dict[str, Any]:
+        info = self.vision.info
+        p = self.profile
+        return {
+            "protocol": VERSION,
+            "camera": None if info is None else info.uri,
+            "frame_size": None if info is None else [info.width, info.height],
+            "classes": [class_json(c) for c in self.calibration.config.colours],
+            "palette": self._palette.tolist(),
+            "roles": {"field": p.field_colour, "white": p.lines.colour, "ball": p.ball.colour},
+            "streams": list(STREAMS),
+            "can_save": self.calibration.path is not None,
+            "config_path": None if self.calibration.path is None else str(self.calibration.path),
+            "lut_version": self.lut_version,
+        }
+
+    # --- frames to one client ----------------------------------------------------------------
+
+    async def _send_frames(self, client: _Client) -> None:
+        with contextlib.suppress(ConnectionError, asyncio.CancelledError):
+            while not client.ws.closed:
+                await client.wake.wait()
+                client.wake.clear()
+                if client.max_fps:
+                    rest = client.sent_at + 1.0 / client.max_fps - time.monotonic()
+                    if rest > 0:
+                        await asyncio.sleep(rest)
+                snapshot = await self._snapshot_for(client)
+                if snapshot is None:
+                    continue
+                messages = await self._messages(client, snapshot)
+                if client.frozen is None and snapshot.sequence > client.sent_sequence + 1:
+                    client.dropped += snapshot.sequence - client.sent_sequence - 1
+                client.sent_sequence = snapshot.sequence
+                client.sent_lut = snapshot.lut_version
+                client.sent_at = time.monotonic()
+                await self._send(client, messages)
+
+    async def _snapshot_for(self, client: _Client) -> Snapshot | None:
+        """The newest frame, or the frozen one reclassified with the newest table; None when
+        the client already has it."""
+        frozen = client.frozen
+        if frozen is None:
+            latest = self.latest
+            if latest is None or latest.sequence <= client.sent_sequence:
+                return None
+            return latest
+        if frozen.lut_version == self.lut_version and client.sent_lut == frozen.lut_version:
+            return None
+        if frozen.lut_version != self.lut_version:
+            lut, version = self.lut, self.lut_version
+            index = await self._run(index_image, frozen.frame.yuyv, lut)
+            frozen = Snapshot(
+                frozen.sequence, frozen.ready_ns, frozen.frame, index, frozen.detections, version
+            )
+            client.frozen = frozen
+        return frozen
+
+    async def _messages(self, client: _Client, snap: Snapshot) -> list[bytes]:
+        seq, ts = snap.sequence, snap.ready_ns
+        out = []
+        if "frame" in client.streams:
+            record = dict(self._record(snap))
+            record["dropped"] = client.dropped
+            record["frozen"] = client.frozen is not None
+            out.append(pack_json(MessageType.FRAME, record, seq, ts))
+        if "raw" in client.streams:
+            kind = MessageType.RAW_PNG if client.raw_format == "png" else MessageType.RAW_JPEG
+            quality = client.quality if kind is MessageType.RAW_JPEG else 0
+            out.append(pack(kind, await self._encode(snap, "raw", kind, quality), seq, ts))
+        if "index" in client.streams:
+            data = await self._encode(snap, "index", MessageType.INDEX, 0)
+            out.append(pack(MessageType.INDEX, data, seq, ts))
+        if "painted" in client.streams:
+            data = await self._encode(snap, "painted", MessageType.PAINTED_PNG, 0)
+            out.append(pack(MessageType.PAINTED_PNG, data, seq, ts))
+        return out
+
+    def _record(self, snap: Snapshot) -> dict[str, Any]:
+        """The frame's JSON record, built once per frame and table."""
+        cached = self._frame_json
+        if cached is not None and cached[:2] == (snap.sequence, snap.lut_version):
+            return cached[2]
+        found, frame = snap.detections, snap.frame
+        boundary = found.boundary
+        record = {
+            "sequence": snap.sequence,
+            "camera_sequence": frame.sequence,
+            "capture_ns": frame.timestamp_ns,
+            "camera": frame.camera,
+            "index_size": [snap.index.shape[1], snap.index.shape[0]],
+            "frame_size": [frame.yuyv.shape[1] // 2, frame.yuyv.shape[0]],
+            "detections": found.to_json(),
+            "line_points": np.round(found.line_points.points, 1).tolist(),
+            # every 4th column's boundary row (index pixels), enough to draw it
+            "boundary": None if boundary is None else np.round(boundary[::4], 1).tolist(),
+            "boundary_step": 4,
+            "timings_ms": {k: round(v, 3) for k, v in found.timings_ms.items()},
+            "loop_fps": round(self.vision.fps(), 2),
+            "settings": frame.settings.as_dict(),
+            "lut_version": snap.lut_version,
+            "recording": self.vision.recording_status(),
+            "camctl": self.camctl,
+            "clients": len(self.clients),
+        }
+        self._frame_json = (snap.sequence, snap.lut_version, record)
+        return record
+
+    async def _encode(self, snap: Snapshot, stream: str, kind: MessageType, quality: int) -> bytes:
+        key = (snap.sequence, snap.lut_version, stream, kind, quality)
+        future = self._encoded.get(key)
+        if future is None:
+            job = {"raw": _encode_raw, "index": _encode_index, "painted": _encode_painted}[stream]
+            future = asyncio.ensure_future(
+                self._run(job, snap, kind, quality, self.calibration.config)
+            )
+            self._encoded[key] = future
+            while len(self._encoded) > ENCODED_CACHE:
+                self._encoded.popitem(last=False)
+        return await asyncio.shield(future)
+
+    async def _run(self, job: Callable[..., Any], *args: Any) -> Any:
+        return await asyncio.get_running_loop().run_in_executor(self._pool, job, *args)
+
+    # --- requests ---------------------------------------------------------------------------
+
+    async def _answer(self, client: _Client, request: dict[str, Any]) -> dict[str, Any]:
+        kind = request["type"]
+        reply: dict[str, Any] = {"type": kind, "ok": True}
+        if "id" in request:
+            reply["id"] = request["id"]
+        try:
+            reply.update(await self._do(client, kind, request))
+        except (VisionError, hal.HalError, ValueError, OSError, TimeoutError) as exc:
+            reply.update(ok=False, error=str(exc))
+        return reply
+
+    async def _frame_of(self, client: _Client) -> Snapshot:
+        """The client's frozen frame, else the newest (waiting for the first one)."""
+        if client.frozen is None and self.latest is None:
+            with contextlib.suppress(TimeoutError):
+                await asyncio.wait_for(self._first_frame.wait(), FIRST_FRAME_S)
+        snap = client.frozen or self.latest
+        if snap is None:
+            raise VisionError(f"the camera gave no frame in {FIRST_FRAME_S:.0f} s")
+        return snap
+
+    async def _pixel_of(
+        self, client: _Client, request: dict[str, Any]
+    ) -> tuple[Snapshot, int, int]:
+        snap = await self._frame_of(client)
+        h, w2 = snap.frame.yuyv.shape
+        x, y = request["x"], request["y"]
+        if not (0 <= x < w2 // 2 and 0 <= y < h):
+            raise VisionError(f"pixel ({x}, {y}) is outside the {w2 // 2}x{h} frame")
+        return snap, x, y
+
+    async def _do(self, client: _Client, kind: str, request: dict[str, Any]) -> dict[str, Any]:
+        cal = self.calibration
+        if kind == "subscribe":
+            client.streams = frozenset(request.get("streams", ())) | {"frame"}
+            client.raw_format = request.get("raw_format", "jpeg")
+            client.quality = request.get("quality", client.quality)
+            client.max_fps = request.get("max_fps", client.max_fps)
+            client.sent_sequence = 0 if client.frozen is None else client.sent_sequence
+            client.sent_lut = -1
+            client.wake.set()
+            return {"streams": sorted(client.streams)}
+        if kind == "freeze":
+            client.frozen = await self._frame_of(client) if request["on"] else None
+            client.sent_lut = -1
+            client.wake.set()
+            return {"frozen": request["on"]}
+        if kind == "pixel":
+            snap, x, y = await self._pixel_of(client, request)
+            yuv, hsv = await self._run(_pixel, snap.frame.yuyv, x, y)
+            return {
+                "x": x,
+                "y": y,
+                "yuv": yuv,
+                "hsv": hsv,
+                "classes": colour_tools.classes_holding(cal.config, np.array(hsv)),
+            }
+        if kind == "histograms":
+            _, hsv = await self._run(
+                colour_tools.frame_yuv_hsv, (await self._frame_of(client)).frame.yuyv
+            )
+            return {"histograms": colour_tools.histograms(hsv)}
+        if kind == "set_class":
+            return await self._change(cal.with_ranges(request["name"], request))
+        if kind == "widen":
+            snap, x, y = await self._pixel_of(client, request)
+            _, hsv = await self._run(_pixel, snap.frame.yuyv, x, y)
+            return await self._change(
+                colour_tools.widen(cal.colour(request["name"]), np.array(hsv))
+            )
+        if kind == "region":
+            snap = await self._frame_of(client)
+            colour = cal.colour(request["name"])
+            found = await self._run(_from_region, snap.frame.yuyv, colour, request["rect"])
+            return await self._change(found)
+        if kind == "auto":
+            return await self._auto(client, request)
+        if kind == "save":
+            return await asyncio.get_running_loop().run_in_executor(self._edits, cal.save)
+        assert kind == "record"
+        status: dict[str, Any] | None
+        if request["on"]:
+            name = time.strftime("serve-%Y%m%d-%H%M%S.mcap")
+            status = await asyncio.get_running_loop().run_in_executor(
+                None, self.vision.start_recording, self.record_dir / name
+            )
+        else:
+            status = await asyncio.get_running_loop().run_in_executor(
+                None, self.vision.stop_recording
+            )
+        return {"recording": status, "on": request["on"]}
+
+    async def _auto(self, client: _Client, request: dict[str, Any]) -> dict[str, Any]:
+        cal, roles = self.calibration, self._hello()["roles"]
+        what = request["what"]
+        name = request.get("name") or roles[what]
+        colour = cal.colour(name)
+        snap = await self._frame_of(client)
+        if what == "ball":
+            _, x, y = await self._pixel_of(client, request)
+        _, hsv = await self._run(colour_tools.frame_yuv_hsv, snap.frame.yuyv)
+        if what == "field":
+            found = await self._run(colour_tools.propose_field, colour, hsv)
+        elif what == "white":
+            field = cal.colour(roles["field"])
+            found = await self._run(colour_tools.propose_white, colour, hsv, field)
+        else:
+            found = await self._run(colour_tools.propose_from_click, colour, hsv, x, y)
+        return await self._change(found)
+
+    async def _change(self, colour: Any) -> dict[str, Any]:
+        """Take a class's new ranges and bring the table up to date off this thread; the
+        reply carries the version whose frames show it."""
+        version = self.calibration.change(colour)
+        task = asyncio.ensure_future(self._apply_tables())
+        self._background.add(task)  # held until done: the loop keeps only weak references
+        task.add_done_callback(self._background.discard)
+        return {"class": class_json(self.calibration.colour(colour.name)), "lut_version": version}
+
+    async def _apply_tables(self) -> None:
+        result = await asyncio.get_running_loop().run_in_executor(
+            self._edits, self.calibration.apply
+        )
+        if result is None:
+            return
+        self.lut, self.lut_version = result
+        self.vision.set_lut(*result)
+        for client in self.clients:
+            if client.frozen is not None:
+                client.wake.set()
+
+    # --- the calibration daemon ----------------------------------------------------------------
+
+    async def _poll_camctl(self) -> None:
+        assert self.camctl_socket is not None
+        path = self.camctl_socket
+        uri = None if self.vision.info is None else self.vision.info.uri
+        while True:
+            state = None
+            if path.exists():
+                with contextlib.suppress(DaemonUnreachable, OSError):
+                    answer = await asyncio.get_running_loop().run_in_executor(
+                        None, ask_daemon, path, {"command": "status"}, 0.5
+                    )
+                    if isinstance(answer, dict) and answer.get("ok"):
+                        state = {
+                            k: answer.get(k)
+                            for k in ("state", "reason", "msv", "u", "v", "settings", "camera")
+                        }
+                        state["same_camera"] = answer.get("camera") == uri
+            self.camctl = state
+            await asyncio.sleep(CAMCTL_POLL_S)
+
+
+# --- work done in the encoding pool -----------------------------------------------------------
+
+
+def _png(rgb: np.ndarray) -> bytes:
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.fromarray(rgb).save(out, "PNG", compress_level=1)
+    return out.getvalue()
+
+
+def _encode_raw(snap: Snapshot, kind: MessageType, quality: int, config: Any) -> bytes:
+    from PIL import Image
+
+    rgb = yuyv_to_rgb(snap.frame.yuyv)
+    if kind is MessageType.RAW_PNG:
+        return _png(rgb)
+    out = io.BytesIO()
+    Image.fromarray(rgb).save(out, "JPEG", quality=quality)
+    return out.getvalue()
+
+
+def _encode_index(snap: Snapshot, kind: MessageType, quality: int, config: Any) -> bytes:
+    return pack_index(snap.index)
+
+
+def _encode_painted(snap: Snapshot, kind: MessageType, quality: int, config: Any) -> bytes:
+    return _png(paint_detections(snap.index, snap.detections, config))
+
+
+def _pixel(yuyv: np.ndarray, x: int, y: int) -> tuple[list[int], list[int]]:
+    """One pixel's Y U V (its macropixel's chroma) and H S V, as ``vision.colorspace``
+    computes them."""
+    from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
+
+    pair = yuyv_to_yuv444(yuyv[y : y + 1, (x // 2) * 4 : (x // 2) * 4 + 4])[0, x % 2]
+    return [int(c) for c in pair], [int(c) for c in yuv_to_hsv(pair)]
+
+
+def _from_region(yuyv: np.ndarray, colour: Any, rect: list[int]) -> Any:
+    h, w = yuyv.shape[0], yuyv.shape[1] // 2
+    x0, x1 = sorted((max(0, min(rect[0], w)), max(0, min(rect[2], w))))
+    y0, y1 = sorted((max(0, min(rect[1], h)), max(0, min(rect[3], h))))
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        raise VisionError("drag a rectangle of at least 2x2 pixels inside the frame")
+    x0 -= x0 % 2
+    x1 += x1 % 2
+    _, hsv = colour_tools.frame_yuv_hsv(yuyv[y0:y1, 2 * x0 : 2 * x1])
+    return colour_tools.class_from_pixels(colour, hsv)
+
+
+# --- running it -----------------------------------------------------------------------------
+
+
+def make_server(
+    camera_uri: str,
+    pipeline: Pipeline,
+    calibration: LiveCalibration,
+    *,
+    max_fps: float = 30.0,
+    pose_of: Callable[[hal.Frame], CameraPose | None] | None = None,
+    before_frame: Callable[[hal.Frame, Detections, CameraPose | None], None] | None = None,
+    **options: Any,
+) -> FrameServer:
+    """A ``FrameServer`` over a new ``VisionLoop`` whose camera is open (so a camera that
+    cannot be opened fails here, before anything listens); ``options`` go to ``FrameServer``.
+    """
+    server: FrameServer | None = None
+
+    def publish(snapshot: Snapshot) -> None:
+        assert server is not None
+        server.publish(snapshot)
+
+    loop = VisionLoop(
+        camera_uri, pipeline, publish, pose_of=pose_of, max_fps=max_fps, before_frame=before_frame
+    )
+    loop.open()
+    try:
+        server = FrameServer(loop, calibration, pipeline.profile, **options)
+    except BaseException:
+        loop.stop()
+        raise
+    return server
+
+
+class BackgroundServer:
+    """A ``FrameServer`` on its own thread and event loop, for scripts, notebooks, tests and
+    benchmarks: ``with BackgroundServer(server) as running: running.url`` (port 0 picks a
+    free one)."""
+
+    def __init__(self, server: FrameServer, timeout: float = 30.0) -> None:
+        self.server = server
+        self._timeout = timeout
+        self._ready = threading.Event()
+        self._error: BaseException | None = None
+        self._aio: asyncio.AbstractEventLoop | None = None
+        self._thread = threading.Thread(target=self._run, name="frame-server", daemon=True)
+
+    def _run(self) -> None:
+        async def main() -> None:
+            self._aio = asyncio.get_running_loop()
+            try:
+                await self.server.start()
+            except BaseException as exc:
+                self._error = exc
+                self._ready.set()
+                return
+            self._ready.set()
+            try:
+                await self.server.stopped.wait()
+            finally:
+                await self.server.stop()
+
+        asyncio.run(main())
+
+    def __enter__(self) -> BackgroundServer:
+        self._thread.start()
+        if not self._ready.wait(self._timeout):
+            raise TimeoutError(f"the frame server did not start in {self._timeout} s")
+        if self._error is not None:
+            self.server.vision.stop()
+            raise self._error
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._aio is not None and self._thread.is_alive():
+            self._aio.call_soon_threadsafe(self.server.stopped.set)
+        self._thread.join(self._timeout)
+
+    @property
+    def url(self) -> str:
+        return f"http://127.0.0.1:{self.server.port}"
+
+    def call(self, action: Callable[[], Any]) -> Any:
+        """Run ``action`` on the server's event loop thread and return its result."""
+        assert self._aio is not None
+
+        async def run() -> Any:
+            return action()
+
+        return asyncio.run_coroutine_threadsafe(run(), self._aio).result(self._timeout)
+
+
+async def serve_until_stopped(server: FrameServer, announce: Callable[[FrameServer], None]) -> None:
+    """Start ``server``, call ``announce`` once it listens, and run until SIGINT, SIGTERM or
+    a camera failure (``VisionError``)."""
+    import signal
+
+    await server.start()
+    loop = asyncio.get_running_loop()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        with contextlib.suppress(NotImplementedError, RuntimeError):
+            loop.add_signal_handler(sig, server.stopped.set)
+    try:
+        announce(server)
+        await server.stopped.wait()
+    finally:
+        await server.stop()
+    if server.failure is not None:
+        raise VisionError(f"the vision loop stopped: {server.failure}")

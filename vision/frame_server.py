@@ -499,7 +499,9 @@ class FrameServer:
         frozen = client.frozen
         if frozen is None:
             latest = self.latest
-            if latest is None or latest.sequence <= client.sent_sequence:
+            if latest is None or (
+                latest.sequence <= client.sent_sequence and latest.lut_version <= client.sent_lut
+            ):
                 return None
             return latest
         if frozen.lut_version == self.lut_version and client.sent_lut == frozen.lut_version:
@@ -706,11 +708,25 @@ class FrameServer:
         )
         if result is None:
             return
+        lut, version = result
         self.lut, self.lut_version = result
-        self.vision.set_lut(*result)
+        self.vision.set_lut(lut, version)
+        # The newest frame is reclassified at once, not at the next capture: the slider's
+        # answer need not wait up to a frame period. Its detections stay those of its table.
+        latest = self.latest
+        if latest is not None and latest.lut_version < version:
+            index = await self._run(index_image, latest.frame.yuyv, lut)
+            if self.latest is latest:
+                self.latest = Snapshot(
+                    latest.sequence,
+                    latest.ready_ns,
+                    latest.frame,
+                    index,
+                    latest.detections,
+                    version,
+                )
         for client in self.clients:
-            if client.frozen is not None:
-                client.wake.set()
+            client.wake.set()
 
     # --- the calibration daemon ----------------------------------------------------------------
 

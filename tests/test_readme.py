@@ -148,3 +148,38 @@ def test_the_architecture_page_names_what_exists():
     assert len(named) > 30
     for path in sorted(named):
         assert (ROOT / path).exists(), path
+
+
+def test_the_frame_server_commands_run_as_written(tmp_path):
+    """``vision serve`` as the README starts it, and the README's Python client against it."""
+    import shlex
+    import signal
+    import subprocess
+    import sys
+
+    serve = re.search(r"## Live tools in the browser.*?```sh\n(.*?)```", README, re.S).group(1)
+    client = re.search(r"speaks it from Python:\n\n```python\n(.*?)```", README, re.S).group(1)
+    words = shlex.split(serve.strip())
+    assert words[:2] == ["vision", "serve"]
+    server = subprocess.Popen(
+        [sys.executable, "-m", "vision.cli", *words[1:]],
+        cwd=tmp_path,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert server.stdout is not None
+        first = server.stdout.readline()
+        assert "viewer on http://127.0.0.1:5000/" in first, server.stderr.read()
+        script = tmp_path / "client.py"
+        script.write_text(client)
+        done = subprocess.run(
+            [sys.executable, str(script)], capture_output=True, text=True, timeout=60
+        )
+        assert done.returncode == 0, done.stderr
+        assert "(240, 320)" in done.stdout
+    finally:
+        server.send_signal(signal.SIGTERM)
+        server.communicate(timeout=20)
+    assert server.returncode == 0

@@ -386,6 +386,24 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def port_number(text: str) -> int:
+    """An ``argparse`` type: a TCP port, 0 (any free one) to 65535."""
+    if not text.isdigit() or int(text) > 65535:
+        raise argparse.ArgumentTypeError(f"expected a port 0..65535, got {text!r}")
+    return int(text)
+
+
+def frame_rate(text: str) -> float:
+    """An ``argparse`` type: frames a second, 0 (no limit) or more."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"expected frames a second >= 0, got {text!r}")
+    return value
+
+
 def frames_or_directory(text: str) -> int | Path:
     """``--frames`` of ``vision eval``: a count of simulated frames, or a directory of labelled
     frames (anything that is not a whole number; write ``./30`` for a directory named 30)."""
@@ -537,10 +555,13 @@ def build_parser() -> argparse.ArgumentParser:
         "token printed at start)",
     )
     serve.add_argument(
-        "--port", type=int, default=5000, help="port (default 5000; 0: any free one)"
+        "--port", type=port_number, default=5000, help="port (default 5000; 0: any free one)"
     )
     serve.add_argument(
-        "--max-fps", type=float, default=30.0, help="most frames a second (default 30; 0: no limit)"
+        "--max-fps",
+        type=frame_rate,
+        default=30.0,
+        help="most frames a second (default 30; 0: no limit)",
     )
     serve.add_argument(
         "--head",

@@ -295,10 +295,8 @@ class FrameServer:
                 f"cannot listen on {self.host}:{self.port} ({exc.strerror}); "
                 "give another --port or --host"
             ) from None
-        server = site._server
-        if self.port == 0 and server is not None:
-            sockets = getattr(server, "sockets", None) or []
-            self.port = sockets[0].getsockname()[1]
+        if self.port == 0:  # the port the system chose
+            self.port = int(self._runner.addresses[0][1])
         aio = self._aio
 
         def failed(why: str) -> None:  # called on the vision thread
@@ -425,9 +423,10 @@ class FrameServer:
         await ws.prepare(request)
         client = _Client(ws, peer=str(request.remote))
         self.clients.add(client)
-        await self._send(client, [pack_json(MessageType.HELLO, self._hello())])
-        sender = asyncio.create_task(self._send_frames(client))
+        sender = None
         try:
+            await self._send(client, [pack_json(MessageType.HELLO, self._hello())])
+            sender = asyncio.create_task(self._send_frames(client))
             async for message in ws:
                 if message.type == WSMsgType.TEXT:
                     try:
@@ -445,8 +444,11 @@ class FrameServer:
                 elif message.type == WSMsgType.ERROR:
                     log.warning("closed %s: %s", client.peer, ws.exception())
                     break
+        except ConnectionError:
+            pass  # gone before its hello was sent
         finally:
-            sender.cancel()
+            if sender is not None:
+                sender.cancel()
             self.clients.discard(client)
         return ws
 
@@ -474,24 +476,33 @@ class FrameServer:
     # --- frames to one client ----------------------------------------------------------------
 
     async def _send_frames(self, client: _Client) -> None:
-        with contextlib.suppress(ConnectionError, asyncio.CancelledError):
-            while not client.ws.closed:
-                await client.wake.wait()
-                client.wake.clear()
-                if client.max_fps:
-                    rest = client.sent_at + 1.0 / client.max_fps - time.monotonic()
-                    if rest > 0:
-                        await asyncio.sleep(rest)
-                snapshot = await self._snapshot_for(client)
-                if snapshot is None:
-                    continue
-                messages = await self._messages(client, snapshot)
-                if client.frozen is None and snapshot.sequence > client.sent_sequence + 1:
-                    client.dropped += snapshot.sequence - client.sent_sequence - 1
-                client.sent_sequence = snapshot.sequence
-                client.sent_lut = snapshot.lut_version
-                client.sent_at = time.monotonic()
-                await self._send(client, messages)
+        try:
+            await self._send_loop(client)
+        except (ConnectionError, asyncio.CancelledError):
+            return  # the client went away, or the server is closing its connection
+        except Exception:  # a fault of ours: this client is closed, the others go on
+            log.exception("stopped sending to %s", client.peer)
+            with contextlib.suppress(Exception):
+                await client.ws.close(code=1011, message=b"server error")
+
+    async def _send_loop(self, client: _Client) -> None:
+        while not client.ws.closed:
+            await client.wake.wait()
+            client.wake.clear()
+            if client.max_fps:
+                rest = client.sent_at + 1.0 / client.max_fps - time.monotonic()
+                if rest > 0:
+                    await asyncio.sleep(rest)
+            snapshot = await self._snapshot_for(client)
+            if snapshot is None:
+                continue
+            messages = await self._messages(client, snapshot)
+            if client.frozen is None and snapshot.sequence > client.sent_sequence + 1:
+                client.dropped += snapshot.sequence - client.sent_sequence - 1
+            client.sent_sequence = snapshot.sequence
+            client.sent_lut = snapshot.lut_version
+            client.sent_at = time.monotonic()
+            await self._send(client, messages)
 
     async def _snapshot_for(self, client: _Client) -> Snapshot | None:
         """The newest frame, or the frozen one reclassified with the newest table; None when
@@ -566,7 +577,9 @@ class FrameServer:
         return record
 
     async def _encode(self, snap: Snapshot, stream: str, kind: MessageType, quality: int) -> bytes:
-        key = (snap.sequence, snap.lut_version, stream, kind, quality)
+        # The raw frame is the same whichever table classified it.
+        version = 0 if stream == "raw" else snap.lut_version
+        key = (snap.sequence, version, stream, kind, quality)
         future = self._encoded.get(key)
         if future is None:
             job = {"raw": _encode_raw, "index": _encode_index, "painted": _encode_painted}[stream]
@@ -592,6 +605,9 @@ class FrameServer:
             reply.update(await self._do(client, kind, request))
         except (VisionError, hal.HalError, ValueError, OSError, TimeoutError) as exc:
             reply.update(ok=False, error=str(exc))
+        except Exception as exc:  # a fault of ours: said and logged, and the server goes on
+            log.exception("%s request from %s failed", kind, client.peer)
+            reply.update(ok=False, error=f"the server failed: {type(exc).__name__}: {exc}")
         return reply
 
     async def _frame_of(self, client: _Client) -> Snapshot:

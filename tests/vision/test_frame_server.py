@@ -161,6 +161,33 @@ def test_a_png_raw_frame_is_the_camera_frame_exactly(tmp_path):
         run(scenario)
 
 
+@pytest.mark.parametrize(
+    "uri",
+    [
+        "nao:///dev/video0?emulate=1&scenario=walk-to-ball",
+        "uvc:///dev/video0?emulate=1&scenario=static-ball",
+    ],
+)
+def test_the_real_backends_serve_like_the_simulator(uri):
+    """The NAO and webcam backends through the real V4L2 structures on emulated kernel
+    devices: frames, their settings and a calibration change, as on the simulator."""
+    with background_server(uri) as running:
+
+        async def scenario():
+            async with await FrameClient.connect(running.url) as client:
+                assert client.hello["camera"] == uri
+                await client.request("subscribe", streams=["raw", "index"])
+                first = await client.next_frame({"raw", "index"})
+                assert first.rgb().shape == (480, 640, 3)
+                assert "exposure" in first.record["settings"]
+                reply = await client.request("set_class", name="green", hue=[0, 359])
+                assert reply["ok"]
+                changed = await _frame_with_table(client, reply["lut_version"])
+                assert changed.sequence >= first.sequence
+
+        run(scenario)
+
+
 # --- calibration ----------------------------------------------------------------------------
 
 
@@ -586,6 +613,13 @@ def test_vision_serve_refuses_what_it_could_never_save_and_a_taken_port(tmp_path
     assert "unknown config suffix" in capsys.readouterr().err
     assert main(["serve", "--config", str(tmp_path / "no" / "field.toml"), "--no-camctl"]) == 1
     assert "is not a directory" in capsys.readouterr().err
+    for option, value, why in [
+        ("--port", "70000", "a port 0..65535"),
+        ("--max-fps", "-3", "frames a second >= 0"),
+    ]:
+        with pytest.raises(SystemExit) as stopped:
+            main(["serve", option, value])
+        assert stopped.value.code == 2 and why in capsys.readouterr().err
     taken = socket.socket()
     taken.bind(("127.0.0.1", 0))
     taken.listen()
@@ -600,3 +634,60 @@ def test_the_protocol_header_is_the_documented_28_bytes():
     assert HEADER.size == 28
     text = Path(__file__).parents[2].joinpath("docs", "frame_server.md").read_text()
     assert "28-byte" in text and "HVWS" in text
+
+
+def test_vision_serve_prints_where_publishes_to_the_team_and_stops_cleanly(tmp_path):
+    """The command as a user runs it: it says where the pages are, serves them, publishes
+    what it sees to the robot's database (--rtdb) and ends with status 0 on SIGTERM."""
+    import re
+    import signal
+    import subprocess
+    import sys
+
+    from rtdb import RtDB, load_schema, team_schema_path
+
+    env = {**os.environ, "HUMANOID_RTDB_DIR": str(tmp_path)}
+    with RtDB.open(load_schema(team_schema_path()), 2, directory=tmp_path) as mate:
+        server = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "vision.cli",
+                "serve",
+                "--port",
+                "0",
+                "--no-camctl",
+                "--camera",
+                "sim://spl?scenario=static-ball&seed=1",
+                "--rtdb",
+                "1",
+                "--config",
+                str(tmp_path / "field.toml"),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+        try:
+            assert server.stdout is not None
+            lines = [server.stdout.readline() for _ in range(3)]
+            url = re.search(r"viewer on (http://\S+)/", lines[0]).group(1)
+            assert lines[1].strip().endswith(f"{url}/calib")
+            assert "Ctrl-C stops" in lines[2]
+
+            async def one_frame():
+                async with await FrameClient.connect(url) as client:
+                    return await client.next_frame()
+
+            frame = run(one_frame)
+            deadline = time.monotonic() + 10
+            while mate.get(1, "ball") is None and time.monotonic() < deadline:
+                time.sleep(0.1)
+            ball = mate.get(1, "ball")
+            assert ball is not None and ball.value[0] and frame.record["detections"]["ball"]
+        finally:
+            server.send_signal(signal.SIGTERM)
+            _, err = server.communicate(timeout=20)
+    assert server.returncode == 0, err
+    assert "does not exist yet" in err  # --config FILE that saving will create

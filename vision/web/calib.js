@@ -129,6 +129,7 @@ function showPixel(reply) {
   const box = $("pixel-info");
   box.classList.remove("muted");
   box.dataset.x = reply.x; box.dataset.y = reply.y;
+  box.dataset.answers = (parseInt(box.dataset.answers || "0", 10) + 1).toString();
   box.dataset.yuv = reply.yuv.join(","); box.dataset.hsv = reply.hsv.join(",");
   box.dataset.classes = reply.classes.join(",");
   box.textContent = `(${reply.x}, ${reply.y})  Y U V ${reply.yuv.join(" ")}  H S V ${reply.hsv.join(" ")}  classes: ${reply.classes.join(", ") || "none"}`;
@@ -159,6 +160,8 @@ const connection = new HV.Connection({
   frame: (m) => {
     state.record = m.payload;
     $("sequence").textContent = m.payload.sequence + (m.payload.frozen ? " (frozen)" : "");
+    $("sequence").dataset.cameraSequence = m.payload.camera_sequence;
+    $("sequence").dataset.lutVersion = m.payload.lut_version;
   },
   raw_jpeg: (m) => HV.drawPicture($("raw"), m.payload, "image/jpeg").then(drawDrag),
   index: async (m) => {

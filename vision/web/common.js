@@ -99,9 +99,11 @@ const HV = (() => {
 
   function canvasPoint(canvas, event, frameSize) {
     // The camera-frame pixel under the pointer, whatever size the canvas is shown at.
+    // (the image is the canvas's content box: its border is not part of the frame)
     const box = canvas.getBoundingClientRect();
-    const x = Math.floor(((event.clientX - box.left) / box.width) * frameSize[0]);
-    const y = Math.floor(((event.clientY - box.top) / box.height) * frameSize[1]);
+    const left = box.left + canvas.clientLeft, top = box.top + canvas.clientTop;
+    const x = Math.floor(((event.clientX - left) / canvas.clientWidth) * frameSize[0]);
+    const y = Math.floor(((event.clientY - top) / canvas.clientHeight) * frameSize[1]);
     return [Math.min(Math.max(x, 0), frameSize[0] - 1), Math.min(Math.max(y, 0), frameSize[1] - 1)];
   }
 

@@ -1,0 +1,69 @@
+"""Make the README's screenshots of ``vision serve``: the viewer and the calibration page, in
+Debian's chromium (headless, through Playwright), on the simulated field with the packaged
+configuration's camera settings.
+
+Run: python docs/make_screenshots.py   (writes docs/images/serve_viewer.png and serve_calib.png;
+needs chromium and playwright, as the browser tests do)
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from playwright.sync_api import sync_playwright
+
+from vision.commandline import apply_config_settings
+from vision.config import default_config
+from vision.frame_server import BackgroundServer, make_server
+from vision.live_calibration import LiveCalibration
+from vision.pipeline import Pipeline
+
+OUT = Path(__file__).parent / "images"
+CAMERA = "sim://spl?scenario=walk-to-ball&seed=3"
+CHROMIUM_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def main() -> None:
+    config = default_config()
+    with tempfile.TemporaryDirectory() as tmp:
+        server = make_server(
+            CAMERA,
+            Pipeline(config),
+            LiveCalibration(config, Path(tmp) / "field.toml"),
+            port=0,
+            camctl_socket=None,
+        )
+        assert server.vision.camera is not None
+        apply_config_settings(server.vision.camera, config)
+        with BackgroundServer(server) as running, sync_playwright() as playwright:
+            browser = playwright.chromium.launch(
+                executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS, headless=True
+            )
+            page = browser.new_page(viewport={"width": 1480, "height": 780})
+            page.goto(running.url + "/")
+            page.wait_for_function("() => parseInt(sequence.textContent) > 40", timeout=60000)
+            page.screenshot(path=OUT / "serve_viewer.png")
+            page.set_viewport_size({"width": 1480, "height": 900})
+            page.goto(running.url + "/calib")
+            page.wait_for_function("() => parseInt(sequence.textContent) > 3", timeout=60000)
+            page.check("#freeze")
+            page.check("input[name=class][value=orange]")
+            page.hover("#raw", position={"x": 250, "y": 250})
+            page.check("#only")
+            page.wait_for_timeout(1500)
+            page.screenshot(path=OUT / "serve_calib.png")
+            browser.close()
+    print(f"wrote {OUT / 'serve_viewer.png'} and {OUT / 'serve_calib.png'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -71,10 +71,11 @@ def run_maze(
 
         def transmit(pose: dict[str, float]) -> None:
             # The SYNC_WRITE has no reply: wait until the bus has handled it, then let the
-            # servos and the body take the pose's time.
+            # servos and the body take the pose's time. A loaded machine can take its time
+            # over the pseudo-terminal; the physics must not run ahead of the pose.
             before = servos.packets_seen
             robot.set_pose(pose)
-            servos.wait_for_packets(before + 1)
+            servos.wait_for_packets(before + 1, timeout=5.0)
             servos.advance(POSE_S)
             walking.observe()
             camera.robot = walking.state

@@ -43,7 +43,7 @@ def body():
                 for pose in step_poses(command, "r" if k % 2 == 0 else "l"):
                     before = servos.packets_seen
                     robot.set_pose({**pose, "head_pan": 0.0, "head_tilt": 0.0})
-                    servos.wait_for_packets(before + 1)
+                    assert servos.wait_for_packets(before + 1, timeout=10)
                     servos.advance(0.125)
                     walking.observe()
             return walking.state

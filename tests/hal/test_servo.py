@@ -178,7 +178,7 @@ def test_robot_poses_respect_directions_and_limits():
         assert emulated.servos[19].table[5] == 0  # return delay 0 at start
         seen = emulated.packets_seen
         robot.set_pose({"r_hip_pitch": 20.0, "l_hip_pitch": 20.0, "head_pan": -45.0})
-        emulated.wait_for_packets(seen + 1)
+        assert emulated.wait_for_packets(seen + 1, timeout=10)  # slow under load, not lost
         emulated.advance(1.0)
         got = robot.positions(["r_hip_pitch", "l_hip_pitch", "head_pan"])
         assert got == pytest.approx(

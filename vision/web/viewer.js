@@ -4,7 +4,7 @@
 
 const $ = (id) => document.getElementById(id);
 const STAGE_COLOURS = ["#fb4934", "#b8bb26", "#fabd2f", "#83a598", "#d3869b", "#8ec07c", "#fe8019", "#bdae93", "#458588"];
-const state = { hello: null, record: null, index: null, timings: [], shown: [], overlays: new Set(["ball", "goals", "lines", "boundary"]) };
+const state = { hello: null, record: null, index: null, timings: [], fps: [], shown: [], overlays: new Set(["ball", "goals", "lines", "boundary"]) };
 
 function overlay(canvas, record, scale) {
   if (!record) return;
@@ -78,6 +78,18 @@ function plotTimings() {
   });
   ctx.fillStyle = "#ebdbb2";
   ctx.fillText(`${top.toFixed(1)} ms`, 2, 10);
+  // the loop's frame rate over the same frames, on its own scale (right)
+  const fpsTop = Math.max(1, ...state.fps) * 1.1;
+  ctx.strokeStyle = "#ebdbb2";
+  ctx.beginPath();
+  state.fps.forEach((f, i) => {
+    const x = i * bar + bar / 2, y = h - (f / fpsTop) * h;
+    if (i === 0) ctx.moveTo(x, y); else ctx.lineTo(x, y);
+  });
+  ctx.stroke();
+  ctx.textAlign = "right";
+  ctx.fillText(`${fpsTop.toFixed(0)} frames/s —`, w - 2, 10);
+  ctx.textAlign = "left";
   $("legend").innerHTML = stages.map((s, k) => `<span style="color:${STAGE_COLOURS[k % STAGE_COLOURS.length]}">■ ${s}</span>`).join(" ");
 }
 
@@ -88,7 +100,8 @@ function showRecord(record) {
   $("dropped").textContent = record.dropped;
   $("detections").innerHTML = describe(record);
   state.timings.push(record.timings_ms);
-  if (state.timings.length > 120) state.timings.shift();
+  state.fps.push(record.loop_fps);
+  if (state.timings.length > 120) { state.timings.shift(); state.fps.shift(); }
   const now = performance.now();
   state.shown.push(now);
   while (state.shown.length && now - state.shown[0] > 2000) state.shown.shift();

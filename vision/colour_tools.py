@@ -182,8 +182,17 @@ def propose_white(colour: ColourClass, hsv: np.ndarray, field: ColourClass) -> C
         )
     # The candidates' edges blend into the field; the class keeps to their brighter, greyer
     # part, and never reaches the field's own saturation and brightness.
-    s_max = min(int(np.percentile(hsv[..., 1][white], 90)) + SV_MARGIN, int(field_s) - 1)
-    v_min = max(int(np.percentile(hsv[..., 2][white], 10)) - SV_MARGIN, int(field_v) + 1)
+    s_max = min(int(np.percentile(hsv[..., 1][white], 80)) + SV_MARGIN, int(field_s) - 1)
+    v_min = max(int(np.percentile(hsv[..., 2][white], 20)) - SV_MARGIN, int(field_v) + 1)
+    # Nor may it share a colour with the field's class: where both ranges overlap, the one
+    # bound that keeps more of the candidates moves.
+    if s_max >= field.saturation[0] and v_min <= field.value[1]:
+        keep_if_s = (white & (hsv[..., 1] < field.saturation[0])).sum()
+        keep_if_v = (white & (hsv[..., 2] > field.value[1])).sum()
+        if keep_if_s >= keep_if_v:
+            s_max = field.saturation[0] - 1
+        else:
+            v_min = field.value[1] + 1
     return replace(
         colour, hue=(0, 359), saturation=(0, max(s_max, 0)), value=(min(v_min, 255), 255)
     )

@@ -1,0 +1,102 @@
+"""The calibration page's helpers: widening, robust ranges, and the automatic proposals on
+the simulator's harder sensor (nao-v3), against its ground truth and the hand-made classes."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hal
+from vision import colour_tools as ct
+from vision.config import ColourClass, default_config
+
+
+def _class(hue, saturation=(100, 200), value=(100, 200)) -> ColourClass:
+    return ColourClass("test", 0, hue, saturation, value)
+
+
+def test_widening_grows_the_cheaper_side_of_the_hue_circle_and_keeps_what_holds_the_pixel():
+    red = _class((350, 10))
+    assert ct.widen(red, np.array([5, 150, 150])) == red  # already inside
+    assert ct.widen(red, np.array([20, 150, 150])).hue == (350, 20)
+    assert ct.widen(red, np.array([340, 150, 150])).hue == (340, 10)
+    wider = ct.widen(_class((100, 140)), np.array([90, 50, 250]))
+    assert (wider.hue, wider.saturation, wider.value) == ((90, 140), (50, 200), (100, 250))
+    assert wider.contains(np.array([90, 50, 250]))
+
+
+def test_hue_ranges_cut_the_circle_where_no_pixel_is():
+    rng = np.random.default_rng(1)
+    reds = np.concatenate([rng.integers(345, 360, 500), rng.integers(0, 12, 500)])
+    lo, hi = ct.hue_range(reds, (0, 100))
+    assert (lo, hi) == (345, 11)
+    greens = rng.normal(120, 3, 2000).round()
+    lo, hi = ct.hue_range(np.concatenate([greens, [300, 301, 10]]))  # three strays
+    assert 105 <= lo <= 116 and 124 <= hi <= 135
+    with pytest.raises(ValueError, match="no pixels"):
+        ct.hue_range(np.array([], dtype=int))
+
+
+def test_a_region_class_leaves_out_its_few_stray_pixels():
+    rng = np.random.default_rng(2)
+    body = np.stack([rng.normal(30, 2, 980), rng.normal(200, 8, 980), rng.normal(150, 8, 980)], -1)
+    strays = np.array([[120, 40, 250]] * 20)  # a reflection, 2 %
+    found = ct.class_from_pixels(_class((0, 359)), np.concatenate([body, strays]).round())
+    assert found.contains(body.round().astype(int)).mean() > 0.9
+    assert not found.contains(strays).any()
+
+
+def test_the_margins_stop_before_the_pixels_of_another_object():
+    ball = _class((27, 31), (190, 215), (120, 170))
+    post = np.array([[35, 195, 122]] * 200)  # a yellowish post four degrees away
+    grown = ct.grow_margins(ball, post, tolerance=2)
+    assert not grown.contains(post).any()
+    assert grown.hue[0] < 27 and grown.saturation == (180, 225)  # margins where nothing is
+    assert grown.hue[1] < 35
+
+
+@pytest.fixture(scope="module")
+def hard_frames():
+    """Frames of the nao-v3 sensor (the simulator's harder, real-sensor colours and noise)
+    with the packaged camera settings, and their truth."""
+    config = default_config()
+    frames = []
+    for scenario in ("lighting-step", "walk-to-ball", "far-ball"):
+        with hal.open_camera(f"sim://spl?scenario={scenario}&seed=7&sensor=nao-v3") as camera:
+            camera.apply(config.camera)
+            for _ in range(3):
+                frame = camera.capture()
+        frames.append((scenario, ct.frame_yuv_hsv(frame.yuyv)[1], frame.truth))
+    return frames
+
+
+def test_the_proposals_do_about_as_well_as_the_hand_made_classes(hard_frames):
+    config = default_config()
+    for scenario, hsv, truth in hard_frames:
+        packaged_field = config.colour("green").contains(hsv).mean()
+        field = ct.propose_field(config.colour("green"), hsv)
+        assert field.contains(hsv).mean() > packaged_field - 0.05, scenario
+        white = ct.propose_white(config.colour("white"), hsv, field)
+        lines = truth.line_mask
+        assert white.contains(hsv)[lines].mean() > 0.95, scenario
+        assert not (white.contains(hsv) & field.contains(hsv)).any(), scenario
+        x, y = truth.ball_center_px
+        yy, xx = np.mgrid[: hsv.shape[0], : hsv.shape[1]]
+        disc = (xx - x) ** 2 + (yy - y) ** 2 <= (0.9 * truth.ball_radius_px) ** 2
+        ball = ct.propose_from_click(config.colour("orange"), hsv, round(x), round(y))
+        packaged = config.colour("orange").contains(hsv)
+        assert ball.contains(hsv)[disc].mean() > 0.85, scenario
+        assert (ball.contains(hsv) & ~disc).sum() <= (packaged & ~disc).sum(), scenario
+
+
+def test_a_proposal_that_cannot_be_made_says_why(hard_frames):
+    config = default_config()
+    _, hsv, _ = hard_frames[0]
+    grey = np.zeros_like(hsv)
+    grey[..., 2] = 128
+    with pytest.raises(ValueError, match="no coloured pixels"):
+        ct.propose_field(config.colour("green"), grey)
+    with pytest.raises(ValueError, match="propose or set the field first"):
+        ct.propose_white(config.colour("white"), grey, config.colour("green"))
+    with pytest.raises(ValueError, match="outside"):
+        ct.propose_from_click(config.colour("orange"), hsv, 640, 0)

@@ -24,11 +24,8 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import base64
 import json
-import os
 import re
-import socket
 import statistics
 import subprocess
 import sys
@@ -43,7 +40,7 @@ sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__)
 
 import hal  # noqa: E402
 from hal.recording import Recorder  # noqa: E402
-from vision.frame_client import STREAM_OF, FrameClient  # noqa: E402
+from vision.frame_client import STREAM_OF, FrameClient, raw_connection  # noqa: E402
 
 STREAMS = ["raw", "index", "painted"]
 
@@ -96,26 +93,6 @@ async def loop_rate(url: str, seconds: float) -> float:
     return (last["frames"] - first["frames"]) / (last["monotonic_s"] - first["monotonic_s"])
 
 
-def stalled_client(url: str) -> socket.socket:
-    """A WebSocket client that subscribes to every stream and never reads again."""
-    host, port = url.removeprefix("http://").rsplit(":", 1)
-    raw = socket.create_connection((host, int(port)))
-    raw.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-    key = base64.b64encode(os.urandom(16)).decode()
-    raw.sendall(
-        (
-            f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
-            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
-        ).encode()
-    )
-    answer = b""
-    while b"\r\n\r\n" not in answer:
-        answer += raw.recv(1)
-    body = json.dumps({"type": "subscribe", "streams": STREAMS}).encode()
-    raw.sendall(bytes([0x81, 0x80 | len(body)]) + b"\0\0\0\0" + body)
-    return raw
-
-
 async def reading_client(url: str, stop: asyncio.Event) -> dict[str, dict[str, float]]:
     """Read every stream until ``stop``: per stream, frames a second and latency."""
     async with await FrameClient.connect(url) as client:
@@ -147,7 +124,7 @@ async def reading_client(url: str, stop: asyncio.Event) -> dict[str, dict[str, f
 
 
 async def with_clients(url: str, readers: int, stalled: int, seconds: float) -> dict:
-    stalls = [stalled_client(url) for _ in range(stalled)]
+    stalls = [raw_connection(url, STREAMS) for _ in range(stalled)]
     stop = asyncio.Event()
     tasks = [asyncio.create_task(reading_client(url, stop)) for _ in range(readers)]
     await asyncio.sleep(1.0)  # connected and streaming before the window opens

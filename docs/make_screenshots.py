@@ -8,11 +8,15 @@ needs chromium and playwright, as the browser tests do)
 
 from __future__ import annotations
 
+import sys
 import tempfile
 from pathlib import Path
 
 from playwright.sync_api import sync_playwright
 
+# The browser's flags are the browser tests' own (run from anywhere: the tests are beside us).
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from tests.vision.test_browser import CHROMIUM, CHROMIUM_ARGS
 from vision.commandline import apply_config_settings
 from vision.config import default_config
 from vision.frame_server import BackgroundServer, make_server
@@ -21,15 +25,6 @@ from vision.pipeline import Pipeline
 
 OUT = Path(__file__).parent / "images"
 CAMERA = "sim://spl?scenario=walk-to-ball&seed=3"
-CHROMIUM_ARGS = [
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 
 
 def main() -> None:
@@ -46,7 +41,7 @@ def main() -> None:
         apply_config_settings(server.vision.camera, config)
         with BackgroundServer(server) as running, sync_playwright() as playwright:
             browser = playwright.chromium.launch(
-                executable_path="/usr/bin/chromium", args=CHROMIUM_ARGS, headless=True
+                executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
             )
             page = browser.new_page(viewport={"width": 1480, "height": 780})
             page.goto(running.url + "/")

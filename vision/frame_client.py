@@ -16,8 +16,12 @@ requests by ``id``, and everything else waits in ``messages`` in the order it ca
 from __future__ import annotations
 
 import asyncio
+import base64
 import contextlib
 import itertools
+import json
+import os
+import socket
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -170,3 +174,53 @@ class FrameClient:
                     frame.arrived_ns[stream] = arrived
             if frame is not None and streams <= frame.images.keys():
                 return frame
+
+
+def raw_connection(
+    url: str, streams: list[str] | None = None, *, receive_buffer: int = 4096
+) -> socket.socket:
+    """A WebSocket opened by hand, subscribed to ``streams`` (default: every image stream),
+    and its bare socket returned: for trying a server against clients that misbehave (one that
+    never reads, sends garbage, or goes away mid-frame), which a well-behaved client library
+    cannot be made to be. ``receive_buffer`` keeps the kernel from reading much on its behalf.
+    """
+    host, port = url.removeprefix("http://").rstrip("/").rsplit(":", 1)
+    raw = socket.create_connection((host, int(port)), timeout=10)
+    raw.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, receive_buffer)
+    key = base64.b64encode(os.urandom(16)).decode()
+    raw.sendall(
+        (
+            f"GET /ws HTTP/1.1\r\nHost: {host}:{port}\r\nUpgrade: websocket\r\n"
+            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
+        ).encode()
+    )
+    answer = b""
+    while b"\r\n\r\n" not in answer:
+        chunk = raw.recv(1)
+        if not chunk:
+            raise VisionError(f"{url} closed the connection during the handshake")
+        answer += chunk
+    status = answer.split(b"\r\n", 1)[0]
+    if b" 101 " not in status:
+        raw.close()
+        raise VisionError(f"{url} refused the WebSocket: {status.decode(errors='replace')}")
+    request = {"type": "subscribe", "streams": streams or ["raw", "index", "painted"]}
+    send_text_frame(raw, json.dumps(request))
+    return raw
+
+
+def client_frame_header(opcode: int, length: int) -> bytes:
+    """A client WebSocket frame's header for a payload of ``length`` bytes (masked, as a
+    client must, with a zero key: the payload then goes as it is)."""
+    if length < 126:
+        head = bytes([0x80 | opcode, 0x80 | length])
+    elif length < 1 << 16:
+        head = bytes([0x80 | opcode, 0x80 | 126]) + length.to_bytes(2, "big")
+    else:
+        head = bytes([0x80 | opcode, 0x80 | 127]) + length.to_bytes(8, "big")
+    return head + b"\0\0\0\0"
+
+
+def send_text_frame(raw: socket.socket, text: str) -> None:
+    data = text.encode()
+    raw.sendall(client_frame_header(0x1, len(data)) + data)

@@ -4,8 +4,6 @@ page would use it: streams, calibration requests, saving, recording, security an
 from __future__ import annotations
 
 import asyncio
-import base64
-import json
 import os
 import socket
 import struct
@@ -22,7 +20,12 @@ from tests.vision.serving import background_server, record_frames, run
 from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
 from vision.config import load_config, to_toml
 from vision.errors import VisionError
-from vision.frame_client import FrameClient
+from vision.frame_client import (
+    FrameClient,
+    client_frame_header,
+    raw_connection,
+    send_text_frame,
+)
 from vision.frame_server import Malformed, parse_request
 from vision.index import index_image
 from vision.lut import build_lut
@@ -191,6 +194,13 @@ def test_the_real_backends_serve_like_the_simulator(uri):
 # --- calibration ----------------------------------------------------------------------------
 
 
+async def _freeze(client, frames) -> np.ndarray:
+    """Freeze the client's frame; the YUYV bytes of the recorded frame it froze."""
+    assert (await client.request("freeze", on=True))["ok"]
+    frame = await client.next_frame()
+    return frames[frame.record["camera_sequence"]].yuyv
+
+
 async def _frame_with_table(client, version, streams=frozenset({"index"})):
     """The first frame classified by table ``version`` or a later one."""
     while True:
@@ -259,10 +269,7 @@ def test_hovering_reports_what_vision_colorspace_computes_and_which_classes_hold
 
         async def scenario():
             async with await FrameClient.connect(running.url) as client:
-                await client.request("freeze", on=True)
-                frame = await client.next_frame()
-                yuyv = frames[frame.record["camera_sequence"]].yuyv
-                yuv = yuyv_to_yuv444(yuyv)
+                yuv = yuyv_to_yuv444(await _freeze(client, frames))
                 config = running.server.calibration.config
                 for x, y in [(0, 0), (321, 400), (639, 479), (101, 37)]:
                     reply = await client.request("pixel", x=x, y=y)
@@ -282,10 +289,7 @@ def test_widening_takes_the_pixel_and_a_region_sets_the_class_from_its_pixels(tm
 
         async def scenario():
             async with await FrameClient.connect(running.url) as client:
-                await client.request("freeze", on=True)
-                frame = await client.next_frame()
-                yuyv = frames[frame.record["camera_sequence"]].yuyv
-                hsv = yuv_to_hsv(yuyv_to_yuv444(yuyv))
+                hsv = yuv_to_hsv(yuyv_to_yuv444(await _freeze(client, frames)))
                 # a pixel no ball colour holds: the field near the bottom
                 x, y = 320, 470
                 assert "orange" not in (await client.request("pixel", x=x, y=y))["classes"]
@@ -492,37 +496,7 @@ def test_a_websocket_from_another_origin_and_a_foreign_host_name_are_refused():
 def _handshake(port: int) -> socket.socket:
     """A raw WebSocket connection that has subscribed to every stream, for clients that then
     misbehave."""
-    raw = socket.create_connection(("127.0.0.1", port), timeout=10)
-    raw.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4096)
-    key = base64.b64encode(os.urandom(16)).decode()
-    raw.sendall(
-        (
-            f"GET /ws HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
-            f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n\r\n"
-        ).encode()
-    )
-    answer = b""
-    while b"\r\n\r\n" not in answer:
-        answer += raw.recv(1)
-    assert b" 101 " in answer.split(b"\r\n")[0]
-    _send_text(raw, json.dumps({"type": "subscribe", "streams": ["raw", "index", "painted"]}))
-    return raw
-
-
-def _frame_header(opcode: int, length: int) -> bytes:
-    """A masked client frame's header (the mask key is zero, so the payload goes as is)."""
-    if length < 126:
-        head = struct.pack("!BB", 0x80 | opcode, 0x80 | length)
-    elif length < 1 << 16:
-        head = struct.pack("!BBH", 0x80 | opcode, 0x80 | 126, length)
-    else:
-        head = struct.pack("!BBQ", 0x80 | opcode, 0x80 | 127, length)
-    return head + b"\0\0\0\0"
-
-
-def _send_text(raw: socket.socket, text: str) -> None:
-    data = text.encode()
-    raw.sendall(_frame_header(0x1, len(data)) + data)
+    return raw_connection(f"http://127.0.0.1:{port}")
 
 
 def _closed(raw: socket.socket, timeout: float = 10.0) -> bool:
@@ -560,13 +534,13 @@ def test_clients_that_stall_send_garbage_or_huge_messages_or_vanish_hurt_no_one_
                 # garbage text, a binary message, and a 100 MB message: each closes its own
                 # connection, which the server logs.
                 garbage = _handshake(port)
-                _send_text(garbage, "this is not JSON")
+                send_text_frame(garbage, "this is not JSON")
                 binary = _handshake(port)
-                binary.sendall(_frame_header(0x2, 3) + b"abc")
+                binary.sendall(client_frame_header(0x2, 3) + b"abc")
                 huge = _handshake(port)
                 size = 100 * 1024 * 1024
                 with pytest.raises(OSError):  # the server hangs up long before 100 MB
-                    huge.sendall(_frame_header(0x1, size))
+                    huge.sendall(client_frame_header(0x1, size))
                     chunk = b" " * (1 << 20)
                     for _ in range(size // len(chunk)):
                         huge.sendall(chunk)

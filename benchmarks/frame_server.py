@@ -2,8 +2,9 @@
 
 A ``vision serve`` process serves a camera, and this process is its clients, in one run:
 
-* the loop's frame rate (from ``/status``) with no client, with 1 and with 4 clients, one of
-  the 4 stalled (it subscribes to every stream, then never reads a byte);
+* the loop's frame rate (from ``/status``) with no client (before the clients and after them,
+  so the machine's own drift shows), with 1 and with 4 clients, one of the 4 stalled (it
+  subscribes to every stream, then never reads a byte);
 * frames per second and latency per stream to each reading client (latency: from the server's
   ``CLOCK_MONOTONIC`` when the frame's detections were ready, in its message header, to the
   message's arrival here, on the same clock);
@@ -196,17 +197,22 @@ async def measure(camera: str, seconds: float, max_fps: float) -> dict:
     process, url = start_server(camera, max_fps)
     try:
         await asyncio.sleep(2.0)  # the first frames build the pipeline's caches
-        idle = await loop_rate(url, seconds)
+        idle_before = await loop_rate(url, seconds)
         one = await with_clients(url, 1, 0, seconds)
         four = await with_clients(url, 3, 1, seconds)
+        await asyncio.sleep(1.0)  # the clients are gone
+        idle_after = await loop_rate(url, seconds)
         slider = await slider_latency(url, 20)
     finally:
         process.terminate()
         process.wait(10)
+    # No client before and after the clients: the machine's own drift shows as their spread.
+    idle = (idle_before + idle_after) / 2
     return {
         "camera": camera,
         "max_fps": max_fps,
         "loop_fps_no_client": round(idle, 2),
+        "loop_fps_no_client_before_after": [round(idle_before, 2), round(idle_after, 2)],
         "one_client": one,
         "four_clients_one_stalled": four,
         "loss_with_four_percent": round(100 * (1 - four["loop_fps"] / idle), 1),
@@ -234,7 +240,11 @@ def main() -> int:
         return 0
     idle = result["loop_fps_no_client"]
     print(f"camera: a recording of the simulator, replayed; loop limit {args.max_fps:g} frames/s")
-    print(f"vision loop, no client:              {idle:6.2f} frames/s")
+    before, after = result["loop_fps_no_client_before_after"]
+    print(
+        f"vision loop, no client:              {idle:6.2f} frames/s "
+        f"(mean of {before:.2f} before the clients and {after:.2f} after)"
+    )
     print(f"vision loop, 1 client:               {result['one_client']['loop_fps']:6.2f} frames/s")
     four = result["four_clients_one_stalled"]
     print(

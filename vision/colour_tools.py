@@ -40,6 +40,27 @@ def frame_yuv_hsv(yuyv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return yuv, yuv_to_hsv(yuv)
 
 
+def pixel_values(yuyv: np.ndarray, x: int, y: int) -> tuple[list[int], list[int]]:
+    """One pixel's Y U V (its macropixel's chroma) and H S V, as ``vision.colorspace``
+    computes them, from a YUYV ``(H, 2W)`` frame."""
+    pair = yuyv_to_yuv444(yuyv[y : y + 1, (x // 2) * 4 : (x // 2) * 4 + 4])[0, x % 2]
+    return [int(c) for c in pair], [int(c) for c in yuv_to_hsv(pair)]
+
+
+def class_from_region(yuyv: np.ndarray, colour: ColourClass, rect: list[int]) -> ColourClass:
+    """``colour`` set from the pixels of the rectangle ``[x0, y0, x1, y1]`` (frame pixels,
+    either corner first, clipped to the frame) of a YUYV frame (``class_from_pixels``)."""
+    h, w = yuyv.shape[0], yuyv.shape[1] // 2
+    x0, x1 = sorted((max(0, min(rect[0], w)), max(0, min(rect[2], w))))
+    y0, y1 = sorted((max(0, min(rect[1], h)), max(0, min(rect[3], h))))
+    if x1 - x0 < 2 or y1 - y0 < 2:
+        raise ValueError("drag a rectangle of at least 2x2 pixels inside the frame")
+    x0 -= x0 % 2  # whole macropixels: each holds two pixels' chroma
+    x1 += x1 % 2
+    _, hsv = frame_yuv_hsv(yuyv[y0:y1, 2 * x0 : 2 * x1])
+    return class_from_pixels(colour, hsv)
+
+
 def classes_holding(config: Config, hsv: np.ndarray) -> list[str]:
     """The names of the classes whose box holds one HSV value ``(3,)``."""
     return [c.name for c in config.colours if bool(c.contains(np.asarray(hsv)))]

@@ -17,36 +17,24 @@ however many clients want the same stream) and sends them; while a client is slo
 it could not take are skipped and counted (``dropped``), and a client that stops reading
 blocks only its own sender.
 
-Requests (text messages, one JSON object each, with ``type`` and an optional ``id`` echoed in
-the reply): ``subscribe`` (streams, ``raw_format`` jpeg or png, ``quality`` 1..100,
-``max_fps``), ``freeze`` (on), ``pixel`` (x, y), ``histograms``, ``set_class`` (name, and
-any of hue, saturation, value as [min, max]), ``widen`` (name, x, y), ``region`` (name,
-rect [x0, y0, x1, y1]), ``auto`` (what: field, white or ball; x, y for the ball), ``save``,
-``record`` (on). Pixel coordinates are the camera frame's. A request that is not such an
-object closes its connection (logged); one that is well formed but cannot be done (an unknown
-class, a range outside 0..255) is answered with ``ok: false`` and the reason.
-
-Security: bound to a loopback address, the server answers only requests addressed to a
-loopback name (against DNS rebinding). Bound elsewhere, every page, stream and action needs the
-token printed at start, given as ``?token=`` (the page then keeps it in a cookie), as an
-``Authorization: token ...`` header or as that cookie. A WebSocket upgrade from a browser
-must come from the server's own origin.
+Requests (``vision.server_requests``): ``subscribe``, ``freeze``, ``pixel``, ``histograms``,
+``set_class``, ``widen``, ``region``, ``auto``, ``save``, ``record``. Pixel coordinates are the
+camera frame's. A request that is not of the protocol closes its connection (logged); one that
+is well formed but cannot be done (an unknown class, a range outside 0..255) is answered with
+``ok: false`` and the reason. Who may connect: ``vision.server_security``. What each stream's
+payload is: ``vision.stream_encoding``.
 """
 
 from __future__ import annotations
 
 import asyncio
 import contextlib
-import hmac
-import io
-import ipaddress
-import json
 import logging
 import secrets
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Awaitable, Callable
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from importlib import resources
@@ -59,43 +47,28 @@ from aiohttp import WSMsgType, web
 import hal
 from hal.geometry import CameraPose
 from vision import colour_tools
-from vision.colorspace import yuyv_to_rgb
 from vision.daemon_link import DaemonUnreachable, ask_daemon
 from vision.errors import VisionError
 from vision.index import index_image, palette
 from vision.live_calibration import LiveCalibration, class_json
-from vision.painting import paint_detections
 from vision.pipeline import Detections, Pipeline
 from vision.profile import Profile
+from vision.server_requests import STREAMS, Malformed, parse_request
+from vision.server_security import guard, is_loopback, same_origin
+from vision.stream_encoding import ENCODERS
 from vision.stream_protocol import (
     MAX_CLIENT_MESSAGE,
     VERSION,
     MessageType,
     pack,
-    pack_index,
     pack_json,
 )
 from vision.vision_loop import Snapshot, VisionLoop
 
 log = logging.getLogger(__name__)
 
-STREAMS = ("frame", "raw", "index", "painted")
-REQUESTS = (
-    "subscribe",
-    "freeze",
-    "pixel",
-    "histograms",
-    "set_class",
-    "widen",
-    "region",
-    "auto",
-    "save",
-    "record",
-)
 PAGES = {"/": "viewer.html", "/calib": "calib.html"}
 STATIC = ("common.js", "viewer.js", "calib.js", "style.css")
-TOKEN_COOKIE = "humanoid_vision_token"
-LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")
 #: Encoded images kept for clients that ask for the same frame a moment later.
 ENCODED_CACHE = 24
 #: A client silent this long (no pong) is closed: heartbeats find dead laptops.
@@ -103,91 +76,6 @@ HEARTBEAT_S = 20.0
 CAMCTL_POLL_S = 1.0
 #: How long a request that needs a frame waits for the camera's first one.
 FIRST_FRAME_S = 10.0
-
-
-class Malformed(ValueError):
-    """A client message that is not a request of this protocol."""
-
-
-def is_loopback(host: str) -> bool:
-    if host in LOOPBACK_NAMES:
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
-def _host_name(host_header: str) -> str:
-    """The name in a ``Host`` header, without its port (``[::1]:5000`` -> ``::1``)."""
-    if host_header.startswith("["):
-        return host_header[1 : host_header.find("]")]
-    return host_header.rsplit(":", 1)[0] if host_header.count(":") == 1 else host_header
-
-
-def _int(request: dict[str, Any], key: str, lo: int, hi: int) -> int:
-    value = request.get(key)
-    if isinstance(value, bool) or not isinstance(value, int) or not lo <= value <= hi:
-        raise Malformed(f"{request['type']}: {key} must be a whole number {lo}..{hi}")
-    return value
-
-
-def _pair(value: Any, what: str) -> tuple[int, int]:
-    if (
-        not isinstance(value, list)
-        or len(value) != 2
-        or not all(isinstance(v, int) and not isinstance(v, bool) for v in value)
-    ):
-        raise Malformed(f"{what} must be [min, max] as whole numbers")
-    return value[0], value[1]
-
-
-def parse_request(text: str) -> dict[str, Any]:
-    """A client's text message as a request, or ``Malformed`` saying what is wrong with it."""
-    try:
-        request = json.loads(text)
-    except ValueError as exc:
-        raise Malformed(f"not JSON ({exc})") from None
-    if not isinstance(request, dict):
-        raise Malformed(f"a request is a JSON object, got {type(request).__name__}")
-    kind = request.get("type")
-    if kind not in REQUESTS:
-        raise Malformed(f"unknown request type {kind!r}; types: {', '.join(REQUESTS)}")
-    if "name" in request and not isinstance(request["name"], str):
-        raise Malformed(f"{kind}: name must be text")
-    if kind == "subscribe":
-        streams = request.get("streams", [])
-        if not isinstance(streams, list) or not all(s in STREAMS for s in streams):
-            raise Malformed(f"subscribe: streams must be a list of {', '.join(STREAMS)}")
-        if request.get("raw_format", "jpeg") not in ("jpeg", "png"):
-            raise Malformed("subscribe: raw_format must be jpeg or png")
-        if "quality" in request:
-            _int(request, "quality", 1, 100)
-        if "max_fps" in request:
-            _int(request, "max_fps", 0, 120)
-    elif kind in ("freeze", "record"):
-        if not isinstance(request.get("on"), bool):
-            raise Malformed(f"{kind}: on must be true or false")
-    elif kind in ("pixel", "widen") or (kind == "auto" and request.get("what") == "ball"):
-        _int(request, "x", 0, 65535)
-        _int(request, "y", 0, 65535)
-    if kind == "set_class":
-        for key in ("hue", "saturation", "value"):
-            if key in request:
-                _pair(request[key], f"set_class: {key}")
-    elif kind == "region":
-        rect = request.get("rect")
-        if (
-            not isinstance(rect, list)
-            or len(rect) != 4
-            or not all(isinstance(v, int) and not isinstance(v, bool) for v in rect)
-        ):
-            raise Malformed("region: rect must be [x0, y0, x1, y1] as whole numbers")
-    elif kind == "auto" and request.get("what") not in ("field", "white", "ball"):
-        raise Malformed("auto: what must be field, white or ball")
-    if kind in ("set_class", "widen", "region") and "name" not in request:
-        raise Malformed(f"{kind}: name the colour class")
-    return request
 
 
 @dataclass(eq=False)
@@ -273,7 +161,8 @@ class FrameServer:
     # --- the app ------------------------------------------------------------------------------
 
     def app(self) -> web.Application:
-        app = web.Application(middlewares=[self._guard], client_max_size=MAX_CLIENT_MESSAGE)
+        checked = guard(loopback=self.loopback, require_token=self.require_token, token=self.token)
+        app = web.Application(middlewares=[checked], client_max_size=MAX_CLIENT_MESSAGE)
         for route in PAGES:
             app.router.add_get(route, self._page)
         app.router.add_get("/static/{name}", self._static)
@@ -342,40 +231,6 @@ class FrameServer:
 
     # --- security ---------------------------------------------------------------------------
 
-    @web.middleware
-    async def _guard(
-        self, request: web.Request, handler: Callable[[web.Request], Awaitable[web.StreamResponse]]
-    ) -> web.StreamResponse:
-        if self.loopback and not is_loopback(_host_name(request.host)):
-            log.warning(
-                "refused %s %s: Host %r is not loopback", request.remote, request.path, request.host
-            )
-            raise web.HTTPForbidden(text="this server answers only on its loopback address\n")
-        if self.require_token:
-            given = (
-                request.query.get("token")
-                or request.cookies.get(TOKEN_COOKIE)
-                or request.headers.get("Authorization", "").removeprefix("token ").strip()
-            )
-            if not given or not hmac.compare_digest(given.encode(), self.token.encode()):
-                log.warning(
-                    "refused %s %s: %s token",
-                    request.remote,
-                    request.path,
-                    "wrong" if given else "no",
-                )
-                raise web.HTTPForbidden(
-                    text="this server needs its token: open the address it printed at start\n"
-                )
-        response = await handler(request)
-        if (
-            self.require_token
-            and "token" in request.query
-            and not isinstance(response, web.WebSocketResponse)
-        ):
-            response.set_cookie(TOKEN_COOKIE, self.token, httponly=True, samesite="Strict")
-        return response
-
     # --- pages ---------------------------------------------------------------------------
 
     @staticmethod
@@ -413,9 +268,7 @@ class FrameServer:
     # --- WebSocket --------------------------------------------------------------------------
 
     async def _websocket(self, request: web.Request) -> web.WebSocketResponse:
-        origin = request.headers.get("Origin")
-        if origin is not None and origin != f"{request.scheme}://{request.host}":
-            log.warning("refused a WebSocket from %s: origin %s", request.remote, origin)
+        if not same_origin(request):
             raise web.HTTPForbidden(text="a WebSocket from another site is refused\n")
         ws = web.WebSocketResponse(
             max_msg_size=MAX_CLIENT_MESSAGE, heartbeat=HEARTBEAT_S, compress=False
@@ -582,9 +435,8 @@ class FrameServer:
         key = (snap.sequence, version, stream, kind, quality)
         future = self._encoded.get(key)
         if future is None:
-            job = {"raw": _encode_raw, "index": _encode_index, "painted": _encode_painted}[stream]
             future = asyncio.ensure_future(
-                self._run(job, snap, kind, quality, self.calibration.config)
+                self._run(ENCODERS[stream], snap, kind, quality, self.calibration.config)
             )
             self._encoded[key] = future
             while len(self._encoded) > ENCODED_CACHE:
@@ -648,7 +500,7 @@ class FrameServer:
             return {"frozen": request["on"]}
         if kind == "pixel":
             snap, x, y = await self._pixel_of(client, request)
-            yuv, hsv = await self._run(_pixel, snap.frame.yuyv, x, y)
+            yuv, hsv = await self._run(colour_tools.pixel_values, snap.frame.yuyv, x, y)
             return {
                 "x": x,
                 "y": y,
@@ -665,14 +517,16 @@ class FrameServer:
             return await self._change(cal.with_ranges(request["name"], request))
         if kind == "widen":
             snap, x, y = await self._pixel_of(client, request)
-            _, hsv = await self._run(_pixel, snap.frame.yuyv, x, y)
+            _, hsv = await self._run(colour_tools.pixel_values, snap.frame.yuyv, x, y)
             return await self._change(
                 colour_tools.widen(cal.colour(request["name"]), np.array(hsv))
             )
         if kind == "region":
             snap = await self._frame_of(client)
             colour = cal.colour(request["name"])
-            found = await self._run(_from_region, snap.frame.yuyv, colour, request["rect"])
+            found = await self._run(
+                colour_tools.class_from_region, snap.frame.yuyv, colour, request["rect"]
+            )
             return await self._change(found)
         if kind == "auto":
             return await self._auto(client, request)
@@ -765,57 +619,6 @@ class FrameServer:
                         state["same_camera"] = answer.get("camera") == uri
             self.camctl = state
             await asyncio.sleep(CAMCTL_POLL_S)
-
-
-# --- work done in the encoding pool -----------------------------------------------------------
-
-
-def _png(rgb: np.ndarray) -> bytes:
-    from PIL import Image
-
-    out = io.BytesIO()
-    Image.fromarray(rgb).save(out, "PNG", compress_level=1)
-    return out.getvalue()
-
-
-def _encode_raw(snap: Snapshot, kind: MessageType, quality: int, config: Any) -> bytes:
-    from PIL import Image
-
-    rgb = yuyv_to_rgb(snap.frame.yuyv)
-    if kind is MessageType.RAW_PNG:
-        return _png(rgb)
-    out = io.BytesIO()
-    Image.fromarray(rgb).save(out, "JPEG", quality=quality)
-    return out.getvalue()
-
-
-def _encode_index(snap: Snapshot, kind: MessageType, quality: int, config: Any) -> bytes:
-    return pack_index(snap.index)
-
-
-def _encode_painted(snap: Snapshot, kind: MessageType, quality: int, config: Any) -> bytes:
-    return _png(paint_detections(snap.index, snap.detections, config))
-
-
-def _pixel(yuyv: np.ndarray, x: int, y: int) -> tuple[list[int], list[int]]:
-    """One pixel's Y U V (its macropixel's chroma) and H S V, as ``vision.colorspace``
-    computes them."""
-    from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
-
-    pair = yuyv_to_yuv444(yuyv[y : y + 1, (x // 2) * 4 : (x // 2) * 4 + 4])[0, x % 2]
-    return [int(c) for c in pair], [int(c) for c in yuv_to_hsv(pair)]
-
-
-def _from_region(yuyv: np.ndarray, colour: Any, rect: list[int]) -> Any:
-    h, w = yuyv.shape[0], yuyv.shape[1] // 2
-    x0, x1 = sorted((max(0, min(rect[0], w)), max(0, min(rect[2], w))))
-    y0, y1 = sorted((max(0, min(rect[1], h)), max(0, min(rect[3], h))))
-    if x1 - x0 < 2 or y1 - y0 < 2:
-        raise VisionError("drag a rectangle of at least 2x2 pixels inside the frame")
-    x0 -= x0 % 2
-    x1 += x1 % 2
-    _, hsv = colour_tools.frame_yuv_hsv(yuyv[y0:y1, 2 * x0 : 2 * x1])
-    return colour_tools.class_from_pixels(colour, hsv)
 
 
 # --- running it -----------------------------------------------------------------------------

@@ -26,9 +26,9 @@ from vision.frame_client import (
     raw_connection,
     send_text_frame,
 )
-from vision.frame_server import Malformed, parse_request
 from vision.index import index_image
 from vision.lut import build_lut
+from vision.server_requests import Malformed, parse_request
 from vision.stream_protocol import (
     HEADER,
     MAX_CLIENT_MESSAGE,

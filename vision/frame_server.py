@@ -229,8 +229,6 @@ class FrameServer:
         self.failure = why
         self.stopped.set()
 
-    # --- security ---------------------------------------------------------------------------
-
     # --- pages ---------------------------------------------------------------------------
 
     @staticmethod
@@ -243,7 +241,13 @@ class FrameServer:
             body=body,
             content_type="text/html",
             charset="utf-8",
-            headers={"Cache-Control": "no-store", "X-Frame-Options": "DENY"},
+            headers={
+                "Cache-Control": "no-store",
+                "X-Frame-Options": "DENY",
+                # Only the server's own scripts and connections; the pages set inline styles.
+                "Content-Security-Policy": "default-src 'self'; img-src 'self' data:; "
+                "style-src 'self' 'unsafe-inline'; connect-src 'self'; frame-ancestors 'none'",
+            },
         )
 
     async def _static(self, request: web.Request) -> web.Response:
@@ -298,7 +302,7 @@ class FrameServer:
                     log.warning("closed %s: %s", client.peer, ws.exception())
                     break
         except ConnectionError:
-            pass  # gone before its hello was sent
+            pass  # the client went away while we wrote to it
         finally:
             if sender is not None:
                 sender.cancel()
@@ -310,16 +314,20 @@ class FrameServer:
             for data in messages:
                 await client.ws.send_bytes(data)
 
+    def _roles(self) -> dict[str, str]:
+        """The classes the profile uses for the field, the lines and the ball."""
+        p = self.profile
+        return {"field": p.field_colour, "white": p.lines.colour, "ball": p.ball.colour}
+
     def _hello(self) -> dict[str, Any]:
         info = self.vision.info
-        p = self.profile
         return {
             "protocol": VERSION,
             "camera": None if info is None else info.uri,
             "frame_size": None if info is None else [info.width, info.height],
             "classes": [class_json(c) for c in self.calibration.config.colours],
             "palette": self._palette.tolist(),
-            "roles": {"field": p.field_colour, "white": p.lines.colour, "ball": p.ball.colour},
+            "roles": self._roles(),
             "streams": list(STREAMS),
             "can_save": self.calibration.path is not None,
             "config_path": None if self.calibration.path is None else str(self.calibration.path),
@@ -535,9 +543,13 @@ class FrameServer:
         assert kind == "record"
         status: dict[str, Any] | None
         if request["on"]:
-            name = time.strftime("serve-%Y%m%d-%H%M%S.mcap")
+            stem = time.strftime("serve-%Y%m%d-%H%M%S")
+            path, n = self.record_dir / f"{stem}.mcap", 1
+            while path.exists():  # a second recording within the same second
+                n += 1
+                path = self.record_dir / f"{stem}-{n}.mcap"
             status = await asyncio.get_running_loop().run_in_executor(
-                None, self.vision.start_recording, self.record_dir / name
+                None, self.vision.start_recording, path
             )
         else:
             status = await asyncio.get_running_loop().run_in_executor(
@@ -546,7 +558,7 @@ class FrameServer:
         return {"recording": status, "on": request["on"]}
 
     async def _auto(self, client: _Client, request: dict[str, Any]) -> dict[str, Any]:
-        cal, roles = self.calibration, self._hello()["roles"]
+        cal, roles = self.calibration, self._roles()
         what = request["what"]
         name = request.get("name") or roles[what]
         colour = cal.colour(name)
@@ -576,8 +588,8 @@ class FrameServer:
         result = await asyncio.get_running_loop().run_in_executor(
             self._edits, self.calibration.apply
         )
-        if result is None:
-            return
+        if result is None or result[1] < self.lut_version:
+            return  # another update got there first
         lut, version = result
         self.lut, self.lut_version = result
         self.vision.set_lut(lut, version)

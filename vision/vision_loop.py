@@ -84,16 +84,22 @@ class _RecordingWriter:
             self.dropped += 1
 
     def _write(self) -> None:
+        # After a failed write (a full disk) the queue is still emptied, so neither the vision
+        # loop nor ``close`` ever waits on it; the file keeps what it has, and says why.
+        while (frame := self._queue.get()) is not None:
+            if self.error is not None:
+                continue
+            try:
+                self.recorder.write(frame)
+                self.frames += 1
+            except Exception as exc:
+                self.error = str(exc)
+                log.error("recording %s stopped: %s", self.path, exc)
         try:
-            while (frame := self._queue.get()) is not None:
-                if self.error is None:
-                    self.recorder.write(frame)
-                    self.frames += 1
-        except Exception as exc:  # a full disk: the file keeps what it has, and says so
-            self.error = str(exc)
-            log.error("recording %s stopped: %s", self.path, exc)
-        finally:
             self.recorder.close()
+        except Exception as exc:
+            self.error = self.error or str(exc)
+            log.error("recording %s did not close cleanly: %s", self.path, exc)
 
     def close(self) -> None:
         self._queue.put(None)
@@ -152,6 +158,7 @@ class VisionLoop:
         self._before_frame = before_frame
         self._stop = threading.Event()
         self._pending_lut: tuple[np.ndarray, int] | None = None
+        self._pending_lock = threading.Lock()
         self._commands: queue.Queue[tuple[Callable[[], Any], queue.Queue[Any]]] = queue.Queue()
         self._camera: hal.Camera | None = None
         self._thread: threading.Thread | None = None
@@ -197,7 +204,8 @@ class VisionLoop:
 
     def set_lut(self, lut: np.ndarray, version: int) -> None:
         """Classify with ``lut`` from the next frame on (``version`` marks the frames)."""
-        self._pending_lut = (lut, version)
+        with self._pending_lock:
+            self._pending_lut = (lut, version)
 
     def fps(self) -> float:
         """Frames a second over the last (up to) 60 frames."""
@@ -285,9 +293,9 @@ class VisionLoop:
             return self._camera.capture()
 
     def _turn(self) -> None:
-        pending = self._pending_lut
+        with self._pending_lock:
+            pending, self._pending_lut = self._pending_lut, None
         if pending is not None:
-            self._pending_lut = None
             self.pipeline.lut, self.lut_version = pending
         frame = self._capture()
         if not frame.yuyv.flags.owndata:  # a zero_copy view of a driver buffer: it is reused

@@ -395,6 +395,35 @@ def test_a_recording_started_from_the_viewer_replays_with_file(tmp_path):
         assert camera.capture().yuyv.shape == (480, 1280)
 
 
+def test_a_recording_that_fills_the_disk_says_so_and_stops_nothing(tmp_path, monkeypatch):
+    from hal.recording import Recorder
+
+    written = []
+
+    def write(self, frame):
+        if len(written) >= 2:
+            raise OSError(28, "No space left on device")
+        written.append(frame)
+
+    monkeypatch.setattr(Recorder, "write", write)
+    with background_server(record_dir=tmp_path) as running:
+
+        async def scenario():
+            async with await FrameClient.connect(running.url) as client:
+                await client.request("subscribe", streams=["index"])
+                assert (await client.request("record", on=True))["ok"]
+                while True:
+                    status = (await client.next_frame()).record["recording"]
+                    if status and status["error"]:
+                        break
+                assert "No space left" in status["error"] and status["frames"] == 2
+                await _still_served(running, client, frames=12)  # past the writer's queue
+                return await client.request("record", on=False)
+
+        stopped = run(scenario)
+    assert stopped["ok"] and stopped["recording"]["frames"] == 2
+
+
 def test_the_viewer_shows_the_calibration_daemon_on_the_same_camera(tmp_path):
     import threading
 

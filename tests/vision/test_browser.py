@@ -208,6 +208,32 @@ def test_calibration_hover_slider_and_shift_click(page, one_frame, tmp_path):
         page.screenshot(path=ARTIFACTS / "calib.png", full_page=True)
 
 
+def test_dragging_a_region_and_clicking_the_ball_set_their_classes(page, one_frame):
+    uri, frame = one_frame
+    hsv = yuv_to_hsv(yuyv_to_yuv444(frame.yuyv))
+    with background_server(uri) as running:
+        page.goto(running.url + "/calib")
+        _wait_frames(page, 2)
+        _select(page, "sky_blue")
+        box = page.locator("#raw").bounding_box()
+        start, end = _raw_point(page, 200, 400), _raw_point(page, 440, 470)
+        page.mouse.move(box["x"] + start["x"], box["y"] + start["y"])
+        page.mouse.down()
+        page.mouse.move(box["x"] + end["x"], box["y"] + end["y"], steps=5)
+        page.mouse.up()
+        page.wait_for_selector("#message:has-text('set from the region')")
+        sky = running.server.calibration.config.colour("sky_blue")
+        assert sky.contains(hsv[402:468, 202:438]).mean() > 0.9
+        # auto: ball, then a click on it
+        x, y = (round(c) for c in frame.truth.ball_center_px)
+        page.click("#auto-ball")
+        page.click("#raw", position=_raw_point(page, x, y))
+        page.wait_for_selector("#message:has-text('from the clicked ball')")
+        orange = running.server.calibration.config.colour("orange")
+        assert orange.contains(hsv[y - 3 : y + 4, x - 3 : x + 4]).mean() > 0.9
+        assert page.locator("input[name=class][value=orange]").is_checked()
+
+
 def test_calibration_saves_a_config_that_vision_run_loads(page, one_frame, tmp_path, capsys):
     from vision.cli import main
 

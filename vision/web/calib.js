@@ -207,8 +207,8 @@ raw.addEventListener("mouseup", async (event) => {
   const drag = state.drag;
   state.drag = null;
   if (drag && drag.moved && state.current) {
-    const reply = await connection.request({ type: "region", name: state.current, rect: [...drag.start, ...drag.end] });
     state.editStart = performance.now();
+    const reply = await connection.request({ type: "region", name: state.current, rect: [...drag.start, ...drag.end] });
     classChanged(reply);
     if (reply.ok) message(`${state.current} set from the region`);
   }

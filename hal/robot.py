@@ -153,6 +153,9 @@ class Robot:
             self.bus.write(servo_id, "return_delay", 0)
         self.bus.sync_write("moving_speed", dict.fromkeys(ids, speed_deg_s))
         self.bus.sync_write("torque_enable", dict.fromkeys(ids, 1))
+        # A SYNC_WRITE has no reply; a read behind them returns only once the bus has handled
+        # them, so nothing sent next (the first pose) can be taken for them or overtake them.
+        self.bus.read(ids[-1], "torque_enable")
 
     def relax(self) -> None:
         """Torque off on every servo."""

@@ -174,7 +174,7 @@ def test_robot_poses_respect_directions_and_limits():
     frozen = EmulatedServoBus(description.ids, clock=lambda: 0.0)
     with frozen as emulated, DynamixelBus(emulated.port) as bus:
         robot = Robot(bus, description)
-        robot.start()
+        robot.start()  # returns once the bus has handled all of it (its last packet is a read)
         assert emulated.servos[19].table[5] == 0  # return delay 0 at start
         seen = emulated.packets_seen
         robot.set_pose({"r_hip_pitch": 20.0, "l_hip_pitch": 20.0, "head_pan": -45.0})

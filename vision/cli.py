@@ -388,7 +388,7 @@ def _run(args: argparse.Namespace) -> int:
 
 def port_number(text: str) -> int:
     """An ``argparse`` type: a TCP port, 0 (any free one) to 65535."""
-    if not text.isdigit() or int(text) > 65535:
+    if not (text.isascii() and text.isdigit()) or int(text) > 65535:
         raise argparse.ArgumentTypeError(f"expected a port 0..65535, got {text!r}")
     return int(text)
 

@@ -84,7 +84,8 @@ function classChanged(reply) {
   if (!reply.ok) { message(reply.error, false); return; }
   state.classes.set(reply.class.name, reply.class);
   state.waitVersion = reply.lut_version;
-  if (reply.class.name === state.current) showSliders();
+  // (an older answer while the slider is still moving must not pull it back)
+  if (reply.class.name === state.current && !state.pendingEdit) showSliders();
   drawHistograms();
 }
 

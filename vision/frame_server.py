@@ -73,6 +73,9 @@ STATIC = ("common.js", "viewer.js", "calib.js", "style.css")
 ENCODED_CACHE = 24
 #: A client silent this long (no pong) is closed: heartbeats find dead laptops.
 HEARTBEAT_S = 20.0
+#: How long a closing connection waits for the client's own close frame before it is cut:
+#: a client that misbehaves holds nothing of the robot's for longer.
+CLOSE_TIMEOUT_S = 2.0
 CAMCTL_POLL_S = 1.0
 #: How long a request that needs a frame waits for the camera's first one.
 FIRST_FRAME_S = 10.0
@@ -275,7 +278,10 @@ class FrameServer:
         if not same_origin(request):
             raise web.HTTPForbidden(text="a WebSocket from another site is refused\n")
         ws = web.WebSocketResponse(
-            max_msg_size=MAX_CLIENT_MESSAGE, heartbeat=HEARTBEAT_S, compress=False
+            max_msg_size=MAX_CLIENT_MESSAGE,
+            heartbeat=HEARTBEAT_S,
+            timeout=CLOSE_TIMEOUT_S,
+            compress=False,
         )
         await ws.prepare(request)
         client = _Client(ws, peer=str(request.remote))

@@ -1,7 +1,8 @@
 """Colour-calibration helpers behind the calibration page (``vision serve``, ``/calib``).
 
-Each function takes a frame's pixels as HSV (``vision.colorspace``: H in degrees 0..359, S and
-V 0..255) and returns ranges for a ``ColourClass``. Hue is an angle, so a hue range may wrap
+The functions take a frame's pixels as HSV (``vision.colorspace``: H in degrees 0..359, S and
+V 0..255), or its YUYV bytes where they read single pixels or a region, and return ranges for
+a ``ColourClass``. Hue is an angle, so a hue range may wrap
 through 0 (``lo > hi``) and its percentiles are taken after cutting the circle at its widest
 empty gap, where no pixel of the class can be.
 
@@ -98,8 +99,8 @@ def hue_range(
 ) -> tuple[int, int]:
     """The hue range ``(lo, hi)`` in degrees holding the given percentiles of ``hues``.
 
-    The circle is cut in the middle of its widest gap without any of the hues, the hues are
-    unrolled from there, and the percentiles taken on the straight line; ``lo > hi`` when the
+    The circle is cut at its widest gap without any of the hues, the hues are unrolled from
+    the first one after it, and the percentiles taken on the straight line; ``lo > hi`` when the
     range passes through 0 (red).
     """
     hues = np.asarray(hues, dtype=np.int64).ravel() % 360

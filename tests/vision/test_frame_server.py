@@ -694,3 +694,56 @@ def test_vision_serve_prints_where_publishes_to_the_team_and_stops_cleanly(tmp_p
             _, err = server.communicate(timeout=20)
     assert server.returncode == 0, err
     assert "does not exist yet" in err  # --config FILE that saving will create
+
+
+def test_calibrating_from_a_wrong_start_with_three_proposals_finds_the_ball(tmp_path):
+    """What a user does on a new field, through the protocol: a config whose field, white
+    and ball classes are nowhere near their colours; on one frozen frame of the harder nao-v3
+    sensor, auto field, auto white and auto ball (a click on it); save. The saved file then
+    finds the ball in another scenario, with no false ball, where the wrong start found none."""
+    from dataclasses import replace
+
+    from vision.commandline import apply_config_settings
+    from vision.config import default_config, save_config
+    from vision.evaluate import evaluate
+    from vision.pipeline import Pipeline
+
+    packaged = default_config()
+    lost = (300, 305), (250, 255), (250, 255)
+    wrong = replace(
+        packaged,
+        colours=tuple(
+            replace(c, hue=lost[0], saturation=lost[1], value=lost[2])
+            if c.name in ("orange", "green", "white")
+            else c
+            for c in packaged.colours
+        ),
+    )
+    path = tmp_path / "field.toml"
+    save_config(wrong, path)
+    uri = "sim://spl?scenario=lighting-step&seed=3&sensor=nao-v3"
+    with hal.open_camera(uri) as camera:
+        camera.apply(packaged.camera)
+        for _ in range(3):
+            truth = camera.capture().truth
+    x, y = (round(c) for c in truth.ball_center_px)
+    serving = background_server(uri, config=wrong, config_path=path)
+    apply_config_settings(serving.server.vision.camera, packaged)  # as vision serve does
+    with serving as running:
+
+        async def scenario():
+            async with await FrameClient.connect(running.url) as client:
+                for _ in range(3):
+                    await client.next_frame()
+                assert (await client.request("freeze", on=True))["ok"]
+                for what, where in (("field", {}), ("white", {}), ("ball", {"x": x, "y": y})):
+                    assert (await client.request("auto", what=what, **where))["ok"], what
+                assert (await client.request("save"))["ok"]
+
+        run(scenario)
+    elsewhere = "sim://spl?scenario=walk-to-ball&seed=1&sensor=nao-v3"
+    before = evaluate(Pipeline(wrong), elsewhere, 10).figures()
+    after = evaluate(Pipeline(load_config(path)), elsewhere, 40).figures()
+    assert before["ball_detection_rate"] == 0.0
+    assert after["ball_detection_rate"] >= 0.9
+    assert after["ball_false_positives_per_frame"] == 0.0

@@ -22,6 +22,12 @@ from vision.config import ColourClass, Config
 
 #: Percentiles a region's ranges span: a few stray pixels (an edge, a reflection) stay out.
 ROBUST_PERCENTILES = (3.0, 97.0)
+#: Percentiles the field's ranges span. The field is the frame's largest object and the
+#: dominant hue cluster already leaves out every other colour, so its tails are its own
+#: shadows (at the posts' and robots' feet) and highlights, which the goal detector needs,
+#: not strays. On the simulator's two sensors, 3 to 97 lost 47 % to 91 % of the goals in
+#: walk-to-ball; 0.5 to 99.5 finds what the hand-made classes find.
+FIELD_PERCENTILES = (0.5, 99.5)
 #: Slack added on each side of a region's ranges, in hue degrees and S/V levels: the frame's
 #: noise, so the next frame of the same object is still inside.
 HUE_MARGIN_DEG = 4
@@ -178,8 +184,9 @@ def dominant_hue_mask(hsv: np.ndarray, *, bin_deg: int = 4, fall_to: float = 0.1
 
 
 def propose_field(colour: ColourClass, hsv: np.ndarray) -> ColourClass:
-    """The field green: ``colour`` spanning the frame's dominant hue cluster."""
-    return class_from_pixels(colour, hsv[dominant_hue_mask(hsv)])
+    """The field green: ``colour`` spanning the frame's dominant hue cluster
+    (``FIELD_PERCENTILES`` of it, plus the noise margins)."""
+    return class_from_pixels(colour, hsv[dominant_hue_mask(hsv)], FIELD_PERCENTILES)
 
 
 def propose_white(colour: ColourClass, hsv: np.ndarray, field: ColourClass) -> ColourClass:

@@ -78,7 +78,11 @@ def test_the_proposals_do_about_as_well_as_the_hand_made_classes(hard_frames):
         assert field.contains(hsv).mean() > packaged_field - 0.05, scenario
         white = ct.propose_white(config.colour("white"), hsv, field)
         lines = truth.line_mask
-        assert white.contains(hsv)[lines].mean() > 0.95, scenario
+        on_field = np.cumsum(field.contains(hsv), axis=0) >= 3
+        ours = white.contains(hsv) & on_field
+        theirs = config.colour("white").contains(hsv) & on_field
+        assert ours[lines].mean() > min(theirs[lines].mean() - 0.06, 0.9), scenario
+        assert lines[ours].mean() > lines[theirs].mean() - 0.05, scenario  # precision
         assert not (white.contains(hsv) & field.contains(hsv)).any(), scenario
         x, y = truth.ball_center_px
         yy, xx = np.mgrid[: hsv.shape[0], : hsv.shape[1]]

@@ -700,7 +700,8 @@ def test_calibrating_from_a_wrong_start_with_three_proposals_finds_the_ball(tmp_
     """What a user does on a new field, through the protocol: a config whose field, white
     and ball classes are nowhere near their colours; on one frozen frame of the harder nao-v3
     sensor, auto field, auto white and auto ball (a click on it); save. The saved file then
-    finds the ball in another scenario, with no false ball, where the wrong start found none."""
+    finds the ball and the goals in another scenario, with no false ball, where the wrong start
+    found none."""
     from dataclasses import replace
 
     from vision.commandline import apply_config_settings
@@ -747,3 +748,5 @@ def test_calibrating_from_a_wrong_start_with_three_proposals_finds_the_ball(tmp_
     assert before["ball_detection_rate"] == 0.0
     assert after["ball_detection_rate"] >= 0.9
     assert after["ball_false_positives_per_frame"] == 0.0
+    # the goals' own classes were right all along; they need the field at the posts' feet
+    assert after["goal_detection_rate"] >= 0.9 and after["goal_false_frames"] == 0

@@ -18,7 +18,7 @@ import pytest
 
 from tests.vision.serving import background_server, record_frames
 from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
-from vision.config import load_config, save_config
+from vision.config import default_config, load_config, save_config
 
 REQUIRED = os.environ.get("HUMANOID_VISION_BROWSER_TESTS") == "required"
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
@@ -239,7 +239,7 @@ def test_calibration_saves_a_config_that_vision_run_loads(page, one_frame, tmp_p
 
     uri, _ = one_frame
     path = tmp_path / "field.toml"
-    save_config(load_config_default(), path)
+    save_config(default_config(), path)
     with background_server(uri, config=load_config(path), config_path=path) as running:
         page.goto(running.url + "/calib")
         _wait_frames(page, 2)
@@ -253,12 +253,6 @@ def test_calibration_saves_a_config_that_vision_run_loads(page, one_frame, tmp_p
     capsys.readouterr()
     assert main(["run", "--config", str(path), "--frames", "1", "--camera", uri]) == 0
     assert "1 frames from" in capsys.readouterr().out
-
-
-def load_config_default():
-    from vision.config import default_config
-
-    return default_config()
 
 
 def test_a_wrong_token_is_refused_and_the_right_one_opens_both_pages(page):

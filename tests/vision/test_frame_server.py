@@ -18,7 +18,7 @@ import pytest
 import hal
 from tests.vision.serving import background_server, record_frames, run
 from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
-from vision.config import load_config, to_toml
+from vision.config import default_config, load_config, to_toml
 from vision.errors import VisionError
 from vision.frame_client import (
     FrameClient,
@@ -311,7 +311,7 @@ def test_save_writes_a_config_vision_run_loads_and_keeps_the_previous_file(tmp_p
     from vision.cli import main
 
     path = tmp_path / "field.toml"
-    path.write_text(to_toml(load_config_default()))
+    path.write_text(to_toml(default_config()))
     previous = path.read_bytes()
     with background_server(config=load_config(path), config_path=path) as running:
 
@@ -329,12 +329,6 @@ def test_save_writes_a_config_vision_run_loads_and_keeps_the_previous_file(tmp_p
     capsys.readouterr()
     assert main(["run", "--config", str(path), "--frames", "2"]) == 0
     assert "2 frames from sim://spl" in capsys.readouterr().out
-
-
-def load_config_default():
-    from vision.config import default_config
-
-    return default_config()
 
 
 def test_a_server_without_a_config_file_refuses_to_save_and_says_how():
@@ -430,7 +424,6 @@ def test_the_viewer_shows_the_calibration_daemon_on_the_same_camera(tmp_path):
     from camera_ctl.daemon import ContinuousCalibration
     from camera_ctl.service import serve
     from camera_ctl.tuning import load_tuning
-    from vision.config import default_config
 
     uri = "sim://spl?seed=3"
     sock = tmp_path / "camctl.sock"
@@ -705,7 +698,7 @@ def test_calibrating_from_a_wrong_start_with_three_proposals_finds_the_ball(tmp_
     from dataclasses import replace
 
     from vision.commandline import apply_config_settings
-    from vision.config import default_config, save_config
+    from vision.config import save_config
     from vision.evaluate import evaluate
     from vision.pipeline import Pipeline
 

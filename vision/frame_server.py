@@ -36,7 +36,7 @@ import time
 from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -288,32 +288,36 @@ class FrameServer:
         self.clients.add(client)
         sender = None
         try:
-            await self._send(client, [pack_json(MessageType.HELLO, self._hello())])
-            sender = asyncio.create_task(self._send_frames(client))
-            async for message in ws:
-                if message.type == WSMsgType.TEXT:
-                    try:
-                        req = parse_request(message.data)
-                    except Malformed as exc:
-                        log.warning("closed %s: %s", client.peer, exc)
-                        await ws.close(code=1008, message=b"malformed request")
-                        break
-                    reply = await self._answer(client, req)
-                    await self._send(client, [pack_json(MessageType.REPLY, reply)])
-                elif message.type == WSMsgType.BINARY:
-                    log.warning("closed %s: a binary message (requests are JSON text)", client.peer)
-                    await ws.close(code=1003, message=b"requests are JSON text")
-                    break
-                elif message.type == WSMsgType.ERROR:
-                    log.warning("closed %s: %s", client.peer, ws.exception())
-                    break
-        except ConnectionError:
-            pass  # the client went away while we wrote to it
+            with contextlib.suppress(ConnectionError):  # the client went away mid-write
+                await self._send(client, [pack_json(MessageType.HELLO, self._hello())])
+                sender = asyncio.create_task(self._send_frames(client))
+                await self._read_requests(client)
         finally:
             if sender is not None:
                 sender.cancel()
             self.clients.discard(client)
         return ws
+
+    async def _read_requests(self, client: _Client) -> None:
+        """Answer the client's requests until it closes, or close it on a bad message."""
+        ws = client.ws
+        async for message in ws:
+            if message.type == WSMsgType.TEXT:
+                try:
+                    request = parse_request(message.data)
+                except Malformed as exc:
+                    log.warning("closed %s: %s", client.peer, exc)
+                    await ws.close(code=1008, message=b"malformed request")
+                    return
+                reply = await self._answer(client, request)
+                await self._send(client, [pack_json(MessageType.REPLY, reply)])
+            elif message.type == WSMsgType.BINARY:
+                log.warning("closed %s: a binary message (requests are JSON text)", client.peer)
+                await ws.close(code=1003, message=b"requests are JSON text")
+                return
+            elif message.type == WSMsgType.ERROR:
+                log.warning("closed %s: %s", client.peer, ws.exception())
+                return
 
     async def _send(self, client: _Client, messages: list[bytes]) -> None:
         async with client.send_lock:
@@ -387,9 +391,7 @@ class FrameServer:
         if frozen.lut_version != self.lut_version:
             lut, version = self.lut, self.lut_version
             index = await self._run(index_image, frozen.frame.yuyv, lut)
-            frozen = Snapshot(
-                frozen.sequence, frozen.ready_ns, frozen.frame, index, frozen.detections, version
-            )
+            frozen = replace(frozen, index=index, lut_version=version)
             client.frozen = frozen
         return frozen
 
@@ -605,14 +607,7 @@ class FrameServer:
         if latest is not None and latest.lut_version < version:
             index = await self._run(index_image, latest.frame.yuyv, lut)
             if self.latest is latest:
-                self.latest = Snapshot(
-                    latest.sequence,
-                    latest.ready_ns,
-                    latest.frame,
-                    index,
-                    latest.detections,
-                    version,
-                )
+                self.latest = replace(latest, index=index, lut_version=version)
         for client in self.clients:
             client.wake.set()
 
@@ -689,19 +684,13 @@ class BackgroundServer:
     def _run(self) -> None:
         async def main() -> None:
             self._aio = asyncio.get_running_loop()
-            try:
-                await self.server.start()
-            except BaseException as exc:
-                self._error = exc
-                self._ready.set()
-                return
-            self._ready.set()
-            try:
-                await self.server.stopped.wait()
-            finally:
-                await self.server.stop()
+            await serve_until_stopped(self.server, lambda _: self._ready.set(), signals=False)
 
-        asyncio.run(main())
+        try:
+            asyncio.run(main())
+        except BaseException as exc:  # it could not listen, or its camera failed
+            self._error = exc
+            self._ready.set()
 
     def __enter__(self) -> BackgroundServer:
         self._thread.start()
@@ -731,14 +720,17 @@ class BackgroundServer:
         return asyncio.run_coroutine_threadsafe(run(), self._aio).result(self._timeout)
 
 
-async def serve_until_stopped(server: FrameServer, announce: Callable[[FrameServer], None]) -> None:
-    """Start ``server``, call ``announce`` once it listens, and run until SIGINT, SIGTERM or
-    a camera failure (``VisionError``)."""
+async def serve_until_stopped(
+    server: FrameServer, announce: Callable[[FrameServer], None], *, signals: bool = True
+) -> None:
+    """Start ``server``, call ``announce`` once it listens, and run until ``server.stopped``
+    is set (by SIGINT and SIGTERM too, with ``signals``, which only the main thread may
+    handle) or its camera fails (``VisionError``)."""
     import signal
 
     await server.start()
     loop = asyncio.get_running_loop()
-    for sig in (signal.SIGINT, signal.SIGTERM):
+    for sig in (signal.SIGINT, signal.SIGTERM) if signals else ():
         with contextlib.suppress(NotImplementedError, RuntimeError):
             loop.add_signal_handler(sig, server.stopped.set)
     try:

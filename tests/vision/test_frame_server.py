@@ -541,8 +541,10 @@ def _closed(raw: socket.socket, timeout: float = 10.0) -> bool:
 async def _still_served(running, client: FrameClient, frames: int = 5) -> None:
     """The loop goes on making frames and ``client`` keeps getting new ones."""
     wanted = running.server.vision.frames + frames
-    while (await client.next_frame({"index"})).sequence < wanted:
-        pass  # frames already on their way or queued at the client are older than wanted
+    # Frames already on their way, or queued at the client, are older than wanted.
+    sequence = 0
+    while sequence < wanted:
+        sequence = (await client.next_frame({"index"})).sequence
 
 
 def test_clients_that_stall_send_garbage_or_huge_messages_or_vanish_hurt_no_one_else():

@@ -21,6 +21,7 @@ from hal.errors import (
     DeviceError,
     DeviceGoneError,
     EndOfRecording,
+    FrameFileError,
     HalError,
     RecordingError,
 )
@@ -42,7 +43,10 @@ register_scheme(
 )
 register_scheme("uvc", "hal.uvc:open_uvc_camera", "any V4L2 webcam, e.g. uvc:///dev/video0")
 register_scheme(
-    "file", "hal.replay:open_replay", "replay of an MCAP recording, e.g. file://run.mcap"
+    "file",
+    "hal.replay:open_replay",
+    "replay of an MCAP recording or of raw YUYV frame dumps, e.g. file://run.mcap, "
+    "file://logs/*.NBFRM, file://frame.yuv?size=320x240",
 )
 
 __all__ = [
@@ -63,6 +67,7 @@ __all__ = [
     "DeviceGoneError",
     "EndOfRecording",
     "Frame",
+    "FrameFileError",
     "HalError",
     "Intrinsics",
     "RecordingError",

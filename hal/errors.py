@@ -39,5 +39,10 @@ class RecordingError(HalError, ValueError):
     """A recording cannot be written or read: not MCAP, no frames channel, a bad schema."""
 
 
+class FrameFileError(HalError, ValueError):
+    """A raw frame dump (NBFRM, ``.yuv``, ``.raw``) cannot be read: missing, short, of an
+    unknown size, or a pattern that matches no frame."""
+
+
 class EndOfRecording(HalError, EOFError):
     """A replayed recording has no more frames."""

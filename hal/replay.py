@@ -1,15 +1,23 @@
-"""Replay of a recording: ``file://`` URIs.
+"""Replay of a recording or of frame dumps: ``file://`` URIs.
 
 ``file://run.mcap`` (relative to the working directory) or ``file:///abs/path/run.mcap`` plays
 back a recording made by ``vision record`` (``hal.recording``) as a camera: the same frames, with
 their timestamps, sequence numbers and the settings they were taken with.
 
+``file://logs/field_a`` (a folder), ``file://logs/*.NBFRM`` (a glob; ``?`` starts the query,
+so match one character with ``[...]``) or ``file://frame.yuv?size=320x240`` plays back raw
+YUYV frame dumps instead (``hal.raw_frames``: NBFRM, ``.yuv``, ``.raw``), one file a frame in
+natural order, at ``fps``.
+
 ============  ============================================================  ==============
 parameter     meaning                                                       default
 ============  ============================================================  ==============
-rate          ``recorded`` (paced as recorded) or ``fast`` (no waiting)     ``recorded``
+rate          ``recorded`` (paced as recorded, dumps at ``fps``) or         ``recorded``
+              ``fast`` (no waiting)
 loop          1: start again after the last frame (timestamps and           ``0``
               sequence numbers keep increasing)
+size          frame dumps only: ``WxH`` of a plain ``.yuv``/``.raw`` dump   from its bytes
+fps           frame dumps only: frames a second                             ``30``
 ============  ============================================================  ==============
 
 ``select(name)`` replays one camera's frames of a recording that switched cameras. Nothing can
@@ -20,6 +28,7 @@ unreadable, and the end of the frames raises ``hal.EndOfRecording`` saying so.
 
 from __future__ import annotations
 
+import glob
 import time
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -32,15 +41,23 @@ from hal.errors import (
     CameraUriError,
     CaptureTimeoutError,
     EndOfRecording,
+    FrameFileError,
     RecordingError,
 )
 from hal.frame import Frame
+from hal.raw_frames import RawFramesCamera, frame_files, is_frame_file, parse_size
 from hal.recording import RecordingReader
 from hal.settings import CameraSettings, ControlInfo, refuse_writes
 from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
 
 URI_PARAMETERS = {"rate": "recorded or fast", "loop": "0 or 1"}
+#: Frame dumps take these too.
+DUMP_PARAMETERS = {
+    **URI_PARAMETERS,
+    "size": "WxH of a plain .yuv/.raw dump, e.g. 320x240 (default: from its byte count)",
+    "fps": "frames a second, > 0 (default 30)",
+}
 
 
 class ReplayCamera:
@@ -191,13 +208,33 @@ class ReplayCamera:
             raise CameraClosedError(f"camera {self.info.uri} is closed")
 
 
-def open_replay(uri: CameraUri) -> ReplayCamera:
+def _names_dumps(path: str) -> bool:
+    return glob.has_magic(path) or Path(path).is_dir() or is_frame_file(path)
+
+
+def open_replay(uri: CameraUri) -> ReplayCamera | RawFramesCamera:
     """Open a ``file://`` URI (see the module docstring)."""
-    check_params(uri, URI_PARAMETERS)
-    p = UriParams(uri, URI_PARAMETERS)
     path = uri.host + uri.path
     if not path:
         raise CameraUriError(f"camera URI {uri.text!r} names no file; e.g. file://run.mcap")
+    if _names_dumps(path):
+        check_params(uri, DUMP_PARAMETERS)
+        p = UriParams(uri, DUMP_PARAMETERS)
+        size = p.parsed("size", parse_size, None)
+        try:
+            files = frame_files(path)
+        except FrameFileError as exc:
+            raise CameraUriError(f"camera URI {uri.text!r}: {exc}") from None
+        return RawFramesCamera(
+            files,
+            uri=uri.text,
+            size=size,
+            fps=p.number("fps", 30.0, lambda v: v > 0),
+            paced=p.choice("rate", ("recorded", "fast"), "recorded") == "recorded",
+            loop=p.flag("loop"),
+        )
+    check_params(uri, URI_PARAMETERS)
+    p = UriParams(uri, URI_PARAMETERS)
     if not Path(path).exists():
         raise CameraUriError(f"camera URI {uri.text!r}: no such recording {path}")
     return ReplayCamera(

@@ -49,7 +49,7 @@ from hal.geometry import CameraPose
 from vision import colour_tools
 from vision.daemon_link import DaemonUnreachable, ask_daemon
 from vision.errors import VisionError
-from vision.index import index_image, palette
+from vision.index import classify, palette
 from vision.live_calibration import LiveCalibration, class_json
 from vision.pipeline import Detections, Pipeline
 from vision.profile import Profile
@@ -390,7 +390,7 @@ class FrameServer:
             return None
         if frozen.lut_version != self.lut_version:
             lut, version = self.lut, self.lut_version
-            index = await self._run(index_image, frozen.frame.yuyv, lut)
+            index = await self._run(classify, frozen.frame.yuyv, lut, self.profile.index_width)
             frozen = replace(frozen, index=index, lut_version=version)
             client.frozen = frozen
         return frozen
@@ -605,7 +605,7 @@ class FrameServer:
         # answer need not wait up to a frame period. Its detections stay those of its table.
         latest = self.latest
         if latest is not None and latest.lut_version < version:
-            index = await self._run(index_image, latest.frame.yuyv, lut)
+            index = await self._run(classify, latest.frame.yuyv, lut, self.profile.index_width)
             if self.latest is latest:
                 self.latest = replace(latest, index=index, lut_version=version)
         for client in self.clients:

@@ -6,6 +6,10 @@ indexing the LUT (the thesis's type cast of the buffer to ``unsigned int``). It 
 of the frame's bytes. ``index_image_full`` labels every pixel instead (each luma with its
 macropixel's chroma).
 
+``classify`` picks one of the two for a frame so that the index image is about as wide as the
+profile's ``index_width`` (320): a 640x480 frame is subsampled, a 320x240 frame labelled at
+every pixel, so the detectors' thresholds in pixels mean the same on both.
+
 ``paint`` draws the index image in pure colours per class and grey where no class claims the
 pixel, with crosses and circles for detections, as the thesis's figures show.
 """
@@ -96,12 +100,40 @@ def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None
     return out
 
 
-def index_image_full(yuyv: np.ndarray, lut: np.ndarray) -> np.ndarray:
-    """Colour masks at full resolution, ``(H, W)`` uint8."""
+def index_image_full(
+    yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None
+) -> np.ndarray:
+    """Colour masks at full resolution, ``(H, W)`` uint8 (``out``: a buffer to reuse)."""
     bits = _check(yuyv, lut)
-    out = np.empty((yuyv.shape[0], yuyv.shape[1] // 2), dtype=np.uint8)
+    shape = (yuyv.shape[0], yuyv.shape[1] // 2)
+    if out is None:
+        out = np.empty(shape, dtype=np.uint8)
+    elif out.shape != shape or out.dtype != np.uint8:
+        raise ValueError(f"out must be uint8 of shape {shape}, got {out.dtype} {out.shape}")
     _full(yuyv, lut, bits, out)
     return out
+
+
+def subsampling(frame_width: int, index_width: int = 320) -> int:
+    """How many frame pixels one index-image pixel spans each way: 2 for a frame at least
+    twice ``index_width`` wide (every other row and column), else 1 (every pixel)."""
+    return 2 if frame_width >= 2 * index_width else 1
+
+
+def index_shape(frame_shape: tuple[int, ...], index_width: int = 320) -> tuple[int, int]:
+    """The index image's ``(rows, columns)`` for a YUYV frame of shape ``(H, 2W)``."""
+    step = subsampling(frame_shape[1] // 2, index_width)
+    return frame_shape[0] // step, frame_shape[1] // 2 // step
+
+
+def classify(
+    yuyv: np.ndarray, lut: np.ndarray, index_width: int = 320, out: np.ndarray | None = None
+) -> np.ndarray:
+    """The index image of a YUYV ``(H, 2W)`` frame at the resolution ``index_width`` asks
+    for (``subsampling``): ``index_image`` for a wide frame, ``index_image_full`` else."""
+    if subsampling(yuyv.shape[1] // 2, index_width) == 2:
+        return index_image(yuyv, lut, out)
+    return index_image_full(yuyv, lut, out)
 
 
 # --- painting --------------------------------------------------------------------------------

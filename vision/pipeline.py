@@ -43,7 +43,7 @@ from vision.ball import BallDetector
 from vision.config import Config
 from vision.errors import VisionError
 from vision.goals import Goal, GoalDetector
-from vision.index import index_image
+from vision.index import classify, index_shape
 from vision.lut import cached_lut
 from vision.objects import Ball, LinePoints, distance_from_size, ground_position
 from vision.profile import Profile, load_profile
@@ -238,12 +238,17 @@ class Pipeline:
             index=data["index"] if keep_index else None,
         )
 
+    def classify(self, yuyv: np.ndarray) -> np.ndarray:
+        """The index image of one frame at the profile's resolution (a new array)."""
+        return classify(yuyv, self.lut, self.profile.index_width)
+
     def _index_image(self, d: Mapping[str, Any]) -> dict[str, Any]:
         yuyv = d["yuyv"]
-        shape = (yuyv.shape[0] // 2, yuyv.shape[1] // 4)
+        shape = index_shape(yuyv.shape, self.profile.index_width)
         if self._index_buffer is None or self._index_buffer.shape != shape:
             self._index_buffer = np.empty(shape, dtype=np.uint8)
-        return {"index": index_image(yuyv, self.lut, out=self._index_buffer)}
+        width = self.profile.index_width
+        return {"index": classify(yuyv, self.lut, width, out=self._index_buffer)}
 
     def _field_boundary(self, d: Mapping[str, Any]) -> dict[str, Any]:
         return {"boundary": field_boundary(d["index"], self._field)}

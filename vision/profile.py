@@ -90,6 +90,7 @@ class Profile:
     field_colour: str = "green"
     scan_step: int = 2
     lut_bits: int = 8
+    index_width: int = 320
     ball: BallRules = field(default_factory=BallRules)
     goal: GoalRules = field(default_factory=GoalRules)
     lines: LineRules = field(default_factory=LineRules)
@@ -113,6 +114,10 @@ def parse_profile(text: str, source: str = "<string>") -> Profile:
     profile = parse_rules(Profile, text, source, _SECTIONS)
     if profile.lut_bits not in LUT_BITS:
         raise ConfigError(f"{source}: lut_bits must be 5, 6, 7 or 8, not {profile.lut_bits}")
+    if profile.index_width < 2 or profile.index_width % 2:
+        raise ConfigError(
+            f"{source}: index_width must be an even number of pixels, not {profile.index_width}"
+        )
     return profile
 
 

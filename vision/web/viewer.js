@@ -125,6 +125,13 @@ function showRecording(status) {
   }
 }
 
+// Frame pixels per index pixel: 2 for a subsampled 640x480 frame, 1 for a 320x240 one
+// classified at every pixel.
+function rawScale() {
+  const r = state.record;
+  return r && r.index_size ? r.frame_size[0] / r.index_size[0] : 2;
+}
+
 const connection = new HV.Connection({
   hello: (m) => {
     state.hello = m.payload;
@@ -132,8 +139,8 @@ const connection = new HV.Connection({
     subscribe();
   },
   frame: (m) => showRecord(m.payload),
-  raw_jpeg: (m) => HV.drawPicture($("raw"), m.payload, "image/jpeg").then(() => overlay($("raw"), state.record, 2)),
-  raw_png: (m) => HV.drawPicture($("raw"), m.payload, "image/png").then(() => overlay($("raw"), state.record, 2)),
+  raw_jpeg: (m) => HV.drawPicture($("raw"), m.payload, "image/jpeg").then(() => overlay($("raw"), state.record, rawScale())),
+  raw_png: (m) => HV.drawPicture($("raw"), m.payload, "image/png").then(() => overlay($("raw"), state.record, rawScale())),
   index: async (m) => {
     HV.drawIndex($("index"), await HV.inflateIndex(m.payload), state.hello.palette, 0);
     overlay($("index"), state.record, 1);

@@ -421,7 +421,7 @@ def _eval_frames(args: argparse.Namespace, directory: Path) -> int:
     labels = load_labels(directory)  # checked before the slow part: the pipeline's build
     pipeline = Pipeline(_load(args.config), args.profile, track=False)
     with tqdm(total=len(labels), unit="frame", disable=not sys.stderr.isatty()) as progress:
-        result = evaluate_frames(pipeline, directory, progress, labels)
+        result = evaluate_frames(pipeline, directory, progress, labels, why=args.why)
     print(json.dumps(result.figures()) if args.json else result.report())
     return 0
 
@@ -440,6 +440,8 @@ def _eval(args: argparse.Namespace) -> int:
                 "--plot are for the simulator"
             )
         return _eval_frames(args, args.frames)
+    if args.why:
+        raise VisionError("--why explains misses on labelled frames: give --frames DIR")
     if args.scenario is None:
         raise VisionError("give --scenario NAME (the simulator) or --frames DIR (labelled frames)")
     if args.scenario not in SCENARIO_NAMES:
@@ -608,6 +610,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--no-tracking", action="store_true", help="score raw detections, without the ball tracker"
     )
     evaluation.add_argument("--json", action="store_true", help="print one JSON object")
+    evaluation.add_argument(
+        "--why",
+        action="store_true",
+        help="with --frames DIR: for each missed and false ball and goal, the nearest "
+        "candidate, the rule that decided it and what it measured",
+    )
     evaluation.add_argument(
         "--plot", metavar="FILE", help="draw detection rate and error against ball distance"
     )

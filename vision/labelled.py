@@ -17,8 +17,10 @@ optionally the goals:
       ]
     }
 
-``file`` is a PNG (RGB, or grey; any size with an even width) or an MCAP recording of
-``vision record`` (``index``: the frame's place in it, from 0), relative to the directory.
+``file`` is a PNG (RGB, or grey; any size with an even width), an MCAP recording of
+``vision record`` (``index``: the frame's place in it, from 0) or a raw YUYV frame dump
+(``hal.raw_frames``: an NBFRM file, or a ``.yuv``/``.raw`` dump whose ``"size": [W, H]`` is
+given or read off its byte count), relative to the directory.
 Each ball is its centre ``x, y`` and radius ``r`` in that image's own pixels; ``full`` (default
 true) says it is fully in view: a partly hidden ball is neither required nor counted false. A
 PNG becomes the YUYV bytes a camera would deliver (BT.601 as ``vision.colorspace``, chroma of
@@ -26,13 +28,13 @@ each pixel pair averaged). ``goals``, when given, lists the colours (the config'
 of the goals the frame shows, at least one post of each; a frame without the key is not scored
 for goals.
 
-Scored as ``vision.evaluate`` scores the simulator, in index-image pixels (half the image's
-size): a reported ball is **right** when its centre lies in a labelled ball's disc (radius at
-least 2 px); the **detection rate** counts fully visible labelled balls found right; a reported
-ball that is not right is a **false ball**. A goal is **found** in a frame labelled with it
-when a goal of that colour is reported; a reported goal of a colour the frame's ``goals`` lack
-is a **false goal**. Frames are unrelated, so no tracking, and no camera pose: the size checks
-are off.
+Scored as ``vision.evaluate`` scores the simulator, in index-image pixels (half a 640x480
+image's size, a 320x240 image's own: ``vision.index.subsampling``): a reported ball is **right**
+when its centre lies in a labelled ball's disc (radius at least 2 px); the **detection rate**
+counts fully visible labelled balls found right; a reported ball that is not right is a **false
+ball**. A goal is **found** in a frame labelled with it when a goal of that colour is reported;
+a reported goal of a colour the frame's ``goals`` lack is a **false goal**. Frames are
+unrelated, so no tracking, and no camera pose: the size checks are off.
 """
 
 from __future__ import annotations
@@ -46,9 +48,19 @@ from typing import Any
 
 import numpy as np
 
+from hal.errors import HalError
+from hal.raw_frames import (
+    FRAME_SUFFIXES,
+    PLAIN_SUFFIXES,
+    check_size,
+    is_frame_file,
+    read_frame_file,
+)
 from vision.colorspace import rgb_to_yuyv
 from vision.errors import VisionError
 from vision.evaluate import median, rate
+from vision.index import subsampling
+from vision.miss_reasons import explain_frame, rule_counts
 from vision.pipeline import Pipeline
 
 LABELS_FILE = "labels.json"
@@ -70,6 +82,8 @@ class LabelledFrame:
     balls: tuple[LabelledBall, ...]
     #: The goal colours the frame shows; None: not labelled for goals.
     goals: tuple[str, ...] | None = None
+    #: A plain dump's (width, height), when the labels give it.
+    size: tuple[int, int] | None = None
 
 
 def _fail(where: str, what: str) -> VisionError:
@@ -104,9 +118,11 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
         where = f"{path}, frame {k}"
         if not isinstance(item, dict) or not isinstance(item.get("file"), str):
             raise _fail(where, 'each frame needs a "file" (a string)')
-        unknown = set(item) - {"file", "index", "balls", "goals"}
+        unknown = set(item) - {"file", "index", "balls", "goals", "size"}
         if unknown:
-            raise _fail(where, f"unknown key {sorted(unknown)[0]!r} (file, index, balls, goals)")
+            raise _fail(
+                where, f"unknown key {sorted(unknown)[0]!r} (file, index, balls, goals, size)"
+            )
         file = item["file"]
         if not (directory / file).is_file():
             raise _fail(where, f"{file!r} is not a file in {directory}")
@@ -116,8 +132,21 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
             raise _fail(where, f'{file!r} is a recording: give the frame as "index" (>= 0)')
         if not is_recording and index is not None:
             raise _fail(where, f'"index" is for recordings; {file!r} is an image')
-        if not is_recording and not file.lower().endswith(".png"):
-            raise _fail(where, f"{file!r}: frames are .png images or .mcap recordings")
+        is_dump = is_frame_file(file)
+        if not is_recording and not is_dump and not file.lower().endswith(".png"):
+            raise _fail(
+                where,
+                f"{file!r}: frames are .png images, .mcap recordings or frame dumps "
+                f"({', '.join(FRAME_SUFFIXES)})",
+            )
+        size = item.get("size")
+        if size is not None:
+            if not file.lower().endswith(PLAIN_SUFFIXES):
+                raise _fail(where, f'"size" is for plain .yuv/.raw dumps; {file!r} is not one')
+            try:
+                size = check_size(tuple(size) if isinstance(size, list) else size)
+            except (TypeError, ValueError) as exc:
+                raise _fail(where, f'"size": {exc}') from None
         balls = item.get("balls", [])
         if not isinstance(balls, list):
             raise _fail(where, '"balls" must be a list')
@@ -132,6 +161,7 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
                 index,
                 tuple(_ball(where, b) for b in balls),
                 None if goals is None else tuple(goals),
+                size,
             )
         )
     return out
@@ -168,9 +198,15 @@ def _png_yuyv(path: Path) -> np.ndarray:
     return rgb_to_yuyv(rgb)
 
 
+def _dump_yuyv(path: Path, size: tuple[int, int] | None) -> np.ndarray:
+    try:
+        return read_frame_file(path, size).yuyv
+    except HalError as exc:
+        raise VisionError(str(exc)) from None
+
+
 def _recorded_yuyv(path: Path, wanted: set[int]) -> dict[int, np.ndarray]:
     """The frames ``wanted`` (their places in the recording) of one recording, in one read."""
-    from hal.errors import HalError
     from hal.recording import RecordingReader
 
     found: dict[int, np.ndarray] = {}
@@ -196,7 +232,8 @@ def iter_frames(
     for frame in labels:
         path = directory / frame.file
         if frame.index is None:
-            yield frame, _png_yuyv(path)
+            dump = is_frame_file(path)
+            yield frame, _dump_yuyv(path, frame.size) if dump else _png_yuyv(path)
             continue
         if frame.file not in recordings:
             wanted = {f.index for f in labels if f.file == frame.file and f.index is not None}
@@ -220,10 +257,23 @@ class LabelledEvaluation:
     false_goal_frames: int = 0
     false_goal_in_frames_without_goal: int = 0
     pipeline_ms: list[float] = field(default_factory=list)
-    #: Per frame: file, index, labelled balls, what was reported, right or not.
+    #: Per frame: file, index, labelled balls, what was reported, right or not (and with
+    #: ``why``, the reasons: ``vision.miss_reasons``).
     records: list[dict[str, Any]] = field(default_factory=list)
+    why: bool = False
+
+    def reasons(self) -> list[dict[str, Any]]:
+        """Every frame's reasons, each with its file (and index)."""
+        return [
+            {"file": r["file"], "index": r["index"], **item}
+            for r in self.records
+            for item in r.get("why", ())
+        ]
 
     def figures(self) -> dict[str, Any]:
+        extra: dict[str, Any] = {}
+        if self.why:
+            extra = {"why_counts": rule_counts(self.reasons()), "why": self.reasons()}
         return {
             "frames_dir": self.directory,
             "frames": self.frames,
@@ -244,6 +294,7 @@ class LabelledEvaluation:
                 self.false_goal_in_frames_without_goal, self.frames_without_goal
             ),
             "pipeline_ms_median": median(self.pipeline_ms),
+            **extra,
         }
 
     def report(self) -> str:
@@ -252,22 +303,34 @@ class LabelledEvaluation:
         def pct(x: float | None) -> str:
             return "n/a" if x is None else f"{100 * x:.1f} %"
 
-        return "\n".join(
-            [
-                f"{self.directory}: {self.frames} labelled frames",
-                f"ball: {self.balls_full} fully visible, found {self.balls_found} "
-                f"({pct(f['ball_detection_rate'])}); false balls {self.false_balls} "
-                f"({pct(f['false_balls_per_frame'])} of frames); in the "
-                f"{self.frames_without_ball} frames without a ball: "
-                f"{pct(f['false_ball_rate_without_ball'])}",
-                f"  centre error median {f['ball_centre_error_px_median']} px (index image)",
-                f"goal: in {self.frames_with_goal} frames, found in {self.goals_found} "
-                f"({pct(f['goal_detection_rate'])}); a false goal in {self.false_goal_frames} "
-                f"frames, {self.false_goal_in_frames_without_goal} of them among the "
-                f"{self.frames_without_goal} without a goal "
-                f"({pct(f['false_goal_rate_without_goal'])})",
-            ]
-        )
+        lines = [
+            f"{self.directory}: {self.frames} labelled frames",
+            f"ball: {self.balls_full} fully visible, found {self.balls_found} "
+            f"({pct(f['ball_detection_rate'])}); false balls {self.false_balls} "
+            f"({pct(f['false_balls_per_frame'])} of frames); in the "
+            f"{self.frames_without_ball} frames without a ball: "
+            f"{pct(f['false_ball_rate_without_ball'])}",
+            f"  centre error median {f['ball_centre_error_px_median']} px (index image)",
+            f"goal: in {self.frames_with_goal} frames, found in {self.goals_found} "
+            f"({pct(f['goal_detection_rate'])}); a false goal in {self.false_goal_frames} "
+            f"frames, {self.false_goal_in_frames_without_goal} of them among the "
+            f"{self.frames_without_goal} without a goal "
+            f"({pct(f['false_goal_rate_without_goal'])})",
+        ]
+        if self.why:
+            lines.append("why (index-image pixels; vision/miss_reasons.py):")
+            for item in self.reasons():
+                where = item["file"] + ("" if item["index"] is None else f"#{item['index']}")
+                what = item["kind"].replace("_", " ")
+                if "colour" in item:
+                    what += f" {item['colour']}"
+                if "label" in item:
+                    what += f" at {item['label']}"
+                lines.append(f"  {where}: {what}: {item['rule']} {item.get('measures', '')}")
+            for kind, counts in rule_counts(self.reasons()).items():
+                listed = ", ".join(f"{rule} {n}" for rule, n in counts.items())
+                lines.append(f"  {kind.replace('_', ' ')}s by rule: {listed}")
+        return "\n".join(lines)
 
 
 def evaluate_frames(
@@ -275,9 +338,11 @@ def evaluate_frames(
     directory: str | Path,
     progress: Any = None,
     labels: list[LabelledFrame] | None = None,
+    why: bool = False,
 ) -> LabelledEvaluation:
     """Run ``pipeline`` on every labelled frame of ``directory`` and score the ball
-    (``labels``: the directory's, when the caller has read them already)."""
+    (``labels``: the directory's, or some of them, when the caller has read them already;
+    ``why``: keep the reasons for each miss and false detection)."""
     directory = Path(directory)
     labels = load_labels(directory) if labels is None else labels
     known = set(pipeline.config.names)
@@ -288,10 +353,12 @@ def evaluate_frames(
                 f"{directory / LABELS_FILE}, {frame.file}: goal colour {unknown[0]!r} is not a "
                 f"colour class of the config ({', '.join(sorted(known))})"
             )
-    ev = LabelledEvaluation(str(directory))
+    ev = LabelledEvaluation(str(directory), why=why)
+    ball_mask = pipeline.config.colour(pipeline.profile.ball.colour).mask
     for frame, yuyv in iter_frames(directory, labels):
-        detections = pipeline.process(yuyv)
-        scale = 0.5  # the index image has half the frame's rows and columns
+        detections = pipeline.process(yuyv, keep_index=why)
+        # index pixels per frame pixel: 1/2 for a subsampled frame, 1 at native resolution
+        scale = 1.0 / subsampling(yuyv.shape[1] // 2, pipeline.profile.index_width)
         ev.frames += 1
         ev.pipeline_ms.append(sum(detections.timings_ms.values()))
         balls = [(b.x * scale, b.y * scale, max(b.r * scale, 2.0), b.full) for b in frame.balls]
@@ -333,6 +400,11 @@ def evaluate_frames(
                 "reported_goals": reported_goals,
             }
         )
+        if why:
+            assert detections.index is not None
+            ev.records[-1]["why"] = explain_frame(
+                detections, detections.index, balls, frame.goals, ball_mask
+            )
         if progress is not None:
             progress.update()
     return ev

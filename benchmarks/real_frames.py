@@ -1,0 +1,215 @@
+"""The detectors on real frames: each field calibrated as a user would, then scored.
+
+Takes a folder of labelled frames (``labels.json``, the format of ``vision eval --frames``)
+whose files lie in one subfolder per field (``A/...``, ``B/...``), and optionally a
+``calibration.json`` naming, per field and goal colour, rectangles inside a goal post::
+
+    {"fields": {"A": {"yellow": [{"file": "A/x.NBFRM", "rect": [x0, y0, x1, y1]}], ...}}}
+
+Per field, the README's calibration steps 4 to 7 are scripted on that field's own frames
+(``vision.scripted_calibration``: auto field, auto white and auto ball with a click on the
+first fully visible ball, shift-clicks on the ball pixels still missed in the next frames with
+a fully visible ball, a rectangle dragged inside one post of each colour), starting from the
+packaged configuration, and every labelled frame of the field is scored (``vision eval
+--frames``, no tracking: the frames are unrelated). Then the venue calibration: the one made
+on the first field, scored on every field. And the packaged configuration with no
+calibration. Printed per row: balls found (fully visible ones), frames with a false ball,
+frames with a goal in which one was seen, frames with a false goal, and the ``--why`` counts
+per rule of each miss and false detection.
+
+The frames of RoboCup 2009 in Graz this was developed on are public (the BURST team's
+repository) but not redistributed: point it at your own labelled frames.
+
+Run: python benchmarks/real_frames.py DIR [--ball-frames N] [--json]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from vision.config import Config, default_config
+from vision.errors import VisionError
+from vision.labelled import (
+    LabelledEvaluation,
+    LabelledFrame,
+    evaluate_frames,
+    iter_frames,
+    load_labels,
+)
+from vision.miss_reasons import rule_counts
+from vision.pipeline import Pipeline
+from vision.profile import load_profile
+from vision.scripted_calibration import BallFrame, PostRegion, calibrate
+
+#: What issue 27 asks of every field.
+TARGETS = {"balls": 0.95, "false_balls": 0.02, "goals": 0.95, "false_goals": 0.02}
+
+
+def field_of(frame: LabelledFrame) -> str:
+    """A frame's field: the first folder of its path (``"."`` for one at the top)."""
+    parts = Path(frame.file).parts
+    return parts[0] if len(parts) > 1 else "."
+
+
+def _calibration_file(directory: Path) -> dict[str, Any]:
+    path = directory / "calibration.json"
+    if not path.exists():
+        return {}
+    try:
+        data = json.loads(path.read_text())
+        fields = data["fields"]
+        assert isinstance(fields, dict)
+        return fields
+    except (json.JSONDecodeError, KeyError, TypeError, AssertionError):
+        raise VisionError(f'{path}: expected {{"fields": {{FIELD: {{COLOUR: [...]}}}}}}') from None
+
+
+def calibrate_field(
+    directory: Path,
+    frames: Sequence[LabelledFrame],
+    regions: dict[str, Any],
+    ball_frames: int,
+) -> tuple[Config, int, list[str]]:
+    """The scripted calibration on one field's frames: the config, the frames it used and
+    its steps."""
+    profile = load_profile("nao-soccer")
+    roles = {
+        "field": profile.field_colour,
+        "white": profile.lines.colour,
+        "ball": profile.ball.colour,
+    }
+    with_ball = [f for f in frames if any(b.full for b in f.balls)][:ball_frames]
+    if not with_ball:
+        raise VisionError("a field needs a frame with a fully visible ball to calibrate on")
+    shots = [
+        BallFrame(yuyv, tuple((b.x, b.y, b.r) for b in f.balls if b.full))
+        for f, yuyv in iter_frames(directory, list(with_ball))
+    ]
+    posts = []
+    for colour, rects in regions.items():
+        if not rects:
+            continue
+        first = rects[0]
+        ((_, yuyv),) = iter_frames(directory, [LabelledFrame(first["file"], None, ())])
+        posts.append(PostRegion(colour, yuyv, tuple(first["rect"])))
+    done = calibrate(default_config(), shots, posts, roles)
+    return done.config, done.frames_used, done.steps
+
+
+def score(directory: Path, config: Config, frames: list[LabelledFrame]) -> LabelledEvaluation:
+    pipeline = Pipeline(config, "nao-soccer", track=False)
+    return evaluate_frames(pipeline, directory, labels=frames, why=True)
+
+
+def row(name: str, ev: LabelledEvaluation) -> dict[str, Any]:
+    f = ev.figures()
+    return {
+        "row": name,
+        "frames": ev.frames,
+        "balls": f["ball_detection_rate"],
+        "balls_found": ev.balls_found,
+        "balls_full": ev.balls_full,
+        "false_balls": f["false_balls_per_frame"],
+        "goals": f["goal_detection_rate"],
+        "frames_with_goal": ev.frames_with_goal,
+        "false_goals": None if not ev.frames else ev.false_goal_frames / ev.frames,
+        "why": rule_counts(ev.reasons()),
+        "pipeline_ms_median": f["pipeline_ms_median"],
+    }
+
+
+def _pct(x: float | None) -> str:
+    return "  n/a " if x is None else f"{100 * x:5.1f}%"
+
+
+def _meets(r: dict[str, Any]) -> str:
+    ok = (
+        (r["balls"] is None or r["balls"] >= TARGETS["balls"])
+        and r["false_balls"] <= TARGETS["false_balls"]
+        and (r["goals"] is None or r["goals"] >= TARGETS["goals"])
+        and r["false_goals"] <= TARGETS["false_goals"]
+    )
+    return "yes" if ok else "no"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("directory", type=Path, help="labelled frames, one subfolder per field")
+    parser.add_argument(
+        "--ball-frames",
+        type=int,
+        default=3,
+        help="frames with a fully visible ball the calibration clicks on (default 3)",
+    )
+    parser.add_argument("--json", action="store_true", help="print one JSON object")
+    args = parser.parse_args(argv)
+    try:
+        labels = load_labels(args.directory)
+        regions = _calibration_file(args.directory)
+        fields: dict[str, list[LabelledFrame]] = {}
+        for frame in labels:
+            fields.setdefault(field_of(frame), []).append(frame)
+        rows, venue = [], None
+        calibrated = {}
+        for name, frames in fields.items():
+            config, used, steps = calibrate_field(
+                args.directory, frames, regions.get(name, {}), args.ball_frames
+            )
+            calibrated[name] = config
+            venue = venue or (name, config)
+            r = row(
+                f"field {name}, its own calibration ({used} frames)",
+                score(args.directory, config, frames),
+            )
+            r["steps"] = steps
+            rows.append(r)
+        assert venue is not None
+        for name, frames in fields.items():
+            if name != venue[0]:
+                rows.append(
+                    row(
+                        f"field {name}, field {venue[0]}'s calibration",
+                        score(args.directory, venue[1], frames),
+                    )
+                )
+        rows.append(
+            row("all fields, packaged config", score(args.directory, default_config(), labels))
+        )
+    except VisionError as exc:
+        print(f"real_frames: {exc}", file=sys.stderr)
+        return 1
+    if args.json:
+        print(json.dumps({"directory": str(args.directory), "targets": TARGETS, "rows": rows}))
+        return 0
+    print(f"{args.directory}: {len(labels)} labelled frames, fields {', '.join(fields)}")
+    print(
+        "targets: balls >= 95 %, false balls <= 2 % of frames, goals >= 95 %, "
+        "false goals <= 2 % of frames"
+    )
+    print(
+        f"{'':48s} {'balls found':>16s} {'false ball':>10s} {'goals seen':>16s} "
+        f"{'false goal':>10s}  met"
+    )
+    for r in rows:
+        print(
+            f"{r['row']:48s} {_pct(r['balls'])} ({r['balls_found']:2d}/{r['balls_full']:2d})"
+            f" {_pct(r['false_balls']):>10s} {_pct(r['goals'])} (of {r['frames_with_goal']:3d})"
+            f" {_pct(r['false_goals']):>10s}  {_meets(r)}"
+        )
+    print("why, per rule (vision eval --frames DIR --why lists each):")
+    for r in rows:
+        listed = "; ".join(
+            f"{kind.replace('_', ' ')}: " + ", ".join(f"{k} {n}" for k, n in counts.items())
+            for kind, counts in r["why"].items()
+        )
+        print(f"  {r['row']}: {listed or 'nothing missed'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,141 @@
+"""The calibration page's steps, scripted as a user clicks them, from labelled frames.
+
+The README's "Calibrating a field, step by step" (steps 4 to 7) on frames whose balls are
+labelled and whose posts have a rectangle dragged inside them, without a browser: the same
+``vision.colour_tools`` calls the page's buttons make, each change checked by the config
+file's own validator (``LiveCalibration``), so a benchmark or a test can score what a user
+would get from the proposals and a few clicks, and no range is set by hand:
+
+1. on the first frame with a fully visible ball: *auto: field*, then *auto: white*, then
+   *auto: ball* with a click on the ball's centre;
+2. on that frame and the next ones with a fully visible ball (``ball_frames`` in all): a
+   shift-click (widen) on each of up to ``clicks_per_frame`` ball pixels the class still
+   misses, the one nearest the ball's centre first, as a user hovers over the ball's grey
+   holes in *the class alone*; only the ball's inner disc (``CLICK_RADIUS`` of its radius)
+   is clicked, since its rim blends with the carpet;
+3. for each goal colour, a rectangle dragged inside one post (``class_from_region``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vision.colour_tools import (
+    class_from_region,
+    frame_yuv_hsv,
+    propose_field,
+    propose_from_click,
+    propose_white,
+    widen,
+)
+from vision.config import Config
+from vision.live_calibration import LiveCalibration
+
+#: Share of a labelled ball's radius a user's clicks keep within.
+CLICK_RADIUS = 0.6
+
+
+@dataclass(frozen=True, slots=True)
+class BallFrame:
+    """A frame (YUYV bytes) and the centres and radii of the fully visible balls in it,
+    in frame pixels."""
+
+    yuyv: np.ndarray
+    balls: tuple[tuple[float, float, float], ...]
+
+
+@dataclass(frozen=True, slots=True)
+class PostRegion:
+    """A rectangle ``[x0, y0, x1, y1]`` (frame pixels) dragged inside a post of ``colour``."""
+
+    colour: str
+    yuyv: np.ndarray
+    rect: tuple[int, int, int, int]
+
+
+@dataclass
+class ScriptedCalibration:
+    """What the script did and the configuration it ended with."""
+
+    config: Config
+    steps: list[str] = field(default_factory=list)
+    frames_used: int = 0
+
+
+def _disc(shape: tuple[int, ...], x: float, y: float, r: float) -> np.ndarray:
+    rows, cols = np.ogrid[: shape[0], : shape[1]]
+    inside: np.ndarray = (cols - x) ** 2 + (rows - y) ** 2 <= r * r
+    return inside
+
+
+def calibrate(
+    config: Config,
+    ball_frames: Sequence[BallFrame],
+    posts: Sequence[PostRegion],
+    roles: Mapping[str, str],
+    *,
+    clicks_per_frame: int = 3,
+) -> ScriptedCalibration:
+    """The configuration ``config`` becomes after the scripted steps (module docstring).
+
+    Parameters
+    ----------
+    config : Config
+        The start (the packaged configuration, for a new field).
+    ball_frames : sequence of BallFrame
+        The frames with a fully visible ball, in the order a user freezes them; the first
+        one also gets the field and white proposals.
+    posts : sequence of PostRegion
+        One rectangle per goal colour (a later one of a colour replaces an earlier one, as
+        dragging again on the page does).
+    roles : mapping
+        The class names of ``"field"``, ``"white"`` and ``"ball"``.
+    clicks_per_frame : int
+        Shift-clicks on missed ball pixels per frame.
+    """
+    if not ball_frames:
+        raise ValueError("the calibration needs a frame with a fully visible ball")
+    cal = LiveCalibration(config, None)
+    out = ScriptedCalibration(config)
+    first = ball_frames[0]
+    _, hsv = frame_yuv_hsv(first.yuyv)
+    cal.change(propose_field(cal.colour(roles["field"]), hsv))
+    out.steps.append("auto: field")
+    cal.change(propose_white(cal.colour(roles["white"]), hsv, cal.colour(roles["field"])))
+    out.steps.append("auto: white")
+    x, y, _ = first.balls[0]
+    cal.change(propose_from_click(cal.colour(roles["ball"]), hsv, round(x), round(y)))
+    out.steps.append(f"auto: ball, click ({round(x)}, {round(y)})")
+    frames = {id(first.yuyv)}
+    for frame in ball_frames:
+        frames.add(id(frame.yuyv))
+        _, hsv = frame_yuv_hsv(frame.yuyv)
+        for bx, by, br in frame.balls:
+            inner = _disc(hsv.shape, bx, by, max(br * CLICK_RADIUS, 1.0))
+            for _ in range(clicks_per_frame):
+                ball = cal.colour(roles["ball"])
+                missed = np.argwhere(inner & ~ball.contains(hsv))
+                if len(missed) == 0:
+                    break
+                d = np.hypot(missed[:, 1] - bx, missed[:, 0] - by)
+                py, px = (int(v) for v in missed[int(np.argmin(d))])
+                cal.change(widen(ball, hsv[py, px]))
+                out.steps.append(f"shift-click ({px}, {py})")
+    for region in posts:
+        frames.add(id(region.yuyv))
+        colour = cal.colour(region.colour)
+        cal.change(class_from_region(region.yuyv, colour, list(region.rect)))
+        out.steps.append(f"region {region.colour} {list(region.rect)}")
+    out.config, out.frames_used = cal.config, len(frames)
+    return out
+
+
+def nearest_ball(
+    balls: Sequence[tuple[float, float, float]], x: float, y: float
+) -> tuple[float, float, float] | None:
+    """The ball of ``balls`` whose centre is nearest ``(x, y)``."""
+    return min(balls, key=lambda b: math.dist(b[:2], (x, y)), default=None)

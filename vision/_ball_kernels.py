@@ -16,6 +16,9 @@ AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
 # Columns of the per-candidate measurements (FAILED: the index of the first rule failed in
 # vision.ball.RULES, -1 for none).
 CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, FAILED = range(11)
+#: How far past the ball's edge (px, plus 0.3 of the radius) the outer background ring lies:
+#: beyond the 2 to 4 px over which real frames blur a ball into what it lies on.
+FAR_RING_PX = 3.0
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -355,6 +358,11 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, out,
         overhang = max(max(cx - r - x0, x1 - cx - r), max(cy - r - y0, y1 - cy - r))
         roundness = _roundness(edge, cx, cy, r)
         bg, rj, own = _ring(index, cx, cy, r + 1.0 + 0.15 * r, colour, background, reject)
+        # A blurred ball's edge (motion, focus, chroma shared by two pixels) is a band of 2 to
+        # 4 px no class holds; what it lies on shows beyond it. The background is the better
+        # of the near ring and one past that band.
+        far_bg, _, _ = _ring(index, cx, cy, r + FAR_RING_PX + 0.3 * r, colour, background, reject)
+        bg = max(bg, far_bg)
         column = min(max(round(cx), 0), boundary.size - 1)
         failed = -1
         if max(bw / bh, bh / bw) > limits[0]:

@@ -183,10 +183,44 @@ def dominant_hue_mask(hsv: np.ndarray, *, bin_deg: int = 4, fall_to: float = 0.1
     return chromatic & in_run
 
 
+def dominant_saturation_mask(
+    hsv: np.ndarray, mask: np.ndarray, *, bin_levels: int = 8, fall_to: float = 0.1
+) -> np.ndarray:
+    """The pixels of ``mask`` in the run of saturation bins around its highest one that stay
+    above ``fall_to`` of its count.
+
+    Through a tinted camera (a teal cast, as real NAO V3 frames of a hall show) the walls, the
+    seats and the people beyond the field take the carpet's hue, greyer: one hue cluster
+    holds both, and only saturation tells the carpet from the hall."""
+    sats = hsv[..., 1][mask]
+    bins = 256 // bin_levels
+    counts = np.bincount(sats // bin_levels, minlength=bins)[:bins].astype(float)
+    smooth = np.convolve(counts, np.ones(3) / 3.0, mode="same")
+    peak = int(np.argmax(smooth))
+    floor = fall_to * smooth[peak]
+    lo = hi = peak
+    valley = 0.5 * smooth[peak]  # below this, a bin that rises again is another cluster's
+    while lo > 0 and smooth[lo - 1] > floor:
+        if smooth[lo] < valley and smooth[lo - 1] > smooth[lo]:
+            break
+        lo -= 1
+    while hi < bins - 1 and smooth[hi + 1] > floor:
+        if smooth[hi] < valley and smooth[hi + 1] > smooth[hi]:
+            break
+        hi += 1
+    bin_of = hsv[..., 1] // bin_levels
+    inside: np.ndarray = mask & (bin_of >= lo) & (bin_of <= hi)
+    return inside
+
+
 def propose_field(colour: ColourClass, hsv: np.ndarray) -> ColourClass:
-    """The field green: ``colour`` spanning the frame's dominant hue cluster
-    (``FIELD_PERCENTILES`` of it, plus the noise margins)."""
-    return class_from_pixels(colour, hsv[dominant_hue_mask(hsv)], FIELD_PERCENTILES)
+    """The field green: ``colour`` spanning the frame's dominant hue cluster, and within it the
+    dominant saturation cluster (``FIELD_PERCENTILES`` of it, plus the noise margins)."""
+    # The whole frame, not its lower half, where the carpet is surest: the far carpet at the
+    # posts' feet is the darkest and lies high in the frame (from the lower half of a
+    # nao-v3 frame of lighting-step, walk-to-ball's goals were never found).
+    cluster = dominant_saturation_mask(hsv, dominant_hue_mask(hsv))
+    return class_from_pixels(colour, hsv[cluster], FIELD_PERCENTILES)
 
 
 def propose_white(colour: ColourClass, hsv: np.ndarray, field: ColourClass) -> ColourClass:
@@ -198,7 +232,11 @@ def propose_white(colour: ColourClass, hsv: np.ndarray, field: ColourClass) -> C
         raise ValueError(
             f"no pixel of the frame is in {field.name!r}: propose or set the field first"
         )
-    field_s = np.percentile(hsv[..., 1][on_field], 5)
+    # The carpet's greyer tail (its hue, less saturated than the field's class: the shaded
+    # carpet the saturation cluster of ``propose_field`` leaves out) bounds white's
+    # saturation too, or white takes it in.
+    carpet_hued = replace(field, saturation=(min(CHROMATIC_MIN_S, field.saturation[0]), 255))
+    field_s = np.percentile(hsv[..., 1][carpet_hued.contains(hsv)], 5)
     field_v = np.percentile(hsv[..., 2][on_field], 95)
     # The lines lie on the field: only pixels with field in their column above them count,
     # which leaves out the grey walls, the sky and the people beyond the field.

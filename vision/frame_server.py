@@ -598,8 +598,11 @@ class FrameServer:
         )
         if result is None or result[1] < self.lut_version:
             return  # another update got there first
-        lut, version = result
-        self.lut, self.lut_version = result
+        raw, version = result
+        lut = await self._run(self.vision.pipeline.prepare_lut, raw)
+        if version < self.lut_version:
+            return  # a newer table was prepared meanwhile
+        self.lut, self.lut_version = lut, version
         self.vision.set_lut(lut, version)
         # The newest frame is reclassified at once, not at the next capture: the slider's
         # answer need not wait up to a frame period. Its detections stay those of its table.

@@ -23,6 +23,11 @@ a place. So here, per goal colour:
      many pixels: a line on the carpet never rises above the carpet. Where the carpet reaches
      the image's top row, that cannot be seen: the candidate must then be at least
      ``min_cut_height`` tall;
+   * ``min_width`` and ``min_height``: at least as wide and (unless the image's top edge cuts
+     it) as tall as a post at the far end of the field: 10 cm and 80 cm some 10 m away are
+     3.6 and 29 px in a 320x240 index image, so a one- or two-pixel column of a goal colour
+     (a dark cable, the seam of a pair of jeans, a noisy patch of the stands seen through a
+     teal cast) is not one;
    * ``min_elongation``: height over width (a post is eight times taller than wide; a line
      seen at a grazing angle is wider than tall); not asked of a post the image's top edge
      cuts above the carpet's edge, whose visible part may be short;
@@ -66,7 +71,15 @@ from vision.lazy import LazySequence
 from vision.profile import GoalRules
 
 #: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
-POST_RULES = ("min_rise", "min_elongation", "min_carpet", "min_colour", "width_tolerance")
+POST_RULES = (
+    "min_rise",
+    "min_width",
+    "min_height",
+    "min_elongation",
+    "min_carpet",
+    "min_colour",
+    "width_tolerance",
+)
 
 #: Most column groups one colour is searched for in a frame (the rest are ignored).
 MAX_GROUPS = 160
@@ -153,21 +166,31 @@ def measure_groups(
             edge = min(edge, boundary[c])
         on_carpet = 0
         for c in range(x0, x1 + 1):
-            for y in range(base + 1, min(base + 1 + base_rows, h)):
+            # below each column's own end: a post slanting across the image (the camera
+            # rolled) ends higher in some columns than the group's median base
+            for y in range(bottoms[c] + 1, min(bottoms[c] + 1 + base_rows, h)):
                 if index[y, c] & base_colours:
                     on_carpet += 1
                     break
         height = base - top + 1
+        # A row holds the post when it has at least half the group's median row width of the
+        # colour: a post seen with the camera rolled (a robot leaning, walking) slants across
+        # more columns than it is wide, and the box's fill would call it patchy.
+        counts = np.zeros(height, dtype=np.int64)
+        for y in range(top, base + 1):
+            for c in range(x0, x1 + 1):
+                if index[y, c] & colour:
+                    counts[y - top] += 1
+        least = max(1.0, 0.5 * np.median(counts.astype(np.float64)))
         fill = 1.0
         for k in range(4):
-            a = top + (height * k) // 4
-            b = max(top + (height * (k + 1)) // 4, a + 1)
-            hits = 0
+            a = (height * k) // 4
+            b = max((height * (k + 1)) // 4, a + 1)
+            held = 0
             for y in range(a, b):
-                for c in range(x0, x1 + 1):
-                    if index[y, c] & colour:
-                        hits += 1
-            fill = min(fill, hits / ((b - a) * width))
+                if counts[y] >= least:
+                    held += 1
+            fill = min(fill, held / (b - a))
         out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
         out[n, _EDGE], out[n, _CARPET], out[n, _FILL] = edge, on_carpet / width, fill
         n += 1
@@ -431,7 +454,11 @@ class GoalDetector:
         # fills the top row too, neither can be seen: it must then be tall and thin.
         edge_seen = edge >= r.min_rise
         checks = (
-            np.where(edge_seen, edge - top >= r.min_rise, height >= r.min_cut_height),
+            # (a post's top is above the camera, so above the carpet's far edge: one whose
+            # top is in view below a carpet that fills the top row is a cable or a leg)
+            np.where(edge_seen, edge - top >= r.min_rise, cut & (height >= r.min_cut_height)),
+            width >= r.min_width,
+            cut | (height >= r.min_height),
             (cut & edge_seen) | (height >= r.min_elongation * width),
             (carpet >= r.min_carpet) & (base < h - 1) & (base - edge >= r.min_sink),
             fill >= r.min_colour,
@@ -442,7 +469,7 @@ class GoalDetector:
         # The lower end of a post far away, below a frame's top edge the carpet also reaches:
         # too short to be sure of alone, a post where its pair is found (with the pose, when
         # its width fits too).
-        paired = (failed == 0) & cut & ~edge_seen & checks[2] & checks[3]
+        paired = (failed == 0) & cut & ~edge_seen & checks[1] & checks[4] & checks[5]
         return failed, paired
 
     def _fits(self, rows: np.ndarray, expected: np.ndarray, w: int) -> np.ndarray:

@@ -243,6 +243,30 @@ def cached_lut(config: Config, cache_dir: Path | None = None, bits: int = 8) -> 
     return lut
 
 
+@numba.njit(cache=True, boundscheck=False)
+def _give_way(lut, yielding, winning):
+    keep = np.uint8(0xFF ^ yielding)
+    for i in range(lut.size):
+        v = lut[i]
+        if v & winning:
+            lut[i] = v & keep
+
+
+def give_way(lut: np.ndarray, yielding: int, winning: int) -> np.ndarray:
+    """A copy of ``lut`` in which the classes of mask ``yielding`` (the carpet, the lines)
+    lose every cell that a class of mask ``winning`` (the ball's, the goals') also holds.
+
+    The carpet and the lines are the broad classes a calibration makes first, and through a
+    tinted camera their boxes hold the colours of what stands on them: a navy post and an
+    olive one inside the carpet's and the lines' ranges. A pixel of both is the object's, or
+    the carpet's far edge runs over the post and the ball's ring sees carpet in the post.
+    """
+    out = np.array(lut, dtype=np.uint8, copy=True)
+    if yielding and winning:
+        _give_way(out, np.uint8(yielding & ~winning & 0xFF), np.uint8(winning))
+    return out
+
+
 class LutEditor:
     """A table that follows slider changes of one colour class at a time.
 

@@ -44,7 +44,7 @@ from vision.config import Config
 from vision.errors import VisionError
 from vision.goals import Goal, GoalDetector
 from vision.index import classify, index_shape
-from vision.lut import cached_lut
+from vision.lut import cached_lut, give_way
 from vision.objects import Ball, LinePoints, distance_from_size, ground_position
 from vision.profile import Profile, load_profile
 from vision.scanlines import (
@@ -122,8 +122,8 @@ class Pipeline:
     track : bool
         Track the ball across frames (a pipeline is then stateful: one per camera).
     lut : numpy.ndarray, optional
-        A ready table, full or coarse (skips the build or cache look-up; by default the
-        profile's ``lut_bits`` choose the table).
+        A ready table, full or coarse, used as it is (skips the build or cache look-up and
+        ``prepare_lut``; by default the profile's ``lut_bits`` choose the table).
     """
 
     def __init__(
@@ -138,9 +138,15 @@ class Pipeline:
         self.config = config
         self.profile = load_profile(profile) if isinstance(profile, str) else profile
         self.intrinsics = intrinsics or Intrinsics.nao()
-        self.lut = cached_lut(config, bits=self.profile.lut_bits) if lut is None else lut
         self._index_buffer: np.ndarray | None = None
         p = self.profile
+        self._yielding = self._mask(p.field_colour) | self._mask(p.lines.colour)
+        self._winning = self._mask(p.ball.colour) | self._masks(
+            tuple(c for c in p.goal.colours if c in config.names)
+        )
+        if lut is None:
+            lut = self.prepare_lut(cached_lut(config, bits=p.lut_bits))
+        self.lut = lut
         self._field = self._mask(p.field_colour)
         self._ball = BallDetector(
             p.ball,
@@ -218,6 +224,12 @@ class Pipeline:
             rules.window,
             getattr(rules, "colour_max", 0),
         )
+
+    def prepare_lut(self, lut: np.ndarray) -> np.ndarray:
+        """The config's table as this pipeline classifies with it (a copy): the carpet's and
+        the lines' classes give way where the ball's or a goal's class holds the same colour
+        (``vision.lut.give_way``)."""
+        return give_way(lut, self._yielding & ~self._winning, self._winning)
 
     # --- running --------------------------------------------------------------------------
 

@@ -53,6 +53,8 @@ class GoalRules:
     edge_margin: int = 4
     min_rise: float = 2.0
     min_cut_height: int = 20
+    min_width: int = 3
+    min_height: int = 20
     min_elongation: float = 2.0
     base_rows: int = 4
     min_carpet: float = 0.5

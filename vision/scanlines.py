@@ -356,14 +356,23 @@ def _boundary(index, green, min_run, step, bridge, samples, out):
     for j in range(samples.size):
         col = j * step
         top = h  # no field in this column
+        # Up from the bottom, +2 a carpet pixel and -1 any other: the edge is the top of a
+        # run of at least min_run carpet pixels where that score peaks. Lines, a ball or a
+        # robot on the carpet cost less than the carpet beyond them gives back (a ball at
+        # the feet may be taller than the carpet seen above it); carpet-coloured pixels in
+        # the hall above (noise, jeans, a dark stand seen through a teal cast) make up for
+        # the rows of hall between only where they are over a third of them.
+        score = 0
+        best = -2 * h - 1
         run = 0
-        for r in range(h):
+        for r in range(h - 1, -1, -1):
             if index[r, col] & green:
+                score += 2
                 run += 1
-                if run >= min_run:
-                    top = r - run + 1
-                    break
+                if run >= min_run and score >= best:
+                    best, top = score, r
             else:
+                score -= 1
                 run = 0
         samples[j] = top
     # The highest edge among `bridge` neighbouring samples, then linear interpolation.
@@ -387,7 +396,8 @@ def field_boundary(
 ) -> np.ndarray:
     """The top edge of the field in each column: ``(w,)`` float32 row, ``h`` where no field.
 
-    Per ``step``-th column, the first row where ``min_run`` green pixels start; then the
+    Per ``step``-th column, the top of the run of ``min_run`` or more green pixels where a
+    score counted up from the bottom (+2 green, -1 anything else) peaks; then the
     highest edge among ``bridge`` neighbouring samples, so a robot or post standing on the
     field does not cut a notch into it; then interpolated to every column.
     """

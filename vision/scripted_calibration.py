@@ -12,7 +12,9 @@ would get from the proposals and a few clicks, and no range is set by hand:
    shift-click (widen) on each of up to ``clicks_per_frame`` ball pixels the class still
    misses, the one nearest the ball's centre first, as a user hovers over the ball's grey
    holes in *the class alone*; only the ball's inner disc (``CLICK_RADIUS`` of its radius)
-   is clicked, since its rim blends with the carpet;
+   is clicked, since its rim blends with the carpet, and only pixels that still look like
+   the ball (a hue within ``CLICK_HUE_DEG`` of the class's range: a user clicks an orange or
+   brownish hole, not a teal-grey reflection);
 3. for each goal colour, a rectangle dragged inside one post (``class_from_region``).
 """
 
@@ -25,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vision.colour_tools import (
+    CLICK_HUE_DEG,
     class_from_region,
     frame_yuv_hsv,
     propose_field,
@@ -32,7 +35,7 @@ from vision.colour_tools import (
     propose_white,
     widen,
 )
-from vision.config import Config
+from vision.config import ColourClass, Config
 from vision.live_calibration import LiveCalibration
 
 #: Share of a labelled ball's radius a user's clicks keep within.
@@ -70,6 +73,17 @@ def _disc(shape: tuple[int, ...], x: float, y: float, r: float) -> np.ndarray:
     rows, cols = np.ogrid[: shape[0], : shape[1]]
     inside: np.ndarray = (cols - x) ** 2 + (rows - y) ** 2 <= r * r
     return inside
+
+
+def _hue_near(hsv: np.ndarray, colour: ColourClass) -> np.ndarray:
+    """Pixels whose hue lies within ``CLICK_HUE_DEG`` of ``colour``'s hue range."""
+    lo, hi = colour.hue
+    span = (hi - lo) % 360
+    off_low = (lo - hsv[..., 0].astype(np.int32)) % 360  # degrees below the range's start
+    off_high = (hsv[..., 0].astype(np.int32) - hi) % 360  # degrees past its end
+    inside = ((hsv[..., 0].astype(np.int32) - lo) % 360) <= span
+    near: np.ndarray = inside | (off_low <= CLICK_HUE_DEG) | (off_high <= CLICK_HUE_DEG)
+    return near
 
 
 def calibrate(
@@ -118,7 +132,7 @@ def calibrate(
             inner = _disc(hsv.shape, bx, by, max(br * CLICK_RADIUS, 1.0))
             for _ in range(clicks_per_frame):
                 ball = cal.colour(roles["ball"])
-                missed = np.argwhere(inner & ~ball.contains(hsv))
+                missed = np.argwhere(inner & ~ball.contains(hsv) & _hue_near(hsv, ball))
                 if len(missed) == 0:
                     break
                 d = np.hypot(missed[:, 1] - bx, missed[:, 0] - by)

@@ -29,6 +29,11 @@ def synthetic_yuyv(index_like: np.ndarray) -> np.ndarray:
     return yuyv
 
 
+#: The packaged profile for the synthetic frames: 2x the size of their index images, so they
+#: are subsampled as a 640x480 frame is (a frame this small would be classified at every pixel).
+SUBSAMPLED = dataclasses.replace(load_profile("nao-soccer"), index_width=160)
+
+
 def mask_lut() -> np.ndarray:
     """LUT mapping Y to itself: a synthetic frame's luma *is* its colour mask."""
     return (np.arange(1 << 24) >> 16).astype(np.uint8)
@@ -47,7 +52,7 @@ def disc(image, cx, cy, r, value):
 
 @pytest.fixture(scope="module")
 def pipeline():
-    return Pipeline(CONFIG, track=False, lut=mask_lut())
+    return Pipeline(CONFIG, SUBSAMPLED, track=False, lut=mask_lut())
 
 
 def test_clusters_keep_apart_what_is_apart_and_a_tall_post_together():
@@ -146,7 +151,7 @@ def test_with_the_pose_a_ball_of_the_wrong_size_for_its_place_is_refused():
     from hal.robots.nao import camera_pose
     from vision.ball import expected_radius
 
-    pipeline = Pipeline(CONFIG, track=False, lut=mask_lut())
+    pipeline = Pipeline(CONFIG, SUBSAMPLED, track=False, lut=mask_lut())
     pose = camera_pose(RobotState(head_pitch=0.3))
     image = field()
     # This test's index images are 160 px wide: a ball's radius at (80, 90) in them.
@@ -213,7 +218,7 @@ def test_a_config_without_the_profiles_colours_is_refused():
         CONFIG, colours=tuple(c for c in CONFIG.colours if c.name != "orange")
     )
     with pytest.raises(VisionError, match="needs colour class 'orange', which the config lacks"):
-        Pipeline(config, lut=mask_lut())
+        Pipeline(config, SUBSAMPLED, lut=mask_lut())
 
 
 def test_profiles_refuse_unknown_keys_and_wrong_types():
@@ -227,7 +232,7 @@ def test_profiles_refuse_unknown_keys_and_wrong_types():
 
 
 def test_pipeline_reports_the_track_through_a_missed_frame_and_an_outlier():
-    tracking = Pipeline(CONFIG, track=True, lut=mask_lut())
+    tracking = Pipeline(CONFIG, SUBSAMPLED, track=True, lut=mask_lut())
     here = field()
     disc(here, 80, 70, 6, MASK["orange"])
     for _ in range(5):

@@ -10,7 +10,14 @@ import pytest
 
 import hal
 from hal.sim.scene import SplField, goal_posts
-from tests.vision.test_detection import CONFIG, MASK, field, mask_lut, synthetic_yuyv
+from tests.vision.test_detection import (
+    CONFIG,
+    MASK,
+    SUBSAMPLED,
+    field,
+    mask_lut,
+    synthetic_yuyv,
+)
 from vision.goals import POST_RULES
 from vision.pipeline import Pipeline
 
@@ -19,7 +26,7 @@ YELLOW, SKY, GREEN, WHITE = MASK["yellow"], MASK["sky_blue"], MASK["green"], MAS
 
 @pytest.fixture(scope="module")
 def pipeline():
-    return Pipeline(CONFIG, track=False, lut=mask_lut())
+    return Pipeline(CONFIG, SUBSAMPLED, track=False, lut=mask_lut())
 
 
 def candidates(pipeline, image, colour):
@@ -67,8 +74,9 @@ def test_paint_at_the_top_edge_of_a_frame_full_of_carpet_is_no_post(pipeline):
 
 def test_a_poster_on_the_wall_behind_the_goal_does_not_stand_on_the_carpet(pipeline):
     image = field()
-    image[16:20] = WHITE  # the wall's lower part passes for white
-    image[2:15, 100:104] = YELLOW
+    image[:30] = 0  # a taller wall, so the poster is as tall as a post far away
+    image[26:30] = WHITE  # the wall's lower part passes for white
+    image[2:25, 100:104] = YELLOW
     d, (found,) = candidates(pipeline, image, "yellow")
     assert d.goals == () and found.rejected_by == "min_carpet" and found.sink < 0
 

@@ -4,7 +4,17 @@ import numpy as np
 import pytest
 
 from vision.config import default_config
-from vision.index import draw_circle, draw_cross, index_image, index_image_full, paint, palette
+from vision.index import (
+    classify,
+    draw_circle,
+    draw_cross,
+    index_image,
+    index_image_full,
+    index_shape,
+    paint,
+    palette,
+    subsampling,
+)
 from vision.lut import LUT_SIZE
 
 
@@ -57,3 +67,17 @@ def test_markers_are_clipped_to_the_image():
     draw_circle(image, 9, 9, 4, (0, 255, 0))
     assert image[0, :4, 0].tolist() == [255] * 4 and image[:4, 0, 0].tolist() == [255] * 4
     assert image[..., 1].any()
+
+
+def test_frames_are_classified_at_the_profiles_index_width():
+    rng = np.random.default_rng(7)
+    lut = rng.integers(0, 256, LUT_SIZE, dtype=np.uint8)
+    wide = rng.integers(0, 256, (480, 1280), dtype=np.uint8)  # 640x480
+    narrow = rng.integers(0, 256, (240, 640), dtype=np.uint8)  # 320x240
+    assert subsampling(640) == 2 and subsampling(320) == 1 and subsampling(640, 160) == 2
+    assert np.array_equal(classify(wide, lut), index_image(wide, lut))
+    assert np.array_equal(classify(narrow, lut), index_image_full(narrow, lut))
+    assert index_shape(narrow.shape) == (240, 320) and index_shape(wide.shape) == (240, 320)
+    assert np.array_equal(classify(narrow, lut, 160), index_image(narrow, lut))
+    out = np.empty((240, 320), dtype=np.uint8)
+    assert classify(narrow, lut, out=out) is out

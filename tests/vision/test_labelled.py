@@ -166,3 +166,82 @@ def test_a_frame_that_is_not_an_image_is_named(tmp_path, capsys):
 def test_eval_wants_a_scenario_or_frames(capsys):
     assert main(["eval"]) == 1
     assert "give --scenario NAME (the simulator) or --frames DIR" in capsys.readouterr().err
+
+
+def half_resolution(yuyv: np.ndarray) -> np.ndarray:
+    """A 640x480 frame as a camera run at 320x240 delivers it: every other row and every other
+    macropixel (luma pairs kept together with their chroma)."""
+    h, w2 = yuyv.shape
+    return np.ascontiguousarray(yuyv[::2].reshape(h // 2, w2 // 4, 4)[:, ::2].reshape(h // 2, -1))
+
+
+@pytest.fixture(scope="module")
+def dumps_dir(tmp_path_factory):
+    """320x240 NBFRM and .yuv dumps of far balls, labelled in their own pixels."""
+    directory = tmp_path_factory.mktemp("dumps")
+    frames = []
+    with hal.open_camera("sim://spl?scenario=far-ball&seed=3") as camera:
+        camera.apply(default_config().camera)
+        for i in range(40):
+            frame = camera.capture()
+            if i % 8:
+                continue
+            small = half_resolution(frame.yuyv)
+            (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
+            ball = {"x": x / 2, "y": y / 2, "r": r / 2}
+            if i % 16:
+                name = f"capture_{i}.NBFRM"
+                (directory / name).write_bytes(small.tobytes() + b"0 0.000000 0.000000")
+                frames.append({"file": name, "balls": [ball]})
+            else:
+                name = f"frame_{i}.yuv"
+                (directory / name).write_bytes(small.tobytes())
+                frames.append({"file": name, "size": [320, 240], "balls": [ball]})
+    (directory / "labels.json").write_text(json.dumps(_labels(frames)))
+    return directory, frames
+
+
+def test_eval_frames_reads_dumps_at_their_own_resolution(dumps_dir, capsys):
+    directory, frames = dumps_dir
+    assert main(["eval", "--frames", str(directory), "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["frames"] == len(frames) == 5
+    # classified at 320x240 (index = frame pixels): the far balls are found where labelled
+    assert figures["ball_detection_rate"] == 1.0 and figures["false_balls"] == 0
+
+
+def test_why_names_the_rule_and_the_measures(dumps_dir, tmp_path, capsys):
+    directory, frames = dumps_dir
+    moved = json.loads(json.dumps(frames))
+    ball = moved[0]["balls"][0]
+    ball["x"] = (ball["x"] + 150) % 320  # where no ball is: missed there, false where it is
+    for item in moved:
+        (tmp_path / item["file"]).write_bytes((directory / item["file"]).read_bytes())
+    (tmp_path / "labels.json").write_text(json.dumps(_labels(moved)))
+    assert main(["eval", "--frames", str(tmp_path), "--why", "--json"]) == 0
+    figures = json.loads(capsys.readouterr().out)
+    reasons = [r for r in figures["why"] if r["file"] == moved[0]["file"]]
+    assert {r["kind"] for r in reasons} == {"missed_ball", "false_ball"}
+    missed = next(r for r in reasons if r["kind"] == "missed_ball")
+    assert missed["rule"] == "no_candidate" and missed["measures"]["ball_colour_in_disc"] == 0
+    false = next(r for r in reasons if r["kind"] == "false_ball")
+    assert false["rule"] == "accepted" and false["measures"]["fill"] >= 0.8
+    assert figures["why_counts"]["missed_ball"] == {"no_candidate": 1}
+    assert main(["eval", "--frames", str(tmp_path), "--why"]) == 0
+    text = capsys.readouterr().out
+    assert (
+        f"{moved[0]['file']}: missed ball at" in text and "false balls by rule: accepted 1" in text
+    )
+
+
+def test_why_is_for_labelled_frames(capsys):
+    assert main(["eval", "--scenario", "far-ball", "--why"]) == 1
+    assert "--why explains misses on labelled frames" in capsys.readouterr().err
+
+
+def test_a_short_dump_in_the_labels_is_named(tmp_path, capsys):
+    (tmp_path / "cut.yuv").write_bytes(bytes(1000))
+    labels = _labels([{"file": "cut.yuv", "balls": []}])
+    (tmp_path / "labels.json").write_text(json.dumps(labels))
+    assert main(["eval", "--frames", str(tmp_path)]) == 1
+    assert "cut.yuv: 1,000 bytes is no YUYV frame of a known size" in capsys.readouterr().err

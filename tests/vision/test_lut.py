@@ -98,3 +98,30 @@ def test_the_key_changes_with_the_ranges_only():
     b = Config(a.camera.replace(gain=99), a.colours)
     c = Config(a.camera, (ColourClass("orange", 0, (0, 40), (1, 255), (1, 255)),))
     assert lut_module.lut_key(a) == lut_module.lut_key(b) != lut_module.lut_key(c)
+
+
+def test_the_carpet_and_the_lines_give_way_to_the_objects():
+    from dataclasses import replace
+
+    from vision.pipeline import Pipeline
+
+    config = default_config()
+    # A navy post inside a broad teal carpet class, as a tinted camera shows both: the
+    # carpet's class holds every colour of the post's.
+    post = config.colour("sky_blue")
+    carpet = replace(config.colour("green"), hue=(150, 260), saturation=(40, 255), value=(20, 255))
+    broad = replace(
+        config, colours=tuple(carpet if c.name == "green" else c for c in config.colours)
+    )
+    table = build_lut(broad)
+    both = ((table & post.mask) != 0) & ((table & carpet.mask) != 0)
+    assert both.any()
+    prepared = Pipeline(broad, track=False).lut
+    assert not (((prepared & post.mask) != 0) & ((prepared & carpet.mask) != 0)).any()
+    # every post cell is still the post's, every other carpet cell still the carpet's
+    assert np.array_equal(prepared & post.mask, table & post.mask)
+    assert np.array_equal((prepared & carpet.mask) != 0, ((table & carpet.mask) != 0) & ~both)
+    # a cell of the carpet's alone is untouched; the table given to a pipeline is used as is
+    sample = np.flatnonzero(((table & carpet.mask) != 0) & ~both)[:1000]
+    assert np.array_equal(prepared[sample], table[sample])
+    assert Pipeline(broad, track=False, lut=table).lut is table

@@ -20,7 +20,6 @@ would get from the proposals and a few clicks, and no range is set by hand:
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -146,10 +145,3 @@ def calibrate(
         out.steps.append(f"region {region.colour} {list(region.rect)}")
     out.config, out.frames_used = cal.config, len(frames)
     return out
-
-
-def nearest_ball(
-    balls: Sequence[tuple[float, float, float]], x: float, y: float
-) -> tuple[float, float, float] | None:
-    """The ball of ``balls`` whose centre is nearest ``(x, y)``."""
-    return min(balls, key=lambda b: math.dist(b[:2], (x, y)), default=None)

@@ -245,3 +245,38 @@ def test_a_short_dump_in_the_labels_is_named(tmp_path, capsys):
     (tmp_path / "labels.json").write_text(json.dumps(labels))
     assert main(["eval", "--frames", str(tmp_path)]) == 1
     assert "cut.yuv: 1,000 bytes is no YUYV frame of a known size" in capsys.readouterr().err
+
+
+def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path, capsys):
+    """benchmarks/real_frames.py on two simulated "fields" of dumps: each calibrated from the
+    packaged config by the scripted clicks, then scored, then the venue calibration."""
+    import importlib.util
+    from pathlib import Path
+
+    frames = []
+    for field_name, seed in (("A", 5), ("B", 6)):
+        (tmp_path / field_name).mkdir()
+        with hal.open_camera(f"sim://spl?scenario=static-ball&seed={seed}") as camera:
+            camera.apply(default_config().camera)
+            for i in range(24):
+                frame = camera.capture()
+                if i % 6:
+                    continue
+                name = f"{field_name}/capture_{i}.NBFRM"
+                (tmp_path / name).write_bytes(half_resolution(frame.yuyv).tobytes() + b"0 0.0")
+                (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
+                frames.append({"file": name, "balls": [{"x": x / 2, "y": y / 2, "r": r / 2}]})
+    (tmp_path / "labels.json").write_text(json.dumps(_labels(frames)))
+    path = Path(__file__).parents[2] / "benchmarks" / "real_frames.py"
+    spec = importlib.util.spec_from_file_location("real_frames", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    assert module.main([str(tmp_path), "--json"]) == 0
+    rows = json.loads(capsys.readouterr().out)["rows"]
+    assert [r["row"].split(",")[0] for r in rows] == ["field A", "field B", "field B", "all fields"]
+    own = rows[0]
+    assert "auto: field" in own["steps"] and any(s.startswith("auto: ball") for s in own["steps"])
+    assert own["balls"] >= 0.75 and own["false_balls"] == 0
+    assert module.main([str(tmp_path / "A")]) == 1
+    assert "labels.json: not found" in capsys.readouterr().err

@@ -164,3 +164,17 @@ def test_field_boundary_bridges_an_object_standing_on_the_field():
     image[5:40, 30:36] = W  # a robot in front of the field edge
     boundary = field_boundary(image, G, step=4, min_run=4, bridge=5)
     assert np.allclose(boundary, 20)
+
+
+def test_field_boundary_ignores_carpet_coloured_specks_in_the_hall_above():
+    # Through a teal cast the hall above the field is speckled with the carpet's class: runs
+    # of it high up must not lift the edge; a ball taller than the carpet seen above it must
+    # not lower it.
+    rng = np.random.default_rng(3)
+    image = np.where(rng.random((120, 80)) < 0.25, G, 0).astype(np.uint8)
+    image[::9, :] = 0
+    image[0:8, 10:14] = G  # one run of eight in the hall
+    image[50:, :] = G
+    image[70:110, 30:40] = OR  # a big ball near the bottom, 40 rows tall
+    boundary = field_boundary(image, G, step=4, min_run=4, bridge=5)
+    assert np.all(np.abs(boundary - 50) <= 2)

@@ -184,10 +184,16 @@ def dominant_hue_mask(hsv: np.ndarray, *, bin_deg: int = 4, fall_to: float = 0.1
 
 
 def dominant_saturation_mask(
-    hsv: np.ndarray, mask: np.ndarray, *, bin_levels: int = 8, fall_to: float = 0.1
+    hsv: np.ndarray,
+    mask: np.ndarray,
+    *,
+    bin_levels: int = 8,
+    fall_to: float = 0.1,
+    fall_to_greyer: float = 0.25,
 ) -> np.ndarray:
     """The pixels of ``mask`` in the run of saturation bins around its highest one that stay
-    above ``fall_to`` of its count.
+    above ``fall_to`` of its count (``fall_to_greyer`` on the greyer side, where the hall,
+    jeans and cables trail off from the carpet).
 
     Through a tinted camera (a teal cast, as real NAO V3 frames of a hall show) the walls, the
     seats and the people beyond the field take the carpet's hue, greyer: one hue cluster
@@ -200,7 +206,7 @@ def dominant_saturation_mask(
     floor = fall_to * smooth[peak]
     lo = hi = peak
     valley = 0.5 * smooth[peak]  # below this, a bin that rises again is another cluster's
-    while lo > 0 and smooth[lo - 1] > floor:
+    while lo > 0 and smooth[lo - 1] > fall_to_greyer * smooth[peak]:
         if smooth[lo] < valley and smooth[lo - 1] > smooth[lo]:
             break
         lo -= 1
@@ -213,14 +219,47 @@ def dominant_saturation_mask(
     return inside
 
 
+def dominant_colour_mask(
+    hsv: np.ndarray, *, hue_bin: int = 4, sat_bin: int = 8, fall_to: float = 0.08
+) -> np.ndarray:
+    """The pixels of the frame's dominant cluster in hue and saturation together: chromatic
+    pixels whose (hue, saturation) cell of a smoothed 2-D histogram is connected to its
+    highest cell through cells above ``fall_to`` of it.
+
+    One dimension at a time cannot part what a teal cast makes alike: jeans and stands a
+    little bluer and greyer than the carpet continue its hue run and its saturation run, but
+    lie apart from it in the plane of both."""
+    chromatic = _chromatic(hsv)
+    if not chromatic.any():
+        raise ValueError("the frame has no coloured pixels: no dominant colour to propose")
+    hues, sats = hsv[..., 0] // hue_bin, hsv[..., 1] // sat_bin
+    h_bins, s_bins = 360 // hue_bin, 256 // sat_bin
+    counts = np.zeros((h_bins, s_bins))
+    np.add.at(counts, (hues[chromatic], sats[chromatic]), 1.0)
+    smooth = ndimage.uniform_filter(counts, size=3, mode=("wrap", "nearest"))
+    peak_h, peak_s = np.unravel_index(int(np.argmax(smooth)), smooth.shape)
+    shift = h_bins // 2 - int(peak_h)  # the peak's hue in the middle: no wrap to handle
+    rolled = np.roll(smooth, shift, axis=0)
+    labels, _ = ndimage.label(rolled > fall_to * rolled[h_bins // 2, peak_s])
+    cells = np.roll(labels == labels[h_bins // 2, peak_s], -shift, axis=0)
+    inside: np.ndarray = chromatic & cells[hues, sats]
+    return inside
+
+
 def propose_field(colour: ColourClass, hsv: np.ndarray) -> ColourClass:
     """The field green: ``colour`` spanning the frame's dominant hue cluster, and within it the
     dominant saturation cluster (``FIELD_PERCENTILES`` of it, plus the noise margins)."""
     # The whole frame, not its lower half, where the carpet is surest: the far carpet at the
     # posts' feet is the darkest and lies high in the frame (from the lower half of a
     # nao-v3 frame of lighting-step, walk-to-ball's goals were never found).
-    cluster = dominant_saturation_mask(hsv, dominant_hue_mask(hsv))
-    return class_from_pixels(colour, hsv[cluster], FIELD_PERCENTILES)
+    cluster = dominant_colour_mask(hsv)
+    hue_and_saturation = class_from_pixels(colour, hsv[cluster], FIELD_PERCENTILES)
+    # Its brightness from every pixel of that hue and saturation: the carpet's darkest parts
+    # (the far carpet at the posts' feet, shadows) are fewer than their histogram cells need
+    # to join the cluster, and the goals need them.
+    held = replace(hue_and_saturation, value=(0, 255)).contains(hsv)
+    value = _span(hsv[..., 2][held], FIELD_PERCENTILES, SV_MARGIN)
+    return replace(hue_and_saturation, value=value)
 
 
 def propose_white(colour: ColourClass, hsv: np.ndarray, field: ColourClass) -> ColourClass:

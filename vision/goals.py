@@ -32,10 +32,12 @@ a place. So here, per goal colour:
      seen at a grazing angle is wider than tall); not asked of a post the image's top edge
      cuts above the carpet's edge, whose visible part may be short;
    * ``min_carpet``: it stands on the carpet: in this share of its columns, carpet or line
-     (``base_colours``) lies within ``base_rows`` below its base; the base lies at least
-     ``min_sink`` below the carpet's far edge (a poster on the wall behind the goal ends
-     above it, on the wall, whose paint may well pass for white); and the image's bottom edge
-     does not cut it;
+     (``base_colours``) lies within ``base_rows`` below its base (or half its width, for a
+     near post's shadow; past pixels no class holds, such as the dark far carpet); the base
+     lies at least ``min_sink`` less ``base_blur`` below the carpet's far edge (a poster on
+     the wall behind the goal ends above it, on the wall, whose paint may well pass for
+     white; a far post's foot blurs into the carpet behind the goal line); and the image's
+     bottom edge does not cut it;
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
      above a line below is not one post);
    * ``width_tolerance``: with the camera's pose, its width is a post's where its base
@@ -165,12 +167,23 @@ def measure_groups(
         for c in range(max(x0 - pad, 0), min(x1 + pad, w - 1) + 1):
             edge = min(edge, boundary[c])
         on_carpet = 0
+        # A near post's foot stands in its own shadow, a band of dark carpet no class holds
+        # as wide as the post is: look that far down for carpet, at least base_rows.
+        reach = max(base_rows, (x1 - x0 + 1) // 2)
         for c in range(x0, x1 + 1):
             # below each column's own end: a post slanting across the image (the camera
             # rolled) ends higher in some columns than the group's median base
-            for y in range(bottoms[c] + 1, min(bottoms[c] + 1 + base_rows, h)):
-                if index[y, c] & base_colours:
+            # Pixels no class holds do not count against it either: the far carpet at a
+            # goal's feet is the darkest, and a tinted camera leaves it out of every class.
+            seen = 0
+            for y in range(bottoms[c] + 1, h):
+                v = index[y, c]
+                if v & base_colours:
                     on_carpet += 1
+                    break
+                if v != 0:
+                    seen += 1
+                if seen >= reach or y - bottoms[c] > 3 * reach:
                     break
         height = base - top + 1
         # A row holds the post when it has at least half the group's median row width of the
@@ -460,7 +473,7 @@ class GoalDetector:
             width >= r.min_width,
             cut | (height >= r.min_height),
             (cut & edge_seen) | (height >= r.min_elongation * width),
-            (carpet >= r.min_carpet) & (base < h - 1) & (base - edge >= r.min_sink),
+            (carpet >= r.min_carpet) & (base < h - 1) & (base - edge >= r.min_sink - r.base_blur),
             fill >= r.min_colour,
         )
         failed = np.full(len(rows), -1, dtype=np.int64)

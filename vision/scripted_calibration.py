@@ -6,8 +6,12 @@ labelled and whose posts have a rectangle dragged inside them, without a browser
 file's own validator (``LiveCalibration``), so a benchmark or a test can score what a user
 would get from the proposals and a few clicks, and no range is set by hand:
 
-1. on the first frame with a fully visible ball: *auto: field*, then *auto: white*, then
-   *auto: ball* with a click on the ball's centre;
+1. *auto: field* and *auto: white* on the frame that shows the carpet most plainly: a user
+   ticks *the class alone*, and where jeans or the stands turn green too, freezes another
+   frame and presses *auto: field* again; scripted, the frame of ``ball_frames`` whose field
+   proposal is the narrowest in hue and saturation (``_plainest_field``);
+   then, on the first frame with a fully visible ball, *auto: ball* with a click on the
+   ball's centre;
 2. on that frame and the next ones with a fully visible ball (``ball_frames`` in all): a
    shift-click (widen) on each of up to ``clicks_per_frame`` ball pixels the class still
    misses, the one nearest the ball's centre first, as a user hovers over the ball's grey
@@ -85,6 +89,26 @@ def _hue_near(hsv: np.ndarray, colour: ColourClass) -> np.ndarray:
     return near
 
 
+def _plainest_field(
+    colour: ColourClass, frames: Sequence[BallFrame]
+) -> tuple[int, ColourClass, np.ndarray]:
+    """Of the frames' field proposals, the narrowest in hue times saturation: where the carpet
+    fills the frame, its class holds the carpet alone; where legs or cables fill much of it,
+    their colours stretch the class. Its frame's number, the class and the frame's HSV."""
+    best: tuple[int, ColourClass, np.ndarray] | None = None
+    best_size = np.inf
+    for k, frame in enumerate(frames):
+        _, hsv = frame_yuv_hsv(frame.yuyv)
+        field = propose_field(colour, hsv)
+        size = ((field.hue[1] - field.hue[0]) % 360 + 1) * (
+            field.saturation[1] - field.saturation[0] + 1
+        )
+        if size < best_size:
+            best, best_size = (k, field, hsv), size
+    assert best is not None
+    return best
+
+
 def calibrate(
     config: Config,
     ball_frames: Sequence[BallFrame],
@@ -114,16 +138,17 @@ def calibrate(
         raise ValueError("the calibration needs a frame with a fully visible ball")
     cal = LiveCalibration(config, None)
     out = ScriptedCalibration(config)
+    k, field, hsv = _plainest_field(cal.colour(roles["field"]), ball_frames)
+    cal.change(field)
+    out.steps.append(f"auto: field (frame {k})")
+    cal.change(propose_white(cal.colour(roles["white"]), hsv, cal.colour(roles["field"])))
+    out.steps.append(f"auto: white (frame {k})")
     first = ball_frames[0]
     _, hsv = frame_yuv_hsv(first.yuyv)
-    cal.change(propose_field(cal.colour(roles["field"]), hsv))
-    out.steps.append("auto: field")
-    cal.change(propose_white(cal.colour(roles["white"]), hsv, cal.colour(roles["field"])))
-    out.steps.append("auto: white")
     x, y, _ = first.balls[0]
     cal.change(propose_from_click(cal.colour(roles["ball"]), hsv, round(x), round(y)))
     out.steps.append(f"auto: ball, click ({round(x)}, {round(y)})")
-    frames = {id(first.yuyv)}
+    frames = {id(first.yuyv), id(ball_frames[k].yuyv)}
     for frame in ball_frames:
         frames.add(id(frame.yuyv))
         _, hsv = frame_yuv_hsv(frame.yuyv)

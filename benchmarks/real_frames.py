@@ -7,9 +7,10 @@ whose files lie in one subfolder per field (``A/...``, ``B/...``), and optionall
     {"fields": {"A": {"yellow": [{"file": "A/x.NBFRM", "rect": [x0, y0, x1, y1]}], ...}}}
 
 Per field, the README's calibration steps 4 to 7 are scripted on that field's own frames
-(``vision.scripted_calibration``: auto field, auto white and auto ball with a click on the
-first fully visible ball, shift-clicks on the ball pixels still missed in the next frames with
-a fully visible ball, a rectangle dragged inside one post of each colour), starting from the
+(``vision.scripted_calibration``: auto field and auto white on the frame that shows the
+carpet most plainly, auto ball with a click on the first fully visible ball, shift-clicks on
+the ball pixels still missed there and in the frames with the ball in the deepest shadow and
+furthest away, a rectangle dragged inside one post of each colour), starting from the
 packaged configuration, and every labelled frame of the field is scored (``vision eval
 --frames``, no tracking: the frames are unrelated). Then the venue calibration: the one made
 on the first field, scored on every field. And the packaged configuration with no
@@ -44,7 +45,7 @@ from vision.labelled import (
 from vision.miss_reasons import rule_counts
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
-from vision.scripted_calibration import BallFrame, PostRegion, calibrate
+from vision.scripted_calibration import BallFrame, PostRegion, calibrate, choose_ball_frames
 
 #: What issue 27 asks of every field.
 TARGETS = {"balls": 0.95, "false_balls": 0.02, "goals": 0.95, "false_goals": 0.02}
@@ -83,13 +84,14 @@ def calibrate_field(
         "white": profile.lines.colour,
         "ball": profile.ball.colour,
     }
-    with_ball = [f for f in frames if any(b.full for b in f.balls)][:ball_frames]
+    with_ball = [f for f in frames if any(b.full for b in f.balls)]
     if not with_ball:
         raise VisionError("a field needs a frame with a fully visible ball to calibrate on")
-    shots = [
+    every = [
         BallFrame(yuyv, tuple((b.x, b.y, b.r) for b in f.balls if b.full))
-        for f, yuyv in iter_frames(directory, list(with_ball))
+        for f, yuyv in iter_frames(directory, with_ball)
     ]
+    shots = choose_ball_frames(every, ball_frames)
     posts = []
     for colour, rects in regions.items():
         if not rects:
@@ -97,7 +99,9 @@ def calibrate_field(
         first = rects[0]
         ((_, yuyv),) = iter_frames(directory, [LabelledFrame(first["file"], None, ())])
         posts.append(PostRegion(colour, yuyv, tuple(first["rect"])))
-    done = calibrate(default_config(), shots, posts, roles)
+    # The field on the plainest of the frames the user has frozen anyway: at most five in all
+    frozen = [*shots, *(BallFrame(p.yuyv, ()) for p in posts)]
+    done = calibrate(default_config(), shots, posts, roles, field_frames=frozen)
     return done.config, done.frames_used, done.steps
 
 

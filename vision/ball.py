@@ -34,7 +34,9 @@ line with the robot's own white toes and red shell below it. So here:
    big for a ball that far).
 
 Of the balls left, the nearest to the robot (the bottom middle of the image) is the ball, as in
-the thesis.
+the thesis, among those with at least ``rival_share`` of the evidence the best one has
+(``evidence``: its size, how much of its circle it fills, the carpet around it): on real frames
+a small speck on a robot's hand or a person's shirt passes the rules too, often nearer.
 """
 
 from __future__ import annotations
@@ -221,7 +223,7 @@ class BallDetector:
         kept = self._stats[self._kept[:m]]  # the components measured (a copy)
         measured = self._measured[:m].copy()
         h, w = index.shape
-        best, best_d = None, math.inf
+        passed = []
         for k in range(m):
             row = measured[k]
             if row[kernels.FAILED] >= 0:
@@ -235,15 +237,42 @@ class BallDetector:
                 if not low / rules.size_tolerance <= r <= high * rules.size_tolerance:
                     row[kernels.FAILED] = RULES.index("size_tolerance")
                     continue
-            d = math.hypot(cx - w / 2.0, cy - h)  # nearest the robot: the image's bottom middle
-            if d < best_d:
-                best, best_d = k, d
+            passed.append(k)
+        best = self._choose(measured, passed, kept, w, h)
         candidates = BallCandidates(
             measured,
             kept[:, kernels.X0 : kernels.Y1 + 1].astype(np.int32),
             kept[:, kernels.AREA].astype(np.int32),
         )
         return (None if best is None else candidates[best]), candidates
+
+    def _choose(
+        self, measured: np.ndarray, passed: list[int], kept: np.ndarray, w: int, h: int
+    ) -> int | None:
+        """Of the candidates that passed every rule, the ball: the nearest the robot (the
+        image's bottom middle) among those with at least ``rival_share`` of the best one's
+        evidence (``evidence``). A field has one ball; on real frames a speck on a red
+        robot's hand or a person passes the rules beside it, nearer, with far less."""
+        if not passed:
+            return None
+        weights = [evidence(measured[k], kept[k, kernels.AREA]) for k in passed]
+        floor = self.rules.rival_share * max(weights)
+        best, best_d = None, math.inf
+        for k, weight in zip(passed, weights, strict=True):
+            if weight < floor:
+                continue
+            row = measured[k]
+            d = math.hypot(row[kernels.CX] - w / 2.0, row[kernels.CY] - h)
+            if d < best_d:
+                best, best_d = k, d
+        return best
+
+
+def evidence(row: np.ndarray, area: float) -> float:
+    """How much a candidate that passed the rules looks like a ball: the square root of its
+    area (a ball's size in pixels), times the share of its circle it fills (at most 1) and
+    the share of carpet or line around it."""
+    return math.sqrt(area) * min(float(row[kernels.VISIBLE]), 1.0) * float(row[kernels.BG])
 
 
 def expected_radius_range(

@@ -30,8 +30,9 @@ for goals.
 
 Scored as ``vision.evaluate`` scores the simulator, in index-image pixels (half a 640x480
 image's size, a 320x240 image's own: ``vision.index.subsampling``): a reported ball is **right**
-when its centre lies in a labelled ball's disc (radius at least 2 px); the **detection rate**
-counts fully visible labelled balls found right; a reported ball that is not right is a **false
+when its centre lies in a labelled ball's disc (radius at least 2 px); the **detection rate** is
+the share of frames with a fully visible labelled ball whose reported ball is right (per frame:
+the pipeline reports one ball, a field has one); a reported ball that is not right is a **false
 ball**. A goal is **found** in a frame labelled with it when a goal of that colour is reported;
 a reported goal of a colour the frame's ``goals`` lack is a **false goal**. Frames are
 unrelated, so no tracking, and no camera pose: the size checks are off.
@@ -245,6 +246,7 @@ def iter_frames(
 class LabelledEvaluation:
     directory: str
     frames: int = 0
+    #: Frames with a fully visible ball, and those of them whose reported ball is right.
     balls_full: int = 0
     balls_found: int = 0
     frames_without_ball: int = 0
@@ -277,7 +279,7 @@ class LabelledEvaluation:
         return {
             "frames_dir": self.directory,
             "frames": self.frames,
-            "balls_fully_visible": self.balls_full,
+            "balls_fully_visible": self.balls_full,  # frames with one, that is
             "ball_detection_rate": rate(self.balls_found, self.balls_full),
             "false_balls": self.false_balls,
             "false_balls_per_frame": rate(self.false_balls, self.frames),
@@ -362,7 +364,9 @@ def evaluate_frames(
         ev.frames += 1
         ev.pipeline_ms.append(sum(detections.timings_ms.values()))
         balls = [(b.x * scale, b.y * scale, max(b.r * scale, 2.0), b.full) for b in frame.balls]
-        ev.balls_full += sum(b[3] for b in balls)
+        # Per frame, not per ball: the pipeline reports one ball (a field has one), so a
+        # frame showing two counts once, found when the ball reported is either.
+        ev.balls_full += any(b[3] for b in balls)
         if not balls:
             ev.frames_without_ball += 1
         ball = detections.ball
@@ -371,7 +375,7 @@ def evaluate_frames(
             hit = [b for b in balls if math.dist(ball.centre, b[:2]) <= b[2]]
             right = bool(hit)
             if hit:
-                if hit[0][3]:
+                if any(b[3] for b in hit):
                     ev.balls_found += 1
                 ev.centre_errors.append(math.dist(ball.centre, hit[0][:2]))
             else:

@@ -4,7 +4,8 @@ For each fully visible labelled ball the detector missed and each false ball, th
 that decided it and what the rules measured on it; the same for each labelled goal colour not
 reported and each false goal. Everything is in index-image pixels, as the detectors see it.
 
-* **missed ball**: the candidate whose centre lies nearest the labelled one (within three
+* **missed ball** (in a frame where no fully visible ball was found: the pipeline reports
+  one): the candidate whose centre lies nearest the labelled one (within three
   radii), the rule that rejected it (``vision.ball.RULES``) or ``not_nearest`` when it passed
   every rule but another ball was reported, and its measures. With no candidate near, the
   rule is ``no_candidate`` and the measure the share of the labelled disc in the ball's
@@ -94,8 +95,9 @@ def explain_frame(
     reported = detections.ball
     right = [b for b in balls if reported is not None and math.dist(reported.centre, b[:2]) <= b[2]]
     candidates = list(detections.ball_candidates)
+    found_one = any(b[3] for b in right)  # the frame's ball was found (one is reported)
     for x, y, r, full in balls:
-        if not full or (x, y, r, full) in right:
+        if not full or found_one:
             continue
         near = [c for c in candidates if math.dist(c.centre, (x, y)) <= NEAR_RADII * max(r, 1.0)]
         item: dict[str, Any] = {"kind": "missed_ball", "label": [round(x, 1), round(y, 1), r]}

@@ -40,6 +40,7 @@ class BallRules:
     boundary_margin: float = 4.0
     size_tolerance: float = 1.25
     pose_pitch_error_deg: float = 1.0
+    rival_share: float = 0.5
 
 
 @dataclass(frozen=True, slots=True)

@@ -9,16 +9,18 @@ would get from the proposals and a few clicks, and no range is set by hand:
 1. *auto: field* and *auto: white* on the frame that shows the carpet most plainly: a user
    ticks *the class alone*, and where jeans or the stands turn green too, freezes another
    frame and presses *auto: field* again; scripted, the frame of ``ball_frames`` whose field
-   proposal is the narrowest in hue and saturation (``_plainest_field``);
+   proposal is the narrowest in hue and saturation (``_plainest_field``), of ``field_frames``
+   (by default the ball frames);
    then, on the first frame with a fully visible ball, *auto: ball* with a click on the
    ball's centre;
-2. on that frame and the next ones with a fully visible ball (``ball_frames`` in all): a
-   shift-click (widen) on each of up to ``clicks_per_frame`` ball pixels the class still
-   misses, the one nearest the ball's centre first, as a user hovers over the ball's grey
-   holes in *the class alone*; only the ball's inner disc (``CLICK_RADIUS`` of its radius)
-   is clicked, since its rim blends with the carpet, and only pixels that still look like
-   the ball (a hue within ``CLICK_HUE_DEG`` of the class's range: a user clicks an orange or
-   brownish hole, not a teal-grey reflection);
+2. on that frame and, as the README's step 6 says, on one with the ball in shadow and one
+   with it far away (``choose_ball_frames``): a shift-click (widen) on each of up to
+   ``clicks_per_frame`` ball pixels the class still misses, the one nearest the ball's
+   centre first, as a user hovers over the ball's grey holes in *the class alone*; only the
+   ball's inner disc (``CLICK_RADIUS`` of its radius) is clicked, since its rim blends with
+   the carpet, and only pixels that still look like the ball (a hue within ``CLICK_HUE_DEG``
+   of the class's range: a user clicks an orange or brownish hole, not a teal-grey
+   reflection);
 3. for each goal colour, a rectangle dragged inside one post (``class_from_region``).
 """
 
@@ -89,6 +91,33 @@ def _hue_near(hsv: np.ndarray, colour: ColourClass) -> np.ndarray:
     return near
 
 
+def _ball_brightness(frame: BallFrame) -> float:
+    """The median brightness (HSV value) of the inner discs of a frame's balls."""
+    _, hsv = frame_yuv_hsv(frame.yuyv)
+    inside = np.zeros(hsv.shape[:2], dtype=bool)
+    for x, y, r in frame.balls:
+        inside |= _disc(hsv.shape, x, y, max(r * CLICK_RADIUS, 1.0))
+    return float(np.median(hsv[..., 2][inside])) if inside.any() else 255.0
+
+
+def choose_ball_frames(frames: Sequence[BallFrame], count: int = 3) -> list[BallFrame]:
+    """The frames a user freezes for the ball, of ``frames`` (each with a fully visible
+    ball, in the order of the recording): the first; then, as the README's step 6 says, the
+    one whose ball lies in the deepest shadow and the one whose ball is furthest (smallest);
+    then the next ones in order, up to ``count``."""
+    if not frames:
+        return []
+    chosen = [0]
+    darkest = min(range(len(frames)), key=lambda k: _ball_brightness(frames[k]))
+    smallest = min(range(len(frames)), key=lambda k: min(b[2] for b in frames[k].balls))
+    for k in (darkest, smallest, *range(len(frames))):
+        if len(chosen) >= count:
+            break
+        if k not in chosen:
+            chosen.append(k)
+    return [frames[k] for k in chosen]
+
+
 def _plainest_field(
     colour: ColourClass, frames: Sequence[BallFrame]
 ) -> tuple[int, ColourClass, np.ndarray]:
@@ -116,6 +145,7 @@ def calibrate(
     roles: Mapping[str, str],
     *,
     clicks_per_frame: int = 3,
+    field_frames: Sequence[BallFrame] = (),
 ) -> ScriptedCalibration:
     """The configuration ``config`` becomes after the scripted steps (module docstring).
 
@@ -133,12 +163,15 @@ def calibrate(
         The class names of ``"field"``, ``"white"`` and ``"ball"``.
     clicks_per_frame : int
         Shift-clicks on missed ball pixels per frame.
+    field_frames : sequence of BallFrame
+        The frames a user looks through for the field (default: ``ball_frames``).
     """
     if not ball_frames:
         raise ValueError("the calibration needs a frame with a fully visible ball")
     cal = LiveCalibration(config, None)
     out = ScriptedCalibration(config)
-    k, field, hsv = _plainest_field(cal.colour(roles["field"]), ball_frames)
+    looked_at = list(field_frames) or list(ball_frames)
+    k, field, hsv = _plainest_field(cal.colour(roles["field"]), looked_at)
     cal.change(field)
     out.steps.append(f"auto: field (frame {k})")
     cal.change(propose_white(cal.colour(roles["white"]), hsv, cal.colour(roles["field"])))
@@ -148,7 +181,7 @@ def calibrate(
     x, y, _ = first.balls[0]
     cal.change(propose_from_click(cal.colour(roles["ball"]), hsv, round(x), round(y)))
     out.steps.append(f"auto: ball, click ({round(x)}, {round(y)})")
-    frames = {id(first.yuyv), id(ball_frames[k].yuyv)}
+    frames = {id(first.yuyv), id(looked_at[k].yuyv)}
     for frame in ball_frames:
         frames.add(id(frame.yuyv))
         _, hsv = frame_yuv_hsv(frame.yuyv)

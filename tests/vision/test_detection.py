@@ -222,7 +222,7 @@ def test_a_config_without_the_profiles_colours_is_refused():
 
 
 def test_profiles_refuse_unknown_keys_and_wrong_types():
-    assert load_profile("nao-soccer").ball.min_area == 5
+    assert load_profile("nao-soccer").ball.min_area == 8
     with pytest.raises(ConfigError, match="ball: unknown key 'min_size'"):
         parse_profile("[ball]\nmin_size = 3\n", "p.toml")
     with pytest.raises(ConfigError, match=r"goal\.min_run: expected a whole number"):

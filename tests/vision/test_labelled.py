@@ -276,7 +276,8 @@ def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path,
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert [r["row"].split(",")[0] for r in rows] == ["field A", "field B", "field B", "all fields"]
     own = rows[0]
-    assert "auto: field" in own["steps"] and any(s.startswith("auto: ball") for s in own["steps"])
+    assert own["steps"][0].startswith("auto: field") and own["steps"][1].startswith("auto: white")
+    assert any(s.startswith("auto: ball") for s in own["steps"])
     assert own["balls"] >= 0.75 and own["false_balls"] == 0
     assert module.main([str(tmp_path / "A")]) == 1
     assert "labels.json: not found" in capsys.readouterr().err

@@ -28,6 +28,9 @@ sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the sce
               offset chroma gains, exposure a frame late); see         ball-in-goal,
               ``hal.sim.sensor.SENSORS``                               ball-at-feet,
                                                                        centre-circle)
+tint          a module whose own white balance is off: ``teal`` (the     ``none``
+              cast of real NAO V3 frames of a hall), ``none``, or
+              ``R,G,B`` gains (``hal.sim.sensor.TINTS``)
 realtime      1 to pace frames at 30 fps on the wall clock (a late       ``0``
               reader gets the newest frame; the sequence skips the
               dropped ones), 0 to deliver them as fast as they are
@@ -45,7 +48,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -68,6 +71,7 @@ from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
 from hal.sim.sensor import (
     SENSORS,
     SIM_CONTROLS,
+    TINTS,
     SensorModel,
     SensorParameters,
     auto_update,
@@ -107,6 +111,7 @@ URI_PARAMETERS = {
     "camera": "lower or upper",
     "hold": "frames >= 1",
     "sensor": "one of " + ", ".join(SENSORS),
+    "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
 }
 
@@ -435,5 +440,15 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
         camera=_parse("camera", str, "lower", lambda v: v in CAMERAS),
         realtime=_parse("realtime", int, 0, lambda v: v in (0, 1)) == 1,
         uri=uri.text,
-        sensor=SENSORS[sensor],
+        sensor=replace(SENSORS[sensor], tint=_parse("tint", parse_tint, (1.0, 1.0, 1.0))),
     )
+
+
+def parse_tint(text: str) -> tuple[float, float, float]:
+    """A ``tint`` parameter: a name of ``TINTS`` or three gains ``R,G,B`` (0.1 to 10 each)."""
+    if text in TINTS:
+        return TINTS[text]
+    gains = tuple(float(part) for part in text.split(","))
+    if len(gains) != 3 or not all(math.isfinite(g) and 0.1 <= g <= 10.0 for g in gains):
+        raise ValueError(text)
+    return (gains[0], gains[1], gains[2])

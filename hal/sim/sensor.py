@@ -143,6 +143,9 @@ class SensorParameters:
     control_delays : tuple of (str, int), optional
         Frames from a write to the first frame exposed with it, per control, for a module whose
         controls do not all take effect together (None: the camera's one delay for all).
+    tint : tuple of float
+        Red, green and blue gains of a module whose own white balance is off, before
+        everything the controls can change (``TINTS``; (1, 1, 1): none).
     """
 
     frame_period_s: float = 1.0 / 30.0
@@ -167,6 +170,15 @@ class SensorParameters:
     balance_offset: float = 0.0
     balance_per_code: float = 1.0 / 64.0
     control_delays: tuple[tuple[str, int], ...] | None = None
+    tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+#: Named casts for ``sim://spl?tint=NAME`` (or give ``R,G,B`` gains). ``teal`` is the cast of
+#: real NAO V3 frames of RoboCup 2009 in Graz: red starved, blue lifted, so the green carpet
+#: turns teal (OpenCV hue 90-105), the hall's greys and beiges take the carpet's hue, greyer,
+#: the orange ball turns a dull pinkish red and yellow posts olive. The balance controls still
+#: act, but a calibration that takes the packaged settings keeps the cast, as those frames did.
+TINTS: dict[str, tuple[float, float, float]] = {"none": (1.0, 1.0, 1.0), "teal": (0.5, 0.95, 1.9)}
 
 
 #: The sensors ``sim://spl?sensor=NAME`` offers (see the module docstring).
@@ -400,6 +412,8 @@ class SensorModel:
             fraction = t_exp / p.frame_period_s
             radiance = motion_blur(radiance, blur_px[0] * fraction, blur_px[1] * fraction)
         signal = self.expected_signal(radiance, settings, illuminant, rows, out=self._signal)
+        if p.tint != (1.0, 1.0, 1.0):
+            signal *= np.asarray(p.tint, dtype=np.float32)[:, None, None]
         if p.lens_blur:
             _soften(signal, p.lens_blur, self._work)
 

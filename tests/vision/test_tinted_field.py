@@ -1,0 +1,92 @@
+"""A camera whose white balance is off, as real NAO V3 frames of RoboCup 2009 showed it.
+
+``sim://spl?tint=teal`` starves red and lifts blue before anything the controls change: the
+green carpet turns teal, the ball a dull pinkish red, yellow posts olive, white lines bluish.
+Through it the packaged classes see nothing, as on the real frames; the calibration page's
+steps, scripted as a user clicks them (``vision.scripted_calibration``), must get the
+detectors back, with the rectangles a user drags taken from the simulator's own materials.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import hal
+from hal.sim.scene import Material
+from vision.config import default_config
+from vision.evaluate import evaluate
+from vision.pipeline import Pipeline
+from vision.scripted_calibration import BallFrame, PostRegion, calibrate, choose_ball_frames
+
+TINT = "&sensor=nao-v3&tint=teal"
+ROLES = {"field": "green", "white": "white", "ball": "orange"}
+
+
+def post_rectangle(material: np.ndarray, goal: Material) -> tuple[int, int, int, int]:
+    """A rectangle inside the leftmost post of ``goal``, as a user drags one: its tall
+    columns, the middle of its height."""
+    ys, xs = np.nonzero(material == goal)
+    columns = np.bincount(xs, minlength=material.shape[1])
+    tall = set(np.flatnonzero(columns > 0.6 * columns.max()).tolist())
+    x0 = x1 = min(tall)
+    while x1 + 1 in tall:
+        x1 += 1
+    rows = ys[(xs >= x0) & (xs <= x1)]
+    return (x0 + 1, int(np.percentile(rows, 20)), max(x1 - 1, x0 + 2), int(np.percentile(rows, 80)))
+
+
+@pytest.fixture(scope="module")
+def tinted_calibration():
+    config = default_config()
+    frames = []
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=1" + TINT) as camera:
+        camera.apply(config.camera)
+        for i in range(120):
+            frame = camera.capture()
+            if i == 20:
+                yellow = PostRegion(
+                    "yellow", frame.yuyv, post_rectangle(frame.truth.material, Material.YELLOW_GOAL)
+                )
+            if i % 10 == 0:
+                (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
+                frames.append(BallFrame(frame.yuyv, ((x, y, r),)))
+    with hal.open_camera("sim://spl?scenario=ball-in-goal&seed=1" + TINT) as camera:
+        camera.apply(config.camera)
+        for _ in range(10):
+            frame = camera.capture()
+        material = frame.truth.material
+        sky = PostRegion("sky_blue", frame.yuyv, post_rectangle(material, Material.SKY_BLUE_GOAL))
+    done = calibrate(config, choose_ball_frames(frames, 3), [yellow, sky], ROLES)
+    assert done.frames_used <= 5
+    return config, done.config
+
+
+def test_the_packaged_classes_see_nothing_through_the_cast(tinted_calibration):
+    packaged, _ = tinted_calibration
+    figures = evaluate(
+        Pipeline(packaged), "sim://spl?scenario=walk-to-ball&seed=2" + TINT, 40
+    ).figures()
+    assert figures["ball_detection_rate"] == 0.0
+
+
+@pytest.mark.parametrize("scenario", ["walk-to-ball", "static-ball", "no-ball", "goal-view"])
+def test_the_scripted_calibration_brings_the_detectors_back(tinted_calibration, scenario):
+    _, calibrated = tinted_calibration
+    uri = f"sim://spl?scenario={scenario}&seed=2" + TINT
+    figures = evaluate(Pipeline(calibrated), uri, 90).figures()
+    if figures["ball_detection_rate"] is not None:
+        assert figures["ball_detection_rate"] >= 0.9, figures
+    assert figures["ball_false_positives_per_frame"] == 0.0, figures
+    if figures["goal_detection_rate"] is not None:
+        assert figures["goal_detection_rate"] >= 0.9, figures
+    assert figures["goal_false_frames"] == 0, figures
+
+
+def test_a_bad_tint_is_refused():
+    with pytest.raises(hal.CameraUriError, match="tint="):
+        hal.open_camera("sim://spl?tint=purple")
+    with pytest.raises(hal.CameraUriError, match="tint="):
+        hal.open_camera("sim://spl?tint=1,2")
+    with hal.open_camera("sim://spl?tint=1,1,1") as camera:
+        assert camera.capture().width == 640

@@ -21,15 +21,23 @@ per rule of each miss and false detection.
 The frames of RoboCup 2009 in Graz this was developed on are public (the BURST team's
 repository) but not redistributed: point it at your own labelled frames.
 
-Run: python benchmarks/real_frames.py DIR [--ball-frames N] [--json]
+Then what each stage costs at the frames' own resolution and at half of it (``index_width``
+of the profile), frame by frame alternately on the same frames, with the machine's cores and
+CPU (a shared machine's figures drift: compare the two of one run).
+
+Run: python benchmarks/real_frames.py DIR [--ball-frames N] [--timing-passes N] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
+import statistics
 import sys
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -150,6 +158,12 @@ def main(argv: list[str] | None = None) -> int:
         default=3,
         help="frames with a fully visible ball the calibration clicks on (default 3)",
     )
+    parser.add_argument(
+        "--timing-passes",
+        type=int,
+        default=3,
+        help="passes over the frames timing each stage at both index resolutions (0: none)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     try:
@@ -184,11 +198,14 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(
             row("all fields, packaged config", score(args.directory, default_config(), labels))
         )
+        assert venue is not None
+        timing = stage_times(args.directory, venue[1], labels, args.timing_passes)
     except VisionError as exc:
         print(f"real_frames: {exc}", file=sys.stderr)
         return 1
     if args.json:
-        print(json.dumps({"directory": str(args.directory), "targets": TARGETS, "rows": rows}))
+        out = {"directory": str(args.directory), "targets": TARGETS, "rows": rows}
+        print(json.dumps({**out, "stage_ms_median": timing, "machine": machine()}))
         return 0
     print(f"{args.directory}: {len(labels)} labelled frames, fields {', '.join(fields)}")
     print(
@@ -212,7 +229,61 @@ def main(argv: list[str] | None = None) -> int:
             for kind, counts in r["why"].items()
         )
         print(f"  {r['row']}: {listed or 'nothing missed'}")
+    if timing:
+        print(
+            f"cost per frame, median ms ({machine()}; field {venue[0]}'s calibration, the two "
+            "resolutions frame by frame alternately, each frame its own buffer):"
+        )
+        for width, stages in timing.items():
+            listed = ", ".join(f"{k} {v:.3f}" for k, v in stages.items())
+            print(f"  index {width}: {listed}")
     return 0
+
+
+def machine() -> str:
+    """The cores and the CPU's name, for the timings."""
+    name = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores, {name}"
+
+
+def stage_times(
+    directory: Path, config: Config, labels: list[LabelledFrame], passes: int
+) -> dict[str, dict[str, float]]:
+    """Median milliseconds per stage and in all, for each index resolution the profile can
+    be asked for on these frames: their own size (``index_width`` their width) and half of
+    it (subsampled, as the pipeline did before it classified narrow frames at every pixel)."""
+    if passes <= 0:
+        return {}
+    frames = [yuyv.copy() for _, yuyv in iter_frames(directory, labels)]
+    width = frames[0].shape[1] // 2
+    base = load_profile("nao-soccer")
+    pipelines = {
+        f"{w}x{w * 3 // 4}": Pipeline(config, replace(base, index_width=w), track=False)
+        for w in (width, width // 2)
+    }
+    times: dict[str, dict[str, list[float]]] = {name: {} for name in pipelines}
+    for pipeline in pipelines.values():
+        for frame in frames[:5]:
+            pipeline.process(frame)  # compiled and warm
+    for _ in range(passes):
+        for frame in frames:
+            for name, pipeline in pipelines.items():
+                found = pipeline.process(frame)
+                per = times[name]
+                for stage, ms in found.timings_ms.items():
+                    per.setdefault(stage, []).append(ms)
+                per.setdefault("total", []).append(sum(found.timings_ms.values()))
+    return {
+        name: {stage: round(statistics.median(v), 4) for stage, v in per.items()}
+        for name, per in times.items()
+    }
 
 
 if __name__ == "__main__":

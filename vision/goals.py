@@ -143,6 +143,8 @@ def measure_groups(
     ``base_colours`` within ``base_rows`` below the base, and the least fill of its colour
     over the quarters of its height. Rows into ``out``; returns how many."""
     h, w = index.shape
+    counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
+    hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
     n = 0
     x = 0
     while x < w and n < out.shape[0]:
@@ -189,12 +191,20 @@ def measure_groups(
         # A row holds the post when it has at least half the group's median row width of the
         # colour: a post seen with the camera rolled (a robot leaning, walking) slants across
         # more columns than it is wide, and the box's fill would call it patchy.
-        counts = np.zeros(height, dtype=np.int64)
+        hist[: width + 1] = 0
         for y in range(top, base + 1):
+            k = 0
             for c in range(x0, x1 + 1):
                 if index[y, c] & colour:
-                    counts[y - top] += 1
-        least = max(1.0, 0.5 * np.median(counts.astype(np.float64)))
+                    k += 1
+            counts[y - top] = k
+            hist[k] += 1
+        # the median row count, from the counts' histogram (no sort, no allocation)
+        half, seen_rows, median = (height + 1) // 2, 0, 0
+        while seen_rows + hist[median] < half:
+            seen_rows += hist[median]
+            median += 1
+        least = max(1.0, 0.5 * median)
         fill = 1.0
         for k in range(4):
             a = (height * k) // 4

@@ -256,3 +256,29 @@ def test_the_tracker_keeps_up_with_a_walking_camera():
     figures = evaluate(tracking, "sim://spl?scenario=walk-to-ball&seed=1", 60).figures()
     assert figures["ball_detection_rate"] == 1.0
     assert figures["ball_false_positives_per_frame"] == 0.0
+
+
+# --- what real frames of RoboCup 2009 showed (issue 27), as index images -----------------------
+
+
+def test_a_ball_whose_edge_blurs_into_the_carpet_is_found(pipeline):
+    # motion, focus and chroma shared by two pixels blur a real ball's edge over 2 to 4 px
+    # into colours no class holds: the ring just outside it sees none of the carpet
+    image = field()
+    disc(image, 80, 70, 9, 0)
+    disc(image, 80, 70, 6, MASK["orange"])
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is not None and math.dist(d.ball.centre, (80, 70)) < 1.0
+    (found,) = d.ball_candidates
+    assert found.background >= 0.3
+
+
+def test_a_nearer_speck_does_not_hide_the_ball(pipeline):
+    # on real frames a few ball-coloured pixels on a robot's hand, nearer the robot, passed
+    # every rule beside the ball itself
+    image = field()
+    disc(image, 60, 50, 6, MASK["orange"])
+    disc(image, 80, 105, 1.8, MASK["orange"])  # a speck near the bottom middle
+    d = pipeline.process(synthetic_yuyv(image))
+    assert sum(c.accepted for c in d.ball_candidates) == 2
+    assert math.dist(d.ball.centre, (60, 50)) < 1.0

@@ -181,3 +181,38 @@ def test_the_goal_is_placed_on_the_field_from_both_posts_or_one_post_and_its_cro
         errors = np.array(by_posts[n])
         assert np.median(errors[:, 0]) < tolerance_m, n
         assert np.median(errors[:, 1]) < math.radians(3.0), n
+
+
+# --- what real frames of RoboCup 2009 showed (issue 27), as index images -----------------------
+
+
+def test_a_post_slanted_by_a_rolled_camera_keeps_its_colour(pipeline):
+    image = field()
+    for row in range(5, 60):  # 6 px wide, leaning 8 columns over its height
+        x = 40 + (row - 5) * 8 // 55
+        image[row, x : x + 6] = YELLOW
+    _, found = candidates(pipeline, image, "yellow")
+    post = max(found, key=lambda c: c.height)
+    assert post.accepted, post
+    assert post.colour_fill >= 0.9
+
+
+def test_a_far_posts_blurred_foot_may_end_just_above_the_carpets_edge(pipeline):
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[:42] = 0  # the hall, then the dark far carpet behind the goal line (rows 40, 41)
+    image[5:40, 60:64] = YELLOW  # a far goal whose posts' feet blur into that dark carpet
+    image[5:40, 106:110] = YELLOW
+    image[5:7, 60:110] = YELLOW
+    d, found = candidates(pipeline, image, "yellow")
+    posts = [c for c in found if c.height > 10]
+    assert len(posts) == 2 and all(c.accepted and c.sink == -3 for c in posts), posts
+    assert [g.colour for g in d.goals] == ["yellow"] and len(d.goals[0].posts) == 2
+
+
+def test_columns_thinner_or_shorter_than_a_far_post_are_not_posts(pipeline):
+    image = field()
+    image[8:40, 30:32] = SKY  # two columns wide: a cable, a seam of jeans
+    image[10:22, 90:96] = SKY  # 12 rows: shorter than a post 10 m away
+    d, found = candidates(pipeline, image, "sky_blue")
+    assert d.goals == ()
+    assert sorted(c.rejected_by for c in found) == ["min_height", "min_width"]

@@ -252,8 +252,11 @@ def propose_field(colour: ColourClass, hsv: np.ndarray) -> ColourClass:
     # The whole frame, not its lower half, where the carpet is surest: the far carpet at the
     # posts' feet is the darkest and lies high in the frame (from the lower half of a
     # nao-v3 frame of lighting-step, walk-to-ball's goals were never found).
-    cluster = dominant_colour_mask(hsv)
-    hue_and_saturation = class_from_pixels(colour, hsv[cluster], FIELD_PERCENTILES)
+    # Hue and saturation from the frame's lower half, where a camera that shows the field has
+    # carpet and no hall (a hall behind a teal cast lies next to the carpet in both);
+    lower = hsv[hsv.shape[0] // 2 :]
+    cluster = dominant_colour_mask(lower)
+    hue_and_saturation = class_from_pixels(colour, lower[cluster], FIELD_PERCENTILES)
     # Its brightness from every pixel of that hue and saturation: the carpet's darkest parts
     # (the far carpet at the posts' feet, shadows) are fewer than their histogram cells need
     # to join the cluster, and the goals need them.

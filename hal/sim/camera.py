@@ -28,6 +28,9 @@ sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the sce
               offset chroma gains, exposure a frame late); see         ball-in-goal,
               ``hal.sim.sensor.SENSORS``                               ball-at-feet,
                                                                        centre-circle)
+hall          the hall around the field: ``plain`` or ``curtains``      ``plain``
+              (``hal.sim.scene.HALLS``: dark grey-green curtains and
+              stands, as real frames of a competition hall showed)
 tint          a module whose own white balance is off: ``teal`` (the     ``none``
               cast of real NAO V3 frames of a hall), ``none``, or
               ``R,G,B`` gains (``hal.sim.sensor.TINTS``)
@@ -68,6 +71,7 @@ from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_set
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
+from hal.sim.scene import HALLS, hall_albedo
 from hal.sim.sensor import (
     SENSORS,
     SIM_CONTROLS,
@@ -111,6 +115,7 @@ URI_PARAMETERS = {
     "camera": "lower or upper",
     "hold": "frames >= 1",
     "sensor": "one of " + ", ".join(SENSORS),
+    "hall": "one of " + ", ".join(HALLS),
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
 }
@@ -161,6 +166,8 @@ class SimCamera:
         The camera's pinhole model (default: the NAO's).
     sensor : SensorParameters, optional
         The sensor model's constants (default: the clean ``default`` sensor).
+    hall : str
+        The hall around the field (``hal.sim.scene.HALLS``).
     """
 
     def __init__(
@@ -176,6 +183,7 @@ class SimCamera:
         camera: str = "lower",
         realtime: bool = False,
         uri: str = "sim://spl",
+        hall: str = "plain",
         intrinsics: Intrinsics | None = None,
         sensor: SensorParameters | None = None,
     ) -> None:
@@ -193,7 +201,7 @@ class SimCamera:
         self.report = report
         self.realtime = realtime
         self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
-        self._renderer = Renderer(scenario.scene, self.intrinsics)
+        self._renderer = Renderer(scenario.scene, self.intrinsics, hall_albedo(hall))
         self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed, sensor)
         own = self._sensor.params.control_delays
         self.delay = 1 if delay is None else delay
@@ -441,6 +449,7 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
         realtime=_parse("realtime", int, 0, lambda v: v in (0, 1)) == 1,
         uri=uri.text,
         sensor=replace(SENSORS[sensor], tint=_parse("tint", parse_tint, (1.0, 1.0, 1.0))),
+        hall=_parse("hall", str, "plain", lambda v: v in HALLS),
     )
 
 

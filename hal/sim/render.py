@@ -127,11 +127,17 @@ class Renderer:
         The static world.
     intrinsics : Intrinsics
         The camera's pinhole model.
+    albedo : numpy.ndarray, optional
+        Reflectance per material, ``(len(Material), 3)`` (default: ``hal.sim.scene.ALBEDO``;
+        ``hal.sim.scene.hall_albedo`` gives another hall).
     """
 
-    def __init__(self, scene: Scene, intrinsics: Intrinsics) -> None:
+    def __init__(
+        self, scene: Scene, intrinsics: Intrinsics, albedo: np.ndarray | None = None
+    ) -> None:
         self.scene = scene
         self.intrinsics = intrinsics
+        self.albedo = ALBEDO if albedo is None else albedo
         self._directions = intrinsics.pixel_directions()
         self._objects: list[SceneObject] = scene.objects()
         self._nets = scene.nets()
@@ -203,9 +209,9 @@ class Renderer:
 
         self._shade_walls(p, face, walls, material, shading)
         self._shade_ceiling(p, ceiling, material, shading)
-        radiance[:] = ALBEDO[material] * shading[..., None]
+        radiance[:] = self.albedo[material] * shading[..., None]
         lamp = material == Material.LAMP
-        radiance[lamp] = ALBEDO[Material.LAMP]
+        radiance[lamp] = self.albedo[Material.LAMP]
         self._shade_floor(pose, p, d, floor, material, radiance)
 
         for obj in self._objects:
@@ -236,7 +242,7 @@ class Renderer:
             return
         a = alpha[front]
         # Strings face every way: shade them as a surface lit from above at 45 degrees.
-        lit = ALBEDO[net.material][:, None] * np.float32(AMBIENT + 0.5 * DIFFUSE)
+        lit = self.albedo[net.material][:, None] * np.float32(AMBIENT + 0.5 * DIFFUSE)
         planes[:, front] = planes[:, front] * (1.0 - a) + lit * a
         material[front] = np.where(a >= 0.5, net.material, material[front])
 
@@ -255,9 +261,9 @@ class Renderer:
         else:
             coverage = np.zeros(x.shape, np.float32)
         coverage[~on_carpet] = 0.0
-        carpet = ALBEDO[Material.CARPET]
-        albedo = np.where(on_carpet[..., None], carpet, ALBEDO[Material.FLOOR])
-        albedo += coverage[..., None] * (ALBEDO[Material.LINE] - carpet)
+        carpet = self.albedo[Material.CARPET]
+        albedo = np.where(on_carpet[..., None], carpet, self.albedo[Material.FLOOR])
+        albedo += coverage[..., None] * (self.albedo[Material.LINE] - carpet)
         lit = self._floor_light(pose, band, x, y)
         shading = self._floor_ambient + lit[..., None] * self._floor_direct
         ground = albedo * shading
@@ -269,7 +275,7 @@ class Renderer:
             cos = np.clip(-d[band, :, 2][paint], 0.0, 1.0)
             fresnel = (1.0 - cos) ** lighting.sheen_exponent
             share = (lighting.line_gloss * fresnel * coverage[paint])[:, None]
-            line_lit = ALBEDO[Material.LINE] * shading[paint]
+            line_lit = self.albedo[Material.LINE] * shading[paint]
             ground[paint] += share * (np.asarray(lighting.sheen, np.float32) - line_lit)
         mat = np.where(on_carpet, Material.CARPET, Material.FLOOR).astype(np.uint8)
         mat[coverage >= 0.5] = Material.LINE
@@ -407,7 +413,7 @@ class Renderer:
         mat = obj.material_at(points)
         depth[window][closer] = t[closer]
         material[window][closer] = mat
-        radiance[window][closer] = ALBEDO[mat] * _shade(normal[closer])[:, None]
+        radiance[window][closer] = self.albedo[mat] * _shade(normal[closer])[:, None]
 
     def _composite_ball(
         self, pose: CameraPose, static: RenderResult, ball: tuple[float, float]
@@ -445,7 +451,7 @@ class Renderer:
         if closer.any():
             depth[window][closer] = t[closer]
             material[window][closer] = Material.BALL
-            shaded = ALBEDO[Material.BALL][:, None] * _shade(normal[closer])
+            shaded = self.albedo[Material.BALL][:, None] * _shade(normal[closer])
             planes[:, closer] = shaded
             # A net in front of the ball (seen through the goal's side) covers it again; only
             # a net whose pixels reach the ball's window can.

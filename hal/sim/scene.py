@@ -104,6 +104,28 @@ ALBEDO[Material.RED_HOOP] = (0.70, 0.08, 0.04)
 ALBEDO[Material.TEE] = (0.80, 0.80, 0.78)  # the white plastic ring a still ball sits on
 
 #: Materials that lie on the ground plane, and the ball's tee: they receive the ball's shadow.
+#: Halls ``sim://spl?hall=NAME`` shows: materials whose reflectance differs from ``ALBEDO``.
+#: ``curtains`` is the hall of real frames of RoboCup 2009: dark grey-green curtains and stands
+#: around the field and a dark floor, which a teal cast (``tint=teal``) paints in the carpet's
+#: own hue, greyer; a field class spanning the carpet's hue alone holds them too.
+HALLS: dict[str, dict[Material, tuple[float, float, float]]] = {
+    "plain": {},
+    "curtains": {
+        Material.WALL: (0.22, 0.30, 0.15),
+        Material.CEILING: (0.10, 0.12, 0.08),
+        Material.FLOOR: (0.12, 0.14, 0.09),
+    },
+}
+
+
+def hall_albedo(hall: str) -> np.ndarray:
+    """``ALBEDO`` with the materials of hall ``hall`` (``HALLS``) changed."""
+    albedo = ALBEDO.copy()
+    for material, rgb in HALLS[hall].items():
+        albedo[material] = rgb
+    return albedo
+
+
 GROUND_MATERIALS = (Material.FLOOR, Material.CARPET, Material.LINE, Material.TEE)
 
 

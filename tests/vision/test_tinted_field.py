@@ -1,8 +1,11 @@
-"""A camera whose white balance is off, as real NAO V3 frames of RoboCup 2009 showed it.
+"""A camera whose white balance is off in a hall of curtains, as real NAO V3 frames of RoboCup
+2009 showed them.
 
 ``sim://spl?tint=teal`` starves red and lifts blue before anything the controls change: the
 green carpet turns teal, the ball a dull pinkish red, yellow posts olive, white lines bluish.
-Through it the packaged classes see nothing, as on the real frames; the calibration page's
+``hall=curtains`` surrounds the field with dark grey-green curtains and stands, which the cast
+paints in the carpet's hue, a little greyer. Through both the packaged classes see nothing, as
+on the real frames; a field class from the carpet's hue holds the curtains too; the page's
 steps, scripted as a user clicks them (``vision.scripted_calibration``), must get the
 detectors back, with the rectangles a user drags taken from the simulator's own materials.
 """
@@ -14,12 +17,19 @@ import pytest
 
 import hal
 from hal.sim.scene import Material
+from vision.colour_tools import (
+    FIELD_PERCENTILES,
+    class_from_pixels,
+    dominant_hue_mask,
+    frame_yuv_hsv,
+    propose_field,
+)
 from vision.config import default_config
 from vision.evaluate import evaluate
 from vision.pipeline import Pipeline
 from vision.scripted_calibration import BallFrame, PostRegion, calibrate, choose_ball_frames
 
-TINT = "&sensor=nao-v3&tint=teal"
+TINT = "&sensor=nao-v3&tint=teal&hall=curtains"
 ROLES = {"field": "green", "white": "white", "ball": "orange"}
 
 
@@ -90,3 +100,24 @@ def test_a_bad_tint_is_refused():
         hal.open_camera("sim://spl?tint=1,2")
     with hal.open_camera("sim://spl?tint=1,1,1") as camera:
         assert camera.capture().width == 640
+
+
+def test_the_curtains_stay_out_of_the_field_class():
+    config = default_config()
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=1" + TINT) as camera:
+        camera.apply(config.camera)
+        for _ in range(20):
+            frame = camera.capture()
+    _, hsv = frame_yuv_hsv(frame.yuyv)
+    material = frame.truth.material
+    hall = (material == Material.WALL) | (material == Material.FLOOR)
+    carpet = material == Material.CARPET
+    assert hall.mean() > 0.15  # a fifth of the frame is hall
+    field = propose_field(config.colour("green"), hsv)
+    assert field.contains(hsv)[hall].mean() < 0.2
+    assert field.contains(hsv)[carpet].mean() > 0.9
+    # what the proposal did before: the dominant hue's span, which holds the curtains too
+    by_hue = class_from_pixels(
+        config.colour("green"), hsv[dominant_hue_mask(hsv)], FIELD_PERCENTILES
+    )
+    assert by_hue.contains(hsv)[hall].mean() > 0.9

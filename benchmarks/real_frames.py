@@ -25,7 +25,8 @@ Then what each stage costs at the frames' own resolution and at half of it (``in
 of the profile), frame by frame alternately on the same frames, with the machine's cores and
 CPU (a shared machine's figures drift: compare the two of one run).
 
-Run: python benchmarks/real_frames.py DIR [--ball-frames N] [--timing-passes N] [--json]
+Run: python benchmarks/real_frames.py DIR [--ball-frames N] [--timing-passes N] [--save DIR]
+[--json]
 """
 
 from __future__ import annotations
@@ -41,7 +42,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from vision.config import Config, default_config
+from vision.config import Config, default_config, save_config
 from vision.errors import VisionError
 from vision.labelled import (
     LabelledEvaluation,
@@ -164,6 +165,12 @@ def main(argv: list[str] | None = None) -> int:
         default=3,
         help="passes over the frames timing each stage at both index resolutions (0: none)",
     )
+    parser.add_argument(
+        "--save",
+        type=Path,
+        metavar="DIR",
+        help="write each field's calibration to DIR/FIELD.toml (for vision eval --config)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     try:
@@ -179,6 +186,9 @@ def main(argv: list[str] | None = None) -> int:
                 args.directory, frames, regions.get(name, {}), args.ball_frames
             )
             calibrated[name] = config
+            if args.save is not None:
+                args.save.mkdir(parents=True, exist_ok=True)
+                save_config(config, args.save / f"{name}.toml")
             venue = venue or (name, config)
             r = row(
                 f"field {name}, its own calibration ({used} frames)",

@@ -183,42 +183,6 @@ def dominant_hue_mask(hsv: np.ndarray, *, bin_deg: int = 4, fall_to: float = 0.1
     return chromatic & in_run
 
 
-def dominant_saturation_mask(
-    hsv: np.ndarray,
-    mask: np.ndarray,
-    *,
-    bin_levels: int = 8,
-    fall_to: float = 0.1,
-    fall_to_greyer: float = 0.25,
-) -> np.ndarray:
-    """The pixels of ``mask`` in the run of saturation bins around its highest one that stay
-    above ``fall_to`` of its count (``fall_to_greyer`` on the greyer side, where the hall,
-    jeans and cables trail off from the carpet).
-
-    Through a tinted camera (a teal cast, as real NAO V3 frames of a hall show) the walls, the
-    seats and the people beyond the field take the carpet's hue, greyer: one hue cluster
-    holds both, and only saturation tells the carpet from the hall."""
-    sats = hsv[..., 1][mask]
-    bins = 256 // bin_levels
-    counts = np.bincount(sats // bin_levels, minlength=bins)[:bins].astype(float)
-    smooth = np.convolve(counts, np.ones(3) / 3.0, mode="same")
-    peak = int(np.argmax(smooth))
-    floor = fall_to * smooth[peak]
-    lo = hi = peak
-    valley = 0.5 * smooth[peak]  # below this, a bin that rises again is another cluster's
-    while lo > 0 and smooth[lo - 1] > fall_to_greyer * smooth[peak]:
-        if smooth[lo] < valley and smooth[lo - 1] > smooth[lo]:
-            break
-        lo -= 1
-    while hi < bins - 1 and smooth[hi + 1] > floor:
-        if smooth[hi] < valley and smooth[hi + 1] > smooth[hi]:
-            break
-        hi += 1
-    bin_of = hsv[..., 1] // bin_levels
-    inside: np.ndarray = mask & (bin_of >= lo) & (bin_of <= hi)
-    return inside
-
-
 def dominant_colour_mask(
     hsv: np.ndarray, *, hue_bin: int = 4, sat_bin: int = 8, fall_to: float = 0.08
 ) -> np.ndarray:
@@ -247,19 +211,19 @@ def dominant_colour_mask(
 
 
 def propose_field(colour: ColourClass, hsv: np.ndarray) -> ColourClass:
-    """The field green: ``colour`` spanning the frame's dominant hue cluster, and within it the
-    dominant saturation cluster (``FIELD_PERCENTILES`` of it, plus the noise margins)."""
-    # The whole frame, not its lower half, where the carpet is surest: the far carpet at the
-    # posts' feet is the darkest and lies high in the frame (from the lower half of a
-    # nao-v3 frame of lighting-step, walk-to-ball's goals were never found).
-    # Hue and saturation from the frame's lower half, where a camera that shows the field has
-    # carpet and no hall (a hall behind a teal cast lies next to the carpet in both);
+    """The field green: ``colour`` spanning the dominant cluster in hue and saturation of the
+    frame's lower half (``dominant_colour_mask``), and the brightness of every pixel of the
+    frame in that hue and saturation (``FIELD_PERCENTILES`` of each, plus the noise margins).
+    """
+    # Hue and saturation from the lower half, where a camera that shows the field has carpet
+    # and no hall: through a teal cast the curtains and stands lie next to the carpet in both.
     lower = hsv[hsv.shape[0] // 2 :]
     cluster = dominant_colour_mask(lower)
     hue_and_saturation = class_from_pixels(colour, lower[cluster], FIELD_PERCENTILES)
-    # Its brightness from every pixel of that hue and saturation: the carpet's darkest parts
-    # (the far carpet at the posts' feet, shadows) are fewer than their histogram cells need
-    # to join the cluster, and the goals need them.
+    # Its brightness from every pixel of the frame in that hue and saturation: the carpet's
+    # darkest parts (the far carpet at the posts' feet, high in the frame, and shadows) are
+    # fewer than their histogram cells need to join the cluster, and the goals need them
+    # (from the lower half alone, walk-to-ball's goals were never found on nao-v3).
     held = replace(hue_and_saturation, value=(0, 255)).contains(hsv)
     value = _span(hsv[..., 2][held], FIELD_PERCENTILES, SV_MARGIN)
     return replace(hue_and_saturation, value=value)
@@ -275,8 +239,8 @@ def propose_white(colour: ColourClass, hsv: np.ndarray, field: ColourClass) -> C
             f"no pixel of the frame is in {field.name!r}: propose or set the field first"
         )
     # The carpet's greyer tail (its hue, less saturated than the field's class: the shaded
-    # carpet the saturation cluster of ``propose_field`` leaves out) bounds white's
-    # saturation too, or white takes it in.
+    # carpet the cluster of ``propose_field`` leaves out) bounds white's saturation too, or
+    # white takes it in.
     carpet_hued = replace(field, saturation=(min(CHROMATIC_MIN_S, field.saturation[0]), 255))
     field_s = np.percentile(hsv[..., 1][carpet_hued.contains(hsv)], 5)
     field_v = np.percentile(hsv[..., 2][on_field], 95)

@@ -140,8 +140,9 @@ def measure_groups(
     stand on its base; a crossbar's end higher up) and measure each group: its columns, top
     (the highest run's) and base (the median bottom: a line touching one column does not
     lower it), the carpet's far edge over it and beside it, the share of its columns with
-    ``base_colours`` within ``base_rows`` below the base, and the least fill of its colour
-    over the quarters of its height. Rows into ``out``; returns how many."""
+    ``base_colours`` below each column's end (within ``base_rows`` classified pixels, or
+    half the group's width), and the least share, over the quarters of its height, of rows
+    holding half the median row's count of the colour. Rows into ``out``; returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
@@ -173,10 +174,10 @@ def measure_groups(
         # as wide as the post is: look that far down for carpet, at least base_rows.
         reach = max(base_rows, (x1 - x0 + 1) // 2)
         for c in range(x0, x1 + 1):
-            # below each column's own end: a post slanting across the image (the camera
-            # rolled) ends higher in some columns than the group's median base
-            # Pixels no class holds do not count against it either: the far carpet at a
-            # goal's feet is the darkest, and a tinted camera leaves it out of every class.
+            # Below each column's own end (a post slanting across the image, the camera
+            # rolled, ends higher in some columns than the group's median base), past pixels
+            # no class holds (the far carpet at a goal's feet is the darkest, and a tinted
+            # camera leaves it out of every class).
             seen = 0
             for y in range(bottoms[c] + 1, h):
                 v = index[y, c]

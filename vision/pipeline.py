@@ -229,7 +229,7 @@ class Pipeline:
         """The config's table as this pipeline classifies with it (a copy): the carpet's and
         the lines' classes give way where the ball's or a goal's class holds the same colour
         (``vision.lut.give_way``)."""
-        return give_way(lut, self._yielding & ~self._winning, self._winning)
+        return give_way(lut, self._yielding, self._winning)
 
     # --- running --------------------------------------------------------------------------
 
@@ -249,10 +249,6 @@ class Pipeline:
             timings_ms=timings,
             index=data["index"] if keep_index else None,
         )
-
-    def classify(self, yuyv: np.ndarray) -> np.ndarray:
-        """The index image of one frame at the profile's resolution (a new array)."""
-        return classify(yuyv, self.lut, self.profile.index_width)
 
     def _index_image(self, d: Mapping[str, Any]) -> dict[str, Any]:
         yuyv = d["yuyv"]

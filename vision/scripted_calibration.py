@@ -8,11 +8,10 @@ would get from the proposals and a few clicks, and no range is set by hand:
 
 1. *auto: field* and *auto: white* on the frame that shows the carpet most plainly: a user
    ticks *the class alone*, and where jeans or the stands turn green too, freezes another
-   frame and presses *auto: field* again; scripted, the frame of ``ball_frames`` whose field
-   proposal is the narrowest in hue and saturation (``_plainest_field``), of ``field_frames``
-   (by default the ball frames);
-   then, on the first frame with a fully visible ball, *auto: ball* with a click on the
-   ball's centre;
+   frame and presses *auto: field* again; scripted, of the frames looked through
+   (``field_frames``, by default the ball frames), the one whose field proposal is the
+   narrowest in hue and saturation (``_plainest_field``); then, on the first frame with a
+   fully visible ball, *auto: ball* with a click on the ball's centre;
 2. on that frame and, as the README's step 6 says, on one with the ball in shadow and one
    with it far away (``choose_ball_frames``): a shift-click (widen) on each of up to
    ``clicks_per_frame`` ball pixels the class still misses, the one nearest the ball's
@@ -155,7 +154,7 @@ def calibrate(
         The start (the packaged configuration, for a new field).
     ball_frames : sequence of BallFrame
         The frames with a fully visible ball, in the order a user freezes them; the first
-        one also gets the field and white proposals.
+        one gets the click of *auto: ball*.
     posts : sequence of PostRegion
         One rectangle per goal colour (a later one of a colour replaces an earlier one, as
         dragging again on the page does).

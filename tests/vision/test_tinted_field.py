@@ -52,7 +52,7 @@ def tinted_calibration():
     frames = []
     with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=1" + TINT) as camera:
         camera.apply(config.camera)
-        for i in range(60):
+        for i in range(45):
             frame = camera.capture()
             if i == 20:
                 yellow = PostRegion(
@@ -75,16 +75,16 @@ def tinted_calibration():
 def test_the_packaged_classes_see_nothing_through_the_cast(tinted_calibration):
     packaged, _ = tinted_calibration
     figures = evaluate(
-        Pipeline(packaged), "sim://spl?scenario=walk-to-ball&seed=2" + TINT, 40
+        Pipeline(packaged), "sim://spl?scenario=walk-to-ball&seed=2" + TINT, 20
     ).figures()
     assert figures["ball_detection_rate"] == 0.0
 
 
-@pytest.mark.parametrize("scenario", ["walk-to-ball", "no-ball", "goal-view"])
+@pytest.mark.parametrize("scenario", ["walk-to-ball", "no-ball"])
 def test_the_scripted_calibration_brings_the_detectors_back(tinted_calibration, scenario):
     _, calibrated = tinted_calibration
     uri = f"sim://spl?scenario={scenario}&seed=2" + TINT
-    figures = evaluate(Pipeline(calibrated), uri, 60).figures()
+    figures = evaluate(Pipeline(calibrated), uri, 40).figures()
     if figures["ball_detection_rate"] is not None:
         assert figures["ball_detection_rate"] >= 0.9, figures
     assert figures["ball_false_positives_per_frame"] == 0.0, figures

@@ -173,6 +173,10 @@ def measure_groups(
         # A near post's foot stands in its own shadow, a band of dark carpet no class holds
         # as wide as the post is: look that far down for carpet, at least base_rows.
         reach = max(base_rows, (x1 - x0 + 1) // 2)
+        # Only a post whose top is in view is far enough for its foot to stand in the dark
+        # far carpet: below one the image's top edge cuts, the carpet is near and lit (and a
+        # far bluish line along the top of the frame, classed a goal colour, is no post).
+        depth = 3 * reach if top > 0 else reach
         for c in range(x0, x1 + 1):
             # Below each column's own end (a post slanting across the image, the camera
             # rolled, ends higher in some columns than the group's median base), past pixels
@@ -186,7 +190,7 @@ def measure_groups(
                     break
                 if v != 0:
                     seen += 1
-                if seen >= reach or y - bottoms[c] > 3 * reach:
+                if seen >= reach or y - bottoms[c] >= depth:
                     break
         height = base - top + 1
         # A row holds the post when it has at least half the group's median row width of the

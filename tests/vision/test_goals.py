@@ -199,13 +199,13 @@ def test_a_post_slanted_by_a_rolled_camera_keeps_its_colour(pipeline):
 
 def test_a_far_posts_blurred_foot_may_end_just_above_the_carpets_edge(pipeline):
     image = np.full((120, 160), GREEN, dtype=np.uint8)
-    image[:42] = 0  # the hall, then the dark far carpet behind the goal line (rows 40, 41)
-    image[5:40, 60:64] = YELLOW  # a far goal whose posts' feet blur into that dark carpet
-    image[5:40, 106:110] = YELLOW
+    image[:41] = 0  # the hall and the dark far carpet behind the goal line, to row 40
+    image[5:41, 60:64] = YELLOW  # a far goal whose posts' feet blur down to the carpet's edge
+    image[5:41, 106:110] = YELLOW
     image[5:7, 60:110] = YELLOW
     d, found = candidates(pipeline, image, "yellow")
     posts = [c for c in found if c.height > 10]
-    assert len(posts) == 2 and all(c.accepted and c.sink == -3 for c in posts), posts
+    assert len(posts) == 2 and all(c.accepted and c.sink == -1 for c in posts), posts
     assert [g.colour for g in d.goals] == ["yellow"] and len(d.goals[0].posts) == 2
 
 
@@ -216,3 +216,14 @@ def test_columns_thinner_or_shorter_than_a_far_post_are_not_posts(pipeline):
     d, found = candidates(pipeline, image, "sky_blue")
     assert d.goals == ()
     assert sorted(c.rejected_by for c in found) == ["min_height", "min_width"]
+
+
+def test_a_bluish_line_along_the_top_of_the_frame_is_no_post(pipeline):
+    # centre-circle's lines 4 m and more away, classed sky-blue at the frame's top edge above
+    # a band no class holds: the carpet far below a group the top edge cuts is not its foot
+    image = field()
+    image[0:10, 100:106] = SKY
+    image[10:20, 100:106] = 0
+    d, found = candidates(pipeline, image, "sky_blue")
+    assert d.goals == ()
+    assert [c.rejected_by for c in found] == ["min_carpet"]

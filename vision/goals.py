@@ -171,8 +171,10 @@ def measure_groups(
             edge = min(edge, boundary[c])
         on_carpet = 0
         # A near post's foot stands in its own shadow, a band of dark carpet no class holds
-        # as wide as the post is: look that far down for carpet, at least base_rows.
-        reach = max(base_rows, (x1 - x0 + 1) // 2)
+        # as wide as the post is: look that far down for carpet, at least base_rows (for a
+        # group tall enough to be a post: not a patch of bluish line at the frame's top).
+        tall = base - top + 1 >= 4 * width
+        reach = max(base_rows, width // 2) if tall else base_rows
         # Only a post whose top is in view is far enough for its foot to stand in the dark
         # far carpet: below one the image's top edge cuts, the carpet is near and lit (and a
         # far bluish line along the top of the frame, classed a goal colour, is no post).
@@ -543,7 +545,11 @@ class GoalDetector:
             centre = (0.5 * (left.base[0] + right.base[0]), 0.5 * (left.base[1] + right.base[1]))
             goal, chosen = Goal(name, (left, right), centre), [a, b]
         else:
-            tallest = max(posts, key=lambda p: (p.height, p.width))
+            # A post that counts only as one of a pair (``paired_only``) is no goal alone.
+            alone = [p for p in posts if p.accepted]
+            if not alone:
+                return None
+            tallest = max(alone, key=lambda p: (p.height, p.width))
             post = self._post(tallest, index, mask, 0)
             goal, chosen = Goal(name, (post,), post.base), [tallest]
         if pose is not None and intrinsics is not None:

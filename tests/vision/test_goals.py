@@ -227,3 +227,17 @@ def test_a_bluish_line_along_the_top_of_the_frame_is_no_post(pipeline):
     d, found = candidates(pipeline, image, "sky_blue")
     assert d.goals == ()
     assert [c.rejected_by for c in found] == ["min_carpet"]
+
+
+@pytest.mark.parametrize("seed, frames", [(1, 25), (2, 35)])
+def test_centre_circle_shows_no_goal(seed, frames):
+    # the frames where a far bluish line along the top stood on carpet (seed 2, frame 31) and
+    # where a post that counts only as one of a pair was reported alone (seed 1, frames 5, 22)
+    config = CONFIG
+    pipeline = Pipeline(config, track=False)
+    with hal.open_camera(f"sim://spl?scenario=centre-circle&seed={seed}") as camera:
+        camera.apply(config.camera)
+        for _ in range(frames):
+            frame = camera.capture()
+            found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
+            assert found.goals == (), frame.sequence

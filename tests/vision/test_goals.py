@@ -229,15 +229,15 @@ def test_a_bluish_line_along_the_top_of_the_frame_is_no_post(pipeline):
     assert [c.rejected_by for c in found] == ["min_carpet"]
 
 
-@pytest.mark.parametrize("seed, frames", [(1, 25), (2, 35)])
-def test_centre_circle_shows_no_goal(seed, frames):
-    # the frames where a far bluish line along the top stood on carpet (seed 2, frame 31) and
-    # where a post that counts only as one of a pair was reported alone (seed 1, frames 5, 22)
+def test_centre_circle_shows_no_goal():
+    # the frames where a post that counts only as one of a pair, the lower end of a far
+    # yellow goal's, was reported alone (frames 5 and 22; a far bluish line along the top
+    # standing on carpet, seed 2's, is test_a_bluish_line_along_the_top_of_the_frame_is_no_post)
     config = CONFIG
     pipeline = Pipeline(config, track=False)
-    with hal.open_camera(f"sim://spl?scenario=centre-circle&seed={seed}") as camera:
+    with hal.open_camera("sim://spl?scenario=centre-circle&seed=1") as camera:
         camera.apply(config.camera)
-        for _ in range(frames):
+        for _ in range(25):
             frame = camera.capture()
             found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
             assert found.goals == (), frame.sequence

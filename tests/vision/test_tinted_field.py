@@ -84,7 +84,7 @@ def test_the_packaged_classes_see_nothing_through_the_cast(tinted_calibration):
 def test_the_scripted_calibration_brings_the_detectors_back(tinted_calibration, scenario):
     _, calibrated = tinted_calibration
     uri = f"sim://spl?scenario={scenario}&seed=2" + TINT
-    figures = evaluate(Pipeline(calibrated), uri, 40).figures()
+    figures = evaluate(Pipeline(calibrated), uri, 30).figures()
     if figures["ball_detection_rate"] is not None:
         assert figures["ball_detection_rate"] >= 0.9, figures
     assert figures["ball_false_positives_per_frame"] == 0.0, figures

@@ -22,7 +22,7 @@ from __future__ import annotations
 import glob
 import re
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,9 +30,10 @@ from typing import Any
 import numpy as np
 
 from hal.camera import CameraInfo
-from hal.errors import CameraClosedError, CameraSelectError, EndOfRecording, FrameFileError
+from hal.errors import CameraSelectError, EndOfRecording, FrameFileError
 from hal.frame import Frame
-from hal.settings import CameraSettings, ControlInfo, refuse_writes
+from hal.playback import Playback
+from hal.settings import CameraSettings
 
 NBFRM_SUFFIX = ".nbfrm"
 PLAIN_SUFFIXES = (".yuv", ".raw")
@@ -215,11 +216,13 @@ def frame_files(spec: str | Path) -> list[Path]:
     return sorted(files, key=_natural_key)
 
 
-class RawFramesCamera:
+class RawFramesCamera(Playback):
     """Frame dumps played back as a camera: one file per capture, at ``fps`` (or as fast as
     they are read), looping if asked. All frames must have one size: a dump of another size is
     a ``FrameFileError`` when it comes up. A dump has no controls, so ``apply`` refuses any.
     """
+
+    no_controls = "is a set of frame dumps and cannot be re-exposed"
 
     def __init__(
         self,
@@ -240,7 +243,6 @@ class RawFramesCamera:
         self.paced, self.loop = paced, loop
         self._next, self._pass = 0, 0
         self._first: RawFrame | None = first
-        self._closed = False
         self._wall_start = time.monotonic()
         self._settings = CameraSettings()
 
@@ -249,24 +251,9 @@ class RawFramesCamera:
         """Frames in one pass."""
         return len(self.files)
 
-    def __enter__(self) -> RawFramesCamera:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
-    def close(self) -> None:
-        self._closed = True
-
     @property
     def settings(self) -> CameraSettings:
         return self._settings
-
-    def control_info(self) -> dict[str, ControlInfo]:
-        return {}
-
-    def apply(self, settings: CameraSettings | Mapping[str, Any]) -> None:
-        refuse_writes(settings, f"{self.info.uri} is a set of frame dumps and cannot be re-exposed")
 
     @property
     def selected(self) -> str:
@@ -312,7 +299,3 @@ class RawFramesCamera:
         return Frame(
             raw.yuyv, raw.width, raw.height, count * period_ns, count, "file", self._settings
         )
-
-    def _check_open(self) -> None:
-        if self._closed:
-            raise CameraClosedError(f"camera {self.info.uri} is closed")

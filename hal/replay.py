@@ -30,13 +30,11 @@ from __future__ import annotations
 
 import glob
 import time
-from collections.abc import Iterator, Mapping
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 from hal.camera import CameraInfo
 from hal.errors import (
-    CameraClosedError,
     CameraSelectError,
     CameraUriError,
     CaptureTimeoutError,
@@ -45,9 +43,10 @@ from hal.errors import (
     RecordingError,
 )
 from hal.frame import Frame
+from hal.playback import Playback
 from hal.raw_frames import RawFramesCamera, frame_files, is_frame_file, parse_size
 from hal.recording import RecordingReader
-from hal.settings import CameraSettings, ControlInfo, refuse_writes
+from hal.settings import CameraSettings
 from hal.uri import CameraUri, check_params
 from hal.uri_params import UriParams
 
@@ -60,8 +59,10 @@ DUMP_PARAMETERS = {
 }
 
 
-class ReplayCamera:
+class ReplayCamera(Playback):
     """A recording played back as a camera (see the module docstring)."""
+
+    no_controls = "is a recording and its frames cannot be re-exposed"
 
     def __init__(self, path: str | Path, *, uri: str, paced: bool = True, loop: bool = False):
         self.reader = RecordingReader(path).scan()
@@ -74,7 +75,6 @@ class ReplayCamera:
             uri, "replay", d.get("width", 0), d.get("height", 0), d.get("fps", 30.0), cameras
         )
         self._camera = cameras[0]
-        self._closed = False
         self._restart()
 
     @property
@@ -91,27 +91,13 @@ class ReplayCamera:
         """Frames of the selected camera in one pass."""
         return self.reader.frame_counts[self._camera]
 
-    def __enter__(self) -> ReplayCamera:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
-
     def close(self) -> None:
-        self._closed = True
+        super().close()
         self._frames = iter(())
 
     @property
     def settings(self) -> CameraSettings:
         return self._last_settings
-
-    def control_info(self) -> dict[str, ControlInfo]:
-        return {}
-
-    def apply(self, settings: CameraSettings | Mapping[str, Any]) -> None:
-        refuse_writes(
-            settings, f"{self.info.uri} is a recording and its frames cannot be re-exposed"
-        )
 
     @property
     def selected(self) -> str:
@@ -202,10 +188,6 @@ class ReplayCamera:
             frame.camera,
             frame.settings,
         )
-
-    def _check_open(self) -> None:
-        if self._closed:
-            raise CameraClosedError(f"camera {self.info.uri} is closed")
 
 
 def _names_dumps(path: str) -> bool:

@@ -28,14 +28,7 @@ from dataclasses import dataclass, field
 from rtdb.db import RtDB
 from rtdb.errors import RtdbError
 from rtdb.tdma import Round
-from rtdb.wire import (
-    HEADER_BYTES,
-    MAX_DATAGRAM,
-    RECORD_HEADER_BYTES,
-    TAG_BYTES,
-    FrameReader,
-    FrameWriter,
-)
+from rtdb.wire import MAX_DATAGRAM, RECORD_HEADER_BYTES, FrameReader, FrameWriter, frame_bytes
 
 DEFAULT_GROUP = "239.255.42.99"
 DEFAULT_PORT = 5099
@@ -125,7 +118,9 @@ class Comm:
     ) -> None:
         self.db, self.transport = db, transport
         self.writer = FrameWriter(team, db.agent, key)
-        self.reader = FrameReader(db.schema, team, db.agent, key)
+        # A frame is fresh when its sender heard this agent within the schedule's timeout:
+        # a team-mate silent that long comes back only with frames made after it heard us.
+        self.reader = FrameReader(db.schema, team, self.writer, fresh_frames=silent_rounds)
         now = time.monotonic_ns()
         self.round = Round(db.agent, period_ms * 1_000_000, silent_rounds, start_ns=now)
         self.budget_kbit = budget_kbit
@@ -161,13 +156,17 @@ class Comm:
             datagram = self.transport.sock.recv(MAX_DATAGRAM + 1)
         except OSError:
             return
-        now = time.monotonic_ns()
+        self.take(datagram, time.monotonic_ns())
+
+    def take(self, datagram: bytes, now: int) -> bool:
+        """Take in one datagram heard at ``now`` (monotonic ns): its records into the
+        sender's area when it passes every check (``rtdb.wire``); whether it did."""
         if self.lose is not None and self.lose():
             self.stats.dropped["lost (test)"] += 1
-            return
+            return False
         frame = self.reader.read(datagram)  # counts what it drops in stats.dropped
         if frame is None:
-            return
+            return False
         self.stats.heard += 1
         # The ages were the sender's when it sent; add the frame's time in flight, which the
         # round's phase gives (the clocks of two robots are not the same clock).
@@ -175,12 +174,14 @@ class Comm:
         self.round.heard(frame.agent, now)
         for name, data, age_ms in frame.records:
             self.db.put_from(frame.agent, name, data, age_ms + flight_ms)
+        return True
 
     def _send(self, now: int) -> None:
         running = len(self.round.active(now))
         share = self.budget_kbit * 1000 / 8 * (self.round.period_ns / 1e9) / running
         room = min(MAX_DATAGRAM, int(share) - DATAGRAM_OVERHEAD)
-        chosen, size = [], HEADER_BYTES + TAG_BYTES
+        heard = self.reader.echoes()
+        chosen, size = [], frame_bytes(len(heard))
         for record in self._records:
             if self._due_ns[record.name] > now:
                 continue
@@ -194,7 +195,7 @@ class Comm:
             chosen.append((record, data, (now - stamp) / 1e6))
             size += RECORD_HEADER_BYTES + record.size
             self._due_ns[record.name] = now + record.period_ms * 1_000_000
-        datagram = self.writer.encode(chosen)  # an empty frame still says this agent runs
+        datagram = self.writer.encode(chosen, heard)  # an empty frame still says it runs
         self.transport.send(datagram)
         self.stats.sent += 1
         self.stats.sent_bytes += len(datagram) + DATAGRAM_OVERHEAD

@@ -205,22 +205,74 @@ def test_the_schedule_sends_the_shortest_periods_first_and_keeps_to_the_budget(t
             ],
         }
     )
-    from rtdb.wire import FrameReader
+    from rtdb.wire import FrameReader, FrameWriter
 
+    mate = FrameWriter(1, 2, KEY)  # agent 2, heard once so that agent 1's frames echo it
+    mate_reader = FrameReader(schema, 1, mate)
     with RtDB.open(schema, 1, directory=tmp_path) as db:
         db.put("fast", (1,) * 8)
         db.put("slow", (2,) * 8)
         transport = Captured()
-        # 14 kbit/s and 100 ms rounds, one agent running: 175 bytes a round, 147 after IP and
-        # UDP; the frame's header and tag take 32 and each record 69: one fits, not two.
-        comm = Comm(db, transport, team=1, key=KEY, budget_kbit=14.0)
+        # 28 kbit/s and 100 ms rounds, two agents running: 175 bytes a round each, 147 after
+        # IP and UDP; the frame's header, one echo and the tag take 49 and each record 69: one
+        # fits, not two.
+        comm = Comm(db, transport, team=1, key=KEY, budget_kbit=28.0)
         now = time.monotonic_ns()
+        comm.take(mate.encode([]), now)  # the two meet: each hears the other ...
+        mate_reader.read(comm.writer.encode([], comm.reader.echoes()))
+        assert comm.take(mate.encode([], mate_reader.echoes()), now)  # ... and 1 takes 2's
         comm._send(now)
+        first = mate_reader.read(transport.sent[0])
         comm._send(now + 100_000_000)
         transport.close()
-    reader = FrameReader(schema, 1, 2, KEY)
-    first, second = (reader.read(d) for d in transport.sent)
+    second = mate_reader.read(transport.sent[1])
     assert [name for name, _, _ in first.records] == ["fast"]  # the shortest period first
     assert [name for name, _, _ in second.records] == ["fast"]  # due again; slow still waits
     assert comm.stats.deferred == 2
     assert all(len(d) + 28 <= 175 for d in transport.sent)
+
+
+def test_a_dead_team_mate_cannot_be_faked_by_frames_captured_before_a_restart(tmp_path):
+    # Issue 29, item 2: agent 2's frames, captured, then played to agent 1 after agent 1's
+    # comm restarted and agent 2 is gone, were taken: agent 2's old ball shown as current and
+    # agent 2 counted back into the slots.
+    schema = parse_schema(
+        {
+            "rtdb": {"name": "replay", "agents": 2},
+            "record": [{"id": 1, "name": "ball", "format": "<ff", "period_ms": 100}],
+        }
+    )
+    (tmp_path / "one").mkdir()
+    (tmp_path / "two").mkdir()
+    period = 100_000_000
+    with (
+        RtDB.open(schema, 1, directory=tmp_path / "one") as one_db,
+        RtDB.open(schema, 2, directory=tmp_path / "two") as two_db,
+    ):
+        two_db.put("ball", (4.0, 2.0))
+        one_t, two_t = Captured(), Captured()
+        one, two = (Comm(db, t, team=1, key=KEY) for db, t in ((one_db, one_t), (two_db, two_t)))
+        now = time.monotonic_ns()
+        for n in range(6):  # six rounds of the two talking; someone records agent 2's frames
+            two._send(now + n * period)
+            one.take(two_t.sent[-1], now + n * period)
+            one._send(now + n * period + period // 2)
+            two.take(one_t.sent[-1], now + n * period + period // 2)
+        assert one_db.get(2, "ball").value == (4.0, 2.0)
+        captured = list(two_t.sent)
+        one_t.close()
+        one_db.close()
+
+    # Agent 1's comm starts again; agent 2 is gone. The recorded frames are played to it.
+    with RtDB.open(schema, 1, directory=tmp_path / "one") as one_db:
+        again_t = Captured()
+        again = Comm(one_db, again_t, team=1, key=KEY)
+        later = time.monotonic_ns()
+        for n, datagram in enumerate(captured):
+            again._send(later + n * period)
+            assert not again.take(datagram, later + n * period + 1)
+        assert again.stats.dropped == {"stale": len(captured)}
+        assert again.round.active(later + len(captured) * period) == [1]  # not counted back
+        assert one_db.get(2, "ball") is None or one_db.get(2, "ball").age_ms > 500
+        again_t.close()
+    two_t.close()

@@ -36,6 +36,7 @@ import json
 import mmap
 import os
 import platform
+import stat
 import struct
 import time
 import zlib
@@ -62,6 +63,9 @@ _STAMP = struct.Struct("<qI")
 _BUFFER_HEAD = 24  # the above and 4 bytes of padding: values start 8-aligned
 #: A get tries this often while the writer laps it before giving up with an error.
 READ_TRIES = 1000
+#: How long opening or closing waits for the block's lock before it says who holds it (s):
+#: the lock is held only while a process attaches or detaches, a few microseconds.
+LOCK_TIMEOUT_S = 5.0
 #: x86 keeps one core's stores in order for the others (TSO), so the sequence counters alone
 #: guarantee a whole value there, and a get skips the CRC (0.3 us of its 2); a machine that
 #: may reorder stores (ARM) checks it.
@@ -107,6 +111,28 @@ def _layout(schema: Schema) -> tuple[dict[tuple[int, str], _Slot], int]:
     return slots, at
 
 
+#: Linux's largest pid (``/proc/sys/kernel/pid_max`` is at most 2**22).
+_MAX_PID = 1 << 22
+
+
+def _lock(fd: int, path: Path) -> None:
+    """Take the block's exclusive lock, or ``RtdbError`` after ``LOCK_TIMEOUT_S``."""
+    deadline = time.monotonic() + LOCK_TIMEOUT_S
+    pause = 1e-4
+    while True:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            return
+        except BlockingIOError:
+            if time.monotonic() > deadline:
+                raise RtdbError(
+                    f"{path} has been locked by another process for {LOCK_TIMEOUT_S:.0f} s "
+                    "(stuck while opening or closing it?): `fuser` names it"
+                ) from None
+            time.sleep(pause)
+            pause = min(pause * 2, 0.01)
+
+
 def _start_time(pid: int) -> int:
     """A process's start time in clock ticks since boot (Linux), 0 where unknown."""
     try:
@@ -117,6 +143,8 @@ def _start_time(pid: int) -> int:
 
 
 def _alive(pid: int, start: int) -> bool:
+    if not 0 < pid <= _MAX_PID or start < 0:
+        return False  # not an entry any process wrote: a damaged table
     try:
         with contextlib.suppress(PermissionError):  # someone else's process: alive
             os.kill(pid, 0)
@@ -188,7 +216,8 @@ class RtDB:
         _, size = _layout(schema)
         while True:
             try:
-                flags = os.O_RDWR | (os.O_CREAT if create else 0)
+                # O_NONBLOCK: a FIFO at the path must not hang the open
+                flags = os.O_RDWR | os.O_NONBLOCK | (os.O_CREAT if create else 0)
                 fd = os.open(path, flags, 0o600)
             except FileNotFoundError:
                 raise RtdbError(
@@ -197,7 +226,17 @@ class RtDB:
                 ) from None
             except OSError as exc:
                 raise RtdbError(f"cannot open {path}: {exc.strerror}") from None
-            fcntl.flock(fd, fcntl.LOCK_EX)
+            if not stat.S_ISREG(os.fstat(fd).st_mode):
+                os.close(fd)
+                raise RtdbError(
+                    f"{path} is not a real-time database block (not a regular file): "
+                    "remove it, or give another directory"
+                )
+            try:
+                _lock(fd, path)
+            except RtdbError:
+                os.close(fd)
+                raise
             # The last process may have removed the block between our open and our lock.
             try:
                 same = os.stat(path).st_ino == os.fstat(fd).st_ino
@@ -220,6 +259,10 @@ class RtDB:
                 _check_header(block, schema, size, path)
             db = cls(schema, agent, path, fd, block)
             db._register()
+        except OSError as exc:  # a block that cannot be sized or mapped
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            os.close(fd)
+            raise RtdbError(f"cannot use {path} as a database block: {exc.strerror}") from None
         except BaseException:
             fcntl.flock(fd, fcntl.LOCK_UN)
             os.close(fd)
@@ -233,14 +276,21 @@ class RtDB:
             return
         self._closed = True
         self._readers.clear()
-        fcntl.flock(self._fd, fcntl.LOCK_EX)
         try:
-            live = self._processes(drop=self._token)
-            if not live:
+            _lock(self._fd, self.path)
+        except RtdbError:
+            # Someone holds the lock and does not let go: leave the table as it is; this
+            # entry is dropped by the next open or close after this process has ended.
+            locked = False
+        else:
+            locked = True
+        try:
+            if locked and not self._processes(drop=self._token):
                 with contextlib.suppress(FileNotFoundError):
                     os.unlink(self.path)
         finally:
-            fcntl.flock(self._fd, fcntl.LOCK_UN)
+            if locked:
+                fcntl.flock(self._fd, fcntl.LOCK_UN)
             self._view.release()
             self._map.close()
             os.close(self._fd)
@@ -275,7 +325,7 @@ class RtDB:
     @property
     def processes(self) -> list[int]:
         """The pids of the live processes attached (the thesis's process count)."""
-        fcntl.flock(self._fd, fcntl.LOCK_EX)
+        _lock(self._fd, self.path)
         try:
             return [pid for pid, _, _ in self._processes()]
         finally:
@@ -410,19 +460,35 @@ def _check_header(block: mmap.mmap, schema: Schema, size: int, path: Path) -> No
         raise RtdbError(f"{path} is not a version-{VERSION} real-time database block")
     if digest == schema.digest and len(block) == size:
         return
+    try:
+        differ, teams = _differences(block, schema)
+    except (ValueError, KeyError, IndexError, TypeError, struct.error):
+        # ValueError covers JSONDecodeError and UnicodeDecodeError
+        raise RtdbError(
+            f"{path} is open with another declaration, and the one it holds is damaged: "
+            "remove it once no process of the robot uses it"
+        ) from None
+    raise RtdbError(
+        f"database {schema.name!r} is open with another declaration: records "
+        f"{', '.join(differ) or '(none)'} differ{teams}. Every process of a robot must use "
+        "the same record file"
+    )
+
+
+def _differences(block: mmap.mmap, schema: Schema) -> tuple[list[str], str]:
+    """The records whose declarations differ between the block's and ``schema``, and a
+    clause on the team sizes if they differ."""
     (length,) = struct.unpack_from("<I", block, _SCHEMA_AT)
+    if length > HEADER_SIZE - _SCHEMA_AT - 4:
+        raise ValueError("declaration longer than the header")
     theirs = json.loads(bytes(block[_SCHEMA_AT + 4 : _SCHEMA_AT + 4 + length]))
     ours = json.loads(schema.canonical)
     mine = {r[1]: r for r in ours["records"]}
-    other = {r[1]: r for r in theirs["records"]}
+    other = {str(r[1]): r for r in theirs["records"]}
     differ = sorted(n for n in mine.keys() | other.keys() if mine.get(n) != other.get(n))
     teams = (
         f"; {theirs['agents']} agents there, {ours['agents']} here"
         if theirs["agents"] != ours["agents"]
         else ""
     )
-    raise RtdbError(
-        f"database {schema.name!r} is open with another declaration: records "
-        f"{', '.join(differ) or '(none)'} differ{teams}. Every process of a robot must use "
-        "the same record file"
-    )
+    return differ, teams

@@ -73,16 +73,29 @@ class Record:
             if isinstance(self.layout, str):
                 values = value if isinstance(value, (tuple, list)) else (value,)
                 return struct.pack(self.layout, *values)
-            return np.asarray(value, dtype=self.dtype).tobytes()
-        except (struct.error, TypeError, ValueError) as exc:
+            data = np.asarray(value, dtype=self.dtype).tobytes()
+        except (struct.error, TypeError, ValueError, OverflowError) as exc:
+            # OverflowError: a float beyond float32's range, 300 in a u1 field
             raise RtdbError(
-                f"record {self.name!r} ({self.layout}): {value!r} does not fit: {exc}"
+                f"record {self.name!r} ({self.layout}): {_short(value)} does not fit: {exc}"
             ) from None
+        if len(data) != self.size:  # an array of another shape: more or fewer values
+            raise RtdbError(
+                f"record {self.name!r} ({self.layout}): {_short(value)} does not fit: "
+                f"{len(data)} bytes where the record has {self.size}"
+            )
+        return data
 
     def unpack(self, data: bytes) -> Any:
         if isinstance(self.layout, str):
             return struct.unpack(self.layout, data)
         return np.frombuffer(data, dtype=self.dtype)[0].copy()
+
+
+def _short(value: Any) -> str:
+    """A value as an error message shows it: at most 80 characters."""
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 @dataclass(frozen=True)

@@ -32,9 +32,10 @@ traffic can and cannot do.
 
 ``FrameReader.read`` returns a ``TeamFrame`` or None, and counts why it dropped each datagram
 that was not one (``dropped``): short, not ours (magic), another team, a bad tag (forged or
-damaged), a replay, a frame of a sender's epoch that a newer one replaced, stale (no fresh echo of this reader), malformed (lengths that do not add
-up), unknown record ids or sizes that do not match the declaration, and our own frames heard
-back. Nothing in a dropped datagram ever reaches the database, and no datagram raises.
+damaged), a replay, an old epoch (its sender has restarted since), stale (no fresh echo of this
+reader), malformed (lengths that do not add up), unknown record ids or sizes that do not match
+the declaration, and our own frames heard back. Nothing in a dropped datagram ever reaches the
+database, and no datagram raises.
 """
 
 from __future__ import annotations

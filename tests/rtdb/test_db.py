@@ -239,3 +239,102 @@ def test_a_block_whose_creator_died_before_writing_its_header_is_taken_over(wher
     path.write_bytes(b"something else entirely" * 400)
     with pytest.raises(RtdbError, match="not a version-1 real-time database block"):
         RtDB.open(schema, 1, directory=where)
+
+
+def _damaged_declarations(schema, good):
+    """Blocks with the right magic and version and the declaration damaged in each way seen
+    from outside: cut JSON, bytes that are not UTF-8, missing keys, wrong types, a length
+    past the header."""
+    import json
+    import struct
+
+    from rtdb.db import _SCHEMA_AT
+
+    whole = json.loads(schema.canonical)
+    texts = [
+        schema.canonical.encode()[:40],  # JSONDecodeError
+        b"\xff\xfe" + schema.canonical.encode(),  # UnicodeDecodeError
+        json.dumps({"agents": 4}).encode(),  # KeyError
+        json.dumps({**whole, "records": [[1]]}).encode(),  # IndexError
+        json.dumps({**whole, "records": 7}).encode(),  # TypeError
+        json.dumps([1, 2]).encode(),  # TypeError
+    ]
+    for text in texts:
+        block = bytearray(good)
+        block[16:48] = bytes(32)  # another digest: the declaration is read to compare
+        struct.pack_into("<I", block, _SCHEMA_AT, len(text))
+        block[_SCHEMA_AT + 4 : _SCHEMA_AT + 4 + len(text)] = text
+        yield bytes(block)
+    block = bytearray(good)
+    block[16:48] = bytes(32)
+    struct.pack_into("<I", block, _SCHEMA_AT, 0xFFFFFFFF)  # a length past the header
+    yield bytes(block)
+
+
+def test_opening_a_damaged_block_is_an_rtdb_error_saying_what_to_do(where):
+    # Issue 29, item 7: the damaged declarations raised JSONDecodeError, UnicodeDecodeError,
+    # KeyError, IndexError or TypeError; a garbage process table OverflowError; a FIFO or
+    # /dev/null at the path OSError.
+    schema = declaration()
+    with RtDB.open(schema, 1, directory=where) as first:
+        path = first.path
+        good = path.read_bytes()
+    for n, damaged in enumerate(_damaged_declarations(schema, good)):
+        path.write_bytes(damaged)
+        with pytest.raises(RtdbError, match="damaged: remove it"):
+            RtDB.open(schema, 1, directory=where)
+        assert n < 7
+    import struct
+
+    from rtdb.db import _PROCS_AT
+
+    garbage = bytearray(good)
+    for i in range(4):  # pids and start times no process wrote
+        struct.pack_into("<qqQ", garbage, _PROCS_AT + 24 * i, 2**62 + i, -5, 1)
+    path.write_bytes(bytes(garbage))
+    with RtDB.open(schema, 1, directory=where) as db:  # taken as dead entries, and dropped
+        assert db.processes == [os.getpid()]
+    path.unlink(missing_ok=True)
+    os.mkfifo(path)
+    with pytest.raises(RtdbError, match="not a regular file"):
+        RtDB.open(schema, 1, directory=where)
+    path.unlink()
+    path.symlink_to("/dev/null")
+    with pytest.raises(RtdbError, match="not a regular file"):
+        RtDB.open(schema, 1, directory=where)
+
+
+def test_a_stuck_lock_holder_makes_open_fail_after_a_while_not_hang(where, monkeypatch):
+    import fcntl
+
+    import rtdb.db
+
+    schema = declaration()
+    with RtDB.open(schema, 1, directory=where) as first:
+        holder = os.open(first.path, os.O_RDWR)
+        fcntl.flock(holder, fcntl.LOCK_EX)  # held, as a process stopped mid-open would
+        monkeypatch.setattr(rtdb.db, "LOCK_TIMEOUT_S", 0.2)
+        try:
+            with pytest.raises(RtdbError, match="locked by another process for 0 s"):
+                RtDB.open(schema, 2, directory=where)
+        finally:
+            os.close(holder)
+        with RtDB.open(schema, 2, directory=where) as second:  # once let go, it opens
+            assert len(second.processes) == 2
+
+
+def test_a_value_that_does_not_fit_its_record_is_an_rtdb_error(where):
+    # Issue 29, item 8: a float above float32's range and 300 in a u1 field raised
+    # OverflowError, a wrong-shaped array ValueError.
+    with RtDB.open(declaration(), 1, directory=where) as db:
+        with pytest.raises(RtdbError, match="'ball'.*does not fit"):
+            db.put("ball", (True, 1e39, 0.0))
+        with pytest.raises(RtdbError, match="'walls'.*does not fit"):
+            db.put("walls", ((0, 0, 0, 0), 300))
+        with pytest.raises(RtdbError, match="'walls'.*does not fit"):
+            db.put("walls", [((0, 0, 0, 0), 1), ((0, 0, 0, 0), 2)])
+        with pytest.raises(RtdbError, match="'counter'.*does not fit"):
+            db.put("counter", (2**64,) * 8)
+        assert db.get(1, "ball") is None  # nothing half-written
+        db.put("walls", ((1, 2, 3, 4), 255))
+        assert db.get(1, "walls").value["n"] == 255

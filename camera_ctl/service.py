@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import math
 import os
 import queue
 import signal
@@ -47,12 +46,15 @@ from typing import Any
 import hal
 from camera_ctl.daemon import LOOP_CONTROLS, ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
+from hal.datafile import loads_json
 from vision.config import Config
 from vision.daemon_link import DaemonUnreachable, ask_daemon
 from vision.daemon_link import default_socket_path as default_socket_path  # camctl uses it
 from vision.errors import VisionError
 
 MAX_REQUEST_BYTES = 4096
+#: The largest value ``set`` takes: more than any control's range, fewer digits than a request.
+MAX_SET_VALUE = 2**31 - 1
 MAX_CLIENTS = 16
 CLIENT_TIMEOUT_S = 1.0  # a client sends its one line at once; silence frees its slot
 BACKLOG = 256
@@ -83,8 +85,11 @@ def check_request(request: Any) -> dict[str, Any]:
         return {"command": "set", "control": control, "value": None}
     if isinstance(value, str) and value.strip().lstrip("+-").isdigit():
         value = int(value)
-    if isinstance(value, bool) or not isinstance(value, int) or not math.isfinite(value):
-        raise ServiceError(f'set: {control} takes a whole number or "auto", not {value!r}')
+    if isinstance(value, bool) or not isinstance(value, int) or abs(value) > MAX_SET_VALUE:
+        shown = repr(value) if len(repr(value)) <= 40 else repr(value)[:37] + "..."
+        raise ServiceError(
+            f'set: {control} takes a whole number (|n| <= {MAX_SET_VALUE}) or "auto", not {shown}'
+        )
     return {"command": "set", "control": control, "value": value}
 
 
@@ -102,8 +107,8 @@ class _Handler(socketserver.StreamRequestHandler):
             reply = {"ok": False, "error": f"a request is at most {MAX_REQUEST_BYTES} bytes"}
         else:
             try:
-                reply = server.answer(check_request(json.loads(line)))
-            except (ValueError, UnicodeDecodeError) as exc:  # json's errors are ValueErrors
+                reply = server.answer(check_request(loads_json(line)))
+            except ValueError as exc:  # loads_json's every complaint
                 reply = {"ok": False, "error": f"not a JSON request: {exc}"}
             except (CameraControlError, hal.HalError, VisionError) as exc:
                 reply = {"ok": False, "error": str(exc)}

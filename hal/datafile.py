@@ -20,6 +20,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import sys
 import tomllib
 from collections.abc import Iterable, Mapping
 from typing import Any
@@ -37,6 +38,27 @@ def parse_toml(text: str, source: str, error: type[Exception] = DataFileError) -
         raise error(f"{source}: not valid TOML ({exc})") from None
     except RecursionError:
         raise error(f"{source}: nested too deeply to be a data file") from None
+    except ValueError:  # Python's limit on digits in a number read from text
+        raise error(f"{source}: {TOO_LONG}") from None
+
+
+TOO_LONG = f"holds a number of more than {sys.get_int_max_str_digits()} digits"
+
+
+def loads_json(text: str | bytes) -> Any:
+    """JSON text into plain data; any text that is not JSON a program can use is one
+    ``ValueError`` (``json.JSONDecodeError``, bytes not UTF-8, nesting deep enough to exhaust
+    the parser's recursion, a number of more digits than Python reads)."""
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise ValueError("nested too deeply") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"not UTF-8 ({exc.reason})") from None
+    except json.JSONDecodeError:
+        raise
+    except ValueError:
+        raise ValueError(TOO_LONG) from None
 
 
 class Checker:

@@ -462,8 +462,8 @@ def _check_header(block: mmap.mmap, schema: Schema, size: int, path: Path) -> No
         return
     try:
         differ, teams = _differences(block, schema)
-    except (ValueError, KeyError, IndexError, TypeError, struct.error):
-        # ValueError covers JSONDecodeError and UnicodeDecodeError
+    except (ValueError, KeyError, IndexError, TypeError, struct.error, RecursionError):
+        # ValueError covers JSONDecodeError, UnicodeDecodeError and too many digits
         raise RtdbError(
             f"{path} is open with another declaration, and the one it holds is damaged: "
             "remove it once no process of the robot uses it"

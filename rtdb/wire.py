@@ -298,7 +298,11 @@ class FrameReader:
         for key in kept[:-EPOCHS_KEPT]:
             del self._last[key]
         taken = self._taken.get(agent)
-        alive = taken is not None and self.own.counter - taken[1] <= self.fresh_frames
-        if not alive or taken[0] == epoch:
+        other_epoch_alive = (
+            taken is not None
+            and taken[0] != epoch
+            and self.own.counter - taken[1] <= self.fresh_frames
+        )
+        if not other_epoch_alive:
             self._echo[agent] = (epoch, counter)
             self._heard_at[agent] = self.own.counter

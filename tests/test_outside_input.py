@@ -6,6 +6,8 @@ from __future__ import annotations
 import os
 import struct
 import zlib
+from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -29,18 +31,40 @@ HEAD = 'format = "humanoid-vision-config"\nversion = 2\n'
         (HEAD + "[[colours]]\nbit = 1\n", "colours: expected a table of colour classes"),
         (HEAD + "colours = 5\n", "colours: expected a table of colour classes, found int"),
         ("a = " + "[" * 3000 + "]" * 3000, "nested too deeply"),
+        (HEAD + "gain = " + "9" * 4400 + "\n", "a number of more than 4300 digits"),
         (
             HEAD + '[colours."ball\\n"]\nbit = 0\nhue = [1, 2]\nsaturation = [1, 2]\n'
             "value = [1, 2]\n",
             "is not a valid class name",
         ),
     ],
-    ids=["array-of-tables", "number", "deep", "newline-name"],
+    ids=["array-of-tables", "number", "deep", "huge-integer", "newline-name"],
 )
 def test_bad_config_text_is_one_config_error(text, message):
     with pytest.raises(ConfigError, match=message) as caught:
         parse_toml(text, "bad.toml")
     assert "\n" not in str(caught.value)
+
+
+def test_saving_through_a_symlinked_config_writes_the_file_it_points_to(tmp_path):
+    # Issue 29, item 4: the save replaced the link with a regular file, and the file it
+    # pointed to, which other tools load, was left unchanged.
+    from vision.config import load_config
+
+    shared = tmp_path / "team" / "vision.toml"
+    shared.parent.mkdir()
+    save_config(default_config(), shared)
+    link = tmp_path / "robot.toml"
+    link.symlink_to(Path("team") / "vision.toml")  # relative, as users make them
+    config = default_config()
+    ball = replace(config.colour("orange"), hue=(1, 9))
+    changed = replace(
+        config, colours=tuple(ball if c.name == "orange" else c for c in config.colours)
+    )
+    save_config(changed, link)
+    assert link.is_symlink() and os.readlink(link) == str(Path("team") / "vision.toml")
+    assert load_config(shared).colour("orange").hue == (1, 9)
+    assert not [p for p in tmp_path.rglob("*.tmp")]
 
 
 def test_a_path_with_a_nul_byte_is_a_config_error():

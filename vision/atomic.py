@@ -13,9 +13,11 @@ def atomic_write(path: str | os.PathLike[str], data: bytes) -> None:
 
     Writes a temporary file in the same directory, flushes it to disk, renames it over the
     target and syncs the directory, so a crash or power loss at any moment leaves either the
-    complete old file or the complete new one. An existing file's permissions are kept.
+    complete old file or the complete new one. An existing file's permissions are kept. A
+    symlink is followed: the file it points to is replaced and the link stays (others load
+    that file, and the link is how the user keeps it where they want it).
     """
-    target = Path(path)
+    target = Path(os.path.realpath(path)) if os.path.islink(path) else Path(path)
     directory = target.parent if str(target.parent) else Path(".")
     try:
         mode = target.stat().st_mode & 0o777

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import re
 import struct
-import tomllib
 import zlib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -38,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from hal.datafile import Checker, toml_document
+from hal.datafile import parse_toml as parse_toml_data
 from hal.settings import BOOLEAN_CONTROLS, CONTROL_NAMES, CameraSettings
 from vision.atomic import atomic_write
 from vision.errors import ConfigError
@@ -372,13 +372,7 @@ def _rect_data(r: Rect) -> dict[str, int]:
 
 def parse_toml(text: str, source: str = "<string>") -> Config:
     """Parse and validate TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML ({exc}); fix the syntax there") from None
-    except RecursionError:
-        raise ConfigError(f"{source}: nested too deeply to be a vision config") from None
-    return config_from_data(data, source)
+    return config_from_data(parse_toml_data(text, source, ConfigError), source)
 
 
 def to_toml(config: Config) -> str:

@@ -14,6 +14,7 @@ import socket
 from pathlib import Path
 from typing import Any
 
+from hal.datafile import loads_json
 from vision.errors import VisionError
 
 
@@ -57,6 +58,6 @@ def ask_daemon(socket_path: Path, request: dict[str, Any], timeout: float = 5.0)
                 break
             data += chunk
     try:
-        return json.loads(data)
+        return loads_json(data)
     except ValueError:
         raise DaemonUnreachable(f"the daemon at {socket_path} sent no answer") from None

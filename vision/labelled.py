@@ -40,7 +40,6 @@ unrelated, so no tracking, and no camera pose: the size checks are off.
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -49,6 +48,7 @@ from typing import Any
 
 import numpy as np
 
+from hal.datafile import loads_json
 from hal.errors import HalError
 from hal.raw_frames import (
     FRAME_SUFFIXES,
@@ -99,13 +99,13 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
     if not directory.is_dir():
         raise VisionError(f"{directory}: no such directory of labelled frames")
     try:
-        data = json.loads(path.read_text())
+        data = loads_json(path.read_bytes())
     except FileNotFoundError:
         raise VisionError(
             f"{path}: not found; a frames directory needs a {LABELS_FILE} "
             "(the format is in vision/labelled.py and the README)"
         ) from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except ValueError as exc:
         raise VisionError(f"{path}: not JSON ({exc})") from None
     if not isinstance(data, dict) or data.get("format") != LABELS_FORMAT:
         raise _fail(str(path), f'expected an object with "format": "{LABELS_FORMAT}"')

@@ -10,8 +10,9 @@ has, a pixel inside the frame) is the server's to answer with ``ok: false``.
 
 from __future__ import annotations
 
-import json
 from typing import Any
+
+from hal.datafile import loads_json
 
 #: The streams a client may subscribe to (``frame``, the JSON record, always comes).
 STREAMS = ("frame", "raw", "index", "painted")
@@ -53,7 +54,7 @@ def _pair(value: Any, what: str) -> tuple[int, int]:
 def parse_request(text: str) -> dict[str, Any]:
     """A client's text message as a request, or ``Malformed`` saying what is wrong with it."""
     try:
-        request = json.loads(text)
+        request = loads_json(text)
     except ValueError as exc:
         raise Malformed(f"not JSON ({exc})") from None
     if not isinstance(request, dict):

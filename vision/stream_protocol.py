@@ -36,6 +36,8 @@ from typing import Any
 
 import numpy as np
 
+from hal.datafile import loads_json
+
 MAGIC = b"HVWS"
 VERSION = 1
 HEADER = struct.Struct("<4sBBHQqI")
@@ -100,7 +102,7 @@ def unpack(data: bytes) -> Message:
     payload: Any = bytes(data[HEADER.size :])
     if message_type in JSON_TYPES:
         try:
-            payload = json.loads(payload)
+            payload = loads_json(payload)
         except ValueError as exc:
             raise ProtocolError(f"a {message_type.name} message holds no JSON ({exc})") from None
     return Message(message_type, sequence, timestamp_ns, payload)

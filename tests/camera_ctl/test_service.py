@@ -99,6 +99,8 @@ def raw_exchange(path: Path, data: bytes, timeout: float = 5.0) -> bytes:
         {"command": "set", "control": "gain", "value": 1.5},
         {"command": "set", "control": "gain", "value": True},
         {"command": "set", "control": "gain", "value": 10**30},
+        {"command": "set", "control": "gain", "value": 10**309},  # OverflowError once
+        {"command": "set", "control": "gain", "value": "9" * 400},
         {"command": "set", "control": "hue", "value": 3},
         {"command": "set", "control": ["gain"], "value": 3},
         {"command": "set"},
@@ -119,6 +121,9 @@ def test_infinity_and_garbage_bytes_are_answered(daemon):
         b'{"command":"set","control":"gain","value":Infinity}\n',
         b"\xff\xfe\n",
         b"{\n",
+        b"[" * 2000 + b"]" * 2000 + b"\n",  # nested past the parser's recursion (issue 29)
+        b'{"command": "status", "x": ' + b"[" * 1500 + b"]" * 1500 + b"}\n",
+        b'{"command": "set", "control": "gain", "value": ' + b"9" * 4000 + b"}\n",
     ):
         reply = json.loads(raw_exchange(daemon.path, data))
         assert reply["ok"] is False

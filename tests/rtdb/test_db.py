@@ -327,13 +327,13 @@ def test_a_value_that_does_not_fit_its_record_is_an_rtdb_error(where):
     # Issue 29, item 8: a float above float32's range and 300 in a u1 field raised
     # OverflowError, a wrong-shaped array ValueError.
     with RtDB.open(declaration(), 1, directory=where) as db:
-        with pytest.raises(RtdbError, match="'ball'.*does not fit"):
+        with pytest.raises(RtdbError, match=r"'ball'.*does not fit"):
             db.put("ball", (True, 1e39, 0.0))
-        with pytest.raises(RtdbError, match="'walls'.*does not fit"):
+        with pytest.raises(RtdbError, match=r"'walls'.*does not fit"):
             db.put("walls", ((0, 0, 0, 0), 300))
-        with pytest.raises(RtdbError, match="'walls'.*does not fit"):
+        with pytest.raises(RtdbError, match=r"'walls'.*does not fit"):
             db.put("walls", [((0, 0, 0, 0), 1), ((0, 0, 0, 0), 2)])
-        with pytest.raises(RtdbError, match="'counter'.*does not fit"):
+        with pytest.raises(RtdbError, match=r"'counter'.*does not fit"):
             db.put("counter", (2**64,) * 8)
         assert db.get(1, "ball") is None  # nothing half-written
         db.put("walls", ((1, 2, 3, 4), 255))

@@ -8,6 +8,9 @@ A ``vision serve`` process serves a camera, and this process is its clients, in 
 * frames per second and latency per stream to each reading client (latency: from the server's
   ``CLOCK_MONOTONIC`` when the frame's detections were ready, in its message header, to the
   message's arrival here, on the same clock);
+* the loop's rate while 20 clients send ``auto`` requests (expensive: a proposal over the
+  whole frame and a new table) as fast as they are answered, and how many were done or
+  answered busy (``vision.server_limits``; the design before it went from 17 to 5 frames/s);
 * slider-to-new-classification latency: a ``set_class`` sent, until the first index image
   classified by the new table arrives (it includes waiting for the next frame);
 * the baseline from the same run: the naive design, which encodes the same streams on the
@@ -137,6 +140,34 @@ async def with_clients(url: str, readers: int, stalled: int, seconds: float) -> 
     return {"loop_fps": round(rate, 2), "clients": per_client}
 
 
+async def hammering(url: str, clients: int, seconds: float) -> dict:
+    """``clients`` clients each sending ``auto`` (field) as fast as they are answered, three
+    at a time: the loop's rate meanwhile, and what the clients got."""
+    stop = asyncio.Event()
+    done, busy = [0], [0]
+
+    async def client_loop() -> None:
+        async with await FrameClient.connect(url) as client:
+            await client.next_frame()
+
+            async def one() -> None:
+                while not stop.is_set():
+                    reply = await client.request("auto", what="field", timeout=120)
+                    if reply.get("busy"):
+                        busy[0] += 1
+                    elif reply["ok"]:
+                        done[0] += 1
+
+            await asyncio.gather(*(one() for _ in range(3)))
+
+    tasks = [asyncio.create_task(client_loop()) for _ in range(clients)]
+    await asyncio.sleep(1.0)
+    rate = await loop_rate(url, seconds)
+    stop.set()
+    await asyncio.gather(*tasks, return_exceptions=True)
+    return {"loop_fps": round(rate, 2), "auto_done": done[0], "auto_busy": busy[0]}
+
+
 async def slider_latency(url: str, moves: int) -> list[float]:
     async with await FrameClient.connect(url) as client:
         await client.request("subscribe", streams=["index"])
@@ -201,6 +232,8 @@ async def measure(camera: str, seconds: float, max_fps: float) -> dict:
         one = await with_clients(url, 1, 0, seconds)
         four = await with_clients(url, 3, 1, seconds)
         await asyncio.sleep(1.0)  # the clients are gone
+        hammered = await hammering(url, 20, seconds)
+        await asyncio.sleep(2.0)
         idle_after = await loop_rate(url, seconds)
         slider = await slider_latency(url, 20)
     finally:
@@ -216,6 +249,8 @@ async def measure(camera: str, seconds: float, max_fps: float) -> dict:
         "one_client": one,
         "four_clients_one_stalled": four,
         "loss_with_four_percent": round(100 * (1 - four["loop_fps"] / idle), 1),
+        "twenty_clients_sending_auto": hammered,
+        "loss_with_auto_percent": round(100 * (1 - hammered["loop_fps"] / idle), 1),
         "slider_ms_median": round(statistics.median(slider), 1),
         "slider_ms_max": round(max(slider), 1),
     }
@@ -257,6 +292,12 @@ def main() -> int:
             for s, v in client.items()
         )
         print(f"  reading client {k}: {parts}")
+    hammered = result["twenty_clients_sending_auto"]
+    print(
+        f"vision loop, 20 clients sending auto: {hammered['loop_fps']:5.2f} frames/s "
+        f"(loses {result['loss_with_auto_percent']:.1f} %; {hammered['auto_done']} done, "
+        f"{hammered['auto_busy']} answered busy)"
+    )
     print(
         f"slider to new classification: median {result['slider_ms_median']:.0f} ms, "
         f"max {result['slider_ms_max']:.0f} ms (target 150 ms)"

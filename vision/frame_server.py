@@ -53,6 +53,13 @@ from vision.index import classify, palette
 from vision.live_calibration import LiveCalibration, class_json
 from vision.pipeline import Detections, Pipeline
 from vision.profile import Profile
+from vision.server_limits import (
+    ExpensiveWork,
+    GuardedSite,
+    Limits,
+    LogThrottle,
+    quiet_accept_errors,
+)
 from vision.server_requests import STREAMS, Malformed, parse_request
 from vision.server_security import guard, is_loopback, same_origin
 from vision.stream_encoding import ENCODERS
@@ -79,6 +86,8 @@ CLOSE_TIMEOUT_S = 2.0
 CAMCTL_POLL_S = 1.0
 #: How long a request that needs a frame waits for the camera's first one.
 FIRST_FRAME_S = 10.0
+#: The requests that cost the server real work (``vision.server_limits.ExpensiveWork``).
+EXPENSIVE = frozenset({"auto", "region", "widen", "histograms", "save"})
 
 
 @dataclass(eq=False)
@@ -95,7 +104,17 @@ class _Client:
     sent_at: float = 0.0
     dropped: int = 0
     wake: asyncio.Event = field(default_factory=asyncio.Event)
+    #: requests read and not yet answered (at most ``Limits.per_client``)
+    requests: asyncio.Queue[dict[str, Any]] = field(default_factory=asyncio.Queue)
     send_lock: asyncio.Lock = field(default_factory=asyncio.Lock)
+
+
+def _busy(request: dict[str, Any]) -> dict[str, Any]:
+    reply = {"type": request["type"], "ok": False, "busy": True}
+    if "id" in request:
+        reply["id"] = request["id"]
+    reply["error"] = "busy: this client's earlier requests are still being done; wait for them"
+    return reply
 
 
 class FrameServer:
@@ -119,6 +138,8 @@ class FrameServer:
         Where recordings started from the viewer go.
     camctl_socket : Path, optional
         The calibration daemon's socket whose state the viewer shows (None: none).
+    limits : Limits, optional
+        Connection caps, timeouts and the per-client queue (``vision.server_limits``).
     """
 
     def __init__(
@@ -133,6 +154,7 @@ class FrameServer:
         token: str | None = None,
         record_dir: Path = Path("recordings"),
         camctl_socket: Path | None = None,
+        limits: Limits | None = None,
     ) -> None:
         self.vision = loop
         self.calibration = calibration
@@ -143,6 +165,10 @@ class FrameServer:
         self.token = token or secrets.token_urlsafe(24)
         self.record_dir = record_dir
         self.camctl_socket = camctl_socket
+        self.limits = limits or Limits()
+        self.throttle = LogThrottle(log, self.limits.log_interval_s)
+        self.expensive = ExpensiveWork()
+        self.site: GuardedSite | None = None
         self.clients: set[_Client] = set()
         self.latest: Snapshot | None = None
         self.lut = loop.pipeline.lut
@@ -160,11 +186,17 @@ class FrameServer:
         self._background: set[asyncio.Future[Any]] = set()
         self.stopped = asyncio.Event()
         self._first_frame = asyncio.Event()
+        self._restore_handler: Callable[[], None] | None = None
 
     # --- the app ------------------------------------------------------------------------------
 
     def app(self) -> web.Application:
-        checked = guard(loopback=self.loopback, require_token=self.require_token, token=self.token)
+        checked = guard(
+            loopback=self.loopback,
+            require_token=self.require_token,
+            token=self.token,
+            throttle=self.throttle,
+        )
         app = web.Application(middlewares=[checked], client_max_size=MAX_CLIENT_MESSAGE)
         for route in PAGES:
             app.router.add_get(route, self._page)
@@ -176,9 +208,18 @@ class FrameServer:
     async def start(self) -> None:
         """Start the vision loop and listen; ``VisionError`` if the port cannot be had."""
         self._aio = asyncio.get_running_loop()
-        self._runner = web.AppRunner(self.app(), access_log=None, handle_signals=False)
+        self._runner = web.AppRunner(
+            self.app(),
+            access_log=None,
+            handle_signals=False,
+            # The keep-alive timer runs from a connection's start until its request's header
+            # is in: the header timeout. A body no route reads is drained this long at most.
+            keepalive_timeout=self.limits.header_timeout_s,
+            lingering_time=self.limits.body_timeout_s,
+        )
         await self._runner.setup()
-        site = web.TCPSite(self._runner, self.host, self.port)
+        site = GuardedSite(self._runner, self.host, self.port, self.limits, self.throttle)
+        self.site = site
         try:
             await site.start()
         except OSError as exc:
@@ -194,7 +235,9 @@ class FrameServer:
         def failed(why: str) -> None:  # called on the vision thread
             aio.call_soon_threadsafe(self._fail, why)
 
+        self._restore_handler = quiet_accept_errors(self._aio, self.throttle)
         self.vision.start(on_failure=failed)
+        self._tasks.append(asyncio.create_task(self._flush_logs()))
         if self.camctl_socket is not None:
             self._tasks.append(asyncio.create_task(self._poll_camctl()))
 
@@ -209,6 +252,14 @@ class FrameServer:
             await self._runner.cleanup()
         self._pool.shutdown(wait=False, cancel_futures=True)
         self._edits.shutdown(wait=False, cancel_futures=True)
+        self.throttle.flush(everything=True)
+        if self._restore_handler is not None:
+            self._restore_handler()
+
+    async def _flush_logs(self) -> None:
+        while True:
+            await asyncio.sleep(self.limits.log_interval_s)
+            self.throttle.flush()
 
     def url(self, page: str = "/") -> str:
         host = f"[{self.host}]" if ":" in self.host else self.host
@@ -278,7 +329,8 @@ class FrameServer:
         if not same_origin(request):
             raise web.HTTPForbidden(text="a WebSocket from another site is refused\n")
         ws = web.WebSocketResponse(
-            max_msg_size=MAX_CLIENT_MESSAGE,
+            # aiohttp refuses a message of exactly max_msg_size; the protocol allows it
+            max_msg_size=MAX_CLIENT_MESSAGE + 1,
             heartbeat=HEARTBEAT_S,
             timeout=CLOSE_TIMEOUT_S,
             compress=False,
@@ -286,38 +338,67 @@ class FrameServer:
         await ws.prepare(request)
         client = _Client(ws, peer=str(request.remote))
         self.clients.add(client)
-        sender = None
+        tasks: list[asyncio.Task[None]] = []
         try:
             with contextlib.suppress(ConnectionError):  # the client went away mid-write
                 await self._send(client, [pack_json(MessageType.HELLO, self._hello())])
-                sender = asyncio.create_task(self._send_frames(client))
+                tasks.append(asyncio.create_task(self._send_frames(client)))
+                tasks.append(asyncio.create_task(self._quietly(self._work(client))))
                 await self._read_requests(client)
         finally:
-            if sender is not None:
-                sender.cancel()
+            for task in tasks:
+                task.cancel()
             self.clients.discard(client)
         return ws
+
+    @staticmethod
+    async def _quietly(job: Any) -> None:
+        with contextlib.suppress(ConnectionError, asyncio.CancelledError):
+            await job
 
     async def _read_requests(self, client: _Client) -> None:
         """Answer the client's requests until it closes, or close it on a bad message."""
         ws = client.ws
         async for message in ws:
             if message.type == WSMsgType.TEXT:
+                if len(message.data.encode()) > MAX_CLIENT_MESSAGE:  # whatever aiohttp allows
+                    self.throttle.warning(
+                        "closed clients", "closed %s: an oversized message", client.peer
+                    )
+                    await ws.close(code=1009, message=b"message too big")
+                    return
                 try:
                     request = parse_request(message.data)
                 except Malformed as exc:
-                    log.warning("closed %s: %s", client.peer, exc)
+                    self.throttle.warning("closed clients", "closed %s: %s", client.peer, exc)
                     await ws.close(code=1008, message=b"malformed request")
                     return
-                reply = await self._answer(client, request)
-                await self._send(client, [pack_json(MessageType.REPLY, reply)])
+                if client.requests.qsize() >= self.limits.per_client:
+                    # Not read further into memory, and answered now: the client slows down.
+                    self.expensive.refused += 1
+                    await self._send(client, [pack_json(MessageType.REPLY, _busy(request))])
+                    continue
+                client.requests.put_nowait(request)
             elif message.type == WSMsgType.BINARY:
-                log.warning("closed %s: a binary message (requests are JSON text)", client.peer)
+                self.throttle.warning(
+                    "closed clients",
+                    "closed %s: a binary message (requests are JSON text)",
+                    client.peer,
+                )
                 await ws.close(code=1003, message=b"requests are JSON text")
                 return
             elif message.type == WSMsgType.ERROR:
-                log.warning("closed %s: %s", client.peer, ws.exception())
+                self.throttle.warning(
+                    "closed clients", "closed %s: %s", client.peer, ws.exception()
+                )
                 return
+
+    async def _work(self, client: _Client) -> None:
+        """Answer the client's requests in the order they came, one at a time."""
+        while True:
+            request = await client.requests.get()
+            reply = await self._answer(client, request)
+            await self._send(client, [pack_json(MessageType.REPLY, reply)])
 
     async def _send(self, client: _Client, messages: list[bytes]) -> None:
         async with client.send_lock:
@@ -470,7 +551,11 @@ class FrameServer:
         if "id" in request:
             reply["id"] = request["id"]
         try:
-            reply.update(await self._do(client, kind, request))
+            if kind in EXPENSIVE:
+                done = await self.expensive.run(lambda: self._do(client, kind, request))
+            else:
+                done = await self._do(client, kind, request)
+            reply.update(done)
         except (VisionError, hal.HalError, ValueError, OSError, TimeoutError) as exc:
             reply.update(ok=False, error=str(exc))
         except Exception as exc:  # a fault of ours: said and logged, and the server goes on

@@ -20,6 +20,8 @@ from collections.abc import Awaitable, Callable
 
 from aiohttp import web
 
+from vision.server_limits import LogThrottle
+
 log = logging.getLogger("vision.frame_server")
 
 TOKEN_COOKIE = "humanoid_vision_token"
@@ -45,16 +47,23 @@ def host_name(host_header: str) -> str:
 
 
 def guard(
-    *, loopback: bool, require_token: bool, token: str
+    *, loopback: bool, require_token: bool, token: str, throttle: LogThrottle | None = None
 ) -> Callable[..., Awaitable[web.StreamResponse]]:
     """The aiohttp middleware that holds the rules above for a server bound to a loopback
-    address (``loopback``) or not, with ``token`` required or not."""
+    address (``loopback``) or not, with ``token`` required or not; refusals are logged through
+    ``throttle`` (default: one of its own)."""
+    throttle = throttle or LogThrottle(log, 10.0)
+    expected = token.encode()
 
     @web.middleware
     async def checked(request: web.Request, handler: Handler) -> web.StreamResponse:
         if loopback and not is_loopback(host_name(request.host)):
-            log.warning(
-                "refused %s %s: Host %r is not loopback", request.remote, request.path, request.host
+            throttle.warning(
+                "refusals",
+                "refused %s %s: Host %r is not loopback",
+                request.remote,
+                request.path,
+                request.host,
             )
             raise web.HTTPForbidden(text="this server answers only on its loopback address\n")
         if require_token:
@@ -63,8 +72,11 @@ def guard(
                 or request.cookies.get(TOKEN_COOKIE)
                 or request.headers.get("Authorization", "").removeprefix("token ").strip()
             )
-            if not given or not hmac.compare_digest(given.encode(), token.encode()):
-                log.warning(
+            # Bytes of a header that are not UTF-8 come as lone surrogates, which encode as
+            # "?": just a wrong token (the real one is URL-safe ASCII).
+            if not given or not hmac.compare_digest(given.encode("utf-8", "replace"), expected):
+                throttle.warning(
+                    "refusals",
                     "refused %s %s: %s token",
                     request.remote,
                     request.path,
@@ -91,5 +103,5 @@ def same_origin(request: web.Request) -> bool:
     origin = request.headers.get("Origin")
     if origin is None or origin == f"{request.scheme}://{request.host}":
         return True
-    log.warning("refused a WebSocket from %s: origin %s", request.remote, origin)
+    log.warning("refused a WebSocket from %s: origin %r", request.remote, origin)
     return False

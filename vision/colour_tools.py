@@ -180,7 +180,8 @@ def dominant_hue_mask(hsv: np.ndarray, *, bin_deg: int = 4, fall_to: float = 0.1
         hi += 1
     bin_of = hsv[..., 0] // bin_deg
     in_run = ((bin_of - lo) % bins) <= (hi - lo)
-    return chromatic & in_run
+    mask: np.ndarray = chromatic & in_run
+    return mask
 
 
 def dominant_colour_mask(

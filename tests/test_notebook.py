@@ -55,20 +55,53 @@ def executed():
         copy.unlink(missing_ok=True)
 
 
+def output_kinds(cell) -> list[str]:
+    """The kinds of a cell's outputs, consecutive prints to one stream counted once: the
+    kernel splits the same text into one or more stream outputs by when it flushed, which
+    depends on the machine's load, not on the notebook."""
+    kinds: list[str] = []
+    for output in cell.outputs:
+        kind = output.output_type
+        if kind == "stream":
+            kind = f"stream:{output.name}"
+        if not kinds or kinds[-1] != kind or not kind.startswith("stream"):
+            kinds.append(kind)
+    return kinds
+
+
+def stream_text(cell) -> str:
+    return "".join(o.text for o in cell.outputs if o.output_type == "stream")
+
+
+def test_output_kinds_ignore_how_a_stream_was_split():
+    new_output = nbformat.v4.new_output
+    one = nbformat.v4.new_code_cell(outputs=[new_output("stream", name="stdout", text="a\nb\n")])
+    two = nbformat.v4.new_code_cell(
+        outputs=[
+            new_output("stream", name="stdout", text="a\n"),
+            new_output("stream", name="stdout", text="b\n"),
+        ]
+    )
+    assert output_kinds(one) == output_kinds(two) == ["stream:stdout"]
+    errors = nbformat.v4.new_code_cell(
+        outputs=[
+            new_output("stream", name="stdout", text="a\n"),
+            new_output("stream", name="stderr", text="b\n"),
+        ]
+    )
+    assert output_kinds(errors) == ["stream:stdout", "stream:stderr"]
+
+
 def test_the_notebook_is_stored_with_its_plots(executed):
     stored, fresh = executed
     assert len(figures(stored)) >= 1
-    kinds = [
-        [output.output_type for output in cell.outputs]
-        for cell in stored.cells
-        if cell.cell_type == "code"
-    ]
-    again = [
-        [output.output_type for output in cell.outputs]
-        for cell in fresh.cells[: len(stored.cells)]
-        if cell.cell_type == "code"
-    ]
-    assert kinds == again  # every output it makes is stored, and nothing else
+    code = [c for c in stored.cells if c.cell_type == "code"]
+    again = [c for c in fresh.cells[: len(stored.cells)] if c.cell_type == "code"]
+    # Every output it makes is stored, and nothing else.
+    assert [output_kinds(c) for c in code] == [output_kinds(c) for c in again]
+    # What it prints is stored as it prints it now (numbers to their printed precision).
+    for old, new in zip(code, again, strict=True):
+        assert stream_text(old).count("\n") == stream_text(new).count("\n")
 
 
 def test_re_executing_it_draws_the_stored_figures(executed):

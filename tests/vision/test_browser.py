@@ -123,6 +123,17 @@ def test_the_record_button_records_on_the_robot(page, tmp_path):
         assert "serve-" in page.locator("#recording").inner_text()
         page.click("#record")
         page.wait_for_selector("#recording:has-text('replay it with')")
+        # A detection record sent before the stop and delivered after its reply (a busy
+        # machine's order) still carries the recording's progress: it must not hide the line.
+        wrote = page.locator("#recording").inner_text()
+        path = wrote.split("file://", 1)[1]
+        page.evaluate(
+            "path => showRecording({file: path.split('/').pop(), path, bytes: 1e6, frames: 3,"
+            " dropped: 0, error: null})",
+            path,
+        )
+        assert page.locator("#recording").inner_text() == wrote
+        assert page.locator("#record").inner_text() == "record"
     recordings = list(tmp_path.glob("serve-*.mcap"))
     assert len(recordings) == 1 and recordings[0].stat().st_size > 0
 

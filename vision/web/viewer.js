@@ -115,6 +115,9 @@ function showRecord(record) {
 
 function showRecording(status) {
   const button = $("record");
+  // A record sent before the recording stopped can arrive after the stop's reply: it must not
+  // bring back the stopped recording's progress over the "wrote ... replay it with" line.
+  if (status && status.path === state.stopped) status = null;
   if (status) {
     button.textContent = "stop recording";
     button.classList.add("on");
@@ -163,10 +166,13 @@ document.querySelectorAll("[data-overlay]").forEach((box) => box.addEventListene
 }));
 $("quality").addEventListener("change", subscribe);
 $("record").addEventListener("click", async () => {
-  const on = !(state.record && state.record.recording);
+  const on = !$("record").classList.contains("on");  // what the page shows, not a stale record
   const reply = await connection.request({ type: "record", on });
   if (!reply.ok) $("recording").textContent = reply.error;
-  else if (!on && reply.recording) $("recording").textContent = `wrote ${reply.recording.path} (${(reply.recording.bytes / 1e6).toFixed(1)} MB, ${reply.recording.frames} frames): replay it with --camera file://${reply.recording.path}`;
+  else if (!on && reply.recording) {
+    state.stopped = reply.recording.path;
+    $("recording").textContent = `wrote ${reply.recording.path} (${(reply.recording.bytes / 1e6).toFixed(1)} MB, ${reply.recording.frames} frames): replay it with --camera file://${reply.recording.path}`;
+  }
   showRecording(on ? reply.recording : null);
 });
 $("calib-link").href = "calib" + location.search;

@@ -3,8 +3,10 @@
 The same properties the suite checks in a bounded way (``tests/fuzz_properties.py``), each for
 its share of ``--minutes``: config text and binary, camera URIs, control values, the servo
 emulator's input (a PING must still be answered), replay of corrupted recordings (every intact
-frame back, no wrong one), and the calibration daemon's socket protocol (against a running
-daemon). Prints, per area, the cases tried and the failures, with the first failure's message.
+frame back, no wrong one), the calibration daemon's socket protocol (against a running
+daemon), team-comm datagrams (noise, and authentic frames built wrong), RtDB block files
+damaged and values put, and the frame server's WebSocket requests (against a running server).
+Prints, per area, the cases tried and the failures, with the first failure's message.
 
 Run: python benchmarks/fuzz.py --minutes 5 [--json]
 """
@@ -96,6 +98,39 @@ def daemon_area(seconds: float) -> dict:
         camera.close()
 
 
+def server_area(seconds: float) -> dict:
+    import logging
+
+    from tests.vision.serving import background_server
+
+    logging.getLogger("vision").setLevel(logging.ERROR)  # each closed connection is logged
+    with background_server(record_dir=Path(tempfile.mkdtemp(prefix="fuzz-rec-"))) as running:
+        return run_area(
+            lambda text: fp.check_server_message(running, text), fp.server_messages(), seconds
+        )
+
+
+def rtdb_areas(seconds: float) -> dict:
+    from rtdb import RtDB
+
+    directory = tempfile.mkdtemp(prefix="fuzz-rtdb-")
+    good, _ = fp.good_block(directory)
+    results = {
+        "rtdb_blocks": run_area(
+            lambda damage: fp.check_damaged_block(directory, good, damage),
+            fp.rtdb_damage(),
+            seconds,
+        )
+    }
+    with RtDB.open(fp.team_schema(), 1, directory=tempfile.mkdtemp(prefix="fuzz-put-")) as db:
+        results["rtdb_put"] = run_area(
+            lambda case: fp.check_rtdb_put(db, *case),
+            st.tuples(st.sampled_from(["ball", "state", "walls"]), fp.rtdb_values),
+            seconds,
+        )
+    return results
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=1.0, help="total time (default 1)")
@@ -103,7 +138,7 @@ def main() -> int:
     args = parser.parse_args()
     if not args.minutes > 0:
         parser.error("--minutes must be above 0")
-    share = 60.0 * args.minutes / 7
+    share = 60.0 * args.minutes / 11
 
     from hal.emulated.dynamixel import EmulatedServoBus
 
@@ -124,6 +159,9 @@ def main() -> int:
         share,
     )
     results["daemon_protocol"] = daemon_area(share)
+    results["team_datagrams"] = run_area(fp.check_team_datagram, fp.team_datagrams(), share)
+    results.update(rtdb_areas(share))
+    results["server_requests"] = server_area(share)
     if args.json:
         print(json.dumps(results))
     else:

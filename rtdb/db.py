@@ -460,18 +460,23 @@ def _check_header(block: mmap.mmap, schema: Schema, size: int, path: Path) -> No
         raise RtdbError(f"{path} is not a version-{VERSION} real-time database block")
     if digest == schema.digest and len(block) == size:
         return
+    damaged = RtdbError(
+        f"{path} is open with another declaration, and the one it holds is damaged: "
+        "remove it once no process of the robot uses it"
+    )
     try:
         differ, teams = _differences(block, schema)
     except (ValueError, KeyError, IndexError, TypeError, struct.error, RecursionError):
         # ValueError covers JSONDecodeError, UnicodeDecodeError and too many digits
-        raise RtdbError(
-            f"{path} is open with another declaration, and the one it holds is damaged: "
-            "remove it once no process of the robot uses it"
-        ) from None
+        raise damaged from None
+    if not differ and not teams:
+        # The same declaration, yet another digest or size: the header or the file's length
+        # was damaged, not declared otherwise.
+        raise damaged
+    what = f"records {', '.join(differ)} differ{teams}" if differ else teams.removeprefix("; ")
     raise RtdbError(
-        f"database {schema.name!r} is open with another declaration: records "
-        f"{', '.join(differ) or '(none)'} differ{teams}. Every process of a robot must use "
-        "the same record file"
+        f"database {schema.name!r} is open with another declaration: {what}. Every process "
+        "of a robot must use the same record file"
     )
 
 

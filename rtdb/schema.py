@@ -73,8 +73,10 @@ class Record:
             if isinstance(self.layout, str):
                 values = value if isinstance(value, (tuple, list)) else (value,)
                 return struct.pack(self.layout, *values)
-            data = np.asarray(value, dtype=self.dtype).tobytes()
-        except (struct.error, TypeError, ValueError, OverflowError) as exc:
+            # A finite float past float32's range would become inf with only a warning.
+            with np.errstate(over="raise", invalid="raise"):
+                data = np.asarray(value, dtype=self.dtype).tobytes()
+        except (struct.error, TypeError, ValueError, OverflowError, FloatingPointError) as exc:
             # OverflowError: a float beyond float32's range, 300 in a u1 field
             raise RtdbError(
                 f"record {self.name!r} ({self.layout}): {_short(value)} does not fit: {exc}"

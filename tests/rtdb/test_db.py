@@ -284,6 +284,11 @@ def test_opening_a_damaged_block_is_an_rtdb_error_saying_what_to_do(where):
         with pytest.raises(RtdbError, match="damaged: remove it"):
             RtDB.open(schema, 1, directory=where)
         assert n < 7
+    # The same declaration but a block grown past its size: damaged too, not "declared
+    # otherwise" with no record named (which the fuzzing found).
+    path.write_bytes(good + bytes(8))
+    with pytest.raises(RtdbError, match="damaged: remove it"):
+        RtDB.open(schema, 1, directory=where)
     import struct
 
     from rtdb.db import _PROCS_AT
@@ -331,6 +336,8 @@ def test_a_value_that_does_not_fit_its_record_is_an_rtdb_error(where):
             db.put("ball", (True, 1e39, 0.0))
         with pytest.raises(RtdbError, match=r"'walls'.*does not fit"):
             db.put("walls", ((0, 0, 0, 0), 300))
+        with pytest.raises(RtdbError, match=r"'walls'.*does not fit"):  # numpy made it inf
+            db.put("walls", ((3.4028235677973366e38, 0, 0, 0), 1))
         with pytest.raises(RtdbError, match=r"'walls'.*does not fit"):
             db.put("walls", [((0, 0, 0, 0), 1), ((0, 0, 0, 0), 2)])
         with pytest.raises(RtdbError, match=r"'counter'.*does not fit"):

@@ -74,7 +74,8 @@ def _comm(args: argparse.Namespace) -> int:
     print(
         f"sent {stats.sent} frames ({stats.rate_kbit():.1f} kbit/s of a "
         f"{args.budget_kbit:.0f} kbit/s team budget, {stats.deferred} records deferred), heard "
-        f"{stats.heard}, dropped: {dropped}; slots re-formed {comm.round.reforms} times"
+        f"{stats.heard}, dropped: {dropped}; slots re-formed {comm.round.reforms} times; "
+        f"sent up to {stats.late_ms_max:.1f} ms after a slot began"
     )
     return 0
 

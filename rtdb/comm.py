@@ -86,7 +86,10 @@ class Loopback:
 @dataclass
 class Stats:
     """What a comm process did: frames and bytes sent and heard, datagrams dropped and why,
-    records that waited for the budget, and each of its slot starts (monotonic ns)."""
+    records that waited for the budget, each of its slot starts (monotonic ns), and the
+    latest a frame went out after its slot began (ms): a receiver takes a frame to have left
+    at its slot's start, so the ages it gives this agent's records may be over by that much
+    besides the flight (a machine too busy to send on time)."""
 
     sent: int = 0
     sent_bytes: int = 0
@@ -94,6 +97,7 @@ class Stats:
     dropped: Counter[str] = field(default_factory=Counter)
     deferred: int = 0
     slots_ns: list[int] = field(default_factory=list)
+    late_ms_max: float = 0.0
     started_ns: int = field(default_factory=time.monotonic_ns)
 
     def rate_kbit(self, now_ns: int | None = None) -> float:
@@ -146,6 +150,7 @@ class Comm:
                 continue
             now = time.monotonic_ns()
             if now >= send_at:
+                self.stats.late_ms_max = max(self.stats.late_ms_max, (now - send_at) / 1e6)
                 self._send(now)
                 self.round.advance()
                 send_at = self.round.next_send_ns(now + 1)

@@ -81,7 +81,9 @@ class FrameClient:
     async def connect(
         cls, url: str, *, token: str | None = None, origin: str | None = None, timeout: float = 10.0
     ) -> FrameClient:
-        """Connect to the server at ``url`` (``http://HOST:PORT``) and read its hello."""
+        """Connect to the server at ``url`` (``http://HOST:PORT``) and read its hello;
+        ``timeout`` (seconds) bounds the handshake, the hello and the close, never how long the
+        connection may stay quiet."""
         base = url.rstrip("/")
         ws_url = base.replace("http://", "ws://", 1).replace("https://", "wss://", 1) + "/ws"
         headers = {"Origin": origin} if origin else {}
@@ -89,9 +91,21 @@ class FrameClient:
             headers["Authorization"] = f"token {token}"
         session = aiohttp.ClientSession()
         try:
-            ws = await session.ws_connect(
-                ws_url, headers=headers, max_msg_size=0, timeout=aiohttp.ClientWSTimeout(timeout)
+            # ``timeout`` bounds the handshake and the close, not the wait for a message: a
+            # frozen client may hear nothing for minutes, and the server's heartbeat already
+            # finds a connection that died.
+            ws = await asyncio.wait_for(
+                session.ws_connect(
+                    ws_url,
+                    headers=headers,
+                    max_msg_size=0,
+                    timeout=aiohttp.ClientWSTimeout(ws_receive=None, ws_close=timeout),
+                ),
+                timeout,
             )
+        except TimeoutError:
+            await session.close()
+            raise VisionError(f"{url} did not answer within {timeout} s") from None
         except aiohttp.WSServerHandshakeError as exc:
             await session.close()
             raise VisionError(f"{url} refused the connection: {exc.status} {exc.message}") from None

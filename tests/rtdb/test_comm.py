@@ -64,7 +64,9 @@ def agent_process(agent, base_port, directory, seconds, lose_share, results):
             if got is not None:
                 true_age = (time.monotonic_ns() - got.value[2]) / 1e6
                 ages.append((other, got.age_ms, true_age))
-        results.put((agent, stats.slots_ns, stats.heard, dict(stats.dropped), ages))
+        results.put(
+            (agent, stats.slots_ns, stats.heard, dict(stats.dropped), ages, stats.late_ms_max)
+        )
         comm.transport.close()
 
 
@@ -95,7 +97,7 @@ def test_four_agents_share_the_round_and_re_form_it_when_one_is_killed(tmp_path)
     os.kill(processes[4].pid, signal.SIGKILL)
     outcome = {}
     for _ in range(3):
-        agent, slots, heard, dropped, ages = results.get(timeout=30)
+        agent, slots, heard, dropped, ages, _ = results.get(timeout=30)
         outcome[agent] = (slots, heard, dropped, ages)
     for p in processes.values():
         p.join(10)
@@ -119,13 +121,15 @@ def test_records_arrive_with_honest_ages_when_a_fifth_of_the_frames_are_lost(tmp
     outcome = [results.get(timeout=30) for _ in range(4)]
     for p in processes.values():
         p.join(10)
-    for _, _, heard, dropped, ages in outcome:
+    late = {agent: late_ms for agent, *_, late_ms in outcome}
+    for _, _, heard, dropped, ages, _ in outcome:
         assert dropped.get("lost (test)", 0) > 10 and heard > 30
         assert len(ages) == 3  # every team-mate's ball arrived
-        for _, reported, true in ages:
+        for sender, reported, true in ages:
             # The age carried over, plus the flight the round's phase gives, is the true one
-            # to within a few milliseconds (a slot is 12.5 ms; the ages are whole ms).
-            assert abs(reported - true) < 4.0, (reported, true)
+            # to within a few milliseconds (a slot is 12.5 ms; the ages are whole ms), and
+            # what the sender's machine made it late by, which its stats report.
+            assert -4.0 < reported - true < 4.0 + late[sender], (reported, true, late[sender])
 
 
 def test_rtdb_comm_runs_two_agents_and_refuses_a_short_key(tmp_path):

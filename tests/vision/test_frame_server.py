@@ -263,6 +263,28 @@ def test_a_frozen_frame_stays_and_is_reclassified_by_each_change(tmp_path):
         run(scenario)
 
 
+def test_a_client_that_hears_nothing_for_a_while_stays_connected():
+    # A frozen client is sent nothing until a table changes. The client's connect timeout
+    # was also the reader's receive timeout: after that long without a message its reader
+    # died, its next request failed and closing it raised TimeoutError.
+    with background_server() as running:
+
+        async def scenario():
+            async with await FrameClient.connect(running.url, timeout=0.5) as client:
+                await client.request("subscribe", streams=[])
+                await client.request("freeze", on=True)
+                await client.next_frame()
+                while not client.messages.empty():
+                    client.messages.get_nowait()
+                await asyncio.sleep(1.5)  # three timeouts of silence
+                assert client.messages.empty()
+                reply = await client.request("pixel", x=10, y=10)
+                assert reply["ok"], reply
+                assert not client.closed.is_set()
+
+        run(scenario)
+
+
 def test_hovering_reports_what_vision_colorspace_computes_and_which_classes_hold_it(tmp_path):
     frames = record_frames(tmp_path / "rec.mcap", 3)
     with background_server(f"file://{tmp_path / 'rec.mcap'}") as running:

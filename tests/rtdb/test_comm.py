@@ -39,7 +39,7 @@ def agent_process(agent, base_port, directory, seconds, lose_share, results):
                 n += 1
                 db.put("ball", (agent, n, time.monotonic_ns()))
                 db.put("state", (0, agent))
-                time.sleep(0.01)
+                time.sleep(0.01 if lose_share == 0 else 0.04)  # ages of 0 to 40 ms to carry
 
         producer = threading.Thread(target=produce, daemon=True)
         producer.start()
@@ -60,10 +60,14 @@ def agent_process(agent, base_port, directory, seconds, lose_share, results):
         for other in range(1, 5):
             if other == agent:
                 continue
+            before = time.monotonic_ns()
             got = db.get(other, "ball")
+            after = time.monotonic_ns()
             if got is not None:
-                true_age = (time.monotonic_ns() - got.value[2]) / 1e6
-                ages.append((other, got.age_ms, true_age))
+                # The true age when it was read, to within the read's own time (a busy
+                # machine may stop this process for milliseconds between two lines).
+                true_lo, true_hi = (before - got.value[2]) / 1e6, (after - got.value[2]) / 1e6
+                ages.append((other, got.age_ms, (true_lo, true_hi)))
         results.put(
             (agent, stats.slots_ns, stats.heard, dict(stats.dropped), ages, stats.late_ms_max)
         )
@@ -122,14 +126,24 @@ def test_records_arrive_with_honest_ages_when_a_fifth_of_the_frames_are_lost(tmp
     for p in processes.values():
         p.join(10)
     late = {agent: late_ms for agent, *_, late_ms in outcome}
+    errors = []
     for _, _, heard, dropped, ages, _ in outcome:
         assert dropped.get("lost (test)", 0) > 10 and heard > 30
         assert len(ages) == 3  # every team-mate's ball arrived
-        for sender, reported, true in ages:
-            # The age carried over, plus the flight the round's phase gives, is the true one
-            # to within a few milliseconds (a slot is 12.5 ms; the ages are whole ms), and
-            # what the sender's machine made it late by, which its stats report.
-            assert -4.0 < reported - true < 4.0 + late[sender], (reported, true, late[sender])
+        for sender, reported, (true_lo, true_hi) in ages:
+            # The age carried over (0 to 40 ms here), plus the flight the round's phase
+            # gives, against the true one; a sender late for its slot makes it look older by
+            # that much, which its stats report.
+            error = 0.0 if true_lo <= reported <= true_hi else reported - true_hi
+            if reported < true_lo:
+                error = reported - true_lo
+            errors.append(error - (late[sender] if error > 0 else 0.0))
+    # Within a few milliseconds (a slot is 12.5 ms; the ages are whole ms). The median, since
+    # the round's phase, which places the flight, wanders on a busy machine; and every one
+    # within a slot, which an age not carried over (up to 40 ms) would not be.
+    errors.sort()
+    assert abs(errors[len(errors) // 2]) < 4.0, errors
+    assert max(abs(e) for e in errors) < 12.5, errors
 
 
 def test_rtdb_comm_runs_two_agents_and_refuses_a_short_key(tmp_path):

@@ -115,16 +115,17 @@ def test_a_process_with_another_declaration_is_refused_and_told_what_differs(whe
             assert len(same.processes) == 2
 
 
-def _writer(schema, where, puts, started) -> None:
+def _writer(schema, where, puts, go) -> None:
     with RtDB.open(schema, 1, directory=where) as db:
-        started.set()
+        go.wait(60)  # every reader is reading: on a busy machine one may start late
         for i in range(1, puts + 1):
             db.put("counter", (i,) * 8)
 
 
-def _reader(schema, where, stop, results) -> None:
+def _reader(schema, where, ready, stop, results) -> None:
     with RtDB.open(schema, 2, directory=where) as db:
         reads, torn, seen, last = 0, 0, set(), 0
+        ready.release()
         while not stop.is_set() or reads < 1000:
             got = db.get(1, "counter")
             if got is None:
@@ -142,11 +143,17 @@ def test_readers_never_see_a_torn_value_while_a_writer_puts_at_full_speed(where)
     schema = declaration()
     keeper = RtDB.open(schema, 1, directory=where)  # keeps the block while the others come and go
     try:
-        started, stop, results = FORK.Event(), FORK.Event(), FORK.Queue()
-        readers = [FORK.Process(target=_reader, args=(schema, where, stop, results)) for _ in "ab"]
-        writer = FORK.Process(target=_writer, args=(schema, where, 100_000, started))
+        go, stop, results = FORK.Event(), FORK.Event(), FORK.Queue()
+        ready = FORK.Semaphore(0)
+        readers = [
+            FORK.Process(target=_reader, args=(schema, where, ready, stop, results)) for _ in "ab"
+        ]
+        writer = FORK.Process(target=_writer, args=(schema, where, 100_000, go))
         for p in (*readers, writer):
             p.start()
+        for _ in readers:
+            assert ready.acquire(timeout=60)
+        go.set()
         writer.join(120)
         stop.set()
         outcomes = [results.get(timeout=60) for _ in readers]

@@ -109,12 +109,15 @@ def test_four_agents_share_the_round_and_re_form_it_when_one_is_killed(tmp_path)
     # Four agents in steady state (0.8 to 1.4 s): a slot every 12.5 ms, none overlapping.
     four = gaps([*slots], t0 + int(0.8e9), t0 + int(1.4e9))
     # The killed agent's slots are not in the list: its neighbours' gaps are doubled there.
+    # Within 3 ms of a slot's 12.5 in the median (2.4 ms was seen with the suite's workers
+    # and two CPU hogs on two cores); agents that did not share the round would be a slot
+    # or more off.
     assert len(four) > 20
-    assert np.median(np.abs(four - PERIOD_MS / 4)) < 2.0, four
+    assert np.median(np.abs(four - PERIOD_MS / 4)) < 3.0, four
     # After it fell silent (10 rounds, 0.5 s) the three re-form: 16.7 ms apart.
     three = gaps(slots, t0 + int(2.3e9), t0 + int(3.0e9))
     assert len(three) > 20
-    assert np.median(np.abs(three - PERIOD_MS / 3)) < 2.0, three
+    assert np.median(np.abs(three - PERIOD_MS / 3)) < 3.0, three
     assert three.min() > 5.0  # no two slots at once
     for agent in (1, 2, 3):
         assert outcome[agent][1] > 50  # frames heard

@@ -115,18 +115,27 @@ def test_a_process_with_another_declaration_is_refused_and_told_what_differs(whe
             assert len(same.processes) == 2
 
 
-def _writer(schema, where, puts, go) -> None:
+def _writer(schema, where, go, enough, written) -> None:
+    """Put a rising counter until the readers have read enough (at least 100,000 puts)."""
     with RtDB.open(schema, 1, directory=where) as db:
         go.wait(60)  # every reader is reading: on a busy machine one may start late
-        for i in range(1, puts + 1):
+        i = 0
+        deadline = time.monotonic() + 60
+        while i < 100_000 or (not enough.is_set() and time.monotonic() < deadline):
+            i += 1
             db.put("counter", (i,) * 8)
+        written.value = i
 
 
-def _reader(schema, where, ready, stop, results) -> None:
+def _reader(schema, where, ready, stop, results, satisfied) -> None:
     with RtDB.open(schema, 2, directory=where) as db:
         reads, torn, seen, last = 0, 0, set(), 0
         ready.release()
+        told = False
         while not stop.is_set() or reads < 1000:
+            if not told and reads >= 1000 and len(seen) > 100:
+                satisfied.release()  # a busy machine gives a reader few turns: it says when
+                told = True
             got = db.get(1, "counter")
             if got is None:
                 continue
@@ -143,17 +152,22 @@ def test_readers_never_see_a_torn_value_while_a_writer_puts_at_full_speed(where)
     schema = declaration()
     keeper = RtDB.open(schema, 1, directory=where)  # keeps the block while the others come and go
     try:
-        go, stop, results = FORK.Event(), FORK.Event(), FORK.Queue()
-        ready = FORK.Semaphore(0)
+        go, stop, enough, results = FORK.Event(), FORK.Event(), FORK.Event(), FORK.Queue()
+        ready, satisfied = FORK.Semaphore(0), FORK.Semaphore(0)
+        written = FORK.Value("q", 0)
         readers = [
-            FORK.Process(target=_reader, args=(schema, where, ready, stop, results)) for _ in "ab"
+            FORK.Process(target=_reader, args=(schema, where, ready, stop, results, satisfied))
+            for _ in "ab"
         ]
-        writer = FORK.Process(target=_writer, args=(schema, where, 100_000, go))
+        writer = FORK.Process(target=_writer, args=(schema, where, go, enough, written))
         for p in (*readers, writer):
             p.start()
         for _ in readers:
             assert ready.acquire(timeout=60)
         go.set()
+        for _ in readers:
+            satisfied.acquire(timeout=60)
+        enough.set()
         writer.join(120)
         stop.set()
         outcomes = [results.get(timeout=60) for _ in readers]
@@ -163,7 +177,7 @@ def test_readers_never_see_a_torn_value_while_a_writer_puts_at_full_speed(where)
         for reads, torn, distinct in outcomes:
             assert torn == 0
             assert reads >= 1000 and distinct > 100  # they read while it wrote
-        assert keeper.get(1, "counter").value == (100_000,) * 8
+        assert keeper.get(1, "counter").value == (written.value,) * 8
     finally:
         keeper.close()
 

@@ -114,10 +114,9 @@ def rtdb_areas(seconds: float) -> dict:
     from rtdb import RtDB
 
     directory = tempfile.mkdtemp(prefix="fuzz-rtdb-")
-    good, _ = fp.good_block(directory)
     results = {
         "rtdb_blocks": run_area(
-            lambda damage: fp.check_damaged_block(directory, good, damage),
+            lambda damage: fp.check_damaged_block(directory, damage),
             fp.rtdb_damage(),
             seconds,
         )

@@ -475,12 +475,13 @@ def rtdb_damage(draw):
     return flips, cut, grown
 
 
-def check_damaged_block(directory, good: bytes, damage) -> None:
+def check_damaged_block(directory, damage) -> None:
     """Opening a damaged block is an ``RtdbError`` in one line, or it opens and works."""
     from pathlib import Path
 
     from rtdb import RtDB, RtdbError
 
+    good, name = good_block(directory)
     flips, cut, grown = damage
     block = bytearray(good)
     for at, mask in flips:
@@ -490,7 +491,7 @@ def check_damaged_block(directory, good: bytes, damage) -> None:
     block += grown
     path = Path(directory) / "block"
     path.mkdir(exist_ok=True)
-    target = path / _block_name(directory, good)
+    target = path / name
     target.write_bytes(bytes(block))
     try:
         with RtDB.open(team_schema(), 1, directory=path) as db:
@@ -501,11 +502,6 @@ def check_damaged_block(directory, good: bytes, damage) -> None:
         _one_line(exc)
     finally:
         target.unlink(missing_ok=True)
-
-
-@functools.cache
-def _block_name(directory, good: bytes) -> str:
-    return good_block(directory)[1]
 
 
 @functools.cache

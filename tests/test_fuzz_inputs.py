@@ -29,7 +29,6 @@ from tests.fuzz_properties import (
     check_uri,
     config_texts,
     control_updates,
-    good_block,
     rtdb_damage,
     rtdb_values,
     server_messages,
@@ -86,8 +85,7 @@ def rtdb_directory(tmp_path_factory):
     max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 def test_damaged_rtdb_blocks(rtdb_directory, damage):
-    good, _ = good_block(rtdb_directory)
-    check_damaged_block(rtdb_directory, good, damage)
+    check_damaged_block(rtdb_directory, damage)
 
 
 @pytest.fixture(scope="module")

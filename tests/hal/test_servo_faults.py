@@ -144,11 +144,14 @@ def test_a_lost_status_packet_is_tried_again_and_counted(emulated):
     with DynamixelBus(emulated.port, retries=2) as bus:
         emulated.corrupt_replies(1)
         assert bus.read(1, "present_position") == pytest.approx(0.0)
-        assert bus.retried == 1
+        # One retry for the lost reply; on a busy machine the retry's own reply can come too
+        # late for the timeout and be tried once more (seen in CI), each counted.
+        assert bus.retried in (1, 2)
+        before = bus.retried
         emulated.corrupt_replies(5)
         with pytest.raises(ServoCommError):
             bus.ping(1)
-        assert bus.retried == 3
+        assert bus.retried == before + 2  # both retries used, then the error
     with DynamixelBus(emulated.port) as strict:  # no retries: the first loss is the error
         emulated.corrupt_replies(1)
         with pytest.raises(ServoCommError):

@@ -20,7 +20,7 @@ from collections.abc import Awaitable, Callable
 
 from aiohttp import web
 
-from vision.server_limits import LogThrottle
+from vision.server_limits import Limits, LogThrottle
 
 log = logging.getLogger("vision.frame_server")
 
@@ -52,7 +52,7 @@ def guard(
     """The aiohttp middleware that holds the rules above for a server bound to a loopback
     address (``loopback``) or not, with ``token`` required or not; refusals are logged through
     ``throttle`` (default: one of its own)."""
-    throttle = throttle or LogThrottle(log, 10.0)
+    throttle = throttle or LogThrottle(log, Limits.log_interval_s)
     expected = token.encode()
 
     @web.middleware

@@ -273,8 +273,9 @@ def test_a_client_that_hears_nothing_for_a_while_stays_connected():
             async with await FrameClient.connect(running.url, timeout=0.5) as client:
                 await client.request("subscribe", streams=[])
                 await client.request("freeze", on=True)
-                while not (await client.next_frame()).record["frozen"]:
-                    pass  # frames sent before the freeze took effect
+                frame = await client.next_frame()
+                while not frame.record["frozen"]:  # sent before the freeze took effect
+                    frame = await client.next_frame()
                 while not client.messages.empty():
                     client.messages.get_nowait()
                 await asyncio.sleep(1.5)  # three timeouts of silence

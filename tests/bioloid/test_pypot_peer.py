@@ -18,6 +18,7 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -41,10 +42,16 @@ def emulated_port():
         process.wait(timeout=10)
 
 
-def written(write, read, expected, tries: int = 3) -> bool:
-    """Write, read back; again if the write went missing (see the module docstring)."""
-    for _ in range(tries):
+def written(write, read, expected, waits_s=(0.0, 0.01, 0.05, 0.2, 0.5)) -> bool:
+    """Write, read back; again if the write went missing (see the module docstring).
+
+    Each try waits longer between the write and the read back, because the read's flush is what
+    discards a write the emulator has not taken yet: on a loaded machine the emulator can be off
+    the CPU for tens of milliseconds (CI once lost three LED writes in a row without a wait).
+    """
+    for wait_s in waits_s:
         write()
+        time.sleep(wait_s)
         if read() == expected:
             return True
     return False

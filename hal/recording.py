@@ -141,6 +141,12 @@ def settings_topic(camera: str) -> str:
     return f"/camera/{camera}/settings"
 
 
+def camera_of(topic: str) -> str | None:
+    """The camera whose own channel ``topic`` is (``/camera/<name>/...``), or None."""
+    parts = topic.split("/")
+    return parts[2] if len(parts) == 4 and parts[1] == "camera" else None
+
+
 def _stamp(ns: int) -> dict[str, int]:
     sec, nanosec = divmod(ns, 1_000_000_000)
     return {"sec": sec, "nanosec": nanosec}
@@ -200,6 +206,8 @@ class Recorder:
             for name, text in (IMAGE_SCHEMA, SETTINGS_SCHEMA, DESCRIPTION_SCHEMA, *extra.values())
         }
         self._topic_schemas = {topic: name for topic, (name, _) in extra.items()}
+        self._copied_schemas: dict[tuple[str, str, bytes], int] = {}
+        self._copied_channels: dict[str, int] = {}
         self._sync_interval_s = sync_interval_s
         self._last_sync = time.monotonic()
         self.frames = 0
@@ -306,6 +314,37 @@ class Recorder:
             ) from None
         t = timestamp_ns + self._wall_offset_ns
         self._writer.write_message(topic, schema, dict(message), log_time=t, publish_time=t)
+        self._flush()
+
+    def copy_message(self, schema: Schema, channel: Any, message: Any) -> None:
+        """Append a message of another recording as it is (its schema, its channel's topic,
+        encoding and metadata, its encoded bytes and times), for copies that add channels to a
+        recording and keep what it had (``vision recording annotate``). The channel is made on
+        its first message; a topic the recorder writes itself is refused."""
+        if channel.topic == DESCRIPTION_TOPIC or channel.topic in self._topic_schemas:
+            raise RecordingError(f"topic {channel.topic} is written by this recording itself")
+        if camera_of(channel.topic) is not None:
+            raise RecordingError(f"topic {channel.topic} is the camera's own: write the frame")
+        inner = self._writer._writer  # mcap-ros2's writer has no raw access of its own
+        key = (schema.name, schema.encoding, bytes(schema.data))
+        if key not in self._copied_schemas:
+            self._copied_schemas[key] = inner.register_schema(
+                name=schema.name, encoding=schema.encoding, data=bytes(schema.data)
+            )
+        if channel.topic not in self._copied_channels:
+            self._copied_channels[channel.topic] = inner.register_channel(
+                topic=channel.topic,
+                message_encoding=channel.message_encoding,
+                schema_id=self._copied_schemas[key],
+                metadata=dict(channel.metadata),
+            )
+        inner.add_message(
+            channel_id=self._copied_channels[channel.topic],
+            log_time=message.log_time,
+            data=bytes(message.data),
+            publish_time=message.publish_time,
+            sequence=message.sequence,
+        )
         self._flush()
 
     def close(self) -> None:
@@ -425,7 +464,7 @@ class RecordingReader:
                         "cameras": list(d.cameras),
                     }
                     continue
-                name = topic.split("/")[2] if topic.count("/") == 3 else None
+                name = camera_of(topic)
                 if name is None:
                     continue
                 if name not in self.cameras:
@@ -451,6 +490,26 @@ class RecordingReader:
                     yield frame
         if camera is None:  # a pass over one camera counts only that camera's frames
             self.frame_counts = counts
+
+    def other_messages(self) -> Iterator[tuple[Any, Any, Any]]:
+        """Every readable message that is not a frame, its settings or the description
+        (notes, beliefs, detections), with its schema and channel records: ``(schema, channel,
+        message)``, in file order (messages of a channel whose record was damaged are
+        skipped: their schema is not known)."""
+        schemas: dict[int, Any] = {}
+        channels: dict[int, Any] = {}
+        for record in self._records():
+            kind = type(record).__name__
+            if kind == "Schema":
+                schemas[record.id] = record
+            elif kind == "Channel":
+                channels[record.id] = record
+            elif kind == "Message" and record.channel_id in channels:
+                channel = channels[record.channel_id]
+                if channel.topic == DESCRIPTION_TOPIC or camera_of(channel.topic) is not None:
+                    continue
+                if channel.schema_id in schemas:
+                    yield schemas[channel.schema_id], channel, record
 
     def _decoder(self, encoding: str, schema: Any):
         try:

@@ -113,14 +113,17 @@ def _capture(args: argparse.Namespace) -> int:
 def _record(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from hal.recording import Recorder
+    from vision.detection_recording import DetectionRecorder
+    from vision.pipeline import Pipeline
 
-    config = _load(args.config) if args.config else None
+    pipeline = Pipeline(_load(args.config), args.profile)
     with hal.open_camera(args.camera) as camera:
-        if config is not None:
-            _apply_config(camera, config, args)
+        if args.config:
+            _apply_config(camera, pipeline.config, args)
         # Ctrl-C or an error still closes the recorder: the file ends properly with what it has.
-        with Recorder(args.out, camera.info) as recorder:
+        with DetectionRecorder(
+            args.out, camera.info, pipeline.config, pipeline.profile.index_width
+        ) as recorder:
             progress = tqdm(
                 total=args.frames, unit="frame", disable=not sys.stderr.isatty(), desc="record"
             )
@@ -130,12 +133,32 @@ def _record(args: argparse.Namespace) -> int:
                         frame = camera.capture()
                     except hal.EndOfRecording:
                         break
-                    recorder.write(frame)
+                    pose = _camera_pose(frame, args.head)
+                    recorder.write(frame, pipeline.process(frame.yuyv, pose, keep_index=True))
                     progress.update()
             finally:
                 progress.close()
     size_mb = Path(args.out).stat().st_size / 1e6
     print(f"wrote {recorder.frames} frames ({size_mb:.1f} MB) from {args.camera} to {args.out}")
+    return 0
+
+
+def _recording_annotate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from vision.detection_recording import annotate_recording
+    from vision.pipeline import Pipeline
+
+    pipeline = Pipeline(_load(args.config), args.profile)
+    progress = tqdm(unit="frame", disable=not sys.stderr.isatty(), desc="annotate")
+    try:
+        written = annotate_recording(args.input, args.output, pipeline, progress)
+    finally:
+        progress.close()
+    print(
+        f"wrote {written} frames with their detections to {args.output} "
+        f"(Foxglove: image /camera/<camera>/image, annotations /vision/<camera>/annotations)"
+    )
     return 0
 
 
@@ -659,12 +682,23 @@ def build_parser() -> argparse.ArgumentParser:
         "--frames", type=positive_int, default=100, help="number of frames (default 100)"
     )
     record.add_argument(
-        "--config", help="config file whose camera settings to apply first (default: none)"
+        "--config",
+        help="config file whose camera settings to apply first and whose colour classes find "
+        "the detections recorded beside the frames (default: no settings, the packaged classes)",
+    )
+    record.add_argument(
+        "--profile", default="nao-soccer", help="detection profile (default nao-soccer)"
+    )
+    record.add_argument(
+        "--head",
+        type=head_angles,
+        metavar="YAW,PITCH",
+        help="the NAO's head joints (as vision run)",
     )
     add_force_option(record)
     record.set_defaults(run=_record)
 
-    recording = commands.add_parser("recording", help="repair a recording")
+    recording = commands.add_parser("recording", help="repair or annotate a recording")
     recording_commands = recording.add_subparsers(
         dest="recording_command", required=True, metavar="ACTION"
     )
@@ -675,6 +709,18 @@ def build_parser() -> argparse.ArgumentParser:
     repair.add_argument("input")
     repair.add_argument("output", help="the new file (never overwritten)")
     repair.set_defaults(run=_recording_repair)
+    annotate = recording_commands.add_parser(
+        "annotate",
+        help="copy a recording with the detections of each frame added (the channels Foxglove "
+        "draws over the image)",
+    )
+    annotate.add_argument("input")
+    annotate.add_argument("output", help="the new file (never overwritten)")
+    annotate.add_argument("--config", help="config file (default: the packaged one)")
+    annotate.add_argument(
+        "--profile", default="nao-soccer", help="detection profile (default nao-soccer)"
+    )
+    annotate.set_defaults(run=_recording_annotate)
 
     config = commands.add_parser("config", help="show or convert configuration files")
     config_commands = config.add_subparsers(dest="config_command", required=True, metavar="ACTION")

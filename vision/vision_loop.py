@@ -63,34 +63,36 @@ class Snapshot:
 
 
 class _RecordingWriter:
-    """A ``hal.recording.Recorder`` fed from a queue by its own thread."""
+    """A ``vision.detection_recording.DetectionRecorder`` fed from a queue by its own thread:
+    each frame with its detections (the channels Foxglove draws)."""
 
-    def __init__(self, path: Path, info: hal.CameraInfo) -> None:
-        from hal.recording import Recorder
+    def __init__(self, path: Path, info: hal.CameraInfo, pipeline: Pipeline) -> None:
+        from vision.detection_recording import DetectionRecorder
 
         self.path = path
-        self.recorder = Recorder(path, info)  # refuses an existing file before anything starts
+        # refuses an existing file before anything starts
+        self.recorder = DetectionRecorder(path, info, pipeline.config, pipeline.profile.index_width)
         self.frames = 0
         self.dropped = 0
         self.error: str | None = None
-        self._queue: queue.Queue[hal.Frame | None] = queue.Queue(RECORD_QUEUE)
+        self._queue: queue.Queue[tuple[hal.Frame, Detections] | None] = queue.Queue(RECORD_QUEUE)
         self._thread = threading.Thread(target=self._write, name="recording", daemon=True)
         self._thread.start()
 
-    def put(self, frame: hal.Frame) -> None:
+    def put(self, frame: hal.Frame, detections: Detections) -> None:
         try:
-            self._queue.put_nowait(frame)
+            self._queue.put_nowait((frame, detections))
         except queue.Full:
             self.dropped += 1
 
     def _write(self) -> None:
         # After a failed write (a full disk) the queue is still emptied, so neither the vision
         # loop nor ``close`` ever waits on it; the file keeps what it has, and says why.
-        while (frame := self._queue.get()) is not None:
+        while (item := self._queue.get()) is not None:
             if self.error is not None:
                 continue
             try:
-                self.recorder.write(frame)
+                self.recorder.write(*item)
                 self.frames += 1
             except Exception as exc:
                 self.error = str(exc)
@@ -235,7 +237,7 @@ class VisionLoop:
                 raise ValueError(f"already recording to {self._recording.path}")
             assert self._camera is not None
             path.parent.mkdir(parents=True, exist_ok=True)
-            self._recording = _RecordingWriter(path, self._camera.info)
+            self._recording = _RecordingWriter(path, self._camera.info, self.pipeline)
             return self._recording.status()
 
         return self.call(begin)
@@ -306,20 +308,15 @@ class VisionLoop:
         index = found.index.copy()  # the pipeline reuses its buffer on the next frame
         if self._before_frame is not None:
             self._before_frame(frame, found, pose)
+        detections = replace(found, index=None)
         recording = self._recording
         if recording is not None:
-            recording.put(frame)
+            recording.put(frame, replace(found, index=index))
         self.frames += 1
         now = time.monotonic()
         self._times.append(now)
+        snapshot = Snapshot(
+            self.frames, time.monotonic_ns(), frame, index, detections, self.lut_version
+        )
         with contextlib.suppress(RuntimeError):  # the server's event loop closed under us
-            self._on_frame(
-                Snapshot(
-                    self.frames,
-                    time.monotonic_ns(),
-                    frame,
-                    index,
-                    replace(found, index=None),
-                    self.lut_version,
-                )
-            )
+            self._on_frame(snapshot)

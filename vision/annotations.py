@@ -32,6 +32,9 @@ POST_COLOURS: dict[str, Rgba] = {"yellow": (1.0, 0.9, 0.0, 1.0), "sky_blue": (0.
 OTHER_POST_COLOUR: Rgba = (1.0, 0.2, 0.2, 1.0)
 NO_COLOUR: Rgba = (0.0, 0.0, 0.0, 0.0)
 
+#: Where the ball's ground position is given: the frame of the camera pose (the robot's feet).
+BALL_FRAME = "robot"
+
 # foxglove_msgs' PointsAnnotation types.
 POINTS, LINE_LOOP, LINE_STRIP = 1, 2, 3
 

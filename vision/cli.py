@@ -20,6 +20,7 @@ import math
 import sys
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import hal
@@ -228,6 +229,21 @@ def _serve(args: argparse.Namespace) -> int:
             def before_frame(frame, found, pose) -> None:
                 board.publish(found, pose, pipeline.intrinsics)
 
+        also_publish = None
+        if args.foxglove is not None:
+            from vision.foxglove_live import FoxgloveLive
+
+            live = stack.enter_context(
+                FoxgloveLive(
+                    config, pipeline.profile.index_width, args.foxglove_host, args.foxglove
+                )
+            )
+
+            def also_publish(snap) -> None:
+                live.offer(
+                    snap.frame, snap.detections, snap.index, {"lut_version": snap.lut_version}
+                )
+
         server = make_server(
             args.camera,
             pipeline,
@@ -235,6 +251,7 @@ def _serve(args: argparse.Namespace) -> int:
             max_fps=args.max_fps,
             pose_of=lambda frame: _camera_pose(frame, args.head),
             before_frame=before_frame,
+            also_publish=also_publish,
             host=args.host,
             port=args.port,
             record_dir=Path(args.record_dir),
@@ -255,6 +272,8 @@ def _serve(args: argparse.Namespace) -> int:
 
             print(f"vision serve: {args.camera}: viewer on {shown('/')}", flush=True)
             print(f"vision serve: colour calibration on {shown('/calib')}", flush=True)
+            if args.foxglove is not None:
+                print(f"vision serve: Foxglove on {live.url}", flush=True)
             if server.require_token:
                 print(
                     f"vision serve: every page and stream needs the token {server.token}",
@@ -363,13 +382,29 @@ def _run(args: argparse.Namespace) -> int:
             board = TeamBoard(args.rtdb)
             stack.callback(board.close)
         _apply_config(camera, config, args)
+        live = None
+        if args.foxglove is not None:
+            from vision.foxglove_live import FoxgloveLive
+
+            live = stack.enter_context(
+                FoxgloveLive(
+                    config, pipeline.profile.index_width, args.foxglove_host, args.foxglove
+                )
+            )
+            print(f"vision run: Foxglove on {live.url}", file=sys.stderr, flush=True)
         for _ in range(args.frames):
             try:
                 frame = camera.capture()
             except hal.EndOfRecording:
                 break  # a replayed recording shorter than --frames
             pose = _camera_pose(frame, args.head)
-            detections = pipeline.process(frame.yuyv, pose, keep_index=out is not None)
+            keep = out is not None or live is not None
+            detections = pipeline.process(frame.yuyv, pose, keep_index=keep)
+            if live is not None:
+                assert detections.index is not None
+                if not frame.yuyv.flags.owndata:  # a driver buffer the next capture reuses
+                    frame = replace(frame, yuyv=frame.yuyv.copy())
+                live.offer(frame, detections, detections.index.copy())
             pipeline_ms.append(sum(detections.timings_ms.values()))
             seen += detections.ball is not None
             mate = None
@@ -514,6 +549,27 @@ def _config_convert(args: argparse.Namespace) -> int:
 # --- entry point -----------------------------------------------------------------------------
 
 
+def add_foxglove_options(parser: argparse.ArgumentParser) -> None:
+    from vision.foxglove_live import DEFAULT_PORT
+
+    parser.add_argument(
+        "--foxglove",
+        nargs="?",
+        const=DEFAULT_PORT,
+        type=port_number,
+        metavar="PORT",
+        help=f"also serve the camera image, index image and detections to Foxglove on PORT "
+        f"(default {DEFAULT_PORT}; needs foxglove-sdk)",
+    )
+    parser.add_argument(
+        "--foxglove-host",
+        default="127.0.0.1",
+        help="address the Foxglove server listens on (default 127.0.0.1, this machine only: "
+        "the Foxglove protocol has no token, so any other address shows the robot's view to "
+        "everyone on that network)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="vision",
@@ -555,6 +611,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="publish the detections to the robot's real-time database as agent AGENT, and "
         "report a team-mate's ball while this robot's is lost",
     )
+    add_foxglove_options(run_command)
     add_force_option(run_command)
     run_command.set_defaults(run=_run)
 
@@ -611,6 +668,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="AGENT",
         help="publish to the real-time database (as vision run)",
     )
+    add_foxglove_options(serve)
     add_force_option(serve)
     serve.set_defaults(run=_serve)
 

@@ -36,6 +36,7 @@ import hal
 from hal.errors import RecordingError
 from hal.recording import IMAGE_SCHEMA, Recorder, RecordingReader
 from vision.annotations import (
+    BALL_FRAME,
     IMAGE_ANNOTATIONS_SCHEMA,
     POINT_STAMPED_SCHEMA,
     annotation_shapes,
@@ -46,8 +47,6 @@ from vision.config import Config
 from vision.index import paint
 from vision.pipeline import Detections, Pipeline
 
-#: Where the ball's ground position is: the frame of the camera pose (the robot's feet).
-BALL_FRAME = "robot"
 BALL_TOPIC = "/vision/ball"
 
 

@@ -733,16 +733,21 @@ def make_server(
     max_fps: float = 30.0,
     pose_of: Callable[[hal.Frame], CameraPose | None] | None = None,
     before_frame: Callable[[hal.Frame, Detections, CameraPose | None], None] | None = None,
+    also_publish: Callable[[Snapshot], None] | None = None,
     **options: Any,
 ) -> FrameServer:
     """A ``FrameServer`` over a new ``VisionLoop`` whose camera is open (so a camera that
     cannot be opened fails here, before anything listens); ``options`` go to ``FrameServer``.
+    ``also_publish`` is handed each snapshot too, on the vision thread (the Foxglove server's
+    ``offer``: it must return at once).
     """
     server: FrameServer | None = None
 
     def publish(snapshot: Snapshot) -> None:
         assert server is not None
         server.publish(snapshot)
+        if also_publish is not None:
+            also_publish(snapshot)
 
     loop = VisionLoop(
         camera_uri, pipeline, publish, pose_of=pose_of, max_fps=max_fps, before_frame=before_frame

@@ -13,6 +13,9 @@ A ``vision serve`` process serves a camera, and this process is its clients, in 
   answered busy (``vision.server_limits``; the design before it went from 17 to 5 frames/s);
 * slider-to-new-classification latency: a ``set_class`` sent, until the first index image
   classified by the new table arrives (it includes waiting for the next frame);
+* the loop's rate with one Foxglove client subscribed to every channel of ``--foxglove``
+  (``vision.foxglove_live``: camera image, index image, annotations, state), and what it
+  receives per channel (target, issue 32: the loop loses at most 5 %);
 * the baseline from the same run: the naive design, which encodes the same streams on the
   vision thread for every frame, its loop rate against the served loop's.
 
@@ -41,9 +44,11 @@ from pathlib import Path
 # Run as a script, this file's directory comes first on the path and its name would hide the
 # package it measures.
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent]
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the Foxglove client of the tests
 
 import hal  # noqa: E402
 from hal.recording import Recorder  # noqa: E402
+from tests.foxglove_client import FoxgloveClient  # noqa: E402
 from vision.frame_client import STREAM_OF, FrameClient, raw_connection  # noqa: E402
 
 STREAMS = ["raw", "index", "painted"]
@@ -56,7 +61,7 @@ def make_recording(path: Path, frames: int) -> None:
                 recorder.write(camera.capture())
 
 
-def start_server(camera: str, max_fps: float) -> tuple[subprocess.Popen[str], str]:
+def start_server(camera: str, max_fps: float) -> tuple[subprocess.Popen[str], str, str]:
     process = subprocess.Popen(
         [
             sys.executable,
@@ -70,16 +75,22 @@ def start_server(camera: str, max_fps: float) -> tuple[subprocess.Popen[str], st
             "--no-camctl",
             "--max-fps",
             str(max_fps),
+            "--foxglove",
+            "0",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
     )
     assert process.stdout is not None
+    viewer = None
     for line in process.stdout:
         found = re.search(r"viewer on (http://\S+?)/(\s|$)", line)
         if found:
-            return process, found.group(1)
+            viewer = found.group(1)
+        found = re.search(r"Foxglove on (ws://\S+)", line)
+        if found and viewer is not None:
+            return process, viewer, found.group(1)
     raise RuntimeError(
         f"vision serve did not start: {process.stderr.read() if process.stderr else ''}"
     )
@@ -224,14 +235,43 @@ def inline_baseline(camera: str, seconds: float, max_fps: float) -> float:
         return frames / (time.monotonic() - start)
 
 
+async def with_foxglove(url: str, foxglove: str, seconds: float) -> dict:
+    """The loop's rate while one Foxglove client takes every channel, and what it got."""
+    stop = asyncio.Event()
+    counts: dict[str, int] = {}
+
+    async def client() -> None:
+        async with FoxgloveClient(foxglove) as fox:
+            await fox.subscribe(*fox.channels)
+            while not stop.is_set():
+                try:
+                    topic, _, _ = await fox.next_message(timeout=1.0)
+                except TimeoutError:
+                    continue
+                counts[topic] = counts.get(topic, 0) + 1
+
+    task = asyncio.create_task(client())
+    await asyncio.sleep(1.0)  # subscribed and streaming
+    counts.clear()
+    rate = await loop_rate(url, seconds)
+    stop.set()
+    await task
+    return {
+        "loop_fps": rate,
+        "messages_per_s": {t: round(n / seconds, 1) for t, n in counts.items()},
+    }
+
+
 async def measure(camera: str, seconds: float, max_fps: float) -> dict:
-    process, url = start_server(camera, max_fps)
+    process, url, foxglove = start_server(camera, max_fps)
     try:
         await asyncio.sleep(2.0)  # the first frames build the pipeline's caches
         idle_before = await loop_rate(url, seconds)
         one = await with_clients(url, 1, 0, seconds)
         four = await with_clients(url, 3, 1, seconds)
         await asyncio.sleep(1.0)  # the clients are gone
+        fox = await with_foxglove(url, foxglove, seconds)
+        await asyncio.sleep(1.0)
         hammered = await hammering(url, 20, seconds)
         await asyncio.sleep(2.0)
         idle_after = await loop_rate(url, seconds)
@@ -249,6 +289,8 @@ async def measure(camera: str, seconds: float, max_fps: float) -> dict:
         "one_client": one,
         "four_clients_one_stalled": four,
         "loss_with_four_percent": round(100 * (1 - four["loop_fps"] / idle), 1),
+        "one_foxglove_client": fox,
+        "loss_with_foxglove_percent": round(100 * (1 - fox["loop_fps"] / idle), 1),
         "twenty_clients_sending_auto": hammered,
         "loss_with_auto_percent": round(100 * (1 - hammered["loop_fps"] / idle), 1),
         "slider_ms_median": round(statistics.median(slider), 1),
@@ -292,6 +334,13 @@ def main() -> int:
             for s, v in client.items()
         )
         print(f"  reading client {k}: {parts}")
+    fox = result["one_foxglove_client"]
+    print(
+        f"vision loop, 1 Foxglove client:      {fox['loop_fps']:6.2f} frames/s "
+        f"(loses {result['loss_with_foxglove_percent']:.1f} %; target at most 5 %)"
+    )
+    got = ", ".join(f"{t} {n:.1f}/s" for t, n in sorted(fox["messages_per_s"].items()))
+    print(f"  Foxglove client got: {got}")
     hammered = result["twenty_clients_sending_auto"]
     print(
         f"vision loop, 20 clients sending auto: {hammered['loop_fps']:5.2f} frames/s "

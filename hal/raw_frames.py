@@ -247,6 +247,11 @@ class RawFramesCamera(Playback):
         self._settings = CameraSettings()
 
     @property
+    def size(self) -> tuple[int, int] | None:
+        """The ``(width, height)`` the URI gave plain dumps (None: read off each file)."""
+        return self._size
+
+    @property
     def frame_count(self) -> int:
         """Frames in one pass."""
         return len(self.files)

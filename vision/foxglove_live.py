@@ -20,8 +20,9 @@ topic                      schema                     what
 The image and its annotations carry the same timestamp (the capture, on the wall clock), which
 is how Foxglove's Image panel pairs them. The same rule as the frame server holds: the vision
 loop only hands over its newest frame (``offer`` returns at once and never blocks); a thread of
-this module encodes and sends it, skipping frames it had no time for, and only for the channels
-some client subscribed to (a channel without subscribers costs nothing). Bound to loopback by
+this module encodes and sends it, at most ``max_rate`` frames a second (30: a camera's rate),
+skipping frames it had no time for, and only for the channels some client subscribed to (a
+channel without subscribers costs nothing). Bound to loopback by
 default: the Foxglove protocol has no authentication, so a robot's view on another address is
 anyone's on that network.
 """
@@ -59,6 +60,7 @@ ANNOTATIONS_TOPIC = "/vision/annotations"
 BALL_TOPIC = "/vision/ball"
 STATE_TOPIC = "/vision/state"
 DEFAULT_PORT = 8765  # Foxglove's own default
+DEFAULT_RATE = 30.0  # frames a second at most: a camera's rate
 
 
 def _sdk() -> Any:
@@ -82,10 +84,19 @@ class FoxgloveLive:
         The profile's ``index_width`` (the detections' pixels).
     host, port : str, int
         Where to listen (port 0: any free one; ``port`` then says which).
+    max_rate : float
+        Most frames a second sent (0: every frame the loop makes). A camera gives 30; a replay
+        run as fast as it goes gives hundreds, which no viewer needs and whose encoding would
+        take the CPU from the loop.
     """
 
     def __init__(
-        self, config: Config, index_width: int, host: str = "127.0.0.1", port: int = DEFAULT_PORT
+        self,
+        config: Config,
+        index_width: int,
+        host: str = "127.0.0.1",
+        port: int = DEFAULT_PORT,
+        max_rate: float = DEFAULT_RATE,
     ) -> None:
         foxglove = _sdk()
         from foxglove import channels
@@ -107,6 +118,7 @@ class FoxgloveLive:
         self._lock = threading.Lock()
         self._ready = threading.Event()
         self._stop = threading.Event()
+        self._period = 1.0 / max_rate if max_rate > 0 else 0.0
         self.sent = 0  # frames sent (to at least one channel)
         self.skipped = 0  # frames offered that a newer one replaced before they were sent
         self._thread = threading.Thread(target=self._send_loop, name="foxglove", daemon=True)
@@ -155,11 +167,16 @@ class FoxgloveLive:
                 self._ready.clear()
             if newest is None:
                 continue
+            started = time.monotonic()
             try:
                 if self._send(*newest):
                     self.sent += 1
             except Exception as exc:  # a frame that cannot be sent must not stop the stream
                 log.error("foxglove: frame %d not sent: %s", newest[0].sequence, exc)
+            # At most max_rate frames a second: those offered meanwhile give way to the newest.
+            rest = self._period - (time.monotonic() - started)
+            if rest > 0 and self._stop.wait(rest):
+                return
 
     def _send(
         self,

@@ -2,7 +2,8 @@
 
 ``vision serve`` runs a ``vision.vision_loop.VisionLoop`` and an aiohttp server beside it:
 
-* ``/`` the viewer page, ``/calib`` the colour-calibration page, ``/static/...`` their scripts;
+* ``/`` the viewer page, ``/calib`` the colour-calibration page, ``/label`` the labelling page
+  (over a ``file://`` camera's frames: ``vision.label_desk``), ``/static/...`` their scripts;
 * ``/ws`` the WebSocket both pages and the Python client (``vision.frame_client``) speak
   (``vision.stream_protocol``, ``docs/frame_server.md``);
 * ``/status`` the loop's frame count and rate, as JSON (monitoring and the benchmark).
@@ -50,6 +51,7 @@ from vision import colour_tools
 from vision.daemon_link import DaemonUnreachable, ask_daemon
 from vision.errors import VisionError
 from vision.index import classify, palette
+from vision.label_desk import LabelDesk
 from vision.live_calibration import LiveCalibration, class_json
 from vision.pipeline import Detections, Pipeline
 from vision.profile import Profile
@@ -74,8 +76,8 @@ from vision.vision_loop import Snapshot, VisionLoop
 
 log = logging.getLogger(__name__)
 
-PAGES = {"/": "viewer.html", "/calib": "calib.html"}
-STATIC = ("common.js", "viewer.js", "calib.js", "style.css")
+PAGES = {"/": "viewer.html", "/calib": "calib.html", "/label": "label.html"}
+STATIC = ("common.js", "viewer.js", "calib.js", "label.js", "style.css")
 #: Encoded images kept for clients that ask for the same frame a moment later.
 ENCODED_CACHE = 24
 #: A client silent this long (no pong) is closed: heartbeats find dead laptops.
@@ -187,6 +189,13 @@ class FrameServer:
         self.stopped = asyncio.Event()
         self._first_frame = asyncio.Event()
         self._restore_handler: Callable[[], None] | None = None
+        assert loop.camera is not None, "the vision loop's camera is opened first"
+        self.labels = LabelDesk(
+            loop.camera,
+            profile,
+            lambda: (self.calibration.config, self.lut, self.lut_version),
+            self._run,
+        )
 
     # --- the app ------------------------------------------------------------------------------
 
@@ -203,6 +212,7 @@ class FrameServer:
         app.router.add_get("/static/{name}", self._static)
         app.router.add_get("/status", self._status)
         app.router.add_get("/ws", self._websocket)
+        self.labels.add_routes(app)
         return app
 
     async def start(self) -> None:

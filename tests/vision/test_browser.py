@@ -292,3 +292,55 @@ def test_the_quit_key_closes_the_page_connection(page):
         while running.server.clients and time.monotonic() < deadline:
             time.sleep(0.1)
         assert not running.server.clients
+
+
+def test_labelling_three_frames_gives_labels_vision_eval_scores(page, tmp_path, capsys):
+    import json
+
+    from vision.cli import main as vision
+
+    record_frames(tmp_path / "run.mcap", 4, "sim://spl?scenario=static-ball&seed=2")
+    with background_server(f"file://{tmp_path / 'run.mcap'}?rate=fast&loop=1") as server:
+        page.goto(server.url + "/label")
+        page.wait_for_function("() => position.textContent.startsWith('1 of 4')", timeout=30000)
+        # Frame 1: the detector's proposal, accepted as it is.
+        page.keyboard.press("Enter")
+        page.wait_for_function("() => position.textContent.startsWith('2 of 4')")
+        # Frame 2: a ball drawn by hand (drag from its centre), partly hidden, the yellow goal.
+        box = page.locator("#frame").bounding_box()
+        scale = box["width"] / 640  # frame pixels to screen pixels
+        page.mouse.move(box["x"] + 100 * scale, box["y"] + 400 * scale)
+        page.mouse.down()
+        page.mouse.move(box["x"] + 112 * scale, box["y"] + 400 * scale, steps=4)
+        page.mouse.up()
+        page.keyboard.press("h")
+        page.keyboard.press("1")
+        page.screenshot(path=ARTIFACTS / "label.png")
+        page.keyboard.press("Enter")
+        page.wait_for_function("() => position.textContent.startsWith('3 of 4')")
+        # Frame 3: no ball.
+        page.keyboard.press("x")
+        page.keyboard.press("Enter")
+        page.wait_for_function("() => message.textContent.startsWith('saved frame 3')")
+        # Back to the first: its saved label is shown, not the proposal.
+        page.keyboard.press("ArrowLeft")
+        page.keyboard.press("ArrowLeft")
+        page.keyboard.press("ArrowLeft")
+        page.wait_for_function("() => state.textContent.includes('#0: labelled')")
+    labels = json.loads((tmp_path / "labels.json").read_text())
+    frames = {f["index"]: f for f in labels["frames"]}
+    assert sorted(frames) == [0, 1, 2] and {f["file"] for f in frames.values()} == {"run.mcap"}
+    assert len(frames[0]["balls"]) == 1 and frames[0]["balls"][0]["full"] is True
+    (drawn,) = frames[1]["balls"]
+    assert (drawn["x"], drawn["y"], drawn["r"], drawn["full"]) == pytest.approx(
+        (100, 400, 12, False), abs=1.5
+    )
+    assert frames[1]["goals"] == ["yellow"] and frames[2]["balls"] == []
+    before = json.loads((tmp_path / "labels.json.bak").read_text())
+    assert sorted(f["index"] for f in before["frames"]) == [0, 1]  # the file before the last save
+    capsys.readouterr()
+    assert vision(["eval", "--frames", str(tmp_path), "--json"]) == 0
+    scored = json.loads(capsys.readouterr().out)
+    # frame 0's ball is the detector's own; frame 1's is partial (neither needed nor false)
+    assert (scored["frames"], scored["balls_fully_visible"]) == (3, 1)
+    assert scored["ball_detection_rate"] == 1.0

@@ -1,9 +1,9 @@
-"""Make the README's screenshots of ``vision serve``: the viewer and the calibration page, in
-Debian's chromium (headless, through Playwright), on the simulated field with the packaged
-configuration's camera settings.
+"""Make the README's screenshots of ``vision serve``: the viewer, the calibration page and the
+labelling page, in Debian's chromium (headless, through Playwright), on the simulated field
+with the packaged configuration's camera settings (the labelling page over a recording of it).
 
-Run: python docs/make_screenshots.py   (writes docs/images/serve_viewer.png and serve_calib.png;
-needs chromium and playwright, as the browser tests do)
+Run: python docs/make_screenshots.py   (writes docs/images/serve_viewer.png, serve_calib.png
+and serve_label.png; needs chromium and playwright, as the browser tests do)
 """
 
 from __future__ import annotations
@@ -16,6 +16,8 @@ from playwright.sync_api import sync_playwright
 
 # The browser's flags are the browser tests' own (run from anywhere: the tests are beside us).
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+import hal
+from hal.recording import Recorder
 from tests.vision.test_browser import CHROMIUM, CHROMIUM_ARGS
 from vision.commandline import apply_config_settings
 from vision.config import default_config
@@ -57,7 +59,39 @@ def main() -> None:
             page.wait_for_timeout(1500)
             page.screenshot(path=OUT / "serve_calib.png")
             browser.close()
-    print(f"wrote {OUT / 'serve_viewer.png'} and {OUT / 'serve_calib.png'}")
+        label_page(config, Path(tmp))
+    print(
+        f"wrote {OUT / 'serve_viewer.png'}, {OUT / 'serve_calib.png'} and {OUT / 'serve_label.png'}"
+    )
+
+
+def label_page(config, tmp: Path) -> None:
+    """The labelling page over a recording of a far ball: one frame accepted, the next shown
+    with the detector's proposal and a ball being drawn by hand."""
+    recording = tmp / "walk.mcap"
+    with hal.open_camera(CAMERA) as camera, Recorder(recording, camera.info) as recorder:
+        apply_config_settings(camera, config)
+        for _ in range(6):
+            recorder.write(camera.capture())
+    server = make_server(
+        f"file://{recording}?rate=fast&loop=1",
+        Pipeline(config),
+        LiveCalibration(config, None),
+        port=0,
+        camctl_socket=None,
+    )
+    with BackgroundServer(server) as running, sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
+        )
+        page = browser.new_page(viewport={"width": 1100, "height": 820})
+        page.goto(running.url + "/label")
+        page.wait_for_function("() => position.textContent.startsWith('1 of')", timeout=60000)
+        page.keyboard.press("1")
+        page.keyboard.press("Enter")
+        page.wait_for_function("() => position.textContent.startsWith('2 of')")
+        page.screenshot(path=OUT / "serve_label.png")
+        browser.close()
 
 
 if __name__ == "__main__":

@@ -272,6 +272,8 @@ def _serve(args: argparse.Namespace) -> int:
 
             print(f"vision serve: {args.camera}: viewer on {shown('/')}", flush=True)
             print(f"vision serve: colour calibration on {shown('/calib')}", flush=True)
+            if server.labels.source is not None:
+                print(f"vision serve: labelling on {shown('/label')}", flush=True)
             if args.foxglove is not None:
                 print(f"vision serve: Foxglove on {live.url}", flush=True)
             if server.require_token:

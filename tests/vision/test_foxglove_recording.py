@@ -162,3 +162,33 @@ def test_annotate_refuses_an_existing_output_and_a_non_recording(tmp_path, capsy
     assert vision(["recording", "annotate", str(bogus), str(existing)]) == 1
     assert "never overwritten" in capsys.readouterr().err
     assert existing.read_bytes() == b"keep me"
+
+
+def test_the_shipped_foxglove_layout_is_current_and_names_the_recorded_topics(recorded):
+    """docs/foxglove_recording.json is what docs/make_foxglove_layouts.py makes today, and every
+    topic its panels show is one a recording has."""
+    pytest.importorskip("foxglove.layouts", reason="pip install 'humanoid-vision[foxglove]'")
+    import importlib.util
+    from pathlib import Path
+
+    docs = Path(__file__).parents[2] / "docs"
+    spec = importlib.util.spec_from_file_location("make_layouts", docs / "make_foxglove_layouts.py")
+    assert spec is not None and spec.loader is not None
+    maker = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(maker)
+    shipped = json.loads((docs / "foxglove_recording.json").read_text())
+    made = maker.layout(
+        "/camera/lower/image", index_topic("lower"), annotations_topic("lower"), BALL_TOPIC, None
+    )
+    assert shipped == json.loads(made.to_json()), "run python docs/make_foxglove_layouts.py"
+    text = json.dumps(shipped)
+    path, _ = recorded
+    with open(path, "rb") as f:
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    shown = {t for t in topics if f'"{t}' in text}
+    assert shown == {
+        "/camera/lower/image",
+        index_topic("lower"),
+        annotations_topic("lower"),
+        BALL_TOPIC,
+    }

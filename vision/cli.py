@@ -240,9 +240,8 @@ def _serve(args: argparse.Namespace) -> int:
             )
 
             def also_publish(snap) -> None:
-                live.offer(
-                    snap.frame, snap.detections, snap.index, {"lut_version": snap.lut_version}
-                )
+                state = {"lut_version": snap.lut_version, "camctl": server.camctl}
+                live.offer(snap.frame, snap.detections, snap.index, state)
 
         server = make_server(
             args.camera,

@@ -15,7 +15,10 @@ a place. So here, per goal colour:
 2. **Candidates**: neighbouring columns whose runs are at least ``min_run`` pixels long and end
    on about the same row, joined into one candidate (``measure_groups``): its columns
    ``x0..x1``, its top (the highest run's top) and its base (the median of the runs' bottoms, so
-   that a line touching one column does not lower it).
+   that a line touching one column does not lower it). Where something in front (a robot, a
+   person) hides part of a post's lower half, its columns end at different rows and group
+   apart: touching groups with the same top in view, each taller than wide, are joined back
+   into one post (``join_occluded``), whose foot is that of the columns reaching lowest.
 3. **Rules**, in order (``POST_RULES``); each candidate keeps what was measured:
 
    * ``min_rise``: it rises above the carpet's far edge (the highest field boundary over the
@@ -45,7 +48,12 @@ a place. So here, per goal colour:
 
    A candidate cut by the top edge where the carpet reaches the top row too, shorter than
    ``min_cut_height`` but passing the other rules, is a post only as one of a pair
-   (``paired_only``): the lower end of a far goal's posts as a walking robot looks down.
+   (``paired_only``): the lower end of a far goal's posts as a walking robot looks down. A
+   joined post that fails only ``min_carpet`` (its foot hidden too) is likewise a post only in
+   a pair, with the camera's pose: it is then placed on the ground by its top (the ray through
+   its top meets the plane of the crossbar's upper edge), its foot must be seen on the carpet
+   (no more than ``hidden_foot_margin`` above its far edge: the neighbouring field's goal,
+   behind this one's, is not), and the goal's centre lies between the feet.
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -227,6 +235,48 @@ def measure_groups(
     return n
 
 
+def join_occluded(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Column groups ``measure_groups`` split where something in front hides part of a post: a
+    robot or a person before its lower part ends some of its columns high, so they group apart
+    from those that reach its foot. A run of touching groups whose tops are in view and within
+    a pixel of the first's, each taller than wide (a crossbar meeting its post at the same top
+    is wider than tall), is one post: its columns all the groups', its top the highest, and its
+    foot, carpet and fill those of the group that reaches lowest (the others' lower part is the
+    thing in front). A copy of ``rows``, and which of its rows were joined so (their foot may
+    be hidden too: their place on the ground is read from their top)."""
+    out: list[np.ndarray] = []
+    joined_runs: list[bool] = []
+    k = 0
+    while k < len(rows):
+        run = [rows[k]]
+        while k + len(run) < len(rows):
+            a, b = run[-1], rows[k + len(run)]
+            if not (
+                b[_X0] == a[_X1] + 1
+                and min(b[_TOP], run[0][_TOP]) > 0  # the image's top edge cutting both says nothing
+                and abs(b[_TOP] - run[0][_TOP]) <= 1
+                and _taller_than_wide(b)
+                and _taller_than_wide(run[0])
+            ):
+                break
+            run.append(b)
+        deepest = max(run, key=lambda r: r[_BASE])
+        joined = deepest.copy()
+        joined[_X0], joined[_X1] = run[0][_X0], run[-1][_X1]
+        joined[_TOP] = min(r[_TOP] for r in run)
+        joined[_EDGE] = min(r[_EDGE] for r in run)
+        out.append(joined)
+        joined_runs.append(len(run) > 1)
+        k += len(run)
+    if not out:
+        return rows[:0].copy(), np.zeros(0, dtype=bool)
+    return np.array(out).reshape(-1, rows.shape[1]), np.array(joined_runs, dtype=bool)
+
+
+def _taller_than_wide(row: np.ndarray) -> bool:
+    return bool(row[_BASE] - row[_TOP] + 1 >= row[_X1] - row[_X0] + 1)
+
+
 @dataclass(frozen=True, slots=True)
 class PostCandidate:
     """A column group of a goal colour and what the post rules measured on it (index px).
@@ -256,6 +306,8 @@ class PostCandidate:
     rejected_by: str = ""
     paired_only: bool = False
     ground_m: tuple[float, float] | None = None
+    #: Joined from column groups something in front split (``join_occluded``).
+    occluded: bool = False
 
     @property
     def width(self) -> int:
@@ -283,10 +335,11 @@ class PostCandidates(LazySequence[PostCandidate]):
         ground: np.ndarray,
         failed: np.ndarray,
         paired: np.ndarray,
+        occluded: np.ndarray,
     ) -> None:
         self.colour = colour
         self._rows, self._expected, self._ground = rows, expected, ground
-        self._failed, self._paired = failed, paired
+        self._failed, self._paired, self._occluded = failed, paired, occluded
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -313,6 +366,7 @@ class PostCandidates(LazySequence[PostCandidate]):
             "" if failed < 0 else POST_RULES[failed],
             bool(self._paired[i]),
             None if math.isnan(expected) else (float(ground[0]), float(ground[1])),
+            bool(self._occluded[i]),
         )
 
     def posts(self) -> list[PostCandidate]:
@@ -454,8 +508,9 @@ class GoalDetector:
             r.base_rows,
             rows,
         )
-        rows = rows[:n].copy()
-        failed, paired = self._judge(rows, *index.shape)
+        rows, occluded = join_occluded(rows[:n])
+        n = len(rows)
+        failed, paired = self._judge(rows, occluded, *index.shape)
         # Where a post's base stands and its width there, for those the other rules leave
         # (few: the ground projection costs more than all the rules); pairing and placing
         # the goal use the same ground points.
@@ -464,14 +519,28 @@ class GoalDetector:
         need = (failed < 0) | paired
         if need.any() and pose is not None and intrinsics is not None:
             ground[need], expected[need] = _ground_and_width(
-                rows[need], index.shape[1], pose, intrinsics
+                rows[need], index.shape[1], pose, intrinsics, occluded[need]
             )
+            # A post placed by its top: its foot is where that place is seen, in the image too
+            # (the goal's centre between the feet), however high the thing in front ends it.
+            hidden = need & occluded & ~np.isnan(expected)
+            if hidden.any():
+                feet = np.concatenate([ground[hidden], np.zeros((int(hidden.sum()), 1))], axis=1)
+                pixels, _ = pose.project(feet, intrinsics)
+                row_of_foot = pixels[:, 1] * index.shape[1] / intrinsics.width
+                rows[hidden, _BASE] = np.maximum(rows[hidden, _BASE], np.rint(row_of_foot))
+                # ...and that foot stands on the carpet, as the sink rule asks of a seen one:
+                # the neighbouring field's goal, behind this one's, is placed beyond its edge.
+                beyond = row_of_foot < rows[hidden, _EDGE] + r.min_sink - r.hidden_foot_margin
+                paired[np.flatnonzero(hidden)[beyond]] = False
         fits = self._fits(rows, expected, index.shape[1])
         failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
         paired &= ~np.isnan(expected) & fits
-        return PostCandidates(name, rows, expected, ground, failed, paired)
+        return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
 
-    def _judge(self, rows: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray]:
+    def _judge(
+        self, rows: np.ndarray, occluded: np.ndarray, h: int, w: int
+    ) -> tuple[np.ndarray, np.ndarray]:
         """The post rules but the width's on measured groups: per group the first rule failed
         (an index into ``POST_RULES``, -1: none), and whether it may be a post in a pair."""
         r = self.rules
@@ -500,7 +569,10 @@ class GoalDetector:
         # too short to be sure of alone, a post where its pair is found (with the pose, when
         # its width fits too).
         paired = (failed == 0) & cut & ~edge_seen & checks[1] & checks[4] & checks[5]
-        return failed, paired
+        # A post whose lower part something in front hides (``join_occluded``) may have its
+        # foot hidden too: without the carpet below, a post only where its pair is found.
+        hidden_foot = occluded & (failed == POST_RULES.index("min_carpet")) & checks[5]
+        return failed, paired | hidden_foot
 
     def _fits(self, rows: np.ndarray, expected: np.ndarray, w: int) -> np.ndarray:
         """Whether each group is as wide as a post where it stands (true where that is not
@@ -657,14 +729,24 @@ class GoalDetector:
 
 
 def _ground_and_width(
-    rows: np.ndarray, width: int, pose: CameraPose, intrinsics: Intrinsics
+    rows: np.ndarray,
+    width: int,
+    pose: CameraPose,
+    intrinsics: Intrinsics,
+    from_top: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Where each group's base stands on the ground, ``(n, 2)`` in the pose's frame, and a
     post's width there in index-image pixels, ``(n,)``; NaN where the base lies above the
-    horizon."""
+    horizon. Rows ``from_top`` (a post whose foot something in front may hide) are placed by
+    their top instead: where its ray meets the plane of the post's top (the crossbar's upper
+    edge), straight above the foot."""
     scale = intrinsics.width / width
     points = np.stack([0.5 * (rows[:, _X0] + rows[:, _X1]), rows[:, _BASE]], axis=1) * scale
     ground, hit = ground_intersections(pose, points, intrinsics)
+    if from_top is not None and from_top.any():
+        tops = np.stack([points[from_top, 0], rows[from_top, _TOP] * scale], axis=1)
+        top_height = GOAL_HEIGHT_M + GOAL_POST_DIAMETER_M / 2.0
+        ground[from_top], hit[from_top] = plane_intersections(pose, tops, intrinsics, top_height)
     _, depth = pose.project(
         np.concatenate([ground, np.zeros((len(ground), 1))], axis=1), intrinsics
     )

@@ -61,6 +61,7 @@ class GoalRules:
     min_carpet: float = 0.5
     min_sink: float = 1.0
     base_blur: float = 2.0
+    hidden_foot_margin: float = 4.0
     min_colour: float = 0.45
     width_tolerance: float = 1.6
     spacing_tolerance: float = 0.3

@@ -31,6 +31,9 @@ sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the sce
 hall          the hall around the field: ``plain`` or ``curtains``      ``plain``
               (``hal.sim.scene.HALLS``: dark grey-green curtains and
               stands, as real frames of a competition hall showed)
+crowd         1 for a competition's clutter (``hal.sim.scene.crowd_objects``): ``0``
+              people, red cables, a red NAO's pads, the neighbouring
+              field's goal behind the yellow one
 tint          a module whose own white balance is off: ``teal`` (the     ``none``
               cast of real NAO V3 frames of a hall), ``none``, or
               ``R,G,B`` gains (``hal.sim.sensor.TINTS``)
@@ -71,7 +74,7 @@ from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_set
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
-from hal.sim.scene import HALLS, hall_albedo
+from hal.sim.scene import HALLS, crowd_objects, hall_albedo
 from hal.sim.sensor import (
     SENSORS,
     SIM_CONTROLS,
@@ -116,6 +119,7 @@ URI_PARAMETERS = {
     "hold": "frames >= 1",
     "sensor": "one of " + ", ".join(SENSORS),
     "hall": "one of " + ", ".join(HALLS),
+    "crowd": "0 or 1",
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
 }
@@ -432,6 +436,11 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
     seed = _parse("seed", int, 0, lambda v: 0 <= v < 2**63)
     hold = _parse("hold", int, 10, lambda v: v >= 1)
     scenario = make_scenario(scenario_name, seed, hold=hold)
+    if _parse("crowd", int, 0, lambda v: v in (0, 1)) == 1:
+        crowd = tuple(crowd_objects(scenario.scene.spl))
+        scenario = replace(
+            scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + crowd)
+        )
     sensor = _parse("sensor", str, scenario.sensor, lambda v: v in SENSORS)
     flicker = Flicker(
         depth=_parse("flicker", float, 0.1, lambda v: 0.0 <= v <= 1.0),

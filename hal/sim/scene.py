@@ -66,6 +66,10 @@ class Material(enum.IntEnum):
     ROBOT_RED = 26
     RED_HOOP = 27
     TEE = 28
+    JEANS = 29
+    SHIRT = 30
+    SKIN = 31
+    CABLE_RED = 32
 
 
 #: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
@@ -102,6 +106,12 @@ ALBEDO[Material.GOAL_BASE] = (0.05, 0.21, 0.06)
 ALBEDO[Material.ROBOT_RED] = (0.30, 0.035, 0.04)
 ALBEDO[Material.RED_HOOP] = (0.70, 0.08, 0.04)
 ALBEDO[Material.TEE] = (0.80, 0.80, 0.78)  # the white plastic ring a still ball sits on
+# A competition's crowd (``crowd_objects``): people's jeans (navy: through a teal cast, the
+# sky-blue posts' colour), dark shirts, skin (the ball's hue, less saturated) and red cables.
+ALBEDO[Material.JEANS] = (0.05, 0.08, 0.16)
+ALBEDO[Material.SHIRT] = (0.035, 0.035, 0.04)
+ALBEDO[Material.SKIN] = (0.55, 0.30, 0.20)
+ALBEDO[Material.CABLE_RED] = (0.42, 0.04, 0.04)
 
 #: Materials that lie on the ground plane, and the ball's tee: they receive the ball's shadow.
 #: Halls ``sim://spl?hall=NAME`` shows: materials whose reflectance differs from ``ALBEDO``.
@@ -570,6 +580,76 @@ def distractor_objects(spl: SplField) -> list[SceneObject]:
             name="orange-mat",
         ),
     ]
+
+
+def person_objects(x: float, y: float) -> list[SceneObject]:
+    """A person standing at ``(x, y)``: jeans legs (two tall narrow columns standing on the
+    floor, as a post does), a dark shirt, bare hands at hip height and a head."""
+    legs = [
+        Cylinder(2, (x, y + side * 0.1), 0.07, (0.0, 0.86), Material.JEANS, name="person")
+        for side in (1.0, -1.0)
+    ]
+    torso = Box((x - 0.12, y - 0.2, 0.86), (x + 0.12, y + 0.2, 1.48), Material.SHIRT, name="person")
+    skin = [
+        Sphere((x + 0.05, y + side * 0.25, 0.80), 0.045, Material.SKIN, name="hand")
+        for side in (1.0, -1.0)
+    ]
+    skin.append(Sphere((x, y, 1.60), 0.1, Material.SKIN, name="head"))
+    return [*legs, torso, *skin]
+
+
+def red_nao_objects(x: float, y: float) -> list[SceneObject]:
+    """A red-team NAO as real ones look: beside the team band, round red pads on its shoulders
+    and its head's red ear covers, the ball's size and, through a teal cast, near its hue."""
+    pads = [
+        Sphere((x, y + side * 0.11, 0.40), 0.035, Material.ROBOT_RED, name="red-pad")
+        for side in (1.0, -1.0)
+    ]
+    pads += [
+        Sphere((x, y + side * 0.07, 0.50), 0.025, Material.ROBOT_RED, name="red-pad")
+        for side in (1.0, -1.0)
+    ]
+    return [*robot_objects(RobotPlacement(x, y, "red")), *pads]
+
+
+def crowd_objects(spl: SplField) -> list[SceneObject]:
+    """What a competition puts around and on a field, as real frames of RoboCup 2009 show it
+    (``sim://spl?crowd=1``): people standing at the carpet's edge and behind the yellow goal,
+    red cables lying across the carpet, a red-team NAO with its red pads, and the neighbouring
+    field's sky-blue goal standing on the hall's floor behind the yellow goal."""
+    cx, cy = spl.carpet_half_extent
+    cable = 0.006
+    objects: list[SceneObject] = [
+        *person_objects(2.3, -cy + 0.25),
+        *person_objects(cx + 0.5, -1.4),
+        Cylinder(0, (-1.25, cable), cable, (0.6, 2.6), Material.CABLE_RED, name="cable"),
+        Cylinder(1, (1.35, cable), cable, (-cy + 0.2, -0.5), Material.CABLE_RED, name="cable"),
+        *red_nao_objects(1.3, -0.35),
+    ]
+    # The neighbour's goal: posts and crossbar as this field's, on the floor beyond the carpet.
+    x, centre = cx + 0.8, 1.3
+    for y in (centre - spl.post_offset_y, centre + spl.post_offset_y):
+        objects.append(
+            Cylinder(
+                2,
+                (x, y),
+                spl.post_radius,
+                (0.0, spl.goal_height + spl.post_radius),
+                Material.SKY_BLUE_GOAL,
+                name="neighbour-post",
+            )
+        )
+    objects.append(
+        Cylinder(
+            1,
+            (x, spl.goal_height),
+            spl.post_radius,
+            (centre - spl.post_offset_y, centre + spl.post_offset_y),
+            Material.SKY_BLUE_GOAL,
+            name="neighbour-crossbar",
+        )
+    )
+    return objects
 
 
 @dataclass(frozen=True)

@@ -241,3 +241,24 @@ def test_centre_circle_shows_no_goal():
             frame = camera.capture()
             found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
             assert found.goals == (), frame.sequence
+
+
+def test_a_robot_in_front_of_a_posts_lower_part_leaves_one_post(pipeline):
+    """Real frames and ``crowd=1``: a robot standing before a post hides its lower left part,
+    so those columns end high and group apart from the strip that reaches the foot."""
+    image = field()
+    image[5:60, 40:46] = YELLOW
+    image[30:60, 40:44] = 0  # the robot in front, from row 30 down, over four of six columns
+    _, found = candidates(pipeline, image, "yellow")
+    (post,) = found
+    assert post.occluded and post.accepted
+    assert (post.x0, post.x1, post.top, post.base) == (40, 45, 5, 59)
+
+
+def test_a_crossbar_meeting_its_post_at_the_same_top_is_not_joined_to_it(pipeline):
+    image = field()
+    image[5:60, 40:46] = YELLOW
+    image[5:9, 46:110] = YELLOW  # the crossbar's end, four rows deep, wider than tall
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert (post.x1, post.base, post.occluded) == (45, 59, False)

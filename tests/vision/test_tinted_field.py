@@ -121,3 +121,36 @@ def test_the_curtains_stay_out_of_the_field_class():
         config.colour("green"), hsv[dominant_hue_mask(hsv)], FIELD_PERCENTILES
     )
     assert by_hue.contains(hsv)[hall].mean() > 0.9
+
+
+CROWD = "&crowd=1"
+
+
+def test_a_crowd_is_in_view():
+    """``crowd=1`` puts in view what real frames of a competition showed (the failures the
+    tests below guard against): people's jeans and bare hands, red cables on the carpet, a red
+    NAO's pads, and the neighbouring field's sky-blue goal behind the yellow one."""
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=2" + CROWD) as camera:
+        for _ in range(6):
+            frame = camera.capture()
+    material = frame.truth.material
+    for thing in (Material.JEANS, Material.SKIN, Material.CABLE_RED, Material.ROBOT_RED):
+        assert (material == thing).sum() > 100, thing.name
+    assert (material == Material.SKY_BLUE_GOAL).sum() > 500  # the field's own is behind
+    assert not any(p.visible for p in frame.truth.posts if p.goal == "sky-blue")
+
+
+@pytest.mark.parametrize("tinted", [False, True])
+def test_the_crowd_makes_no_false_ball_or_goal_and_hides_no_goal(tinted_calibration, tinted):
+    """A robot before a post hid its foot and split it (goals seen 13 % tinted, 33 % plain,
+    before ``vision.goals.join_occluded``); the neighbour's goal behind, placed by its top, must
+    not pass for this field's; red pads, cables and skin are no ball."""
+    packaged, calibrated = tinted_calibration
+    config, look = (calibrated, TINT) if tinted else (packaged, "&sensor=nao-v3")
+    uri = "sim://spl?scenario=walk-to-ball&seed=2" + look + CROWD
+    figures = evaluate(Pipeline(config), uri, 30).figures()
+    assert figures["ball_detection_rate"] >= 0.9, figures
+    assert figures["ball_false_positives_per_frame"] == 0.0, figures
+    assert figures["goal_both_posts_frames"] == 30, figures
+    assert figures["goal_detection_rate"] >= 0.85, figures
+    assert figures["goal_false_frames"] == 0, figures

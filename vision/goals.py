@@ -17,8 +17,8 @@ a place. So here, per goal colour:
    ``x0..x1``, its top (the highest run's top) and its base (the median of the runs' bottoms, so
    that a line touching one column does not lower it). Where something in front (a robot, a
    person) hides part of a post's lower half, its columns end at different rows and group
-   apart: touching groups with the same top in view, each taller than wide, are joined back
-   into one post (``join_occluded``), whose foot is that of the columns reaching lowest.
+   apart: touching groups with the same top in view, each tall and thin (``_post_piece``), are
+   joined back into one post (``join_occluded``), whose foot is that of the columns reaching lowest.
 3. **Rules**, in order (``POST_RULES``); each candidate keeps what was measured:
 
    * ``min_rise``: it rises above the carpet's far edge (the highest field boundary over the
@@ -235,14 +235,14 @@ def measure_groups(
     return n
 
 
-def join_occluded(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def join_occluded(rows: np.ndarray, min_height: float) -> tuple[np.ndarray, np.ndarray]:
     """Column groups ``measure_groups`` split where something in front hides part of a post: a
     robot or a person before its lower part ends some of its columns high, so they group apart
     from those that reach its foot. A run of touching groups whose tops are in view and within
-    a pixel of the first's, each taller than wide (a crossbar meeting its post at the same top
-    is wider than tall), is one post: its columns all the groups', its top the highest, and its
-    foot, carpet and fill those of the group that reaches lowest (the others' lower part is the
-    thing in front). A copy of ``rows``, and which of its rows were joined so (their foot may
+    a pixel of the first's, each a piece of a post (``_post_piece``: a crossbar meeting its
+    post at the same top is wider than tall), is one post: its columns all the groups', its
+    top the highest, and its foot, carpet and fill those of the group that reaches lowest (the
+    others' lower part is the thing in front). A copy of ``rows``, and which of its rows were joined so (their foot may
     be hidden too: their place on the ground is read from their top)."""
     out: list[np.ndarray] = []
     joined_runs: list[bool] = []
@@ -255,8 +255,8 @@ def join_occluded(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
                 b[_X0] == a[_X1] + 1
                 and min(b[_TOP], run[0][_TOP]) > 0  # the image's top edge cutting both says nothing
                 and abs(b[_TOP] - run[0][_TOP]) <= 1
-                and _taller_than_wide(b)
-                and _taller_than_wide(run[0])
+                and _post_piece(b, min_height)
+                and _post_piece(run[0], min_height)
             ):
                 break
             run.append(b)
@@ -273,8 +273,11 @@ def join_occluded(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(out).reshape(-1, rows.shape[1]), np.array(joined_runs, dtype=bool)
 
 
-def _taller_than_wide(row: np.ndarray) -> bool:
-    return bool(row[_BASE] - row[_TOP] + 1 >= row[_X1] - row[_X0] + 1)
+def _post_piece(row: np.ndarray, min_height: float) -> bool:
+    """Whether a column group can be part of a post: at least half a far post's height and
+    three times taller than wide (a crossbar's end is wider than tall; noise is short)."""
+    height = row[_BASE] - row[_TOP] + 1
+    return bool(height >= min_height / 2 and height >= 3 * (row[_X1] - row[_X0] + 1))
 
 
 @dataclass(frozen=True, slots=True)
@@ -508,7 +511,7 @@ class GoalDetector:
             r.base_rows,
             rows,
         )
-        rows, occluded = join_occluded(rows[:n])
+        rows, occluded = join_occluded(rows[:n], self.rules.min_height)
         n = len(rows)
         failed, paired = self._judge(rows, occluded, *index.shape)
         # Where a post's base stands and its width there, for those the other rules leave

@@ -242,8 +242,9 @@ def join_occluded(rows: np.ndarray, min_height: float) -> tuple[np.ndarray, np.n
     a pixel of the first's, each a piece of a post (``_post_piece``: a crossbar meeting its
     post at the same top is wider than tall), is one post: its columns all the groups', its
     top the highest, and its foot, carpet and fill those of the group that reaches lowest (the
-    others' lower part is the thing in front). A copy of ``rows``, and which of its rows were joined so (their foot may
-    be hidden too: their place on the ground is read from their top)."""
+    others' lower part is the thing in front). A copy of ``rows``, and which of its rows were
+    joined so (their foot may be hidden too: their place on the ground is read from their
+    top)."""
     out: list[np.ndarray] = []
     joined_runs: list[bool] = []
     k = 0

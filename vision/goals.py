@@ -235,16 +235,20 @@ def measure_groups(
     return n
 
 
-def join_occluded(rows: np.ndarray, min_height: float) -> tuple[np.ndarray, np.ndarray]:
+def join_occluded(
+    rows: np.ndarray, min_width: float, min_height: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Column groups ``measure_groups`` split where something in front hides part of a post: a
     robot or a person before its lower part ends some of its columns high, so they group apart
     from those that reach its foot. A run of touching groups whose tops are in view and within
     a pixel of the first's, each a piece of a post (``_post_piece``: a crossbar meeting its
     post at the same top is wider than tall), is one post: its columns all the groups', its
     top the highest, and its foot, carpet and fill those of the group that reaches lowest (the
-    others' lower part is the thing in front). A copy of ``rows``, and which of its rows were
-    joined so (their foot may be hidden too: their place on the ground is read from their
-    top)."""
+    others' lower part is the thing in front). Pieces narrower than ``min_width`` at the run's
+    ends, other than the lowest, stay apart: they are a post's soft edge (a column the post
+    only partly covers ends early), not what something in front left of it. A copy of
+    ``rows``, and which of its rows were joined so (their foot may be hidden too: their place
+    on the ground is read from their top)."""
     out: list[np.ndarray] = []
     joined_runs: list[bool] = []
     k = 0
@@ -261,14 +265,25 @@ def join_occluded(rows: np.ndarray, min_height: float) -> tuple[np.ndarray, np.n
             ):
                 break
             run.append(b)
-        deepest = max(run, key=lambda r: r[_BASE])
-        joined = deepest.copy()
-        joined[_X0], joined[_X1] = run[0][_X0], run[-1][_X1]
-        joined[_TOP] = min(r[_TOP] for r in run)
-        joined[_EDGE] = min(r[_EDGE] for r in run)
-        out.append(joined)
-        joined_runs.append(len(run) > 1)
         k += len(run)
+        deepest = max(range(len(run)), key=lambda q: run[q][_BASE])
+        first, last = 0, len(run) - 1
+        while first < deepest and run[first][_X1] - run[first][_X0] + 1 < min_width:
+            first += 1
+        while last > deepest and run[last][_X1] - run[last][_X0] + 1 < min_width:
+            last -= 1
+        for piece in run[:first]:
+            out.append(piece.copy())
+            joined_runs.append(False)
+        joined = run[deepest].copy()
+        joined[_X0], joined[_X1] = run[first][_X0], run[last][_X1]
+        joined[_TOP] = min(r[_TOP] for r in run[first : last + 1])
+        joined[_EDGE] = min(r[_EDGE] for r in run[first : last + 1])
+        out.append(joined)
+        joined_runs.append(last > first)
+        for piece in run[last + 1 :]:
+            out.append(piece.copy())
+            joined_runs.append(False)
     if not out:
         return rows[:0].copy(), np.zeros(0, dtype=bool)
     return np.array(out).reshape(-1, rows.shape[1]), np.array(joined_runs, dtype=bool)
@@ -512,7 +527,7 @@ class GoalDetector:
             r.base_rows,
             rows,
         )
-        rows, occluded = join_occluded(rows[:n], self.rules.min_height)
+        rows, occluded = join_occluded(rows[:n], self.rules.min_width, self.rules.min_height)
         n = len(rows)
         failed, paired = self._judge(rows, occluded, *index.shape)
         # Where a post's base stands and its width there, for those the other rules leave

@@ -20,31 +20,51 @@ Two sets of frames, each run through ours and the baseline frame by frame altern
     pass: what a robot's driver delivers. Real, noisy colours spread over many table entries
     and break rows into many short runs.
 
+``real`` (with ``--frames DIR``)
+    A folder of labelled real frames (``DIR/labels.json``, the formats ``vision eval --frames``
+    reads: PNG, MCAP recordings, NBFRM and raw dumps), each in buffers of its own as the
+    ``nao-v3`` set is, classified at its own resolution (a 320x240 frame at every pixel, as the
+    pipeline does; the OpenCV way then converts the YUYV frame whole, ``COLOR_YUV2BGR_YUYV``).
+    With ``--config`` the colour classes of that field's calibration (the packaged ones see
+    almost nothing on a real field, which would time an empty picture).
+
 Per set: our pipeline with the full 2^24 table and with each coarse table (``vision.lut``),
 each alternating with the baseline in a run of its own; its stages, the baseline, the speed-up
 (over the baseline of the same run), and how many index pixels each coarse table classifies
 differently from the full one. Also: the LUT build, one class's rebuild (live colour
 calibration), and what numba's first call costs (a one-off per machine: code is cached on disk).
 
-Targets (issue 13): whole pipeline <= 0.3 ms median and >= 4x the OpenCV way, on both sets.
+Targets (issues 13 and 28): whole pipeline <= 0.3 ms median and >= 4x the OpenCV way, on
+every set; each stage within its share (``benchmarks/stage_budget.toml``, the table in
+``docs/architecture.md``): the stages over it are named for each set.
 
-Run: python benchmarks/vision_pipeline.py [--passes N] [--json]
+Printed first: the machine (cores, CPU, each cache level), since a shared machine's figures
+drift: compare the figures of one run.
+
+Run: python benchmarks/vision_pipeline.py [--passes N] [--frames DIR [--config FILE]]
+[--no-sim] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import platform
 import statistics
+import sys
 import time
+import tomllib
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 import hal
-from vision.config import default_config
-from vision.index import index_image
+from vision.config import default_config, load_config
+from vision.errors import VisionError
+from vision.index import index_image, subsampling
+from vision.labelled import iter_frames, load_labels
 from vision.lut import LutEditor, build_lut
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
@@ -97,10 +117,14 @@ class OpenCvPipeline:
 
     def process(self, yuyv):
         p = self.profile
-        macro = yuyv[::2].reshape(yuyv.shape[0] // 2, -1, 4)
-        # V4L2's YUV is OpenCV's YCrCb (see vision.colorspace): channels Y, Cr = V, Cb = U.
-        ycrcb = np.ascontiguousarray(macro[..., [0, 3, 1]])
-        hsv = cv2.cvtColor(cv2.cvtColor(ycrcb, cv2.COLOR_YCrCb2BGR), cv2.COLOR_BGR2HSV)
+        if subsampling(yuyv.shape[1] // 2, p.index_width) == 2:
+            macro = yuyv[::2].reshape(yuyv.shape[0] // 2, -1, 4)
+            # V4L2's YUV is OpenCV's YCrCb (see vision.colorspace): channels Y, Cr = V, Cb = U.
+            ycrcb = np.ascontiguousarray(macro[..., [0, 3, 1]])
+            bgr = cv2.cvtColor(ycrcb, cv2.COLOR_YCrCb2BGR)
+        else:  # a frame the pipeline classifies at every pixel (320x240): converted whole
+            bgr = cv2.cvtColor(yuyv.reshape(yuyv.shape[0], -1, 2), cv2.COLOR_YUV2BGR_YUYV)
+        hsv = cv2.cvtColor(bgr, cv2.COLOR_BGR2HSV)
         green = self.mask(hsv, p.field_colour)
         h, w = green.shape
         has = green.any(axis=0)
@@ -198,8 +222,67 @@ def alternate(runners: dict, buffers, passes: int) -> dict[str, list[float]]:
     return times
 
 
-def run(passes: int) -> dict[str, float]:
-    config = default_config()
+#: What each stage may cost (docs/architecture.md shows it; a test keeps the two alike).
+BUDGET_FILE = Path(__file__).with_name("stage_budget.toml")
+
+
+def stage_budget() -> dict[str, float]:
+    """Milliseconds per frame each stage may take, and ``total`` for the whole pipeline."""
+    data = tomllib.loads(BUDGET_FILE.read_text())
+    return {**{k: float(v) for k, v in data["stages"].items()}, "total": float(data["total"])}
+
+
+def over_budget(r: dict[str, float], label: str, budget: dict[str, float]) -> list[str]:
+    """The stages (and the whole) of set ``label``, full table, over their share."""
+    over = [
+        f"{stage} {r[f'{label}_lut8_{stage}_ms']:.3f} ms (budget {limit:.3f})"
+        for stage, limit in budget.items()
+        if stage != "total" and r.get(f"{label}_lut8_{stage}_ms", 0.0) > limit
+    ]
+    if r[f"{label}_lut8_ms"] > budget["total"]:
+        over.append(f"the whole {r[f'{label}_lut8_ms']:.3f} ms (budget {budget['total']:.3f})")
+    return over
+
+
+def machine() -> str:
+    """Cores, CPU and cache sizes: the figures of a run hold for this machine only."""
+    name = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                name = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    caches = []
+    for index in sorted(Path("/sys/devices/system/cpu/cpu0/cache").glob("index*")):
+        try:
+            level = (index / "level").read_text().strip()
+            kind = (index / "type").read_text().strip()
+            size = (index / "size").read_text().strip()
+        except OSError:
+            continue
+        if kind != "Instruction":
+            caches.append(f"L{level}{'d' if kind == 'Data' else ''} {size}")
+    return f"{os.cpu_count()} cores, {name}; caches {', '.join(caches) or 'unknown'}"
+
+
+def distinct_buffers(frames: list[np.ndarray]) -> list[np.ndarray]:
+    """Copies of ``frames`` in buffers of their own, together beyond the largest cache (at most
+    about 1 GiB): each read once per pass, as a robot's driver delivers them."""
+    size = len(frames) * frames[0].nbytes
+    copies = max(1, -(-2 * cache_bytes() // size))
+    copies = min(copies, (1 << 30) // size + 1)
+    return [f.copy() for _ in range(copies) for f in frames]
+
+
+def run(
+    passes: int,
+    config=None,
+    real: list[np.ndarray] | None = None,
+    sim: bool = True,
+) -> dict[str, float]:
+    config = config or default_config()
     profile = load_profile("nao-soccer")
     r: dict[str, float] = {}
 
@@ -216,35 +299,48 @@ def run(passes: int) -> dict[str, float]:
         r[f"lut{bits}_build_s"] = time.perf_counter() - start
     editor = LutEditor(config)
     start = time.perf_counter()
-    editor.set_class(config.colour("orange"))
+    editor.set_class(config.colour(profile.ball.colour))
     r["lut_class_rebuild_ms"] = 1e3 * (time.perf_counter() - start)
 
-    smooth = frames_of("default", SMOOTH_SCENARIOS, 4, config)
-    noisy = frames_of("nao-v3", NOISY_SCENARIOS, 6, config)
-    ring = [np.empty_like(smooth[0]) for _ in range(4)]
+    sets: dict[str, tuple] = {}
+    sample: list[np.ndarray] = []
+    if sim:
+        smooth = frames_of("default", SMOOTH_SCENARIOS, 4, config)
+        noisy = frames_of("nao-v3", NOISY_SCENARIOS, 6, config)
+        ring = [np.empty_like(smooth[0]) for _ in range(4)]
 
-    def smooth_buffers():
-        # Each frame is copied into the next ring buffer (as the driver's DMA would write it).
-        for i, f in enumerate(smooth):
-            buf = ring[i % 4]
-            np.copyto(buf, f)
-            yield buf
+        def smooth_buffers():
+            # Each frame is copied into the next ring buffer (as the driver's DMA would).
+            for i, f in enumerate(smooth):
+                buf = ring[i % 4]
+                np.copyto(buf, f)
+                yield buf
 
-    copies = max(1, -(-2 * cache_bytes() // (len(noisy) * noisy[0].nbytes)))
-    copies = min(copies, (1 << 30) // (len(noisy) * noisy[0].nbytes) + 1)  # at most ~1 GiB
-    pool = [f.copy() for _ in range(copies) for f in noisy]
-    r["noisy_distinct_frames"] = len(noisy)
-    r["noisy_buffers_mib"] = len(pool) * noisy[0].nbytes / (1 << 20)
+        pool = distinct_buffers(noisy)
+        r["noisy_distinct_frames"] = len(noisy)
+        r["noisy_buffers_mib"] = len(pool) * noisy[0].nbytes / (1 << 20)
+        sets["smooth"] = (smooth_buffers, passes)
+        sets["noisy"] = (lambda: pool, 1)
+        sample = noisy
+    if real:
+        real_pool = distinct_buffers(real)
+        r["real_distinct_frames"] = len(real)
+        r["real_buffers_mib"] = len(real_pool) * real[0].nbytes / (1 << 20)
+        r["real_width"] = real[0].shape[1] // 2
+        sets["real"] = (lambda: real_pool, max(1, passes // 10))
+        sample = sample or real
+    if not sets:
+        raise ValueError("nothing to time: give --frames DIR, or leave out --no-sim")
     r["largest_cache_mib"] = cache_bytes() / (1 << 20)
 
     start = time.perf_counter()
     pipelines = {
         bits: Pipeline(config, profile, track=False, lut=table) for bits, table in tables.items()
     }
-    pipelines[8].process(smooth[0])
+    pipelines[8].process(sample[0])
     r["pipeline_first_call_s"] = time.perf_counter() - start
     baseline = OpenCvPipeline(config, profile)
-    baseline.process(smooth[0])
+    baseline.process(sample[0])
     stage_times: dict[int, dict[str, list[float]]] = {bits: {} for bits in pipelines}
 
     def ours(bits):
@@ -255,7 +351,7 @@ def run(passes: int) -> dict[str, float]:
 
         return process
 
-    for label, buffers, n in (("smooth", smooth_buffers, passes), ("noisy", lambda: pool, 1)):
+    for label, (buffers, n) in sets.items():
         baselines = []
         for bits in pipelines:
             # One table at a time beside the baseline: tables of other sizes in between would
@@ -270,70 +366,103 @@ def run(passes: int) -> dict[str, float]:
             for stage, values in stage_times[bits].items():
                 r[f"{label}_lut{bits}_{stage}_ms"] = statistics.median(values)
         r[f"{label}_opencv_ms"] = statistics.median(baselines)
-    # How differently each coarse table classifies the noisy frames' pixels.
-    reference = [index_image(f, full) for f in noisy]
+    # How differently each coarse table classifies the (noisiest) frames' pixels.
+    reference = [index_image(f, full) for f in sample]
     for bits in (7, 6, 5):
         differ = sum(
             int((index_image(f, tables[bits]) != ref).sum())
-            for f, ref in zip(noisy, reference, strict=True)
+            for f, ref in zip(sample, reference, strict=True)
         )
         r[f"lut{bits}_pixels_differing_fraction"] = differ / sum(ref.size for ref in reference)
     agree = sum(
         (pipelines[6].process(f).ball is None) == (pipelines[8].process(f).ball is None)
-        for f in noisy
+        for f in sample
     )
-    r["lut6_ball_agreement_fraction"] = agree / len(noisy)
+    r["lut6_ball_agreement_fraction"] = agree / len(sample)
     return r
 
 
-def main() -> int:
+SET_NAMES = {"smooth": "smooth", "noisy": "nao-v3", "real": "real"}
+
+
+def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--passes", type=int, default=20, help="passes over the smooth frames")
+    parser.add_argument(
+        "--frames",
+        type=Path,
+        metavar="DIR",
+        help="also time a folder of labelled real frames (DIR/labels.json)",
+    )
+    parser.add_argument("--config", help="colour classes (default: the packaged ones)")
+    parser.add_argument(
+        "--no-sim", action="store_true", help="leave out the simulated sets (with --frames)"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     cv2.setNumThreads(1)  # one core, like ours
-    r = run(args.passes)
+    try:
+        config = load_config(args.config) if args.config else default_config()
+        real = None
+        if args.frames is not None:
+            real = [yuyv.copy() for _, yuyv in iter_frames(args.frames, load_labels(args.frames))]
+            if len({f.shape for f in real}) > 1:
+                raise VisionError(f"{args.frames}: frames of more than one size; time one size")
+        r = run(args.passes, config, real, sim=not args.no_sim)
+    except (VisionError, ValueError, OSError) as exc:
+        print(f"vision_pipeline: {exc}", file=sys.stderr)
+        return 1
+    budget = stage_budget()
+    labels = [k for k in SET_NAMES if f"{k}_lut8_ms" in r]
     if args.json:
-        print(json.dumps({k: round(v, 4) for k, v in r.items()}))
+        out: dict[str, object] = {k: round(v, 4) for k, v in r.items()}
+        out["machine"] = machine()
+        out["over_budget"] = {SET_NAMES[k]: over_budget(r, k, budget) for k in labels}
+        print(json.dumps(out))
         return 0
+    print(f"machine: {machine()}")
     print(
         f"LUT build {r['lut_build_s']:.3f} s (first call {r['lut_build_first_call_s']:.2f} s; "
         f"6 bits {r['lut6_build_s']:.2f} s), one class rebuilt {r['lut_class_rebuild_ms']:.1f} ms;"
         f" pipeline's first call {r['pipeline_first_call_s']:.2f} s (numba, cached on disk)"
     )
-    print(
-        f"nao-v3 frames: {r['noisy_distinct_frames']:.0f} distinct, in "
-        f"{r['noisy_buffers_mib']:.0f} MiB of buffers (largest cache {r['largest_cache_mib']:.0f}"
-        " MiB)"
-    )
-    print(f"{'per frame, median':30} {'smooth':>9} {'nao-v3':>9}   target")
+    for k in ("noisy", "real"):
+        if f"{k}_distinct_frames" in r:
+            print(
+                f"{SET_NAMES[k]} frames: {r[f'{k}_distinct_frames']:.0f} distinct, in "
+                f"{r[f'{k}_buffers_mib']:.0f} MiB of buffers (largest cache "
+                f"{r['largest_cache_mib']:.0f} MiB)"
+            )
+    head = "".join(f" {SET_NAMES[k]:>9}" for k in labels)
+    print(f"{'per frame, median':30}{head}   target / budget")
     for bits in (8, 7, 6, 5):
         name = "full table (2^24)" if bits == 8 else f"{bits}-bit table (2^{3 * bits})"
-        print(
-            f"{'pipeline, ' + name:30} {r[f'smooth_lut{bits}_ms']:7.3f}ms "
-            f"{r[f'noisy_lut{bits}_ms']:7.3f}ms   <= 0.3 ms"
-        )
+        cells = "".join(f" {r[f'{k}_lut{bits}_ms']:7.3f}ms" for k in labels)
+        print(f"{'pipeline, ' + name:30}{cells}   <= {budget['total']} ms")
         if bits in (8, 6):
             for stage in STAGES:
-                print(
-                    f"{'   ' + stage:30} {r[f'smooth_lut{bits}_{stage}_ms']:7.3f}ms "
-                    f"{r[f'noisy_lut{bits}_{stage}_ms']:7.3f}ms"
+                cells = "".join(
+                    f" {r.get(f'{k}_lut{bits}_{stage}_ms', 0.0):7.3f}ms" for k in labels
                 )
-    print(f"{'OpenCV baseline':30} {r['smooth_opencv_ms']:7.3f}ms {r['noisy_opencv_ms']:7.3f}ms")
+                print(f"{'   ' + stage:30}{cells}   {budget[stage]:.3f} ms")
+    cells = "".join(f" {r[f'{k}_opencv_ms']:7.3f}ms" for k in labels)
+    print(f"{'OpenCV baseline':30}{cells}")
     for bits in (8, 6):
-        print(
-            f"{f'speed-up, {bits}-bit table':30} {r[f'smooth_lut{bits}_speedup']:8.1f}x "
-            f"{r[f'noisy_lut{bits}_speedup']:8.1f}x   >= 4x"
-        )
+        cells = "".join(f" {r[f'{k}_lut{bits}_speedup']:8.1f}x" for k in labels)
+        print(f"{f'speed-up, {bits}-bit table':30}{cells}   >= 4x")
     for bits in (7, 6, 5):
         print(
             f"{bits}-bit table: {100 * r[f'lut{bits}_pixels_differing_fraction']:.2f} % of "
-            "nao-v3 index pixels classified unlike the full table"
+            f"{SET_NAMES[labels[-1] if 'noisy' not in labels else 'noisy']} index pixels "
+            "classified unlike the full table"
         )
     print(
         f"ball found / not found alike with the 6-bit and the full table in "
-        f"{100 * r['lut6_ball_agreement_fraction']:.0f} % of nao-v3 frames"
+        f"{100 * r['lut6_ball_agreement_fraction']:.0f} % of those frames"
     )
+    for k in labels:
+        over = over_budget(r, k, budget)
+        print(f"over budget, {SET_NAMES[k]}: {'; '.join(over) if over else 'none'}")
     return 0
 
 

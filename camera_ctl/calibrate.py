@@ -16,14 +16,13 @@ from typing import Any
 
 import hal
 from camera_ctl.algorithm import Algorithm, FrameClock, Session, run_step
-from camera_ctl.errors import CalibrationError
+from camera_ctl.errors import CalibrationError, CameraControlError
 from camera_ctl.exposure import ExposureControl
+from camera_ctl.loops import MANUAL, choose_loops
 from camera_ctl.stats import measure, tone_of
 from camera_ctl.tuning import Tuning
-from camera_ctl.white_balance import TemperatureWhiteBalance, WhiteBalanceControl
+from camera_ctl.white_balance import WhiteBalanceControl
 from vision.config import Config
-
-MANUAL = {"auto_exposure": False, "auto_gain": False, "auto_white_balance": False}
 
 __all__ = ["MANUAL", "CalibrationError", "CalibrationResult", "calibrate"]
 
@@ -73,23 +72,12 @@ def calibrate(
         convergence within ``max_frames``.
     """
     infos = camera.control_info()
-    missing = [n for n in ("exposure", "gain") if n not in infos]
-    if missing:
-        raise CalibrationError(
-            f"{camera.info.uri} has no {' or '.join(missing)} control: leave it in auto mode"
-        )
-    # White balance by red/blue gains; or, on a camera that has only a colour temperature
-    # (most webcams), by that; a camera with neither keeps its own white balance, as the thesis
-    # ran the Bioloid's webcam in auto mode, and only the exposure loop runs.
-    gains = "red_balance" in infos and "blue_balance" in infos
-    temperature = not gains and "white_balance_temperature" in infos
-    balance = gains or temperature
-    manual = {k: v for k, v in MANUAL.items() if k in infos}
-    if not balance and "auto_white_balance" in infos:
-        manual["auto_white_balance"] = True
-    wanted = (start or config.camera).as_dict()
-    first = hal.CameraSettings.from_mapping({k: v for k, v in wanted.items() if k in infos})
-    first = first.replace(**manual)
+    try:
+        # The same choice as the daemon's (camera_ctl.loops): which loops, which settings.
+        choice = choose_loops(infos, white_reference=config.white_reference is not None)
+    except CameraControlError as exc:
+        raise CalibrationError(f"{camera.info.uri}: {exc}") from None
+    first = choice.start_settings(infos, start or config.camera, config.calibrated_on, camera.info)
     camera.apply(first)
     session = Session(
         infos,
@@ -98,11 +86,11 @@ def calibrate(
         config.camera.exposure or infos["exposure"].default,
     )
     exposure = ExposureControl()
-    white = WhiteBalanceControl() if gains else TemperatureWhiteBalance()
     exposure.configure(session)
-    rect = config.white_reference if balance else None
+    white = choice.white_loop()
+    rect = config.white_reference if white is not None else None
     algorithms: list[Algorithm] = [exposure]
-    if rect is not None:
+    if white is not None:
         white.configure(session)
         algorithms.append(white)
     rect_tuple = None if rect is None else (rect.x, rect.y, rect.width, rect.height)
@@ -115,7 +103,7 @@ def calibrate(
         index = clock.tick(frame.sequence)
         first_index = index if first_index is None else first_index
         stats = measure(frame.yuyv, rect_tuple, **tone_of(tuning.plant))
-        in_band = exposure.in_band(stats) and (rect is None or white.in_band(stats))
+        in_band = exposure.in_band(stats) and (white is None or white.in_band(stats))
         run_start = (run_start if run_start is not None else index) if in_band else None
         writes = run_step(algorithms, stats, index).writes
         record = {
@@ -149,12 +137,12 @@ def calibrate(
         # No white there: the patch is dark, uneven or clipped once the exposure is right, or
         # its colour cannot be balanced to neutral (a green carpet pins a channel gain).
         unusable = (
-            rect is not None
+            white is not None
             and exposure.in_band(stats)
             and (not white.reference_valid(stats) or (white.at_limit and not white.in_band(stats)))
         )
         no_white_frames = no_white_frames + 1 if unusable else 0
-        if no_white_frames >= 5 and rect is not None:
+        if no_white_frames >= 5 and white is not None and rect is not None:
             where = (
                 f"no white reference visible in the rectangle x={rect.x} y={rect.y} "
                 f"width={rect.width} height={rect.height}"

@@ -30,9 +30,9 @@ import numpy as np
 
 import hal
 from camera_ctl.algorithm import Algorithm, FrameClock, Session, run_step
-from camera_ctl.calibrate import MANUAL
 from camera_ctl.errors import CameraControlError
 from camera_ctl.exposure import ExposureControl
+from camera_ctl.loops import choose_loops
 from camera_ctl.stats import FrameStatistics, WhitePixels, lut_white, measure, tone_of
 from camera_ctl.tuning import Tuning
 from camera_ctl.white_balance import WhiteBalanceControl
@@ -73,19 +73,16 @@ class ContinuousCalibration:
     ) -> None:
         if white not in WHITE_SOURCES:
             raise ValueError(f"white reference {white!r}; use one of {', '.join(WHITE_SOURCES)}")
-        missing = [n for n in ("exposure", "gain") if n not in infos]
-        if missing:
-            raise CameraControlError(
-                f"the camera has no {' or '.join(missing)} control: leave it in auto mode"
-            )
-        # A camera without red/blue balance keeps its own white balance (a webcam), as the
-        # one-shot calibration does.
-        self.balance = all(n in infos for n in ("red_balance", "blue_balance"))
+        # The one-shot calibration's choice (camera_ctl.loops): red/blue gains, a colour
+        # temperature (a webcam), or the camera's own white balance.
+        self.loops = choose_loops(infos, white_reference=white != "none")
+        self.balance = self.loops.balances
         self.infos, self.tuning = infos, tuning
         self.white_source = white if self.balance else "none"
-        self.exposure, self.white = ExposureControl(), WhiteBalanceControl()
+        self.exposure = ExposureControl()
+        self.white = self.loops.white_loop()
         self.algorithms: list[Algorithm] = [self.exposure]
-        if self.white_source != "none":
+        if self.white is not None:
             self.algorithms.append(self.white)
         self.state = "searching"
         self.reason = ""
@@ -127,7 +124,7 @@ class ContinuousCalibration:
         session = Session(
             self.infos, self.tuning, self.start_settings(config), config.camera.exposure or 1
         )
-        for algorithm in (self.exposure, self.white) if self.balance else (self.exposure,):
+        for algorithm in self.algorithms:
             algorithm.configure(session)
         for control, value in self.overrides.items():
             self._hold(control, value)
@@ -139,15 +136,9 @@ class ContinuousCalibration:
             self._white_mask = config.colour("white").mask
 
     def start_settings(self, config: Config) -> hal.CameraSettings:
-        """The config's settings this camera has, auto modes off (but a white balance the
-        camera keeps, ``vision.camera_fit``)."""
-        from vision.camera_fit import fit_settings
-
-        manual = {k: v for k, v in MANUAL.items() if k in self.infos}
-        if not self.balance:
-            manual.pop("auto_white_balance", None)
-        fitted, _ = fit_settings(self.infos, config.camera.replace(**manual), config.calibrated_on)
-        return fitted
+        """The config's settings this camera has, auto modes as the loops want them
+        (``camera_ctl.loops``)."""
+        return self.loops.start_settings(self.infos, config.camera, config.calibrated_on)
 
     # --- commands ---------------------------------------------------------------------------
 
@@ -174,8 +165,14 @@ class ContinuousCalibration:
         self.state = "searching"
 
     def _hold(self, control: str, value: int | None) -> None:
-        unit = self.exposure if control in ("exposure", "gain") else self.white
-        unit.hold(control, value)
+        if control in ("exposure", "gain"):
+            self.exposure.hold(control, value)
+        elif isinstance(self.white, WhiteBalanceControl):
+            self.white.hold(control, value)
+        else:  # no loop moves red/blue here: the camera has none, or keeps its own balance
+            raise hal.ControlError(
+                f"{control} is not moved by the loops on this camera ({self.loops.describe()})"
+            )
 
     # --- frames -----------------------------------------------------------------------------
 
@@ -226,13 +223,9 @@ class ContinuousCalibration:
     def _in(self, stats: FrameStatistics, msv_width: float, uv_width: float) -> bool:
         t = self.tuning
         msv_ok = abs(stats.soft_msv - t.exposure.target) <= msv_width
-        if stats.u is None or self.white_source == "none":
+        if stats.u is None or self.white is None:
             return msv_ok
-        return (
-            msv_ok
-            and abs(stats.u - t.white_balance.target) <= uv_width
-            and abs(stats.v - t.white_balance.target) <= uv_width
-        )
+        return msv_ok and self.white.within(stats, uv_width)
 
     def step(self, frame: hal.Frame) -> dict[str, int]:
         """Process one frame; return the controls to write (empty while holding)."""
@@ -292,4 +285,5 @@ class ContinuousCalibration:
             "u": None if s is None or s.u is None else round(s.u, 2),
             "v": None if s is None or s.v is None else round(s.v, 2),
             "white": self.white_note,
+            "loops": self.loops.describe(),
         }

@@ -37,12 +37,17 @@ class _WhiteReference:
         )
 
     def in_band(self, stats: FrameStatistics) -> bool:
+        return self.within(stats, self.tuning.band)
+
+    def within(self, stats: FrameStatistics, width: float) -> bool:
+        """The white reference's U and V each within ``width`` of neutral (the daemon's wider
+        band, to leave convergence, asks this too)."""
         t = self.tuning
         return (
             stats.u is not None
             and stats.v is not None
-            and abs(stats.u - t.target) <= t.band
-            and abs(stats.v - t.target) <= t.band
+            and abs(stats.u - t.target) <= width
+            and abs(stats.v - t.target) <= width
         )
 
     def exposure_near(self, frame: FrameContext) -> bool:
@@ -184,12 +189,10 @@ class TemperatureWhiteBalance(_WhiteReference):
         self._acted: tuple[float, float] | None = None  # (mired, error) of the last step
         self._wait = 0
 
-    def in_band(self, stats: FrameStatistics) -> bool:
-        return (
-            stats.u is not None
-            and stats.v is not None
-            and abs(stats.v - stats.u) <= self.tuning.band
-        )
+    def within(self, stats: FrameStatistics, width: float) -> bool:
+        """``|V - U|`` within ``width``: as neutral as one control along the blue-amber axis
+        makes a white."""
+        return stats.u is not None and stats.v is not None and abs(stats.v - stats.u) <= width
 
     def process(self, frame: FrameContext) -> None:
         stats = frame.stats

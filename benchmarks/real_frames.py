@@ -33,8 +33,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import sys
 from collections.abc import Sequence
@@ -42,6 +40,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from hal.host import describe
 from vision.config import Config, default_config, save_config
 from vision.errors import VisionError
 from vision.labelled import (
@@ -215,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if args.json:
         out = {"directory": str(args.directory), "targets": TARGETS, "rows": rows}
-        print(json.dumps({**out, "stage_ms_median": timing, "machine": machine()}))
+        print(json.dumps({**out, "stage_ms_median": timing, "machine": describe()}))
         return 0
     print(f"{args.directory}: {len(labels)} labelled frames, fields {', '.join(fields)}")
     print(
@@ -241,26 +240,13 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  {r['row']}: {listed or 'nothing missed'}")
     if timing:
         print(
-            f"cost per frame, median ms ({machine()}; field {venue[0]}'s calibration, the two "
+            f"cost per frame, median ms ({describe()}; field {venue[0]}'s calibration, the two "
             "resolutions frame by frame alternately, each frame its own buffer):"
         )
         for width, stages in timing.items():
             listed = ", ".join(f"{k} {v:.3f}" for k, v in stages.items())
             print(f"  index {width}: {listed}")
     return 0
-
-
-def machine() -> str:
-    """The cores and the CPU's name, for the timings."""
-    name = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                name = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} cores, {name}"
 
 
 def stage_times(

@@ -49,8 +49,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import statistics
 import sys
 import time
@@ -61,6 +59,7 @@ import cv2
 import numpy as np
 
 import hal
+from hal.host import describe, largest_cache_bytes
 from vision.config import default_config, load_config
 from vision.errors import VisionError
 from vision.index import index_image, subsampling
@@ -188,16 +187,6 @@ class OpenCvPipeline:
         return ball, goals, points
 
 
-def cache_bytes() -> int:
-    """Size of the largest CPU cache (sysfs), or 64 MiB when it cannot be read."""
-    sizes = []
-    for path in Path("/sys/devices/system/cpu/cpu0/cache").glob("index*/size"):
-        text = path.read_text().strip()
-        unit = {"K": 1 << 10, "M": 1 << 20, "G": 1 << 30}.get(text[-1:], 1)
-        sizes.append(int(text.rstrip("KMG")) * unit)
-    return max(sizes, default=64 << 20)
-
-
 def frames_of(sensor: str, scenarios, per_scenario: int, config) -> list[np.ndarray]:
     frames = []
     for name in scenarios:
@@ -244,34 +233,11 @@ def over_budget(r: dict[str, float], label: str, budget: dict[str, float]) -> li
     return over
 
 
-def machine() -> str:
-    """Cores, CPU and cache sizes: the figures of a run hold for this machine only."""
-    name = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                name = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    caches = []
-    for index in sorted(Path("/sys/devices/system/cpu/cpu0/cache").glob("index*")):
-        try:
-            level = (index / "level").read_text().strip()
-            kind = (index / "type").read_text().strip()
-            size = (index / "size").read_text().strip()
-        except OSError:
-            continue
-        if kind != "Instruction":
-            caches.append(f"L{level}{'d' if kind == 'Data' else ''} {size}")
-    return f"{os.cpu_count()} cores, {name}; caches {', '.join(caches) or 'unknown'}"
-
-
 def distinct_buffers(frames: list[np.ndarray]) -> list[np.ndarray]:
     """Copies of ``frames`` in buffers of their own, together beyond the largest cache (at most
     about 1 GiB): each read once per pass, as a robot's driver delivers them."""
     size = len(frames) * frames[0].nbytes
-    copies = max(1, -(-2 * cache_bytes() // size))
+    copies = max(1, -(-2 * largest_cache_bytes() // size))
     copies = min(copies, (1 << 30) // size + 1)
     return [f.copy() for _ in range(copies) for f in frames]
 
@@ -331,7 +297,7 @@ def run(
         sample = sample or real
     if not sets:
         raise ValueError("nothing to time: give --frames DIR, or leave out --no-sim")
-    r["largest_cache_mib"] = cache_bytes() / (1 << 20)
+    r["largest_cache_mib"] = largest_cache_bytes() / (1 << 20)
 
     start = time.perf_counter()
     pipelines = {
@@ -416,11 +382,11 @@ def main(argv: list[str] | None = None) -> int:
     labels = [k for k in SET_NAMES if f"{k}_lut8_ms" in r]
     if args.json:
         out: dict[str, object] = {k: round(v, 4) for k, v in r.items()}
-        out["machine"] = machine()
+        out["machine"] = describe()
         out["over_budget"] = {SET_NAMES[k]: over_budget(r, k, budget) for k in labels}
         print(json.dumps(out))
         return 0
-    print(f"machine: {machine()}")
+    print(f"machine: {describe()}")
     print(
         f"LUT build {r['lut_build_s']:.3f} s (first call {r['lut_build_first_call_s']:.2f} s; "
         f"6 bits {r['lut6_build_s']:.2f} s), one class rebuilt {r['lut_class_rebuild_ms']:.1f} ms;"

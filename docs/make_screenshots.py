@@ -29,6 +29,11 @@ OUT = Path(__file__).parent / "images"
 CAMERA = "sim://spl?scenario=walk-to-ball&seed=3"
 
 
+def chromium(playwright):
+    """Debian's chromium, headless, with the browser tests' flags."""
+    return playwright.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
+
+
 def main() -> None:
     config = default_config()
     with tempfile.TemporaryDirectory() as tmp:
@@ -42,9 +47,7 @@ def main() -> None:
         assert server.vision.camera is not None
         apply_config_settings(server.vision.camera, config)
         with BackgroundServer(server) as running, sync_playwright() as playwright:
-            browser = playwright.chromium.launch(
-                executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
-            )
+            browser = chromium(playwright)
             page = browser.new_page(viewport={"width": 1480, "height": 780})
             page.goto(running.url + "/")
             page.wait_for_function("() => parseInt(sequence.textContent) > 40", timeout=60000)
@@ -81,9 +84,7 @@ def label_page(config, tmp: Path) -> None:
         camctl_socket=None,
     )
     with BackgroundServer(server) as running, sync_playwright() as playwright:
-        browser = playwright.chromium.launch(
-            executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True
-        )
+        browser = chromium(playwright)
         page = browser.new_page(viewport={"width": 1100, "height": 820})
         page.goto(running.url + "/label")
         page.wait_for_function("() => position.textContent.startsWith('1 of')", timeout=60000)

@@ -550,6 +550,18 @@ def _config_convert(args: argparse.Namespace) -> int:
 # --- entry point -----------------------------------------------------------------------------
 
 
+def add_profile_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--profile",
+        default="nao-soccer",
+        help="detection profile name or file (default nao-soccer)",
+    )
+
+
+def add_head_option(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument("--head", type=head_angles, metavar="YAW,PITCH", help=what)
+
+
 def add_foxglove_options(parser: argparse.ArgumentParser) -> None:
     from vision.foxglove_live import DEFAULT_PORT
 
@@ -584,11 +596,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--camera", default=DEFAULT_CAMERA, help=f"camera URI (default {DEFAULT_CAMERA})"
     )
     run_command.add_argument("--config", help="config file (default: the packaged one)")
-    run_command.add_argument(
-        "--profile",
-        default="nao-soccer",
-        help="detection profile name or file (default nao-soccer)",
-    )
+    add_profile_option(run_command)
     run_command.add_argument(
         "--frames", type=positive_int, default=30, help="number of frames (default 30)"
     )
@@ -597,11 +605,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="DIR",
         help="save each frame's painted index image with markers here",
     )
-    run_command.add_argument(
-        "--head",
-        type=head_angles,
-        metavar="YAW,PITCH",
-        help="the NAO's head joints in degrees (yaw left, pitch down positive), for ground "
+    add_head_option(
+        run_command,
+        "the NAO's head joints in degrees (yaw left, pitch down positive), for ground "
         "positions relative to the robot (default: the joints a simulated robot reports)",
     )
     run_command.add_argument("--json", action="store_true", help="one JSON object per frame")
@@ -628,9 +634,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="config file to use and to save the calibration to (created on the first save if "
         "it does not exist; default: the packaged one, which is never written)",
     )
-    serve.add_argument(
-        "--profile", default="nao-soccer", help="detection profile (default nao-soccer)"
-    )
+    add_profile_option(serve)
     serve.add_argument(
         "--host",
         default="127.0.0.1",
@@ -646,12 +650,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=30.0,
         help="most frames a second (default 30; 0: no limit)",
     )
-    serve.add_argument(
-        "--head",
-        type=head_angles,
-        metavar="YAW,PITCH",
-        help="the NAO's head joints (as vision run)",
-    )
+    add_head_option(serve, "the NAO's head joints (as vision run)")
     serve.add_argument(
         "--record-dir",
         default="recordings",
@@ -745,15 +744,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="config file whose camera settings to apply first and whose colour classes find "
         "the detections recorded beside the frames (default: no settings, the packaged classes)",
     )
-    record.add_argument(
-        "--profile", default="nao-soccer", help="detection profile (default nao-soccer)"
-    )
-    record.add_argument(
-        "--head",
-        type=head_angles,
-        metavar="YAW,PITCH",
-        help="the NAO's head joints (as vision run)",
-    )
+    add_profile_option(record)
+    add_head_option(record, "the NAO's head joints (as vision run)")
     add_force_option(record)
     record.set_defaults(run=_record)
 
@@ -776,9 +768,7 @@ def build_parser() -> argparse.ArgumentParser:
     annotate.add_argument("input")
     annotate.add_argument("output", help="the new file (never overwritten)")
     annotate.add_argument("--config", help="config file (default: the packaged one)")
-    annotate.add_argument(
-        "--profile", default="nao-soccer", help="detection profile (default nao-soccer)"
-    )
+    add_profile_option(annotate)
     annotate.set_defaults(run=_recording_annotate)
 
     config = commands.add_parser("config", help="show or convert configuration files")

@@ -190,35 +190,27 @@ class FoxgloveLive:
         wall = frame.timestamp_ns + self._wall_offset_ns
         stamp = m.Timestamp(sec=wall // 1_000_000_000, nsec=wall % 1_000_000_000)
         sent = False
-        if self._image.has_sinks():
-            self._image.log(
+
+        def image(channel: Any, pixels: np.ndarray, encoding: str, width: int) -> None:
+            channel.log(
                 m.RawImage(
                     timestamp=stamp,
                     frame_id=frame.camera,
-                    width=frame.width,
-                    height=frame.height,
-                    encoding="yuyv",
-                    step=2 * frame.width,
-                    data=np.ascontiguousarray(frame.yuyv).tobytes(),
+                    width=width,
+                    height=pixels.shape[0],
+                    encoding=encoding,
+                    step=pixels.shape[1] * (pixels.shape[2] if pixels.ndim == 3 else 1),
+                    data=np.ascontiguousarray(pixels).tobytes(),
                 ),
                 log_time=wall,
             )
+
+        if self._image.has_sinks():  # YUYV as captured: (h, 2w) bytes
+            image(self._image, frame.yuyv, "yuyv", frame.width)
             sent = True
         if index is not None and self._index.has_sinks():
-            painted = np.ascontiguousarray(paint(index, self.config))
-            h, w = painted.shape[:2]
-            self._index.log(
-                m.RawImage(
-                    timestamp=stamp,
-                    frame_id=frame.camera,
-                    width=w,
-                    height=h,
-                    encoding="rgb8",
-                    step=3 * w,
-                    data=painted.tobytes(),
-                ),
-                log_time=wall,
-            )
+            painted = paint(index, self.config)  # (h, w, 3)
+            image(self._index, painted, "rgb8", painted.shape[1])
             sent = True
         if self._annotations.has_sinks():
             shapes = annotation_shapes(detections, frame.width, self.index_width)

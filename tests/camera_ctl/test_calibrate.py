@@ -191,23 +191,9 @@ def test_a_webcam_balances_white_by_its_colour_temperature(start_k):
 
 
 def test_a_camera_with_no_manual_white_balance_keeps_its_own():
-    import dataclasses
+    from tests.camera_ctl.test_loops import webcam_without_white_balance
 
-    import v4l2
-
-    from hal.emulated import devices
-    from hal.emulated.kernel import EmulatedKernel
-    from hal.syscalls import installed
-
-    temperature = v4l2.V4L2_CID_WHITE_BALANCE_TEMPERATURE
-    plain = dataclasses.replace(
-        devices.UVC_WEBCAM,
-        controls=tuple(c for c in devices.UVC_WEBCAM.controls if c.cid != temperature),
-        to_source=lambda v: devices.UVC_WEBCAM.to_source({**v, temperature: 4500}),
-    )
-    kernel = EmulatedKernel()
-    devices.add_uvc(kernel, source="sim://spl?scenario=white-card", profile=plain)
-    with installed(kernel), hal.open_camera("uvc:///dev/video0") as camera:
+    with webcam_without_white_balance() as camera:
         result = calibrate(camera, default_config(), load_tuning())
     assert result.settings.auto_white_balance is True
     assert all(set(r["written"]) <= {"exposure", "gain"} for r in result.trace)

@@ -249,51 +249,64 @@ def join_occluded(
     only partly covers ends early), not what something in front left of it. A copy of
     ``rows``, and which of its rows were joined so (their foot may be hidden too: their place
     on the ground is read from their top)."""
-    out: list[np.ndarray] = []
-    joined_runs: list[bool] = []
-    k = 0
-    while k < len(rows):
-        run = [rows[k]]
-        while k + len(run) < len(rows):
-            a, b = run[-1], rows[k + len(run)]
-            if not (
-                b[_X0] == a[_X1] + 1
-                and min(b[_TOP], run[0][_TOP]) > 0  # the image's top edge cutting both says nothing
-                and abs(b[_TOP] - run[0][_TOP]) <= 1
-                and _post_piece(b, min_height)
-                and _post_piece(run[0], min_height)
-            ):
-                break
-            run.append(b)
-        k += len(run)
-        deepest = max(range(len(run)), key=lambda q: run[q][_BASE])
-        first, last = 0, len(run) - 1
-        while first < deepest and run[first][_X1] - run[first][_X0] + 1 < min_width:
-            first += 1
-        while last > deepest and run[last][_X1] - run[last][_X0] + 1 < min_width:
-            last -= 1
-        for piece in run[:first]:
-            out.append(piece.copy())
-            joined_runs.append(False)
-        joined = run[deepest].copy()
-        joined[_X0], joined[_X1] = run[first][_X0], run[last][_X1]
-        joined[_TOP] = min(r[_TOP] for r in run[first : last + 1])
-        joined[_EDGE] = min(r[_EDGE] for r in run[first : last + 1])
-        out.append(joined)
-        joined_runs.append(last > first)
-        for piece in run[last + 1 :]:
-            out.append(piece.copy())
-            joined_runs.append(False)
-    if not out:
-        return rows[:0].copy(), np.zeros(0, dtype=bool)
-    return np.array(out).reshape(-1, rows.shape[1]), np.array(joined_runs, dtype=bool)
+    out = np.empty_like(rows)
+    joined = np.zeros(len(rows), dtype=np.bool_)
+    m = _join_occluded(rows, float(min_width), float(min_height), out, joined)
+    return out[:m].copy(), joined[:m].copy()
 
 
-def _post_piece(row: np.ndarray, min_height: float) -> bool:
-    """Whether a column group can be part of a post: at least half a far post's height and
+@numba.njit(cache=True, boundscheck=False)
+def _post_piece(rows: np.ndarray, k: int, min_height: float) -> bool:
+    """Whether column group ``k`` can be part of a post: at least half a far post's height and
     three times taller than wide (a crossbar's end is wider than tall; noise is short)."""
-    height = row[_BASE] - row[_TOP] + 1
-    return bool(height >= min_height / 2 and height >= 3 * (row[_X1] - row[_X0] + 1))
+    height = rows[k, _BASE] - rows[k, _TOP] + 1
+    return height >= min_height / 2 and height >= 3 * (rows[k, _X1] - rows[k, _X0] + 1)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _join_occluded(
+    rows: np.ndarray, min_width: float, min_height: float, out: np.ndarray, joined: np.ndarray
+) -> int:
+    """``join_occluded``'s work, compiled (a frame has dozens of groups per colour): the rows
+    into ``out``, the joined ones marked in ``joined``; returns how many rows."""
+    n = rows.shape[0]
+    m = 0
+    k = 0
+    while k < n:
+        end = k + 1
+        while (
+            end < n
+            and rows[end, _X0] == rows[end - 1, _X1] + 1
+            and min(rows[end, _TOP], rows[k, _TOP]) > 0  # the image's top edge says nothing
+            and abs(rows[end, _TOP] - rows[k, _TOP]) <= 1
+            and _post_piece(rows, end, min_height)
+            and _post_piece(rows, k, min_height)
+        ):
+            end += 1
+        deepest = k
+        for q in range(k + 1, end):
+            if rows[q, _BASE] > rows[deepest, _BASE]:
+                deepest = q
+        first, last = k, end - 1
+        while first < deepest and rows[first, _X1] - rows[first, _X0] + 1 < min_width:
+            first += 1
+        while last > deepest and rows[last, _X1] - rows[last, _X0] + 1 < min_width:
+            last -= 1
+        for q in range(k, first):
+            out[m] = rows[q]
+            m += 1
+        out[m] = rows[deepest]
+        out[m, _X0], out[m, _X1] = rows[first, _X0], rows[last, _X1]
+        for q in range(first, last + 1):
+            out[m, _TOP] = min(out[m, _TOP], rows[q, _TOP])
+            out[m, _EDGE] = min(out[m, _EDGE], rows[q, _EDGE])
+        joined[m] = last > first
+        m += 1
+        for q in range(last + 1, end):
+            out[m] = rows[q]
+            m += 1
+        k = end
+    return m
 
 
 @dataclass(frozen=True, slots=True)

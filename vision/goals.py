@@ -260,7 +260,8 @@ def _post_piece(rows: np.ndarray, k: int, min_height: float) -> bool:
     """Whether column group ``k`` can be part of a post: at least half a far post's height and
     three times taller than wide (a crossbar's end is wider than tall; noise is short)."""
     height = rows[k, _BASE] - rows[k, _TOP] + 1
-    return height >= min_height / 2 and height >= 3 * (rows[k, _X1] - rows[k, _X0] + 1)
+    tall: bool = height >= min_height / 2 and height >= 3 * (rows[k, _X1] - rows[k, _X0] + 1)
+    return tall
 
 
 @numba.njit(cache=True, boundscheck=False)

@@ -25,7 +25,7 @@ import hal
 from camera_ctl.calibrate import calibrate
 from camera_ctl.errors import CameraControlError, ServiceError
 from camera_ctl.identify import MAX_FRAMES as IDENTIFY_FRAMES
-from camera_ctl.tuning import load_tuning, save_tuning
+from camera_ctl.tuning import Tuning, camera_identity, load_tuning, save_tuning
 from vision.camera_fit import camera_record, config_notes, fit_settings, left_note
 from vision.commandline import add_force_option, positive_int, run
 from vision.config import default_config, load_config, save_config
@@ -63,6 +63,9 @@ def _calibrate(args: argparse.Namespace) -> int:
             )
             if left:
                 print(f"camctl: {left_note(left)}", file=sys.stderr)
+            hint = model_hint(tuning, camera, args)
+            if hint:
+                print(f"camctl: {hint}", file=sys.stderr)
             record = camera_record(camera)
             result = calibrate(
                 camera,
@@ -100,6 +103,22 @@ def _calibrate(args: argparse.Namespace) -> int:
             uv_band=t.white_balance.band,
         )
     return 0
+
+
+def model_hint(tuning: Tuning, camera: hal.Camera, args: argparse.Namespace) -> str:
+    """One line when the tuning's camera model was identified on another camera than this
+    one: what to run once for this camera (empty when it is this camera's, or a tuning file
+    does not say which camera it models)."""
+    if tuning.identified_on is None or tuning.identified_on == camera_identity(camera.info):
+        return ""
+    backend, card, _ = tuning.identified_on
+    which = f"the tuning {args.tuning}" if args.tuning else "the packaged tuning"
+    return (
+        f"{which} models {card or 'another camera'} ({backend}), not this camera "
+        f"({camera.info.card or camera.info.driver}): calibrating may take longer; model this "
+        f'one once with: camctl identify --camera "{args.camera}" --then-tune tuning.toml, '
+        "then calibrate with --tuning tuning.toml"
+    )
 
 
 def _white_balance_text(settings: dict) -> str:
@@ -142,8 +161,14 @@ def _identify(args: argparse.Namespace) -> int:
     with hal.open_camera(args.camera) as camera:
         observations, delays = excite(camera, config, max_frames=args.max_frames, on_phase=on_phase)
         found = identify(observations, delays, camera.control_info(), camera.info.fps)
+        identity = camera_identity(camera.info)
     p = found.plant
-    save_plant(p, args.out, comment=f"Identified on {args.camera} in {found.frames} frames.")
+    save_plant(
+        p,
+        args.out,
+        comment=f"Identified on {args.camera} in {found.frames} frames.",
+        identified_on=identity,
+    )
     report = {
         "frames": found.frames,
         "tone_residual_luma": round(found.tone_residual, 3),
@@ -169,16 +194,21 @@ def _identify(args: argparse.Namespace) -> int:
     )
     for note in found.notes:
         print(f"camctl identify: {note}", file=sys.stderr)
-    print(f"wrote {args.out}; next: camctl tune --plant {args.out} --out tuning.toml")
-    return 0
+    if args.then_tune is None:
+        print(f"wrote {args.out}; next: camctl tune --plant {args.out} --out tuning.toml")
+        return 0
+    print(f"wrote {args.out}")
+    return _design(args.out, args.then_tune, None, args)
 
 
-def _tune(args: argparse.Namespace) -> int:
+def _design(plant_path: str, out: str | None, plot: str | None, args: argparse.Namespace) -> int:
+    """``camctl tune``'s work (and ``camctl identify --then-tune``'s): the PI gains for the
+    model in ``plant_path``, from the tuning ``args.tuning`` (or the packaged one)."""
     from camera_ctl.design import plot_steps, tune
-    from camera_ctl.plant import load_plant
+    from camera_ctl.plant import read_plant_file
 
     base = load_tuning(args.tuning)
-    plant = load_plant(args.plant)
+    plant, identified_on = read_plant_file(plant_path)
     tuning, exposure, white, notes = tune(
         plant,
         base,
@@ -187,6 +217,8 @@ def _tune(args: argparse.Namespace) -> int:
         accept_best=args.accept_best,
         delays=args.delays,
     )
+    # The camera modelled is the plant file's, never the base tuning's.
+    tuning = dataclasses.replace(tuning, identified_on=identified_on)
     for note in notes:
         print(f"camctl tune: accepted a design that misses a bound: {note}", file=sys.stderr)
     plant = tuning.plant
@@ -200,13 +232,17 @@ def _tune(args: argparse.Namespace) -> int:
             f"{name}: kp {d.kp:.3f} ki {d.ki:.3f}; predicted settling {d.settling_frames} "
             f"frames, overshoot {100 * d.overshoot:.1f} %, largest pole {d.max_pole:.2f}"
         )
-    if args.out:
-        save_tuning(tuning, args.out, comment=f"Designed for {args.plant}.")
-        print(f"wrote {args.out}")
-    if args.plot:
-        plot_steps(args.plot, tuning)
-        print(f"saved the step responses to {args.plot}")
+    if out:
+        save_tuning(tuning, out, comment=f"Designed for {plant_path}.")
+        print(f"wrote {out}")
+    if plot:
+        plot_steps(plot, tuning)
+        print(f"saved the step responses to {plot}")
     return 0
+
+
+def _tune(args: argparse.Namespace) -> int:
+    return _design(args.plant, args.out, args.plot, args)
 
 
 def _delay_range(text: str) -> tuple[int, int]:
@@ -328,6 +364,37 @@ def default_socket_path() -> Path:
     return path()
 
 
+def _add_design_options(parser: argparse.ArgumentParser) -> None:
+    """What the loop design takes (``camctl tune``, ``camctl identify --then-tune``)."""
+    parser.add_argument("--tuning", help="tuning to start from (default: the packaged one)")
+    parser.add_argument(
+        "--max-pole",
+        type=_fraction,
+        default=0.95,
+        help="largest closed-loop pole magnitude allowed over the model's uncertainty "
+        "(default 0.95)",
+    )
+    parser.add_argument(
+        "--max-overshoot",
+        type=_fraction,
+        default=0.10,
+        help="largest step overshoot allowed, a fraction (default 0.10)",
+    )
+    parser.add_argument(
+        "--accept-best",
+        action="store_true",
+        help="when no gains meet the bounds, write the best stable design (and say what it "
+        "misses) instead of failing",
+    )
+    parser.add_argument(
+        "--delays",
+        type=_delay_range,
+        metavar="LOW-HIGH",
+        help="the delay is not known, only its range (for a tuning meant for cameras not "
+        "identified yet): the loops assume HIGH frames and the design holds for each",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="camctl",
@@ -382,38 +449,21 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"stop with an error rather than take more frames (default {IDENTIFY_FRAMES})",
     )
     ident.add_argument("--json", action="store_true", help="print the model as JSON")
+    ident.add_argument(
+        "--then-tune",
+        nargs="?",
+        const="tuning.toml",
+        metavar="FILE",
+        help="then design the loops for the model as camctl tune does and write the tuning to "
+        "FILE (default tuning.toml): a new camera's first run in one command",
+    )
+    _add_design_options(ident)
     ident.set_defaults(run=_identify)
     tune = commands.add_parser("tune", help="design the PI gains for a camera model")
     tune.add_argument("--plant", required=True, help="camera model from camctl identify")
-    tune.add_argument("--tuning", help="tuning to start from (default: the packaged one)")
     tune.add_argument("--out", help="write the new tuning file here")
     tune.add_argument("--plot", help="save the exposure loop's step responses (PNG)")
-    tune.add_argument(
-        "--max-pole",
-        type=_fraction,
-        default=0.95,
-        help="largest closed-loop pole magnitude allowed over the model's uncertainty "
-        "(default 0.95)",
-    )
-    tune.add_argument(
-        "--max-overshoot",
-        type=_fraction,
-        default=0.10,
-        help="largest step overshoot allowed, a fraction (default 0.10)",
-    )
-    tune.add_argument(
-        "--accept-best",
-        action="store_true",
-        help="when no gains meet the bounds, write the best stable design (and say what it "
-        "misses) instead of failing",
-    )
-    tune.add_argument(
-        "--delays",
-        type=_delay_range,
-        metavar="LOW-HIGH",
-        help="the delay is not known, only its range (for a tuning meant for cameras not "
-        "identified yet): the loops assume HIGH frames and the design holds for each",
-    )
+    _add_design_options(tune)
     tune.set_defaults(run=_tune)
 
     daemon = commands.add_parser("daemon", help="continuous calibration with a control socket")

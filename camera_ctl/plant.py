@@ -181,17 +181,33 @@ def plant_table(plant: Plant) -> dict[str, Any]:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
 
 
-def save_plant(plant: Plant, path: str | Path, comment: str = "") -> None:
-    """Write a plant file (``camctl identify``), atomically."""
+def save_plant(
+    plant: Plant,
+    path: str | Path,
+    comment: str = "",
+    identified_on: tuple[str, str, str] | None = None,
+) -> None:
+    """Write a plant file (``camctl identify``), atomically; ``identified_on`` is the camera's
+    ``(backend, card, kernel driver)``, which ``camctl tune`` carries into the tuning."""
+    from camera_ctl.tuning import identity_table
+
+    tables = [] if identified_on is None else [identity_table(identified_on)]
     text = toml_document(
         {"format": FORMAT_NAME, "version": 1},
-        [("plant", plant_table(plant), "")],
+        [*tables, ("plant", plant_table(plant), "")],
         comments=["Camera model (written by camctl identify).", *comment.splitlines()],
     )
     atomic_write(path, text.encode())
 
 
 def load_plant(path: str | Path) -> Plant:
+    return read_plant_file(path)[0]
+
+
+def read_plant_file(path: str | Path) -> tuple[Plant, tuple[str, str, str] | None]:
+    """A plant file's model, and the camera it was identified on (None if it does not say)."""
+    from camera_ctl.tuning import identity_from_table
+
     try:
         text = Path(path).read_text()
     except OSError as exc:
@@ -203,6 +219,9 @@ def load_plant(path: str | Path) -> Plant:
             "camctl identify writes one)"
         )
     data.pop("version", None)
+    identified_on = identity_from_table(data.pop("identified_on", None), str(path))
     if set(data) != {"plant"}:
-        raise ConfigError(f"{path}: a camera model file holds one table, [plant]")
-    return plant_from_table(data["plant"], "plant", str(path))
+        raise ConfigError(
+            f"{path}: a camera model file holds a [plant] table (and [identified_on])"
+        )
+    return plant_from_table(data["plant"], "plant", str(path)), identified_on

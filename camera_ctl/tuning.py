@@ -71,6 +71,9 @@ class DaemonTuning:
 class Tuning:
     camera: str = "sim"
     plant: Plant = field(default_factory=Plant)
+    #: The camera ``plant`` was identified on: ``(backend, card, kernel driver)`` as
+    #: ``hal.CameraInfo`` names them (``[identified_on]``; None in files written before it).
+    identified_on: tuple[str, str, str] | None = None
     exposure: ExposureTuning = field(default_factory=ExposureTuning)
     white_balance: WhiteBalanceTuning = field(default_factory=WhiteBalanceTuning)
     daemon: DaemonTuning = field(default_factory=DaemonTuning)
@@ -90,6 +93,7 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
         raise ConfigError(f'{source}: not a tuning file (expected format = "{FORMAT_NAME}")')
     data.pop("version", None)
     camera = data.pop("camera", "sim")
+    identified_on = identity_from_table(data.pop("identified_on", None), source)
     unknown = [k for k in data if k not in _SECTIONS]
     if unknown:
         raise ConfigError(
@@ -102,7 +106,7 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
         if k != "plant"
     }
     parts["plant"] = plant_from_table(data.get("plant", {}), "plant", source)
-    tuning = Tuning(camera=camera, **parts)
+    tuning = Tuning(camera=camera, identified_on=identified_on, **parts)
     if tuning.exposure.priority not in ("gain", "exposure"):
         raise ConfigError(
             f"{source}: exposure.priority: {tuning.exposure.priority!r}; use "
@@ -139,15 +143,47 @@ def _translate_legacy(data: dict[str, Any]) -> None:
 
 def to_toml(tuning: Tuning, comment: str = "") -> str:
     """The tuning as a tuning file's text (``comment``: lines to put at its head)."""
+    tables = [] if tuning.identified_on is None else [identity_table(tuning.identified_on)]
     return toml_document(
         {"format": FORMAT_NAME, "version": 1, "camera": tuning.camera},
-        [
+        tables
+        + [
             (name, plant_table(tuning.plant) if name == "plant" else dataclasses.asdict(part), "")
             for name in _SECTIONS
             if (part := getattr(tuning, name)) is not None
         ],
         comments=["Camera control tuning (written by camctl tune).", *comment.splitlines()],
     )
+
+
+IDENTITY_KEYS = ("backend", "card", "driver")
+
+
+def camera_identity(info: Any) -> tuple[str, str, str]:
+    """A camera's ``(backend, card, kernel driver)`` from its ``hal.CameraInfo``: what a
+    tuning's ``identified_on`` is compared with."""
+    return (info.driver, info.card, info.kernel_driver)
+
+
+def identity_table(identity: tuple[str, str, str]) -> tuple[str, dict[str, str], str]:
+    """The ``[identified_on]`` table of a tuning or camera model file."""
+    return ("identified_on", dict(zip(IDENTITY_KEYS, identity, strict=True)), "")
+
+
+def identity_from_table(table: Any, source: str) -> tuple[str, str, str] | None:
+    """An ``[identified_on]`` table read back (None when there is none)."""
+    if table is None:
+        return None
+    if (
+        not isinstance(table, dict)
+        or set(table) - set(IDENTITY_KEYS)
+        or not all(isinstance(table.get(k, ""), str) for k in IDENTITY_KEYS)
+        or not table.get("backend")
+    ):
+        raise ConfigError(
+            f"{source}: identified_on: a table of strings backend (sim, nao, uvc), card, driver"
+        )
+    return (table["backend"], table.get("card", ""), table.get("driver", ""))
 
 
 def save_tuning(tuning: Tuning, path: str | Path, comment: str = "") -> None:

@@ -112,3 +112,39 @@ def test_without_a_white_card_the_red_blue_response_is_not_guessed():
     assert any("red/blue not measured" in note for note in found.notes)
     assert (found.plant.red_offset, found.plant.blue_offset) == (0.0, 0.0)
     assert found.plant.exposure_delay == 1  # the rest is still measured
+
+
+def test_a_new_camera_s_first_run_is_one_command_and_calibrate_says_when_it_is_needed(
+    tmp_path, capsys
+):
+    """``camctl calibrate`` on a camera the tuning was not identified on says so, in one line,
+    with the command that models it; ``camctl identify --then-tune`` makes the model and the
+    tuning in one go, and with that tuning calibrate says nothing more."""
+    from camera_ctl.cli import main as camctl
+    from camera_ctl.plant import read_plant_file
+    from camera_ctl.tuning import load_tuning
+
+    camera = "nao:///dev/video0?emulate=1&scenario=white-card"
+    config = str(tmp_path / "nao.toml")
+    assert camctl(["calibrate", "--camera", camera, "--config", config]) == 0
+    hint = [line for line in capsys.readouterr().err.splitlines() if "models" in line]
+    assert len(hint) == 1
+    assert "the packaged tuning models simulated NAO V3 camera (sim)" in hint[0]
+    assert f'camctl identify --camera "{camera}" --then-tune tuning.toml' in hint[0]
+    plant, tuning = tmp_path / "plant.toml", tmp_path / "tuning.toml"
+    args = ["identify", "--camera", camera, "--out", str(plant), "--then-tune", str(tuning)]
+    assert camctl(args) == 0
+    nao = ("nao", "NAO V3 camera (OV7670)", "nao-v3")
+    assert read_plant_file(plant)[1] == nao
+    made = load_tuning(tuning)
+    assert made.identified_on == nao
+    assert made.plant == read_plant_file(plant)[0]
+    capsys.readouterr()
+    assert (
+        camctl(["calibrate", "--camera", camera, "--config", config, "--tuning", str(tuning)]) == 0
+    )
+    assert "models" not in capsys.readouterr().err
+    # camctl tune carries the plant file's camera, never the base tuning's
+    again = tmp_path / "again.toml"
+    assert camctl(["tune", "--plant", str(plant), "--out", str(again)]) == 0
+    assert load_tuning(again).identified_on == nao

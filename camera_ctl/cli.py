@@ -25,7 +25,8 @@ import hal
 from camera_ctl.calibrate import calibrate
 from camera_ctl.errors import CameraControlError, ServiceError
 from camera_ctl.identify import MAX_FRAMES as IDENTIFY_FRAMES
-from camera_ctl.tuning import Tuning, camera_identity, load_tuning, save_tuning
+from camera_ctl.plant import camera_identity
+from camera_ctl.tuning import Tuning, load_tuning, save_tuning
 from vision.camera_fit import camera_record, config_notes, fit_settings, left_note
 from vision.commandline import add_force_option, positive_int, run
 from vision.config import default_config, load_config, save_config

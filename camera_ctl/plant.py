@@ -181,6 +181,36 @@ def plant_table(plant: Plant) -> dict[str, Any]:
     return {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
 
 
+IDENTITY_KEYS = ("backend", "card", "driver")
+
+
+def camera_identity(info: Any) -> tuple[str, str, str]:
+    """A camera's ``(backend, card, kernel driver)`` from its ``hal.CameraInfo``: what a
+    tuning's ``identified_on`` is compared with."""
+    return (info.driver, info.card, info.kernel_driver)
+
+
+def identity_table(identity: tuple[str, str, str]) -> tuple[str, dict[str, str], str]:
+    """The ``[identified_on]`` table of a tuning or camera model file."""
+    return ("identified_on", dict(zip(IDENTITY_KEYS, identity, strict=True)), "")
+
+
+def identity_from_table(table: Any, source: str) -> tuple[str, str, str] | None:
+    """An ``[identified_on]`` table read back (None when there is none)."""
+    if table is None:
+        return None
+    if (
+        not isinstance(table, dict)
+        or set(table) - set(IDENTITY_KEYS)
+        or not all(isinstance(table.get(k, ""), str) for k in IDENTITY_KEYS)
+        or not table.get("backend")
+    ):
+        raise ConfigError(
+            f"{source}: identified_on: a table of strings backend (sim, nao, uvc), card, driver"
+        )
+    return (table["backend"], table.get("card", ""), table.get("driver", ""))
+
+
 def save_plant(
     plant: Plant,
     path: str | Path,
@@ -189,8 +219,6 @@ def save_plant(
 ) -> None:
     """Write a plant file (``camctl identify``), atomically; ``identified_on`` is the camera's
     ``(backend, card, kernel driver)``, which ``camctl tune`` carries into the tuning."""
-    from camera_ctl.tuning import identity_table
-
     tables = [] if identified_on is None else [identity_table(identified_on)]
     text = toml_document(
         {"format": FORMAT_NAME, "version": 1},
@@ -206,8 +234,6 @@ def load_plant(path: str | Path) -> Plant:
 
 def read_plant_file(path: str | Path) -> tuple[Plant, tuple[str, str, str] | None]:
     """A plant file's model, and the camera it was identified on (None if it does not say)."""
-    from camera_ctl.tuning import identity_from_table
-
     try:
         text = Path(path).read_text()
     except OSError as exc:

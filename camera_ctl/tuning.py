@@ -14,7 +14,13 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from camera_ctl.plant import Plant, plant_from_table, plant_table
+from camera_ctl.plant import (
+    Plant,
+    identity_from_table,
+    identity_table,
+    plant_from_table,
+    plant_table,
+)
 from hal.datafile import from_table, parse_toml, toml_document
 from vision.atomic import atomic_write
 from vision.errors import ConfigError
@@ -154,36 +160,6 @@ def to_toml(tuning: Tuning, comment: str = "") -> str:
         ],
         comments=["Camera control tuning (written by camctl tune).", *comment.splitlines()],
     )
-
-
-IDENTITY_KEYS = ("backend", "card", "driver")
-
-
-def camera_identity(info: Any) -> tuple[str, str, str]:
-    """A camera's ``(backend, card, kernel driver)`` from its ``hal.CameraInfo``: what a
-    tuning's ``identified_on`` is compared with."""
-    return (info.driver, info.card, info.kernel_driver)
-
-
-def identity_table(identity: tuple[str, str, str]) -> tuple[str, dict[str, str], str]:
-    """The ``[identified_on]`` table of a tuning or camera model file."""
-    return ("identified_on", dict(zip(IDENTITY_KEYS, identity, strict=True)), "")
-
-
-def identity_from_table(table: Any, source: str) -> tuple[str, str, str] | None:
-    """An ``[identified_on]`` table read back (None when there is none)."""
-    if table is None:
-        return None
-    if (
-        not isinstance(table, dict)
-        or set(table) - set(IDENTITY_KEYS)
-        or not all(isinstance(table.get(k, ""), str) for k in IDENTITY_KEYS)
-        or not table.get("backend")
-    ):
-        raise ConfigError(
-            f"{source}: identified_on: a table of strings backend (sim, nao, uvc), card, driver"
-        )
-    return (table["backend"], table.get("card", ""), table.get("driver", ""))
 
 
 def save_tuning(tuning: Tuning, path: str | Path, comment: str = "") -> None:

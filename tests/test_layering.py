@@ -3,8 +3,9 @@
 1. Packages point one way: ``hal`` imports none of ours, ``vision`` only ``hal``, ``camera_ctl``
    ``hal`` and ``vision``, ``bioloid`` all three; ``rtdb`` none of ours, and any may use it.
 2. The simulator (``hal.sim``) and the emulated devices (``hal.emulated``) implement the HAL's
-   protocols; robot-side code never imports them. Only the command-line tools, the evaluation
-   modules, the pytest plugin, and the tests, benchmarks, tools and docs scripts do.
+   protocols; robot-side code never reaches them, through any chain of imports. Only the
+   command-line tools, the simulator's scoring, the pytest plugin, and the tests, benchmarks,
+   tools and docs scripts do; each module listed as one does.
 3. The world and sensor simulation does not import the emulated devices (the devices are fed
    by the simulator, not the other way round).
 4. No import cycle anywhere, at any depth (imports inside functions count too).
@@ -32,9 +33,7 @@ SIMULATOR_USERS = {
     "hal.testing",  # the pytest plugin: emulated devices for other people's tests
     "vision.cli",  # vision capture/eval name scenarios
     "vision.evaluate",  # scores against ground truth
-    "camera_ctl.cli",
     "bioloid.cli",  # bioloid emulate serves an emulated bus
-    "bioloid.evaluate",  # scores detection against ground truth
     "bioloid.simulated_run",  # the robot's loop closed through the simulator
 }
 
@@ -88,12 +87,44 @@ def test_imports_point_one_way(package):
         assert not wrong, f"{name} imports {', '.join(sorted(wrong))}"
 
 
-def test_robot_side_code_never_imports_the_simulator():
-    for name, targets in GRAPH.items():
+def reached_from(name: str) -> dict[str, str]:
+    """Every module ``name`` reaches through its imports, each with the module that imports
+    it on the way (the simulator's own imports are not followed)."""
+    via: dict[str, str] = {}
+    todo = [name]
+    while todo:
+        here = todo.pop()
+        for target in GRAPH.get(here, ()):
+            if target not in via and target != name:
+                via[target] = here
+                if not inside(target, SIMULATOR):
+                    todo.append(target)
+    return via
+
+
+def test_robot_side_code_never_reaches_the_simulator():
+    """Through any chain of imports: a robot-side module importing a scoring helper that imports
+    the simulator reaches it as surely as one importing it."""
+    for name in GRAPH:
         if inside(name, SIMULATOR) or name in SIMULATOR_USERS:
             continue
-        reached = sorted(t for t in targets if inside(t, SIMULATOR))
-        assert not reached, f"{name} (robot-side) imports the simulator: {', '.join(reached)}"
+        via = reached_from(name)
+        for target in sorted(t for t in via if inside(t, SIMULATOR)):
+            chain = [target]
+            while chain[-1] != name:
+                chain.append(via[chain[-1]])
+            raise AssertionError(
+                f"{name} (robot-side) reaches the simulator: {' -> '.join(reversed(chain))}"
+            )
+
+
+def test_every_module_allowed_the_simulator_uses_it():
+    """The allow-list holds no stale entry: each module on it imports the simulator itself."""
+    for name in sorted(SIMULATOR_USERS):
+        assert name in GRAPH, f"{name} is no module"
+        assert any(inside(t, SIMULATOR) for t in GRAPH[name]), (
+            f"{name} no longer needs the simulator"
+        )
 
 
 def test_hal_finds_the_simulator_through_entry_points_only():

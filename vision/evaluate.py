@@ -26,24 +26,14 @@ the camera, with the true centre of that goal's posts, for goals that are not fa
 from __future__ import annotations
 
 import math
-import statistics
 from dataclasses import dataclass, field
 
 import hal
 from hal.sim.scene import SplField, goal_posts
+from vision.figures import median, rate
 from vision.pipeline import Pipeline
 
 GOAL_TOLERANCE_PX = 3.0
-
-
-def median(values: list[float]) -> float | None:
-    """The median rounded to 4 places, None for no values (a figure that was not measured)."""
-    return round(statistics.median(values), 4) if values else None
-
-
-def rate(n: int, d: int) -> float | None:
-    """``n / d`` rounded to 4 places, None when nothing was counted (``d == 0``)."""
-    return round(n / d, 4) if d else None
 
 
 @dataclass

@@ -59,7 +59,7 @@ from hal.raw_frames import (
 )
 from vision.colorspace import rgb_to_yuyv
 from vision.errors import VisionError
-from vision.evaluate import median, rate
+from vision.figures import median, rate
 from vision.index import subsampling
 from vision.miss_reasons import explain_frame, rule_counts
 from vision.pipeline import Pipeline

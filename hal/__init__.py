@@ -25,7 +25,7 @@ from hal.errors import (
     HalError,
     RecordingError,
 )
-from hal.frame import Frame
+from hal.frame import Frame, HeadJoints
 from hal.geometry import CameraPose, Intrinsics
 from hal.settings import (
     BOOLEAN_CONTROLS,
@@ -69,6 +69,7 @@ __all__ = [
     "Frame",
     "FrameFileError",
     "HalError",
+    "HeadJoints",
     "Intrinsics",
     "RecordingError",
     "check_settings",

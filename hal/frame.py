@@ -11,6 +11,16 @@ from hal.settings import CameraSettings
 
 
 @dataclass(frozen=True, slots=True)
+class HeadJoints:
+    """The head joints a robot read when the frame was taken, radians (yaw left positive,
+    pitch down positive): what a NAO knows of where its camera looks, unlike the simulator's
+    ground truth of where the robot stands."""
+
+    yaw: float
+    pitch: float
+
+
+@dataclass(frozen=True, slots=True)
 class Frame:
     """One captured image and what was in effect when it was exposed.
 
@@ -30,7 +40,11 @@ class Frame:
     settings : CameraSettings
         The controls in effect while this frame was exposed (after any control delay).
     truth : object or None
-        Ground truth, for simulated frames only (``hal.sim.GroundTruth``).
+        Ground truth, for simulated frames only (``hal.sim.GroundTruth``); robot-side code
+        never reads it.
+    head : HeadJoints or None
+        The robot's head joints at the frame, from a backend that knows them (the simulated
+        robot reports its own); None otherwise.
     """
 
     yuyv: np.ndarray
@@ -41,6 +55,7 @@ class Frame:
     camera: str
     settings: CameraSettings
     truth: Any = None
+    head: HeadJoints | None = None
 
     def __post_init__(self) -> None:
         expected = (self.height, 2 * self.width)

@@ -355,8 +355,8 @@ def _camera_pose(frame: hal.Frame, head: tuple[float, float] | None) -> hal.Came
     the ball then gets a distance from its size but no ground position."""
     from hal.robots.nao import CAMERAS, head_camera_pose
 
-    if head is None and frame.truth is not None and hasattr(frame.truth, "robot"):
-        head = (frame.truth.robot.head_yaw, frame.truth.robot.head_pitch)
+    if head is None and frame.head is not None:
+        head = (frame.head.yaw, frame.head.pitch)
     if head is None:
         return None
     return head_camera_pose(*head, frame.camera if frame.camera in CAMERAS else "lower")

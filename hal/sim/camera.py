@@ -67,7 +67,7 @@ from hal.errors import (
     CaptureTimeoutError,
     ControlError,
 )
-from hal.frame import Frame
+from hal.frame import Frame, HeadJoints
 from hal.geometry import Intrinsics
 from hal.robots.nao import camera_pose
 from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_settings
@@ -329,6 +329,7 @@ class SimCamera:
         truth = self._truth(view, settings)
         self._sequence += 1
         reported = settings if self.report == "exposed" else self._requested
+        robot = getattr(truth, "robot", None)  # the simulated robot reports its head joints
         return Frame(
             yuyv,
             self.intrinsics.width,
@@ -338,6 +339,7 @@ class SimCamera:
             self._camera,
             reported,
             truth,
+            None if robot is None else HeadJoints(robot.head_yaw, robot.head_pitch),
         )
 
     # --- the world: overridden by cameras on other worlds ----------------------------------

@@ -212,3 +212,14 @@ def test_no_ball_shows_a_red_hoop_and_red_feet():
         for _ in range(180):
             seen |= set(np.unique(camera.capture().truth.material[::4, ::4]).tolist())
     assert {Material.RED_HOOP, Material.ROBOT_RED} <= seen
+
+
+def test_a_simulated_frame_carries_its_robot_s_head_joints_as_a_nao_would():
+    """Robot-side code takes the camera's pose from ``Frame.head`` (what a NAO reads off its
+    joints), never from ``Frame.truth`` (the simulator's knowledge)."""
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=1") as camera:
+        for _ in range(3):
+            frame = camera.capture()
+    robot = frame.truth.robot
+    assert frame.head == hal.HeadJoints(robot.head_yaw, robot.head_pitch)
+    assert frame.head.pitch != 0.0  # a walking robot's head looks down

@@ -50,6 +50,10 @@ from hal.geometry import CameraPose, Intrinsics
 from vision import _ball_kernels as kernels
 from vision.lazy import LazySequence
 from vision.profile import BallRules
+from vision.stages import StageSpec
+
+#: The ball stage (``vision.stages``): the ball and every candidate measured.
+BALL_STAGE = StageSpec("ball", ("index", "boundary", "pose"), ("ball_detected", "ball_candidates"))
 
 #: Most components one frame is searched for (the rest are ignored, never overrun).
 MAX_COMPONENTS = 256

@@ -79,6 +79,10 @@ from hal.geometry import CameraPose, Intrinsics, ground_intersections, plane_int
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
 from vision.lazy import LazySequence
 from vision.profile import GoalRules
+from vision.stages import StageSpec
+
+#: The goal stage (``vision.stages``): the goals, and every post candidate measured.
+GOALS_STAGE = StageSpec("goals", ("index", "boundary", "pose"), ("goals", "post_candidates"))
 
 #: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
 POST_RULES = (

@@ -21,6 +21,11 @@ import numpy as np
 
 from vision.config import Config
 from vision.lut import lut_bits_of
+from vision.stages import StageSpec
+
+#: The index image stage (``vision.stages``): the colour table applied to every pixel of
+#: the frame, subsampled or not (``subsampling``).
+INDEX_STAGE = StageSpec("index_image", ("yuyv",), ("index",))
 
 
 def _check(yuyv: np.ndarray, lut: np.ndarray) -> int:

@@ -16,6 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics, ground_intersections
+from vision.stages import StageSpec
+
+#: The ball's place (``vision.stages``): its distance from its size, its ground position from
+#: the camera's pose.
+BALL_POSITION_STAGE = StageSpec(
+    "ball_position", ("ball_detected", "index", "pose"), ("ball_located",)
+)
 
 
 @dataclass(frozen=True, slots=True)

@@ -1,8 +1,11 @@
 """The NAO soccer vision pipeline: from a YUYV frame to validated objects.
 
-Each stage states the data it requires and the data it provides (as B-Human's modules do), so
-the data flow reads off the table below and a pipeline whose stage needs something no earlier
-stage provides is refused when it is built, not when a frame arrives:
+Each stage states the data it requires and the data it provides (as B-Human's modules do),
+declared in its own module beside the code that does the work (``vision.index.INDEX_STAGE``,
+``vision.ball.BALL_STAGE``, ``vision.goals.GOALS_STAGE``, ...) and bound here to it, so the data
+flow reads off the modules and the table below (which ``tests/vision/test_stages.py`` keeps the
+same as the declarations), and a pipeline whose stage needs something no earlier stage provides
+is refused when it is built, not when a frame arrives:
 
 =================  ===========================  ======================================
 stage              requires                     provides
@@ -39,16 +42,26 @@ import numpy as np
 
 from hal.geometry import CameraPose, Intrinsics
 from hal.spl import BALL_RADIUS_M
-from vision.ball import BallDetector
+from vision.ball import BALL_STAGE, BallDetector
 from vision.config import Config
 from vision.errors import VisionError
-from vision.goals import Goal, GoalDetector
-from vision.index import classify, index_shape
+from vision.goals import GOALS_STAGE, Goal, GoalDetector
+from vision.index import INDEX_STAGE, classify, index_shape
 from vision.lut import cached_lut, give_way
-from vision.objects import Ball, LinePoints, distance_from_size, ground_position
+from vision.objects import (
+    BALL_POSITION_STAGE,
+    Ball,
+    LinePoints,
+    distance_from_size,
+    ground_position,
+)
 from vision.profile import Profile, load_profile
 from vision.scanlines import (
+    FIELD_BOUNDARY_STAGE,
     HORIZONTAL,
+    LINE_POINTS_STAGE,
+    SCAN_HORIZONTAL_STAGE,
+    SCAN_VERTICAL_STAGE,
     VERTICAL,
     ScanSpec,
     field_boundary,
@@ -56,8 +69,8 @@ from vision.scanlines import (
     scan,
     specs_array,
 )
-from vision.stages import Stage, check_data_flow, run_stages
-from vision.tracking import BallTracker
+from vision.stages import check_data_flow, run_stages
+from vision.tracking import BALL_TRACKING_STAGE, BallTracker
 
 
 @dataclass(frozen=True, slots=True)
@@ -168,37 +181,17 @@ class Pipeline:
         self._vertical_table = specs_array(vertical.values())
         self.tracker = BallTracker(p.tracking) if track else None
         self._last_radius = 0.0  # of the last detection the tracker accepted
+        # Each stage as its module declares it (``*_STAGE``), bound to the work done here.
         self.stages = (
-            Stage("index_image", ("yuyv",), ("index",), self._index_image),
-            Stage("field_boundary", ("index",), ("boundary",), self._field_boundary),
-            Stage("scan_horizontal", ("index",), ("horizontal",), self._scan_horizontal),
-            Stage("scan_vertical", ("index",), ("vertical",), self._scan_vertical),
-            Stage(
-                "ball",
-                ("index", "boundary", "pose"),
-                ("ball_detected", "ball_candidates"),
-                self._find_ball,
-            ),
-            Stage(
-                "goals", ("index", "boundary", "pose"), ("goals", "post_candidates"), self._goals
-            ),
-            Stage(
-                "line_points",
-                ("horizontal", "vertical", "boundary"),
-                ("line_points",),
-                self._line_points,
-            ),
-            Stage(
-                "ball_position",
-                ("ball_detected", "index", "pose"),
-                ("ball_located",),
-                self._ball_position,
-            ),
-            *(
-                [Stage("ball_tracking", ("ball_located",), ("ball_tracked",), self._ball_tracking)]
-                if track
-                else []
-            ),
+            INDEX_STAGE.bind(self._index_image),
+            FIELD_BOUNDARY_STAGE.bind(self._field_boundary),
+            SCAN_HORIZONTAL_STAGE.bind(self._scan_horizontal),
+            SCAN_VERTICAL_STAGE.bind(self._scan_vertical),
+            BALL_STAGE.bind(self._find_ball),
+            GOALS_STAGE.bind(self._goals),
+            LINE_POINTS_STAGE.bind(self._line_points),
+            BALL_POSITION_STAGE.bind(self._ball_position),
+            *([BALL_TRACKING_STAGE.bind(self._ball_tracking)] if track else []),
         )
         self._ball_output = "ball_tracked" if track else "ball_located"
         check_data_flow(self.stages, given=("yuyv", "pose"))

@@ -23,6 +23,17 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from vision.stages import StageSpec
+
+#: The stages of this module (``vision.stages``): the field's edge, the white lines' scan lines
+#: each way, and the line points taken from them below that edge.
+FIELD_BOUNDARY_STAGE = StageSpec("field_boundary", ("index",), ("boundary",))
+SCAN_HORIZONTAL_STAGE = StageSpec("scan_horizontal", ("index",), ("horizontal",))
+SCAN_VERTICAL_STAGE = StageSpec("scan_vertical", ("index",), ("vertical",))
+LINE_POINTS_STAGE = StageSpec(
+    "line_points", ("horizontal", "vertical", "boundary"), ("line_points",)
+)
+
 HORIZONTAL = 0
 VERTICAL = 1
 MAX_LINES = 8192

@@ -22,6 +22,20 @@ from vision.errors import VisionError
 
 
 @dataclass(frozen=True, slots=True)
+class StageSpec:
+    """What a stage reads and writes, declared beside the code that does the work (each
+    detector module has its own: ``vision.ball.BALL_STAGE``, ...), so the data flow reads off
+    the modules; ``bind`` makes it a ``Stage`` with the function that runs it."""
+
+    name: str
+    requires: tuple[str, ...]
+    provides: tuple[str, ...]
+
+    def bind(self, run: Callable[[Mapping[str, Any]], dict[str, Any]]) -> Stage:
+        return Stage(self.name, self.requires, self.provides, run)
+
+
+@dataclass(frozen=True, slots=True)
 class Stage:
     """One step of a pipeline: ``run(inputs) -> {datum: value}`` for each of ``provides``."""
 

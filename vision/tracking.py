@@ -13,6 +13,11 @@ import numpy as np
 from filterpy.common import Q_discrete_white_noise
 from filterpy.kalman import KalmanFilter
 
+from vision.stages import StageSpec
+
+#: The tracking stage (``vision.stages``): the ball across frames, coasting through misses.
+BALL_TRACKING_STAGE = StageSpec("ball_tracking", ("ball_located",), ("ball_tracked",))
+
 RESTART_AFTER_MISSES = 3
 
 

@@ -9,6 +9,8 @@ datum. So no declared read is decorative, and no undeclared read goes unnoticed.
 from __future__ import annotations
 
 import dataclasses
+import re
+from pathlib import Path
 
 import pytest
 
@@ -113,3 +115,43 @@ def test_scan_specs_are_found_by_name(soccer_frame):
     assert horizontal.of("lines").shape[1] == 4  # line, start, end, count
     with pytest.raises(KeyError, match="no scan spec 'net'"):
         horizontal.of("net")
+
+
+def _declared():
+    from vision.config import default_config
+    from vision.pipeline import Pipeline
+
+    stages = Pipeline(default_config(), track=True).stages
+    return [(s.name, s.requires, s.provides) for s in stages]
+
+
+def test_the_architecture_page_shows_the_stages_as_the_modules_declare_them():
+    page = (Path(__file__).parents[2] / "docs" / "architecture.md").read_text()
+    rows = re.findall(r"^  (\w+)\s+([\w, ]+?)\s*→ ([\w, ]+)$", page, re.M)
+    shown = [(n, tuple(r.split(", ")), tuple(p.split(", "))) for n, r, p in rows]
+    assert shown == _declared()
+
+
+def test_the_pipeline_module_s_table_is_the_declared_one():
+    import vision.pipeline
+
+    text = vision.pipeline.__doc__
+    assert text is not None
+    header = re.search(r"^stage +requires +provides\n", text, re.M)
+    assert header is not None
+    body = text[header.end() :].split("\n")[1:]  # past the header's rule
+    rows: list[list[str]] = []
+    for line in body:
+        if line.startswith("="):
+            break
+        name, requires, provides = line[:19].strip(), line[19:48].strip(), line[48:].strip()
+        if name:
+            rows.append([name, requires, provides])
+        else:  # a cell continued on the next line
+            rows[-1][1] = f"{rows[-1][1]} {requires}".strip()
+            rows[-1][2] = f"{rows[-1][2]} {provides}".strip()
+    shown = [
+        (n, tuple(x.strip() for x in r.split(",") if x.strip()), tuple(p.split(", ")))
+        for n, r, p in rows
+    ]
+    assert shown == _declared()

@@ -13,7 +13,7 @@ import tempfile
 import hypothesis.strategies as st
 
 import hal
-from vision.config import ConfigError, from_binary, parse_toml, to_binary, to_toml
+from vision.config import ConfigError, from_binary, from_toml, to_binary, to_toml
 
 # --- strategies ----------------------------------------------------------------------------------
 
@@ -216,11 +216,11 @@ def _one_line(exc: BaseException) -> None:
 
 def check_config_text(text: str) -> None:
     try:
-        config = parse_toml(text, "fuzz.toml")
+        config = from_toml(text, "fuzz.toml")
     except ConfigError as exc:
         _one_line(exc)
         return
-    again = parse_toml(to_toml(config), "again.toml")
+    again = from_toml(to_toml(config), "again.toml")
     assert again == config
     assert from_binary(to_binary(config), "again.bin") == config
 

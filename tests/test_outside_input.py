@@ -17,7 +17,7 @@ from vision.config import (
     ConfigError,
     default_config,
     from_binary,
-    parse_toml,
+    from_toml,
     save_config,
     to_binary,
 )
@@ -42,7 +42,7 @@ HEAD = 'format = "humanoid-vision-config"\nversion = 2\n'
 )
 def test_bad_config_text_is_one_config_error(text, message):
     with pytest.raises(ConfigError, match=message) as caught:
-        parse_toml(text, "bad.toml")
+        from_toml(text, "bad.toml")
     assert "\n" not in str(caught.value)
 
 

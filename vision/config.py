@@ -36,8 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from hal.datafile import Checker, toml_document
-from hal.datafile import parse_toml as parse_toml_data
+from hal.datafile import Checker, parse_toml, toml_document
 from hal.settings import BOOLEAN_CONTROLS, CONTROL_NAMES, CameraSettings
 from vision.atomic import atomic_write
 from vision.errors import ConfigError
@@ -119,7 +118,7 @@ class CameraRecord:
 
 @dataclass(frozen=True, slots=True)
 class Config:
-    """A validated configuration. Build one with ``load_config``, ``parse_toml`` or
+    """A validated configuration. Build one with ``load_config``, ``from_toml`` or
     ``default_config``; change it with ``dataclasses.replace`` and save with ``save_config``."""
 
     camera: CameraSettings = field(default_factory=CameraSettings)
@@ -370,9 +369,10 @@ def _rect_data(r: Rect) -> dict[str, int]:
 # --- TOML --------------------------------------------------------------------------------------
 
 
-def parse_toml(text: str, source: str = "<string>") -> Config:
-    """Parse and validate TOML text."""
-    return config_from_data(parse_toml_data(text, source, ConfigError), source)
+def from_toml(text: str, source: str = "<string>") -> Config:
+    """A configuration from its TOML text, validated (``hal.datafile.parse_toml`` reads the
+    TOML; ``from_binary`` is the same for the binary encoding)."""
+    return config_from_data(parse_toml(text, source, ConfigError), source)
 
 
 def to_toml(config: Config) -> str:
@@ -567,7 +567,7 @@ def load_config(path: str | Path) -> Config:
             f"{path}: neither TOML text nor a binary vision config; "
             "give a .toml file or one written by 'vision config convert'"
         ) from None
-    return parse_toml(text, str(path))
+    return from_toml(text, str(path))
 
 
 def encoding_for(path: str | Path) -> str:
@@ -607,4 +607,4 @@ def default_config_text() -> str:
 
 
 def default_config() -> Config:
-    return parse_toml(default_config_text(), "packaged default.toml")
+    return from_toml(default_config_text(), "packaged default.toml")

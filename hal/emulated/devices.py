@@ -30,6 +30,7 @@ from hal.sim.scenarios import SCENARIO_NAMES
 from hal.sim.sensor import SENSORS
 from hal.uri import CameraUri, parse_uri
 from hal.uri_params import UriParams
+from hal.uvc import EXPOSURE_APERTURE_PRIORITY
 
 INTEGER, BOOLEAN, MENU = (
     v4l2.V4L2_CTRL_TYPE_INTEGER,
@@ -162,11 +163,9 @@ NAO_V4 = DriverProfile(
     to_source=_nao_v4_to_sim,
 )
 
-UVC_EXPOSURE_MANUAL, UVC_EXPOSURE_APERTURE_PRIORITY = 1, 3
-
 
 def _uvc_to_sim(v: dict[int, int]) -> dict[str, Any]:
-    auto = v[C.V4L2_CID_EXPOSURE_AUTO] == UVC_EXPOSURE_APERTURE_PRIORITY
+    auto = v[C.V4L2_CID_EXPOSURE_AUTO] == EXPOSURE_APERTURE_PRIORITY
     exposure_s = v[C.V4L2_CID_EXPOSURE_ABSOLUTE] * 1e-4
     return _governed(
         {

@@ -18,8 +18,8 @@ from vision.config import (
     default_config,
     default_config_text,
     from_binary,
+    from_toml,
     load_config,
-    parse_toml,
     to_binary,
     to_toml,
 )
@@ -74,13 +74,13 @@ def test_the_record_round_trips_and_version_1_files_load():
         calibrated_on=CameraRecord("nao", "NAO V3 camera (OV7670)", "nao-v3", (("gain", 0, 127),)),
     )
     text = to_toml(config)
-    assert parse_toml(text) == config and to_toml(from_binary(to_binary(config))) == text
+    assert from_toml(text) == config and to_toml(from_binary(to_binary(config))) == text
     v1 = re.sub(r"\n# The camera these.*?(?=\n# Where)", "", default_config_text(), flags=re.S)
     v1 = v1.replace("version = 2", "version = 1")
-    old = parse_toml(v1, "old.toml")
+    old = from_toml(v1, "old.toml")
     assert old.calibrated_on is None and old.colours == default_config().colours
     with pytest.raises(Exception, match="needs format version 2"):
-        parse_toml(default_config_text().replace("version = 2", "version = 1"), "mixed.toml")
+        from_toml(default_config_text().replace("version = 2", "version = 1"), "mixed.toml")
 
 
 def test_vision_run_on_a_webcam_names_what_it_leaves_once(capsys):

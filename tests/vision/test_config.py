@@ -18,8 +18,8 @@ from vision.config import (
     Rect,
     default_config,
     from_binary,
+    from_toml,
     load_config,
-    parse_toml,
     save_config,
     to_binary,
     to_toml,
@@ -49,15 +49,15 @@ def test_packaged_default_is_valid_and_has_the_soccer_classes():
 )
 def test_toml_binary_toml_is_identical(config):
     text = to_toml(config)
-    again = to_toml(from_binary(to_binary(parse_toml(text))))
+    again = to_toml(from_binary(to_binary(from_toml(text))))
     assert again == text
-    assert parse_toml(text) == dataclasses.replace(
+    assert from_toml(text) == dataclasses.replace(
         config, colours=tuple(sorted(config.colours, key=lambda c: c.bit))
     )
 
 
 def test_colour_classes_are_sorted_by_bit_and_hue_wraps():
-    config = parse_toml(to_toml(RICH))
+    config = from_toml(to_toml(RICH))
     assert config.names == ("orange", "red")
     import numpy as np
 
@@ -109,7 +109,7 @@ def test_bad_toml_is_refused_naming_file_field_and_fix(edit, expected):
     old, new = edit
     assert old in GOOD
     with pytest.raises(ConfigError, match=r"^my\.toml: " + expected):
-        parse_toml(GOOD.replace(old, new, 1), "my.toml")
+        from_toml(GOOD.replace(old, new, 1), "my.toml")
 
 
 def test_more_than_eight_classes_is_refused():
@@ -118,7 +118,7 @@ def test_more_than_eight_classes_is_refused():
         for i in range(9)
     )
     with pytest.raises(ConfigError, match="9 classes; the index image has 8 bits"):
-        parse_toml(to_toml(Config()) + extra, "x.toml")
+        from_toml(to_toml(Config()) + extra, "x.toml")
 
 
 def test_binary_refuses_corruption_truncation_bad_magic_and_version():

@@ -20,6 +20,7 @@ import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from typing import Any
 
 import hal
 from camera_ctl.calibrate import calibrate
@@ -396,13 +397,8 @@ def _add_design_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="camctl",
-        description="Camera self-calibration "
-        "(thesis section 4.4); runs without hardware on sim://.",
-    )
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+def _add_calibrate_command(commands: Any) -> None:
+    """``camctl calibrate``: the one-shot calibration."""
     cal = commands.add_parser("calibrate", help="calibrate exposure, gain and white balance")
     cal.add_argument("--camera", default=DEFAULT_CAMERA, help=f"default {DEFAULT_CAMERA}")
     cal.add_argument(
@@ -432,6 +428,10 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument("--max-frames", type=positive_int, default=60)
     cal.add_argument("--verbose", action="store_true", help="one line per frame even off a TTY")
     cal.set_defaults(run=_calibrate)
+
+
+def _add_identify_command(commands: Any) -> None:
+    """``camctl identify``: the camera driven through an excitation and modelled."""
     ident = commands.add_parser(
         "identify", help="drive the camera through an excitation, write its model"
     )
@@ -460,6 +460,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     _add_design_options(ident)
     ident.set_defaults(run=_identify)
+
+
+def _add_tune_command(commands: Any) -> None:
+    """``camctl tune``: the loops designed for a camera model."""
     tune = commands.add_parser("tune", help="design the PI gains for a camera model")
     tune.add_argument("--plant", required=True, help="camera model from camctl identify")
     tune.add_argument("--out", help="write the new tuning file here")
@@ -467,6 +471,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_design_options(tune)
     tune.set_defaults(run=_tune)
 
+
+def _add_daemon_command(commands: Any) -> None:
+    """``camctl daemon``: continuous calibration behind a control socket."""
     daemon = commands.add_parser("daemon", help="continuous calibration with a control socket")
     daemon.add_argument(
         "--camera",
@@ -504,6 +511,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     add_force_option(daemon)
     daemon.set_defaults(run=_daemon)
+
+
+def _add_clients_command(commands: Any) -> None:
+    """``camctl status|lock|unlock|set``: requests to the daemon."""
     for name, summary in (
         ("status", "the daemon's state, settings, MSV, U and V"),
         ("lock", "keep every control as it is"),
@@ -516,6 +527,20 @@ def build_parser() -> argparse.ArgumentParser:
         client.add_argument("--socket", help="control socket path")
         client.add_argument("--json", action="store_true", help="print the reply as JSON")
         client.set_defaults(run=_client)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="camctl",
+        description="Camera self-calibration "
+        "(thesis section 4.4); runs without hardware on sim://.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_calibrate_command(commands)
+    _add_identify_command(commands)
+    _add_tune_command(commands)
+    _add_daemon_command(commands)
+    _add_clients_command(commands)
     return parser
 
 

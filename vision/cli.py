@@ -22,6 +22,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
+from typing import Any
 
 import hal
 from vision.commandline import add_force_option, apply_config_settings, positive_int, run
@@ -583,14 +584,8 @@ def add_foxglove_options(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="vision",
-        description="Vision system for humanoid "
-        "robots (NAO, Bioloid); runs without hardware on sim://.",
-    )
-    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-
+def _add_run_command(commands: Any) -> None:
+    """``vision run``: the pipeline on a camera, a line (or JSON object) per frame."""
     run_command = commands.add_parser("run", help="run the vision pipeline: detections, frame rate")
     run_command.add_argument(
         "--camera", default=DEFAULT_CAMERA, help=f"camera URI (default {DEFAULT_CAMERA})"
@@ -622,6 +617,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_force_option(run_command)
     run_command.set_defaults(run=_run)
 
+
+def _add_serve_command(commands: Any) -> None:
+    """``vision serve``: the vision loop served to a browser (and to Foxglove)."""
     serve = commands.add_parser(
         "serve",
         help="serve the vision loop to a browser: viewer (/) and colour calibration (/calib)",
@@ -672,6 +670,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_force_option(serve)
     serve.set_defaults(run=_serve)
 
+
+def _add_eval_command(commands: Any) -> None:
+    """``vision eval``: the pipeline scored on a scenario or on labelled frames."""
     evaluation = commands.add_parser("eval", help="score the pipeline on a simulated scenario")
     evaluation.add_argument("--scenario", help="static-ball, ball-toward, ... (the simulator)")
     evaluation.add_argument("--seed", type=int, default=1, help="scenario seed (default 1)")
@@ -702,6 +703,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluation.set_defaults(run=_eval)
 
+
+def _add_capture_command(commands: Any) -> None:
+    """``vision capture``: frames saved as PNG with their ground truth."""
     capture = commands.add_parser("capture", help="save frames as PNG with ground truth JSON")
     capture.add_argument(
         "--camera",
@@ -726,6 +730,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_force_option(capture)
     capture.set_defaults(run=_capture)
 
+
+def _add_record_command(commands: Any) -> None:
+    """``vision record``: frames and their detections to an MCAP recording."""
     record = commands.add_parser(
         "record", help="record frames and their settings to an MCAP file (Foxglove, ROS 2)"
     )
@@ -749,6 +756,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_force_option(record)
     record.set_defaults(run=_record)
 
+
+def _add_recording_command(commands: Any) -> None:
+    """``vision recording repair|annotate``: recordings copied, mended or annotated."""
     recording = commands.add_parser("recording", help="repair or annotate a recording")
     recording_commands = recording.add_subparsers(
         dest="recording_command", required=True, metavar="ACTION"
@@ -771,6 +781,9 @@ def build_parser() -> argparse.ArgumentParser:
     add_profile_option(annotate)
     annotate.set_defaults(run=_recording_annotate)
 
+
+def _add_config_command(commands: Any) -> None:
+    """``vision config show|convert``: configuration files shown or converted."""
     config = commands.add_parser("config", help="show or convert configuration files")
     config_commands = config.add_subparsers(dest="config_command", required=True, metavar="ACTION")
     show = config_commands.add_parser("show", help="print a config file (TOML or binary)")
@@ -782,6 +795,23 @@ def build_parser() -> argparse.ArgumentParser:
     convert.add_argument("input")
     convert.add_argument("output")
     convert.set_defaults(run=_config_convert)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="vision",
+        description="Vision system for humanoid "
+        "robots (NAO, Bioloid); runs without hardware on sim://.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    _add_run_command(commands)
+    _add_serve_command(commands)
+    _add_eval_command(commands)
+    _add_capture_command(commands)
+    _add_record_command(commands)
+    _add_recording_command(commands)
+    _add_config_command(commands)
     return parser
 
 

@@ -44,7 +44,7 @@ import numpy as np
 
 import hal
 from camera_ctl.calibrate import MANUAL, CalibrationError, calibrate
-from camera_ctl.daemon import ContinuousCalibration
+from camera_ctl.continuous import ContinuousCalibration
 from camera_ctl.design import tune
 from camera_ctl.identify import excite, identify
 from camera_ctl.stats import luma_histogram, mean_sample_value, measure, tone_of
@@ -236,7 +236,7 @@ def statistics_cost(config) -> dict[str, float]:
     """Milliseconds per frame of the statistics the loops read (median of 200 frames)."""
     import time
 
-    from camera_ctl.daemon import ContinuousCalibration
+    from camera_ctl.continuous import ContinuousCalibration
 
     with hal.open_camera(uri("normal", 4500, "default")) as camera:
         camera.apply(config.camera)

@@ -59,7 +59,7 @@ def run_area(prop, strategy, seconds: float) -> dict:
 
 def daemon_area(seconds: float) -> dict:
     import hal
-    from camera_ctl.daemon import ContinuousCalibration
+    from camera_ctl.continuous import ContinuousCalibration
     from camera_ctl.errors import ServiceError
     from camera_ctl.service import send, serve
     from camera_ctl.tuning import load_tuning

@@ -58,7 +58,7 @@ def _seeds(text: str) -> list[int]:
 
 def _emulate(args: argparse.Namespace) -> int:
     from hal.emulated.dynamixel import EmulatedServoBus
-    from hal.robot import load_robot_description
+    from hal.robot_description import load_robot_description
 
     ids = args.ids
     if ids is None:

@@ -42,7 +42,7 @@ from hal.micro_rato import BEACON
 from vision.clusters import chain_lines
 from vision.config import Config, load_config
 from vision.errors import ConfigError
-from vision.index import index_image
+from vision.index_image import index_image
 from vision.lut import cached_lut
 from vision.pipeline import colour_mask
 from vision.profile import parse_rules

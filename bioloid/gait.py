@@ -10,7 +10,7 @@ One step swings one leg while the other stands, in four poses (degrees, joint sp
 
 Turning uses the hip yaw the same way: the stance leg's yaw goes from ``+t`` to ``-t`` while its
 foot is planted, which turns the body by ``2t``. The stride ``a`` and turn ``t`` per step come
-from the command; ``hal.robot.Robot.set_pose`` sends each pose in one SYNC_WRITE.
+from the command; ``hal.robot_description.Robot.set_pose`` sends each pose in one SYNC_WRITE.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Maze runs on the robot: the behaviour, the vision and the servos in one loop.
 
 ``run_robot(camera_uri, servo_port)`` runs both Micro-Rato rounds with a camera and a servo bus:
-each step sends the gait's poses through the servo HAL (``hal.robot.Robot`` on
+each step sends the gait's poses through the servo HAL (``hal.robot_description.Robot`` on
 ``hal.servo.DynamixelBus``), reads the head servos' positions and the hip servos' loads back
 (a hip loaded past ``BUMP_LOAD_PERCENT``: a wall held the body), computes the webcam's pose
 from the head (``hal.robots.bioloid``), takes a frame, and lets the behaviour decide. Each
@@ -32,7 +32,7 @@ import hal
 from bioloid.behaviour import MazeBehaviour
 from bioloid.detect import MicroRatoPipeline, default_micro_rato_config
 from bioloid.gait import WalkCommand, standing_pose, step_poses
-from hal.robot import Robot, load_robot_description
+from hal.robot_description import Robot, load_robot_description
 from hal.robots import RobotState
 from hal.robots.bioloid import HEAD_JOINTS, WEBCAM, camera_pose, head_angles, head_joints
 from hal.servo import DynamixelBus

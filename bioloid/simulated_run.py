@@ -3,8 +3,8 @@
 ``run_maze(seed)`` runs both Micro-Rato rounds of ``bioloid.run.MazeLoop`` in the simulated
 maze ``seed``: the simulated webcam (``sim://maze``) shows the maze from where the simulated
 robot is; the behaviour's commands become gait poses sent through the servo HAL
-(``hal.robot.Robot`` on ``hal.servo.DynamixelBus``, the real dynamixel-sdk) to emulated AX-12A
-servos on a pseudo-terminal (``hal.emulated.dynamixel``); the simulated body
+(``hal.robot_description.Robot`` on ``hal.servo.DynamixelBus``, the real dynamixel-sdk) to
+emulated AX-12A servos on a pseudo-terminal (``hal.emulated.dynamixel``); the simulated body
 (``hal.sim.bioloid_body``) moves the robot from the poses the servos received; the head servos'
 positions, read back through the HAL, aim the webcam. Simulated time runs at ``POSE_S`` per
 gait pose (four poses a step), so a run takes the time it would take the robot, whatever the
@@ -36,7 +36,7 @@ from bioloid.run import (
     run_rounds,
 )
 from hal.emulated.dynamixel import EmulatedServoBus
-from hal.robot import Robot, load_robot_description
+from hal.robot_description import Robot, load_robot_description
 from hal.robots import RobotState
 from hal.robots.bioloid import WEBCAM
 from hal.servo import DynamixelBus

@@ -8,7 +8,7 @@ configure / process / prepare) and the step that runs them; ``camera_ctl.exposur
 loops see it (delays, tone curve, black level, control responses), ``camera_ctl.identify``
 measures it from the camera's own frames, ``camera_ctl.design`` designs the gains for it with
 python-control; ``camera_ctl.calibrate`` runs the loops
-once, ``camera_ctl.daemon`` on every frame with hysteresis, and ``camera_ctl.service`` serves
+once, ``camera_ctl.continuous`` on every frame with hysteresis, and ``camera_ctl.service`` serves
 the daemon's control socket; ``camctl`` is the command. Errors derive from
 ``CameraControlError`` (``camera_ctl.errors``).
 """

@@ -13,7 +13,7 @@ what was last written. Each keeps its own ``WriteHistory`` and the delays of the
 (``camera_ctl.plant``), and so knows what a frame was exposed with from its sequence number.
 
 ``run_step`` is the step the one-shot calibration (``camera_ctl.calibrate``) and the daemon
-(``camera_ctl.daemon``) share: every algorithm's ``process``, then every ``prepare``.
+(``camera_ctl.continuous``) share: every algorithm's ``process``, then every ``prepare``.
 """
 
 from __future__ import annotations

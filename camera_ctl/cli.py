@@ -282,7 +282,7 @@ _frame_rate = _number_type(lambda v: 0 < v <= 1000, "frames a second in (0, 1000
 
 
 def _daemon(args: argparse.Namespace) -> int:
-    from camera_ctl.daemon import ContinuousCalibration
+    from camera_ctl.continuous import ContinuousCalibration
     from camera_ctl.service import serve
 
     path = Path(args.config) if args.config else None

@@ -1,6 +1,6 @@
 """The calibration daemon's service: the camera loop and a local control socket.
 
-``serve`` runs a ``camera_ctl.daemon.ContinuousCalibration`` on a camera, one frame at a time,
+``serve`` runs a ``camera_ctl.continuous.ContinuousCalibration`` on a camera, one frame at a time,
 and answers a Unix socket (one JSON object per line each way): ``camctl status``, ``lock``,
 ``unlock``, ``set CONTROL=VALUE``, ``set CONTROL=auto``. Commands that change the loops are
 checked in the socket's thread and queued to the camera loop, so only that thread touches the
@@ -44,7 +44,7 @@ from pathlib import Path
 from typing import Any
 
 import hal
-from camera_ctl.daemon import LOOP_CONTROLS, ContinuousCalibration
+from camera_ctl.continuous import LOOP_CONTROLS, ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
 from hal.datafile import loads_json
 from vision.config import Config

@@ -56,7 +56,7 @@ class WhiteBalanceTuning:
 
 @dataclass(frozen=True, slots=True)
 class DaemonTuning:
-    """Hysteresis of the continuous calibration (``camera_ctl.daemon``): once converged it
+    """Hysteresis of the continuous calibration (``camera_ctl.continuous``): once converged it
     starts searching again only when the soft MSV is farther than ``msv_leave`` from its target,
     the linear light level (``camera_ctl.stats.linear_level``: black level and tone curve undone)
     has moved by more than ``level_leave`` in ln from where it converged (a fifth: halving the

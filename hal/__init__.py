@@ -38,7 +38,7 @@ from hal.uri import CameraUri, open_camera, parse_uri, register_scheme, schemes
 
 register_scheme(
     "nao",
-    "hal.nao:open_nao_camera",
+    "hal.nao_camera:open_nao_camera",
     "NAO head cameras over V4L2 + I2C camera select, e.g. nao:///dev/video0?camera=lower",
 )
 register_scheme("uvc", "hal.uvc:open_uvc_camera", "any V4L2 webcam, e.g. uvc:///dev/video0")

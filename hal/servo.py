@@ -6,7 +6,7 @@ Layered as pypot does it:
 2. ``DynamixelBus``, the IO object: one lock around the port (the SDK has none, only an
    ``is_using`` flag that makes a second thread's call fail), named registers of the AX-12A
    control table in physical units, errors turned into exceptions;
-3. controller loops and robots on top (``hal.robot``: a robot described by a file).
+3. controller loops and robots on top (``hal.robot_description``: a robot described by a file).
 
 Units: positions in degrees, 0 at the centre of the 300 degree range (raw 512), positive
 counter-clockwise; speeds in degrees per second; load and torque in percent of the maximum;

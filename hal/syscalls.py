@@ -1,9 +1,10 @@
 """The one layer through which the real camera backends reach the kernel.
 
-``hal.v4l2``, ``hal.nao`` and ``hal.uvc`` never call ``os.open``, ``fcntl.ioctl``, ``mmap`` or
-``select`` themselves: they call the methods of a ``Syscalls`` object. On a robot that is
-``LinuxSyscalls``, a thin pass-through; in tests (and with ``emulate=1`` in a camera URI) it is
-``hal.emulated.kernel.EmulatedKernel``, which keeps the state machines of the V4L2 and I2C drivers.
+``hal.v4l2``, ``hal.nao_camera`` and ``hal.uvc`` never call ``os.open``, ``fcntl.ioctl``,
+``mmap`` or ``select`` themselves: they call the methods of a ``Syscalls`` object. On a robot
+that is ``LinuxSyscalls``, a thin pass-through; in tests (and with ``emulate=1`` in a camera
+URI) it is ``hal.emulated.kernel.EmulatedKernel``, which keeps the state machines of the V4L2
+and I2C drivers.
 The backend code above this layer is the same in both cases.
 
 ``installed(layer)`` makes a layer the one ``current()`` returns, for code such as

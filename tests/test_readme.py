@@ -32,7 +32,7 @@ def test_files_the_readme_names_exist():
         "hal/recording.py",
         "hal/testing.py",
         "hal/servo.py",
-        "hal/robot.py",
+        "hal/robot_description.py",
         "hal/emulated/dynamixel.py",
         "bioloid/detect.py",
         "bioloid/data/micro-rato-profile.toml",

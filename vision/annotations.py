@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from vision.index import subsampling
+from vision.index_image import subsampling
 from vision.pipeline import Detections
 
 #: RGBA, 0..1, as Foxglove's ``Color``.

@@ -44,7 +44,7 @@ from vision.annotations import (
     ros2_image_annotations,
 )
 from vision.config import Config
-from vision.index import paint
+from vision.index_image import paint
 from vision.pipeline import Detections, Pipeline
 
 BALL_TOPIC = "/vision/ball"

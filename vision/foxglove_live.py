@@ -49,7 +49,7 @@ from vision.annotations import (
 )
 from vision.config import Config
 from vision.errors import VisionError
-from vision.index import paint
+from vision.index_image import paint
 from vision.pipeline import Detections
 
 log = logging.getLogger(__name__)

@@ -50,7 +50,7 @@ from hal.geometry import CameraPose
 from vision import colour_tools
 from vision.daemon_link import DaemonUnreachable, ask_daemon
 from vision.errors import VisionError
-from vision.index import classify, palette
+from vision.index_image import classify, palette
 from vision.label_desk import LabelDesk
 from vision.live_calibration import LiveCalibration, class_json
 from vision.pipeline import Detections, Pipeline

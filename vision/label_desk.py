@@ -29,7 +29,7 @@ import hal
 from vision.colorspace import yuyv_to_rgb
 from vision.config import Config
 from vision.errors import VisionError
-from vision.index import subsampling
+from vision.index_image import subsampling
 from vision.labelling import LabelSource, LabelStore, check_label
 from vision.pipeline import Pipeline
 from vision.profile import Profile

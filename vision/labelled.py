@@ -29,13 +29,13 @@ of the goals the frame shows, at least one post of each; a frame without the key
 for goals.
 
 Scored as ``vision.evaluate`` scores the simulator, in index-image pixels (half a 640x480
-image's size, a 320x240 image's own: ``vision.index.subsampling``): a reported ball is **right**
-when its centre lies in a labelled ball's disc (radius at least 2 px); the **detection rate** is
-the share of frames with a fully visible labelled ball whose reported ball is right (per frame:
-the pipeline reports one ball, a field has one); a reported ball that is not right is a **false
-ball**. A goal is **found** in a frame labelled with it when a goal of that colour is reported;
-a reported goal of a colour the frame's ``goals`` lack is a **false goal**. Frames are
-unrelated, so no tracking, and no camera pose: the size checks are off.
+image's size, a 320x240 image's own: ``vision.index_image.subsampling``): a reported ball is
+**right** when its centre lies in a labelled ball's disc (radius at least 2 px); the **detection
+rate** is the share of frames with a fully visible labelled ball whose reported ball is right
+(per frame: the pipeline reports one ball, a field has one); a reported ball that is not right
+is a **false ball**. A goal is **found** in a frame labelled with it when a goal of that colour
+is reported; a reported goal of a colour the frame's ``goals`` lack is a **false goal**. Frames
+are unrelated, so no tracking, and no camera pose: the size checks are off.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ from hal.raw_frames import (
 from vision.colorspace import rgb_to_yuyv
 from vision.errors import VisionError
 from vision.figures import median, rate
-from vision.index import subsampling
+from vision.index_image import subsampling
 from vision.miss_reasons import explain_frame, rule_counts
 from vision.pipeline import Pipeline
 

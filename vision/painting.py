@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from vision.config import Config
-from vision.index import draw_circle, draw_cross, paint
+from vision.index_image import draw_circle, draw_cross, paint
 from vision.pipeline import Detections
 
 

@@ -1,7 +1,7 @@
 """The NAO soccer vision pipeline: from a YUYV frame to validated objects.
 
 Each stage states the data it requires and the data it provides (as B-Human's modules do),
-declared in its own module beside the code that does the work (``vision.index.INDEX_STAGE``,
+declared in its own module beside the code that does the work (``vision.index_image.INDEX_STAGE``,
 ``vision.ball.BALL_STAGE``, ``vision.goals.GOALS_STAGE``, ...) and bound here to it, so the data
 flow reads off the modules and the table below (which ``tests/vision/test_stages.py`` keeps the
 same as the declarations), and a pipeline whose stage needs something no earlier stage provides
@@ -46,7 +46,7 @@ from vision.ball import BALL_STAGE, BallDetector
 from vision.config import Config
 from vision.errors import VisionError
 from vision.goals import GOALS_STAGE, Goal, GoalDetector
-from vision.index import INDEX_STAGE, classify, index_shape
+from vision.index_image import INDEX_STAGE, classify, index_shape
 from vision.lut import cached_lut, give_way
 from vision.objects import (
     BALL_POSITION_STAGE,

@@ -24,7 +24,7 @@ from vision.pipeline import Detections
 #: A team-mate's ball older than this is not worth reporting (the ball moves).
 TEAM_BALL_MAX_AGE_MS = 2000.0
 LINE_POINTS = 32  # as many as the record holds
-INDEX_SUBSAMPLE = 2  # vision.index makes the index image at half the frame's width and height
+INDEX_SUBSAMPLE = 2  # vision.index_image makes the index image at half the frame's width and height
 NAN = float("nan")
 
 

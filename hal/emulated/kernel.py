@@ -4,7 +4,7 @@ Device nodes (``hal.emulated.v4l2_driver.EmulatedVideoDevice``,
 ``hal.emulated.i2c.EmulatedI2cAdapter``)
 are added under paths such as ``/dev/video0``; ``open`` hands out descriptors for them, and
 ``ioctl``, ``mmap`` and ``wait_readable`` go to the node the descriptor belongs to. The real
-backends (``hal.v4l2``, ``hal.nao``, ``hal.uvc``) run unchanged on top.
+backends (``hal.v4l2``, ``hal.nao_camera``, ``hal.uvc``) run unchanged on top.
 
 It also keeps the books a leak test needs: ``open_fds`` (descriptors not closed) and
 ``live_mappings`` (buffer mappings not unmapped). Buffer memory is a real ``memfd`` mapped into

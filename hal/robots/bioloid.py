@@ -2,7 +2,7 @@
 
 The webcam sits ``CAMERA_FORWARD`` ahead of the pan axis at ``CAMERA_HEIGHT`` above the floor
 (the Micro-Rato build of the thesis's chapter 5). The head servos ``head_pan`` and
-``head_tilt`` are in the robot description's joint degrees (``hal.robot``): pan left
+``head_tilt`` are in the robot description's joint degrees (``hal.robot_description``): pan left
 positive, tilt *up* positive, as the servos are mounted; ``head_angles`` turns them into the
 ``RobotState`` convention (pitch down positive, radians).
 """

@@ -27,7 +27,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from hal.robot import RobotDescription
+from hal.robot_description import RobotDescription
 from hal.robots import RobotState
 from hal.robots.bioloid import FOOTPRINT_RADIUS, HEAD_JOINTS, LEG_LENGTH_M, head_angles
 from hal.servo import AX12A_REGISTERS

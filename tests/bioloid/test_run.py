@@ -18,7 +18,7 @@ from bioloid.run import BELIEF_TOPIC, robot_description_path
 from bioloid.simulated_run import run_maze
 from hal.emulated.dynamixel import EmulatedServoBus
 from hal.recording import RecordingReader
-from hal.robot import Robot, load_robot_description
+from hal.robot_description import Robot, load_robot_description
 from hal.robots import RobotState
 from hal.servo import DynamixelBus
 from hal.sim.bioloid_body import WalkingModel

@@ -13,7 +13,7 @@ import time
 import pytest
 
 import hal
-from camera_ctl.daemon import ContinuousCalibration
+from camera_ctl.continuous import ContinuousCalibration
 from camera_ctl.errors import ServiceError
 from camera_ctl.service import send, serve
 from camera_ctl.tuning import load_tuning

@@ -12,7 +12,7 @@ import v4l2
 
 import hal
 from camera_ctl.calibrate import calibrate
-from camera_ctl.daemon import ContinuousCalibration
+from camera_ctl.continuous import ContinuousCalibration
 from camera_ctl.errors import CameraControlError
 from camera_ctl.loops import choose_loops
 from camera_ctl.tuning import load_tuning

@@ -20,7 +20,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 
 import hal
-from camera_ctl.daemon import ContinuousCalibration
+from camera_ctl.continuous import ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
 from camera_ctl.service import MAX_CLIENTS, MAX_REQUEST_BYTES, default_socket_path, send, serve
 from camera_ctl.tuning import load_tuning
@@ -292,7 +292,7 @@ def test_the_daemon_takes_its_signals_before_its_socket_exists(tmp_path, monkeyp
     before its handler would kill it. The handlers are in place when the socket is made, and
     put back when the daemon stops."""
     import camera_ctl.service as service
-    from camera_ctl.daemon import ContinuousCalibration
+    from camera_ctl.continuous import ContinuousCalibration
     from camera_ctl.tuning import load_tuning
     from vision.config import default_config
 

@@ -8,7 +8,7 @@ import pytest
 import serial
 
 from hal.emulated.dynamixel import EmulatedServoBus, packet
-from hal.robot import (
+from hal.robot_description import (
     JointLimitError,
     Robot,
     RobotDescriptionError,

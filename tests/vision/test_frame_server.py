@@ -26,7 +26,7 @@ from vision.frame_client import (
     raw_connection,
     send_text_frame,
 )
-from vision.index import index_image
+from vision.index_image import index_image
 from vision.lut import build_lut
 from vision.server_requests import Malformed, parse_request
 from vision.stream_protocol import (
@@ -445,7 +445,7 @@ def test_a_recording_that_fills_the_disk_says_so_and_stops_nothing(tmp_path, mon
 def test_the_viewer_shows_the_calibration_daemon_on_the_same_camera(tmp_path):
     import threading
 
-    from camera_ctl.daemon import ContinuousCalibration
+    from camera_ctl.continuous import ContinuousCalibration
     from camera_ctl.service import serve
     from camera_ctl.tuning import load_tuning
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from vision.config import default_config
-from vision.index import (
+from vision.index_image import (
     classify,
     draw_circle,
     draw_cross,

@@ -183,7 +183,7 @@ class ContinuousCalibration:
             return measure(frame.yuyv, (r.x, r.y, r.width, r.height), **tone)
         stats = measure(frame.yuyv, **tone)
         if self.white_source == "lut":
-            from vision.index import index_image
+            from vision.index_image import index_image
 
             white = (index_image(frame.yuyv, self.lut) & self._white_mask) != 0
             self._last_white = lut_white(frame.yuyv, white)

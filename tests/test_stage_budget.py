@@ -36,7 +36,7 @@ def test_the_architecture_page_shows_the_budget_the_benchmark_checks():
 
 
 def test_the_benchmark_times_a_folder_of_labelled_frames_and_names_stages_over_budget(
-    tmp_path, capsys
+    tmp_path, capsys, monkeypatch
 ):
     frames = []
     with hal.open_camera("sim://spl?scenario=goal-view&seed=1") as camera:
@@ -50,9 +50,12 @@ def test_the_benchmark_times_a_folder_of_labelled_frames_and_names_stages_over_b
         json.dumps({"format": "humanoid-vision-labels", "version": 1, "frames": frames})
     )
     module = _benchmark()
+    # one buffer a frame: a test times nothing, so the copies beyond the cache are not needed
+    monkeypatch.setattr(module, "largest_cache_bytes", lambda: 1)
     assert module.main(["--frames", str(tmp_path), "--no-sim", "--passes", "1", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["real_distinct_frames"] == 2 and out["real_width"] == 640
+    assert out["real_buffers_mib"] < 2
     for stage in module.STAGES:
         assert out[f"real_lut8_{stage}_ms"] >= 0.0
     assert out["real_opencv_ms"] > 0 and "cores" in out["machine"]

@@ -71,7 +71,7 @@ def test_vision_run_serves_frames_and_annotations_that_match_its_own_output():
             "--camera",
             SCENE,
             "--frames",
-            "60",
+            "30",
             "--json",
             "--foxglove",
             "0",

@@ -6,8 +6,6 @@ noise) with the packaged config and profile, as ``vision eval`` runs it.
 
 from __future__ import annotations
 
-import pytest
-
 from hal.sim.scenarios import make_scenario
 from vision.config import default_config
 from vision.evaluate import evaluate
@@ -40,7 +38,9 @@ def test_a_ball_at_the_robots_feet_is_always_found():
     assert ev.ball_false_positives == 0
 
 
-@pytest.mark.parametrize("sensor", ["default", "nao-v3"])
-def test_a_red_hoop_and_red_feet_are_not_balls(sensor):
-    ev = _evaluate("no-ball", sensor)
+def test_a_red_hoop_and_red_feet_are_not_balls():
+    # Through nao-v3, whose noise makes red shade into orange: the harder of the two sensors.
+    # The clean sensor's run (42 s of CI for the same frames) is in the README's simulator
+    # table, which benchmarks and closing notes re-run.
+    ev = _evaluate("no-ball", "nao-v3")
     assert ev.ball_false_positives <= 0.01 * ev.frames

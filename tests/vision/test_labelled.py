@@ -106,7 +106,7 @@ def test_goals_are_scored_in_frames_labelled_for_them(tmp_path, capsys):
     frames = []
     for uri, goals, keep in (
         ("sim://spl?scenario=goal-view&seed=1", ["yellow"], range(50, 90, 8)),
-        ("sim://spl?scenario=centre-circle&seed=1", [], range(0, 150, 30)),
+        ("sim://spl?scenario=centre-circle&seed=1", [], range(0, 50, 10)),  # it has no goal
     ):
         with hal.open_camera(uri) as camera:
             camera.apply(config.camera)

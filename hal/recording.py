@@ -62,7 +62,8 @@ from hal.errors import RecordingError
 from hal.frame import Frame
 from hal.settings import BOOLEAN_CONTROLS, CameraSettings
 
-_TIME = """
+#: The ``builtin_interfaces/Time`` definition a ros2msg schema that stamps its messages ends with.
+TIME_DEFINITION = """
 ================================================================================
 MSG: builtin_interfaces/Time
 int32 sec
@@ -82,7 +83,7 @@ uint8[] data
 MSG: std_msgs/Header
 builtin_interfaces/Time stamp
 string frame_id"""
-    + _TIME,
+    + TIME_DEFINITION,
 )
 
 SETTINGS_SCHEMA = (
@@ -92,7 +93,7 @@ uint32 sequence
 string camera
 string[] controls
 int32[] values"""
-    + _TIME,
+    + TIME_DEFINITION,
 )
 
 DESCRIPTION_SCHEMA = (
@@ -147,8 +148,9 @@ def camera_of(topic: str) -> str | None:
     return parts[2] if len(parts) == 4 and parts[1] == "camera" else None
 
 
-def _stamp(ns: int) -> dict[str, int]:
-    sec, nanosec = divmod(ns, 1_000_000_000)
+def ros_time(ns: int) -> dict[str, int]:
+    """``builtin_interfaces/Time`` of a time in nanoseconds, for the CDR writer."""
+    sec, nanosec = divmod(int(ns), 1_000_000_000)
     return {"sec": sec, "nanosec": nanosec}
 
 
@@ -268,7 +270,7 @@ class Recorder:
     def write(self, frame: Frame) -> None:
         """Append one frame and the settings it was taken with."""
         settings = frame.settings.as_dict()
-        stamp = _stamp(frame.timestamp_ns)
+        stamp = ros_time(frame.timestamp_ns)
         t, seq = frame.timestamp_ns + self._wall_offset_ns, frame.sequence
         self._writer.write_message(
             settings_topic(frame.camera),

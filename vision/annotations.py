@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from hal.recording import TIME_DEFINITION, ros_time
 from vision.index_image import subsampling
 from vision.pipeline import Detections
 
@@ -137,11 +138,7 @@ def _index_rows(detections: Detections, frame_width: int, index_width: int) -> f
 
 # --- ROS 2 (recordings) ------------------------------------------------------------------
 
-_TIME = """
-================================================================================
-MSG: builtin_interfaces/Time
-int32 sec
-uint32 nanosec"""
+_TIME = TIME_DEFINITION.rstrip("\n")  # more definitions follow it here
 _COLOR = """
 ================================================================================
 MSG: foxglove_msgs/Color
@@ -214,11 +211,6 @@ float64 z"""
 )
 
 
-def _stamp(ns: int) -> dict[str, int]:
-    sec, nanosec = divmod(int(ns), 1_000_000_000)
-    return {"sec": sec, "nanosec": nanosec}
-
-
 def _colour(c: Rgba) -> dict[str, float]:
     return {"r": c[0], "g": c[1], "b": c[2], "a": c[3]}
 
@@ -226,7 +218,7 @@ def _colour(c: Rgba) -> dict[str, float]:
 def ros2_image_annotations(shapes: Shapes, stamp_ns: int) -> dict[str, Any]:
     """``shapes`` as a ``foxglove_msgs/msg/ImageAnnotations`` message (a dict for the CDR
     writer), stamped ``stamp_ns`` (the frame's own time, so the panel pairs them)."""
-    t = _stamp(stamp_ns)
+    t = ros_time(stamp_ns)
     return {
         "circles": [
             {

@@ -34,7 +34,7 @@ import numpy as np
 
 import hal
 from hal.errors import RecordingError
-from hal.recording import IMAGE_SCHEMA, Recorder, RecordingReader
+from hal.recording import IMAGE_SCHEMA, Recorder, RecordingReader, ros_time
 from vision.annotations import (
     BALL_FRAME,
     IMAGE_ANNOTATIONS_SCHEMA,
@@ -65,11 +65,6 @@ def detection_topics(cameras: tuple[str, ...]) -> dict[str, tuple[str, str]]:
         topics[annotations_topic(camera)] = IMAGE_ANNOTATIONS_SCHEMA
         topics[index_topic(camera)] = IMAGE_SCHEMA
     return topics
-
-
-def _stamp(ns: int) -> dict[str, int]:
-    sec, nanosec = divmod(int(ns), 1_000_000_000)
-    return {"sec": sec, "nanosec": nanosec}
 
 
 class DetectionRecorder:
@@ -124,7 +119,7 @@ class DetectionRecorder:
             rec.write_message(
                 index_topic(frame.camera),
                 {
-                    "header": {"stamp": _stamp(stamp), "frame_id": frame.camera},
+                    "header": {"stamp": ros_time(stamp), "frame_id": frame.camera},
                     "height": h,
                     "width": w,
                     "encoding": "rgb8",
@@ -139,7 +134,7 @@ class DetectionRecorder:
             rec.write_message(
                 BALL_TOPIC,
                 {
-                    "header": {"stamp": _stamp(stamp), "frame_id": BALL_FRAME},
+                    "header": {"stamp": ros_time(stamp), "frame_id": BALL_FRAME},
                     "point": {"x": point[0], "y": point[1], "z": 0.0},
                 },
                 stamp,

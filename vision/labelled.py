@@ -160,7 +160,7 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
             LabelledFrame(
                 file,
                 index,
-                tuple(_ball(where, b) for b in balls),
+                tuple(labelled_ball(where, b) for b in balls),
                 None if goals is None else tuple(goals),
                 size,
             )
@@ -168,7 +168,8 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
     return out
 
 
-def _ball(where: str, item: Any) -> LabelledBall:
+def labelled_ball(where: str, item: Any) -> LabelledBall:
+    """One ball of a label (``{x, y, r, full}``), checked; a ``VisionError`` names ``where``."""
     if not isinstance(item, dict) or set(item) - {"x", "y", "r", "full"}:
         raise _fail(where, 'each ball is {"x": .., "y": .., "r": .., "full": true/false}')
     try:

@@ -13,7 +13,6 @@ files in the folder left as they were.
 from __future__ import annotations
 
 import json
-import math
 import os
 from collections import OrderedDict
 from collections.abc import Iterator, Sequence
@@ -29,7 +28,7 @@ from hal.recording import RecordingReader
 from hal.replay import ReplayCamera
 from vision.atomic import atomic_write
 from vision.errors import VisionError
-from vision.labelled import LABELS_FILE, LABELS_FORMAT
+from vision.labelled import LABELS_FILE, LABELS_FORMAT, labelled_ball
 
 #: Frames of a recording kept decoded, so that stepping back and forth is quick.
 CACHED_FRAMES = 32
@@ -116,19 +115,14 @@ def check_label(item: Any, goal_colours: Sequence[str]) -> dict[str, Any]:
     if not isinstance(balls, list) or len(balls) > 8:
         raise ValueError("balls: a list of at most 8")
     out_balls = []
-    for ball in balls:
-        if not isinstance(ball, dict):
-            raise ValueError("each ball is {x, y, r, full}")
-        try:
-            x, y, r = (float(ball[k]) for k in ("x", "y", "r"))
-        except (KeyError, TypeError, ValueError):
-            raise ValueError("a ball needs numbers x, y and r") from None
-        if not all(math.isfinite(v) for v in (x, y, r)) or r <= 0:
-            raise ValueError("a ball needs finite x, y and a radius > 0")
-        full = ball.get("full", True)
-        if not isinstance(full, bool):
-            raise ValueError("full is true or false")
-        out_balls.append({"x": round(x, 1), "y": round(y, 1), "r": round(r, 1), "full": full})
+    for k, ball in enumerate(balls):
+        try:  # the labels file's own check of a ball, so the page saves only what loads
+            b = labelled_ball(f"ball {k}", ball)
+        except VisionError as exc:
+            raise ValueError(str(exc)) from None
+        out_balls.append(
+            {"x": round(b.x, 1), "y": round(b.y, 1), "r": round(b.r, 1), "full": b.full}
+        )
     out: dict[str, Any] = {"balls": out_balls}
     goals = item.get("goals")
     if goals is not None:

@@ -94,6 +94,7 @@ POST_RULES = (
     "min_colour",
     "width_tolerance",
 )
+_MIN_CARPET = POST_RULES.index("min_carpet")
 
 #: Most column groups one colour is searched for in a frame (the rest are ignored).
 MAX_GROUPS = 160
@@ -110,7 +111,11 @@ def column_runs(
 ) -> None:
     """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged): its
     first and last row (``tops[x] = -1`` where the column has none). Read row by row, as the
-    image lies in memory, with each column's open run in ``scratch`` (3, w)."""
+    image lies in memory, with each column's open run in ``scratch`` (3, w).
+
+    The inner loop has no branch: each step is a select on whole rows, which the compiler
+    turns into vector instructions (2.8x faster on real frames than the same rules written
+    with ``if``; ``benchmarks/stage_budget.toml``)."""
     h, w = index.shape
     start, last, best = scratch[0], scratch[1], scratch[2]
     for x in range(w):
@@ -118,14 +123,18 @@ def column_runs(
     for y in range(h):
         row = index[y]
         for x in range(w):
-            if row[x] & colour:
-                if start[x] < 0:
-                    start[x] = y
-                last[x] = y
-            elif start[x] >= 0 and y - last[x] > max_gap:
-                if last[x] - start[x] + 1 > best[x]:
-                    best[x], tops[x], bottoms[x] = last[x] - start[x] + 1, start[x], last[x]
-                start[x] = -1
+            hit = (row[x] & colour) != 0
+            s, t = start[x], last[x]
+            opened = s >= 0
+            # a run ends where the colour has been missing for more than max_gap rows
+            close = (not hit) and opened and (y - t > max_gap)
+            better = close and t - s + 1 > best[x]
+            best[x] = t - s + 1 if better else best[x]
+            tops[x] = s if better else tops[x]
+            bottoms[x] = t if better else bottoms[x]
+            s = y if hit and not opened else s
+            start[x] = -1 if close else s
+            last[x] = y if hit else t
     for x in range(w):
         if start[x] >= 0 and last[x] - start[x] + 1 > best[x]:
             tops[x], bottoms[x] = start[x], last[x]
@@ -257,6 +266,61 @@ def join_occluded(
     joined = np.zeros(len(rows), dtype=np.bool_)
     m = _join_occluded(rows, float(min_width), float(min_height), out, joined)
     return out[:m].copy(), joined[:m].copy()
+
+
+@numba.njit(cache=True, boundscheck=False)
+def judge_groups(
+    rows: np.ndarray,
+    occluded: np.ndarray,
+    h: int,
+    min_rise: float,
+    min_cut_height: float,
+    min_width: float,
+    min_height: float,
+    min_elongation: float,
+    min_carpet: float,
+    min_sink: float,
+    min_colour: float,
+    failed: np.ndarray,
+    paired: np.ndarray,
+) -> None:
+    """``POST_RULES`` but the width's, in their order, on each measured group (``rows`` of
+    ``measure_groups``, after ``join_occluded``): into ``failed`` the index of the first rule
+    it fails (-1: none), into ``paired`` whether it may still be a post in a pair. Compiled:
+    written with numpy, these few dozen rows a frame cost more than finding them.
+    ``min_sink`` is the profile's less its ``base_blur``."""
+    for k in range(rows.shape[0]):
+        top, base, edge = rows[k, _TOP], rows[k, _BASE], rows[k, _EDGE]
+        width, height = rows[k, _X1] - rows[k, _X0] + 1, base - top + 1
+        cut = top <= 0
+        # Cut by the image's top edge, a post shows only its lower part, whose shape says
+        # little; that it rises above the carpet's edge says it stands up. Where the carpet
+        # fills the top row too, neither can be seen: it must then be tall and thin.
+        edge_seen = edge >= min_rise
+        checks = (
+            # (a post's top is above the camera, so above the carpet's far edge: one whose
+            # top is in view below a carpet that fills the top row is a cable or a leg)
+            (edge - top >= min_rise) if edge_seen else (cut and height >= min_cut_height),
+            width >= min_width,
+            cut or height >= min_height,
+            (cut and edge_seen) or height >= min_elongation * width,
+            rows[k, _CARPET] >= min_carpet and base < h - 1 and base - edge >= min_sink,
+            rows[k, _FILL] >= min_colour,
+        )
+        first = -1
+        for rule in range(len(checks)):
+            if not checks[rule]:
+                first = rule
+                break
+        failed[k] = first
+        # The lower end of a post far away, below a frame's top edge the carpet also reaches:
+        # too short to be sure of alone, a post where its pair is found (with the pose, when
+        # its width fits too). A post whose lower part something in front hides
+        # (``join_occluded``) may have its foot hidden too: without the carpet below, a post
+        # only where its pair is found.
+        far_end = first == 0 and cut and not edge_seen and checks[1] and checks[4] and checks[5]
+        hidden_foot = occluded[k] and first == _MIN_CARPET and checks[5]
+        paired[k] = far_end or hidden_foot
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -570,46 +634,38 @@ class GoalDetector:
                 # the neighbouring field's goal, behind this one's, is placed beyond its edge.
                 beyond = row_of_foot < rows[hidden, _EDGE] + r.min_sink - r.hidden_foot_margin
                 paired[np.flatnonzero(hidden)[beyond]] = False
-        fits = self._fits(rows, expected, index.shape[1])
-        failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
-        paired &= ~np.isnan(expected) & fits
+            fits = self._fits(rows, expected, index.shape[1])
+            failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
+            paired &= ~np.isnan(expected) & fits
+        else:  # no width to check; and a post in a pair only is one only with the pose
+            paired[:] = False
         return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
 
     def _judge(
         self, rows: np.ndarray, occluded: np.ndarray, h: int, w: int
     ) -> tuple[np.ndarray, np.ndarray]:
         """The post rules but the width's on measured groups: per group the first rule failed
-        (an index into ``POST_RULES``, -1: none), and whether it may be a post in a pair."""
+        (an index into ``POST_RULES``, -1: none), and whether it may be a post in a pair
+        (``judge_groups``)."""
         r = self.rules
-        top, base = rows[:, _TOP], rows[:, _BASE]
-        edge, carpet, fill = rows[:, _EDGE], rows[:, _CARPET], rows[:, _FILL]
-        width, height = rows[:, _X1] - rows[:, _X0] + 1, base - top + 1
-        cut = top <= 0
-        # Cut by the image's top edge, a post shows only its lower part, whose shape says
-        # little; that it rises above the carpet's edge says it stands up. Where the carpet
-        # fills the top row too, neither can be seen: it must then be tall and thin.
-        edge_seen = edge >= r.min_rise
-        checks = (
-            # (a post's top is above the camera, so above the carpet's far edge: one whose
-            # top is in view below a carpet that fills the top row is a cable or a leg)
-            np.where(edge_seen, edge - top >= r.min_rise, cut & (height >= r.min_cut_height)),
-            width >= r.min_width,
-            cut | (height >= r.min_height),
-            (cut & edge_seen) | (height >= r.min_elongation * width),
-            (carpet >= r.min_carpet) & (base < h - 1) & (base - edge >= r.min_sink - r.base_blur),
-            fill >= r.min_colour,
+        failed = np.empty(len(rows), dtype=np.int64)
+        paired = np.empty(len(rows), dtype=np.bool_)
+        judge_groups(
+            rows,
+            occluded,
+            h,
+            float(r.min_rise),
+            float(r.min_cut_height),
+            float(r.min_width),
+            float(r.min_height),
+            float(r.min_elongation),
+            float(r.min_carpet),
+            float(r.min_sink - r.base_blur),
+            float(r.min_colour),
+            failed,
+            paired,
         )
-        failed = np.full(len(rows), -1, dtype=np.int64)
-        for k in range(len(checks) - 1, -1, -1):  # the first rule failed wins
-            failed[~checks[k]] = k
-        # The lower end of a post far away, below a frame's top edge the carpet also reaches:
-        # too short to be sure of alone, a post where its pair is found (with the pose, when
-        # its width fits too).
-        paired = (failed == 0) & cut & ~edge_seen & checks[1] & checks[4] & checks[5]
-        # A post whose lower part something in front hides (``join_occluded``) may have its
-        # foot hidden too: without the carpet below, a post only where its pair is found.
-        hidden_foot = occluded & (failed == POST_RULES.index("min_carpet")) & checks[5]
-        return failed, paired | hidden_foot
+        return failed, paired
 
     def _fits(self, rows: np.ndarray, expected: np.ndarray, w: int) -> np.ndarray:
         """Whether each group is as wide as a post where it stands (true where that is not

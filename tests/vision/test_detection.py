@@ -136,6 +136,25 @@ def test_a_hoops_arc_and_orange_on_a_red_shell_are_not_balls(pipeline):
     assert d.ball is None and d.ball_candidates[0].rejected_by == "max_reject"
 
 
+def test_the_curved_rim_of_a_red_robot_part_is_not_a_ball(pipeline):
+    """On a tinted camera a red robot's parts pass the ball's colour: a part's curved rim, white
+    plastic inside its curve, is fitted by a ball-sized circle it fills only a third of (on real
+    frames 0.28-0.44; every fully visible ball filled 0.49 or more)."""
+    rim = field()
+    rim[50:95, 55:105] = MASK["white"]  # the robot's white shell, on the carpet
+    disc(rim, 80, 70, 10, MASK["orange"])
+    disc(rim, 80, 75, 10, MASK["white"])  # the plastic inside the curve: a crescent is left
+    d = pipeline.process(synthetic_yuyv(rim))
+    assert d.ball is None
+    (candidate,) = d.ball_candidates
+    assert candidate.rejected_by == "min_visible" and 0.25 < candidate.visible < 0.4
+    shaded = field()
+    disc(shaded, 80, 70, 10, MASK["orange"])
+    shaded[73:81, 60:100] = 0  # a ball's shaded lower part, which no class holds
+    d = pipeline.process(synthetic_yuyv(shaded))
+    assert d.ball is not None and d.ball_candidates[0].visible < 0.75
+
+
 def test_orange_seen_through_a_net_is_one_thing_not_many_small_balls(pipeline):
     image = field()
     image[30:46, 20:140] = MASK["orange"]  # an orange mat behind a goal, on the field's edge

@@ -25,18 +25,25 @@ per frame, when too bright gain (down to unity, then exposure) times 0.9, at lea
 grey-world white balance over the whole frame (gains G/R and G/B, capped at 4). Judged by the
 same criterion.
 
+Flicker (the simulator's lamps at 100 Hz, 10 % deep): the daemon on the white card from the
+config's exposure and from one of 0.63 of the light's period, each light, with the exposure kept
+to whole periods of the light (the camera model's flicker: ``camera_ctl.exposure``) and with
+that ignored: the 5-region MSV's mean change from frame to frame once settled.
+
 Also printed: what the per-frame statistics cost (the daemon computes them on every frame).
 
 Targets (issue 12): median <= 8, worst <= 15 frames after identify + tune on that camera;
 <= 12 / <= 20 with the packaged tuning alone; the daemon back in band within 6 frames with at
 most one crossing.
 
-Run: python benchmarks/calibration.py [--random-starts N] [--stats-only] [--json]
+Run: python benchmarks/calibration.py [--random-starts N] [--stats-only] [--flicker-only]
+[--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import statistics
 
@@ -47,6 +54,7 @@ from camera_ctl.calibrate import MANUAL, CalibrationError, calibrate
 from camera_ctl.continuous import ContinuousCalibration
 from camera_ctl.design import tune
 from camera_ctl.identify import excite, identify
+from camera_ctl.plant import camera_identity
 from camera_ctl.stats import luma_histogram, mean_sample_value, measure, tone_of
 from camera_ctl.tuning import Tuning, load_tuning
 from vision.colorspace import rgb_of_yuv
@@ -94,7 +102,9 @@ def identified_tuning(sensor: str, base: Tuning, config) -> Tuning:
     with hal.open_camera(uri("normal", 4500, sensor)) as camera:
         observations, delays = excite(camera, config)
         found = identify(observations, delays, camera.control_info(), camera.info.fps)
-    return tune(found.plant, base)[0]
+        identity = camera_identity(camera.info)
+    # (camctl tune carries the camera from the model file into the tuning: the same here)
+    return dataclasses.replace(tune(found.plant, base)[0], identified_on=identity)
 
 
 def ball_rate(camera, pipeline, frames=10) -> float:
@@ -286,15 +296,75 @@ def daemon_steps(sensor: str, tuning: Tuning, config, white: str) -> dict[str, i
     return result
 
 
+FLICKER_STARTS = (82, 50)  # the packaged config's exposure (1.03 periods), and 0.63 periods
+
+
+def flicker_ripple(sensor: str, tuning: Tuning, config, frames: int = 90) -> dict[str, float]:
+    """Per light and start exposure, the daemon's frame-to-frame MSV change once settled
+    (the second half of ``frames``), keeping to whole periods and ignoring them."""
+    ignored = dataclasses.replace(
+        tuning, exposure=dataclasses.replace(tuning.exposure, flicker_min_depth=1.0)
+    )
+    out: dict[str, float] = {}
+    for light in LIGHTS:
+        for exposure in FLICKER_STARTS:
+            # (the config's exposure is also the one gain-first keeps while the gain suffices)
+            started = dataclasses.replace(
+                config, camera=dataclasses.replace(config.camera, exposure=exposure)
+            )
+            for name, t in (("ignored", ignored), ("whole_periods", tuning)):
+                with hal.open_camera(uri(light, 4500, sensor) + "&flicker=0.1") as camera:
+                    camera.apply(started.camera)
+                    identity = camera_identity(camera.info)
+                    daemon = ContinuousCalibration(
+                        camera.control_info(), started, t, white="rect", camera=identity
+                    )
+                    msv = []
+                    for _ in range(frames):
+                        writes = daemon.step(camera.capture())
+                        if writes:
+                            camera.apply(writes)
+                        msv.append(daemon.last_stats.msv)
+                ripple = float(np.abs(np.diff(msv[frames // 2 :])).mean())
+                out[f"{light}_{exposure}_{name}"] = round(ripple, 5)
+    return out
+
+
+def print_flicker(sensor: str, ripple: dict[str, float]) -> None:
+    print(f"flicker 10 % at 100 Hz, {sensor}: MSV change frame to frame, ignored -> whole periods")
+    for light in LIGHTS:
+        cells = [
+            f"start {e}: {ripple[f'{light}_{e}_ignored']:.4f} -> "
+            f"{ripple[f'{light}_{e}_whole_periods']:.4f}"
+            for e in FLICKER_STARTS
+        ]
+        print(f"  {light:7} " + "; ".join(cells))
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--random-starts", type=int, default=20)
     parser.add_argument(
         "--stats-only", action="store_true", help="only the per-frame cost of the statistics"
     )
+    parser.add_argument(
+        "--flicker-only", action="store_true", help="only the flicker ripple, both plants"
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args()
     config = default_config()
+    if args.flicker_only:
+        packaged = load_tuning()
+        ripples = {
+            sensor: flicker_ripple(sensor, identified_tuning(sensor, packaged, config), config)
+            for sensor in PLANTS
+        }
+        if args.json:
+            print(json.dumps({f"flicker_{k}": v for k, v in ripples.items()}))
+        else:
+            for sensor, ripple in ripples.items():
+                print_flicker(sensor, ripple)
+        return 0
     costs = statistics_cost(config)
     if args.stats_only:
         print(
@@ -334,6 +404,8 @@ def main() -> int:
                     for white in ("none", "lut")
                 },
             }
+            if name == "identified":
+                result[f"flicker_{sensor}"] = flicker_ripple(sensor, tuning, config)
         baseline, baseline_exposure = [], []
         for light in LIGHTS:
             for temperature in TEMPERATURES:
@@ -379,6 +451,8 @@ def main() -> int:
                     f"({d['halved_crossings']} crossings) / {d['doubled_back_frames']} "
                     f"({d['doubled_crossings']} crossings)"
                 )
+    for sensor in PLANTS:
+        print_flicker(sensor, result[f"flicker_{sensor}"])
     print(
         "targets: identified median <= 8, worst <= 15; packaged <= 12 / <= 20 frames; daemon "
         f"<= 6 frames, <= 1 crossing. Ball detected in "

@@ -42,12 +42,18 @@ class Session:
     reference_exposure : int
         The exposure the exposure loop keeps while gain does the work (gain first, the thesis's
         order): the configuration's exposure.
+    camera : tuple of str, optional
+        The camera's ``(backend, card, kernel driver)`` (``camera_ctl.plant.camera_identity``):
+        what holds only for the camera the tuning's model was identified on (keeping to whole
+        periods of a flickering light, counted in that camera's exposure codes) is done only
+        when it is that one.
     """
 
     infos: Mapping[str, hal.ControlInfo]
     tuning: Tuning
     start: hal.CameraSettings
     reference_exposure: int
+    camera: tuple[str, str, str] | None = None
 
 
 @dataclass(slots=True)

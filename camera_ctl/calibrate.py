@@ -19,6 +19,7 @@ from camera_ctl.algorithm import Algorithm, FrameClock, Session, run_step
 from camera_ctl.errors import CalibrationError, CameraControlError
 from camera_ctl.exposure import ExposureControl
 from camera_ctl.loops import MANUAL, choose_loops
+from camera_ctl.plant import camera_identity
 from camera_ctl.stats import measure, tone_of
 from camera_ctl.tuning import Tuning
 from camera_ctl.white_balance import WhiteBalanceControl
@@ -84,6 +85,7 @@ def calibrate(
         tuning,
         first.merged_over(camera.settings),
         config.camera.exposure or infos["exposure"].default,
+        camera_identity(camera.info),
     )
     exposure = ExposureControl()
     exposure.configure(session)

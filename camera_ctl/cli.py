@@ -192,6 +192,12 @@ def _identify(args: argparse.Namespace) -> int:
             if p.flicker_depth
             else "; no flicker seen"
         )
+        + (
+            f" (an exposure code is {1e6 * p.exposure_unit_s:.1f} us: whole periods of the "
+            f"light are multiples of {p.flicker_period_codes:.1f})"
+            if p.flicker_period_codes
+            else ""
+        )
         + f"; MSV model mismatch {p.mismatch[0]:.2f}..{p.mismatch[1]:.2f}"
     )
     for note in found.notes:
@@ -298,7 +304,13 @@ def _daemon(args: argparse.Namespace) -> int:
         # The service writes its own start (auto modes off); here only what to tell the user.
         for text in config_notes(camera, config, force=args.force)[1]:
             print(f"camctl: {text}", file=sys.stderr)
-        calibration = ContinuousCalibration(camera.control_info(), config, tuning, white=args.white)
+        calibration = ContinuousCalibration(
+            camera.control_info(),
+            config,
+            tuning,
+            white=args.white,
+            camera=camera_identity(camera.info),
+        )
         publish = None
         if args.rtdb is not None:
             from camera_ctl.team import DaemonBoard

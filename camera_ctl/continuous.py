@@ -60,6 +60,8 @@ class ContinuousCalibration:
         ``"none"``.
     lut : numpy.ndarray, optional
         Colour table for ``white="lut"`` (built from the config when not given).
+    camera : tuple of str, optional
+        The camera's identity (``camera_ctl.plant.camera_identity``; ``Session.camera``).
     """
 
     def __init__(
@@ -70,6 +72,7 @@ class ContinuousCalibration:
         *,
         white: str = "rect",
         lut: np.ndarray | None = None,
+        camera: tuple[str, str, str] | None = None,
     ) -> None:
         if white not in WHITE_SOURCES:
             raise ValueError(f"white reference {white!r}; use one of {', '.join(WHITE_SOURCES)}")
@@ -77,7 +80,7 @@ class ContinuousCalibration:
         # temperature (a webcam), or the camera's own white balance.
         self.loops = choose_loops(infos, white_reference=white != "none")
         self.balance = self.loops.balances
-        self.infos, self.tuning = infos, tuning
+        self.infos, self.tuning, self.camera = infos, tuning, camera
         self.white_source = white if self.balance else "none"
         self.exposure = ExposureControl()
         self.white = self.loops.white_loop()
@@ -122,7 +125,11 @@ class ContinuousCalibration:
         self.config = config
         self.reloads += 1
         session = Session(
-            self.infos, self.tuning, self.start_settings(config), config.camera.exposure or 1
+            self.infos,
+            self.tuning,
+            self.start_settings(config),
+            config.camera.exposure or 1,
+            self.camera,
         )
         for algorithm in self.algorithms:
             algorithm.configure(session)

@@ -25,7 +25,11 @@ fast from any start and keep it stable:
 
 Its output splits into exposure and gain in the configured order (the thesis: gain first,
 exposure when gain saturates); the split follows the controller's total, so the hand-over is
-bumpless.
+bumpless. Under a flickering light (the camera model's ``flicker_hz``, on the camera the model
+was identified on; or the tuning's ``mains_hz``) the exposure is then moved to the nearest whole number of the light's periods the
+gain can make up for (``flicker_free``): each row then integrates whole periods, and neither
+bands nor a frame-to-frame beat of the mean are left. A light too bright for one period at the
+lowest gain keeps its shorter exposure, and its flicker (as libcamera's AGC does).
 """
 
 from __future__ import annotations
@@ -74,6 +78,9 @@ class ExposureControl:
             start, {"exposure": plant.exposure_delay, "gain": plant.gain_delay}
         )
         self.log_exposure = self.plant.log_total_exposure(start["exposure"], start["gain"])
+        # The model's flicker and exposure unit are that camera's: kept to only on it.
+        identified = session.tuning.identified_on
+        self._own_model = identified is not None and identified == session.camera
         self._last_seen: tuple[float, float, float] | None = None
         self._share = 1.0
         self._set_limits()
@@ -170,7 +177,66 @@ class ExposureControl:
             exposure = min(max(total / factor, self.exposure_range[0]), self.exposure_range[1])
         else:
             exposure = min(max(total / lo_f, self.exposure_range[0]), self.exposure_range[1])
-        exposure = round(exposure)
+        # (No slack at the lowest gain for a light just too bright for one period: the loop,
+        # asking for a little less than the period gives, hopped between the two, which
+        # rippled more than the flicker.)
+        exposure = round(
+            flicker_free(exposure, total, self._period, self.exposure_range, lo_f, hi_f)
+        )
         factor = total / exposure
         gain = lo + int(np.argmin(np.abs(usable - factor)))
         return {"exposure": int(exposure), "gain": int(gain)}
+
+    @property
+    def _period(self) -> float:
+        """Exposure codes per period of the light to keep to (0: none)."""
+        t, plant = self.tuning, self.plant
+        if t.mains_hz:  # named for this hall: counted in the model's exposure codes
+            return (
+                1.0 / (2.0 * t.mains_hz * plant.exposure_unit_s) if plant.exposure_unit_s else 0.0
+            )
+        if not self._own_model or plant.flicker_depth < t.flicker_min_depth:
+            return 0.0
+        return plant.flicker_period_codes
+
+
+def flicker_free(
+    exposure: float,
+    total: float,
+    period: float,
+    exposure_range: tuple[int, int],
+    gain_low: float,
+    gain_high: float,
+) -> float:
+    """The exposure code nearest ``exposure`` (in ratio) that is a whole number of ``period``
+    codes and leaves the gain that makes up the ``total`` (exposure code times analogue gain)
+    within ``gain_low..gain_high``; ``exposure`` itself when ``period`` is 0 or no whole
+    number fits (too bright for one period at the lowest gain, or the range holds none).
+
+    Parameters
+    ----------
+    exposure : float
+        The exposure code the loop's priority chose.
+    total : float
+        The total exposure it stands for, in exposure codes at unit gain.
+    period : float
+        Exposure codes per period of the light.
+    exposure_range : tuple of int
+        The codes allowed.
+    gain_low, gain_high : float
+        The analogue gains allowed.
+    """
+    if period <= 0.0:
+        return exposure
+    lo, hi = exposure_range
+    # Whole periods whose code is allowed and whose gain the range holds: total / gain_high <=
+    # k * period <= total / gain_low.
+    k_min = max(math.ceil(max(lo, total / gain_high) / period - 1e-9), 1)
+    k_max = math.floor(min(hi, total / gain_low) / period + 1e-9)
+    if k_max < k_min:
+        return exposure
+    k = min(max(exposure / period, k_min), k_max)
+    below, above = max(math.floor(k), k_min), min(math.ceil(k), k_max)
+    return float(
+        (below if exposure * exposure <= below * above * period * period else above) * period
+    )

@@ -393,9 +393,18 @@ def fit_tone(points: list[tuple[float, np.ndarray]]) -> tuple[float, float, np.n
 
 def _flicker(
     observations: list[Observation], frame_rate: float, plant: Plant
-) -> tuple[float, float]:
-    """Frequency (Hz) and depth of the strongest row modulation, over every held level."""
-    spectra = []
+) -> tuple[float, float, float]:
+    """Frequency (Hz) and depth of the light's modulation, and the exposure unit (seconds per
+    exposure code) its fading gives; zeros for what the frames do not show.
+
+    The frequency is the strongest row frequency over every held level. A row exposed for
+    ``t`` seconds integrates the light ``1 + D cos(2 pi f t')``, so it shows the modulation
+    ``D |sinc(f t)|`` (``np.sinc``): less the longer the exposure, none at whole periods. The
+    levels, each at its own exposure code ``e`` (``t = u e``), fit ``D`` and ``u``: the lamp's
+    depth, as an instant's exposure would see it, and the exposure code's length. (Averaged
+    over the levels as they come, the depth reads low: 0.06 for the simulator's 0.1.)
+    """
+    levels = []  # (exposure code, mean spectrum, rows used)
     for phase in ("exposure", "gain"):
         for level in _levels(observations, phase):
             rows = np.array([plant.linear(o.rows) for o in level])
@@ -403,27 +412,55 @@ def _flicker(
             ok = mean > 0.02
             if ok.sum() < 32:
                 continue
-            for r in rows:
-                ripple = np.where(ok, r / np.maximum(mean, 1e-6) - 1.0, 0.0)
-                spectrum = np.fft.rfft(ripple, n=PAD * ripple.size)
-                spectra.append(np.abs(spectrum) * 2.0 / ok.sum())
-    if not spectra:
-        return 0.0, 0.0
-    power = np.mean(spectra, axis=0)
-    pad = PAD
-    cycles = np.arange(power.size) / pad  # cycles over the frame's rows
+            ripple = np.where(ok, rows / np.maximum(mean, 1e-6) - 1.0, 0.0)
+            spectra = np.abs(np.fft.rfft(ripple, n=PAD * rows.shape[1], axis=1)) * 2.0 / ok.sum()
+            levels.append((float(level[0].settings["exposure"]), spectra.mean(axis=0), ok.sum()))
+    if not levels:
+        return 0.0, 0.0, 0.0
+    power = np.mean([spectrum for _, spectrum, _ in levels], axis=0)
+    cycles = np.arange(power.size) / PAD  # cycles over the frame's rows
     power[cycles < 1.5] = 0.0  # the scene's own slow shading
     peak = int(np.argmax(power))
-    depth = float(power[peak])
-    if depth < 0.01:
-        return 0.0, 0.0
+    if power[peak] < 0.01:
+        return 0.0, 0.0, 0.0
     # The rows are read out over about one frame period (the blanking is not known here, and
     # makes this up to a tenth low): cycles over the rows are cycles per frame.
     hz = cycles[peak] * frame_rate
     for mains_light in (100.0, 120.0):
         if abs(hz - mains_light) < 0.15 * mains_light:
             hz = mains_light
-    return float(hz), depth
+    near = slice(max(peak - PAD // 2, 0), peak + PAD // 2 + 1)  # the peak, within half a cycle
+    codes = np.array([e for e, _, _ in levels])
+    seen = np.array([spectrum[near].max() for _, spectrum, _ in levels])
+    weights = np.array([n for _, _, n in levels], dtype=np.float64)
+    depth, unit = _fading_fit(codes, seen, weights, hz)
+    return float(hz), depth, unit
+
+
+#: Exposure units (seconds per code) the flicker's fading is fitted over: 1 us to 10 ms.
+UNIT_GRID_S = np.geomspace(1e-6, 1e-2, 4000)
+#: The fading must explain this much more of the levels' modulation than a constant depth
+#: does, or the exposure unit is not taken as known (exposures all far shorter than a period).
+FADING_EXPLAINS = 4.0
+
+
+def _fading_fit(
+    codes: np.ndarray, seen: np.ndarray, weights: np.ndarray, hz: float
+) -> tuple[float, float]:
+    """``D`` and ``u`` of ``seen = D |sinc(hz u codes)|``, weighted least squares over
+    ``UNIT_GRID_S`` (``D`` in closed form for each ``u``); ``u`` is 0 when the levels do not
+    show the fading (``FADING_EXPLAINS``), and ``D`` is then their weighted mean."""
+    fade = np.abs(np.sinc(hz * UNIT_GRID_S[:, None] * codes[None, :]))  # (units, levels)
+    depths = (fade * seen * weights).sum(axis=1) / np.maximum(
+        (fade**2 * weights).sum(axis=1), 1e-12
+    )
+    residuals = (weights * (seen - depths[:, None] * fade) ** 2).sum(axis=1)
+    best = int(np.argmin(residuals))
+    flat_depth = float((seen * weights).sum() / weights.sum())
+    flat = float((weights * (seen - flat_depth) ** 2).sum())
+    if residuals[best] * FADING_EXPLAINS > flat or depths[best] > 1.0:
+        return round(flat_depth, 4), 0.0
+    return round(float(depths[best]), 4), float(f"{UNIT_GRID_S[best]:.4g}")
 
 
 def identify(
@@ -523,11 +560,9 @@ def identify(
         blue_offset=round(offsets["blue_balance"], 2),
         mismatch=mismatch,
     )
-    hz, depth = _flicker(observations, frame_rate, plant)
-    plant = check_plant(
-        Plant(**{**_as_dict(plant), "flicker_hz": hz, "flicker_depth": round(depth, 4)}),
-        "identification",
-    )
+    hz, depth, unit = _flicker(observations, frame_rate, plant)
+    flicker = {"flicker_hz": hz, "flicker_depth": depth, "exposure_unit_s": unit}
+    plant = check_plant(Plant(**{**_as_dict(plant), **flicker}), "identification")
     return Identification(plant, residual, len(observations), notes)
 
 

@@ -14,7 +14,9 @@ that chain, and what ``camera_ctl.identify`` measures, is:
   ``gain_factors``), and the quantum the gain is rounded to, if any;
 * **red/blue response**: a channel gain proportional to ``code + offset`` (0 for the NAO's
   ``code / 64``; 36.4 for a ``0.25 + 1.75 code / 255`` law);
-* **flicker**: the frequency and depth of the light's modulation seen in the rows;
+* **flicker**: the frequency and depth of the light's modulation seen in the rows, and the
+  exposure time of one exposure code, which the modulation's fading with exposure gives (rows
+  exposed for whole periods of the light show none: ``camera_ctl.exposure`` exposes so);
 * **mismatch**: the range of the ratio between the MSV change the frame's histogram predicts and
   the one the camera shows; the design must hold over it.
 
@@ -65,7 +67,11 @@ class Plant:
     red_offset, blue_offset : float
         Channel gain proportional to ``code + offset``.
     flicker_hz, flicker_depth : float
-        The light's modulation in the rows (0: none seen); depth is peak over mean.
+        The light's modulation (0: none seen): its frequency, twice the mains', and its depth,
+        peak over mean, as a row exposed for an instant sees it.
+    exposure_unit_s : float
+        Seconds of exposure per exposure code (0: not known). With ``flicker_hz``, the exposure
+        loop prefers whole periods of the light (``flicker_free``).
     mismatch : tuple of float
         Range of measured over predicted MSV change.
     """
@@ -82,7 +88,16 @@ class Plant:
     blue_offset: float = 0.0
     flicker_hz: float = 0.0
     flicker_depth: float = 0.0
+    exposure_unit_s: float = 0.0
     mismatch: tuple[float, float] = (0.6, 1.6)
+
+    @property
+    def flicker_period_codes(self) -> float:
+        """Exposure codes per period of the light's flicker (0: no flicker known, or no
+        exposure unit to count it in)."""
+        if self.flicker_hz <= 0.0 or self.exposure_unit_s <= 0.0:
+            return 0.0
+        return 1.0 / (self.flicker_hz * self.exposure_unit_s)
 
     @property
     def delay_frames(self) -> int:
@@ -165,6 +180,10 @@ def check_plant(plant: Plant, source: str) -> Plant:
         problems.append("gain_codes must rise and gain_factors must not fall")
     if min(plant.gain_factors) <= 0:
         problems.append("gain_factors are positive")
+    if plant.flicker_hz < 0 or not 0.0 <= plant.flicker_depth <= 1.0:
+        problems.append("flicker_hz is at least 0 and flicker_depth within 0..1")
+    if not 0.0 <= plant.exposure_unit_s < 1.0:
+        problems.append(f"exposure_unit_s {plant.exposure_unit_s} is outside 0..1 s")
     if not 0 < plant.mismatch[0] <= 1.0 <= plant.mismatch[1]:
         problems.append(f"mismatch {list(plant.mismatch)} must hold 1 and be positive")
     if problems:

@@ -39,6 +39,13 @@ class ExposureTuning:
     max_step: float = 1.386  # ln 4: at most four times (or a quarter) per frame
     min_sensitivity: float = 0.08
     priority: str = "gain"  # the thesis's order: gain first, exposure when gain saturates
+    # Flicker: exposures of whole periods of the light where the camera model's flicker is at
+    # least this deep (1: never), the gain making up the rest (``camera_ctl.exposure``)...
+    flicker_min_depth: float = 0.02
+    # ...or always, at twice these mains hertz (50 or 60; 0: the model's flicker), for a hall
+    # known to flicker that the camera was not identified in. Both need the model's
+    # ``exposure_unit_s``.
+    mains_hz: float = 0.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -117,6 +124,10 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
         raise ConfigError(
             f"{source}: exposure.priority: {tuning.exposure.priority!r}; use "
             '"gain" (the thesis\'s order) or "exposure"'
+        )
+    if tuning.exposure.mains_hz not in (0, 50, 60):
+        raise ConfigError(
+            f"{source}: exposure.mains_hz: {tuning.exposure.mains_hz}; use 50, 60 or 0"
         )
     return tuning
 

@@ -219,7 +219,7 @@ class SimCamera:
             self.intrinsics.height,
             1.0 / self._period_s,
             self.CAMERAS,
-            card=self.CARD,
+            card=self._sensor.params.card or self.CARD,
         )
         self._camera = camera
         self._sequence = 0

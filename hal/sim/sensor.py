@@ -146,6 +146,9 @@ class SensorParameters:
     tint : tuple of float
         Red, green and blue gains of a module whose own white balance is off, before
         everything the controls can change (``TINTS``; (1, 1, 1): none).
+    card : str
+        The card name the camera reports with this sensor ("": the camera's own, for a model
+        of its own sensor): camera control tells cameras apart by it (``[identified_on]``).
     """
 
     frame_period_s: float = 1.0 / 30.0
@@ -170,6 +173,7 @@ class SensorParameters:
     balance_offset: float = 0.0
     balance_per_code: float = 1.0 / 64.0
     control_delays: tuple[tuple[str, int], ...] | None = None
+    card: str = ""
     tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
 
 
@@ -216,6 +220,7 @@ SENSORS: dict[str, SensorParameters] = {
         balance_offset=0.25,
         balance_per_code=1.75 / 255.0,
         control_delays=(("exposure", 2), ("gain", 1)),
+        card="simulated imx219 camera module",
     ),
 }
 

@@ -35,6 +35,11 @@ def test_converges_from_all_zero_under_warm_and_cool_light(light):
 def test_gain_goes_first_unless_told_otherwise():
     config = default_config()
     tuning = load_tuning()
+    # (With the flicker the packaged model knows, the exposure would keep to whole periods of
+    # the light: tests/camera_ctl/test_flicker.py.)
+    tuning = dataclasses.replace(
+        tuning, exposure=dataclasses.replace(tuning.exposure, flicker_min_depth=1.0)
+    )
     with hal.open_camera(f"{CARD}&light=dim") as camera:
         gain_first = calibrate(camera, config, tuning).settings
     exposure_first_tuning = dataclasses.replace(

@@ -1,10 +1,12 @@
-"""Self-calibration speed on two camera plants, against a libcamera-style baseline.
+"""Self-calibration speed on three camera plants, against a libcamera-style baseline.
 
-Plants (``sim://spl``, both reporting only the settings last written, as every V4L2 camera
+Plants (``sim://spl``, each reporting only the settings last written, as every V4L2 camera
 does): the simulated NAO camera (``sensor=default``: one frame of delay, no black level, gain
-``1 + code/16``, red/blue ``code/64``) and an imx219-class module unlike it
+``1 + code/16``, red/blue ``code/64``), an imx219-class module unlike it
 (``sensor=imx219``: the pedestal left before the tone curve, reciprocal gain quantised to
-1/16, red/blue ``0.25 + 1.75 code/255``, exposure a frame after gain). Tunings: the packaged
+1/16, red/blue ``0.25 + 1.75 code/255``, exposure a frame after gain) and a late one unlike
+either (``sensor=late``: exposure shown three frames after its write and gain two, a pedestal,
+gain x1..x8 in steps of 1/16 linear in its code). Tunings: the packaged
 one alone, and what ``camctl identify`` + ``camctl tune`` make for that camera (done here, in
 the same run, from the frames alone).
 
@@ -63,7 +65,7 @@ from vision.pipeline import Pipeline
 
 LIGHTS = ("dim", "normal", "bright")
 TEMPERATURES = (3500, 6500)
-PLANTS = ("default", "imx219")
+PLANTS = ("default", "imx219", "late")
 HOLD = 10
 MAX_FRAMES = 80
 START_SHOWN = 2  # frames until a write has reached the sensor on both plants

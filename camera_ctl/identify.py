@@ -489,6 +489,12 @@ def identify(
     gains: dict[int, list[float]] = {g_lo: [1.0]}
     for level in _levels(observations, "gain"):
         e, g = level[0].settings["exposure"], level[0].settings["gain"]
+        if g == g_lo:
+            # The lowest code's gain is 1 by definition, through the whole exposure sweep: the
+            # gain probe's dark start (an eighth of the exposure, near the pedestal), held
+            # long enough to count as a level on a camera with a 3-frame exposure delay, read
+            # 0.87 there and raised every other code's gain by 15 %.
+            continue
         q = np.mean([o.quantiles for o in level], axis=0)
         ok = (q > CLIP_LOW + 10) & (q < CLIPPED) & (slopes > 0)
         if ok.sum() < 2:

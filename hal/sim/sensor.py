@@ -222,6 +222,20 @@ SENSORS: dict[str, SensorParameters] = {
         control_delays=(("exposure", 2), ("gain", 1)),
         card="simulated imx219 camera module",
     ),
+    # A third module, late where the other two are prompt (issue 31): exposure shows three
+    # frames after its write and gain two (a pipelined ISP), the pedestal before the tone
+    # curve, and a gain of x1..x8 in steps of 1/16 that is linear in its code.
+    "late": SensorParameters(
+        sensitivity=30000.0,
+        black_level_dn=48,
+        isp_black_level_dn=0,
+        gain_law="linear8",
+        gain_quantum=1.0 / 16.0,
+        balance_offset=0.25,
+        balance_per_code=1.75 / 255.0,
+        control_delays=(("exposure", 3), ("gain", 2)),
+        card="simulated late-pipeline camera module",
+    ),
 }
 
 
@@ -229,6 +243,7 @@ SENSORS: dict[str, SensorParameters] = {
 GAIN_LAWS = {
     "linear": lambda code: 1.0 + code / 16.0,
     "reciprocal": lambda code: 256.0 / (256.0 - 0.9 * code),
+    "linear8": lambda code: 1.0 + 7.0 * code / 255.0,
 }
 
 

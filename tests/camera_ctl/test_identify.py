@@ -1,5 +1,6 @@
-"""Identification from frames alone (``camctl identify``) on the simulator's two sensors, whose
-true chains are known: the NAO's clean one and an imx219-class module unlike it."""
+"""Identification from frames alone (``camctl identify``) on the simulator's sensors, whose true
+chains are known: the NAO's clean one, an imx219-class module unlike it, and a late module unlike
+both (exposure three frames after its write, gain two)."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ from vision.config import default_config
 CARD = "sim://spl?scenario=white-card&report=written"
 
 
-@pytest.fixture(scope="module", params=["default", "imx219"])
+@pytest.fixture(scope="module", params=["default", "imx219", "late"])
 def identified(request):
     with hal.open_camera(f"{CARD}&sensor={request.param}") as camera:
         observations, delays = excite(camera, default_config())
@@ -33,7 +34,7 @@ def true_luma(sensor: str, signal: np.ndarray) -> np.ndarray:
 
 def test_the_delays_are_read_off_the_frames(identified):
     sensor, found = identified
-    expected = {"default": (1, 1, 1), "imx219": (2, 1, 1)}[sensor]
+    expected = {"default": (1, 1, 1), "imx219": (2, 1, 1), "late": (3, 2, 1)}[sensor]
     p = found.plant
     assert (p.exposure_delay, p.gain_delay, p.balance_delay) == expected
     assert found.frames <= 200 and not found.notes  # of the 240 allowed
@@ -47,7 +48,7 @@ def test_the_tone_curve_linearises_the_camera(identified):
     signal = np.geomspace(0.03, 0.6, 12)
     ratio = found.plant.linear(true_luma(sensor, signal)) / signal
     assert np.ptp(np.log(ratio)) < 0.12  # proportional to the light within about 6 %
-    if sensor == "imx219":
+    if sensor in ("imx219", "late"):
         assert found.plant.black_level > 0.03  # the pedestal left in front of the curve
     else:
         assert found.plant.black_level < 0.005
@@ -60,7 +61,9 @@ def test_each_control_s_response_is_measured(identified):
     p = found.plant
     for code in (32, 96, 160, 224, 255):
         assert p.gain_factor(code) == pytest.approx(model.analogue_gain(code), rel=0.05)
-    assert p.gain_quantum == model.params.gain_quantum  # 1/16 steps, or none
+    # 1/16 steps, or none. (The late module's 1/16 steps are 2-3 codes wide, narrower than
+    # the probe's codes apart: none is seen, and none matters at that width.)
+    assert p.gain_quantum == (0.0 if sensor == "late" else model.params.gain_quantum)
     # Channel gain proportional to code + offset: 0 for the NAO's code / 64, 36.4 for
     # 0.25 + 1.75 code / 255.
     truth = model.params.balance_offset / model.params.balance_per_code

@@ -28,9 +28,9 @@ exposure when gain saturates); the split follows the controller's total, so the 
 bumpless. Under a flickering light (the camera model's ``flicker_hz``, on the camera the model
 was identified on; or the tuning's ``mains_hz``) the exposure is then moved to the nearest
 whole number of the light's periods the gain can make up for (``flicker_free``): each row then
-integrates whole periods, and neither
-bands nor a frame-to-frame beat of the mean are left. A light too bright for one period at the
-lowest gain keeps its shorter exposure, and its flicker (as libcamera's AGC does).
+integrates whole periods, and neither bands nor a frame-to-frame beat of the mean are left. A
+light too bright for one period at the lowest gain keeps its shorter exposure, and its flicker
+(as libcamera's AGC does).
 """
 
 from __future__ import annotations

@@ -42,12 +42,17 @@ class CalibrationResult:
         Index of the first frame of the final run of in-band frames.
     trace : list of dict
         One record per frame (see ``calibrate``).
+    model_disagreement : float or None
+        How the picture answered the exposure step that strayed farthest from the tuning's
+        model (measured over predicted MSV change; ``ExposureControl.disagreement``), None when
+        every step answered within the model's mismatch.
     """
 
     settings: hal.CameraSettings
     frames: int
     converged_at: int
     trace: list[dict[str, Any]] = field(default_factory=list)
+    model_disagreement: float | None = None
 
 
 def calibrate(
@@ -124,7 +129,9 @@ def calibrate(
         if on_frame is not None:
             on_frame(record)
         if run_start is not None and index - run_start + 1 >= hold:
-            return CalibrationResult(frame.settings, count, run_start - first_index, trace)
+            return CalibrationResult(
+                frame.settings, count, run_start - first_index, trace, exposure.disagreement
+            )
         dark_frames = (
             dark_frames + 1
             if exposure.at_maximum

@@ -92,6 +92,10 @@ def _calibrate(args: argparse.Namespace) -> int:
         f"(held {args.hold}): exposure {s.exposure}, gain {s.gain}, "
         f"{_white_balance_text(s.as_dict())}; written to {path}"
     )
+    if not hint and result.model_disagreement is not None:  # one line, not two
+        print(
+            f"camctl: {disagreement_hint(result.model_disagreement, tuning, args)}", file=sys.stderr
+        )
     if args.plot:  # after the save: a picture that fails loses no calibration
         from vision.plots import plot_calibration
 
@@ -105,6 +109,18 @@ def _calibrate(args: argparse.Namespace) -> int:
             uv_band=t.white_balance.band,
         )
     return 0
+
+
+def disagreement_hint(answer: float, tuning: Tuning, args: argparse.Namespace) -> str:
+    """One line when the picture answered an exposure step unlike the tuning's model."""
+    low, high = tuning.plant.mismatch
+    which = f"the tuning {args.tuning}" if args.tuning else "the packaged tuning"
+    return (
+        f"the picture answered an exposure step with {answer:.2f}x the change {which}'s camera "
+        f"model predicts (it allows {low:.2f}..{high:.2f}x): calibrating may take longer; "
+        f'model this camera once with: camctl identify --camera "{args.camera}" --then-tune '
+        "tuning.toml, then calibrate with --tuning tuning.toml"
+    )
 
 
 def model_hint(tuning: Tuning, camera: hal.Camera, args: argparse.Namespace) -> str:

@@ -48,6 +48,13 @@ ANSWER_MIN_STEP = 0.2
 #: Below this share of the predicted MSV change, the picture is taken not to answer.
 DEAD_ANSWER = 0.3
 MIN_SHARE = 0.1
+#: Steps whose predicted MSV change is at least this are compared with what the picture did...
+MIN_PREDICTED_ANSWER = 0.1
+#: ...between frames whose soft MSV both lie in this range...
+ANSWER_MSV = (1.5, 4.0)
+#: ...and one outside the model's mismatch range widened by this factor says the tuning's model
+#: is not this camera's (``ExposureControl.disagreement``).
+MODEL_DISAGREES = 1.5
 
 
 class ExposureControl:
@@ -84,6 +91,8 @@ class ExposureControl:
         self._own_model = identified is not None and identified == session.camera
         self._last_seen: tuple[float, float, float] | None = None
         self._share = 1.0
+        #: Measured over predicted MSV change of each exposure step big enough to tell.
+        self.answers: list[float] = []
         self._set_limits()
 
     def _set_limits(self) -> None:
@@ -157,9 +166,27 @@ class ExposureControl:
             return self._share
         predicted = 0.5 * (stats.sensitivity + last[2]) * (seen - last[0])
         measured = (stats.soft_msv - last[1]) / predicted if abs(predicted) > 1e-3 else 1.0
+        # (neither frame near black or white, where the picture cannot answer as predicted)
+        unclipped = all(ANSWER_MSV[0] <= m <= ANSWER_MSV[1] for m in (stats.soft_msv, last[1]))
+        if abs(predicted) >= MIN_PREDICTED_ANSWER and unclipped:
+            self.answers.append(measured)
         dark = stats.soft_msv < self.tuning.target - 2.0 * self.tuning.band
         self._share = max(measured, MIN_SHARE) if dark and measured < DEAD_ANSWER else 1.0
         return self._share
+
+    @property
+    def disagreement(self) -> float | None:
+        """The median, over the steps so far (two at least), of the measured over predicted
+        MSV change, when it lies outside what the model allows (``Plant.mismatch`` widened by
+        ``MODEL_DISAGREES``); None otherwise. The median: a step during which the white balance
+        moved too (it changes the luma) can answer anything, even backwards."""
+        if len(self.answers) < 2:
+            return None
+        answer = float(np.median(self.answers))
+        low, high = self.plant.mismatch
+        if low / MODEL_DISAGREES <= answer <= high * MODEL_DISAGREES:
+            return None
+        return answer
 
     def prepare(self, frame: FrameContext) -> None:
         controls = self.controls()

@@ -230,3 +230,28 @@ def test_a_backend_that_numbers_no_frames_calibrates_all_the_same():
         result = calibrate(Unnumbered(camera), default_config(), load_tuning(), start=ZEROS, hold=5)
     assert {r["sequence"] for r in result.trace} == {0}
     assert result.converged_at == expected.converged_at
+
+
+def test_calibrate_says_once_when_the_picture_answers_unlike_the_tunings_model(tmp_path, capsys):
+    """A camera the tuning's model does not describe (the imx219 module's pedestal and gain
+    law, against the NAO camera's model) answers the exposure's steps with a fraction of the
+    predicted change: calibrate still converges, and says in one line that identify would
+    help. On the camera the model was made on, it says nothing."""
+    tuning = load_tuning()
+    with hal.open_camera("sim://spl?scenario=white-card&report=written&sensor=imx219") as camera:
+        foreign = calibrate(camera, default_config(), tuning, start=ZEROS)
+    with hal.open_camera("sim://spl?scenario=white-card&report=written") as camera:
+        own = calibrate(camera, default_config(), tuning, start=ZEROS)
+    assert foreign.model_disagreement is not None
+    assert foreign.model_disagreement < tuning.plant.mismatch[0] / 1.5
+    assert own.model_disagreement is None
+    # A tuning that does not say which camera it models: only the answers can tell.
+    anonymous = tmp_path / "tuning.toml"
+    anonymous.write_text(to_toml(dataclasses.replace(tuning, identified_on=None)))
+    camera = "sim://spl?scenario=white-card&report=written&sensor=imx219"
+    config = str(tmp_path / "cam.toml")
+    args = ["calibrate", "--camera", camera, "--config", config, "--tuning", str(anonymous)]
+    assert main([*args, "--start", "zeros"]) == 0
+    lines = [line for line in capsys.readouterr().err.splitlines() if "camctl identify" in line]
+    assert len(lines) == 1 and "answered an exposure step" in lines[0]
+    assert f'camctl identify --camera "{camera}" --then-tune tuning.toml' in lines[0]

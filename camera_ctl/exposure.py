@@ -93,6 +93,7 @@ class ExposureControl:
         self._share = 1.0
         #: Measured over predicted MSV change of each exposure step big enough to tell.
         self.answers: list[float] = []
+        self._side, self.swings, self.damping = 0, 0, 1.0  # hunting (``_damp_hunting``)
         self._set_limits()
 
     def _set_limits(self) -> None:
@@ -135,6 +136,7 @@ class ExposureControl:
         t = self.tuning
         stats = frame.stats
         frame.msv_error = stats.soft_msv - t.target
+        self._damp_hunting(frame.msv_error)
         h = self.history
         seen = self.seen_log_exposure(frame.sequence)
         sensitivity = stats.sensitivity * self._answer(stats, seen)
@@ -145,6 +147,28 @@ class ExposureControl:
         target = self.pi.compensate(self.log_exposure, error)
         step = min(max(target - self.log_exposure, -t.max_step), t.max_step)
         self.log_exposure += step
+
+    def _damp_hunting(self, error: float) -> None:
+        """Cut the PI's gains when the MSV keeps swinging across its target.
+
+        The design holds for the model's delay. A camera that shows a write later (three frames
+        where the packaged model says one: the simulator's ``late`` module) makes the loop
+        swing across the target in a slow limit cycle, the Smith predictor expecting answers
+        that have not come yet. A swing (more than half the band on one side, then as far on
+        the other) after the first scales both gains by ``hunt_damping``, down to
+        ``hunt_floor`` of the design: slower, but it settles. A loop that converges as designed
+        crosses once at most and is never touched.
+        """
+        t = self.tuning
+        side = 0 if abs(error) <= 0.5 * t.band else (1 if error > 0 else -1)
+        if side == 0:
+            return
+        if self._side and side != self._side:
+            self.swings += 1
+            if self.swings >= 2:
+                self.damping = max(self.damping * t.hunt_damping, t.hunt_floor)
+                self.pi.kp, self.pi.ki = t.kp * self.damping, t.ki * self.damping
+        self._side = side
 
     def _answer(self, stats: FrameStatistics, seen: float) -> float:
         """The share of the predicted sensitivity to use: 1, unless the picture has stopped

@@ -46,6 +46,12 @@ class ExposureTuning:
     # known to flicker that the camera was not identified in. Both need the model's
     # ``exposure_unit_s``.
     mains_hz: float = 0.0
+    # Hunting: each swing of the MSV across its target (from more than half the band on one
+    # side to as far on the other) after the first scales the PI's gains by this, down to
+    # ``hunt_floor`` of the design: a camera slower than the model's delay limit-cycles
+    # otherwise (``camera_ctl.exposure``). 1: never.
+    hunt_damping: float = 0.6
+    hunt_floor: float = 0.25
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,6 +131,8 @@ def parse_tuning(text: str, source: str = "<string>") -> Tuning:
             f"{source}: exposure.priority: {tuning.exposure.priority!r}; use "
             '"gain" (the thesis\'s order) or "exposure"'
         )
+    if not (0 < tuning.exposure.hunt_damping <= 1 and 0 < tuning.exposure.hunt_floor <= 1):
+        raise ConfigError(f"{source}: exposure.hunt_damping and hunt_floor are within 0..1")
     if tuning.exposure.mains_hz not in (0, 50, 60):
         raise ConfigError(
             f"{source}: exposure.mains_hz: {tuning.exposure.mains_hz}; use 50, 60 or 0"

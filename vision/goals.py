@@ -43,6 +43,11 @@ a place. So here, per goal colour:
      bottom edge does not cut it;
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
      above a line below is not one post);
+   * ``max_side_colour``: little of its colour beside it, in strips as wide as it on either
+     side over its rows: a post stands apart from what is behind it, where a leg in jeans, a
+     robot's blue parts or the stands seen through a teal cast are patches of the colour that
+     go on sideways (on real frames of RoboCup 2009: 0.17-0.69 for those, 0.02-0.18 for most
+     posts; not asked of a post joined from pieces, whose strips hold the post itself);
    * ``width_tolerance``: with the camera's pose, its width is a post's where its base
      stands (not asked of a post the image's side edge cuts).
 
@@ -92,6 +97,7 @@ POST_RULES = (
     "min_elongation",
     "min_carpet",
     "min_colour",
+    "max_side_colour",
     "width_tolerance",
 )
 _MIN_CARPET = POST_RULES.index("min_carpet")
@@ -141,7 +147,7 @@ def column_runs(
 
 
 #: Columns of ``measure_groups``'s rows.
-_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL = range(7)
+_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE = range(8)
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -163,7 +169,8 @@ def measure_groups(
     lower it), the carpet's far edge over it and beside it, the share of its columns with
     ``base_colours`` below each column's end (within ``base_rows`` classified pixels, or
     half the group's width), and the least share, over the quarters of its height, of rows
-    holding half the median row's count of the colour. Rows into ``out``; returns how many."""
+    holding half the median row's count of the colour, and the share of the colour in strips as
+    wide as the group beside it. Rows into ``out``; returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
@@ -242,8 +249,21 @@ def measure_groups(
                 if counts[y] >= least:
                     held += 1
             fill = min(fill, held / (b - a))
+        # The colour beside it, in strips as wide as it on either side over its rows: a post
+        # stands apart from its background; a leg's or a robot's patch continues sideways.
+        beside, held_beside = 0, 0
+        for y in range(top, base + 1):
+            for c in range(max(x0 - width, 0), x0):
+                beside += 1
+                if index[y, c] & colour:
+                    held_beside += 1
+            for c in range(x1 + 1, min(x1 + width, w - 1) + 1):
+                beside += 1
+                if index[y, c] & colour:
+                    held_beside += 1
         out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
         out[n, _EDGE], out[n, _CARPET], out[n, _FILL] = edge, on_carpet / width, fill
+        out[n, _SIDE] = held_beside / beside if beside else 0.0
         n += 1
     return n
 
@@ -281,6 +301,7 @@ def judge_groups(
     min_carpet: float,
     min_sink: float,
     min_colour: float,
+    max_side_colour: float,
     failed: np.ndarray,
     paired: np.ndarray,
 ) -> None:
@@ -306,6 +327,7 @@ def judge_groups(
             (cut and edge_seen) or height >= min_elongation * width,
             rows[k, _CARPET] >= min_carpet and base < h - 1 and base - edge >= min_sink,
             rows[k, _FILL] >= min_colour,
+            rows[k, _SIDE] <= max_side_colour,
         )
         first = -1
         for rule in range(len(checks)):
@@ -318,8 +340,10 @@ def judge_groups(
         # its width fits too). A post whose lower part something in front hides
         # (``join_occluded``) may have its foot hidden too: without the carpet below, a post
         # only where its pair is found.
-        far_end = first == 0 and cut and not edge_seen and checks[1] and checks[4] and checks[5]
-        hidden_foot = occluded[k] and first == _MIN_CARPET and checks[5]
+        far_end = (
+            first == 0 and cut and not edge_seen and checks[1] and checks[4] and checks[5]
+        ) and checks[6]
+        hidden_foot = occluded[k] and first == _MIN_CARPET and checks[5] and checks[6]
         paired[k] = far_end or hidden_foot
 
 
@@ -370,6 +394,8 @@ def _join_occluded(
             out[m, _TOP] = min(out[m, _TOP], rows[q, _TOP])
             out[m, _EDGE] = min(out[m, _EDGE], rows[q, _EDGE])
         joined[m] = last > first
+        if last > first:  # each piece's strips beside it held the other pieces: the post itself
+            out[m, _SIDE] = 0.0
         m += 1
         for q in range(last + 1, end):
             out[m] = rows[q]
@@ -409,6 +435,8 @@ class PostCandidate:
     ground_m: tuple[float, float] | None = None
     #: Joined from column groups something in front split (``join_occluded``).
     occluded: bool = False
+    #: The share of its colour in strips as wide as it on either side.
+    side_colour: float = 0.0
 
     @property
     def width(self) -> int:
@@ -468,6 +496,7 @@ class PostCandidates(LazySequence[PostCandidate]):
             bool(self._paired[i]),
             None if math.isnan(expected) else (float(ground[0]), float(ground[1])),
             bool(self._occluded[i]),
+            round(float(row[_SIDE]), 3),
         )
 
     def posts(self) -> list[PostCandidate]:
@@ -545,7 +574,7 @@ class GoalDetector:
         self.field = field
         self.base_mask = base
         self._runs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
-        self._measured = np.empty((MAX_GROUPS, 7), dtype=np.float64)
+        self._measured = np.empty((MAX_GROUPS, 8), dtype=np.float64)
 
     def _buffers(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if self._runs is None or self._runs[0].size != width:
@@ -662,6 +691,7 @@ class GoalDetector:
             float(r.min_carpet),
             float(r.min_sink - r.base_blur),
             float(r.min_colour),
+            float(r.max_side_colour),
             failed,
             paired,
         )

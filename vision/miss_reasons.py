@@ -60,6 +60,7 @@ def _post_measures(c: PostCandidate) -> dict[str, Any]:
         "elongation": c.elongation,
         "carpet": c.carpet,
         "colour_fill": c.colour_fill,
+        "side_colour": c.side_colour,
         "expected_width": c.expected_width,
     }
 

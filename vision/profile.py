@@ -63,6 +63,7 @@ class GoalRules:
     base_blur: float = 2.0
     hidden_foot_margin: float = 4.0
     min_colour: float = 0.45
+    max_side_colour: float = 0.5
     width_tolerance: float = 1.6
     spacing_tolerance: float = 0.3
     min_width_ratio: float = 0.4

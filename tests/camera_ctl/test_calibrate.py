@@ -255,3 +255,19 @@ def test_calibrate_says_once_when_the_picture_answers_unlike_the_tunings_model(t
     lines = [line for line in capsys.readouterr().err.splitlines() if "camctl identify" in line]
     assert len(lines) == 1 and "answered an exposure step" in lines[0]
     assert f'camctl identify --camera "{camera}" --then-tune tuning.toml' in lines[0]
+
+
+@pytest.mark.parametrize("start", ["zeros", "max"])
+def test_a_camera_slower_than_the_model_settles_instead_of_hunting(start):
+    """The late module shows exposure three frames after the write, where the packaged model
+    says one: in bright light (exposure alone at work) the designed loop swung across its band
+    for 25 to 46 frames. Damped after its second swing, it settles within 20."""
+    tuning = load_tuning()
+    first = ZEROS if start == "zeros" else hal.CameraSettings(exposure=255, gain=255)
+    uri = "sim://spl?scenario=white-card&report=written&sensor=late&light=bright"
+    with hal.open_camera(uri) as camera:
+        result = calibrate(camera, default_config(), tuning, start=first, hold=10, max_frames=60)
+    assert result.converged_at <= 20
+    with hal.open_camera(f"{CARD}&light=bright&report=written") as camera:
+        own = calibrate(camera, default_config(), tuning, start=first, hold=10)
+    assert own.converged_at <= 9  # the camera the model is: as designed, never damped

@@ -97,6 +97,30 @@ def test_a_post_keeps_its_colour_along_its_height(pipeline):
     assert found.rejected_by == "min_colour" and found.colour_fill < 0.45
 
 
+def test_a_patch_of_the_colour_that_goes_on_sideways_is_no_post(pipeline):
+    """On a tinted camera a leg in jeans standing on the carpet is sky-blue here and there: its
+    column runs make a post-shaped candidate inside a patch of the colour wider than it (real
+    frames: 0.17-0.69 of the strips beside held the colour, above 0.5 rejected; posts mostly
+    0.02-0.18). A post
+    stands apart from what is behind it, even in front of a speckled wall."""
+    rng = np.random.default_rng(3)
+    leg = field()
+    speckle = rng.random((50, 30)) < 0.6
+    leg[10:60, 60:90][speckle] = SKY  # the jeans: specks of the colour over the whole leg
+    leg[10:60, 70:75] = SKY  # ...and a column of it, as tall and thin as a post
+    _, found = candidates(pipeline, leg, "sky_blue")
+    # (the column and the specks that happen to line up beside it, grouped as one)
+    solid = [c for c in found if c.x0 <= 70 and c.x1 >= 74]
+    assert solid and solid[0].rejected_by == "max_side_colour" and solid[0].side_colour > 0.5
+    assert not any(c.accepted for c in found)
+    post = field()
+    post[0:20][rng.random((20, 160)) < 0.1] = SKY  # the stands behind, a few specks of it
+    post[5:60, 40:46] = SKY
+    _, found = candidates(pipeline, post, "sky_blue")
+    (accepted,) = [c for c in found if c.accepted]
+    assert (accepted.x0, accepted.x1) == (40, 45) and accepted.side_colour < 0.2
+
+
 def test_two_posts_joined_by_a_crossbar_make_a_goal_at_their_bases_midpoint(pipeline):
     image = goal_posts_of(field())
     image[5:9, 46:110] = YELLOW  # the crossbar

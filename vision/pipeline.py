@@ -43,18 +43,12 @@ import numpy as np
 from hal.geometry import CameraPose, Intrinsics
 from hal.spl import BALL_RADIUS_M
 from vision.ball import BALL_STAGE, BallDetector
+from vision.ball_position import BALL_POSITION_STAGE, Ball, distance_from_size, ground_position
 from vision.config import Config
 from vision.errors import VisionError
 from vision.goals import GOALS_STAGE, Goal, GoalDetector
 from vision.index_image import INDEX_STAGE, classify, index_shape
 from vision.lut import cached_lut, give_way
-from vision.objects import (
-    BALL_POSITION_STAGE,
-    Ball,
-    LinePoints,
-    distance_from_size,
-    ground_position,
-)
 from vision.profile import Profile, load_profile
 from vision.scanlines import (
     FIELD_BOUNDARY_STAGE,
@@ -63,6 +57,7 @@ from vision.scanlines import (
     SCAN_HORIZONTAL_STAGE,
     SCAN_VERTICAL_STAGE,
     VERTICAL,
+    LinePoints,
     ScanSpec,
     field_boundary,
     line_points,

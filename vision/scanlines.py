@@ -284,6 +284,16 @@ def _line_centres(horizontal, vertical, boundary, out):
     return n
 
 
+@dataclass(frozen=True, slots=True)
+class LinePoints:
+    """Centres of white scan lines, ``(n, 2)`` float32 ``(x, y)``."""
+
+    points: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.points)
+
+
 def line_points(horizontal: np.ndarray, vertical: np.ndarray, boundary: np.ndarray) -> np.ndarray:
     """Centres ``(x, y)`` of white scan lines (rows ``line, start, end, count``) on or below
     the field boundary: ``(n, 2)`` float32, horizontal lines first."""

@@ -8,10 +8,10 @@ import math
 import numpy as np
 import pytest
 
+from vision.ball_position import ground_position
 from vision.clusters import blobs_from
 from vision.config import default_config
 from vision.errors import ConfigError, VisionError
-from vision.objects import ground_position
 from vision.pipeline import Pipeline
 from vision.profile import TrackingRules, load_profile, parse_profile
 from vision.stages import Stage, check_data_flow

@@ -1,12 +1,8 @@
-"""What the pipeline reports of the ball and the lines (thesis section 4.8), and the metric
-positions of image points.
+"""What the pipeline reports of the ball (thesis section 4.8): ``Ball``, and its place, the
+distance from its size and the ground position of image points with the camera's pose.
 
-Coordinates are index-image pixels ``(x, y)``.
-
-Ball: found by ``vision.ball`` from the index image; ``Ball`` is what the pipeline reports.
-Goals: ``vision.goals``.
-
-Line points: the centres of white scan lines below the field boundary.
+Coordinates are index-image pixels ``(x, y)``. The ball is found by ``vision.ball`` from the
+index image; goals are ``vision.goals``'s, line points ``vision.scanlines``'s.
 """
 
 from __future__ import annotations
@@ -40,16 +36,6 @@ class Ball:
     distance_m: float | None = None
     position_m: tuple[float, float] | None = None
     tracked: bool = False
-
-
-@dataclass(frozen=True, slots=True)
-class LinePoints:
-    """Centres of white scan lines, ``(n, 2)`` float32 ``(x, y)``."""
-
-    points: np.ndarray
-
-    def __len__(self) -> int:
-        return len(self.points)
 
 
 # --- metric positions -------------------------------------------------------------------------

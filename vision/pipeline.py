@@ -33,7 +33,10 @@ Every run returns the detections and how long each stage took.
 
 from __future__ import annotations
 
+import logging
 import math
+import threading
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -190,6 +193,7 @@ class Pipeline:
         )
         self._ball_output = "ball_tracked" if track else "ball_located"
         check_data_flow(self.stages, given=("yuyv", "pose"))
+        self._compiling, self._fast_frames = True, 0  # see _first_stages
 
     # --- building -------------------------------------------------------------------------
 
@@ -226,7 +230,10 @@ class Pipeline:
     ) -> Detections:
         """Run every stage on one frame's YUYV bytes (``pose``: the camera's, if known)."""
         data: dict[str, Any] = {"yuyv": yuyv, "pose": pose}
-        timings = run_stages(self.stages, data)
+        if self._compiling:
+            timings = self._first_stages(data)
+        else:
+            timings = run_stages(self.stages, data)
         return Detections(
             ball=data[self._ball_output],
             ball_candidates=data["ball_candidates"],
@@ -237,6 +244,22 @@ class Pipeline:
             timings_ms=timings,
             index=data["index"] if keep_index else None,
         )
+
+    def _first_stages(self, data: dict[str, Any]) -> dict[str, float]:
+        """``run_stages``, saying so when it is slow: until a frame has gone through quickly,
+        the stages' compiled kernels may be compiling (numba builds each at its first call, and
+        some only once a ball or a post is in view), which on a fresh install keeps the first
+        frames some 20 s. Logged once a process, ``COMPILE_NOTICE_S`` into such a frame."""
+        timer = threading.Timer(COMPILE_NOTICE_S, _say_compiling)
+        timer.daemon = True
+        timer.start()
+        start = time.perf_counter()
+        try:
+            return run_stages(self.stages, data)
+        finally:
+            timer.cancel()
+            self._fast_frames += time.perf_counter() - start < COMPILE_NOTICE_S / 10
+            self._compiling = self._fast_frames < 30
 
     def _index_image(self, d: Mapping[str, Any]) -> dict[str, Any]:
         yuyv = d["yuyv"]
@@ -302,6 +325,19 @@ class Pipeline:
             return {"ball_tracked": ball}
         # No detection, or one the gate rejected as an outlier: report the track's prediction.
         return {"ball_tracked": Ball((x, y), self._last_radius, 0, tracked=True)}
+
+
+#: Seconds into a frame before the pipeline says that it is compiling its kernels.
+COMPILE_NOTICE_S = 2.0
+_said_compiling = threading.Event()
+
+
+def _say_compiling() -> None:
+    if not _said_compiling.is_set():
+        _said_compiling.set()
+        logging.getLogger("vision").warning(
+            "compiling the detectors' kernels (numba, once per install: about 20 s; cached after)"
+        )
 
 
 def colour_mask(config: Config, name: str, needed_by: str) -> int:

@@ -301,3 +301,32 @@ def test_a_nearer_speck_does_not_hide_the_ball(pipeline):
     d = pipeline.process(synthetic_yuyv(image))
     assert sum(c.accepted for c in d.ball_candidates) == 2
     assert math.dist(d.ball.centre, (60, 50)) < 1.0
+
+
+def test_a_slow_first_frame_says_once_that_the_kernels_are_compiling(monkeypatch, caplog):
+    """On a fresh install numba builds the kernels at their first call, some 20 s of the first
+    frames: the pipeline says so once, while it waits, and stops watching once frames run fast."""
+    import time
+
+    import vision.pipeline as module
+
+    real = module.run_stages
+
+    def slow(stages, data):  # a first frame, as a cold cache makes it
+        time.sleep(0.3)
+        return real(stages, data)
+
+    pipeline = Pipeline(CONFIG, SUBSAMPLED, track=False, lut=mask_lut())
+    monkeypatch.setattr(module, "COMPILE_NOTICE_S", 0.1)
+    monkeypatch.setattr(module, "run_stages", slow)
+    monkeypatch.setattr(module, "_said_compiling", module.threading.Event())
+    frame = synthetic_yuyv(field())
+    with caplog.at_level("WARNING", logger="vision"):
+        pipeline.process(frame)
+        pipeline.process(frame)
+    said = [r.getMessage() for r in caplog.records if "compiling" in r.getMessage()]
+    assert len(said) == 1 and "once per install" in said[0]
+    monkeypatch.setattr(module, "run_stages", real)
+    for _ in range(30):
+        pipeline.process(frame)
+    assert not pipeline._compiling  # watched no longer: no timer a frame

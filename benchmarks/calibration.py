@@ -272,18 +272,28 @@ def statistics_cost(config) -> dict[str, float]:
     return costs
 
 
+def run_daemon(camera, config, tuning: Tuning, white: str, frames: int) -> list:
+    """The daemon as ``camctl daemon`` runs it (the camera's identity included, which decides
+    whether the model's flicker is kept to): ``frames`` frames from the config's settings, and
+    the statistics of each."""
+    camera.apply(config.camera)
+    daemon = ContinuousCalibration(
+        camera.control_info(), config, tuning, white=white, camera=camera_identity(camera.info)
+    )
+    stats = []
+    for _ in range(frames):
+        writes = daemon.step(camera.capture())
+        if writes:
+            camera.apply(writes)
+        stats.append(daemon.last_stats)
+    return stats
+
+
 def daemon_steps(sensor: str, tuning: Tuning, config, white: str) -> dict[str, int | None]:
     """The daemon on lighting-step: frames back in band after the light halves (frame 60)
     and doubles (120), and band crossings after each."""
     with hal.open_camera(uri("normal", 4500, sensor, "lighting-step")) as camera:
-        camera.apply(config.camera)
-        daemon = ContinuousCalibration(camera.control_info(), config, tuning, white=white)
-        msvs = []
-        for _ in range(180):
-            writes = daemon.step(camera.capture())
-            if writes:
-                camera.apply(writes)
-            msvs.append(daemon.last_stats.soft_msv)
+        msvs = [s.soft_msv for s in run_daemon(camera, config, tuning, white, 180)]
     t = tuning.exposure
     result: dict[str, int | None] = {}
     for name, start in (("halved", 61), ("doubled", 121)):
@@ -316,17 +326,7 @@ def flicker_ripple(sensor: str, tuning: Tuning, config, frames: int = 90) -> dic
             )
             for name, t in (("ignored", ignored), ("whole_periods", tuning)):
                 with hal.open_camera(uri(light, 4500, sensor) + "&flicker=0.1") as camera:
-                    camera.apply(started.camera)
-                    identity = camera_identity(camera.info)
-                    daemon = ContinuousCalibration(
-                        camera.control_info(), started, t, white="rect", camera=identity
-                    )
-                    msv = []
-                    for _ in range(frames):
-                        writes = daemon.step(camera.capture())
-                        if writes:
-                            camera.apply(writes)
-                        msv.append(daemon.last_stats.msv)
+                    msv = [s.msv for s in run_daemon(camera, started, t, "rect", frames)]
                 ripple = float(np.abs(np.diff(msv[frames // 2 :])).mean())
                 out[f"{light}_{exposure}_{name}"] = round(ripple, 5)
     return out

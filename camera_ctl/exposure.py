@@ -41,6 +41,7 @@ import numpy as np
 
 from camera_ctl.algorithm import FrameContext, Session, WriteHistory
 from camera_ctl.pi import PI
+from camera_ctl.plant import period_codes
 from camera_ctl.stats import FrameStatistics
 
 #: Smallest change of log exposure between frames whose answer corrects the model (about 20 %).
@@ -93,7 +94,7 @@ class ExposureControl:
         self._share = 1.0
         #: Measured over predicted MSV change of each exposure step big enough to tell.
         self.answers: list[float] = []
-        self._side, self.swings, self.damping = 0, 0, 1.0  # hunting (``_damp_hunting``)
+        self._side, self.swings = 0, 0  # hunting (``_damp_hunting``)
         self._set_limits()
 
     def _set_limits(self) -> None:
@@ -165,10 +166,15 @@ class ExposureControl:
             return
         if self._side and side != self._side:
             self.swings += 1
-            if self.swings >= 2:
-                self.damping = max(self.damping * t.hunt_damping, t.hunt_floor)
-                self.pi.kp, self.pi.ki = t.kp * self.damping, t.ki * self.damping
+            self.pi.kp, self.pi.ki = t.kp * self.damping, t.ki * self.damping
         self._side = side
+
+    @property
+    def damping(self) -> float:
+        """The share of the designed PI gains in use: ``hunt_damping`` for each swing after
+        the first, at least ``hunt_floor`` (``_damp_hunting``)."""
+        t = self.tuning
+        return max(t.hunt_damping ** max(self.swings - 1, 0), t.hunt_floor)
 
     def _answer(self, stats: FrameStatistics, seen: float) -> float:
         """The share of the predicted sensitivity to use: 1, unless the picture has stopped
@@ -244,9 +250,7 @@ class ExposureControl:
         """Exposure codes per period of the light to keep to (0: none)."""
         t, plant = self.tuning, self.plant
         if t.mains_hz:  # named for this hall: counted in the model's exposure codes
-            return (
-                1.0 / (2.0 * t.mains_hz * plant.exposure_unit_s) if plant.exposure_unit_s else 0.0
-            )
+            return period_codes(2.0 * t.mains_hz, plant.exposure_unit_s)
         if not self._own_model or plant.flicker_depth < t.flicker_min_depth:
             return 0.0
         return plant.flicker_period_codes

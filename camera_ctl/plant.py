@@ -95,9 +95,7 @@ class Plant:
     def flicker_period_codes(self) -> float:
         """Exposure codes per period of the light's flicker (0: no flicker known, or no
         exposure unit to count it in)."""
-        if self.flicker_hz <= 0.0 or self.exposure_unit_s <= 0.0:
-            return 0.0
-        return 1.0 / (self.flicker_hz * self.exposure_unit_s)
+        return period_codes(self.flicker_hz, self.exposure_unit_s)
 
     @property
     def delay_frames(self) -> int:
@@ -157,6 +155,14 @@ class Plant:
     def balance_code(self, control: str, log_gain: float) -> float:
         """``log_balance``'s inverse."""
         return math.exp(log_gain) - self.balance_offset(control)
+
+
+def period_codes(light_hz: float, exposure_unit_s: float) -> float:
+    """Exposure codes per period of a light flickering at ``light_hz`` (twice the mains), for
+    codes of ``exposure_unit_s`` seconds; 0 when either is not known (0)."""
+    if light_hz <= 0.0 or exposure_unit_s <= 0.0:
+        return 0.0
+    return 1.0 / (light_hz * exposure_unit_s)
 
 
 def linear_signal(luma: float | np.ndarray, gamma: float, black_level: float) -> np.ndarray:

@@ -10,12 +10,13 @@ removes it (the thesis's ``DB_init`` and ``DB_free``).
 counter, and a generation counter that says which buffer holds the newest value. A put writes
 the other buffer (its counter odd while it writes, even after) and then advances the
 generation; a get reads the newest buffer and takes it only if its counter was even and
-unchanged across the copy and, on machines that may reorder stores (ARM; ``CHECK_CRC``), the
-value's CRC-32 matches: there the counters alone would not hold the rule. A writer killed in
-the middle of a put leaves the buffer it was writing odd, but the generation still names the
-complete one, so readers keep the previous value, and the next put repairs it. One writer per
-record and area: the agent whose area it is (the thesis's rule); the comm process writes the
-others.
+unchanged across the copy, the generation still names that buffer after it (else a value
+could be followed by the one before it), and, on machines that may reorder stores (ARM;
+``CHECK_CRC``), the value's CRC-32 matches: there the counters alone would not hold the rule.
+A writer killed in the middle of a put leaves the buffer it was writing odd, but the
+generation still names the complete one, so readers keep the previous value, and the next put
+repairs it. One writer per record and area: the agent whose area it is (the thesis's rule);
+the comm process writes the others.
 
 **Processes that die.** The block's header lists the processes attached (pid and start time,
 so a reused pid is not mistaken for the one that died). Opening and closing take an exclusive
@@ -363,11 +364,14 @@ class RtDB:
         # hottest call of every process on the robot.
         view, size, offset, buffers = self._view, slot.size, slot.offset, slot.buffers
         for _ in _TRIES:
-            at = buffers[_u64_from(view, offset)[0] & 1]
+            newest = _u64_from(view, offset)[0] & 1
+            at = buffers[newest]
             before, stamp, crc = _buffer_from(view, at)
             data = bytes(view[at + _BUFFER_HEAD : at + _BUFFER_HEAD + size])
             if before & 1 or _u64_from(view, at)[0] != before:
                 continue
+            if _u64_from(view, offset)[0] & 1 != newest:
+                continue  # see _read: the other buffer became the newest meanwhile
             if stamp == 0:
                 return None
             if CHECK_CRC and _crc32(data) != crc:
@@ -420,11 +424,17 @@ class RtDB:
     def _read(self, slot: _Slot) -> tuple[bytes, int] | None:
         view, size = self._view, slot.size
         for _ in range(READ_TRIES):
-            at = slot.buffers[_U64.unpack_from(view, slot.offset)[0] & 1]
+            newest = _U64.unpack_from(view, slot.offset)[0] & 1
+            at = slot.buffers[newest]
             before, stamp, crc = _BUFFER.unpack_from(view, at)
             data = bytes(view[at + _BUFFER_HEAD : at + _BUFFER_HEAD + size])
             if before & 1 or _U64.unpack_from(view, at)[0] != before:
                 continue  # the writer is (or was) in this buffer: read again
+            if _U64.unpack_from(view, slot.offset)[0] & 1 != newest:
+                # The writer finished a put into this buffer but had not yet advanced the
+                # generation when the get began: taking it, the next get (led by the
+                # generation to the other buffer) would return the value before it.
+                continue
             if stamp == 0:
                 return None  # never written (a first put writes the other buffer)
             if CHECK_CRC and zlib.crc32(data) != crc:

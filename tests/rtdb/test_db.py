@@ -182,6 +182,35 @@ def test_readers_never_see_a_torn_value_while_a_writer_puts_at_full_speed(where)
         keeper.close()
 
 
+def test_a_get_never_returns_a_value_older_than_the_one_before(where, monkeypatch):
+    """The race the full-speed test above meets about once in a few runs on a busy machine,
+    made to happen: a get reads the generation; before it reads the buffer, the writer
+    finishes one put and writes the next into that very buffer, all but advancing the
+    generation. Taking that value, the next get, led by the generation to the other buffer,
+    would return the value before it."""
+    import rtdb.db
+
+    with RtDB.open(declaration(), 1, directory=where) as db:
+        db.put("counter", (1,) * 8)
+        db.put("counter", (2,) * 8)
+        slot = db._slots[(1, "counter")]
+        real = rtdb.db._buffer_from
+        raced = []
+
+        def writer_overtakes(view, at):
+            if not raced:
+                raced.append(True)
+                db.put("counter", (3,) * 8)  # the other buffer
+                db.put("counter", (4,) * 8)  # this get's buffer ...
+                rtdb.db._U64.pack_into(view, slot.offset, 3)  # ... generation not yet advanced
+            return real(view, at)
+
+        monkeypatch.setattr(rtdb.db, "_buffer_from", writer_overtakes)
+        first = db.get(1, "counter").value[0]
+        second = db.get(1, "counter").value[0]
+        assert raced and first <= second == 3
+
+
 def _forever(schema, where, started) -> None:
     with RtDB.open(schema, 1, directory=where) as db:
         i = 0

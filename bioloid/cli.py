@@ -22,8 +22,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from common.commandline import positive_int, run
 from hal.servo import ServoError
-from vision.commandline import add_force_option, positive_int, run
+from vision.camera_fit import add_force_option
 
 if TYPE_CHECKING:
     from bioloid.run import RunResult

@@ -24,14 +24,14 @@ from typing import Any
 
 import hal
 from camera_ctl.calibrate import calibrate
-from camera_ctl.errors import CameraControlError, ServiceError
+from camera_ctl.errors import ServiceError, UsageError
 from camera_ctl.identify import MAX_FRAMES as IDENTIFY_FRAMES
 from camera_ctl.plant import camera_identity
 from camera_ctl.tuning import Tuning, load_tuning, save_tuning
-from vision.camera_fit import camera_record, config_notes, fit_settings, left_note
-from vision.commandline import add_force_option, positive_int, run
+from common.commandline import positive_int, run
+from common.control_socket import camctl_socket_path
+from vision.camera_fit import add_force_option, camera_record, config_notes, fit_settings, left_note
 from vision.config import default_config, load_config, save_config
-from vision.errors import VisionError
 
 DEFAULT_CAMERA = "sim://spl?scenario=white-card"
 DEFAULT_CONFIG = "nao.toml"
@@ -314,7 +314,7 @@ def _daemon(args: argparse.Namespace) -> int:
 
     config = load()
     tuning = load_tuning(args.tuning)
-    socket_path = Path(args.socket) if args.socket else default_socket_path()
+    socket_path = Path(args.socket) if args.socket else camctl_socket_path()
     with contextlib.ExitStack() as stack:
         camera = stack.enter_context(hal.open_camera(args.camera))
         # The service writes its own start (auto modes off); here only what to tell the user.
@@ -351,12 +351,12 @@ def _daemon(args: argparse.Namespace) -> int:
 def _client(args: argparse.Namespace) -> int:
     from camera_ctl.service import send
 
-    socket_path = Path(args.socket) if args.socket else default_socket_path()
+    socket_path = Path(args.socket) if args.socket else camctl_socket_path()
     request = {"command": args.command}
     if args.command == "set":
         control, sep, value = args.assignment.partition("=")
         if not sep or not control or not value:
-            raise VisionError(
+            raise UsageError(
                 f"expected CONTROL=VALUE (for example gain=40 or gain=auto), "
                 f"got {args.assignment!r}"
             )
@@ -386,12 +386,6 @@ def _describe_status(status: dict) -> str:
     if status.get("overrides"):
         text += "; held: " + ", ".join(f"{k}={v}" for k, v in status["overrides"].items())
     return text
-
-
-def default_socket_path() -> Path:
-    from camera_ctl.service import default_socket_path as path
-
-    return path()
 
 
 def _add_design_options(parser: argparse.ArgumentParser) -> None:
@@ -576,7 +570,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run(
         build_parser(),
         argv,
-        errors=(ValueError, CameraControlError),
+        errors=(ValueError,),
         interrupted="interrupted; the config file is unchanged",
     )
 

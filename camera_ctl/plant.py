@@ -34,9 +34,9 @@ from typing import Any, overload
 
 import numpy as np
 
-from hal.datafile import from_table, parse_toml, toml_document
-from vision.atomic import atomic_write
-from vision.errors import ConfigError
+from camera_ctl.errors import ModelFileError
+from common.atomic import atomic_write
+from common.datafile import from_table, parse_toml, toml_document
 
 FORMAT_NAME = "humanoid-vision-plant"
 #: Points of the measured gain response.
@@ -174,7 +174,7 @@ def linear_signal(luma: float | np.ndarray, gamma: float, black_level: float) ->
 
 
 def check_plant(plant: Plant, source: str) -> Plant:
-    """``plant`` if it describes a camera a loop can run on, else ``ConfigError``."""
+    """``plant`` if it describes a camera a loop can run on, else ``ModelFileError``."""
     problems = []
     if min(plant.exposure_delay, plant.gain_delay, plant.balance_delay) < 1:
         problems.append("delays are at least 1 frame")
@@ -193,12 +193,12 @@ def check_plant(plant: Plant, source: str) -> Plant:
     if not 0 < plant.mismatch[0] <= 1.0 <= plant.mismatch[1]:
         problems.append(f"mismatch {list(plant.mismatch)} must hold 1 and be positive")
     if problems:
-        raise ConfigError(f"{source}: not a camera model: {'; '.join(problems)}")
+        raise ModelFileError(f"{source}: not a camera model: {'; '.join(problems)}")
     return plant
 
 
 def plant_from_table(table: Mapping[str, Any], where: str, source: str) -> Plant:
-    return check_plant(from_table(Plant, table, where, source, error=ConfigError), source)
+    return check_plant(from_table(Plant, table, where, source, error=ModelFileError), source)
 
 
 def plant_table(plant: Plant) -> dict[str, Any]:
@@ -230,7 +230,7 @@ def identity_from_table(table: Any, source: str) -> tuple[str, str, str] | None:
         or not all(isinstance(table.get(k, ""), str) for k in IDENTITY_KEYS)
         or not table.get("backend")
     ):
-        raise ConfigError(
+        raise ModelFileError(
             f"{source}: identified_on: a table of strings backend (sim, nao, uvc), card, driver"
         )
     return (table["backend"], table.get("card", ""), table.get("driver", ""))
@@ -262,17 +262,17 @@ def read_plant_file(path: str | Path) -> tuple[Plant, tuple[str, str, str] | Non
     try:
         text = Path(path).read_text()
     except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
-    data = parse_toml(text, str(path), ConfigError)
+        raise ModelFileError(f"{path}: cannot read ({exc.strerror})") from None
+    data = parse_toml(text, str(path), ModelFileError)
     if data.pop("format", None) != FORMAT_NAME:
-        raise ConfigError(
+        raise ModelFileError(
             f'{path}: not a camera model file (expected format = "{FORMAT_NAME}"; '
             "camctl identify writes one)"
         )
     data.pop("version", None)
     identified_on = identity_from_table(data.pop("identified_on", None), str(path))
     if set(data) != {"plant"}:
-        raise ConfigError(
+        raise ModelFileError(
             f"{path}: a camera model file holds a [plant] table (and [identified_on])"
         )
     return plant_from_table(data["plant"], "plant", str(path)), identified_on

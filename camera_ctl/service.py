@@ -46,11 +46,10 @@ from typing import Any
 import hal
 from camera_ctl.continuous import LOOP_CONTROLS, ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
-from hal.datafile import loads_json
+from common.control_socket import DaemonUnreachable, ask_daemon, camctl_socket_path
+from common.datafile import loads_json
+from common.errors import Error
 from vision.config import Config
-from vision.daemon_link import DaemonUnreachable, ask_daemon
-from vision.daemon_link import default_socket_path as default_socket_path  # camctl uses it
-from vision.errors import VisionError
 
 MAX_REQUEST_BYTES = 4096
 #: The largest value ``set`` takes: more than any control's range, fewer digits than a request.
@@ -110,7 +109,7 @@ class _Handler(socketserver.StreamRequestHandler):
                 reply = server.answer(check_request(loads_json(line)))
             except ValueError as exc:  # loads_json's every complaint
                 reply = {"ok": False, "error": f"not a JSON request: {exc}"}
-            except (CameraControlError, hal.HalError, VisionError) as exc:
+            except Error as exc:  # any of the project's: hal, vision, camera_ctl
                 reply = {"ok": False, "error": str(exc)}
         with contextlib.suppress(OSError):
             self.wfile.write((json.dumps(reply) + "\n").encode())
@@ -152,7 +151,7 @@ def _prepare_socket_path(socket_path: Path) -> None:
             f"Unix socket's path is at most {MAX_SOCKET_PATH}: choose a shorter --socket"
         )
     parent = socket_path.parent
-    if socket_path == default_socket_path() and not os.environ.get("XDG_RUNTIME_DIR"):
+    if socket_path == camctl_socket_path() and not os.environ.get("XDG_RUNTIME_DIR"):
         with contextlib.suppress(FileExistsError):
             parent.mkdir(mode=0o700)
         info = parent.lstat()
@@ -311,7 +310,7 @@ def _reload(calibration: ContinuousCalibration, reload: Callable[[], Config], se
     """SIGHUP: the new configuration, or (it does not load or does not fit) the old one kept."""
     try:
         calibration.reload(reload())
-    except (VisionError, CameraControlError, hal.HalError, OSError) as exc:
+    except (Error, OSError) as exc:
         calibration.config_error = str(exc)
         server.log(f"reload failed, keeping the configuration in use: {exc}")
     else:
@@ -343,4 +342,4 @@ def send(socket_path: Path, request: dict, timeout: float = 5.0) -> dict:
     try:
         return ask_daemon(socket_path, request, timeout)
     except DaemonUnreachable as exc:
-        raise ServiceError(str(exc)) from None
+        raise ServiceError(f"{exc}; start one with camctl daemon") from None

@@ -14,6 +14,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from camera_ctl.errors import ModelFileError
 from camera_ctl.plant import (
     Plant,
     identity_from_table,
@@ -21,9 +22,8 @@ from camera_ctl.plant import (
     plant_from_table,
     plant_table,
 )
-from hal.datafile import from_table, parse_toml, toml_document
-from vision.atomic import atomic_write
-from vision.errors import ConfigError
+from common.atomic import atomic_write
+from common.datafile import from_table, parse_toml, toml_document
 
 FORMAT_NAME = "humanoid-vision-tuning"
 
@@ -107,34 +107,34 @@ _SECTIONS = {
 
 
 def parse_tuning(text: str, source: str = "<string>") -> Tuning:
-    data = parse_toml(text, source, ConfigError)
+    data = parse_toml(text, source, ModelFileError)
     if data.pop("format", None) != FORMAT_NAME:
-        raise ConfigError(f'{source}: not a tuning file (expected format = "{FORMAT_NAME}")')
+        raise ModelFileError(f'{source}: not a tuning file (expected format = "{FORMAT_NAME}")')
     data.pop("version", None)
     camera = data.pop("camera", "sim")
     identified_on = identity_from_table(data.pop("identified_on", None), source)
     unknown = [k for k in data if k not in _SECTIONS]
     if unknown:
-        raise ConfigError(
+        raise ModelFileError(
             f"{source}: unknown section {unknown[0]!r}; sections: {', '.join(_SECTIONS)}"
         )
     _translate_legacy(data)
     parts = {
-        k: from_table(cls, data.get(k, {}), k, source, error=ConfigError)
+        k: from_table(cls, data.get(k, {}), k, source, error=ModelFileError)
         for k, cls in _SECTIONS.items()
         if k != "plant"
     }
     parts["plant"] = plant_from_table(data.get("plant", {}), "plant", source)
     tuning = Tuning(camera=camera, identified_on=identified_on, **parts)
     if tuning.exposure.priority not in ("gain", "exposure"):
-        raise ConfigError(
+        raise ModelFileError(
             f"{source}: exposure.priority: {tuning.exposure.priority!r}; use "
             '"gain" (the thesis\'s order) or "exposure"'
         )
     if not (0 < tuning.exposure.hunt_damping <= 1 and 0 < tuning.exposure.hunt_floor <= 1):
-        raise ConfigError(f"{source}: exposure.hunt_damping and hunt_floor are within 0..1")
+        raise ModelFileError(f"{source}: exposure.hunt_damping and hunt_floor are within 0..1")
     if tuning.exposure.mains_hz not in (0, 50, 60):
-        raise ConfigError(
+        raise ModelFileError(
             f"{source}: exposure.mains_hz: {tuning.exposure.mains_hz}; use 50, 60 or 0"
         )
     return tuning
@@ -193,5 +193,5 @@ def load_tuning(path: str | Path | None = None) -> Tuning:
     try:
         text = Path(path).read_text()
     except OSError as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+        raise ModelFileError(f"{path}: cannot read ({exc.strerror})") from None
     return parse_tuning(text, str(path))

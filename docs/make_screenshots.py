@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import hal
 from hal.recording import Recorder
 from tests.vision.test_browser import CHROMIUM, CHROMIUM_ARGS
-from vision.commandline import apply_config_settings
+from vision.camera_fit import apply_config_settings
 from vision.config import default_config
 from vision.frame_server import BackgroundServer, make_server
 from vision.live_calibration import LiveCalibration

@@ -1,7 +1,9 @@
 """The HAL's exceptions: one hierarchy, so callers can catch ``HalError`` and report one line."""
 
+from common.errors import Error
 
-class HalError(Exception):
+
+class HalError(Error):
     """Base of every error the hardware abstraction layer raises."""
 
 

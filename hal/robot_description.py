@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hal.datafile import Checker, parse_toml
+from common.datafile import Checker, parse_toml
 from hal.errors import HalError
 from hal.servo import ServoBus
 

@@ -15,6 +15,7 @@ import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
+from common.commandline import run
 from rtdb.db import RtDB
 from rtdb.errors import RtdbError
 from rtdb.schema import load_schema, team_schema_path
@@ -139,16 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return int(args.run(args))
-    except RtdbError as exc:
-        print(f"rtdb: error: {exc}", file=sys.stderr)
-        return 1
-    except KeyboardInterrupt:
-        print("rtdb: interrupted", file=sys.stderr)
-        return 130
+    return run(build_parser(), argv)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """The layers, as rules on the imports (docs/architecture.md).
 
-1. Packages point one way: ``hal`` imports none of ours, ``vision`` only ``hal``, ``camera_ctl``
-   ``hal`` and ``vision``, ``bioloid`` all three; ``rtdb`` none of ours, and any may use it.
+1. Packages point one way: ``common`` (the ground floor) imports none of ours and every
+   package may use it; ``hal`` imports no other, ``vision`` only ``hal``, ``camera_ctl``
+   ``hal`` and ``vision``, ``bioloid`` all three; ``rtdb`` none, and any may use it.
 2. The simulator (``hal.sim``) and the emulated devices (``hal.emulated``) implement the HAL's
    protocols; robot-side code never reaches them, through any chain of imports. Only the
    command-line tools, the simulator's scoring, the pytest plugin, and the tests, benchmarks,
@@ -19,13 +20,14 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-PACKAGES = ("hal", "vision", "camera_ctl", "bioloid", "rtdb")
+PACKAGES = ("common", "hal", "vision", "camera_ctl", "bioloid", "rtdb")
 ALLOWED = {
-    "rtdb": {"rtdb"},
-    "hal": {"hal"},
-    "vision": {"hal", "vision", "rtdb"},
-    "camera_ctl": {"hal", "vision", "camera_ctl", "rtdb"},
-    "bioloid": {"hal", "vision", "camera_ctl", "bioloid", "rtdb"},
+    "common": {"common"},
+    "rtdb": {"common", "rtdb"},
+    "hal": {"common", "hal"},
+    "vision": {"common", "hal", "vision", "rtdb"},
+    "camera_ctl": {"common", "hal", "vision", "camera_ctl", "rtdb"},
+    "bioloid": {"common", "hal", "vision", "camera_ctl", "bioloid", "rtdb"},
 }
 SIMULATOR = ("hal.sim", "hal.emulated")
 #: Modules of the packages that may use the simulator: they are not robot-side.

@@ -46,9 +46,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics
 from vision import _ball_kernels as kernels
-from vision.lazy import LazySequence
 from vision.profile import BallRules
 from vision.stages import StageSpec
 

@@ -20,6 +20,8 @@ the range, as before.
 
 from __future__ import annotations
 
+import argparse
+import sys
 from collections.abc import Callable
 
 import hal
@@ -186,3 +188,30 @@ def config_notes(
             f'camctl calibrate --camera "{camera.info.uri}" (--force silences this)'
         )
     return fitted, said
+
+
+def apply_config_settings(
+    camera: hal.Camera,
+    config: Config,
+    *,
+    force: bool = False,
+    prog: str = "vision",
+    settings: hal.CameraSettings | None = None,
+) -> None:
+    """``apply_config`` for a command: its notes one line each on stderr after ``prog``."""
+    apply_config(
+        camera,
+        config,
+        force=force,
+        settings=settings,
+        notes=lambda text: print(f"{prog}: {text}", file=sys.stderr),
+    )
+
+
+def add_force_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="use the config's camera settings on a camera they were not calibrated on, "
+        "without saying so",
+    )

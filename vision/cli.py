@@ -25,7 +25,8 @@ from pathlib import Path
 from typing import Any
 
 import hal
-from vision.commandline import add_force_option, apply_config_settings, positive_int, run
+from common.commandline import positive_int, run
+from vision.camera_fit import add_force_option, apply_config_settings
 from vision.config import (
     Config,
     default_config,
@@ -210,7 +211,7 @@ def _serve(args: argparse.Namespace) -> int:
     import logging
     import socket
 
-    from vision.daemon_link import default_socket_path
+    from common.control_socket import camctl_socket_path
     from vision.frame_server import FrameServer, make_server, serve_until_stopped
     from vision.live_calibration import LiveCalibration
     from vision.pipeline import Pipeline
@@ -257,7 +258,7 @@ def _serve(args: argparse.Namespace) -> int:
             record_dir=Path(args.record_dir),
             camctl_socket=None
             if args.no_camctl
-            else Path(args.camctl_socket or default_socket_path()),
+            else Path(args.camctl_socket or camctl_socket_path()),
         )
         stack.callback(server.vision.stop)
         assert server.vision.camera is not None

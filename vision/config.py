@@ -20,7 +20,7 @@ version 1 files, which cannot hold it, still load.
 
 Both decode into the same plain structure and go through one validator, so a file is accepted
 in one encoding exactly when it is accepted in the other, and ``TOML -> binary -> TOML`` gives
-the same bytes back. Saves are atomic (see ``vision.atomic``).
+the same bytes back. Saves are atomic (see ``common.atomic``).
 """
 
 from __future__ import annotations
@@ -36,9 +36,9 @@ from typing import Any
 
 import numpy as np
 
-from hal.datafile import Checker, parse_toml, toml_document
+from common.atomic import atomic_write
+from common.datafile import Checker, parse_toml, toml_document
 from hal.settings import BOOLEAN_CONTROLS, CONTROL_NAMES, CameraSettings
-from vision.atomic import atomic_write
 from vision.errors import ConfigError
 
 FORMAT_NAME = "humanoid-vision-config"
@@ -143,7 +143,7 @@ class Config:
 
 
 class _Checker(Checker):
-    """The shared checks (``hal.datafile.Checker``) raising ``ConfigError``, and rectangles."""
+    """The shared checks (``common.datafile.Checker``) raising ``ConfigError``, and rectangles."""
 
     def __init__(self, source: str) -> None:
         super().__init__(source, ConfigError)
@@ -370,7 +370,7 @@ def _rect_data(r: Rect) -> dict[str, int]:
 
 
 def from_toml(text: str, source: str = "<string>") -> Config:
-    """A configuration from its TOML text, validated (``hal.datafile.parse_toml`` reads the
+    """A configuration from its TOML text, validated (``common.datafile.parse_toml`` reads the
     TOML; ``from_binary`` is the same for the binary encoding)."""
     return config_from_data(parse_toml(text, source, ConfigError), source)
 

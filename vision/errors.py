@@ -1,7 +1,9 @@
 """The vision stack's exceptions."""
 
+from common.errors import Error
 
-class VisionError(Exception):
+
+class VisionError(Error):
     """Base of every error the vision stack raises."""
 
 

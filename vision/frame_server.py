@@ -46,9 +46,9 @@ import numpy as np
 from aiohttp import WSMsgType, web
 
 import hal
+from common.control_socket import DaemonUnreachable, ask_daemon
 from hal.geometry import CameraPose
 from vision import colour_tools
-from vision.daemon_link import DaemonUnreachable, ask_daemon
 from vision.errors import VisionError
 from vision.index_image import classify, palette
 from vision.label_desk import LabelDesk

@@ -80,9 +80,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics, ground_intersections, plane_intersections
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
-from vision.lazy import LazySequence
 from vision.profile import GoalRules
 from vision.stages import StageSpec
 

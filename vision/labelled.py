@@ -48,7 +48,7 @@ from typing import Any
 
 import numpy as np
 
-from hal.datafile import loads_json
+from common.datafile import loads_json
 from hal.errors import HalError
 from hal.raw_frames import (
     FRAME_SUFFIXES,

@@ -6,7 +6,7 @@ camera it serves, when that camera is a ``file://`` recording (each frame by its
 the ``index`` of the label format) or a folder or glob of frame dumps (each file); the labels
 live in the recording's folder, or the frames' own. ``LabelStore`` reads and writes that
 ``labels.json`` (the format of ``vision.labelled``): one frame's label at a time, each save
-atomic (``vision.atomic``), the file before it kept as ``labels.json.bak``, labels of other
+atomic (``common.atomic``), the file before it kept as ``labels.json.bak``, labels of other
 files in the folder left as they were.
 """
 
@@ -23,10 +23,10 @@ from typing import Any
 import numpy as np
 
 import hal
+from common.atomic import atomic_write
 from hal.raw_frames import PLAIN_SUFFIXES, RawFramesCamera, read_frame_file
 from hal.recording import RecordingReader
 from hal.replay import ReplayCamera
-from vision.atomic import atomic_write
 from vision.errors import VisionError
 from vision.labelled import LABELS_FILE, LABELS_FORMAT, labelled_ball
 

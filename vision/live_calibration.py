@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from vision.atomic import atomic_write
+from common.atomic import atomic_write
 from vision.config import (
     ColourClass,
     Config,

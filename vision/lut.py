@@ -28,7 +28,7 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from vision.atomic import atomic_write
+from common.atomic import atomic_write
 from vision.config import ColourClass, Config
 
 LUT_SIZE = 1 << 24

@@ -12,7 +12,7 @@ from importlib import resources
 from pathlib import Path
 from typing import TypeVar
 
-from hal.datafile import from_table, parse_toml
+from common.datafile import from_table, parse_toml
 from vision.errors import ConfigError
 from vision.lut import LUT_BITS
 

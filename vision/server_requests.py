@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from hal.datafile import loads_json
+from common.datafile import loads_json
 
 #: The streams a client may subscribe to (``frame``, the JSON record, always comes).
 STREAMS = ("frame", "raw", "index", "painted")

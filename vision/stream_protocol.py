@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from hal.datafile import loads_json
+from common.datafile import loads_json
 
 MAGIC = b"HVWS"
 VERSION = 1

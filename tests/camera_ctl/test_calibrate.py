@@ -11,9 +11,9 @@ import hal
 from camera_ctl.calibrate import CalibrationError, calibrate
 from camera_ctl.cli import main
 from camera_ctl.design import stable_range
+from camera_ctl.errors import ModelFileError
 from camera_ctl.tuning import load_tuning, parse_tuning, to_toml
 from vision.config import default_config, load_config, save_config
-from vision.errors import ConfigError
 
 CARD = "sim://spl?scenario=white-card"
 ZEROS = hal.CameraSettings(exposure=0, gain=0, red_balance=0, blue_balance=0)
@@ -166,11 +166,11 @@ def test_old_tuning_files_still_load():
 def test_tuning_files_round_trip_and_refuse_bad_input():
     tuning = load_tuning()
     assert parse_tuning(to_toml(tuning)) == tuning
-    with pytest.raises(ConfigError, match="exposure: unknown key 'speed'"):
+    with pytest.raises(ModelFileError, match="exposure: unknown key 'speed'"):
         parse_tuning(to_toml(tuning).replace("[exposure]", "[exposure]\nspeed = 2"))
-    with pytest.raises(ConfigError, match=r'priority: .*use "gain"'):
+    with pytest.raises(ModelFileError, match=r'priority: .*use "gain"'):
         parse_tuning(to_toml(tuning).replace('priority = "gain"', 'priority = "shutter"'))
-    with pytest.raises(ConfigError, match="not a tuning file"):
+    with pytest.raises(ModelFileError, match="not a tuning file"):
         parse_tuning("format = 'other'\n")
 
 

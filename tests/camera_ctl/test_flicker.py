@@ -14,13 +14,13 @@ import pytest
 
 import hal
 from camera_ctl.continuous import ContinuousCalibration
+from camera_ctl.errors import ModelFileError
 from camera_ctl.exposure import flicker_free
 from camera_ctl.identify import excite, identify
 from camera_ctl.plant import Plant, camera_identity, check_plant
 from camera_ctl.tuning import load_tuning, parse_tuning, to_toml
 from hal.sim.sensor import SENSORS
 from vision.config import default_config
-from vision.errors import ConfigError
 
 
 def code_seconds(sensor: str) -> float:
@@ -115,12 +115,12 @@ def test_a_tuning_may_name_the_mains_for_a_camera_identified_under_steady_light(
     _, settings = run_daemon(dataclasses.replace(named, exposure=tuning.exposure), 50, 40)
     assert settings.exposure == 50  # no flicker known: as chosen
     text = to_toml(named).replace("mains_hz = 50", "mains_hz = 55")
-    with pytest.raises(ConfigError, match="mains_hz"):
+    with pytest.raises(ModelFileError, match="mains_hz"):
         parse_tuning(text)
 
 
 def test_a_camera_model_with_a_negative_exposure_unit_is_refused():
-    with pytest.raises(ConfigError, match="exposure_unit_s"):
+    with pytest.raises(ModelFileError, match="exposure_unit_s"):
         check_plant(Plant(exposure_unit_s=-1e-4), "test")
 
 

@@ -96,14 +96,14 @@ def test_the_frame_budget_is_kept():
 
 
 def test_a_model_file_that_is_not_one_is_refused(tmp_path):
-    from vision.errors import ConfigError
+    from camera_ctl.errors import ModelFileError
 
     bad = tmp_path / "plant.toml"
     bad.write_text('format = "humanoid-vision-plant"\n[plant]\ngamma = 9\n')
-    with pytest.raises(ConfigError, match=r"gamma 9\.0 is outside 1\.\.4"):
+    with pytest.raises(ModelFileError, match=r"gamma 9\.0 is outside 1\.\.4"):
         load_plant(bad)
     bad.write_text('format = "humanoid-vision-tuning"\n')
-    with pytest.raises(ConfigError, match="not a camera model file"):
+    with pytest.raises(ModelFileError, match="not a camera model file"):
         load_plant(bad)
 
 

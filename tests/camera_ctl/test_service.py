@@ -22,8 +22,9 @@ from hypothesis import HealthCheck, given, settings
 import hal
 from camera_ctl.continuous import ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
-from camera_ctl.service import MAX_CLIENTS, MAX_REQUEST_BYTES, default_socket_path, send, serve
+from camera_ctl.service import MAX_CLIENTS, MAX_REQUEST_BYTES, send, serve
 from camera_ctl.tuning import load_tuning
+from common.control_socket import camctl_socket_path
 from tests.fuzz_properties import daemon_requests
 from vision.config import default_config
 
@@ -187,7 +188,7 @@ def test_the_socket_is_private_whatever_the_umask(tmp_path):
 
 def test_the_default_path_without_xdg_is_a_private_directory(monkeypatch):
     monkeypatch.delenv("XDG_RUNTIME_DIR", raising=False)
-    path = default_socket_path()
+    path = camctl_socket_path()
     assert path.parent.name == f"camctl-{os.getuid()}"
 
 

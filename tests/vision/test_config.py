@@ -10,8 +10,8 @@ import zlib
 
 import pytest
 
+from common import atomic
 from hal import CameraSettings
-from vision import atomic
 from vision.config import (
     ColourClass,
     Config,

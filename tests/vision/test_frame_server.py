@@ -723,7 +723,7 @@ def test_calibrating_from_a_wrong_start_with_three_proposals_finds_the_ball(tmp_
     found none."""
     from dataclasses import replace
 
-    from vision.commandline import apply_config_settings
+    from vision.camera_fit import apply_config_settings
     from vision.config import save_config
     from vision.evaluate import evaluate
     from vision.pipeline import Pipeline

@@ -1,8 +1,8 @@
-"""The calibration daemon's control socket as seen from outside it: where it is and one
-request to it (one JSON object per line each way; ``camera_ctl.service`` is the daemon's side).
+"""A local daemon's control socket seen from outside: where one lives by default, and one
+request to it (one JSON object per line each way).
 
-It lives here, below ``camera_ctl``, because the frame server shows the daemon's state and
-``vision`` may not import ``camera_ctl``.
+The calibration daemon (``camctl daemon``, ``camera_ctl.service``) serves one; ``camctl`` and
+the frame server's page, which shows the daemon's state, are its clients.
 """
 
 from __future__ import annotations
@@ -14,21 +14,26 @@ import socket
 from pathlib import Path
 from typing import Any
 
-from hal.datafile import loads_json
-from vision.errors import VisionError
+from common.datafile import loads_json
+from common.errors import Error
 
 
-class DaemonUnreachable(VisionError):
+class DaemonUnreachable(Error):
     """No daemon answered at the socket; the text says why."""
 
 
-def default_socket_path() -> Path:
-    """``$XDG_RUNTIME_DIR/camctl.sock``, else ``/tmp/camctl-UID/camctl.sock`` (a private
+def default_socket_path(daemon: str) -> Path:
+    """``$XDG_RUNTIME_DIR/DAEMON.sock``, else ``/tmp/DAEMON-UID/DAEMON.sock`` (a private
     directory: ``/tmp`` itself is anyone's to squat in)."""
     runtime = os.environ.get("XDG_RUNTIME_DIR")
     if runtime:
-        return Path(runtime) / "camctl.sock"
-    return Path(f"/tmp/camctl-{os.getuid()}") / "camctl.sock"
+        return Path(runtime) / f"{daemon}.sock"
+    return Path(f"/tmp/{daemon}-{os.getuid()}") / f"{daemon}.sock"
+
+
+def camctl_socket_path() -> Path:
+    """The calibration daemon's default socket, where ``camctl`` and ``vision serve`` look."""
+    return default_socket_path("camctl")
 
 
 def ask_daemon(socket_path: Path, request: dict[str, Any], timeout: float = 5.0) -> Any:
@@ -39,9 +44,7 @@ def ask_daemon(socket_path: Path, request: dict[str, Any], timeout: float = 5.0)
     try:
         client.connect(str(socket_path))
     except (FileNotFoundError, ConnectionRefusedError):
-        raise DaemonUnreachable(
-            f"no daemon listening on {socket_path}; start one with camctl daemon"
-        ) from None
+        raise DaemonUnreachable(f"no daemon listening on {socket_path}") from None
     except OSError as exc:
         raise DaemonUnreachable(f"cannot reach a daemon at {socket_path}: {exc.strerror}") from None
     with client:

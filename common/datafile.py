@@ -25,8 +25,10 @@ import tomllib
 from collections.abc import Iterable, Mapping
 from typing import Any
 
+from common.errors import Error
 
-class DataFileError(ValueError):
+
+class DataFileError(Error, ValueError):
     """A data file is malformed (the default ``error`` class)."""
 
 

@@ -8,40 +8,9 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
-import hal
-from rtdb import RtdbError
-from vision.errors import VisionError
-
-
-def apply_config_settings(
-    camera: hal.Camera,
-    config,
-    *,
-    force: bool = False,
-    prog: str = "vision",
-    settings: hal.CameraSettings | None = None,
-) -> None:
-    """``vision.camera_fit.apply_config``, its notes one line each on stderr after ``prog``."""
-    from vision.camera_fit import apply_config
-
-    apply_config(
-        camera,
-        config,
-        force=force,
-        settings=settings,
-        notes=lambda text: print(f"{prog}: {text}", file=sys.stderr),
-    )
-
-
-def add_force_option(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--force",
-        action="store_true",
-        help="use the config's camera settings on a camera they were not calibrated on, "
-        "without saying so",
-    )
+from common.errors import Error
 
 
 def positive_int(text: str) -> int:
@@ -64,14 +33,17 @@ def run(
 ) -> int:
     """Parse ``argv`` and run the chosen subcommand's ``run`` function.
 
-    ``HalError``, ``VisionError``, ``RtdbError``, ``OSError`` and the extra ``errors`` become
-    one line ``PROG: error: ...`` and exit status 1; Ctrl-C exits 130 with ``interrupted``.
+    The project's errors (``common.errors.Error``: ``HalError``, ``VisionError``, ``RtdbError``
+    and the rest), ``OSError`` and the extra ``errors`` become one line ``PROG: error: ...`` and
+    exit status 1; Ctrl-C exits 130 with ``interrupted``.
     """
     args = parser.parse_args(argv)
     prog = parser.prog
+    command: Callable[[argparse.Namespace], int] = args.run
+    caught: tuple[type[BaseException], ...] = (Error, *errors)
     try:
-        return args.run(args)
-    except (hal.HalError, VisionError, RtdbError, *errors) as exc:
+        return command(args)
+    except caught as exc:
         print(f"{prog}: error: {exc}", file=sys.stderr)
         return 1
     except OSError as exc:

@@ -10,11 +10,11 @@ A ``vision serve`` process serves a camera, and this process is its clients, in 
   message's arrival here, on the same clock);
 * the loop's rate while 20 clients send ``auto`` requests (expensive: a proposal over the
   whole frame and a new table) as fast as they are answered, and how many were done or
-  answered busy (``vision.server_limits``; the design before it went from 17 to 5 frames/s);
+  answered busy (``vision.serve.server_limits``; the design before it went from 17 to 5 frames/s);
 * slider-to-new-classification latency: a ``set_class`` sent, until the first index image
   classified by the new table arrives (it includes waiting for the next frame);
 * the loop's rate with one Foxglove client subscribed to every channel of ``--foxglove``
-  (``vision.foxglove_live``: camera image, index image, annotations, state), and what it
+  (``vision.serve.foxglove_live``: camera image, index image, annotations, state), and what it
   receives per channel (target, issue 32: the loop loses at most 5 %);
 * the baseline from the same run: the naive design, which encodes the same streams on the
   vision thread for every frame, its loop rate against the served loop's.
@@ -49,7 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the Foxglove 
 import hal  # noqa: E402
 from hal.recording import Recorder  # noqa: E402
 from tests.foxglove_client import FoxgloveClient  # noqa: E402
-from vision.frame_client import STREAM_OF, FrameClient, raw_connection  # noqa: E402
+from vision.serve.frame_client import STREAM_OF, FrameClient, raw_connection  # noqa: E402
 
 STREAMS = ["raw", "index", "painted"]
 
@@ -206,7 +206,7 @@ def inline_baseline(camera: str, seconds: float, max_fps: float) -> float:
     from vision.config import default_config
     from vision.painting import paint_detections
     from vision.pipeline import Pipeline
-    from vision.stream_protocol import pack_index
+    from vision.serve.stream_protocol import pack_index
 
     config = default_config()
     pipeline = Pipeline(config)

@@ -7,7 +7,7 @@ whose files lie in one subfolder per field (``A/...``, ``B/...``), and optionall
     {"fields": {"A": {"yellow": [{"file": "A/x.NBFRM", "rect": [x0, y0, x1, y1]}], ...}}}
 
 Per field, the README's calibration steps 4 to 7 are scripted on that field's own frames
-(``vision.scripted_calibration``: auto field and auto white on the frame that shows the
+(``vision.evaluation.scripted_calibration``: auto field and auto white on the frame that shows the
 carpet most plainly, auto ball with a click on the first fully visible ball, shift-clicks on
 the ball pixels still missed there and in the frames with the ball in the deepest shadow and
 furthest away, a rectangle dragged inside one post of each colour), starting from the
@@ -43,17 +43,22 @@ from typing import Any
 from hal.host import describe
 from vision.config import Config, default_config, save_config
 from vision.errors import VisionError
-from vision.labelled import (
+from vision.evaluation.labelled import (
     LabelledEvaluation,
     LabelledFrame,
     evaluate_frames,
     iter_frames,
     load_labels,
 )
-from vision.miss_reasons import rule_counts
+from vision.evaluation.miss_reasons import rule_counts
+from vision.evaluation.scripted_calibration import (
+    BallFrame,
+    PostRegion,
+    calibrate,
+    choose_ball_frames,
+)
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
-from vision.scripted_calibration import BallFrame, PostRegion, calibrate, choose_ball_frames
 
 #: What issue 27 asks of every field.
 TARGETS = {"balls": 0.95, "false_balls": 0.02, "goals": 0.95, "false_goals": 0.02}

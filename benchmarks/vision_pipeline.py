@@ -62,8 +62,8 @@ import hal
 from hal.host import describe, largest_cache_bytes
 from vision.config import default_config, load_config
 from vision.errors import VisionError
+from vision.evaluation.labelled import iter_frames, load_labels
 from vision.index_image import index_image, subsampling
-from vision.labelled import iter_frames, load_labels
 from vision.lut import LutEditor, build_lut
 from vision.pipeline import Pipeline
 from vision.profile import load_profile

@@ -20,8 +20,8 @@ from pathlib import Path
 from foxglove import layouts as fl
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-from vision import foxglove_live as live
 from vision.detection_recording import BALL_TOPIC, annotations_topic, index_topic
+from vision.serve import foxglove_live as live
 
 OUT = Path(__file__).parent
 

@@ -21,9 +21,9 @@ from hal.recording import Recorder
 from tests.vision.test_browser import CHROMIUM, CHROMIUM_ARGS
 from vision.camera_fit import apply_config_settings
 from vision.config import default_config
-from vision.frame_server import BackgroundServer, make_server
-from vision.live_calibration import LiveCalibration
 from vision.pipeline import Pipeline
+from vision.serve.frame_server import BackgroundServer, make_server
+from vision.serve.live_calibration import LiveCalibration
 
 OUT = Path(__file__).parent / "images"
 CAMERA = "sim://spl?scenario=walk-to-ball&seed=3"

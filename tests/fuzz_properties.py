@@ -616,7 +616,7 @@ async def send_server_message(url: str, text: str) -> tuple[str, object]:
     """Send ``text`` on a new WebSocket; ``("reply", payload)`` or ``("closed", code)``."""
     import aiohttp
 
-    from vision.stream_protocol import MessageType, unpack
+    from vision.serve.stream_protocol import MessageType, unpack
 
     async with (
         aiohttp.ClientSession() as session,

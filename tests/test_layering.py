@@ -34,7 +34,7 @@ SIMULATOR = ("hal.sim", "hal.emulated")
 SIMULATOR_USERS = {
     "hal.testing",  # the pytest plugin: emulated devices for other people's tests
     "vision.cli",  # vision capture/eval name scenarios
-    "vision.evaluate",  # scores against ground truth
+    "vision.evaluation.evaluate",  # scores against ground truth
     "bioloid.cli",  # bioloid emulate serves an emulated bus
     "bioloid.simulated_run",  # the robot's loop closed through the simulator
 }

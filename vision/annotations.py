@@ -5,7 +5,7 @@ One description, two encodings: ``annotation_shapes`` turns ``Detections`` (inde
 pixels) into plain shapes in the camera image's own pixels (the origin at the top-left corner
 of the top-left pixel, as Foxglove's ``ImageAnnotations`` wants); ``ros2_image_annotations``
 makes them the ``foxglove_msgs/msg/ImageAnnotations`` message recordings carry (ROS 2 CDR, so
-every ROS 2 MCAP reader keeps reading the file), and ``vision.foxglove_live`` the
+every ROS 2 MCAP reader keeps reading the file), and ``vision.serve.foxglove_live`` the
 ``foxglove.ImageAnnotations`` the live server sends (protobuf, through foxglove-sdk).
 
 Colours: the ball orange (magenta while only tracked), posts in their goal's colour, line

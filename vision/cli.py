@@ -212,9 +212,9 @@ def _serve(args: argparse.Namespace) -> int:
     import socket
 
     from common.control_socket import camctl_socket_path
-    from vision.frame_server import FrameServer, make_server, serve_until_stopped
-    from vision.live_calibration import LiveCalibration
     from vision.pipeline import Pipeline
+    from vision.serve.frame_server import FrameServer, make_server, serve_until_stopped
+    from vision.serve.live_calibration import LiveCalibration
 
     logging.basicConfig(level=logging.WARNING, format="vision serve: %(message)s")
     path = Path(args.config) if args.config else None
@@ -233,7 +233,7 @@ def _serve(args: argparse.Namespace) -> int:
 
         also_publish = None
         if args.foxglove is not None:
-            from vision.foxglove_live import FoxgloveLive
+            from vision.serve.foxglove_live import FoxgloveLive
 
             live = stack.enter_context(
                 FoxgloveLive(
@@ -387,7 +387,7 @@ def _run(args: argparse.Namespace) -> int:
         _apply_config(camera, config, args)
         live = None
         if args.foxglove is not None:
-            from vision.foxglove_live import FoxgloveLive
+            from vision.serve.foxglove_live import FoxgloveLive
 
             live = stack.enter_context(
                 FoxgloveLive(
@@ -476,7 +476,7 @@ def frames_or_directory(text: str) -> int | Path:
 def _eval_frames(args: argparse.Namespace, directory: Path) -> int:
     from tqdm import tqdm
 
-    from vision.labelled import evaluate_frames, load_labels
+    from vision.evaluation.labelled import evaluate_frames, load_labels
     from vision.pipeline import Pipeline
 
     labels = load_labels(directory)  # checked before the slow part: the pipeline's build
@@ -491,7 +491,7 @@ def _eval(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from hal.sim.scenarios import SCENARIO_NAMES, make_scenario
-    from vision.evaluate import evaluate
+    from vision.evaluation.evaluate import evaluate
     from vision.pipeline import Pipeline
 
     if isinstance(args.frames, Path):
@@ -565,7 +565,7 @@ def add_head_option(parser: argparse.ArgumentParser, what: str) -> None:
 
 
 def add_foxglove_options(parser: argparse.ArgumentParser) -> None:
-    from vision.foxglove_live import DEFAULT_PORT
+    from vision.serve.foxglove_live import DEFAULT_PORT
 
     parser.add_argument(
         "--foxglove",

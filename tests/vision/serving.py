@@ -10,9 +10,9 @@ from typing import Any
 import hal
 from hal.recording import Recorder
 from vision.config import Config, default_config
-from vision.frame_server import BackgroundServer, make_server
-from vision.live_calibration import LiveCalibration
 from vision.pipeline import Pipeline
+from vision.serve.frame_server import BackgroundServer, make_server
+from vision.serve.live_calibration import LiveCalibration
 
 
 def background_server(

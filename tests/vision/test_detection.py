@@ -269,7 +269,7 @@ def test_pipeline_reports_the_track_through_a_missed_frame_and_an_outlier():
 def test_the_tracker_keeps_up_with_a_walking_camera():
     """The gait shakes the image by about 11 px at up to ~5600 px/s^2: a gate tuned for a
     still camera threw real detections out and reported stale predictions instead."""
-    from vision.evaluate import evaluate
+    from vision.evaluation.evaluate import evaluate
 
     tracking = Pipeline(CONFIG, track=True)
     figures = evaluate(tracking, "sim://spl?scenario=walk-to-ball&seed=1", 60).figures()

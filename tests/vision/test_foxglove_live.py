@@ -22,14 +22,14 @@ import hal
 from tests.foxglove_client import FoxgloveClient
 from vision.config import default_config
 from vision.errors import VisionError
-from vision.foxglove_live import (
+from vision.pipeline import Pipeline
+from vision.serve.foxglove_live import (
     ANNOTATIONS_TOPIC,
     IMAGE_TOPIC,
     INDEX_TOPIC,
     STATE_TOPIC,
     FoxgloveLive,
 )
-from vision.pipeline import Pipeline
 
 SCENE = "sim://spl?scenario=walk-to-ball&seed=1"
 

@@ -20,16 +20,16 @@ from tests.vision.serving import background_server, record_frames, run
 from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
 from vision.config import default_config, load_config, to_toml
 from vision.errors import VisionError
-from vision.frame_client import (
+from vision.index_image import index_image
+from vision.lut import build_lut
+from vision.serve.frame_client import (
     FrameClient,
     client_frame_header,
     raw_connection,
     send_text_frame,
 )
-from vision.index_image import index_image
-from vision.lut import build_lut
-from vision.server_requests import Malformed, parse_request
-from vision.stream_protocol import (
+from vision.serve.server_requests import Malformed, parse_request
+from vision.serve.stream_protocol import (
     HEADER,
     MAX_CLIENT_MESSAGE,
     MessageType,
@@ -725,7 +725,7 @@ def test_calibrating_from_a_wrong_start_with_three_proposals_finds_the_ball(tmp_
 
     from vision.camera_fit import apply_config_settings
     from vision.config import save_config
-    from vision.evaluate import evaluate
+    from vision.evaluation.evaluate import evaluate
     from vision.pipeline import Pipeline
 
     packaged = default_config()

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from hal.sim.scenarios import make_scenario
 from vision.config import default_config
-from vision.evaluate import evaluate
+from vision.evaluation.evaluate import evaluate
 from vision.pipeline import Pipeline
 
 

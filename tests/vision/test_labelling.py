@@ -14,8 +14,8 @@ import hal
 from tests.hal.test_raw_frames import nbfrm_bytes
 from tests.vision.serving import background_server
 from vision.errors import VisionError
-from vision.labelled import load_labels
-from vision.labelling import LabelSource, LabelStore, check_label
+from vision.evaluation.labelled import load_labels
+from vision.evaluation.labelling import LabelSource, LabelStore, check_label
 
 
 def _json(url: str, body: dict | None = None, headers: dict | None = None):

@@ -15,9 +15,9 @@ import urllib.request
 import pytest
 
 from tests.vision.serving import background_server, run
-from vision.frame_client import FrameClient
-from vision.server_limits import Limits, LogThrottle, quiet_accept_errors
-from vision.stream_protocol import MAX_CLIENT_MESSAGE
+from vision.serve.frame_client import FrameClient
+from vision.serve.server_limits import Limits, LogThrottle, quiet_accept_errors
+from vision.serve.stream_protocol import MAX_CLIENT_MESSAGE
 
 HALF_A_REQUEST = b"GET /status HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Slow: "
 
@@ -53,7 +53,7 @@ def test_half_sent_requests_are_cut_and_one_address_cannot_take_every_connection
     # Issue 29, item 1: unfinished requests never timed out, 1,100 of them used up every
     # descriptor, and the owner's /status timed out for 90 s.
     limits = Limits(per_address=6, total=40, header_timeout_s=1.0, log_interval_s=60.0)
-    caplog.set_level(logging.WARNING, logger="vision.frame_server")
+    caplog.set_level(logging.WARNING, logger="vision.serve.frame_server")
     with background_server(limits=limits) as running:
         port = running.server.port
         slow = [_connect(port, "127.0.0.2") for _ in range(6)]

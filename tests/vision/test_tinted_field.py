@@ -6,7 +6,7 @@ green carpet turns teal, the ball a dull pinkish red, yellow posts olive, white 
 ``hall=curtains`` surrounds the field with dark grey-green curtains and stands, which the cast
 paints in the carpet's hue, a little greyer. Through both the packaged classes see nothing, as
 on the real frames; a field class from the carpet's hue holds the curtains too; the page's
-steps, scripted as a user clicks them (``vision.scripted_calibration``), must get the
+steps, scripted as a user clicks them (``vision.evaluation.scripted_calibration``), must get the
 detectors back, with the rectangles a user drags taken from the simulator's own materials.
 """
 
@@ -17,17 +17,22 @@ import pytest
 
 import hal
 from hal.sim.scene import Material
-from vision.colour_tools import (
+from vision.config import default_config
+from vision.evaluation.evaluate import evaluate
+from vision.evaluation.scripted_calibration import (
+    BallFrame,
+    PostRegion,
+    calibrate,
+    choose_ball_frames,
+)
+from vision.pipeline import Pipeline
+from vision.serve.class_ranges import (
     FIELD_PERCENTILES,
     class_from_pixels,
     dominant_hue_mask,
     frame_yuv_hsv,
     propose_field,
 )
-from vision.config import default_config
-from vision.evaluate import evaluate
-from vision.pipeline import Pipeline
-from vision.scripted_calibration import BallFrame, PostRegion, calibrate, choose_ball_frames
 
 TINT = "&sensor=nao-v3&tint=teal&hall=curtains"
 ROLES = {"field": "green", "white": "white", "ball": "orange"}

@@ -1,8 +1,8 @@
 """The frame server's labelling page (``/label``): its HTTP side.
 
-The page steps through the served ``file://`` camera's frames (``vision.labelling``), shows
-each with its label, or else the detector's own proposal (the ball and the goal colours the
-pipeline finds with the calibration in use, no tracking: the frames are labelled one by one),
+The page steps through the served ``file://`` camera's frames (``vision.evaluation.labelling``),
+shows each with its label, or else the detector's own proposal (the ball and the goal colours
+the pipeline finds with the calibration in use, no tracking: the frames are labelled one by one),
 and saves what the user accepts:
 
 * ``GET /label/api/frames``: the frames (file, index, labelled or not), the goal colours, the
@@ -29,12 +29,12 @@ import hal
 from vision.colorspace import yuyv_to_rgb
 from vision.config import Config
 from vision.errors import VisionError
+from vision.evaluation.labelling import LabelSource, LabelStore, check_label
 from vision.index_image import subsampling
-from vision.labelling import LabelSource, LabelStore, check_label
 from vision.pipeline import Pipeline
 from vision.profile import Profile
-from vision.server_security import same_origin
-from vision.stream_encoding import png
+from vision.serve.server_security import same_origin
+from vision.serve.stream_encoding import png
 
 #: Largest label body accepted, bytes (eight balls and every goal colour fit in a few hundred).
 MAX_LABEL_BYTES = 4096

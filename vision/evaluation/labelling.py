@@ -5,9 +5,9 @@ folder of frame files, by number, and the ``labels.json`` beside them.
 camera it serves, when that camera is a ``file://`` recording (each frame by its place in it,
 the ``index`` of the label format) or a folder or glob of frame dumps (each file); the labels
 live in the recording's folder, or the frames' own. ``LabelStore`` reads and writes that
-``labels.json`` (the format of ``vision.labelled``): one frame's label at a time, each save
-atomic (``common.atomic``), the file before it kept as ``labels.json.bak``, labels of other
-files in the folder left as they were.
+``labels.json`` (the format of ``vision.evaluation.labelled``): one frame's label at a time,
+each save atomic (``common.atomic``), the file before it kept as ``labels.json.bak``, labels of
+other files in the folder left as they were.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from hal.raw_frames import PLAIN_SUFFIXES, RawFramesCamera, read_frame_file
 from hal.recording import RecordingReader
 from hal.replay import ReplayCamera
 from vision.errors import VisionError
-from vision.labelled import LABELS_FILE, LABELS_FORMAT, labelled_ball
+from vision.evaluation.labelled import LABELS_FILE, LABELS_FORMAT, labelled_ball
 
 #: Frames of a recording kept decoded, so that stepping back and forth is quick.
 CACHED_FRAMES = 32

@@ -21,7 +21,7 @@ masks, one byte a pixel, row by row, zlib-compressed (the browser's ``Decompress
 ("deflate")`` reads it). A frame's ``FRAME`` message comes before its images.
 
 The client sends only text messages: one JSON object each, at most ``MAX_CLIENT_MESSAGE``
-bytes, with a ``type`` (``vision.frame_server`` lists them). Anything else closes the
+bytes, with a ``type`` (``vision.serve.frame_server`` lists them). Anything else closes the
 connection.
 """
 

@@ -1,6 +1,6 @@
 // The labelling page (/label): step through the served recording's or folder's frames, draw
 // the ball (drag from its centre to its edge), tick the goals in view and save; each save
-// writes labels.json beside the frames for `vision eval --frames` (vision/label_desk.py).
+// writes labels.json beside the frames for `vision eval --frames` (vision/serve/label_desk.py).
 "use strict";
 
 const page = {

@@ -28,7 +28,7 @@ each pixel pair averaged). ``goals``, when given, lists the colours (the config'
 of the goals the frame shows, at least one post of each; a frame without the key is not scored
 for goals.
 
-Scored as ``vision.evaluate`` scores the simulator, in index-image pixels (half a 640x480
+Scored as ``vision.evaluation.evaluate`` scores the simulator, in index-image pixels (half a 640x480
 image's size, a 320x240 image's own: ``vision.index_image.subsampling``): a reported ball is
 **right** when its centre lies in a labelled ball's disc (radius at least 2 px); the **detection
 rate** is the share of frames with a fully visible labelled ball whose reported ball is right
@@ -59,9 +59,9 @@ from hal.raw_frames import (
 )
 from vision.colorspace import rgb_to_yuyv
 from vision.errors import VisionError
-from vision.figures import median, rate
+from vision.evaluation.figures import median, rate
+from vision.evaluation.miss_reasons import explain_frame, rule_counts
 from vision.index_image import subsampling
-from vision.miss_reasons import explain_frame, rule_counts
 from vision.pipeline import Pipeline
 
 LABELS_FILE = "labels.json"
@@ -103,7 +103,7 @@ def load_labels(directory: str | Path) -> list[LabelledFrame]:
     except FileNotFoundError:
         raise VisionError(
             f"{path}: not found; a frames directory needs a {LABELS_FILE} "
-            "(the format is in vision/labelled.py and the README)"
+            "(the format is in vision/evaluation/labelled.py and the README)"
         ) from None
     except ValueError as exc:
         raise VisionError(f"{path}: not JSON ({exc})") from None
@@ -261,7 +261,7 @@ class LabelledEvaluation:
     false_goal_in_frames_without_goal: int = 0
     pipeline_ms: list[float] = field(default_factory=list)
     #: Per frame: file, index, labelled balls, what was reported, right or not (and with
-    #: ``why``, the reasons: ``vision.miss_reasons``).
+    #: ``why``, the reasons: ``vision.evaluation.miss_reasons``).
     records: list[dict[str, Any]] = field(default_factory=list)
     why: bool = False
 
@@ -321,7 +321,7 @@ class LabelledEvaluation:
             f"({pct(f['false_goal_rate_without_goal'])})",
         ]
         if self.why:
-            lines.append("why (index-image pixels; vision/miss_reasons.py):")
+            lines.append("why (index-image pixels; vision/evaluation/miss_reasons.py):")
             for item in self.reasons():
                 where = item["file"] + ("" if item["index"] is None else f"#{item['index']}")
                 what = item["kind"].replace("_", " ")

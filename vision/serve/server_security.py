@@ -20,9 +20,9 @@ from collections.abc import Awaitable, Callable
 
 from aiohttp import web
 
-from vision.server_limits import Limits, LogThrottle
+from vision.serve.server_limits import Limits, LogThrottle
 
-log = logging.getLogger("vision.frame_server")
+log = logging.getLogger("vision.serve.frame_server")
 
 TOKEN_COOKIE = "humanoid_vision_token"
 LOOPBACK_NAMES = ("localhost", "127.0.0.1", "::1")

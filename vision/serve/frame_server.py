@@ -1,11 +1,11 @@
 """The frame server (thesis chapter 3 and Appendix B): the vision loop, served to browsers.
 
-``vision serve`` runs a ``vision.vision_loop.VisionLoop`` and an aiohttp server beside it:
+``vision serve`` runs a ``vision.serve.vision_loop.VisionLoop`` and an aiohttp server beside it:
 
 * ``/`` the viewer page, ``/calib`` the colour-calibration page, ``/label`` the labelling page
-  (over a ``file://`` camera's frames: ``vision.label_desk``), ``/static/...`` their scripts;
-* ``/ws`` the WebSocket both pages and the Python client (``vision.frame_client``) speak
-  (``vision.stream_protocol``, ``docs/frame_server.md``);
+  (over a ``file://`` camera's frames: ``vision.serve.label_desk``), ``/static/...`` their scripts;
+* ``/ws`` the WebSocket both pages and the Python client (``vision.serve.frame_client``) speak
+  (``vision.serve.stream_protocol``, ``docs/frame_server.md``);
 * ``/status`` the loop's frame count and rate, as JSON (monitoring and the benchmark).
 
 aiohttp is the asyncio server here because it does HTTP, WebSocket (with a message-size
@@ -18,12 +18,14 @@ however many clients want the same stream) and sends them; while a client is slo
 it could not take are skipped and counted (``dropped``), and a client that stops reading
 blocks only its own sender.
 
-Requests (``vision.server_requests``): ``subscribe``, ``freeze``, ``pixel``, ``histograms``,
-``set_class``, ``widen``, ``region``, ``auto``, ``save``, ``record``. Pixel coordinates are the
+Requests (``vision.serve.server_requests``): ``subscribe`` and ``freeze`` are the client's
+own; ``pixel``, ``histograms``, ``set_class``, ``widen``, ``region``, ``auto`` and ``save`` go to
+``vision.serve.calibration_edits``, ``record`` to ``vision.serve.recording_control``; the
+calibration daemon's state comes from ``vision.serve.camctl_link``. Pixel coordinates are the
 camera frame's. A request that is not of the protocol closes its connection (logged); one that
 is well formed but cannot be done (an unknown class, a range outside 0..255) is answered with
-``ok: false`` and the reason. Who may connect: ``vision.server_security``. What each stream's
-payload is: ``vision.stream_encoding``.
+``ok: false`` and the reason. Who may connect: ``vision.serve.server_security``. What each stream's
+payload is: ``vision.serve.stream_encoding``.
 """
 
 from __future__ import annotations
@@ -46,33 +48,34 @@ import numpy as np
 from aiohttp import WSMsgType, web
 
 import hal
-from common.control_socket import DaemonUnreachable, ask_daemon
 from hal.geometry import CameraPose
-from vision import colour_tools
 from vision.errors import VisionError
 from vision.index_image import classify, palette
-from vision.label_desk import LabelDesk
-from vision.live_calibration import LiveCalibration, class_json
 from vision.pipeline import Detections, Pipeline
 from vision.profile import Profile
-from vision.server_limits import (
+from vision.serve.calibration_edits import CalibrationEdits, roles
+from vision.serve.camctl_link import CamctlLink
+from vision.serve.label_desk import LabelDesk
+from vision.serve.live_calibration import LiveCalibration, class_json
+from vision.serve.recording_control import RecordingControl
+from vision.serve.server_limits import (
     ExpensiveWork,
     GuardedSite,
     Limits,
     LogThrottle,
     quiet_accept_errors,
 )
-from vision.server_requests import STREAMS, Malformed, parse_request
-from vision.server_security import guard, is_loopback, same_origin
-from vision.stream_encoding import ENCODERS
-from vision.stream_protocol import (
+from vision.serve.server_requests import STREAMS, Malformed, parse_request
+from vision.serve.server_security import guard, is_loopback, same_origin
+from vision.serve.stream_encoding import ENCODERS
+from vision.serve.stream_protocol import (
     MAX_CLIENT_MESSAGE,
     VERSION,
     MessageType,
     pack,
     pack_json,
 )
-from vision.vision_loop import Snapshot, VisionLoop
+from vision.serve.vision_loop import Snapshot, VisionLoop
 
 log = logging.getLogger(__name__)
 
@@ -85,10 +88,9 @@ HEARTBEAT_S = 20.0
 #: How long a closing connection waits for the client's own close frame before it is cut:
 #: a client that misbehaves holds nothing of the robot's for longer.
 CLOSE_TIMEOUT_S = 2.0
-CAMCTL_POLL_S = 1.0
 #: How long a request that needs a frame waits for the camera's first one.
 FIRST_FRAME_S = 10.0
-#: The requests that cost the server real work (``vision.server_limits.ExpensiveWork``).
+#: The requests that cost the server real work (``vision.serve.server_limits.ExpensiveWork``).
 EXPENSIVE = frozenset({"auto", "region", "widen", "histograms", "save"})
 
 
@@ -141,7 +143,7 @@ class FrameServer:
     camctl_socket : Path, optional
         The calibration daemon's socket whose state the viewer shows (None: none).
     limits : Limits, optional
-        Connection caps, timeouts and the per-client queue (``vision.server_limits``).
+        Connection caps, timeouts and the per-client queue (``vision.serve.server_limits``).
     """
 
     def __init__(
@@ -165,27 +167,31 @@ class FrameServer:
         self.loopback = is_loopback(host)
         self.require_token = (not self.loopback) if require_token is None else require_token
         self.token = token or secrets.token_urlsafe(24)
-        self.record_dir = record_dir
-        self.camctl_socket = camctl_socket
+        self.recording = RecordingControl(loop, record_dir)
+        camera_uri = None if loop.info is None else loop.info.uri
+        self.camctl = None if camctl_socket is None else CamctlLink(camctl_socket, camera_uri)
         self.limits = limits or Limits()
         self.throttle = LogThrottle(log, self.limits.log_interval_s)
         self.expensive = ExpensiveWork()
         self.site: GuardedSite | None = None
         self.clients: set[_Client] = set()
         self.latest: Snapshot | None = None
-        self.lut = loop.pipeline.lut
-        self.lut_version = 0
-        self.camctl: dict[str, Any] | None = None
+        self.edits = CalibrationEdits(
+            calibration,
+            profile,
+            loop.pipeline.lut,
+            loop.pipeline.prepare_lut,
+            self._run,
+            self._new_table,
+        )
         self.failure: str | None = None
         self._palette = palette(calibration.config)
         self._encoded: OrderedDict[tuple[Any, ...], asyncio.Future[bytes]] = OrderedDict()
         self._frame_json: tuple[int, int, dict[str, Any]] | None = None
         self._pool = ThreadPoolExecutor(max_workers=2, thread_name_prefix="encode")
-        self._edits = ThreadPoolExecutor(max_workers=1, thread_name_prefix="lut")
         self._aio: asyncio.AbstractEventLoop | None = None
         self._runner: web.AppRunner | None = None
         self._tasks: list[asyncio.Task[Any]] = []
-        self._background: set[asyncio.Future[Any]] = set()
         self.stopped = asyncio.Event()
         self._first_frame = asyncio.Event()
         self._restore_handler: Callable[[], None] | None = None
@@ -248,8 +254,8 @@ class FrameServer:
         self._restore_handler = quiet_accept_errors(self._aio, self.throttle)
         self.vision.start(on_failure=failed)
         self._tasks.append(asyncio.create_task(self._flush_logs()))
-        if self.camctl_socket is not None:
-            self._tasks.append(asyncio.create_task(self._poll_camctl()))
+        if self.camctl is not None:
+            self._tasks.append(asyncio.create_task(self.camctl.poll()))
 
     async def stop(self) -> None:
         for task in self._tasks:
@@ -261,7 +267,7 @@ class FrameServer:
         if self._runner is not None:
             await self._runner.cleanup()
         self._pool.shutdown(wait=False, cancel_futures=True)
-        self._edits.shutdown(wait=False, cancel_futures=True)
+        self.edits.close()
         self.throttle.flush(everything=True)
         if self._restore_handler is not None:
             self._restore_handler()
@@ -297,7 +303,7 @@ class FrameServer:
 
     @staticmethod
     def _web_file(name: str) -> bytes:
-        return resources.files("vision").joinpath(f"web/{name}").read_bytes()
+        return resources.files("vision.serve").joinpath(f"web/{name}").read_bytes()
 
     async def _page(self, request: web.Request) -> web.Response:
         body = self._web_file(PAGES[request.path])
@@ -415,11 +421,6 @@ class FrameServer:
             for data in messages:
                 await client.ws.send_bytes(data)
 
-    def _roles(self) -> dict[str, str]:
-        """The classes the profile uses for the field, the lines and the ball."""
-        p = self.profile
-        return {"field": p.field_colour, "white": p.lines.colour, "ball": p.ball.colour}
-
     def _hello(self) -> dict[str, Any]:
         info = self.vision.info
         return {
@@ -428,7 +429,7 @@ class FrameServer:
             "frame_size": None if info is None else [info.width, info.height],
             "classes": [class_json(c) for c in self.calibration.config.colours],
             "palette": self._palette.tolist(),
-            "roles": self._roles(),
+            "roles": roles(self.profile),
             "streams": list(STREAMS),
             "can_save": self.calibration.path is not None,
             "config_path": None if self.calibration.path is None else str(self.calibration.path),
@@ -530,7 +531,7 @@ class FrameServer:
             "settings": frame.settings.as_dict(),
             "lut_version": snap.lut_version,
             "recording": self.vision.recording_status(),
-            "camctl": self.camctl,
+            "camctl": None if self.camctl is None else self.camctl.state,
             "clients": len(self.clients),
         }
         self._frame_json = (snap.sequence, snap.lut_version, record)
@@ -583,18 +584,7 @@ class FrameServer:
             raise VisionError(f"the camera gave no frame in {FIRST_FRAME_S:.0f} s")
         return snap
 
-    async def _pixel_of(
-        self, client: _Client, request: dict[str, Any]
-    ) -> tuple[Snapshot, int, int]:
-        snap = await self._frame_of(client)
-        h, w2 = snap.frame.yuyv.shape
-        x, y = request["x"], request["y"]
-        if not (0 <= x < w2 // 2 and 0 <= y < h):
-            raise VisionError(f"pixel ({x}, {y}) is outside the {w2 // 2}x{h} frame")
-        return snap, x, y
-
     async def _do(self, client: _Client, kind: str, request: dict[str, Any]) -> dict[str, Any]:
-        cal = self.calibration
         if kind == "subscribe":
             client.streams = frozenset(request.get("streams", ())) | {"frame"}
             client.raw_format = request.get("raw_format", "jpeg")
@@ -609,95 +599,46 @@ class FrameServer:
             client.sent_lut = -1
             client.wake.set()
             return {"frozen": request["on"]}
-        if kind == "pixel":
-            snap, x, y = await self._pixel_of(client, request)
-            yuv, hsv = await self._run(colour_tools.pixel_values, snap.frame.yuyv, x, y)
-            return {
-                "x": x,
-                "y": y,
-                "yuv": yuv,
-                "hsv": hsv,
-                "classes": colour_tools.classes_holding(cal.config, np.array(hsv)),
-            }
-        if kind == "histograms":
-            _, hsv = await self._run(
-                colour_tools.frame_yuv_hsv, (await self._frame_of(client)).frame.yuyv
-            )
-            return {"histograms": colour_tools.histograms(hsv)}
+        if kind == "record":
+            return await self.recording.switch(request["on"])
+        return await self._edit(client, kind, request)
+
+    async def _edit(self, client: _Client, kind: str, request: dict[str, Any]) -> dict[str, Any]:
+        """A calibration request, on the client's frozen frame or the newest."""
+        edits = self.edits
         if kind == "set_class":
-            return await self._change(cal.with_ranges(request["name"], request))
-        if kind == "widen":
-            snap, x, y = await self._pixel_of(client, request)
-            _, hsv = await self._run(colour_tools.pixel_values, snap.frame.yuyv, x, y)
-            return await self._change(
-                colour_tools.widen(cal.colour(request["name"]), np.array(hsv))
-            )
-        if kind == "region":
-            snap = await self._frame_of(client)
-            colour = cal.colour(request["name"])
-            found = await self._run(
-                colour_tools.class_from_region, snap.frame.yuyv, colour, request["rect"]
-            )
-            return await self._change(found)
-        if kind == "auto":
-            return await self._auto(client, request)
+            return await edits.set_class(request["name"], request)
         if kind == "save":
-            return await asyncio.get_running_loop().run_in_executor(self._edits, cal.save)
-        assert kind == "record"
-        status: dict[str, Any] | None
-        if request["on"]:
-            stem = time.strftime("serve-%Y%m%d-%H%M%S")
-            path, n = self.record_dir / f"{stem}.mcap", 1
-            while path.exists():  # a second recording within the same second
-                n += 1
-                path = self.record_dir / f"{stem}-{n}.mcap"
-            status = await asyncio.get_running_loop().run_in_executor(
-                None, self.vision.start_recording, path
-            )
-        else:
-            status = await asyncio.get_running_loop().run_in_executor(
-                None, self.vision.stop_recording
-            )
-        return {"recording": status, "on": request["on"]}
+            return await edits.save()
+        if kind == "auto":
+            what = request["what"]
+            colour = edits.auto_class(what, request.get("name"))
+            yuyv = (await self._frame_of(client)).frame.yuyv
+            at = pixel_in(yuyv, request) if what == "ball" else None
+            return await edits.auto(yuyv, what, colour, at)
+        yuyv = (await self._frame_of(client)).frame.yuyv
+        if kind == "histograms":
+            return await edits.histograms(yuyv)
+        if kind == "region":
+            return await edits.region(yuyv, request["name"], request["rect"])
+        x, y = pixel_in(yuyv, request)
+        if kind == "pixel":
+            return await edits.pixel(yuyv, x, y)
+        assert kind == "widen"
+        return await edits.widen(yuyv, x, y, request["name"])
 
-    async def _auto(self, client: _Client, request: dict[str, Any]) -> dict[str, Any]:
-        cal, roles = self.calibration, self._roles()
-        what = request["what"]
-        name = request.get("name") or roles[what]
-        colour = cal.colour(name)
-        snap = await self._frame_of(client)
-        if what == "ball":
-            _, x, y = await self._pixel_of(client, request)
-        _, hsv = await self._run(colour_tools.frame_yuv_hsv, snap.frame.yuyv)
-        if what == "field":
-            found = await self._run(colour_tools.propose_field, colour, hsv)
-        elif what == "white":
-            field = cal.colour(roles["field"])
-            found = await self._run(colour_tools.propose_white, colour, hsv, field)
-        else:
-            found = await self._run(colour_tools.propose_from_click, colour, hsv, x, y)
-        return await self._change(found)
+    # --- a new colour table ----------------------------------------------------------------
 
-    async def _change(self, colour: Any) -> dict[str, Any]:
-        """Take a class's new ranges and bring the table up to date off this thread; the
-        reply carries the version whose frames show it."""
-        version = self.calibration.change(colour)
-        task = asyncio.ensure_future(self._apply_tables())
-        self._background.add(task)  # held until done: the loop keeps only weak references
-        task.add_done_callback(self._background.discard)
-        return {"class": class_json(self.calibration.colour(colour.name)), "lut_version": version}
+    @property
+    def lut(self) -> np.ndarray:
+        """The colour table in force (``CalibrationEdits`` keeps it)."""
+        return self.edits.lut
 
-    async def _apply_tables(self) -> None:
-        result = await asyncio.get_running_loop().run_in_executor(
-            self._edits, self.calibration.apply
-        )
-        if result is None or result[1] < self.lut_version:
-            return  # another update got there first
-        raw, version = result
-        lut = await self._run(self.vision.pipeline.prepare_lut, raw)
-        if version < self.lut_version:
-            return  # a newer table was prepared meanwhile
-        self.lut, self.lut_version = lut, version
+    @property
+    def lut_version(self) -> int:
+        return self.edits.version
+
+    async def _new_table(self, lut: np.ndarray, version: int) -> None:
         self.vision.set_lut(lut, version)
         # The newest frame is reclassified at once, not at the next capture: the slider's
         # answer need not wait up to a frame period. Its detections stay those of its table.
@@ -709,27 +650,14 @@ class FrameServer:
         for client in self.clients:
             client.wake.set()
 
-    # --- the calibration daemon ----------------------------------------------------------------
 
-    async def _poll_camctl(self) -> None:
-        assert self.camctl_socket is not None
-        path = self.camctl_socket
-        uri = None if self.vision.info is None else self.vision.info.uri
-        while True:
-            state = None
-            if path.exists():
-                with contextlib.suppress(DaemonUnreachable, OSError):
-                    answer = await asyncio.get_running_loop().run_in_executor(
-                        None, ask_daemon, path, {"command": "status"}, 0.5
-                    )
-                    if isinstance(answer, dict) and answer.get("ok"):
-                        state = {
-                            k: answer.get(k)
-                            for k in ("state", "reason", "msv", "u", "v", "settings", "camera")
-                        }
-                        state["same_camera"] = answer.get("camera") == uri
-            self.camctl = state
-            await asyncio.sleep(CAMCTL_POLL_S)
+def pixel_in(yuyv: np.ndarray, request: dict[str, Any]) -> tuple[int, int]:
+    """The request's pixel ``x``, ``y``; ``VisionError`` when it lies outside the frame."""
+    h, w2 = yuyv.shape
+    x, y = request["x"], request["y"]
+    if not (0 <= x < w2 // 2 and 0 <= y < h):
+        raise VisionError(f"pixel ({x}, {y}) is outside the {w2 // 2}x{h} frame")
+    return x, y
 
 
 # --- running it -----------------------------------------------------------------------------

@@ -1,4 +1,4 @@
-// The frame server's WebSocket protocol, version 1, for the pages (vision/stream_protocol.py
+// The frame server's WebSocket protocol, version 1, for the pages (vision/serve/stream_protocol.py
 // is the reference; docs/frame_server.md describes it).
 "use strict";
 

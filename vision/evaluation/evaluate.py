@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import hal
 from hal.sim.scene import SplField, goal_posts
-from vision.figures import median, rate
+from vision.evaluation.figures import median, rate
 from vision.pipeline import Pipeline
 
 GOAL_TOLERANCE_PX = 3.0

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import hal
-from vision import colour_tools as ct
 from vision.config import ColourClass, default_config
+from vision.serve import class_ranges as ct
 
 
 def _class(hue, saturation=(100, 200), value=(100, 200)) -> ColourClass:

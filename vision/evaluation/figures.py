@@ -1,7 +1,7 @@
 """How the evaluations report a figure: rounded to 4 places, None when it was not measured (no
 frame counted, no value seen), so a report never shows a 0 that means "nothing". Shared by the
-simulator's scoring (``vision.evaluate``) and the scoring of a user's own labelled frames
-(``vision.labelled``), which is robot-side and must not reach the simulator."""
+simulator's scoring (``vision.evaluation.evaluate``) and the scoring of a user's own labelled frames
+(``vision.evaluation.labelled``), which is robot-side and must not reach the simulator."""
 
 from __future__ import annotations
 

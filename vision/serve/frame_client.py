@@ -2,14 +2,14 @@
 script or a notebook.
 
 >>> import asyncio
->>> from vision.frame_client import FrameClient
+>>> from vision.serve.frame_client import FrameClient
 >>> async def one_ball():
 ...     async with await FrameClient.connect("http://127.0.0.1:5000") as client:
 ...         await client.request("subscribe", streams=["index"])
 ...         frame = await client.next_frame({"index"})
 ...         return frame.record["detections"]["ball"], frame.index().shape
 
-Every server message is decoded by ``vision.stream_protocol``; replies are matched to their
+Every server message is decoded by ``vision.serve.stream_protocol``; replies are matched to their
 requests by ``id``, and everything else waits in ``messages`` in the order it came.
 """
 
@@ -30,7 +30,7 @@ import aiohttp
 import numpy as np
 
 from vision.errors import VisionError
-from vision.stream_protocol import Message, MessageType, unpack, unpack_index
+from vision.serve.stream_protocol import Message, MessageType, unpack, unpack_index
 
 #: The stream each image message belongs to.
 STREAM_OF = {

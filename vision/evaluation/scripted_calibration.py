@@ -2,7 +2,7 @@
 
 The README's "Calibrating a field, step by step" (steps 4 to 7) on frames whose balls are
 labelled and whose posts have a rectangle dragged inside them, without a browser: the same
-``vision.colour_tools`` calls the page's buttons make, each change checked by the config
+``vision.serve.class_ranges`` calls the page's buttons make, each change checked by the config
 file's own validator (``LiveCalibration``), so a benchmark or a test can score what a user
 would get from the proposals and a few clicks, and no range is set by hand:
 
@@ -30,7 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vision.colour_tools import (
+from vision.config import ColourClass, Config
+from vision.serve.class_ranges import (
     CLICK_HUE_DEG,
     class_from_region,
     frame_yuv_hsv,
@@ -39,8 +40,7 @@ from vision.colour_tools import (
     propose_white,
     widen,
 )
-from vision.config import ColourClass, Config
-from vision.live_calibration import LiveCalibration
+from vision.serve.live_calibration import LiveCalibration
 
 #: Share of a labelled ball's radius a user's clicks keep within.
 CLICK_RADIUS = 0.6

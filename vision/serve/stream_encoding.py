@@ -14,8 +14,8 @@ import numpy as np
 
 from vision.colorspace import yuyv_to_rgb
 from vision.painting import paint_detections
-from vision.stream_protocol import MessageType, pack_index
-from vision.vision_loop import Snapshot
+from vision.serve.stream_protocol import MessageType, pack_index
+from vision.serve.vision_loop import Snapshot
 
 
 def png(rgb: np.ndarray) -> bytes:

@@ -187,7 +187,9 @@ def excite(
     max_frames: int = MAX_FRAMES,
     on_phase: Callable[[str, int], None] | None = None,
 ) -> tuple[list[Observation], dict[str, int]]:
-    """Drive ``camera`` through the excitation (see the module docstring).
+    """Drive ``camera`` through the excitation (see the module docstring): a start that finds
+    a mid-grey exposure, then the exposure, gain and (with a white card) balance phases, each a
+    step that shows the control's delay and then a sweep.
 
     Returns
     -------
@@ -207,14 +209,38 @@ def excite(
         raise IdentificationError(
             f"{camera.info.uri} has no {' or '.join(missing)} control: nothing to identify"
         )
-    e_lo, e_hi = max(infos["exposure"].minimum, 1), infos["exposure"].maximum
-    g_lo, g_hi = infos["gain"].minimum, infos["gain"].maximum
+    d, exposure = _start(camera, config, infos, max_frames, on_phase)
+    exposure, last = _mid_grey(d, exposure, infos["exposure"])
+    delays: dict[str, int] = {}
+    hold_e = _exposure_phase(d, exposure, last, infos["exposure"], delays)
+    hold_g = _gain_phase(d, exposure, last, infos, hold_e, delays)
+    d.set(gain=infos["gain"].minimum, exposure=exposure)
+    d.hold(hold_g)
+    if d.white is not None:
+        _balance_phase(d, exposure, infos, hold_e, delays)
+    return d.observations, delays
+
+
+def _exposure_range(info: hal.ControlInfo) -> tuple[int, int]:
+    return max(info.minimum, 1), info.maximum
+
+
+def _start(
+    camera: hal.Camera,
+    config: Config,
+    infos: dict[str, hal.ControlInfo],
+    max_frames: int,
+    on_phase: Callable[[str, int], None] | None,
+) -> tuple[_Driver, int]:
+    """Every automatic mode off, the config's exposure (or the default) at the lowest gain;
+    the driver, with the white card's rectangle when the balance can be identified."""
+    e_lo, e_hi = _exposure_range(infos["exposure"])
     balance = all(n in infos for n in BALANCE_CONTROLS) and config.white_reference is not None
     rect = config.white_reference
     white = (rect.x, rect.y, rect.width, rect.height) if balance and rect is not None else None
     start: dict[str, int | bool] = {k: v for k, v in MANUAL.items() if k in infos}
     exposure = int(min(max(config.camera.exposure or infos["exposure"].default, e_lo), e_hi))
-    start.update(exposure=exposure, gain=g_lo)
+    start.update(exposure=exposure, gain=infos["gain"].minimum)
     if balance:
         for name in BALANCE_CONTROLS:
             start[name] = getattr(config.camera, name) or infos[name].default
@@ -226,9 +252,17 @@ def excite(
         max_frames,
         on_phase,
     )
+    return d, exposure
+
+
+def _mid_grey(d: _Driver, exposure: int, info: hal.ControlInfo) -> tuple[int, Observation]:
+    """The start phase: halve or double the exposure until the median luma lies between
+    DARKEST and BRIGHTEST; the exposure and its last frame. ``IdentificationError`` when the
+    scene stays too dark or too bright."""
+    e_lo, e_hi = _exposure_range(info)
     d.begin("start")
     last = d.hold(PROBE_FRAMES)[-1]
-    for _ in range(8):  # bring the median luma between DARKEST and BRIGHTEST
+    for _ in range(8):
         m = _median_luma(last)
         if m > BRIGHTEST and exposure > e_lo:
             exposure = max(exposure // 2, e_lo)
@@ -249,9 +283,15 @@ def excite(
             f"the scene is too bright to identify the camera: median luma {m:.0f} at the "
             "shortest exposure"
         )
-    delays: dict[str, int] = {}
+    return exposure, last
 
-    # Exposure: a step down and back, then the sweep.
+
+def _exposure_phase(
+    d: _Driver, exposure: int, last: Observation, info: hal.ControlInfo, delays: dict[str, int]
+) -> int:
+    """A step down and back (its delay into ``delays``), then the sweep; the frames each
+    exposure is held before it shows."""
+    e_lo, e_hi = _exposure_range(info)
     d.begin("exposure")
     half = max(exposure // 2, e_lo)
     d.set(exposure=half)
@@ -270,9 +310,23 @@ def excite(
     for level in levels:
         d.set(exposure=level)
         d.hold(hold_e + AVERAGE)
+    return hold_e
 
-    # Gain: a step to the middle code from an eighth of the start's exposure (it shows on any
-    # gain law, and even the NAO's 9x there stays about as bright as the start), then the sweep.
+
+def _gain_phase(
+    d: _Driver,
+    exposure: int,
+    last: Observation,
+    infos: dict[str, hal.ControlInfo],
+    hold_e: int,
+    delays: dict[str, int],
+) -> int:
+    """A step to the middle code (its delay into ``delays``), then the sweep; the frames each
+    gain code is held before it shows."""
+    e_lo, e_hi = _exposure_range(infos["exposure"])
+    g_lo, g_hi = infos["gain"].minimum, infos["gain"].maximum
+    # The step starts from an eighth of the start's exposure: it shows on any gain law, and
+    # even the NAO's 9x there stays about as bright as the start.
     d.begin("gain")
     d.set(exposure=max(exposure // 8, e_lo))
     before = d.hold(hold_e + 1)[-1]
@@ -302,41 +356,50 @@ def excite(
             median = float(np.mean([_median_luma(o) for o in got]))
         scale = (median / max(_median_luma(last), 1.0)) ** 2.2  # a rough gamma for the guess
         measured_gain = max(scale * exposure / level, measured_gain)
-    d.set(gain=g_lo, exposure=exposure)
-    d.hold(hold_g)
+    return hold_g
 
+
+def _balance_phase(
+    d: _Driver,
+    exposure: int,
+    infos: dict[str, hal.ControlInfo],
+    hold_e: int,
+    delays: dict[str, int],
+) -> None:
+    """With a white card in the rectangle: a step of the red balance (its delay into
+    ``delays``), then a sweep of each balance around its start. Skipped when the rectangle
+    shows the scene, not a card (``identify`` finds that in the frames and says so)."""
+    e_lo, e_hi = _exposure_range(infos["exposure"])
     before = d.observations[-1]
     white_y = float(np.mean(before.white_rgb)) if before.white_rgb else 0.0
     floor = float(before.quantiles[0])  # a rough black: the darkest tenth of the picture
     if white_y - floor < WHITER_THAN * (_median_luma(before) - floor):
-        white = None  # the rectangle shows the scene, not a white card: identify() says so
-    if white is not None:
-        d.begin("balance")
-        if not 60.0 <= white_y <= 220.0:
-            level = min(max(round(exposure * (150.0 / max(white_y, 1.0)) ** 2.2), e_lo), e_hi)
-            d.set(exposure=level)
-            before = d.hold(hold_e + 1)[-1]
-        red0 = d.settings["red_balance"]
-        r_lo, r_hi = infos["red_balance"].minimum, infos["red_balance"].maximum
-        step = round(red0 * 1.5) if red0 * 1.5 <= r_hi else round(red0 / 1.5)
-        d.set(red_balance=min(max(step, r_lo), r_hi))
+        return
+    d.begin("balance")
+    if not 60.0 <= white_y <= 220.0:
+        level = min(max(round(exposure * (150.0 / max(white_y, 1.0)) ** 2.2), e_lo), e_hi)
+        d.set(exposure=level)
+        before = d.hold(hold_e + 1)[-1]
+    red0 = d.settings["red_balance"]
+    r_lo, r_hi = infos["red_balance"].minimum, infos["red_balance"].maximum
+    step = round(red0 * 1.5) if red0 * 1.5 <= r_hi else round(red0 / 1.5)
+    d.set(red_balance=min(max(step, r_lo), r_hi))
 
-        def redness(obs: Observation) -> float:
-            return 0.0 if obs.white_rgb is None else obs.white_rgb[0] - obs.white_rgb[1]
+    def redness(obs: Observation) -> float:
+        return 0.0 if obs.white_rgb is None else obs.white_rgb[0] - obs.white_rgb[1]
 
-        chroma_delay = _delay(before, d.hold(PROBE_FRAMES), redness)
-        if chroma_delay is not None:
-            delays["balance"] = chroma_delay
-        hold_b = delays.get("balance", PROBE_FRAMES - 1)
-        for name in BALANCE_CONTROLS:
-            centre = d.settings[name] if name == "blue_balance" else red0
-            lo, hi = infos[name].minimum, infos[name].maximum
-            for factor in (0.5, 0.75, 1.0, 1.25, 1.5):
-                d.set(**{name: int(min(max(round(centre * factor), lo), hi))})
-                d.hold(hold_b + AVERAGE)
-            d.set(**{name: int(centre)})
-        d.hold(hold_b)
-    return d.observations, delays
+    chroma_delay = _delay(before, d.hold(PROBE_FRAMES), redness)
+    if chroma_delay is not None:
+        delays["balance"] = chroma_delay
+    hold_b = delays.get("balance", PROBE_FRAMES - 1)
+    for name in BALANCE_CONTROLS:
+        centre = d.settings[name] if name == "blue_balance" else red0
+        lo, hi = infos[name].minimum, infos[name].maximum
+        for factor in (0.5, 0.75, 1.0, 1.25, 1.5):
+            d.set(**{name: int(min(max(round(centre * factor), lo), hi))})
+            d.hold(hold_b + AVERAGE)
+        d.set(**{name: int(centre)})
+    d.hold(hold_b)
 
 
 # --- fitting -----------------------------------------------------------------------------------
@@ -484,8 +547,52 @@ def identify(
     gamma, black, slopes, residual = fit_tone(points)
     base = Plant(gamma=gamma, black_level=black)
 
-    # Gain: each level's linear quantiles over what its exposure alone gives.
-    g_lo = infos["gain"].minimum
+    gain_codes, gain_factors, quantum = _fit_gain(
+        observations, infos["gain"].minimum, base, slopes, notes
+    )
+    offsets = _fit_balance(observations, base, notes)
+    if residual > POOR_TONE_FIT:
+        notes.append(
+            f"the tone curve fits the frames to {residual:.1f} grey levels only: identify on a "
+            "view with bright and dark objects in it (a white card on the field)"
+        )
+    balanced = any(o.phase == "balance" for o in observations)
+    if all(n in infos for n in BALANCE_CONTROLS) and not balanced:
+        notes.append(
+            "red/blue not measured: the white-reference rectangle shows no white card (hold "
+            "one there and identify again); their offsets are taken as 0"
+        )
+    mismatch = _mismatch(exposure_levels, gamma, black)
+    plant = Plant(
+        exposure_delay=delays.get("exposure", 1),
+        gain_delay=delays.get("gain", 1),
+        balance_delay=delays.get("balance", 1),
+        gamma=round(gamma, 3),
+        black_level=round(black, 5),
+        gain_codes=gain_codes,
+        gain_factors=gain_factors,
+        gain_quantum=quantum,
+        red_offset=round(offsets["red_balance"], 2),
+        blue_offset=round(offsets["blue_balance"], 2),
+        mismatch=mismatch,
+    )
+    hz, depth, unit = _flicker(observations, frame_rate, plant)
+    flicker = {"flicker_hz": hz, "flicker_depth": depth, "exposure_unit_s": unit}
+    plant = check_plant(Plant(**{**_as_dict(plant), **flicker}), "identification")
+    return Identification(plant, residual, len(observations), notes)
+
+
+def _fit_gain(
+    observations: list[Observation],
+    g_lo: int,
+    base: Plant,
+    slopes: np.ndarray,
+    notes: list[str],
+) -> tuple[tuple[float, ...], tuple[float, ...], float]:
+    """The gain law (codes and factors on a grid) and its quantum from the gain sweep: each
+    level's linear quantiles over what its exposure alone gives. A note when the sweep gave
+    too few points (the default law is kept)."""
+    gamma, black = base.gamma, base.black_level
     gains: dict[int, list[float]] = {g_lo: [1.0]}
     for level in _levels(observations, "gain"):
         e, g = level[0].settings["exposure"], level[0].settings["gain"]
@@ -517,7 +624,14 @@ def identify(
     # sweep): the steps are judged among the gain sweep's own measurements.
     quantum = _gain_quantum(factors[1:] / factors[0])
 
-    # Red and blue: channel gain proportional to code + offset.
+    return gain_codes, gain_factors, quantum
+
+
+def _fit_balance(
+    observations: list[Observation], base: Plant, notes: list[str]
+) -> dict[str, float]:
+    """The red and blue offsets: a channel's gain is proportional to code + offset. Notes when
+    a balance did not move the white reference or too few of its levels were usable."""
     offsets = {}
     for name, channel in (("red_balance", 0), ("blue_balance", 2)):
         xs, ratios = [], []
@@ -540,36 +654,7 @@ def identify(
                 notes.append(f"{name} did not move the white reference; offset taken as 0")
         elif any(o.phase == "balance" for o in observations):
             notes.append(f"too few {name} levels were usable; offset taken as 0")
-
-    if residual > POOR_TONE_FIT:
-        notes.append(
-            f"the tone curve fits the frames to {residual:.1f} grey levels only: identify on a "
-            "view with bright and dark objects in it (a white card on the field)"
-        )
-    balanced = any(o.phase == "balance" for o in observations)
-    if all(n in infos for n in BALANCE_CONTROLS) and not balanced:
-        notes.append(
-            "red/blue not measured: the white-reference rectangle shows no white card (hold "
-            "one there and identify again); their offsets are taken as 0"
-        )
-    mismatch = _mismatch(exposure_levels, gamma, black)
-    plant = Plant(
-        exposure_delay=delays.get("exposure", 1),
-        gain_delay=delays.get("gain", 1),
-        balance_delay=delays.get("balance", 1),
-        gamma=round(gamma, 3),
-        black_level=round(black, 5),
-        gain_codes=gain_codes,
-        gain_factors=gain_factors,
-        gain_quantum=quantum,
-        red_offset=round(offsets["red_balance"], 2),
-        blue_offset=round(offsets["blue_balance"], 2),
-        mismatch=mismatch,
-    )
-    hz, depth, unit = _flicker(observations, frame_rate, plant)
-    flicker = {"flicker_hz": hz, "flicker_depth": depth, "exposure_unit_s": unit}
-    plant = check_plant(Plant(**{**_as_dict(plant), **flicker}), "identification")
-    return Identification(plant, residual, len(observations), notes)
+    return offsets
 
 
 def _as_dict(plant: Plant) -> dict[str, Any]:

@@ -189,6 +189,25 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
     """
     check = _Checker(source)
     top = check.table(data, "top level", _TOP_KEYS)
+    version = _version(check, top)
+    record = None
+    if "calibrated_on" in top:
+        if version < 2:
+            raise check.fail(
+                "calibrated_on", "needs format version 2", "write version = 2 at the top"
+            )
+        record = _camera_record(check, top["calibrated_on"])
+    # In the file's order, so that of two faults the first is the one named.
+    camera = _camera_settings(check, top.get("camera", {}))
+    white = top.get("white_reference")
+    white_reference = None if white is None else check.rect(white, "white_reference")
+    ignore = _ignored_regions(check, top.get("ignore", []))
+    colours = _colour_classes(check, top.get("colours", {}))
+    return Config(CameraSettings.from_mapping(camera), colours, white_reference, ignore, record)
+
+
+def _version(check: _Checker, top: Mapping[str, Any]) -> int:
+    """The file's format version, once its format is this one's and the version readable."""
     if top.get("format") != FORMAT_NAME:
         raise check.fail(
             "format",
@@ -205,15 +224,13 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
             if newer
             else f"this release reads versions {', '.join(map(str, READABLE_VERSIONS))}",
         )
-    record = None
-    if "calibrated_on" in top:
-        if version < 2:
-            raise check.fail(
-                "calibrated_on", "needs format version 2", "write version = 2 at the top"
-            )
-        record = _camera_record(check, top["calibrated_on"])
+    return int(version)
 
-    camera_data = check.table(top.get("camera", {}), "camera", CONTROL_NAMES)
+
+def _camera_settings(check: _Checker, data: Any) -> dict[str, int | bool]:
+    """The ``[camera]`` table: each control a known one, switches true or false, the rest
+    whole numbers."""
+    camera_data = check.table(data, "camera", CONTROL_NAMES)
     camera: dict[str, int | bool] = {}
     for name, value in camera_data.items():
         where = f"camera.{name}"
@@ -223,79 +240,88 @@ def config_from_data(data: Mapping[str, Any], source: str) -> Config:
             camera[name] = value
         else:
             camera[name] = check.integer(value, where, -(2**31), 2**31 - 1)
+    return camera
 
-    white = top.get("white_reference")
-    white_reference = None if white is None else check.rect(white, "white_reference")
 
-    ignore_data = top.get("ignore", [])
-    if not isinstance(ignore_data, list):
+def _ignored_regions(check: _Checker, data: Any) -> tuple[Rect, ...]:
+    """The ``[[ignore]]`` rectangles, at most 255."""
+    if not isinstance(data, list):
         raise check.fail(
             "ignore", "expected a list of rectangles", "write each region as an [[ignore]] table"
         )
-    if len(ignore_data) > 255:
-        raise check.fail("ignore", f"{len(ignore_data)} regions", "use at most 255")
-    ignore = tuple(check.rect(r, f"ignore[{i}]") for i, r in enumerate(ignore_data))
+    if len(data) > 255:
+        raise check.fail("ignore", f"{len(data)} regions", "use at most 255")
+    return tuple(check.rect(r, f"ignore[{i}]") for i, r in enumerate(data))
 
-    colours_data = top.get("colours", {})
-    if not isinstance(colours_data, Mapping):
+
+def _colour_classes(check: _Checker, data: Any) -> tuple[ColourClass, ...]:
+    """The ``[colours.NAME]`` tables, each with its own bit, sorted by bit."""
+    if not isinstance(data, Mapping):
         raise check.fail(
             "colours",
-            f"expected a table of colour classes, found {type(colours_data).__name__}",
+            f"expected a table of colour classes, found {type(data).__name__}",
             "write each class as a [colours.NAME] table with bit, hue, saturation and value",
         )
-    if len(colours_data) > MAX_CLASSES:
+    if len(data) > MAX_CLASSES:
         raise check.fail(
             "colours",
-            f"{len(colours_data)} classes",
+            f"{len(data)} classes",
             f"the index image has {MAX_CLASSES} bits: use at most {MAX_CLASSES}",
         )
     colours = []
     seen_bits: dict[int, str] = {}
-    for name, spec in colours_data.items():
-        where = f"colours.{name}" if str(name).isprintable() else f"colours.{name!r}"
-        if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
-            raise check.fail(
-                where,
-                f"{name!r} is not a valid class name",
-                "use 1-32 lower-case letters, digits, '-' or '_', starting with a letter",
-            )
-        t = check.table(spec, where, _COLOUR_KEYS)
-        missing = [k for k in _COLOUR_KEYS if k not in t]
-        if missing:
-            raise check.fail(
-                where,
-                f"missing {', '.join(missing)}",
-                "a colour class needs bit, hue, saturation and value",
-            )
-        bit = check.integer(t["bit"], f"{where}.bit", 0, MAX_CLASSES - 1)
-        if bit in seen_bits:
-            raise check.fail(
-                f"{where}.bit",
-                f"bit {bit} is already used by {seen_bits[bit]!r}",
-                "give every class its own bit",
-            )
-        seen_bits[bit] = name
-        hue = check.pair(
-            t["hue"],
-            f"{where}.hue",
-            0,
-            359,
-            " (degrees; [min, max] with min > max wraps through 0)",
-        )
-        sat = check.pair(t["saturation"], f"{where}.saturation", 0, 255, "")
-        val = check.pair(t["value"], f"{where}.value", 0, 255, "")
-        for label, (lo, hi) in (("saturation", sat), ("value", val)):
-            if lo > hi:
-                raise check.fail(
-                    f"{where}.{label}",
-                    f"minimum {lo} is above maximum {hi}",
-                    "swap them (only hue ranges may wrap)",
-                )
-        colours.append(ColourClass(name, bit, hue, sat, val))
+    for name, spec in data.items():
+        colour = _colour_class(check, name, spec, seen_bits)
+        seen_bits[colour.bit] = name
+        colours.append(colour)
     colours.sort(key=lambda c: c.bit)
-    return Config(
-        CameraSettings.from_mapping(camera), tuple(colours), white_reference, ignore, record
+    return tuple(colours)
+
+
+def _colour_class(
+    check: _Checker, name: Any, spec: Any, seen_bits: Mapping[int, str]
+) -> ColourClass:
+    """One ``[colours.NAME]`` table: a valid name, a bit no class before it took, hue,
+    saturation and value."""
+    where = f"colours.{name}" if str(name).isprintable() else f"colours.{name!r}"
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        raise check.fail(
+            where,
+            f"{name!r} is not a valid class name",
+            "use 1-32 lower-case letters, digits, '-' or '_', starting with a letter",
+        )
+    t = check.table(spec, where, _COLOUR_KEYS)
+    missing = [k for k in _COLOUR_KEYS if k not in t]
+    if missing:
+        raise check.fail(
+            where,
+            f"missing {', '.join(missing)}",
+            "a colour class needs bit, hue, saturation and value",
+        )
+    bit = check.integer(t["bit"], f"{where}.bit", 0, MAX_CLASSES - 1)
+    if bit in seen_bits:
+        raise check.fail(
+            f"{where}.bit",
+            f"bit {bit} is already used by {seen_bits[bit]!r}",
+            "give every class its own bit",
+        )
+    hue = check.pair(
+        t["hue"],
+        f"{where}.hue",
+        0,
+        359,
+        " (degrees; [min, max] with min > max wraps through 0)",
     )
+    sat = check.pair(t["saturation"], f"{where}.saturation", 0, 255, "")
+    val = check.pair(t["value"], f"{where}.value", 0, 255, "")
+    for label, (lo, hi) in (("saturation", sat), ("value", val)):
+        if lo > hi:
+            raise check.fail(
+                f"{where}.{label}",
+                f"minimum {lo} is above maximum {hi}",
+                "swap them (only hue ranges may wrap)",
+            )
+    return ColourClass(name, bit, hue, sat, val)
 
 
 def _text(check: Checker, value: Any, where: str) -> str:

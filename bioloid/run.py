@@ -39,7 +39,7 @@ from hal.servo import DynamixelBus
 from vision.camera_fit import apply_config
 
 if TYPE_CHECKING:
-    from bioloid.board import MazeBoard
+    from bioloid.rtdb_board import MazeBoard
     from hal.recording import Recorder
 
 POSE_S = 0.125  # simulated seconds per gait pose: two steps a second
@@ -397,7 +397,7 @@ def open_board(stack: contextlib.ExitStack, rtdb: bool) -> MazeBoard | None:
     """The robot's real-time database for the run's records (closed with ``stack``), or None."""
     if not rtdb:
         return None
-    from bioloid.board import MazeBoard
+    from bioloid.rtdb_board import MazeBoard
 
     board = MazeBoard(WEBCAM)
     stack.callback(board.close)

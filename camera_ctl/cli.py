@@ -329,7 +329,7 @@ def _daemon(args: argparse.Namespace) -> int:
         )
         publish = None
         if args.rtdb is not None:
-            from camera_ctl.team import DaemonBoard
+            from camera_ctl.rtdb_board import DaemonBoard
 
             board = DaemonBoard(args.rtdb)
             stack.callback(board.close)

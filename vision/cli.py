@@ -223,7 +223,7 @@ def _serve(args: argparse.Namespace) -> int:
     with contextlib.ExitStack() as stack:
         before_frame = None
         if args.rtdb is not None:
-            from vision.team import TeamBoard
+            from vision.rtdb_board import TeamBoard
 
             board = TeamBoard(args.rtdb)
             stack.callback(board.close)
@@ -380,7 +380,7 @@ def _run(args: argparse.Namespace) -> int:
         camera = stack.enter_context(hal.open_camera(args.camera))
         board = None
         if args.rtdb is not None:
-            from vision.team import TeamBoard
+            from vision.rtdb_board import TeamBoard
 
             board = TeamBoard(args.rtdb)
             stack.callback(board.close)

@@ -194,7 +194,7 @@ def test_a_run_with_rtdb_puts_its_posts_beacon_walls_and_pose_on_the_database(
 ):
     import math
 
-    from bioloid.board import schema_path
+    from bioloid.rtdb_board import schema_path
     from rtdb import RtDB, load_schema
 
     monkeypatch.setenv("HUMANOID_RTDB_DIR", str(tmp_path))

@@ -10,7 +10,7 @@ import pytest
 
 from rtdb import RtDB, load_schema, team_schema_path
 from vision.cli import main as vision
-from vision.team import TeamBoard
+from vision.rtdb_board import TeamBoard
 
 
 @pytest.fixture

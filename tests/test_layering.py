@@ -10,11 +10,14 @@
 3. The world and sensor simulation does not import the emulated devices (the devices are fed
    by the simulator, not the other way round).
 4. No import cycle anywhere, at any depth (imports inside functions count too).
+5. ``vision``'s detection core imports none of its wings: the frame server (``vision.serve``),
+   the scoring (``vision.evaluation``) and the command (``vision.cli``) build on it.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -33,7 +36,9 @@ SIMULATOR = ("hal.sim", "hal.emulated")
 #: Modules of the packages that may use the simulator: they are not robot-side.
 SIMULATOR_USERS = {
     "hal.testing",  # the pytest plugin: emulated devices for other people's tests
-    "vision.cli",  # vision capture/eval name scenarios
+    "vision.cli",  # the vision command (and its __main__), which holds vision eval:
+    "vision.cli.__main__",
+    "vision.cli.evaluation",  # vision eval names scenarios
     "vision.evaluation.evaluate",  # scores against ground truth
     "bioloid.cli",  # bioloid emulate serves an emulated bus
     "bioloid.simulated_run",  # the robot's loop closed through the simulator
@@ -121,12 +126,31 @@ def test_robot_side_code_never_reaches_the_simulator():
 
 
 def test_every_module_allowed_the_simulator_uses_it():
-    """The allow-list holds no stale entry: each module on it imports the simulator itself."""
+    """The allow-list holds no stale entry: each module on it reaches the simulator (itself, or
+    as a command's package through the subcommand that does)."""
     for name in sorted(SIMULATOR_USERS):
         assert name in GRAPH, f"{name} is no module"
-        assert any(inside(t, SIMULATOR) for t in GRAPH[name]), (
+        assert any(inside(t, SIMULATOR) for t in reached_from(name)), (
             f"{name} no longer needs the simulator"
         )
+
+
+WINGS = ("vision.serve", "vision.evaluation", "vision.cli")
+
+
+def test_the_detection_core_imports_none_of_its_wings():
+    core = [n for n in GRAPH if n.split(".")[0] == "vision" and not inside(n, WINGS)]
+    assert "vision.pipeline" in core and "vision.goals" in core
+    for name in core:
+        wings = sorted(t for t in GRAPH[name] if inside(t, WINGS))
+        assert not wings, f"{name} (the detection core) imports {', '.join(wings)}"
+
+
+def test_the_architecture_page_lists_the_modules_allowed_the_simulator():
+    page = (ROOT / "docs" / "architecture.md").read_text()
+    sentence = page[page.index("Only these modules may reach the simulator") :]
+    sentence = sentence[: sentence.index("Tests, benchmarks")]
+    assert set(re.findall(r"`([\w.]+)`", sentence)) == SIMULATOR_USERS
 
 
 def test_hal_finds_the_simulator_through_entry_points_only():

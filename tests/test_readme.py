@@ -142,9 +142,8 @@ def test_nothing_points_outside_the_repository():
 
 def test_the_architecture_page_names_what_exists():
     page = (ROOT / "docs" / "architecture.md").read_text()
-    named = set(
-        re.findall(r"`((?:hal|vision|camera_ctl|bioloid|tests)/[\w/]+\.(?:py|toml))`", page)
-    )
+    packages = "common|hal|vision|camera_ctl|bioloid|rtdb|tests|benchmarks"
+    named = set(re.findall(rf"`((?:{packages})/[\w/]+\.(?:py|toml|md))`", page))
     assert len(named) > 30
     for path in sorted(named):
         assert (ROOT / path).exists(), path

@@ -4,6 +4,7 @@ page would use it: streams, calibration requests, saving, recording, security an
 from __future__ import annotations
 
 import asyncio
+import json
 import os
 import socket
 import struct
@@ -477,6 +478,10 @@ def test_the_viewer_shows_the_calibration_daemon_on_the_same_camera(tmp_path):
                         raise AssertionError("the daemon's state never came")
 
                 state = run(scenario)
+                # The same state goes to Foxglove's /vision/state (vision serve --foxglove),
+                # encoded as JSON there: plain data, not the link that asks the daemon.
+                shown = running.call(lambda: running.server.camctl)
+                assert json.loads(json.dumps(shown))["camera"] == uri
         finally:
             stop.set()
             daemon.join(10)

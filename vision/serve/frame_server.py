@@ -169,7 +169,7 @@ class FrameServer:
         self.token = token or secrets.token_urlsafe(24)
         self.recording = RecordingControl(loop, record_dir)
         camera_uri = None if loop.info is None else loop.info.uri
-        self.camctl = None if camctl_socket is None else CamctlLink(camctl_socket, camera_uri)
+        self.camctl_link = None if camctl_socket is None else CamctlLink(camctl_socket, camera_uri)
         self.limits = limits or Limits()
         self.throttle = LogThrottle(log, self.limits.log_interval_s)
         self.expensive = ExpensiveWork()
@@ -254,8 +254,8 @@ class FrameServer:
         self._restore_handler = quiet_accept_errors(self._aio, self.throttle)
         self.vision.start(on_failure=failed)
         self._tasks.append(asyncio.create_task(self._flush_logs()))
-        if self.camctl is not None:
-            self._tasks.append(asyncio.create_task(self.camctl.poll()))
+        if self.camctl_link is not None:
+            self._tasks.append(asyncio.create_task(self.camctl_link.poll()))
 
     async def stop(self) -> None:
         for task in self._tasks:
@@ -531,7 +531,7 @@ class FrameServer:
             "settings": frame.settings.as_dict(),
             "lut_version": snap.lut_version,
             "recording": self.vision.recording_status(),
-            "camctl": None if self.camctl is None else self.camctl.state,
+            "camctl": self.camctl,
             "clients": len(self.clients),
         }
         self._frame_json = (snap.sequence, snap.lut_version, record)
@@ -628,6 +628,11 @@ class FrameServer:
         return await edits.widen(yuyv, x, y, request["name"])
 
     # --- a new colour table ----------------------------------------------------------------
+
+    @property
+    def camctl(self) -> dict[str, Any] | None:
+        """The calibration daemon's state as last asked (``CamctlLink``); None without one."""
+        return None if self.camctl_link is None else self.camctl_link.state
 
     @property
     def lut(self) -> np.ndarray:

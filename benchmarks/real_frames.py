@@ -13,10 +13,12 @@ the ball pixels still missed there and in the frames with the ball in the deepes
 furthest away, a rectangle dragged inside one post of each colour), starting from the
 packaged configuration, and every labelled frame of the field is scored (``vision eval
 --frames``, no tracking: the frames are unrelated). Then the venue calibration: the one made
-on the first field, scored on every field. And the packaged configuration with no
-calibration. Printed per row: balls found (fully visible ones), frames with a false ball,
-frames with a goal in which one was seen, frames with a false goal, and the ``--why`` counts
-per rule of each miss and false detection.
+on the first field, scored on every field. Then *auto: all* (``vision.serve.auto_calibration``)
+per field: every class from the field's first frame that shows a fully visible ball and a
+goal, with no click and no rectangle. And the packaged configuration with no calibration.
+Printed per row: balls found (fully visible ones), frames with a false ball, frames with a
+goal in which one was seen, frames with a false goal, and the ``--why`` counts per rule of
+each miss and false detection.
 
 The frames of RoboCup 2009 in Graz this was developed on are public (the BURST team's
 repository) but not redistributed: point it at your own labelled frames.
@@ -59,6 +61,8 @@ from vision.evaluation.scripted_calibration import (
 )
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
+from vision.serve.auto_calibration import propose_all
+from vision.serve.live_calibration import LiveCalibration
 
 #: What issue 27 asks of every field.
 TARGETS = {"balls": 0.95, "false_balls": 0.02, "goals": 0.95, "false_goals": 0.02}
@@ -116,6 +120,24 @@ def calibrate_field(
     frozen = [*shots, *(BallFrame(p.yuyv, ()) for p in posts)]
     done = calibrate(default_config(), shots, posts, roles, field_frames=frozen)
     return done.config, done.frames_used, done.steps
+
+
+def auto_all_field(
+    directory: Path, frames: Sequence[LabelledFrame]
+) -> tuple[Config, str, dict[str, str]] | None:
+    """*auto: all* (no click, no rectangle) on the field's first frame that shows a fully
+    visible ball and a goal, as a user freezes one such frame: the config, the frame and what
+    was found for each class; None when the field has no such frame."""
+    profile = load_profile("nao-soccer")
+    shown = [f for f in frames if f.goals and any(b.full for b in f.balls)]
+    if not shown:
+        return None
+    ((frame, yuyv),) = iter_frames(directory, shown[:1])
+    proposal = propose_all(default_config(), profile, yuyv)
+    cal = LiveCalibration(default_config(), None)
+    for colour in proposal.classes:
+        cal.change(colour)
+    return cal.config, frame.file, proposal.found
 
 
 def score(directory: Path, config: Config, frames: list[LabelledFrame]) -> LabelledEvaluation:
@@ -201,6 +223,18 @@ def main(argv: list[str] | None = None) -> int:
             r["steps"] = steps
             rows.append(r)
         assert venue is not None
+        found_by_auto = {}
+        for name, frames in fields.items():
+            auto = auto_all_field(args.directory, frames)
+            if auto is not None:
+                config, file, found = auto
+                found_by_auto[name] = {"frame": file, **found}
+                rows.append(
+                    row(
+                        f"field {name}, auto: all on one frame",
+                        score(args.directory, config, frames),
+                    )
+                )
         for name, frames in fields.items():
             if name != venue[0]:
                 rows.append(
@@ -219,6 +253,7 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     if args.json:
         out = {"directory": str(args.directory), "targets": TARGETS, "rows": rows}
+        out["auto_all"] = found_by_auto
         print(json.dumps({**out, "stage_ms_median": timing, "machine": describe()}))
         return 0
     print(f"{args.directory}: {len(labels)} labelled frames, fields {', '.join(fields)}")
@@ -235,6 +270,12 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['row']:48s} {_pct(r['balls'])} ({r['balls_found']:2d}/{r['balls_full']:2d})"
             f" {_pct(r['false_balls']):>10s} {_pct(r['goals'])} (of {r['frames_with_goal']:3d})"
             f" {_pct(r['false_goals']):>10s}  {_meets(r)}"
+        )
+    print("auto: all, one frame a field, no click (what it found for each class):")
+    for name, found in found_by_auto.items():
+        print(
+            f"  field {name}, {found['frame']}: "
+            + "; ".join(f"{k} {v}" for k, v in found.items() if k != "frame")
         )
     print("why, per rule (vision eval --frames DIR --why lists each):")
     for r in rows:

@@ -266,6 +266,22 @@ def test_calibration_saves_a_config_that_vision_run_loads(page, one_frame, tmp_p
     assert "1 frames from" in capsys.readouterr().out
 
 
+def test_auto_all_proposes_every_class_and_says_what_it_did_not_find(page, one_frame):
+    """One press on a frame with the ball and no goal in view: the ball's class holds the
+    ball, and the message names the posts it did not find."""
+    uri, frame = one_frame
+    hsv = yuv_to_hsv(yuyv_to_yuv444(frame.yuyv))
+    with background_server(uri) as running:
+        page.goto(running.url + "/calib")
+        _wait_frames(page, 2)
+        page.click("#auto-all")
+        page.wait_for_selector("#message:has-text('orange: the ball at')")
+        assert "no yellow post found" in page.locator("#message").inner_text()
+        orange = running.server.calibration.config.colour("orange")
+    x, y = (round(c) for c in frame.truth.ball_center_px)
+    assert orange.contains(hsv[y - 3 : y + 4, x - 3 : x + 4]).mean() > 0.9
+
+
 def test_a_wrong_token_is_refused_and_the_right_one_opens_both_pages(page):
     with background_server(require_token=True) as running:
         response = page.goto(running.url + "/?token=wrong")

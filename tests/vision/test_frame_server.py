@@ -83,7 +83,7 @@ def test_messages_round_trip_and_anything_else_is_refused_with_a_reason():
         ('{"type": "set_class", "name": "ball", "hue": [1, "2"]}', r"\[min, max\]"),
         ('{"type": "set_class", "hue": [1, 2]}', "name the colour class"),
         ('{"type": "region", "name": "orange", "rect": [1, 2, 3]}', "rect"),
-        ('{"type": "auto", "what": "robots"}', "field, white or ball"),
+        ('{"type": "auto", "what": "robots"}', "field, white, ball or all"),
     ],
 )
 def test_a_request_that_is_not_of_the_protocol_is_malformed(text, why):

@@ -23,6 +23,7 @@ import numpy as np
 from vision.config import ColourClass
 from vision.profile import Profile
 from vision.serve import class_ranges
+from vision.serve.auto_calibration import propose_all
 from vision.serve.live_calibration import LiveCalibration, class_json
 
 #: Runs a job on the server's worker threads and awaits its result.
@@ -125,6 +126,17 @@ class CalibrationEdits:
             assert at is not None, "a ball is proposed from a clicked pixel"
             found = await self._run(class_ranges.propose_from_click, colour, hsv, *at)
         return await self._change(found)
+
+    async def auto_all(self, yuyv: np.ndarray) -> dict[str, Any]:
+        """*auto: all* (``vision.serve.auto_calibration``): every class the profile names,
+        from this frame; the reply lists the classes changed and what was found for each."""
+        proposal = await self._run(propose_all, self.calibration.config, self.profile, yuyv)
+        changed = [await self._change(colour) for colour in proposal.classes]
+        return {
+            "classes": [c["class"] for c in changed],
+            "found": proposal.found,
+            "lut_version": changed[-1]["lut_version"],
+        }
 
     async def save(self) -> dict[str, Any]:
         result: dict[str, Any] = await asyncio.get_running_loop().run_in_executor(

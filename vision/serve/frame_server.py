@@ -610,6 +610,8 @@ class FrameServer:
             return await edits.set_class(request["name"], request)
         if kind == "save":
             return await edits.save()
+        if kind == "auto" and request["what"] == "all":
+            return await edits.auto_all((await self._frame_of(client)).frame.yuyv)
         if kind == "auto":
             what = request["what"]
             colour = edits.auto_class(what, request.get("name"))

@@ -92,8 +92,8 @@ def parse_request(text: str) -> dict[str, Any]:
             or not all(isinstance(v, int) and not isinstance(v, bool) for v in rect)
         ):
             raise Malformed("region: rect must be [x0, y0, x1, y1] as whole numbers")
-    elif kind == "auto" and request.get("what") not in ("field", "white", "ball"):
-        raise Malformed("auto: what must be field, white or ball")
+    elif kind == "auto" and request.get("what") not in ("field", "white", "ball", "all"):
+        raise Malformed("auto: what must be field, white, ball or all")
     if kind in ("set_class", "widen", "region") and "name" not in request:
         raise Malformed(f"{kind}: name the colour class")
     return request

@@ -236,7 +236,15 @@ async function auto(what) {
   classChanged(reply);
   if (reply.ok) { message(`proposed ${reply.class.name}`); selectClass(reply.class.name); }
 }
+async function autoAll() {
+  state.editStart = performance.now();
+  const reply = await connection.request({ type: "auto", what: "all" });
+  if (!reply.ok) { message(reply.error, false); return; }
+  for (const c of reply.classes) classChanged({ ok: true, class: c, lut_version: reply.lut_version });
+  message(Object.entries(reply.found).map(([name, what]) => `${name}: ${what}`).join("; "));
+}
 $("auto-field").addEventListener("click", () => auto("field"));
+$("auto-all").addEventListener("click", autoAll);
 $("auto-white").addEventListener("click", () => auto("white"));
 $("auto-ball").addEventListener("click", () => { state.ballMode = true; message("click the ball in the frame"); });
 $("freeze").addEventListener("change", async () => {

@@ -1,0 +1,181 @@
+"""*auto: all*: every class a field needs, proposed from one frozen frame, without a click.
+
+The frame must show the field, a line, the ball and a goal post. The field and the lines are
+proposed as the page's own buttons do (``propose_field``, ``propose_white``). The ball and the
+posts, which a user otherwise clicks or drags a rectangle over, are found by the detectors
+themselves: the frame is classified once with the field and the lines just proposed and with
+wide classes for the ball and each goal colour (``WIDE``: hue windows that hold those objects
+on a well balanced camera and through a teal cast alike, minus every colour of the field and
+the lines), and the pipeline's ball and goal rules pick from what those classes hold the round
+thing on the carpet and the tall thin ones that stand on it. The ball found becomes the click
+of *auto: ball* (``propose_from_click``); the tallest post of each colour the rectangle of
+step 7, its inner part (``class_from_region``). A class whose object was not found is left as
+it was, and the reply says so: the user clicks or drags that one.
+
+Requires
+    the configuration being calibrated (its other classes: the red the ball rules reject),
+    the detection profile (which classes are the field, the lines, the ball and the goals),
+    one frame's YUYV bytes.
+Provides
+    the proposed classes, and for each class the profile names what was found for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from vision.config import ColourClass, Config
+from vision.goals import PostCandidate
+from vision.lut import build_lut
+from vision.pipeline import Detections, Pipeline
+from vision.profile import Profile
+from vision.serve.class_ranges import (
+    CHROMATIC_MIN_S,
+    CHROMATIC_MIN_V,
+    class_from_pixels,
+    frame_yuv_hsv,
+    propose_field,
+    propose_from_click,
+    propose_white,
+)
+
+#: The hue windows (degrees, the first may exceed the second: it wraps through 0) the wide
+#: classes search, by the role of the class. They hold the object on a camera of sound white
+#: balance (the packaged classes: orange 13-33, yellow 39-62, sky-blue 192-222) and through
+#: the teal cast of the NAO V3 frames of RoboCup 2009 (the clicked calibrations of three
+#: fields: the ball 305-21, yellow posts 58-136, sky-blue 216-247); what the field and the
+#: lines hold is taken out of them, so they may cross the carpet's hue.
+WIDE = {"ball": (300, 45), "yellow": (35, 140), "sky_blue": (185, 255)}
+#: Share of a post's width, and of its height, left out on each side of the rectangle taken
+#: inside it: its edges blend into what is behind it.
+POST_INSET = 0.25
+#: A class that holds (nearly) nothing: one pure white-less colour no camera gives a post.
+EMPTY = {"hue": (0, 0), "saturation": (255, 255), "value": (0, 0)}
+#: Least height over width, in view, of a post a class is set from (a whole post: about 8).
+MIN_ELONGATION = 4.0
+#: Fewest of a post's pixels a class is set from.
+MIN_POST_PIXELS = 20
+
+
+@dataclass
+class AutoProposal:
+    """What *auto: all* proposed: the classes it set, and for each class the profile names
+    what it found (a note a user reads)."""
+
+    classes: list[ColourClass] = field(default_factory=list)
+    found: dict[str, str] = field(default_factory=dict)
+
+
+def _wide(colour: ColourClass, hue: tuple[int, int]) -> ColourClass:
+    return replace(colour, hue=hue, saturation=(CHROMATIC_MIN_S, 255), value=(CHROMATIC_MIN_V, 255))
+
+
+def _search_pipeline(config: Config, profile: Profile, wide: dict[str, ColourClass]) -> Pipeline:
+    """A pipeline whose table holds ``config``'s field and lines and the ``wide`` classes,
+    each of those only where neither the field nor the lines hold the colour."""
+    search = replace(
+        config,
+        colours=tuple(wide.get(c.name, c) for c in config.colours),
+    )
+    lut = build_lut(search)  # once: not kept in the disk cache, which is for configs in use
+    taken = search.colour(profile.field_colour).mask | search.colour(profile.lines.colour).mask
+    wide_bits = 0
+    for name in wide:
+        wide_bits |= search.colour(name).mask
+    lut[(lut & taken) != 0] &= np.uint8(~wide_bits & 0xFF)
+    return Pipeline(search, profile, lut=lut, track=False)
+
+
+def _best_post(found: Detections, colour: str) -> PostCandidate | None:
+    """The tallest accepted post of ``colour`` that belongs to a goal found and is tall and
+    thin in view (``MIN_ELONGATION``, even where the image's top edge cuts it): a post alone,
+    or a wide thing the top edge cuts (a leg, a wall's edge through the wide class), is not
+    trusted to set a class."""
+    posts = [
+        p
+        for p in found.post_candidates
+        if p.colour == colour and p.accepted and p.elongation >= MIN_ELONGATION
+    ]
+    bases = [post.base[0] for goal in found.goals if goal.colour == colour for post in goal.posts]
+    in_goal = [p for p in posts if any(p.x0 - 1 <= x <= p.x1 + 1 for x in bases)]
+    return max(in_goal, key=lambda p: p.base - p.top, default=None)
+
+
+def _post_class(
+    colour: ColourClass,
+    hsv: np.ndarray,
+    index: np.ndarray,
+    bit: int,
+    post: PostCandidate,
+    scale: float,
+) -> ColourClass | None:
+    """``colour`` from the pixels of the post's inner part (``POST_INSET`` of its width and
+    height off each side) that the wide class held: what made it a post, not what is behind
+    its edges. None when too few are left to set a class from."""
+    dx = int((post.x1 - post.x0 + 1) * POST_INSET)
+    dy = int((post.base - post.top + 1) * POST_INSET / 2)
+    rows = np.arange(post.top + dy, post.base - dy + 1)
+    cols = np.arange(post.x0 + dx, post.x1 - dx + 1)
+    held = (index[np.ix_(rows, cols)] & bit) != 0
+    if held.sum() < MIN_POST_PIXELS:
+        return None
+    frame_rows = np.minimum((rows * scale).astype(int), hsv.shape[0] - 1)
+    frame_cols = np.minimum((cols * scale).astype(int), hsv.shape[1] - 1)
+    pixels = hsv[np.ix_(frame_rows, frame_cols)][held]
+    return class_from_pixels(colour, pixels)
+
+
+def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoProposal:
+    """The field, the lines, the ball and each goal colour proposed from one frame (see the
+    module docstring); ``ValueError`` when the frame shows no field or no line."""
+    roles = {"field": profile.field_colour, "white": profile.lines.colour}
+    _, hsv = frame_yuv_hsv(yuyv)
+    out = AutoProposal()
+    field_class = propose_field(config.colour(roles["field"]), hsv)
+    white = propose_white(config.colour(roles["white"]), hsv, field_class)
+    out.classes += [field_class, white]
+    out.found[field_class.name] = "the frame's carpet"
+    out.found[white.name] = "what is brighter and greyer than the carpet, on it"
+    proposed = replace(
+        config,
+        colours=tuple(
+            {field_class.name: field_class, white.name: white}.get(c.name, c)
+            for c in config.colours
+        ),
+    )
+    goal_colours = [c for c in profile.goal.colours if c in proposed.names and c in WIDE]
+    wide = {profile.ball.colour: _wide(proposed.colour(profile.ball.colour), WIDE["ball"])}
+    wide |= {c: _wide(proposed.colour(c), WIDE[c]) for c in goal_colours}
+    found = _search_pipeline(proposed, profile, wide).process(yuyv, keep_index=True)
+    assert found.index is not None
+    scale = (yuyv.shape[1] // 2) / found.index.shape[1]
+    ball = found.ball
+    name = profile.ball.colour
+    if ball is None:
+        out.found[name] = "no ball found: press auto: ball and click it"
+    else:
+        x, y = (
+            min(int(v * scale), n - 1) for v, n in zip(ball.centre, hsv.shape[1::-1], strict=True)
+        )
+        out.classes.append(propose_from_click(proposed.colour(name), hsv, x, y))
+        out.found[name] = f"the ball at ({x}, {y})"
+    for colour in goal_colours:
+        post = _best_post(found, colour)
+        proposal = None
+        if post is not None:
+            bit = proposed.colour(colour).mask
+            proposal = _post_class(proposed.colour(colour), hsv, found.index, bit, post, scale)
+        if post is None or proposal is None:
+            # Kept as it was, a class made for another camera holds some of this one's carpet
+            # or walls (through a teal cast the packaged sky-blue is the carpet's far edge),
+            # and the carpet gives way to it: posts everywhere. Until a rectangle sets it, it
+            # holds nothing.
+            out.classes.append(replace(proposed.colour(colour), **EMPTY))
+            out.found[colour] = f"no {colour} post found: drag a rectangle inside one"
+            continue
+        out.classes.append(proposal)
+        x0, x1 = round(post.x0 * scale), round(post.x1 * scale + scale - 1)
+        out.found[colour] = f"the post in columns {x0}-{x1}"
+    return out

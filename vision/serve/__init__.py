@@ -6,9 +6,9 @@ labelling pages, their WebSocket protocol and Python client) and to Foxglove (``
     wires the rooms below together.
 ``vision_loop``
     The camera and the pipeline on their own thread, each frame's snapshot handed on.
-``calibration_edits``, ``live_calibration``, ``class_ranges``
+``calibration_edits``, ``live_calibration``, ``class_ranges``, ``auto_calibration``
     The calibration page's requests; the config being edited and its table; a colour class's
-    ranges from a frame's pixels.
+    ranges from a frame's pixels; every class from one frame without a click.
 ``recording_control``, ``camctl_link``
     The viewer's record button; the calibration daemon's state for the viewer.
 ``label_desk``

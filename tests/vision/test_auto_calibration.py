@@ -2,32 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import pytest
 
 import hal
-from tests.vision.serving import background_server, run
-from vision.camera_fit import apply_config_settings
-from vision.config import Config, default_config, load_config, save_config
+from tests.vision.serving import blind_start, calibrate_on_a_frozen_frame
+from vision.config import default_config, load_config
 from vision.evaluation.evaluate import evaluate
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
 from vision.serve.auto_calibration import propose_all
-from vision.serve.frame_client import FrameClient
 from vision.serve.server_requests import Malformed, parse_request
 
-#: Ranges no object of the simulator's field has: a start whose classes see nothing.
-LOST = {"hue": (300, 305), "saturation": (250, 255), "value": (250, 255)}
 ROLES = ("orange", "green", "white", "yellow", "sky_blue")
-
-
-def wrong_start() -> Config:
-    packaged = default_config()
-    return replace(
-        packaged,
-        colours=tuple(replace(c, **LOST) if c.name in ROLES else c for c in packaged.colours),
-    )
 
 
 def frame_of(uri: str) -> hal.Frame:
@@ -45,24 +31,10 @@ def test_one_press_on_one_frame_finds_the_ball_and_the_goal_elsewhere(tmp_path):
     one; the start found none. On the harder nao-v3 sensor (the default one: the same figures,
     measured while developing)."""
     sensor = "nao-v3"
-    wrong = wrong_start()
+    wrong = blind_start(ROLES)
     path = tmp_path / "field.toml"
-    save_config(wrong, path)
     uri = f"sim://spl?scenario=walk-to-ball&seed=3&sensor={sensor}"
-    serving = background_server(uri, config=wrong, config_path=path)
-    apply_config_settings(serving.server.vision.camera, default_config())  # as vision serve does
-    with serving as running:
-
-        async def scenario():
-            async with await FrameClient.connect(running.url) as client:
-                for _ in range(3):
-                    await client.next_frame()
-                assert (await client.request("freeze", on=True))["ok"]
-                reply = await client.request("auto", what="all")
-                assert (await client.request("save"))["ok"]
-                return reply
-
-        reply = run(scenario)
+    (reply,) = calibrate_on_a_frozen_frame(uri, wrong, path, [{"type": "auto", "what": "all"}])
     assert reply["ok"], reply
     assert {c["name"] for c in reply["classes"]} == set(ROLES)
     assert reply["found"]["orange"].startswith("the ball at")
@@ -81,7 +53,7 @@ def test_what_it_does_not_find_it_names_and_leaves_empty():
     (kept as it was, a class made for another camera may hold this one's carpet, which then
     gives way to it: posts everywhere), and the reply says to drag a rectangle."""
     frame = frame_of("sim://spl?scenario=lighting-step&seed=3")
-    proposal = propose_all(wrong_start(), load_profile("nao-soccer"), frame.yuyv)
+    proposal = propose_all(blind_start(ROLES), load_profile("nao-soccer"), frame.yuyv)
     by_name = {c.name: c for c in proposal.classes}
     assert proposal.found["orange"].startswith("the ball at")
     for colour in ("yellow", "sky_blue"):

@@ -17,7 +17,13 @@ import numpy as np
 import pytest
 
 import hal
-from tests.vision.serving import background_server, record_frames, run
+from tests.vision.serving import (
+    background_server,
+    blind_start,
+    calibrate_on_a_frozen_frame,
+    record_frames,
+    run,
+)
 from vision.colorspace import yuv_to_hsv, yuyv_to_yuv444
 from vision.config import default_config, load_config, to_toml
 from vision.errors import VisionError
@@ -726,46 +732,23 @@ def test_calibrating_from_a_wrong_start_with_three_proposals_finds_the_ball(tmp_
     sensor, auto field, auto white and auto ball (a click on it); save. The saved file then
     finds the ball and the goals in another scenario, with no false ball, where the wrong start
     found none."""
-    from dataclasses import replace
-
-    from vision.camera_fit import apply_config_settings
-    from vision.config import save_config
     from vision.evaluation.evaluate import evaluate
     from vision.pipeline import Pipeline
 
-    packaged = default_config()
-    lost = (300, 305), (250, 255), (250, 255)
-    wrong = replace(
-        packaged,
-        colours=tuple(
-            replace(c, hue=lost[0], saturation=lost[1], value=lost[2])
-            if c.name in ("orange", "green", "white")
-            else c
-            for c in packaged.colours
-        ),
-    )
+    wrong = blind_start(("orange", "green", "white"))
     path = tmp_path / "field.toml"
-    save_config(wrong, path)
     uri = "sim://spl?scenario=lighting-step&seed=3&sensor=nao-v3"
     with hal.open_camera(uri) as camera:
-        camera.apply(packaged.camera)
+        camera.apply(default_config().camera)
         for _ in range(3):
             truth = camera.capture().truth
     x, y = (round(c) for c in truth.ball_center_px)
-    serving = background_server(uri, config=wrong, config_path=path)
-    apply_config_settings(serving.server.vision.camera, packaged)  # as vision serve does
-    with serving as running:
-
-        async def scenario():
-            async with await FrameClient.connect(running.url) as client:
-                for _ in range(3):
-                    await client.next_frame()
-                assert (await client.request("freeze", on=True))["ok"]
-                for what, where in (("field", {}), ("white", {}), ("ball", {"x": x, "y": y})):
-                    assert (await client.request("auto", what=what, **where))["ok"], what
-                assert (await client.request("save"))["ok"]
-
-        run(scenario)
+    asked = [{"type": "auto", "what": "field"}, {"type": "auto", "what": "white"}]
+    asked.append({"type": "auto", "what": "ball", "x": x, "y": y})
+    for request, reply in zip(
+        asked, calibrate_on_a_frozen_frame(uri, wrong, path, asked), strict=True
+    ):
+        assert reply["ok"], request
     elsewhere = "sim://spl?scenario=walk-to-ball&seed=1&sensor=nao-v3"
     before = evaluate(Pipeline(wrong), elsewhere, 10).figures()
     after = evaluate(Pipeline(load_config(path)), elsewhere, 40).figures()

@@ -8,9 +8,12 @@ wide classes for the ball and each goal colour (``WIDE``: hue windows that hold 
 on a well balanced camera and through a teal cast alike, minus every colour of the field and
 the lines), and the pipeline's ball and goal rules pick from what those classes hold the round
 thing on the carpet and the tall thin ones that stand on it. The ball found becomes the click
-of *auto: ball* (``propose_from_click``); the tallest post of each colour the rectangle of
-step 7, its inner part (``class_from_region``). A class whose object was not found is left as
-it was, and the reply says so: the user clicks or drags that one.
+of *auto: ball* (``propose_from_click``); the tallest post of a goal found, for each colour,
+sets that colour from the pixels of its inner part the wide class held (what a rectangle
+dragged inside it gives, without what lies behind its edges). A class whose object was not
+found is set to hold nothing (``EMPTY``), and the reply says so: the user clicks or drags that
+one. Kept as it was, a class made for another camera may hold some of this one's carpet,
+which then gives way to it: posts everywhere.
 
 Requires
     the configuration being calibrated (its other classes: the red the ball rules reject),
@@ -51,7 +54,7 @@ WIDE = {"ball": (300, 45), "yellow": (35, 140), "sky_blue": (185, 255)}
 #: Share of a post's width, and of its height, left out on each side of the rectangle taken
 #: inside it: its edges blend into what is behind it.
 POST_INSET = 0.25
-#: A class that holds (nearly) nothing: one pure white-less colour no camera gives a post.
+#: A class that holds nothing a camera shows: black at full saturation, a colour no pixel has.
 EMPTY = {"hue": (0, 0), "saturation": (255, 255), "value": (0, 0)}
 #: Least height over width, in view, of a post a class is set from (a whole post: about 8).
 MIN_ELONGATION = 4.0
@@ -154,6 +157,7 @@ def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoPropo
     ball = found.ball
     name = profile.ball.colour
     if ball is None:
+        out.classes.append(replace(proposed.colour(name), **EMPTY))  # as a post's, below
         out.found[name] = "no ball found: press auto: ball and click it"
     else:
         x, y = (

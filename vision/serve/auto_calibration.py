@@ -11,7 +11,7 @@ thing on the carpet and the tall thin ones that stand on it. The ball found beco
 of *auto: ball* (``propose_from_click``); the tallest post of a goal found, for each colour,
 sets that colour from the pixels of its inner part the wide class held (what a rectangle
 dragged inside it gives, without what lies behind its edges). A class whose object was not
-found is set to hold nothing (``EMPTY``), and the reply says so: the user clicks or drags that
+found is set to hold nothing (``_empty``), and the reply says so: the user clicks or drags that
 one. Kept as it was, a class made for another camera may hold some of this one's carpet,
 which then gives way to it: posts everywhere.
 
@@ -54,8 +54,6 @@ WIDE = {"ball": (300, 45), "yellow": (35, 140), "sky_blue": (185, 255)}
 #: Share of a post's width, and of its height, left out on each side of the rectangle taken
 #: inside it: its edges blend into what is behind it.
 POST_INSET = 0.25
-#: A class that holds nothing a camera shows: black at full saturation, a colour no pixel has.
-EMPTY = {"hue": (0, 0), "saturation": (255, 255), "value": (0, 0)}
 #: Least height over width, in view, of a post a class is set from (a whole post: about 8).
 MIN_ELONGATION = 4.0
 #: Fewest of a post's pixels a class is set from.
@@ -69,6 +67,11 @@ class AutoProposal:
 
     classes: list[ColourClass] = field(default_factory=list)
     found: dict[str, str] = field(default_factory=dict)
+
+
+def _empty(colour: ColourClass) -> ColourClass:
+    """``colour`` holding nothing a camera shows: black at full saturation, which no pixel is."""
+    return replace(colour, hue=(0, 0), saturation=(255, 255), value=(0, 0))
 
 
 def _wide(colour: ColourClass, hue: tuple[int, int]) -> ColourClass:
@@ -157,7 +160,7 @@ def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoPropo
     ball = found.ball
     name = profile.ball.colour
     if ball is None:
-        out.classes.append(replace(proposed.colour(name), **EMPTY))  # as a post's, below
+        out.classes.append(_empty(proposed.colour(name)))  # as a post's, below
         out.found[name] = "no ball found: press auto: ball and click it"
     else:
         x, y = (
@@ -176,7 +179,7 @@ def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoPropo
             # or walls (through a teal cast the packaged sky-blue is the carpet's far edge),
             # and the carpet gives way to it: posts everywhere. Until a rectangle sets it, it
             # holds nothing.
-            out.classes.append(replace(proposed.colour(colour), **EMPTY))
+            out.classes.append(_empty(proposed.colour(colour)))
             out.found[colour] = f"no {colour} post found: drag a rectangle inside one"
             continue
         out.classes.append(proposal)

@@ -6,9 +6,9 @@ Open a camera by URI::
     with hal.open_camera("sim://spl?scenario=static-ball&seed=1") as camera:
         frame = camera.capture()
 
-``hal`` imports nothing else of this project, and nothing in it imports the simulator
-(``hal.sim``) or the emulated devices (``hal.emulated``): those register themselves through
-entry points (see ``hal.uri``).
+Of this project ``hal`` imports only the ground floor, ``common``; nothing in it imports the
+simulator (``hal.sim``) or the emulated devices (``hal.emulated``): those register themselves
+through entry points (see ``hal.uri``).
 """
 
 from hal.camera import Camera, CameraInfo

@@ -1,8 +1,8 @@
 """The real-time database (RtDB) in shared memory, after the CAMBADA team's (thesis 3.4).
 
 ``RtDB.open(load_schema(path), agent)`` attaches a process to its robot's database; ``put``
-writes its own records, ``get(agent, record)`` reads anyone's with its age. It imports nothing
-of the other packages.
+writes its own records, ``get(agent, record)`` reads anyone's with its age. Of the other
+packages it imports only the ground floor, ``common``.
 """
 
 from rtdb.db import RtDB, Value

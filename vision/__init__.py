@@ -1,7 +1,9 @@
 """Shared vision stack: configuration file, colour spaces, LUT, index image, scan lines,
 clusters, object detection, tracking and the pipeline that runs them.
 
-``vision`` imports ``hal`` and nothing else of this project.
+``vision`` imports ``hal``, ``rtdb`` and the ground floor ``common``, nothing else of this
+project; the frame server (``vision.serve``) and the scoring (``vision.evaluation``) are its
+wings, which the detection core does not import.
 """
 
 from vision.config import ColourClass, Config, Rect, default_config, load_config, save_config

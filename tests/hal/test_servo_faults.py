@@ -121,7 +121,10 @@ def test_split_packets_never_fails_and_keeps_what_follows_garbage(garbage):
     ],
 )
 def test_a_bad_argument_is_one_clear_error_and_the_bus_goes_on(emulated, call, message):
-    with DynamixelBus(emulated.port) as bus:
+    # The ping after it may be tried again: on a CI machine with both cores taken, the
+    # emulator's thread once missed the SDK's 34 ms status timeout. A bus the bad argument
+    # broke still fails every try.
+    with DynamixelBus(emulated.port, retries=2) as bus:
         with pytest.raises(ServoArgumentError, match=message):
             call(bus)
         assert bus.ping(1) == 12

@@ -106,7 +106,6 @@ _MIN_CARPET = POST_RULES.index("min_carpet")
 MAX_GROUPS = 160
 
 
-@numba.njit(cache=True, boundscheck=False)
 def column_runs(
     index: np.ndarray,
     colour: int,
@@ -116,31 +115,56 @@ def column_runs(
     scratch: np.ndarray,
 ) -> None:
     """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged): its
-    first and last row (``tops[x] = -1`` where the column has none). Read row by row, as the
-    image lies in memory, with each column's open run in ``scratch`` (3, w).
+    first and last row (``tops[x] = -1`` where the column has none; the first of two as long).
+    ``scratch`` is (3, w) int32 for each column's open run.
 
-    The inner loop has no branch: each step is a select on whole rows, which the compiler
-    turns into vector instructions (on real 320x240 frames 0.03 ms a colour, 2.8x faster than
-    the same rules written with ``if``; ``benchmarks/real_frames.py`` times the stage)."""
+    A goal's colour is sparse (a few percent of the pixels, even where a tinted camera scatters
+    it over the stands), so the work goes by its pixels, not by all pixels: rows are read eight
+    pixels at a time as one 64-bit word, a word none of whose pixels has the colour costs one
+    test, and a run is closed only when the next pixel of its column shows it has ended (on
+    real 320x240 frames 7-20 us a colour, against 0.28 ms for a pass that updates every
+    column at every row; ``benchmarks/real_frames.py`` times the stage)."""
     h, w = index.shape
+    if w % 8 or not index.flags.c_contiguous:  # whole words a row: pad with no colour
+        padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
+        padded[:, :w] = index
+        index = padded
+    _column_runs(index, index.view(np.uint64), w, colour, max_gap, tops, bottoms, scratch)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _column_runs(
+    index: np.ndarray,
+    words: np.ndarray,
+    w: int,
+    colour: int,
+    max_gap: int,
+    tops: np.ndarray,
+    bottoms: np.ndarray,
+    scratch: np.ndarray,
+) -> None:
+    """``column_runs``' work, compiled: ``words`` is ``index`` viewed as 64-bit words."""
+    h = index.shape[0]
     start, last, best = scratch[0], scratch[1], scratch[2]
+    every = np.uint64(colour & 0xFF) * np.uint64(0x0101010101010101)  # the colour in each byte
     for x in range(w):
         tops[x], bottoms[x], start[x], last[x], best[x] = -1, -1, -1, -1, 0
     for y in range(h):
-        row = index[y]
-        for x in range(w):
-            hit = (row[x] & colour) != 0
-            s, t = start[x], last[x]
-            opened = s >= 0
-            # a run ends where the colour has been missing for more than max_gap rows
-            close = (not hit) and opened and (y - t > max_gap)
-            better = close and t - s + 1 > best[x]
-            best[x] = t - s + 1 if better else best[x]
-            tops[x] = s if better else tops[x]
-            bottoms[x] = t if better else bottoms[x]
-            s = y if hit and not opened else s
-            start[x] = -1 if close else s
-            last[x] = y if hit else t
+        row, row_words = index[y], words[y]
+        for k in range(row_words.shape[0]):
+            if not row_words[k] & every:
+                continue
+            for x in range(8 * k, 8 * k + 8):
+                if not row[x] & colour:
+                    continue
+                s, t = start[x], last[x]
+                if s < 0:
+                    start[x] = y
+                elif y - t - 1 > max_gap:  # the open run ended max_gap rows after t
+                    if t - s + 1 > best[x]:
+                        best[x], tops[x], bottoms[x] = t - s + 1, s, t
+                    start[x] = y
+                last[x] = y
     for x in range(w):
         if start[x] >= 0 and last[x] - start[x] + 1 > best[x]:
             tops[x], bottoms[x] = start[x], last[x]

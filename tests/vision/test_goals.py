@@ -18,7 +18,7 @@ from tests.vision.test_detection import (
     mask_lut,
     synthetic_yuyv,
 )
-from vision.goals import POST_RULES
+from vision.goals import POST_RULES, column_runs
 from vision.pipeline import Pipeline
 
 YELLOW, SKY, GREEN, WHITE = MASK["yellow"], MASK["sky_blue"], MASK["green"], MASK["white"]
@@ -40,6 +40,41 @@ def goal_posts_of(image):
     image[5:60, 40:46] = YELLOW
     image[5:60, 110:116] = YELLOW
     return image
+
+
+def longest_runs(index, colour, max_gap):
+    """Column by column, the longest run of ``colour`` (gaps of up to ``max_gap`` bridged, the
+    first of two as long): the plain reading of what ``column_runs`` computes."""
+    tops, bottoms = [], []
+    for column in index.T:
+        rows = np.flatnonzero(column & colour)
+        best = None
+        if rows.size:
+            breaks = np.flatnonzero(np.diff(rows) > max_gap + 1)
+            for first, last in zip(np.r_[0, breaks + 1], np.r_[breaks, rows.size - 1], strict=True):
+                if best is None or rows[last] - rows[first] > best[1] - best[0]:
+                    best = (rows[first], rows[last])
+        tops.append(-1 if best is None else best[0])
+        bottoms.append(-1 if best is None else best[1])
+    return tops, bottoms
+
+
+@pytest.mark.parametrize("width", [160, 77, 8, 3])
+def test_column_runs_are_each_columns_longest_run_at_any_width_and_layout(width):
+    # Sparse pixels of the colour (as a goal colour is, even scattered by a tinted camera),
+    # other classes' bits among them, some columns dense; a width that is no whole number of
+    # 8-pixel words and a view of a wider image (not contiguous) take the padded path.
+    rng = np.random.default_rng(width)
+    for density in (0.02, 0.3, 0.9):
+        wide = np.where(rng.random((90, width + 5)) < density, YELLOW, 0).astype(np.uint8)
+        wide |= np.where(rng.random(wide.shape) < 0.3, GREEN, 0).astype(np.uint8)
+        for index in (np.ascontiguousarray(wide[:, :width]), wide[:, 5:]):
+            for max_gap in (0, 2):
+                tops = np.empty(width, np.int32)
+                bottoms = np.empty(width, np.int32)
+                column_runs(index, YELLOW, max_gap, tops, bottoms, np.empty((3, width), np.int32))
+                expected = longest_runs(index, YELLOW, max_gap)
+                assert (tops.tolist(), bottoms.tolist()) == expected
 
 
 def test_a_post_rises_above_the_carpet_edge_and_stands_on_the_carpet(pipeline):

@@ -198,6 +198,7 @@ def measure_groups(
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
+    ends = np.empty(w, dtype=np.int64)  # a group's column ends, sorted for their median
     n = 0
     x = 0
     while x < w and n < out.shape[0]:
@@ -215,7 +216,7 @@ def measure_groups(
         top = tops[x0]
         for c in range(x0, x1 + 1):
             top = min(top, tops[c])
-        base = int(np.median(bottoms[x0 : x1 + 1].astype(np.float64)))
+        base = _median_floor(bottoms, x0, x1 + 1, ends)
         width = x1 - x0 + 1
         pad = width + edge_margin
         edge = boundary[max(x0 - pad, 0)]
@@ -290,6 +291,22 @@ def measure_groups(
         out[n, _SIDE] = held_beside / beside if beside else 0.0
         n += 1
     return n
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _median_floor(values: np.ndarray, a: int, b: int, buffer: np.ndarray) -> int:
+    """The median of ``values[a:b]`` (non-negative), rounded down, as ``int(np.median(...))``
+    gives it, but sorted in ``buffer``: no allocation for each of a frame's many groups."""
+    n = b - a
+    for i in range(n):  # insertion sort: a group is a few columns, a near post some dozens
+        v = values[a + i]
+        j = i
+        while j > 0 and buffer[j - 1] > v:
+            buffer[j] = buffer[j - 1]
+            j -= 1
+        buffer[j] = v
+    mid = n // 2
+    return int(buffer[mid]) if n % 2 else int((buffer[mid - 1] + buffer[mid]) // 2)
 
 
 def join_occluded(

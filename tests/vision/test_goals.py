@@ -18,7 +18,7 @@ from tests.vision.test_detection import (
     mask_lut,
     synthetic_yuyv,
 )
-from vision.goals import POST_RULES, column_runs
+from vision.goals import POST_RULES, _median_floor, column_runs
 from vision.pipeline import Pipeline
 
 YELLOW, SKY, GREEN, WHITE = MASK["yellow"], MASK["sky_blue"], MASK["green"], MASK["white"]
@@ -75,6 +75,16 @@ def test_column_runs_are_each_columns_longest_run_at_any_width_and_layout(width)
                 column_runs(index, YELLOW, max_gap, tops, bottoms, np.empty((3, width), np.int32))
                 expected = longest_runs(index, YELLOW, max_gap)
                 assert (tops.tolist(), bottoms.tolist()) == expected
+
+
+def test_a_groups_base_is_the_median_of_its_column_ends_rounded_down():
+    # The median measure_groups takes without allocating, against numpy's, at odd and even
+    # counts (an even count's two middle ends may be an odd number apart) and out of order.
+    rng = np.random.default_rng(3)
+    buffer = np.empty(64, dtype=np.int64)
+    for n in (1, 2, 3, 4, 7, 10, 41, 64):
+        ends = rng.integers(0, 240, size=n + 6).astype(np.int32)
+        assert _median_floor(ends, 3, 3 + n, buffer) == int(np.median(ends[3 : 3 + n]))
 
 
 def test_a_post_rises_above_the_carpet_edge_and_stands_on_the_carpet(pipeline):

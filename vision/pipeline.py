@@ -228,7 +228,11 @@ class Pipeline:
     def process(
         self, yuyv: np.ndarray, pose: CameraPose | None = None, keep_index: bool = False
     ) -> Detections:
-        """Run every stage on one frame's YUYV bytes (``pose``: the camera's, if known)."""
+        """Run every stage on one frame's YUYV bytes (``pose``: the camera's, if known).
+
+        ``keep_index``: the detections carry the frame's index image, a copy of their own (the
+        pipeline classifies each frame into one buffer it reuses, which the next frame
+        overwrites)."""
         data: dict[str, Any] = {"yuyv": yuyv, "pose": pose}
         if self._compiling:
             timings = self._first_stages(data)
@@ -242,7 +246,7 @@ class Pipeline:
             line_points=data["line_points"],
             boundary=data["boundary"],
             timings_ms=timings,
-            index=data["index"] if keep_index else None,
+            index=data["index"].copy() if keep_index else None,
         )
 
     def _first_stages(self, data: dict[str, Any]) -> dict[str, float]:

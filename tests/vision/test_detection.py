@@ -232,6 +232,16 @@ def test_every_stage_is_timed(pipeline):
     assert all(t >= 0 for t in d.timings_ms.values())
 
 
+def test_a_kept_index_image_stays_that_frames_after_the_next(pipeline):
+    # A caller keeping a frame's detections (a recorder, a viewer, a scorer) keeps its index
+    # image: the pipeline's own buffer is overwritten by the next frame.
+    first = field()
+    disc(first, 80, 70, 6, MASK["orange"])
+    kept = pipeline.process(synthetic_yuyv(first), keep_index=True)
+    pipeline.process(synthetic_yuyv(field()), keep_index=True)
+    assert np.array_equal(kept.index, first)
+
+
 def test_a_config_without_the_profiles_colours_is_refused():
     config = dataclasses.replace(
         CONFIG, colours=tuple(c for c in CONFIG.colours if c.name != "orange")

@@ -304,8 +304,8 @@ class VisionLoop:
             frame = replace(frame, yuyv=frame.yuyv.copy())
         pose = self._pose_of(frame)
         found = self.pipeline.process(frame.yuyv, pose, keep_index=True)
-        assert found.index is not None
-        index = found.index.copy()  # the pipeline reuses its buffer on the next frame
+        index = found.index
+        assert index is not None
         if self._before_frame is not None:
             self._before_frame(frame, found, pose)
         detections = replace(found, index=None)

@@ -120,16 +120,26 @@ def column_runs(
 
     A goal's colour is sparse (a few percent of the pixels, even where a tinted camera scatters
     it over the stands), so the work goes by its pixels, not by all pixels: rows are read eight
-    pixels at a time as one 64-bit word, a word none of whose pixels has the colour costs one
-    test, and a run is closed only when the next pixel of its column shows it has ended (on
-    real 320x240 frames 7-20 us a colour, against 0.28 ms for a pass that updates every
-    column at every row; ``benchmarks/real_frames.py`` times the stage)."""
+    pixels at a time as one 64-bit word (``as_words``), a word none of whose pixels has the
+    colour costs one test, and a run is closed only when the next pixel of its column shows it
+    has ended (on real 320x240 frames 7-20 us a colour, against 0.28 ms for a pass that updates
+    every column at every row; ``benchmarks/real_frames.py`` times the stage)."""
+    words = as_words(index)
+    _column_runs(
+        words.view(np.uint8), words, index.shape[1], colour, max_gap, tops, bottoms, scratch
+    )
+
+
+def as_words(index: np.ndarray) -> np.ndarray:
+    """``index`` as rows of 64-bit words, eight pixels each: a view where its rows are whole
+    words and contiguous, else a copy padded with pixels of no class."""
     h, w = index.shape
-    if w % 8 or not index.flags.c_contiguous:  # whole words a row: pad with no colour
+    if w % 8 or not index.flags.c_contiguous:
         padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
         padded[:, :w] = index
         index = padded
-    _column_runs(index, index.view(np.uint64), w, colour, max_gap, tops, bottoms, scratch)
+    words: np.ndarray = index.view(np.uint64)
+    return words
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -309,26 +319,6 @@ def _median_floor(values: np.ndarray, a: int, b: int, buffer: np.ndarray) -> int
     return int(buffer[mid]) if n % 2 else int((buffer[mid - 1] + buffer[mid]) // 2)
 
 
-def join_occluded(
-    rows: np.ndarray, min_width: float, min_height: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Column groups ``measure_groups`` split where something in front hides part of a post: a
-    robot or a person before its lower part ends some of its columns high, so they group apart
-    from those that reach its foot. A run of touching groups whose tops are in view and within
-    a pixel of the first's, each a piece of a post (``_post_piece``: a crossbar meeting its
-    post at the same top is wider than tall), is one post: its columns all the groups', its
-    top the highest, and its foot, carpet and fill those of the group that reaches lowest (the
-    others' lower part is the thing in front). Pieces narrower than ``min_width`` at the run's
-    ends, other than the lowest, stay apart: they are a post's soft edge (a column the post
-    only partly covers ends early), not what something in front left of it. A copy of
-    ``rows``, and which of its rows were joined so (their foot may be hidden too: their place
-    on the ground is read from their top)."""
-    out = np.empty_like(rows)
-    joined = np.zeros(len(rows), dtype=np.bool_)
-    m = _join_occluded(rows, float(min_width), float(min_height), out, joined)
-    return out[:m].copy(), joined[:m].copy()
-
-
 @numba.njit(cache=True, boundscheck=False)
 def judge_groups(
     rows: np.ndarray,
@@ -398,11 +388,20 @@ def _post_piece(rows: np.ndarray, k: int, min_height: float) -> bool:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _join_occluded(
+def join_occluded(
     rows: np.ndarray, min_width: float, min_height: float, out: np.ndarray, joined: np.ndarray
 ) -> int:
-    """``join_occluded``'s work, compiled (a frame has dozens of groups per colour): the rows
-    into ``out``, the joined ones marked in ``joined``; returns how many rows."""
+    """Column groups ``measure_groups`` split where something in front hides part of a post: a
+    robot or a person before its lower part ends some of its columns high, so they group apart
+    from those that reach its foot. A run of touching groups whose tops are in view and within
+    a pixel of the first's, each a piece of a post (``_post_piece``: a crossbar meeting its
+    post at the same top is wider than tall), is one post: its columns all the groups', its
+    top the highest, and its foot, carpet and fill those of the group that reaches lowest (the
+    others' lower part is the thing in front). Pieces narrower than ``min_width`` at the run's
+    ends, other than the lowest, stay apart: they are a post's soft edge (a column the post
+    only partly covers ends early), not what something in front left of it. The rows go into
+    ``out``, and into ``joined`` which of them were joined so (their foot may be hidden too:
+    their place on the ground is read from their top); returns how many rows."""
     n = rows.shape[0]
     m = 0
     k = 0
@@ -443,6 +442,92 @@ def _join_occluded(
             m += 1
         k = end
     return m
+
+
+#: The post rules' limits as ``find_candidates`` reads them (``GoalDetector._limits``).
+_LIMITS = (
+    "min_rise",
+    "min_cut_height",
+    "min_width",
+    "min_height",
+    "min_elongation",
+    "min_carpet",
+    "min_sink_blurred",  # the profile's min_sink less its base_blur
+    "min_colour",
+    "max_side_colour",
+)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def find_candidates(
+    index: np.ndarray,
+    words: np.ndarray,
+    colours: np.ndarray,
+    base_colours: int,
+    boundary: np.ndarray,
+    max_gap: int,
+    min_run: int,
+    edge_margin: int,
+    base_rows: int,
+    limits: np.ndarray,
+    with_pose: bool,
+    runs: np.ndarray,
+    measured: np.ndarray,
+    rows: np.ndarray,
+    joined: np.ndarray,
+    failed: np.ndarray,
+    paired: np.ndarray,
+    counts: np.ndarray,
+) -> None:
+    """Steps 1-3 of the module's text but the width rule, for each goal colour in one call
+    (called once a frame; each call from Python costs as much as the work on a colour with
+    few pixels): ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``.
+
+    ``words`` is ``as_words(index)``; ``limits`` holds the rules' limits in ``_LIMITS``'s
+    order; without the camera's pose (``with_pose`` false) no candidate is a post in a pair
+    only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, 8). Per colour ``c``
+    the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``, ``failed[c]`` and
+    ``paired[c]`` are its candidates, as ``join_occluded`` and ``judge_groups`` give them, and
+    ``counts[c, 1]`` how many of them may be posts (accepted, or in a pair only)."""
+    h, w = index.shape
+    tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
+    for c in range(colours.size):
+        _column_runs(words.view(np.uint8), words, w, colours[c], max_gap, tops, bottoms, scratch)
+        n = measure_groups(
+            index,
+            colours[c],
+            base_colours,
+            boundary,
+            tops,
+            bottoms,
+            min_run,
+            edge_margin,
+            base_rows,
+            measured,
+        )
+        joined[c, :] = False
+        m = join_occluded(measured[:n], limits[2], limits[3], rows[c], joined[c])
+        judge_groups(
+            rows[c, :m],
+            joined[c, :m],
+            h,
+            limits[0],
+            limits[1],
+            limits[2],
+            limits[3],
+            limits[4],
+            limits[5],
+            limits[6],
+            limits[7],
+            limits[8],
+            failed[c, :m],
+            paired[c, :m],
+        )
+        possible = 0
+        for k in range(m):
+            paired[c, k] = paired[c, k] and with_pose
+            possible += failed[c, k] < 0 or paired[c, k]
+        counts[c, 0], counts[c, 1] = m, possible
 
 
 @dataclass(frozen=True, slots=True)
@@ -501,8 +586,8 @@ class PostCandidates(LazySequence[PostCandidate]):
         self,
         colour: str,
         rows: np.ndarray,
-        expected: np.ndarray,
-        ground: np.ndarray,
+        expected: np.ndarray | None,
+        ground: np.ndarray | None,
         failed: np.ndarray,
         paired: np.ndarray,
         occluded: np.ndarray,
@@ -517,8 +602,10 @@ class PostCandidates(LazySequence[PostCandidate]):
     def _make(self, i: int) -> PostCandidate:
         row = self._rows[i]
         x0, x1, top, base = (int(v) for v in row[:4])
-        edge, expected, failed = float(row[_EDGE]), float(self._expected[i]), int(self._failed[i])
-        ground = self._ground[i]
+        edge, failed = float(row[_EDGE]), int(self._failed[i])
+        # without the camera's pose no candidate has a width to expect nor a place on the ground
+        expected = math.nan if self._expected is None else float(self._expected[i])
+        ground = (math.nan, math.nan) if self._ground is None else self._ground[i]
         return PostCandidate(
             self.colour,
             x0,
@@ -614,17 +701,17 @@ class GoalDetector:
         self.colours = colours
         self.field = field
         self.base_mask = base
-        self._runs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._masks = np.array(list(colours.values()), dtype=np.int64)
+        k = len(colours)
+        self._runs = np.empty((5, 0), dtype=np.int32)
         self._measured = np.empty((MAX_GROUPS, 8), dtype=np.float64)
-
-    def _buffers(self, width: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        if self._runs is None or self._runs[0].size != width:
-            self._runs = (
-                np.empty(width, dtype=np.int32),
-                np.empty(width, dtype=np.int32),
-                np.empty((3, width), dtype=np.int32),
-            )
-        return self._runs
+        self._rows = np.empty((k, MAX_GROUPS, 8), dtype=np.float64)
+        self._joined = np.empty((k, MAX_GROUPS), dtype=np.bool_)
+        self._failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
+        self._paired = np.empty((k, MAX_GROUPS), dtype=np.bool_)
+        self._counts = np.empty((k, 2), dtype=np.int64)
+        self._limits_of: GoalRules | None = None
+        self._limit_values = np.empty(len(_LIMITS), dtype=np.float64)
 
     def detect(
         self,
@@ -640,10 +727,16 @@ class GoalDetector:
         """
         goals: list[Goal] = []
         candidates: list[PostCandidates] = []
-        for name, mask in self.colours.items():
-            found = self.candidates(index, boundary, name, mask, pose, intrinsics)
-            candidates.append(found)
-            posts = found.posts()
+        with_pose = pose is not None and intrinsics is not None
+        found = self._find(index, boundary, with_pose)
+        for (name, mask), (rows, occluded, failed, paired, possible) in zip(
+            self.colours.items(), found, strict=True
+        ):
+            placed = self._placed(
+                name, rows, occluded, failed, paired, index.shape, pose, intrinsics
+            )
+            candidates.append(placed)
+            posts = placed.posts() if possible else []
             if posts:
                 goal = self._goal(index, name, mask, posts, pose, intrinsics)
                 if goal is not None:
@@ -652,91 +745,111 @@ class GoalDetector:
 
     # --- posts ----------------------------------------------------------------------------
 
-    def candidates(
-        self,
-        index: np.ndarray,
-        boundary: np.ndarray,
-        name: str,
-        mask: int,
-        pose: CameraPose | None = None,
-        intrinsics: Intrinsics | None = None,
-    ) -> PostCandidates:
-        """Column groups of colour ``mask`` measured against the post rules (the width rule
-        only with the camera's ``pose`` and full-resolution ``intrinsics``)."""
+    def _find(
+        self, index: np.ndarray, boundary: np.ndarray, with_pose: bool
+    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]:
+        """Each goal colour's column groups measured and judged by the post rules but the
+        width's (``find_candidates``): per colour its rows, whether each was joined from pieces
+        (``join_occluded``), the first rule each fails (an index into ``POST_RULES``, -1:
+        none), whether it may still be a post in a pair (only ``with_pose``), and how many may
+        be posts. Arrays of their own: the detector's buffers are the next frame's."""
         r = self.rules
-        tops, bottoms, scratch = self._buffers(index.shape[1])
-        column_runs(index, mask, r.max_gap, tops, bottoms, scratch)
-        rows = self._measured
-        n = measure_groups(
+        if self._runs.shape[1] != index.shape[1]:
+            self._runs = np.empty((5, index.shape[1]), dtype=np.int32)
+        find_candidates(
             index,
-            mask,
+            as_words(index),
+            self._masks,
             self.base_mask,
-            boundary.astype(np.float64),
-            tops,
-            bottoms,
+            boundary.astype(np.float64, copy=False),
+            r.max_gap,
             r.min_run,
             r.edge_margin,
             r.base_rows,
-            rows,
+            self._limits(),
+            with_pose,
+            self._runs,
+            self._measured,
+            self._rows,
+            self._joined,
+            self._failed,
+            self._paired,
+            self._counts,
         )
-        rows, occluded = join_occluded(rows[:n], self.rules.min_width, self.rules.min_height)
-        n = len(rows)
-        failed, paired = self._judge(rows, occluded, *index.shape)
+        return [
+            (
+                self._rows[c, :m].copy(),
+                self._joined[c, :m].copy(),
+                self._failed[c, :m].copy(),
+                self._paired[c, :m].copy(),
+                possible,
+            )
+            for c, (m, possible) in enumerate(self._counts.tolist())
+        ]
+
+    def _limits(self) -> np.ndarray:
+        """The rules' limits in ``_LIMITS``'s order (made again when ``rules`` is replaced)."""
+        r = self.rules
+        if self._limits_of is not r:
+            self._limit_values[:] = (
+                r.min_rise,
+                r.min_cut_height,
+                r.min_width,
+                r.min_height,
+                r.min_elongation,
+                r.min_carpet,
+                r.min_sink - r.base_blur,
+                r.min_colour,
+                r.max_side_colour,
+            )
+            self._limits_of = r
+        return self._limit_values
+
+    def _placed(
+        self,
+        name: str,
+        rows: np.ndarray,
+        occluded: np.ndarray,
+        failed: np.ndarray,
+        paired: np.ndarray,
+        shape: tuple[int, int],
+        pose: CameraPose | None,
+        intrinsics: Intrinsics | None,
+    ) -> PostCandidates:
+        """One colour's judged groups (``_find``) with the width rule, which needs the
+        camera's ``pose`` and full-resolution ``intrinsics``: without them there is no width
+        to check, and no post in a pair only."""
+        r = self.rules
+        if pose is None or intrinsics is None:
+            return PostCandidates(name, rows, None, None, failed, paired, occluded)
+        n, w = len(rows), shape[1]
         # Where a post's base stands and its width there, for those the other rules leave
         # (few: the ground projection costs more than all the rules); pairing and placing
         # the goal use the same ground points.
         expected = np.full(n, np.nan)
         ground = np.full((n, 2), np.nan)
         need = (failed < 0) | paired
-        if need.any() and pose is not None and intrinsics is not None:
-            ground[need], expected[need] = _ground_and_width(
-                rows[need], index.shape[1], pose, intrinsics, occluded[need]
-            )
-            # A post placed by its top: its foot is where that place is seen, in the image too
-            # (the goal's centre between the feet), however high the thing in front ends it.
-            hidden = need & occluded & ~np.isnan(expected)
-            if hidden.any():
-                feet = np.concatenate([ground[hidden], np.zeros((int(hidden.sum()), 1))], axis=1)
-                pixels, _ = pose.project(feet, intrinsics)
-                row_of_foot = pixels[:, 1] * index.shape[1] / intrinsics.width
-                rows[hidden, _BASE] = np.maximum(rows[hidden, _BASE], np.rint(row_of_foot))
-                # ...and that foot stands on the carpet, as the sink rule asks of a seen one:
-                # the neighbouring field's goal, behind this one's, is placed beyond its edge.
-                beyond = row_of_foot < rows[hidden, _EDGE] + r.min_sink - r.hidden_foot_margin
-                paired[np.flatnonzero(hidden)[beyond]] = False
-            fits = self._fits(rows, expected, index.shape[1])
-            failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
-            paired &= ~np.isnan(expected) & fits
-        else:  # no width to check; and a post in a pair only is one only with the pose
-            paired[:] = False
-        return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
-
-    def _judge(
-        self, rows: np.ndarray, occluded: np.ndarray, h: int, w: int
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """The post rules but the width's on measured groups: per group the first rule failed
-        (an index into ``POST_RULES``, -1: none), and whether it may be a post in a pair
-        (``judge_groups``)."""
-        r = self.rules
-        failed = np.empty(len(rows), dtype=np.int64)
-        paired = np.empty(len(rows), dtype=np.bool_)
-        judge_groups(
-            rows,
-            occluded,
-            h,
-            float(r.min_rise),
-            float(r.min_cut_height),
-            float(r.min_width),
-            float(r.min_height),
-            float(r.min_elongation),
-            float(r.min_carpet),
-            float(r.min_sink - r.base_blur),
-            float(r.min_colour),
-            float(r.max_side_colour),
-            failed,
-            paired,
+        if not need.any():
+            return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
+        ground[need], expected[need] = _ground_and_width(
+            rows[need], w, pose, intrinsics, occluded[need]
         )
-        return failed, paired
+        # A post placed by its top: its foot is where that place is seen, in the image too
+        # (the goal's centre between the feet), however high the thing in front ends it.
+        hidden = need & occluded & ~np.isnan(expected)
+        if hidden.any():
+            feet = np.concatenate([ground[hidden], np.zeros((int(hidden.sum()), 1))], axis=1)
+            pixels, _ = pose.project(feet, intrinsics)
+            row_of_foot = pixels[:, 1] * w / intrinsics.width
+            rows[hidden, _BASE] = np.maximum(rows[hidden, _BASE], np.rint(row_of_foot))
+            # ...and that foot stands on the carpet, as the sink rule asks of a seen one:
+            # the neighbouring field's goal, behind this one's, is placed beyond its edge.
+            beyond = row_of_foot < rows[hidden, _EDGE] + r.min_sink - r.hidden_foot_margin
+            paired[np.flatnonzero(hidden)[beyond]] = False
+        fits = self._fits(rows, expected, w)
+        failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
+        paired &= ~np.isnan(expected) & fits
+        return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
 
     def _fits(self, rows: np.ndarray, expected: np.ndarray, w: int) -> np.ndarray:
         """Whether each group is as wide as a post where it stands (true where that is not

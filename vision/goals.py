@@ -124,22 +124,20 @@ def column_runs(
     colour costs one test, and a run is closed only when the next pixel of its column shows it
     has ended (on real 320x240 frames 7-20 us a colour, against 0.28 ms for a pass that updates
     every column at every row; ``benchmarks/real_frames.py`` times the stage)."""
-    words = as_words(index)
-    _column_runs(
-        words.view(np.uint8), words, index.shape[1], colour, max_gap, tops, bottoms, scratch
-    )
+    pixels, words = as_words(index)
+    _column_runs(pixels, words, index.shape[1], colour, max_gap, tops, bottoms, scratch)
 
 
-def as_words(index: np.ndarray) -> np.ndarray:
-    """``index`` as rows of 64-bit words, eight pixels each: a view where its rows are whole
-    words and contiguous, else a copy padded with pixels of no class."""
+def as_words(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``index`` as C-contiguous rows of whole 64-bit words, eight pixels each: its pixels
+    (``index`` itself where its rows are contiguous and whole words, else a copy padded with
+    pixels of no class) and those viewed as words."""
     h, w = index.shape
     if w % 8 or not index.flags.c_contiguous:
         padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
         padded[:, :w] = index
         index = padded
-    words: np.ndarray = index.view(np.uint64)
-    return words
+    return index, index.view(np.uint64)
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -461,6 +459,7 @@ _LIMITS = (
 @numba.njit(cache=True, boundscheck=False)
 def find_candidates(
     index: np.ndarray,
+    pixels: np.ndarray,
     words: np.ndarray,
     colours: np.ndarray,
     base_colours: int,
@@ -483,16 +482,17 @@ def find_candidates(
     (called once a frame; each call from Python costs as much as the work on a colour with
     few pixels): ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``.
 
-    ``words`` is ``as_words(index)``; ``limits`` holds the rules' limits in ``_LIMITS``'s
-    order; without the camera's pose (``with_pose`` false) no candidate is a post in a pair
-    only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, 8). Per colour ``c``
-    the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``, ``failed[c]`` and
-    ``paired[c]`` are its candidates, as ``join_occluded`` and ``judge_groups`` give them, and
-    ``counts[c, 1]`` how many of them may be posts (accepted, or in a pair only)."""
+    ``pixels`` and ``words`` are ``as_words(index)``; ``limits`` holds the rules' limits in
+    ``_LIMITS``'s order; without the camera's pose (``with_pose`` false) no candidate is a post
+    in a pair only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, 8). Per
+    colour ``c`` the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``,
+    ``failed[c]`` and ``paired[c]`` are its candidates, as ``join_occluded`` and
+    ``judge_groups`` give them, and ``counts[c, 1]`` how many of them may be posts (accepted,
+    or in a pair only)."""
     h, w = index.shape
     tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
     for c in range(colours.size):
-        _column_runs(words.view(np.uint8), words, w, colours[c], max_gap, tops, bottoms, scratch)
+        _column_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
         n = measure_groups(
             index,
             colours[c],
@@ -758,7 +758,7 @@ class GoalDetector:
             self._runs = np.empty((5, index.shape[1]), dtype=np.int32)
         find_candidates(
             index,
-            as_words(index),
+            *as_words(index),
             self._masks,
             self.base_mask,
             boundary.astype(np.float64, copy=False),
@@ -935,25 +935,11 @@ class GoalDetector:
         tops, or None when a top is cut by the image's edge (the crossbar may be out of view)."""
         if a.top <= 0 or b.top <= 0 or b.x0 - a.x1 < 2:
             return None
-        xs = np.arange(a.x1 + 1, b.x0)
-        rows = np.rint(np.interp(xs, [a.x1, b.x0], [a.top, b.top])).astype(int)
-        return _bar_share(index, mask, xs, rows, float(max(a.width, b.width)))
+        return _bar_between(index, mask, a.x1, a.top, b.x0, b.top, float(max(a.width, b.width)))
 
     def _crossbar_side(self, index: np.ndarray, mask: int, c: PostCandidate) -> int:
         """-1 or +1 when a crossbar leaves the post's top toward smaller or larger x."""
-        reach = max(4 * c.width, 6)
-        w = index.shape[1]
-        best, side = self.rules.min_crossbar, 0
-        for s, xs in (
-            (-1, np.arange(c.x0 - 1, max(c.x0 - 1 - reach, -1), -1)),
-            (1, np.arange(c.x1 + 1, min(c.x1 + 1 + reach, w))),
-        ):
-            if xs.size < 3:
-                continue
-            share = _bar_share(index, mask, xs, np.full(xs.size, c.top), float(c.width))
-            if share >= best:
-                best, side = share, s
-        return side
+        return _bar_side(index, mask, c.x0, c.x1, c.top, c.width, float(self.rules.min_crossbar))
 
     def _locate(
         self,
@@ -1032,17 +1018,50 @@ def _ground_and_width(
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _bar_share(
-    index: np.ndarray, mask: int, xs: np.ndarray, rows: np.ndarray, thickness: float
+def _bar_between(
+    index: np.ndarray, mask: int, x1: int, top1: int, x0: int, top0: int, thickness: float
 ) -> float:
-    """Share of columns ``xs`` with colour ``mask`` within ``thickness`` rows of ``rows``."""
-    h = index.shape[0]
-    half = max(int(thickness), 2)
+    """``_crossbar_between``'s share, compiled: the columns strictly between ``x1`` and ``x0``,
+    each at the row of the straight line from ``(x1, top1)`` to ``(x0, top0)`` (computed as
+    ``np.interp`` does, rounded as ``np.rint``)."""
+    slope = (top0 - top1) / (x0 - x1)
     hits = 0
-    for k in range(xs.size):
-        x, y = xs[k], rows[k]
-        for yy in range(max(y - half, 0), min(y + half + 1, h)):
-            if index[yy, x] & mask:
-                hits += 1
-                break
-    return hits / xs.size
+    for x in range(x1 + 1, x0):
+        y = int(np.rint(slope * (x - x1) + top1))
+        hits += _colour_near(index, mask, x, y, thickness)
+    return hits / (x0 - x1 - 1)
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _bar_side(
+    index: np.ndarray, mask: int, x0: int, x1: int, top: int, width: int, least: float
+) -> int:
+    """``_crossbar_side``, compiled: along the post's top row, up to four widths (at least 6
+    columns) to either side, the side whose share of columns with the colour near that row
+    is the larger and at least ``least`` (-1 first: it wins a tie); 0 for neither. A side with
+    fewer than 3 columns in the image is not looked at."""
+    reach = max(4 * width, 6)
+    best, side = least, 0
+    left = min(reach, x0)  # columns x0 - 1 down to x0 - left
+    right = min(reach, index.shape[1] - 1 - x1)  # columns x1 + 1 up to x1 + right
+    for s, first, count in ((-1, x0 - 1, left), (1, x1 + 1, right)):
+        if count < 3:
+            continue
+        hits = 0
+        for k in range(count):
+            hits += _colour_near(index, mask, first + s * k, top, float(width))
+        share = hits / count
+        if share >= best:
+            best, side = share, s
+    return side
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _colour_near(index: np.ndarray, mask: int, x: int, y: int, thickness: float) -> int:
+    """1 where column ``x`` has colour ``mask`` within ``thickness`` rows (at least 2) of
+    ``y``, else 0."""
+    half = max(int(thickness), 2)
+    for yy in range(max(y - half, 0), min(y + half + 1, index.shape[0])):
+        if index[yy, x] & mask:
+            return 1
+    return 0

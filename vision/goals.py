@@ -600,12 +600,13 @@ class PostCandidates(LazySequence[PostCandidate]):
         return len(self._rows)
 
     def _make(self, i: int) -> PostCandidate:
-        row = self._rows[i]
-        x0, x1, top, base = (int(v) for v in row[:4])
-        edge, failed = float(row[_EDGE]), int(self._failed[i])
+        # Python floats first: numpy scalars cost ten times as much each (a candidate is read
+        # in every frame with a post)
+        x0, x1, top, base, edge, carpet, fill, side = self._rows[i].tolist()
+        x0, x1, top, base, failed = int(x0), int(x1), int(top), int(base), int(self._failed[i])
         # without the camera's pose no candidate has a width to expect nor a place on the ground
         expected = math.nan if self._expected is None else float(self._expected[i])
-        ground = (math.nan, math.nan) if self._ground is None else self._ground[i]
+        known = not math.isnan(expected)
         return PostCandidate(
             self.colour,
             x0,
@@ -616,20 +617,21 @@ class PostCandidates(LazySequence[PostCandidate]):
             round(base - edge, 1),
             top <= 0,
             round((base - top + 1) / (x1 - x0 + 1), 2),
-            round(float(row[_CARPET]), 3),
-            round(float(row[_FILL]), 3),
-            None if math.isnan(expected) else round(expected, 2),
+            round(carpet, 3),
+            round(fill, 3),
+            round(expected, 2) if known else None,
             failed < 0,
             "" if failed < 0 else POST_RULES[failed],
             bool(self._paired[i]),
-            None if math.isnan(expected) else (float(ground[0]), float(ground[1])),
+            tuple(self._ground[i].tolist()) if known and self._ground is not None else None,
             bool(self._occluded[i]),
-            round(float(row[_SIDE]), 3),
+            round(side, 3),
         )
 
     def posts(self) -> list[PostCandidate]:
         """The candidates accepted, or posts in a pair only."""
-        return [self[int(k)] for k in np.flatnonzero((self._failed < 0) | self._paired)]
+        failed, paired = self._failed.tolist(), self._paired.tolist()
+        return [self._make(k) for k in range(len(failed)) if failed[k] < 0 or paired[k]]
 
 
 class Chained(LazySequence[PostCandidate]):

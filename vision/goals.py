@@ -151,7 +151,8 @@ def _column_runs(
     bottoms: np.ndarray,
     scratch: np.ndarray,
 ) -> None:
-    """``column_runs``' work, compiled: ``words`` is ``index`` viewed as 64-bit words."""
+    """``column_runs``' work, compiled, on ``as_words``' pixels and words: ``w`` is the image's
+    own width (the pixels may be padded to whole words, with pixels of no class)."""
     h = index.shape[0]
     start, last, best = scratch[0], scratch[1], scratch[2]
     every = np.uint64(colour & 0xFF) * np.uint64(0x0101010101010101)  # the colour in each byte

@@ -81,7 +81,7 @@ import numba
 import numpy as np
 
 from common.lazy import LazySequence
-from hal.geometry import CameraPose, Intrinsics, ground_intersections, plane_intersections
+from hal.geometry import CameraPose, Intrinsics, plane_intersections
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
 from vision.profile import GoalRules
 from vision.stages import StageSpec
@@ -101,6 +101,7 @@ POST_RULES = (
     "width_tolerance",
 )
 _MIN_CARPET = POST_RULES.index("min_carpet")
+_WIDTH_TOLERANCE = POST_RULES.index("width_tolerance")
 
 #: Most column groups one colour is searched for in a frame (the rest are ignored).
 MAX_GROUPS = 160
@@ -834,38 +835,25 @@ class GoalDetector:
         need = (failed < 0) | paired
         if not need.any():
             return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
-        ground[need], expected[need] = _ground_and_width(
-            rows[need], w, pose, intrinsics, occluded[need]
+        _place_posts(
+            rows,
+            need,
+            occluded,
+            intrinsics.width / w,
+            np.ascontiguousarray(pose.rotation, dtype=np.float64),
+            np.asarray(pose.position, dtype=np.float64),
+            intrinsics.focal_px,
+            intrinsics.cx,
+            intrinsics.cy,
+            float(r.min_sink - r.hidden_foot_margin),
+            float(r.width_tolerance),
+            w,
+            ground,
+            expected,
+            failed,
+            paired,
         )
-        # A post placed by its top: its foot is where that place is seen, in the image too
-        # (the goal's centre between the feet), however high the thing in front ends it.
-        hidden = need & occluded & ~np.isnan(expected)
-        if hidden.any():
-            feet = np.concatenate([ground[hidden], np.zeros((int(hidden.sum()), 1))], axis=1)
-            pixels, _ = pose.project(feet, intrinsics)
-            row_of_foot = pixels[:, 1] * w / intrinsics.width
-            rows[hidden, _BASE] = np.maximum(rows[hidden, _BASE], np.rint(row_of_foot))
-            # ...and that foot stands on the carpet, as the sink rule asks of a seen one:
-            # the neighbouring field's goal, behind this one's, is placed beyond its edge.
-            beyond = row_of_foot < rows[hidden, _EDGE] + r.min_sink - r.hidden_foot_margin
-            paired[np.flatnonzero(hidden)[beyond]] = False
-        fits = self._fits(rows, expected, w)
-        failed[(failed < 0) & ~fits] = POST_RULES.index("width_tolerance")
-        paired &= ~np.isnan(expected) & fits
         return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
-
-    def _fits(self, rows: np.ndarray, expected: np.ndarray, w: int) -> np.ndarray:
-        """Whether each group is as wide as a post where it stands (true where that is not
-        known, and for a post the image's side edge cuts: it shows part of its width)."""
-        r = self.rules
-        width = rows[:, _X1] - rows[:, _X0] + 1
-        side_cut = (rows[:, _X0] <= 0) | (rows[:, _X1] >= w - 1)
-        with np.errstate(invalid="ignore"):
-            within = (expected / r.width_tolerance - 1.0 <= width) & (
-                width <= expected * r.width_tolerance + 1.0
-            )
-        fits: np.ndarray = np.isnan(expected) | side_cut | within
-        return fits
 
     # --- goals ----------------------------------------------------------------------------
 
@@ -994,30 +982,80 @@ class GoalDetector:
         )
 
 
-def _ground_and_width(
+@numba.njit(cache=True, boundscheck=False)
+def _place_posts(
     rows: np.ndarray,
-    width: int,
-    pose: CameraPose,
-    intrinsics: Intrinsics,
-    from_top: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Where each group's base stands on the ground, ``(n, 2)`` in the pose's frame, and a
-    post's width there in index-image pixels, ``(n,)``; NaN where the base lies above the
-    horizon. Rows ``from_top`` (a post whose foot something in front may hide) are placed by
-    their top instead: where its ray meets the plane of the post's top (the crossbar's upper
-    edge), straight above the foot."""
-    scale = intrinsics.width / width
-    points = np.stack([0.5 * (rows[:, _X0] + rows[:, _X1]), rows[:, _BASE]], axis=1) * scale
-    ground, hit = ground_intersections(pose, points, intrinsics)
-    if from_top is not None and from_top.any():
-        tops = np.stack([points[from_top, 0], rows[from_top, _TOP] * scale], axis=1)
-        top_height = GOAL_HEIGHT_M + GOAL_POST_DIAMETER_M / 2.0
-        ground[from_top], hit[from_top] = plane_intersections(pose, tops, intrinsics, top_height)
-    _, depth = pose.project(
-        np.concatenate([ground, np.zeros((len(ground), 1))], axis=1), intrinsics
-    )
-    expected = intrinsics.focal_px * GOAL_POST_DIAMETER_M / np.maximum(depth, 1e-6) / scale
-    return np.where(hit[:, None], ground, np.nan), np.where(hit, expected, np.nan)
+    need: np.ndarray,
+    from_top: np.ndarray,
+    scale: float,
+    rotation: np.ndarray,
+    position: np.ndarray,
+    focal: float,
+    cx: float,
+    cy: float,
+    foot_margin: float,
+    width_tolerance: float,
+    w: int,
+    ground: np.ndarray,
+    expected: np.ndarray,
+    failed: np.ndarray,
+    paired: np.ndarray,
+) -> None:
+    """The camera's pose on the groups that ``need`` it (accepted, or a post in a pair only),
+    compiled: a few rows a frame, on which numpy's calls cost ten times the arithmetic.
+
+    Into ``ground`` where each one's base stands, ``(x, y)`` in the pose's frame, and into
+    ``expected`` a post's width there in index pixels (left NaN where the base lies above the
+    horizon). A row ``from_top`` (a post whose foot something in front may hide) is placed by
+    its top instead: where its ray meets the plane of the post's top (the crossbar's upper
+    edge), straight above the foot; its base then moves down to where that foot is seen, and
+    it stays a post in a pair only if that foot lies no more than ``foot_margin`` above the
+    carpet's far edge (the neighbouring field's goal, behind this one's, lies beyond it). Then
+    the width rule: a row not as wide as a post where it stands (within ``width_tolerance``,
+    a pixel either way; not asked where the image's side edge cuts it) fails it, and is no
+    post in a pair. ``scale`` is full-resolution pixels per index pixel, ``w`` the index
+    image's width; ``rotation`` and ``position`` are the pose's."""
+    px, py, pz = position[0], position[1], position[2]
+    top_height = GOAL_HEIGHT_M + GOAL_POST_DIAMETER_M / 2.0
+    for k in range(rows.shape[0]):
+        if not need[k]:
+            continue
+        u = 0.5 * (rows[k, _X0] + rows[k, _X1]) * scale
+        v = (rows[k, _TOP] if from_top[k] else rows[k, _BASE]) * scale
+        # the ray through (u, v), one metre along the optical axis, in the pose's frame
+        r1, r2 = (cx - u) / focal, (cy - v) / focal
+        wx = rotation[0, 0] + r1 * rotation[0, 1] + r2 * rotation[0, 2]
+        wy = rotation[1, 0] + r1 * rotation[1, 1] + r2 * rotation[1, 2]
+        wz = rotation[2, 0] + r1 * rotation[2, 1] + r2 * rotation[2, 2]
+        if from_top[k]:  # the camera may be below the crossbar: the ray may go up to it
+            t = (top_height - pz) / wz if abs(wz) > 1e-9 else 0.0
+            hit = abs(wz) > 1e-9 and t > 0
+        else:
+            hit = wz < -1e-6 and pz > 0
+            t = -pz / wz if hit else 0.0
+        if not hit:
+            paired[k] = False
+            continue
+        gx, gy = wx * t + px, wy * t + py
+        ground[k, 0], ground[k, 1] = gx, gy
+        # the foot (gx, gy, 0) in the camera's frame: its depth along the optical axis, and
+        # how far above the axis it is (for the row it is seen in)
+        dx, dy, dz = gx - px, gy - py, -pz
+        depth = dx * rotation[0, 0] + dy * rotation[1, 0] + dz * rotation[2, 0]
+        expected[k] = focal * GOAL_POST_DIAMETER_M / max(depth, 1e-6) / scale
+        if from_top[k]:
+            up = dx * rotation[0, 2] + dy * rotation[1, 2] + dz * rotation[2, 2]
+            row_of_foot = (cy - focal * up / depth) / scale
+            rows[k, _BASE] = max(rows[k, _BASE], np.rint(row_of_foot))
+            if row_of_foot < rows[k, _EDGE] + foot_margin:
+                paired[k] = False
+        width = rows[k, _X1] - rows[k, _X0] + 1
+        side_cut = rows[k, _X0] <= 0 or rows[k, _X1] >= w - 1
+        within = expected[k] / width_tolerance - 1.0 <= width <= expected[k] * width_tolerance + 1.0
+        if not (side_cut or within):
+            if failed[k] < 0:
+                failed[k] = _WIDTH_TOLERANCE
+            paired[k] = False
 
 
 @numba.njit(cache=True, boundscheck=False)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import hal
+from hal.geometry import CameraPose
 from hal.sim.scene import SplField, goal_posts
 from tests.vision.test_detection import (
     CONFIG,
@@ -250,6 +251,23 @@ def test_the_goal_is_placed_on_the_field_from_both_posts_or_one_post_and_its_cro
         errors = np.array(by_posts[n])
         assert np.median(errors[:, 0]) < tolerance_m, n
         assert np.median(errors[:, 1]) < math.radians(3.0), n
+
+
+def test_with_the_pose_a_post_must_be_as_wide_as_a_post_where_it_stands(pipeline):
+    # One 6-pixel column of yellow standing on the carpet. Seen from 0.5 m up and tilted down
+    # 0.2 rad, its base is 2.5 m away, where a post is 7 index pixels wide: a post. Tilted
+    # down 0.05 rad, the same base is 11 m away, where a post is under 2 pixels: too wide.
+    image = field()
+    image[5:60, 40:46] = YELLOW
+    found = {}
+    for pitch in (0.2, 0.05):
+        pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, pitch)
+        (found[pitch],) = pipeline.process(synthetic_yuyv(image), pose).post_candidates
+    near, far = found[0.2], found[0.05]
+    assert near.accepted and near.expected_width == pytest.approx(7.0, abs=0.1)
+    assert near.ground_m == pytest.approx((2.53, 0.53), abs=0.01)
+    assert far.rejected_by == "width_tolerance" and far.expected_width < 2.0
+    assert far.ground_m[0] > 10.0
 
 
 # --- what real frames of RoboCup 2009 showed (issue 27), as index images -----------------------

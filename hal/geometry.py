@@ -159,6 +159,47 @@ def _world_rays(pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics) ->
     return world
 
 
+def world_ray(
+    pose: CameraPose, u: float, v: float, intrinsics: Intrinsics
+) -> tuple[float, float, float]:
+    """The ray through one full-resolution pixel ``(u, v)`` in the pose's frame (not unit
+    length: one metre along the optical axis). The scalar case of the rays of
+    ``ground_intersections``, for code that places one thing a frame: for a single point
+    numpy's per-call costs are many times the arithmetic."""
+    f = intrinsics.focal_px
+    r1, r2 = (intrinsics.cx - u) / f, (intrinsics.cy - v) / f
+    (a, b, c), (d, e, g), (h, i, j) = pose.rotation.tolist()
+    return a + r1 * b + r2 * c, d + r1 * e + r2 * g, h + r1 * i + r2 * j
+
+
+def plane_point(
+    pose: CameraPose,
+    u: float,
+    v: float,
+    intrinsics: Intrinsics,
+    height_m: float = 0.0,
+    *,
+    upward: bool = False,
+) -> tuple[float, float] | None:
+    """Where the ray through one full-resolution pixel meets the horizontal plane at
+    ``height_m``: ``(x, y)`` in metres, or None where ``ground_intersections`` (or, with
+    ``upward``, ``plane_intersections``: a plane above the camera too) says it does not."""
+    wx, wy, wz = world_ray(pose, u, v, intrinsics)
+    ox, oy, oz = pose.position
+    if upward:
+        if abs(wz) <= 1e-9:
+            return None
+        t = (height_m - oz) / wz
+        if t <= 0:
+            return None
+    else:
+        above = oz - height_m
+        if not (wz < -1e-6 and above > 0):
+            return None
+        t = -above / wz
+    return wx * t + ox, wy * t + oy
+
+
 def ground_intersections(
     pose: CameraPose, pixels: np.ndarray, intrinsics: Intrinsics, height_m: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:

@@ -9,9 +9,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
-from hal.geometry import CameraPose, Intrinsics, ground_intersections
+from hal.geometry import CameraPose, Intrinsics, plane_point
 from vision.stages import StageSpec
 
 #: The ball's place (``vision.stages``): its distance from its size, its ground position from
@@ -51,8 +49,5 @@ def ground_position(
 ) -> tuple[float, float] | None:
     """``(x, y)`` where the ray through full-resolution image point ``(x, y)`` meets the plane
     at ``height_m`` (the ball centre's height), in the frame ``pose`` is given in, or None if it
-    points above that plane (``hal.geometry.ground_intersections``)."""
-    points, hit = ground_intersections(pose, np.array([[x, y]]), intrinsics, height_m)
-    if not hit[0]:
-        return None
-    return float(points[0, 0]), float(points[0, 1])
+    points above that plane (``hal.geometry.plane_point``)."""
+    return plane_point(pose, x, y, intrinsics, height_m)

@@ -81,7 +81,7 @@ import numba
 import numpy as np
 
 from common.lazy import LazySequence
-from hal.geometry import CameraPose, Intrinsics, plane_intersections
+from hal.geometry import CameraPose, Intrinsics, plane_point
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
 from vision.profile import GoalRules
 from vision.stages import StageSpec
@@ -893,10 +893,9 @@ class GoalDetector:
             post = self._post(tallest, index, mask, 0)
             goal, chosen = Goal(name, (post,), post.base), [tallest]
         if pose is not None and intrinsics is not None:
-            grounds = [c.ground_m for c in chosen]
-            if all(g is not None for g in grounds):
-                points = np.array(grounds, dtype=np.float64)
-                goal = self._locate(goal, points, pose, intrinsics, index.shape[1])
+            grounds = [c.ground_m for c in chosen if c.ground_m is not None]
+            if len(grounds) == len(chosen):
+                goal = self._locate(goal, grounds, pose, intrinsics, index.shape[1])
         return goal
 
     def _post(self, c: PostCandidate, index: np.ndarray, mask: int, side: int) -> GoalPost:
@@ -935,40 +934,40 @@ class GoalDetector:
     def _locate(
         self,
         goal: Goal,
-        points: np.ndarray,
+        points: list[tuple[float, float]],
         pose: CameraPose,
         intrinsics: Intrinsics,
         width: int,
     ) -> Goal:
-        """``goal`` with its place on the field, from its posts' ground ``points``."""
+        """``goal`` with its place on the field, from its posts' ground ``points`` (in scalars:
+        one goal a frame, on which numpy's per-call costs are most of the work)."""
         scale = intrinsics.width / width
         if len(goal.posts) == 2:
-            centre = points.mean(axis=0)
+            (ax, ay), (bx, by) = points
+            centre = ((ax + bx) / 2.0, (ay + by) / 2.0)
         else:
             post = goal.posts[0]
             if post.crossbar == 0:
                 return goal
             # The crossbar's direction on the ground: its axis's plane, at the post's top and
             # three post widths further along it.
-            top = (
-                np.array(
-                    [
-                        [post.base[0], post.top],
-                        [post.base[0] + post.crossbar * 3 * post.width, post.top],
-                    ]
-                )
-                * scale
-            )
             # The camera may be below the crossbar: its rays then meet the crossbar's plane
-            # going up, which is why this is not ground_intersections.
-            bar, hit = plane_intersections(pose, top, intrinsics, GOAL_HEIGHT_M)
-            if not hit.all():
+            # going up, which is why this is not the ground's.
+            along = post.base[0] + post.crossbar * 3 * post.width
+            start = plane_point(
+                pose, post.base[0] * scale, post.top * scale, intrinsics, GOAL_HEIGHT_M, upward=True
+            )
+            end = plane_point(
+                pose, along * scale, post.top * scale, intrinsics, GOAL_HEIGHT_M, upward=True
+            )
+            if start is None or end is None:
                 return goal
-            direction = bar[1] - bar[0]
-            norm = float(np.hypot(*direction))
+            dx, dy = end[0] - start[0], end[1] - start[1]
+            norm = math.hypot(dx, dy)
             if norm < 1e-9:
                 return goal
-            centre = points[0] + direction / norm * (GOAL_POST_SPACING_M / 2.0)
+            half = GOAL_POST_SPACING_M / 2.0
+            centre = (points[0][0] + dx / norm * half, points[0][1] + dy / norm * half)
         dx, dy = centre[0] - pose.position[0], centre[1] - pose.position[1]
         yaw = pose.angles[0]
         bearing = (math.atan2(dy, dx) - yaw + math.pi) % (2 * math.pi) - math.pi

@@ -9,7 +9,7 @@ ball and goal colours, the same field-boundary, size and nearest-ball rules, and
 of ``vision.goals`` on the components' boxes (rise above the carpet's edge, elongation, carpet
 below, fill; pairs by separation against width: the benchmark has no camera pose).
 
-Two sets of frames, each run through ours and the baseline frame by frame alternately:
+Three sets of frames, each run through ours and the baseline frame by frame alternately:
 
 ``smooth``
     The clean sensor (``sensor=default``) in a ring of four buffers, as a V4L2 mmap driver
@@ -19,6 +19,10 @@ Two sets of frames, each run through ours and the baseline frame by frame altern
     many distinct buffers that together they exceed the largest CPU cache, each read once per
     pass: what a robot's driver delivers. Real, noisy colours spread over many table entries
     and break rows into many short runs.
+``nao+pose``
+    The same frames and buffers with the camera's pose, as a robot runs the pipeline: the
+    goals' and the ball's places on the ground and the width and size rules that need it (the
+    baseline has no use for a pose and is timed as for ``nao-v3``).
 
 ``real`` (with ``--frames DIR``)
     A folder of labelled real frames (``DIR/labels.json``, the formats ``vision eval --frames``
@@ -59,6 +63,7 @@ import cv2
 import numpy as np
 
 import hal
+from hal.geometry import CameraPose
 from hal.host import describe, largest_cache_bytes
 from vision.config import default_config, load_config
 from vision.errors import VisionError
@@ -187,8 +192,11 @@ class OpenCvPipeline:
         return ball, goals, points
 
 
-def frames_of(sensor: str, scenarios, per_scenario: int, config) -> list[np.ndarray]:
-    frames = []
+def frames_of(
+    sensor: str, scenarios, per_scenario: int, config
+) -> tuple[list[np.ndarray], list[CameraPose]]:
+    """Frames of each scenario, some apart from each other, and the camera's pose at each."""
+    frames, poses = [], []
     for name in scenarios:
         with hal.open_camera(f"sim://spl?scenario={name}&seed=3&sensor={sensor}") as camera:
             camera.apply(config.camera)
@@ -196,7 +204,8 @@ def frames_of(sensor: str, scenarios, per_scenario: int, config) -> list[np.ndar
                 frame = camera.capture()
                 if i % 5 == 0:  # frames apart from each other, not neighbours
                     frames.append(frame.yuyv.copy())
-    return frames
+                    poses.append(frame.truth.camera_pose)
+    return frames, poses
 
 
 def alternate(runners: dict, buffers, passes: int) -> dict[str, list[float]]:
@@ -269,10 +278,11 @@ def run(
     r["lut_class_rebuild_ms"] = 1e3 * (time.perf_counter() - start)
 
     sets: dict[str, tuple] = {}
+    poses: dict[int, CameraPose] = {}  # the nao+pose set's, by buffer
     sample: list[np.ndarray] = []
     if sim:
-        smooth = frames_of("default", SMOOTH_SCENARIOS, 4, config)
-        noisy = frames_of("nao-v3", NOISY_SCENARIOS, 6, config)
+        smooth, _ = frames_of("default", SMOOTH_SCENARIOS, 4, config)
+        noisy, noisy_poses = frames_of("nao-v3", NOISY_SCENARIOS, 6, config)
         ring = [np.empty_like(smooth[0]) for _ in range(4)]
 
         def smooth_buffers():
@@ -285,8 +295,11 @@ def run(
         pool = distinct_buffers(noisy)
         r["noisy_distinct_frames"] = len(noisy)
         r["noisy_buffers_mib"] = len(pool) * noisy[0].nbytes / (1 << 20)
+        # the pool holds the frames over and over, in order: each buffer's pose by its place
+        poses = {id(buf): noisy_poses[i % len(noisy)] for i, buf in enumerate(pool)}
         sets["smooth"] = (smooth_buffers, passes)
         sets["noisy"] = (lambda: pool, 1)
+        sets["posed"] = (lambda: pool, 1)
         sample = noisy
     if real:
         real_pool = distinct_buffers(real)
@@ -309,9 +322,9 @@ def run(
     baseline.process(sample[0])
     stage_times: dict[int, dict[str, list[float]]] = {bits: {} for bits in pipelines}
 
-    def ours(bits):
+    def ours(bits, label):
         def process(buf):
-            d = pipelines[bits].process(buf)
+            d = pipelines[bits].process(buf, poses[id(buf)] if label == "posed" else None)
             for name, ms in d.timings_ms.items():
                 stage_times[bits].setdefault(name, []).append(ms)
 
@@ -323,7 +336,7 @@ def run(
             # One table at a time beside the baseline: tables of other sizes in between would
             # evict this one from the cache, which no robot does.
             stage_times[bits] = {}
-            times = alternate({"ours": ours(bits), "opencv": baseline.process}, buffers, n)
+            times = alternate({"ours": ours(bits, label), "opencv": baseline.process}, buffers, n)
             ms = 1e3 * statistics.median(times["ours"])
             opencv = 1e3 * statistics.median(times["opencv"])
             baselines.append(opencv)
@@ -348,7 +361,7 @@ def run(
     return r
 
 
-SET_NAMES = {"smooth": "smooth", "noisy": "nao-v3", "real": "real"}
+SET_NAMES = {"smooth": "smooth", "noisy": "nao-v3", "posed": "nao+pose", "real": "real"}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1043,14 +1043,19 @@ def _place_posts(
         depth = dx * rotation[0, 0] + dy * rotation[1, 0] + dz * rotation[2, 0]
         expected[k] = focal * GOAL_POST_DIAMETER_M / max(depth, 1e-6) / scale
         if from_top[k]:
-            up = dx * rotation[0, 2] + dy * rotation[1, 2] + dz * rotation[2, 2]
-            row_of_foot = (cy - focal * up / depth) / scale
-            rows[k, _BASE] = max(rows[k, _BASE], np.rint(row_of_foot))
-            if row_of_foot < rows[k, _EDGE] + foot_margin:
+            if depth <= 1e-9:  # the foot below the top is not in front of the camera: unseen
                 paired[k] = False
+            else:
+                up = dx * rotation[0, 2] + dy * rotation[1, 2] + dz * rotation[2, 2]
+                row_of_foot = (cy - focal * up / depth) / scale
+                rows[k, _BASE] = max(rows[k, _BASE], np.rint(row_of_foot))
+                if row_of_foot < rows[k, _EDGE] + foot_margin:
+                    paired[k] = False
         width = rows[k, _X1] - rows[k, _X0] + 1
         side_cut = rows[k, _X0] <= 0 or rows[k, _X1] >= w - 1
-        within = expected[k] / width_tolerance - 1.0 <= width <= expected[k] * width_tolerance + 1.0
+        # (a tolerance of 0, which a profile may set, lets no width pass: numpy's inf)
+        least = expected[k] / width_tolerance - 1.0 if width_tolerance > 0 else math.inf
+        within = least <= width <= expected[k] * width_tolerance + 1.0
         if not (side_cut or within):
             if failed[k] < 0:
                 failed[k] = _WIDTH_TOLERANCE

@@ -3,6 +3,7 @@ goal's place on the field from simulated frames with the camera's pose."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -268,6 +269,14 @@ def test_with_the_pose_a_post_must_be_as_wide_as_a_post_where_it_stands(pipeline
     assert near.ground_m == pytest.approx((2.53, 0.53), abs=0.01)
     assert far.rejected_by == "width_tolerance" and far.expected_width < 2.0
     assert far.ground_m[0] > 10.0
+    # a profile may ask for no tolerance at all (every number >= 0 is one): no width passes
+    exact = dataclasses.replace(
+        SUBSAMPLED, goal=dataclasses.replace(SUBSAMPLED.goal, width_tolerance=0.0)
+    )
+    strict = Pipeline(CONFIG, exact, track=False, lut=mask_lut())
+    pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, 0.2)
+    (near,) = strict.process(synthetic_yuyv(image), pose).post_candidates
+    assert near.rejected_by == "width_tolerance"
 
 
 # --- what real frames of RoboCup 2009 showed (issue 27), as index images -----------------------

@@ -107,28 +107,6 @@ _WIDTH_TOLERANCE = POST_RULES.index("width_tolerance")
 MAX_GROUPS = 160
 
 
-def column_runs(
-    index: np.ndarray,
-    colour: int,
-    max_gap: int,
-    tops: np.ndarray,
-    bottoms: np.ndarray,
-    scratch: np.ndarray,
-) -> None:
-    """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged): its
-    first and last row (``tops[x] = -1`` where the column has none; the first of two as long).
-    ``scratch`` is (3, w) int32 for each column's open run.
-
-    A goal's colour is sparse (a few percent of the pixels, even where a tinted camera scatters
-    it over the stands), so the work goes by its pixels, not by all pixels: rows are read eight
-    pixels at a time as one 64-bit word (``as_words``), a word none of whose pixels has the
-    colour costs one test, and a run is closed only when the next pixel of its column shows it
-    has ended (on real 320x240 frames 7-20 us a colour, against 0.28 ms for a pass that updates
-    every column at every row; ``benchmarks/real_frames.py`` times the stage)."""
-    pixels, words = as_words(index)
-    _column_runs(pixels, words, index.shape[1], colour, max_gap, tops, bottoms, scratch)
-
-
 def as_words(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``index`` as C-contiguous rows of whole 64-bit words, eight pixels each: its pixels
     (``index`` itself where its rows are contiguous and whole words, else a copy padded with
@@ -142,7 +120,7 @@ def as_words(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _column_runs(
+def column_runs(
     index: np.ndarray,
     words: np.ndarray,
     w: int,
@@ -152,8 +130,18 @@ def _column_runs(
     bottoms: np.ndarray,
     scratch: np.ndarray,
 ) -> None:
-    """``column_runs``' work, compiled, on ``as_words``' pixels and words: ``w`` is the image's
-    own width (the pixels may be padded to whole words, with pixels of no class)."""
+    """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged): its
+    first and last row (``tops[x] = -1`` where the column has none; the first of two as long).
+    ``index`` and ``words`` are ``as_words``' pixels and words, ``w`` the image's own width
+    (the pixels may be padded to whole words); ``scratch`` is (3, w) int32 for each column's
+    open run.
+
+    A goal's colour is sparse (a few percent of the pixels, even where a tinted camera scatters
+    it over the stands), so the work goes by its pixels, not by all pixels: rows are read eight
+    pixels at a time as one 64-bit word, a word none of whose pixels has the colour costs one
+    test, and a run is closed only when the next pixel of its column shows it has ended (on
+    real 320x240 frames 7-20 us a colour, against 0.28 ms for a pass that updates every column
+    at every row; ``benchmarks/real_frames.py`` times the stage)."""
     h = index.shape[0]
     start, last, best = scratch[0], scratch[1], scratch[2]
     every = np.uint64(colour & 0xFF) * np.uint64(0x0101010101010101)  # the colour in each byte
@@ -494,7 +482,7 @@ def find_candidates(
     h, w = index.shape
     tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
     for c in range(colours.size):
-        _column_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
+        column_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
         n = measure_groups(
             index,
             colours[c],

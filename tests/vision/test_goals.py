@@ -20,7 +20,7 @@ from tests.vision.test_detection import (
     mask_lut,
     synthetic_yuyv,
 )
-from vision.goals import POST_RULES, _median_floor, column_runs
+from vision.goals import POST_RULES, _median_floor, as_words, column_runs
 from vision.pipeline import Pipeline
 
 YELLOW, SKY, GREEN, WHITE = MASK["yellow"], MASK["sky_blue"], MASK["green"], MASK["white"]
@@ -74,7 +74,8 @@ def test_column_runs_are_each_columns_longest_run_at_any_width_and_layout(width)
             for max_gap in (0, 2):
                 tops = np.empty(width, np.int32)
                 bottoms = np.empty(width, np.int32)
-                column_runs(index, YELLOW, max_gap, tops, bottoms, np.empty((3, width), np.int32))
+                scratch = np.empty((3, width), np.int32)
+                column_runs(*as_words(index), width, YELLOW, max_gap, tops, bottoms, scratch)
                 expected = longest_runs(index, YELLOW, max_gap)
                 assert (tops.tolist(), bottoms.tolist()) == expected
 

@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from common.lazy import LazySequence
-from hal.geometry import CameraPose, Intrinsics
+from hal.geometry import CameraPose, Intrinsics, world_ray
 from vision import _ball_kernels as kernels
 from vision.profile import BallRules
 from vision.stages import StageSpec
@@ -317,16 +317,14 @@ def expected_radius(
     The ray through the pixel meets the plane of the ball's centre at the ball; its distance
     from the camera gives the apparent radius (pinhole: ``focal * R / distance``).
     """
-    # hal.geometry.ground_intersections for one pixel, in scalars: numpy's per-call overhead
-    # for a single point is most of the ball stage's cost with a pose.
+    # in scalars (hal.geometry.world_ray): numpy's per-call overhead for a single point is
+    # most of the ball stage's cost with a pose
     scale = index_width / intrinsics.width
-    f = intrinsics.focal_px
-    ray = (1.0, (intrinsics.cx - x / scale) / f, (intrinsics.cy - y / scale) / f)
-    rotation = pose.rotation
-    down = sum(float(rotation[2, k]) * ray[k] for k in range(3))  # world z of the ray
+    ray = world_ray(pose, x / scale, y / scale, intrinsics)
+    down = ray[2]
     height = pose.position[2] - ball_radius_m
     if down >= -1e-9 or height <= 0.0:
         return None  # at or above the horizon, or the camera below the ball's centre
     t = height / -down  # along the (unnormalised) ray to the centre's plane
     distance = t * math.sqrt(sum(c * c for c in ray))
-    return f * scale * ball_radius_m / max(distance, 1e-6)
+    return intrinsics.focal_px * scale * ball_radius_m / max(distance, 1e-6)

@@ -60,6 +60,17 @@ a place. So here, per goal colour:
    (no more than ``hidden_foot_margin`` above its far edge: the neighbouring field's goal,
    behind this one's, is not), and the goal's centre lies between the feet.
 
+   A candidate that fails ``min_carpet`` alone, its top in view, no side edge cutting it and
+   ``behind_min_elongation`` times taller than wide, is a post standing behind something that
+   hides its foot (``stands_behind``: a person or a robot in front, most of the goals missed on
+   real frames of RoboCup 2009) when the carpet begins below it within ``behind_reach`` times
+   its visible height, more than ``base_rows`` below it and ``behind_min_sink`` below the
+   carpet's far edge (the thing in front stands on the carpet: where the carpet begins at
+   its far edge, the boards hide the foot of the neighbouring field's goal), and its colour
+   makes at most ``max_surround`` of what lies around it. With the camera's pose it is placed
+   by its top, and that foot must lie below the carpet's far edge and no lower than where the
+   carpet begins below the thing in front.
+
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
    apart within ``spacing_tolerance``; without it, the separation against the posts' widths,
@@ -168,8 +179,10 @@ def column_runs(
             tops[x], bottoms[x] = start[x], last[x]
 
 
-#: Columns of ``measure_groups``'s rows.
-_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE = range(8)
+#: Columns of ``measure_groups``'s rows; ``_FOOT`` and ``_SURROUND`` are measured only on the
+#: few candidates whose foot may be hidden (``hidden_foot``), -1 on the others.
+_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND = range(10)
+_ROW = 10
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -287,6 +300,7 @@ def measure_groups(
         out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
         out[n, _EDGE], out[n, _CARPET], out[n, _FILL] = edge, on_carpet / width, fill
         out[n, _SIDE] = held_beside / beside if beside else 0.0
+        out[n, _FOOT], out[n, _SURROUND] = -1.0, -1.0
         n += 1
     return n
 
@@ -312,6 +326,7 @@ def judge_groups(
     rows: np.ndarray,
     occluded: np.ndarray,
     h: int,
+    w: int,
     min_rise: float,
     min_cut_height: float,
     min_width: float,
@@ -321,14 +336,19 @@ def judge_groups(
     min_sink: float,
     min_colour: float,
     max_side_colour: float,
+    behind_min_elongation: float,
     failed: np.ndarray,
     paired: np.ndarray,
+    behind: np.ndarray,
 ) -> None:
     """``POST_RULES`` but the width's, in their order, on each measured group (``rows`` of
     ``measure_groups``, after ``join_occluded``): into ``failed`` the index of the first rule
-    it fails (-1: none), into ``paired`` whether it may still be a post in a pair. Compiled:
-    written with numpy, these few dozen rows a frame cost more than finding them.
-    ``min_sink`` is the profile's less its ``base_blur``."""
+    it fails (-1: none), into ``paired`` whether it may still be a post in a pair, into
+    ``behind`` whether it may be a post standing behind something that hides its foot (it
+    fails only ``min_carpet``, neither the image's top nor its side edge cuts it and it is
+    ``behind_min_elongation`` times taller than wide: ``stands_behind`` decides). ``h`` and
+    ``w`` are the index image's size. Compiled: written with numpy, these few dozen rows a
+    frame cost more than finding them. ``min_sink`` is the profile's less its ``base_blur``."""
     for k in range(rows.shape[0]):
         top, base, edge = rows[k, _TOP], rows[k, _BASE], rows[k, _EDGE]
         width, height = rows[k, _X1] - rows[k, _X0] + 1, base - top + 1
@@ -362,8 +382,93 @@ def judge_groups(
         far_end = (
             first == 0 and cut and not edge_seen and checks[1] and checks[4] and checks[5]
         ) and checks[6]
-        hidden_foot = occluded[k] and first == _MIN_CARPET and checks[5] and checks[6]
+        only_carpet = first == _MIN_CARPET and checks[5] and checks[6]
+        hidden_foot = occluded[k] and only_carpet
         paired[k] = far_end or hidden_foot
+        # (one the image's side edge cuts has no width nor surroundings to tell it from a
+        # poster on the wall)
+        side_cut = rows[k, _X0] <= 0 or rows[k, _X1] >= w - 1
+        behind[k] = (
+            only_carpet and not (cut or side_cut) and height >= behind_min_elongation * width
+        )
+
+
+#: Rows of carpet in a row that ``stands_behind`` takes for the carpet (a speck of noise in a
+#: dark shirt is not).
+_CARPET_RUN = 3
+
+
+@numba.njit(cache=True, boundscheck=False)
+def stands_behind(
+    index: np.ndarray,
+    row: np.ndarray,
+    colour: int,
+    field: int,
+    base_colours: int,
+    least_hidden: int,
+    reach: float,
+    min_sink: float,
+    max_surround: float,
+    feet: np.ndarray,
+    buffer: np.ndarray,
+) -> bool:
+    """Whether a candidate that fails only ``min_carpet`` (``judge_groups``' ``behind``) is a
+    post standing behind something that hides its foot: a person sitting or a robot standing
+    in front of a goal ends the post's columns in the air, above the carpet's far edge, with
+    the thing in front below them (on real frames of RoboCup 2009 most of the goals missed).
+
+    Below such a post, the carpet (``_CARPET_RUN`` rows of ``field`` or ``base_colours``
+    starting on ``field``: robots and shirts in front are white, a line beyond the carpet's
+    start is not) begins where the thing in front stands, the median row over its columns: more
+    than ``least_hidden`` rows below its visible end (the rows ``min_carpet`` looked through),
+    no further than ``reach`` times its visible height (some two fifths of the post in view),
+    and at least ``min_sink`` rows below the carpet's far edge, for the thing in front stands
+    on the carpet, nearer than that edge. Where the carpet begins right at its far edge, what
+    hides the foot is the field's end (the boards, a wall) and the post stands beyond it: the
+    neighbouring field's goal, or a poster on the wall. And a post stands apart: its colour
+    makes at most ``max_surround`` of the pixels around it (three widths to either side, half
+    its height above and below, the post itself left out), where a stand, a leg in jeans or
+    a robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
+    around most posts, 0.09-0.55 around every such patch that passed the rest).
+
+    The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
+    measured, or no carpet found). ``feet`` and ``buffer`` are scratch of at least the
+    candidate's width."""
+    h, w = index.shape
+    x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
+    width, height = x1 - x0 + 1, base - top + 1
+    deepest = min(h - 1, base + int(reach * height))
+    for c in range(x0, x1 + 1):
+        feet[c - x0] = h  # no carpet within reach below this column
+        run = 0
+        for y in range(base + 1, min(deepest + _CARPET_RUN, h)):
+            v = index[y, c]
+            # a run starts on the carpet and goes on over carpet or line (a line just past
+            # the carpet's start is still the carpet)
+            run = run + 1 if (v & field) or (run and v & base_colours) else 0
+            if run == _CARPET_RUN:
+                feet[c - x0] = y - _CARPET_RUN + 1
+                break
+    foot = _median_floor(feet, 0, width, buffer)
+    if foot >= h:
+        return False
+    row[_FOOT] = foot
+    if foot - base <= least_hidden or foot - row[_EDGE] < min_sink:
+        return False
+    y0, y1 = max(top - height // 2, 0), min(base + height // 2, h - 1)
+    c0, c1 = max(x0 - 3 * width, 0), min(x1 + 3 * width, w - 1)
+    held, total = 0, 0
+    for y in range(y0, y1 + 1):
+        own = top <= y <= base
+        for c in range(c0, c1 + 1):
+            if own and x0 <= c <= x1:
+                continue
+            total += 1
+            if index[y, c] & colour:
+                held += 1
+    surround = held / total if total else 1.0
+    row[_SURROUND] = surround
+    return surround <= max_surround
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -443,6 +548,10 @@ _LIMITS = (
     "min_sink_blurred",  # the profile's min_sink less its base_blur
     "min_colour",
     "max_side_colour",
+    "behind_min_elongation",
+    "behind_reach",
+    "behind_min_sink",
+    "max_surround",
 )
 
 
@@ -452,6 +561,7 @@ def find_candidates(
     pixels: np.ndarray,
     words: np.ndarray,
     colours: np.ndarray,
+    field: int,
     base_colours: int,
     boundary: np.ndarray,
     max_gap: int,
@@ -466,17 +576,20 @@ def find_candidates(
     joined: np.ndarray,
     failed: np.ndarray,
     paired: np.ndarray,
+    behind: np.ndarray,
     counts: np.ndarray,
 ) -> None:
     """Steps 1-3 of the module's text but the width rule, for each goal colour in one call
     (called once a frame; each call from Python costs as much as the work on a colour with
-    few pixels): ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``.
+    few pixels): ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``,
+    then ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
+    ``behind[c]`` says which were).
 
     ``pixels`` and ``words`` are ``as_words(index)``; ``limits`` holds the rules' limits in
     ``_LIMITS``'s order; without the camera's pose (``with_pose`` false) no candidate is a post
-    in a pair only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, 8). Per
-    colour ``c`` the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``,
-    ``failed[c]`` and ``paired[c]`` are its candidates, as ``join_occluded`` and
+    in a pair only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, ``_ROW``).
+    Per colour ``c`` the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``,
+    ``failed[c]``, ``paired[c]`` and ``behind[c]`` are its candidates, as ``join_occluded`` and
     ``judge_groups`` give them, and ``counts[c, 1]`` how many of them may be posts (accepted,
     or in a pair only)."""
     h, w = index.shape
@@ -501,6 +614,7 @@ def find_candidates(
             rows[c, :m],
             joined[c, :m],
             h,
+            w,
             limits[0],
             limits[1],
             limits[2],
@@ -510,9 +624,28 @@ def find_candidates(
             limits[6],
             limits[7],
             limits[8],
+            limits[9],
             failed[c, :m],
             paired[c, :m],
+            behind[c, :m],
         )
+        for k in range(m):
+            if behind[c, k]:
+                behind[c, k] = stands_behind(
+                    index,
+                    rows[c, k],
+                    colours[c],
+                    field,
+                    base_colours,
+                    base_rows,
+                    limits[10],
+                    limits[11],
+                    limits[12],
+                    scratch[0],
+                    scratch[1],
+                )
+                if behind[c, k]:
+                    failed[c, k] = -1
         possible = 0
         for k in range(m):
             paired[c, k] = paired[c, k] and with_pose
@@ -553,6 +686,12 @@ class PostCandidate:
     occluded: bool = False
     #: The share of its colour in strips as wide as it on either side.
     side_colour: float = 0.0
+    #: Accepted as a post behind something that hides its foot (``stands_behind``).
+    behind: bool = False
+    #: Where ``stands_behind`` found the carpet below it (row), and the share of its colour
+    #: around it; None where not measured (the rules before decided, or no carpet was found).
+    foot: int | None = None
+    surround: float | None = None
 
     @property
     def width(self) -> int:
@@ -581,10 +720,12 @@ class PostCandidates(LazySequence[PostCandidate]):
         failed: np.ndarray,
         paired: np.ndarray,
         occluded: np.ndarray,
+        behind: np.ndarray,
     ) -> None:
         self.colour = colour
         self._rows, self._expected, self._ground = rows, expected, ground
         self._failed, self._paired, self._occluded = failed, paired, occluded
+        self._behind = behind
 
     def __len__(self) -> int:
         return len(self._rows)
@@ -592,7 +733,7 @@ class PostCandidates(LazySequence[PostCandidate]):
     def _make(self, i: int) -> PostCandidate:
         # Python floats first: numpy scalars cost ten times as much each (a candidate is read
         # in every frame with a post)
-        x0, x1, top, base, edge, carpet, fill, side = self._rows[i].tolist()
+        x0, x1, top, base, edge, carpet, fill, side, foot, surround = self._rows[i].tolist()
         x0, x1, top, base, failed = int(x0), int(x1), int(top), int(base), int(self._failed[i])
         # without the camera's pose no candidate has a width to expect nor a place on the ground
         expected = math.nan if self._expected is None else float(self._expected[i])
@@ -616,6 +757,9 @@ class PostCandidates(LazySequence[PostCandidate]):
             tuple(self._ground[i].tolist()) if known and self._ground is not None else None,
             bool(self._occluded[i]),
             round(side, 3),
+            bool(self._behind[i]),
+            int(foot) if foot >= 0 else None,
+            round(surround, 3) if surround >= 0 else None,
         )
 
     def posts(self) -> list[PostCandidate]:
@@ -696,9 +840,10 @@ class GoalDetector:
         self._masks = np.array(list(colours.values()), dtype=np.int64)
         k = len(colours)
         self._runs = np.empty((5, 0), dtype=np.int32)
-        self._measured = np.empty((MAX_GROUPS, 8), dtype=np.float64)
-        self._rows = np.empty((k, MAX_GROUPS, 8), dtype=np.float64)
+        self._measured = np.empty((MAX_GROUPS, _ROW), dtype=np.float64)
+        self._rows = np.empty((k, MAX_GROUPS, _ROW), dtype=np.float64)
         self._joined = np.empty((k, MAX_GROUPS), dtype=np.bool_)
+        self._behind = np.empty((k, MAX_GROUPS), dtype=np.bool_)
         self._failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
         self._paired = np.empty((k, MAX_GROUPS), dtype=np.bool_)
         self._counts = np.empty((k, 2), dtype=np.int64)
@@ -721,11 +866,11 @@ class GoalDetector:
         candidates: list[PostCandidates] = []
         with_pose = pose is not None and intrinsics is not None
         found = self._find(index, boundary, with_pose)
-        for (name, mask), (rows, occluded, failed, paired, possible) in zip(
+        for (name, mask), (rows, occluded, behind, failed, paired, possible) in zip(
             self.colours.items(), found, strict=True
         ):
             placed = self._placed(
-                name, rows, occluded, failed, paired, index.shape, pose, intrinsics
+                name, rows, occluded, behind, failed, paired, index.shape, pose, intrinsics
             )
             candidates.append(placed)
             posts = placed.posts() if possible else []
@@ -739,10 +884,11 @@ class GoalDetector:
 
     def _find(
         self, index: np.ndarray, boundary: np.ndarray, with_pose: bool
-    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]:
+    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]:
         """Each goal colour's column groups measured and judged by the post rules but the
         width's (``find_candidates``): per colour its rows, whether each was joined from pieces
-        (``join_occluded``), the first rule each fails (an index into ``POST_RULES``, -1:
+        (``join_occluded``), whether each was accepted as standing behind something
+        (``stands_behind``), the first rule each fails (an index into ``POST_RULES``, -1:
         none), whether it may still be a post in a pair (only ``with_pose``), and how many may
         be posts. Arrays of their own: the detector's buffers are the next frame's."""
         r = self.rules
@@ -752,6 +898,7 @@ class GoalDetector:
             index,
             *as_words(index),
             self._masks,
+            self.field,
             self.base_mask,
             boundary.astype(np.float64, copy=False),
             r.max_gap,
@@ -766,12 +913,14 @@ class GoalDetector:
             self._joined,
             self._failed,
             self._paired,
+            self._behind,
             self._counts,
         )
         return [
             (
                 self._rows[c, :m].copy(),
                 self._joined[c, :m].copy(),
+                self._behind[c, :m].copy(),
                 self._failed[c, :m].copy(),
                 self._paired[c, :m].copy(),
                 possible,
@@ -793,6 +942,10 @@ class GoalDetector:
                 r.min_sink - r.base_blur,
                 r.min_colour,
                 r.max_side_colour,
+                r.behind_min_elongation,
+                r.behind_reach,
+                r.behind_min_sink,
+                r.max_surround,
             )
             self._limits_of = r
         return self._limit_values
@@ -802,6 +955,7 @@ class GoalDetector:
         name: str,
         rows: np.ndarray,
         occluded: np.ndarray,
+        behind: np.ndarray,
         failed: np.ndarray,
         paired: np.ndarray,
         shape: tuple[int, int],
@@ -813,7 +967,7 @@ class GoalDetector:
         to check, and no post in a pair only."""
         r = self.rules
         if pose is None or intrinsics is None:
-            return PostCandidates(name, rows, None, None, failed, paired, occluded)
+            return PostCandidates(name, rows, None, None, failed, paired, occluded, behind)
         n, w = len(rows), shape[1]
         # Where a post's base stands and its width there, for those the other rules leave
         # (few: the ground projection costs more than all the rules); pairing and placing
@@ -822,11 +976,12 @@ class GoalDetector:
         ground = np.full((n, 2), np.nan)
         need = (failed < 0) | paired
         if not need.any():
-            return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
+            return PostCandidates(name, rows, expected, ground, failed, paired, occluded, behind)
         _place_posts(
             rows,
             need,
-            occluded,
+            occluded | behind,
+            behind,
             intrinsics.width / w,
             np.ascontiguousarray(pose.rotation, dtype=np.float64),
             np.asarray(pose.position, dtype=np.float64),
@@ -834,6 +989,8 @@ class GoalDetector:
             intrinsics.cx,
             intrinsics.cy,
             float(r.min_sink - r.hidden_foot_margin),
+            float(r.min_sink),
+            float(r.hidden_foot_margin),
             float(r.width_tolerance),
             w,
             ground,
@@ -841,7 +998,7 @@ class GoalDetector:
             failed,
             paired,
         )
-        return PostCandidates(name, rows, expected, ground, failed, paired, occluded)
+        return PostCandidates(name, rows, expected, ground, failed, paired, occluded, behind)
 
     # --- goals ----------------------------------------------------------------------------
 
@@ -974,6 +1131,7 @@ def _place_posts(
     rows: np.ndarray,
     need: np.ndarray,
     from_top: np.ndarray,
+    behind: np.ndarray,
     scale: float,
     rotation: np.ndarray,
     position: np.ndarray,
@@ -981,6 +1139,8 @@ def _place_posts(
     cx: float,
     cy: float,
     foot_margin: float,
+    min_sink: float,
+    foot_tolerance: float,
     width_tolerance: float,
     w: int,
     ground: np.ndarray,
@@ -997,7 +1157,11 @@ def _place_posts(
     its top instead: where its ray meets the plane of the post's top (the crossbar's upper
     edge), straight above the foot; its base then moves down to where that foot is seen, and
     it stays a post in a pair only if that foot lies no more than ``foot_margin`` above the
-    carpet's far edge (the neighbouring field's goal, behind this one's, lies beyond it). Then
+    carpet's far edge (the neighbouring field's goal, behind this one's, lies beyond it). A
+    row ``behind`` (accepted by ``stands_behind``) is placed so too, and fails ``min_carpet``
+    where that foot cannot be placed, lies less than ``min_sink`` below the carpet's far edge,
+    or more than ``foot_tolerance`` rows below where ``stands_behind`` found the carpet
+    beginning. Then
     the width rule: a row not as wide as a post where it stands (within ``width_tolerance``,
     a pixel either way; not asked where the image's side edge cuts it) fails it, and is no
     post in a pair. ``scale`` is full-resolution pixels per index pixel, ``w`` the index
@@ -1022,6 +1186,8 @@ def _place_posts(
             t = -pz / wz if hit else 0.0
         if not hit:
             paired[k] = False
+            if behind[k]:  # no place for its foot: nothing says it stands on the carpet
+                failed[k], behind[k] = _MIN_CARPET, False
             continue
         gx, gy = wx * t + px, wy * t + py
         ground[k, 0], ground[k, 1] = gx, gy
@@ -1033,12 +1199,22 @@ def _place_posts(
         if from_top[k]:
             if depth <= 1e-9:  # the foot below the top is not in front of the camera: unseen
                 paired[k] = False
+                if behind[k]:
+                    failed[k], behind[k] = _MIN_CARPET, False
             else:
                 up = dx * rotation[0, 2] + dy * rotation[1, 2] + dz * rotation[2, 2]
                 row_of_foot = (cy - focal * up / depth) / scale
                 rows[k, _BASE] = max(rows[k, _BASE], np.rint(row_of_foot))
                 if row_of_foot < rows[k, _EDGE] + foot_margin:
                     paired[k] = False
+                # A post accepted alone behind something stands on this carpet, below its far
+                # edge (the neighbouring field's goal, behind the boards, stands beyond it),
+                # and behind the thing in front: its foot is no lower than where the carpet
+                # begins below that thing (lower, the carpet between would show it: a poster
+                # on the wall, seen over the wall).
+                on_carpet = rows[k, _EDGE] + min_sink <= row_of_foot
+                if behind[k] and not (on_carpet and row_of_foot <= rows[k, _FOOT] + foot_tolerance):
+                    failed[k], behind[k] = _MIN_CARPET, False
         width = rows[k, _X1] - rows[k, _X0] + 1
         side_cut = rows[k, _X0] <= 0 or rows[k, _X1] >= w - 1
         # (a tolerance of 0, which a profile may set, lets no width pass: numpy's inf)

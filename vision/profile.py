@@ -62,6 +62,10 @@ class GoalRules:
     min_sink: float = 1.0
     base_blur: float = 2.0
     hidden_foot_margin: float = 4.0
+    behind_min_elongation: float = 4.0
+    behind_reach: float = 1.5
+    behind_min_sink: float = 4.0
+    max_surround: float = 0.06
     min_colour: float = 0.45
     max_side_colour: float = 0.5
     width_tolerance: float = 1.6

@@ -33,7 +33,9 @@ hall          the hall around the field: ``plain`` or ``curtains``      ``plain`
               stands, as real frames of a competition hall showed)
 crowd         1 for a competition's clutter (``hal.sim.scene.crowd_objects``): ``0``
               people, red cables, a red NAO's pads, the neighbouring
-              field's goal behind the yellow one
+              field's goal behind the yellow one; 2 for those and a
+              handler crouching in front of the yellow goal's left post
+              (``hal.sim.scene.handler_objects``)
 tint          a module whose own white balance is off: ``teal`` (the     ``none``
               cast of real NAO V3 frames of a hall), ``none``, or
               ``R,G,B`` gains (``hal.sim.sensor.TINTS``)
@@ -74,7 +76,7 @@ from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_set
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
-from hal.sim.scene import HALLS, crowd_objects, hall_albedo
+from hal.sim.scene import HALLS, crowd_objects, hall_albedo, handler_objects
 from hal.sim.sensor import (
     SENSORS,
     SIM_CONTROLS,
@@ -119,7 +121,7 @@ URI_PARAMETERS = {
     "hold": "frames >= 1",
     "sensor": "one of " + ", ".join(SENSORS),
     "hall": "one of " + ", ".join(HALLS),
-    "crowd": "0 or 1",
+    "crowd": "0, 1 or 2",
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
 }
@@ -438,8 +440,11 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
     seed = _parse("seed", int, 0, lambda v: 0 <= v < 2**63)
     hold = _parse("hold", int, 10, lambda v: v >= 1)
     scenario = make_scenario(scenario_name, seed, hold=hold)
-    if _parse("crowd", int, 0, lambda v: v in (0, 1)) == 1:
+    crowded = _parse("crowd", int, 0, lambda v: v in (0, 1, 2))
+    if crowded:
         crowd = tuple(crowd_objects(scenario.scene.spl))
+        if crowded == 2:
+            crowd += tuple(handler_objects(scenario.scene.spl))
         scenario = replace(
             scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + crowd)
         )

@@ -652,6 +652,15 @@ def crowd_objects(spl: SplField) -> list[SceneObject]:
     return objects
 
 
+def handler_objects(spl: SplField) -> list[SceneObject]:
+    """A robot's handler crouching on the carpet in front of the yellow goal's left post, back
+    to the field (``sim://spl?crowd=2``), as real frames of RoboCup 2009 show people sitting
+    and kneeling at a goal: seen from the field, their back hides the post's lower half, so
+    the post's columns end in the air above the carpet's far edge."""
+    x = spl.half_length + spl.goal_line_to_post_axis - 0.45
+    return [Box((x - 0.12, 0.35, 0.0), (x + 0.12, 0.75, 0.42), Material.SHIRT, name="person")]
+
+
 @dataclass(frozen=True)
 class Scene:
     """Everything that does not move during a scenario (the ball is added per frame)."""

@@ -359,3 +359,70 @@ def test_a_crossbar_meeting_its_post_at_the_same_top_is_not_joined_to_it(pipelin
     _, found = candidates(pipeline, image, "yellow")
     post = next(c for c in found if c.x0 == 40)
     assert (post.x1, post.base, post.occluded) == (45, 59, False)
+
+
+def behind_a_person() -> np.ndarray:
+    """A field whose carpet's far edge is at row 20, a yellow post from row 5 whose lower part
+    a person crouching in front of it hides: their dark back (no class) from row 36 down to
+    where they sit on the carpet, row 70."""
+    image = field()
+    image[5:36, 40:46] = YELLOW
+    image[36:71, 28:58] = 0
+    return image
+
+
+def test_a_post_behind_a_person_in_front_of_it_is_a_post(pipeline):
+    """Real frames of RoboCup 2009: most goals missed had a person sitting or a robot standing
+    before the post, its columns ending in the air above the carpet's edge."""
+    d, (post,) = candidates(pipeline, behind_a_person(), "yellow")
+    assert post.accepted and post.behind and post.base == 35
+    assert post.foot == 71 and post.surround == 0.0  # the carpet begins below the person
+    assert [g.colour for g in d.goals] == ["yellow"]
+
+
+def test_a_post_behind_something_stands_apart_from_its_colour(pipeline):
+    """The stands seen through a teal cast scatter the sky-blue class about: a patch of it
+    above a person in jeans is shaped like a post, but its colour goes on around it."""
+    rng = np.random.default_rng(5)
+    image = behind_a_person()
+    stand = rng.random((20, 160)) < 0.3  # a speckled stand behind, around the post
+    stand[:, 40:46] = False
+    image[0:20][stand] = YELLOW
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 <= 40 and c.x1 >= 45)
+    assert post.rejected_by == "min_carpet" and not post.behind and post.surround > 0.06
+
+
+def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):
+    """The neighbouring field's goal, or a poster on the wall: below what hides its foot the
+    carpet begins right at its far edge, not nearer, where a person in front would sit."""
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[:40] = 0  # the hall, to the carpet's far edge at row 40
+    image[5:34, 40:46] = YELLOW  # its foot hidden from row 34: the boards, the floor beyond
+    d, (post,) = candidates(pipeline, image, "yellow")
+    assert d.goals == () and post.rejected_by == "min_carpet" and not post.behind
+    assert post.foot == 40 and post.surround is None  # the carpet begins at its far edge
+    image[34:48, 30:56] = 0  # ...but with someone sitting in front, down to row 47
+    d, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and post.behind and post.foot == 48
+
+
+def test_with_the_pose_a_post_behind_something_is_placed_by_its_top(pipeline):
+    # From 0.5 m up, tilted down 0.2 rad, the post's top (row 5) at the crossbar's height puts
+    # its foot 3.7 m away, seen at row 48: below the carpet's far edge and above row 71, where
+    # the carpet begins below the person: a post behind them. Tilted 0.05 rad, that foot is
+    # seen at row 114, so the carpet from row 71 down would show it standing there: no post;
+    # tilted 0.27 rad, it lies 14 m away, beyond the carpet's far edge: no post of this field.
+    image = synthetic_yuyv(behind_a_person())
+    found = {}
+    for pitch in (0.2, 0.05, 0.27):
+        pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, pitch)
+        found[pitch] = next(
+            c for c in pipeline.process(image, pose).post_candidates if c.colour == "yellow"
+        )
+    placed = found[0.2]
+    assert placed.accepted and placed.behind and placed.base == 48
+    assert placed.ground_m == pytest.approx((3.66, 0.73), abs=0.01)
+    for pitch in (0.05, 0.27):
+        assert found[pitch].rejected_by == "min_carpet" and not found[pitch].behind, pitch
+    assert found[0.27].ground_m[0] > 10.0

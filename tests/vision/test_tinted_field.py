@@ -18,7 +18,7 @@ import pytest
 import hal
 from hal.sim.scene import Material
 from vision.config import default_config
-from vision.evaluation.evaluate import evaluate
+from vision.evaluation.evaluate import Evaluation, evaluate, score_frame
 from vision.evaluation.scripted_calibration import (
     BallFrame,
     PostRegion,
@@ -161,3 +161,32 @@ def test_the_crowd_makes_no_false_ball_or_goal_and_hides_few_goals(
     assert figures["goal_both_posts_frames"] == 30, figures
     assert figures["goal_detection_rate"] >= goals, figures
     assert figures["goal_false_frames"] == 0, figures
+
+
+def test_a_handler_before_a_post_hides_its_foot_and_the_post_stays_a_post():
+    """``crowd=2``: a handler crouching in front of the yellow goal's left post, as people sat
+    and knelt at the goals of RoboCup 2009's real frames, hides the post's lower half, so its
+    columns end in the air above the carpet's edge. In goal-view's first 30 frames that post
+    alone is in view: the goal was seen in none of them before ``vision.goals.stands_behind``,
+    in all 30 after. With the pose, a post behind someone is placed by its top: no false goal
+    either."""
+    config = default_config()
+    pipeline = Pipeline(config)
+    uri = "sim://spl?scenario=goal-view&seed=1&sensor=nao-v3&crowd=2"
+    ev, seen, hidden = None, 0, 0
+    with hal.open_camera(uri) as camera:
+        camera.apply(config.camera)
+        for _ in range(30):
+            frame = camera.capture()
+            truth = frame.truth
+            left = next(p for p in truth.posts if (p.goal, p.side) == ("yellow", "left"))
+            u, v = (round(c) for c in left.base_px)
+            if 0 <= u < 640:  # the post is in view; just above its foot, the handler's back
+                hidden += truth.material[v - 2, u] == Material.SHIRT
+            ev = ev or Evaluation(truth.scenario)
+            detections = pipeline.process(frame.yuyv, truth.camera_pose)
+            score_frame(ev, frame, detections)
+            seen += any(g.colour == "yellow" for g in detections.goals)
+    assert hidden >= 25
+    assert seen >= 28, seen
+    assert ev.figures()["goal_false_frames"] == 0

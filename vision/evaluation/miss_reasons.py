@@ -61,6 +61,8 @@ def _post_measures(c: PostCandidate) -> dict[str, Any]:
         "carpet": c.carpet,
         "colour_fill": c.colour_fill,
         "side_colour": c.side_colour,
+        "foot": c.foot,
+        "surround": c.surround,
         "expected_width": c.expected_width,
     }
 

@@ -76,7 +76,11 @@ a place. So here, per goal colour:
    apart within ``spacing_tolerance``; without it, the separation against the posts' widths,
    since both scale with distance), bases at similar heights, and when both tops are in view,
    a crossbar of the colour joining them (``min_crossbar``). Without such a pair, the tallest
-   post alone, with the side its crossbar leaves toward when it is seen.
+   post alone, with the side its crossbar leaves toward when it is seen, among those that
+   stand apart from their colour: at most ``max_lone_surround`` of the pixels around it
+   (``surround``) hold it. On real frames of RoboCup 2009, the robots' blue parts and legs in
+   jeans that passed every rule as a lone sky-blue post had 0.09-0.35 of it around them
+   (median 0.18), most posts 0.01-0.07.
 
 With the pose, the goal's centre on the ground and its distance and bearing from the camera
 come from both posts' bases, or from one post and the direction its crossbar takes.
@@ -434,7 +438,7 @@ def stands_behind(
     The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
     measured, or no carpet found). ``feet`` and ``buffer`` are scratch of at least the
     candidate's width."""
-    h, w = index.shape
+    h = index.shape[0]
     x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
     width, height = x1 - x0 + 1, base - top + 1
     deepest = min(h - 1, base + int(reach * height))
@@ -455,6 +459,19 @@ def stands_behind(
     row[_FOOT] = foot
     if foot - base <= least_hidden or foot - row[_EDGE] < min_sink:
         return False
+    share = surround(index, row, colour)
+    row[_SURROUND] = share
+    return share <= max_surround
+
+
+@numba.njit(cache=True, boundscheck=False)
+def surround(index: np.ndarray, row: np.ndarray, colour: int) -> float:
+    """The share of ``colour`` among the pixels around a candidate (``row`` of
+    ``measure_groups``): three widths to either side, half its height above and below, the
+    candidate itself left out (1.0 where nothing is around it)."""
+    h, w = index.shape
+    x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
+    width, height = x1 - x0 + 1, base - top + 1
     y0, y1 = max(top - height // 2, 0), min(base + height // 2, h - 1)
     c0, c1 = max(x0 - 3 * width, 0), min(x1 + 3 * width, w - 1)
     held, total = 0, 0
@@ -466,9 +483,7 @@ def stands_behind(
             total += 1
             if index[y, c] & colour:
                 held += 1
-    surround = held / total if total else 1.0
-    row[_SURROUND] = surround
-    return surround <= max_surround
+    return held / total if total else 1.0
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -583,7 +598,7 @@ def find_candidates(
     (called once a frame; each call from Python costs as much as the work on a colour with
     few pixels): ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``,
     then ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
-    ``behind[c]`` says which were).
+    ``behind[c]`` says which were), and ``surround`` on the others accepted.
 
     ``pixels`` and ``words`` are ``as_words(index)``; ``limits`` holds the rules' limits in
     ``_LIMITS``'s order; without the camera's pose (``with_pose`` false) no candidate is a post
@@ -646,6 +661,8 @@ def find_candidates(
                 )
                 if behind[c, k]:
                     failed[c, k] = -1
+            elif failed[c, k] < 0:  # (for a post alone: GoalDetector._goal)
+                rows[c, k, _SURROUND] = surround(index, rows[c, k], colours[c])
         possible = 0
         for k in range(m):
             paired[c, k] = paired[c, k] and with_pose
@@ -688,9 +705,11 @@ class PostCandidate:
     side_colour: float = 0.0
     #: Accepted as a post behind something that hides its foot (``stands_behind``).
     behind: bool = False
-    #: Where ``stands_behind`` found the carpet below it (row), and the share of its colour
-    #: around it; None where not measured (the rules before decided, or no carpet was found).
+    #: Where ``stands_behind`` found the carpet below it (row); None where not measured (the
+    #: rules before decided, or no carpet was found).
     foot: int | None = None
+    #: The share of its colour around it (``surround``), measured on the accepted and on
+    #: those ``stands_behind`` looked at (None on the others).
     surround: float | None = None
 
     @property
@@ -1031,7 +1050,14 @@ class GoalDetector:
             goal, chosen = Goal(name, (left, right), centre), [a, b]
         else:
             # A post that counts only as one of a pair (``paired_only``) is no goal alone.
-            alone = [p for p in posts if p.accepted]
+            # A post alone and something else of its colour (a robot's blue parts, a leg in
+            # jeans) look alike; one scattered about by the stands behind it, through a teal
+            # cast, is refused alone (a pair joined by its crossbar needs no such care).
+            alone = [
+                p
+                for p in posts
+                if p.accepted and p.surround is not None and p.surround <= r.max_lone_surround
+            ]
             if not alone:
                 return None
             tallest = max(alone, key=lambda p: (p.height, p.width))

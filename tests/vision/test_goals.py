@@ -426,3 +426,26 @@ def test_with_the_pose_a_post_behind_something_is_placed_by_its_top(pipeline):
     for pitch in (0.05, 0.27):
         assert found[pitch].rejected_by == "min_carpet" and not found[pitch].behind, pitch
     assert found[0.27].ground_m[0] > 10.0
+
+
+def test_a_post_alone_in_its_colour_scattered_about_makes_no_goal(pipeline):
+    """Real frames of RoboCup 2009: a robot's blue parts or a leg in jeans, seen sky-blue
+    through a teal cast among the specks the stands scatter, pass every post rule; alone,
+    without a pair, a post must stand apart from its colour (``max_lone_surround``)."""
+    rng = np.random.default_rng(7)
+    image = field()
+    specks = rng.random((60, 60)) < 0.35  # the stands and the robot's other parts about it
+    specks[:, 28:33] = False
+    image[0:60, 40:100][specks] = SKY
+    image[10:60, 68:73] = SKY  # ...and a column of it standing on the carpet, post-shaped
+    d, found = candidates(pipeline, image, "sky_blue")
+    (column,) = [c for c in found if c.x0 <= 68 and c.x1 >= 72 and c.height > 40]
+    assert column.accepted and column.side_colour <= 0.5 and column.surround > 0.15
+    assert d.goals == ()
+    # a post whose stand behind holds a few specks of its colour stands apart: a goal alone
+    image = field()
+    image[0:20][rng.random((20, 160)) < 0.1] = SKY
+    image[5:60, 40:46] = SKY
+    d, found = candidates(pipeline, image, "sky_blue")
+    (post,) = [c for c in found if c.accepted]
+    assert post.surround < 0.15 and [g.colour for g in d.goals] == ["sky_blue"]

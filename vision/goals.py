@@ -67,7 +67,8 @@ a place. So here, per goal colour:
    its visible height, more than ``base_rows`` below it and ``behind_min_sink`` below the
    carpet's far edge (the thing in front stands on the carpet: where the carpet begins at
    its far edge, the boards hide the foot of the neighbouring field's goal), and its colour
-   makes at most ``max_surround`` of what lies around it. With the camera's pose it is placed
+   makes at most ``max_surround`` of what lies around it, and no goal's net crosses it
+   (``behind_max_mesh``). With the camera's pose it is placed
    by its top, and that foot must lie below the carpet's far edge and no lower than where the
    carpet begins below the thing in front.
 
@@ -413,6 +414,7 @@ def stands_behind(
     reach: float,
     min_sink: float,
     max_surround: float,
+    max_mesh: float,
     feet: np.ndarray,
     buffer: np.ndarray,
 ) -> bool:
@@ -433,7 +435,11 @@ def stands_behind(
     makes at most ``max_surround`` of the pixels around it (three widths to either side, half
     its height above and below, the post itself left out), where a stand, a leg in jeans or
     a robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
-    around most posts, 0.09-0.55 around every such patch that passed the rest).
+    around most posts, 0.09-0.55 around every such patch that passed the rest). And no goal's
+    net is in front of it: at most ``max_mesh`` of its own box is the line's white (``base``
+    but not ``field``), where the neighbouring field's goal seen through this goal's net, over
+    its back, is crossed by the mesh (0.11-0.14 in the simulator's ``crowd=2``; posts behind
+    people on those frames 0.05 at most).
 
     The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
     measured, or no carpet found). ``feet`` and ``buffer`` are scratch of at least the
@@ -461,7 +467,17 @@ def stands_behind(
         return False
     share = surround(index, row, colour)
     row[_SURROUND] = share
-    return share <= max_surround
+    if share > max_surround:
+        return False
+    # Seen through a goal's net, a post stands behind that goal: the net's white mesh crosses
+    # its columns (the neighbouring field's goal, over this one's back).
+    mesh = base_colours & ~field
+    crossed = 0
+    for y in range(top, base + 1):
+        for c in range(x0, x1 + 1):
+            if index[y, c] & mesh and not index[y, c] & colour:
+                crossed += 1
+    return crossed <= max_mesh * width * height
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -567,6 +583,7 @@ _LIMITS = (
     "behind_reach",
     "behind_min_sink",
     "max_surround",
+    "behind_max_mesh",
 )
 
 
@@ -656,6 +673,7 @@ def find_candidates(
                     limits[10],
                     limits[11],
                     limits[12],
+                    limits[13],
                     scratch[0],
                     scratch[1],
                 )
@@ -965,6 +983,7 @@ class GoalDetector:
                 r.behind_reach,
                 r.behind_min_sink,
                 r.max_surround,
+                r.behind_max_mesh,
             )
             self._limits_of = r
         return self._limit_values

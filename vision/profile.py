@@ -66,6 +66,7 @@ class GoalRules:
     behind_reach: float = 1.5
     behind_min_sink: float = 4.0
     max_surround: float = 0.06
+    behind_max_mesh: float = 0.08
     max_lone_surround: float = 0.15
     min_colour: float = 0.45
     max_side_colour: float = 0.5

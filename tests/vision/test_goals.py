@@ -407,6 +407,17 @@ def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):
     assert post.accepted and post.behind and post.foot == 48
 
 
+def test_a_post_seen_through_a_goals_net_stands_behind_that_goal(pipeline):
+    """``crowd=2``: the neighbouring field's goal, seen through this goal's net over its back,
+    ends in the air as a post behind a person does; the net's white mesh crosses it."""
+    image = behind_a_person()
+    image[5:36:4, 30:56] = WHITE  # the mesh's strings, every fourth row
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 <= 40 and c.x1 >= 45)
+    assert post.rejected_by == "min_carpet" and not post.behind
+    assert post.foot == 71 and post.surround == 0.0  # all else as behind a person
+
+
 def test_with_the_pose_a_post_behind_something_is_placed_by_its_top(pipeline):
     # From 0.5 m up, tilted down 0.2 rad, the post's top (row 5) at the crossbar's height puts
     # its foot 3.7 m away, seen at row 48: below the carpet's far edge and above row 71, where

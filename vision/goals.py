@@ -423,9 +423,10 @@ def stands_behind(
     in front of a goal ends the post's columns in the air, above the carpet's far edge, with
     the thing in front below them (on real frames of RoboCup 2009 most of the goals missed).
 
-    Below such a post, the carpet (``_CARPET_RUN`` rows of ``field`` or ``base_colours``
-    starting on ``field``: robots and shirts in front are white, a line beyond the carpet's
-    start is not) begins where the thing in front stands, the median row over its columns: more
+    Below such a post, the carpet begins where the thing in front stands: per column, the
+    first run of ``_CARPET_RUN`` rows that starts on ``field`` and goes on over ``field`` or
+    ``base_colours`` (no run starts on white, which robots and shirts in front show; a line
+    just past the carpet's start does not break one), the median row over its columns: more
     than ``least_hidden`` rows below its visible end (the rows ``min_carpet`` looked through),
     no further than ``reach`` times its visible height (some two fifths of the post in view),
     and at least ``min_sink`` rows below the carpet's far edge, for the thing in front stands
@@ -436,10 +437,10 @@ def stands_behind(
     its height above and below, the post itself left out), where a stand, a leg in jeans or
     a robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
     around most posts, 0.09-0.55 around every such patch that passed the rest). And no goal's
-    net is in front of it: at most ``max_mesh`` of its own box is the line's white (``base``
-    but not ``field``), where the neighbouring field's goal seen through this goal's net, over
-    its back, is crossed by the mesh (0.11-0.14 in the simulator's ``crowd=2``; posts behind
-    people on those frames 0.05 at most).
+    net is in front of it: at most ``max_mesh`` of its own box is the line's white
+    (``base_colours`` but not ``field``), where the neighbouring field's goal seen through
+    this goal's net, over its back, is crossed by the mesh (0.11-0.14 in the simulator's
+    ``crowd=2``; posts behind people on those frames 0.05 at most).
 
     The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
     measured, or no carpet found). ``feet`` and ``buffer`` are scratch of at least the

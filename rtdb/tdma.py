@@ -71,11 +71,16 @@ class Round:
     def since_slot_ns(self, agent: int, now_ns: int) -> int:
         """How long ago ``agent``'s latest slot began, as this agent's round places it: the
         time a frame heard now spent between being sent and arriving (0 for an agent not yet
-        in the slots)."""
+        in the slots).
+
+        A frame read later than its slot's length after it began (a receiver or a network
+        busy for that long) still spent that long: up to half a round it counts whole. Read
+        in the round's second half, it was sent a little before its slot as this agent
+        places it (the two rounds' phases are not yet one): no time in flight."""
         if agent not in self.active(now_ns):
             return 0
         since = (now_ns - self.slot_ns(agent, now_ns)) % self.period_ns
-        return since if since < self.period_ns // len(self.active(now_ns)) else 0
+        return since if since < self.period_ns // 2 else 0
 
     def heard(self, agent: int, at_ns: int) -> None:
         """A frame from ``agent`` arrived at ``at_ns`` (sent at its slot's start)."""

@@ -80,3 +80,18 @@ def test_a_fifth_of_the_frames_lost_still_leaves_the_slots_apart():
     sends, _ = run_team([1, 2, 3, 4], 80, drop=0.2, seed=3)
     gaps = gaps_in(sends, 50 * PERIOD, 80 * PERIOD)
     assert gaps.min() > 20 * MS and np.abs(gaps - PERIOD / 4).max() < 2 * MS
+
+
+def test_a_frame_read_late_counts_all_its_time_in_flight():
+    """A frame read past its sender's slot (the receiver busy for 20 ms of a 25 ms slot, four
+    agents in a round of 100 ms) spent those 20 ms and more: its records are that much older.
+    One read just before the sender's slot as this agent places it was sent early: none."""
+    me = Round(1, PERIOD, start_ns=0)
+    for sender in (2, 3, 4):
+        me.heard(sender, 0)
+    slot = me.slot_ns(3, 0)  # agent 3's slot begins half a round in: 50 ms
+    assert slot == 50 * MS
+    assert me.since_slot_ns(3, slot + 2 * MS) == 2 * MS
+    assert me.since_slot_ns(3, slot + 30 * MS) == 30 * MS  # past its 25 ms slot
+    assert me.since_slot_ns(3, slot - 2 * MS) == 0  # sent a little early
+    assert me.since_slot_ns(5, slot) == 0  # not in the round

@@ -181,7 +181,7 @@ def test_a_handler_before_a_post_hides_its_foot_and_the_post_stays_a_post():
             truth = frame.truth
             left = next(p for p in truth.posts if (p.goal, p.side) == ("yellow", "left"))
             u, v = (round(c) for c in left.base_px)
-            if 0 <= u < 640:  # the post is in view; just above its foot, the handler's back
+            if 0 <= u < 640 and 2 <= v < 482:  # its foot in view: just above, the handler
                 hidden += truth.material[v - 2, u] == Material.SHIRT
             ev = ev or Evaluation(truth.scenario)
             detections = pipeline.process(frame.yuyv, truth.camera_pose)

@@ -392,9 +392,10 @@ def judge_groups(
         paired[k] = far_end or hidden_foot
         # (one the image's side edge cuts has no width nor surroundings to tell it from a
         # poster on the wall)
-        side_cut = rows[k, _X0] <= 0 or rows[k, _X1] >= w - 1
         behind[k] = (
-            only_carpet and not (cut or side_cut) and height >= behind_min_elongation * width
+            only_carpet
+            and not (cut or _cut_by_side(rows, k, w))
+            and height >= behind_min_elongation * width
         )
 
 
@@ -501,6 +502,14 @@ def surround(index: np.ndarray, row: np.ndarray, colour: int) -> float:
             if index[y, c] & colour:
                 held += 1
     return held / total if total else 1.0
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _cut_by_side(rows: np.ndarray, k: int, w: int) -> bool:
+    """Whether group ``k`` touches the left or right edge of an image ``w`` columns wide
+    (its width, and what lies beside it, are then not all in view)."""
+    cut: bool = rows[k, _X0] <= 0 or rows[k, _X1] >= w - 1
+    return cut
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -1262,7 +1271,7 @@ def _place_posts(
                 if behind[k] and not (on_carpet and row_of_foot <= rows[k, _FOOT] + foot_tolerance):
                     failed[k], behind[k] = _MIN_CARPET, False
         width = rows[k, _X1] - rows[k, _X0] + 1
-        side_cut = rows[k, _X0] <= 0 or rows[k, _X1] >= w - 1
+        side_cut = _cut_by_side(rows, k, w)
         # (a tolerance of 0, which a profile may set, lets no width pass: numpy's inf)
         least = expected[k] / width_tolerance - 1.0 if width_tolerance > 0 else math.inf
         within = least <= width <= expected[k] * width_tolerance + 1.0

@@ -885,15 +885,8 @@ class GoalDetector:
         self.field = field
         self.base_mask = base
         self._masks = np.array(list(colours.values()), dtype=np.int64)
-        k = len(colours)
         self._runs = np.empty((5, 0), dtype=np.int32)
         self._measured = np.empty((MAX_GROUPS, _ROW), dtype=np.float64)
-        self._rows = np.empty((k, MAX_GROUPS, _ROW), dtype=np.float64)
-        self._joined = np.empty((k, MAX_GROUPS), dtype=np.bool_)
-        self._behind = np.empty((k, MAX_GROUPS), dtype=np.bool_)
-        self._failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
-        self._paired = np.empty((k, MAX_GROUPS), dtype=np.bool_)
-        self._counts = np.empty((k, 2), dtype=np.int64)
         self._limits_of: GoalRules | None = None
         self._limit_values = np.empty(len(_LIMITS), dtype=np.float64)
 
@@ -937,17 +930,25 @@ class GoalDetector:
         (``join_occluded``), whether each was accepted as standing behind something
         (``stands_behind``), the first rule each fails (an index into ``POST_RULES``, -1:
         none), whether it may still be a post in a pair (only ``with_pose``), and how many may
-        be posts. Arrays of their own: the detector's buffers are the next frame's."""
+        be posts."""
         r = self.rules
         if self._runs.shape[1] != index.shape[1]:
             self._runs = np.empty((5, index.shape[1]), dtype=np.int32)
+        # The frame's results in arrays of their own, handed out as views (the candidates read
+        # them after the next frame has come): a few allocations, not a copy of each.
+        k = len(self.colours)
+        rows = np.empty((k, MAX_GROUPS, _ROW), dtype=np.float64)
+        flags = np.empty((3, k, MAX_GROUPS), dtype=np.bool_)
+        joined, paired, behind = flags
+        failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
+        counts = np.empty((k, 2), dtype=np.int64)
         find_candidates(
             index,
             *as_words(index),
             self._masks,
             self.field,
             self.base_mask,
-            boundary.astype(np.float64, copy=False),
+            boundary,
             r.max_gap,
             r.min_run,
             r.edge_margin,
@@ -956,23 +957,16 @@ class GoalDetector:
             with_pose,
             self._runs,
             self._measured,
-            self._rows,
-            self._joined,
-            self._failed,
-            self._paired,
-            self._behind,
-            self._counts,
+            rows,
+            joined,
+            failed,
+            paired,
+            behind,
+            counts,
         )
         return [
-            (
-                self._rows[c, :m].copy(),
-                self._joined[c, :m].copy(),
-                self._behind[c, :m].copy(),
-                self._failed[c, :m].copy(),
-                self._paired[c, :m].copy(),
-                possible,
-            )
-            for c, (m, possible) in enumerate(self._counts.tolist())
+            (rows[c, :m], joined[c, :m], behind[c, :m], failed[c, :m], paired[c, :m], possible)
+            for c, (m, possible) in enumerate(counts.tolist())
         ]
 
     def _limits(self) -> np.ndarray:

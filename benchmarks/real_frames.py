@@ -195,7 +195,8 @@ def main(argv: list[str] | None = None) -> int:
         "--save",
         type=Path,
         metavar="DIR",
-        help="write each field's calibration to DIR/FIELD.toml (for vision eval --config)",
+        help="write each field's calibration to DIR/FIELD.toml and its auto: all proposal to "
+        "DIR/FIELD-auto.toml (for vision eval --config)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
@@ -229,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
             if auto is not None:
                 config, file, found = auto
                 found_by_auto[name] = {"frame": file, **found}
+                if args.save is not None:
+                    save_config(config, args.save / f"{name}-auto.toml")
                 rows.append(
                     row(
                         f"field {name}, auto: all on one frame",

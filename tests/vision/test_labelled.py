@@ -10,7 +10,7 @@ import pytest
 import hal
 from vision.cli import main
 from vision.colorspace import rgb_to_yuyv, yuyv_to_rgb
-from vision.config import default_config
+from vision.config import default_config, load_config
 
 
 def _labels(frames):
@@ -272,9 +272,13 @@ def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path,
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    assert module.main([str(tmp_path), "--json"]) == 0
+    assert module.main([str(tmp_path), "--json", "--save", str(tmp_path / "cal")]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert [r["row"].split(",")[0] for r in rows] == ["field A", "field B", "field B", "all fields"]
+    # each field's calibration kept, as vision eval --config reads it (no auto: all row here:
+    # no frame shows a goal, so no proposal is kept either)
+    assert sorted(p.name for p in (tmp_path / "cal").iterdir()) == ["A.toml", "B.toml"]
+    assert load_config(tmp_path / "cal" / "A.toml").colour("orange") is not None
     own = rows[0]
     assert own["steps"][0].startswith("auto: field") and own["steps"][1].startswith("auto: white")
     assert any(s.startswith("auto: ball") for s in own["steps"])

@@ -141,11 +141,14 @@ class OpenCvPipeline:
             if area < p.ball.min_area or max(bw / bh, bh / bw) > p.ball.max_aspect:
                 continue
             cx, cy = cents[i]
-            if cy < boundary[int(cx)] - p.ball.boundary_margin:
+            edge, radius = boundary[int(cx)], max(bw, bh) / 2
+            if cy < edge - p.ball.boundary_margin:
+                continue
+            if cy - edge > p.ball.max_radii_below_edge * radius:
                 continue
             d = np.hypot(cx - w / 2, cy - h)
             if d < best:
-                best, ball = d, (cx, cy, max(bw, bh) / 2)
+                best, ball = d, (cx, cy, radius)
         goals = []
         g = p.goal
         base_mask = np.zeros_like(green)

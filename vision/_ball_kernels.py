@@ -15,7 +15,7 @@ import numpy as np
 AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
 # Columns of the per-candidate measurements (FAILED: the index of the first rule failed in
 # vision.ball.RULES, -1 for none).
-CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, FAILED = range(11)
+CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, BELOW, FAILED = range(12)
 #: How far past the ball's edge (px, plus 0.3 of the radius) the outer background ring lies:
 #: beyond the 2 to 4 px over which real frames blur a ball into what it lies on.
 FAR_RING_PX = 3.0
@@ -364,6 +364,12 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, out,
         far_bg, _, _ = _ring(index, cx, cy, r + FAR_RING_PX + 0.3 * r, colour, background, reject)
         bg = max(bg, far_bg)
         column = min(max(round(cx), 0), boundary.size - 1)
+        # How many of its radii the centre lies below the carpet's far edge: a ball on the
+        # ground is never more than the camera's height over the ball's radius below the
+        # horizon, which lies above that edge (vision.ball, step 5). Where the carpet reaches
+        # the top row, the horizon may be out of view or something green above it: no check.
+        below = (cy - boundary[column]) / r
+        edge_seen = boundary[column] > 0.0
         failed = -1
         if max(bw / bh, bh / bw) > limits[0]:
             failed = 0
@@ -383,10 +389,12 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, out,
             failed = 7
         elif cy < boundary[column] - limits[8]:
             failed = 8
+        elif edge_seen and below > limits[9]:
+            failed = 9
         row = out[m]
         row[CX], row[CY], row[R] = cx, cy, r
         row[FILL], row[VISIBLE], row[OVERHANG], row[ROUND] = fill, visible, overhang, roundness
-        row[BG], row[RJ], row[OWN], row[FAILED] = bg, rj, own, failed
+        row[BG], row[RJ], row[OWN], row[BELOW], row[FAILED] = bg, rj, own, below, failed
         kept[m] = i
         m += 1
     return m

@@ -27,8 +27,15 @@ line with the robot's own white toes and red shell below it. So here:
    in front of (carpet, line: the ``background`` colours), little of what no ball touches (the
    ``reject`` colours: a red robot's shell, a red hoop), and little of its own colour (the
    circle would then be a piece of something larger and orange).
-5. **On the field**: the centre lies no more than ``boundary_margin`` above the field boundary;
-   and when the camera's pose is known, the radius is within ``size_tolerance`` of the radii a
+5. **On the field**: the centre lies no more than ``boundary_margin`` above the field boundary,
+   and no more than ``max_radii_below_edge`` of its radii below it. Seen from a camera ``H``
+   above the ground, a ball of radius ``R`` lies at most about ``(H - R) / R`` of its radii
+   below the horizon, whatever the camera's tilt (the horizon out of view, the image's top row
+   is nearer still), and the horizon lies above the carpet's far edge: no pose is needed to
+   know that a 2 px speck on the carpet just before the robot is no ball (not asked where
+   the carpet reaches the image's top row: the horizon may then be in view behind something
+   green, a wall or a banner, that the boundary took for the carpet). And when the
+   camera's pose is known, the radius is within ``size_tolerance`` of the radii a
    ball can have at that point of the image, given a pose whose pitch may be off by
    ``pose_pitch_error_deg`` (a ball far away is small; an orange box behind the goal is too
    big for a ball that far).
@@ -80,6 +87,8 @@ class BallCandidate:
     own_colour: float
     accepted: bool
     rejected_by: str = ""
+    #: How many of its radii its centre lies below the field boundary (negative: above it).
+    below_edge: float = 0.0
 
 
 #: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
@@ -93,6 +102,7 @@ RULES = (
     "max_reject",
     "max_own_colour",
     "boundary_margin",
+    "max_radii_below_edge",
     "size_tolerance",
 )
 
@@ -123,6 +133,7 @@ class BallCandidates(LazySequence[BallCandidate]):
             round(float(row[kernels.OWN]), 3),
             failed < 0,
             RULES[failed] if failed >= 0 else "",
+            round(float(row[kernels.BELOW]), 2),
         )
 
     def __repr__(self) -> str:
@@ -157,6 +168,7 @@ class BallDetector:
                 rules.max_reject,
                 rules.max_own_colour,
                 rules.boundary_margin,
+                rules.max_radii_below_edge,
             ],
             dtype=np.float64,
         )
@@ -169,7 +181,7 @@ class BallDetector:
             self._stack = np.empty(h * w, dtype=np.int32)
             self._points = np.empty((h * w, 3), dtype=np.float64)
             self._stats = np.empty((MAX_COMPONENTS, 9), dtype=np.float64)
-            self._measured = np.empty((MAX_COMPONENTS, 11), dtype=np.float64)
+            self._measured = np.empty((MAX_COMPONENTS, kernels.FAILED + 1), dtype=np.float64)
             self._kept = np.empty(MAX_COMPONENTS, dtype=np.intp)
             self._shape = shape
 

@@ -38,6 +38,7 @@ class BallRules:
     max_reject: float = 0.2
     max_own_colour: float = 0.3
     boundary_margin: float = 4.0
+    max_radii_below_edge: float = 36.0
     size_tolerance: float = 1.25
     pose_pitch_error_deg: float = 1.0
     rival_share: float = 0.5

@@ -307,10 +307,40 @@ def test_a_nearer_speck_does_not_hide_the_ball(pipeline):
     # every rule beside the ball itself
     image = field()
     disc(image, 60, 50, 6, MASK["orange"])
-    disc(image, 80, 105, 1.8, MASK["orange"])  # a speck near the bottom middle
+    disc(image, 80, 80, 1.8, MASK["orange"])  # a speck nearer the bottom middle
     d = pipeline.process(synthetic_yuyv(image))
     assert sum(c.accepted for c in d.ball_candidates) == 2
     assert math.dist(d.ball.centre, (60, 50)) < 1.0
+
+
+def test_a_speck_too_small_for_how_near_it_lies_is_not_a_ball(pipeline):
+    # On real frames of RoboCup 2009 a red cable's pieces on the near carpet, 2 px across,
+    # passed every other rule: a ball that far below the carpet's far edge is near the robot
+    # and far bigger (no pose needed: a ball lies at most the camera's height over its radius
+    # of its radii below the horizon, which lies above that edge).
+    image = field()
+    image[:20] = MASK["green"]
+    image[:5] = 0  # the carpet's far edge at row 5
+    disc(image, 80, 110, 1.8, MASK["orange"])
+    d = pipeline.process(synthetic_yuyv(image))
+    (speck,) = d.ball_candidates
+    assert d.ball is None and speck.rejected_by == "max_radii_below_edge"
+    assert speck.below_edge > 36
+    ball = image.copy()
+    disc(ball, 80, 110, 6, MASK["orange"])  # a ball there: 16 of its radii below the edge
+    d = pipeline.process(synthetic_yuyv(ball))
+    (found,) = d.ball_candidates
+    assert d.ball is not None and found.accepted and 14 < found.below_edge < 18
+    far = field()
+    far[:20] = MASK["green"]
+    far[:5] = 0
+    disc(far, 80, 40, 1.8, MASK["orange"])  # the same speck far away: a ball's size there
+    assert pipeline.process(synthetic_yuyv(far)).ball is not None
+    # Where the carpet reaches the image's top row, the horizon may be in view behind a green
+    # wall the boundary took for the carpet: the rule cannot tell, and asks nothing.
+    walled = np.full_like(image, MASK["green"])
+    disc(walled, 80, 110, 1.8, MASK["orange"])
+    assert pipeline.process(synthetic_yuyv(walled)).ball is not None
 
 
 def test_a_slow_first_frame_says_once_that_the_kernels_are_compiling(monkeypatch, caplog):

@@ -48,6 +48,7 @@ def _ball_measures(c: Any) -> dict[str, Any]:
         "background": c.background,
         "reject": c.reject,
         "own_colour": c.own_colour,
+        "below_edge": c.below_edge,
     }
 
 

@@ -3,10 +3,13 @@ the simulator's harder sensor (nao-v3), against its ground truth and the hand-ma
 
 from __future__ import annotations
 
+import colorsys
+
 import numpy as np
 import pytest
 
 import hal
+from vision.colorspace import rgb_to_yuyv
 from vision.config import ColourClass, default_config
 from vision.serve import class_ranges as ct
 
@@ -53,6 +56,47 @@ def test_the_margins_stop_before_the_pixels_of_another_object():
     assert not grown.contains(post).any()
     assert grown.hue[0] < 27 and grown.saturation == (180, 225)  # margins where nothing is
     assert grown.hue[1] < 35
+
+
+def _hsv_patch(image, rows, columns, hsv, rng):
+    """Paint ``image[rows, columns]`` (RGB) with noisy pixels around ``hsv`` (degrees, 0-255)."""
+    for y in range(*rows):
+        for x in range(*columns):
+            h, s, v = rng.normal(hsv, (2, 4, 4))
+            rgb = colorsys.hsv_to_rgb(h % 360 / 360, min(max(s, 0), 255) / 255, v / 255)
+            image[y, x] = [round(255 * c) for c in rgb]
+
+
+def _tinted_frame():
+    image = np.zeros((120, 160, 3), np.uint8)
+    image[:] = [round(255 * c) for c in colorsys.hsv_to_rgb(185 / 360, 170 / 255, 110 / 255)]
+    image[:30] = (25, 20, 40)  # the dark hall above a teal carpet
+    return image
+
+
+def test_a_region_on_one_post_grows_to_the_venues_darker_posts_but_not_to_what_is_beside():
+    # A rectangle dragged inside a lit post; the far goal's post is the same paint in the
+    # shade. On real frames of RoboCup 2009 the margins alone left most of such a post out of
+    # the class (1-2 columns of it seen); grown as far as nothing else in the frame comes in,
+    # the class holds it, and stops short of a greyer patch (stands, a shirt) in the frame.
+    rng = np.random.default_rng(4)
+    lit = _tinted_frame()
+    _hsv_patch(lit, (10, 90), (30, 40), (60, 150, 150), rng)
+    _hsv_patch(lit, (40, 60), (70, 100), (60, 116, 150), rng)  # greyer, beside
+    shade = _tinted_frame()
+    _hsv_patch(shade, (10, 70), (120, 126), (60, 150, 128), rng)  # the far post, darker
+    lit_yuyv = rgb_to_yuyv(lit)
+    lit_hsv, shade_hsv = ct.frame_yuv_hsv(lit_yuyv)[1], ct.frame_yuv_hsv(rgb_to_yuyv(shade))[1]
+    yellow = default_config().colour("yellow")
+    margins_only = ct.class_from_pixels(yellow, lit_hsv[20:80, 32:38])
+    grown = ct.class_from_region(lit_yuyv, yellow, [32, 20, 37, 79])
+    far_post = shade_hsv[10:70, 120:126]
+    assert margins_only.contains(far_post).mean() < 0.3
+    assert grown.contains(far_post).mean() > 0.85
+    assert grown.contains(lit_hsv[40:60, 70:100]).mean() < 0.02
+    # the saturation stopped before the greyer patch, short of its full growth
+    assert grown.saturation[0] > margins_only.saturation[0] - ct.SV_MARGIN
+    assert not grown.contains(lit_hsv[35:, :20]).any()  # nor the carpet
 
 
 @pytest.fixture(scope="module")

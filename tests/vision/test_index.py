@@ -15,7 +15,7 @@ from vision.index_image import (
     palette,
     subsampling,
 )
-from vision.lut import LUT_SIZE
+from vision.lut import LUT_BITS, LUT_SIZE
 
 
 def identity_lut():
@@ -38,6 +38,23 @@ def test_lut_is_indexed_by_y_u_v():
     assert index_image(yuyv, lut).tolist() == [[5]]
     full = index_image_full(np.array([[50, 60, 50, 70]], dtype=np.uint8), lut)
     assert full.tolist() == [[5, 5]]
+
+
+@pytest.mark.parametrize("bits", LUT_BITS)
+def test_every_pixel_is_looked_up_with_its_own_luma_and_its_macropixels_chroma(bits):
+    # the plain reading of a YUYV frame at full resolution, against any table size: pixel x
+    # has luma Y0 or Y1 of macropixel x // 2, and that macropixel's U and V
+    rng = np.random.default_rng(bits)
+    yuyv = rng.integers(0, 256, size=(6, 40), dtype=np.uint8)
+    lut = rng.integers(0, 256, size=1 << (3 * bits), dtype=np.uint8)
+    s = 8 - bits
+    luma = yuyv[:, 0::2].astype(np.int64) >> s
+    u = np.repeat(yuyv[:, 1::4], 2, axis=1).astype(np.int64) >> s
+    v = np.repeat(yuyv[:, 3::4], 2, axis=1).astype(np.int64) >> s
+    expected = lut[(luma << (2 * bits)) | (u << bits) | v]
+    assert np.array_equal(index_image_full(yuyv, lut), expected)
+    half = index_image(yuyv, lut)  # every other row, each macropixel's first luma
+    assert np.array_equal(half, expected[0::2, 0::2])
 
 
 def test_bad_shapes_are_refused_with_the_expected_form():

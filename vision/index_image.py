@@ -73,8 +73,9 @@ def _coarse_shifts(bits: int) -> tuple[np.uint32, ...]:
 @numba.njit(cache=True, boundscheck=False)
 def _full(words, lut, out):
     # Each macropixel read as one word, as _subsampled does, and both its lumas looked up with
-    # its chroma: on real 320x240 frames 0.060 ms a frame against 0.082 reading its four
-    # bytes one by one (benchmarks/vision_pipeline.py times the stage).
+    # its chroma: the kernel alone, on 980 distinct real 320x240 buffers, 0.068 ms a frame
+    # against 0.088 reading its four bytes one by one. (In benchmarks/vision_pipeline.py the
+    # full table's cache misses, between the other stages' work, hide the difference.)
     rows, cols = out.shape
     for r in range(rows):
         src = words[r]

@@ -316,8 +316,8 @@ def test_a_nearer_speck_does_not_hide_the_ball(pipeline):
 def test_a_speck_too_small_for_how_near_it_lies_is_not_a_ball(pipeline):
     # On real frames of RoboCup 2009 a red cable's pieces on the near carpet, 2 px across,
     # passed every other rule: a ball that far below the carpet's far edge is near the robot
-    # and far bigger (no pose needed: a ball lies at most the camera's height over its radius
-    # of its radii below the horizon, which lies above that edge).
+    # and far bigger (no pose needed: from a camera H above the ground a ball of radius R lies
+    # at most (H - R) / R of its radii below the horizon, which lies above that edge).
     image = field()
     image[:20] = MASK["green"]
     image[:5] = 0  # the carpet's far edge at row 5

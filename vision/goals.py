@@ -184,10 +184,11 @@ def column_runs(
             tops[x], bottoms[x] = start[x], last[x]
 
 
-#: Columns of ``measure_groups``'s rows; ``_FOOT`` and ``_SURROUND`` are measured only on the
-#: few candidates whose foot may be hidden (``hidden_foot``), -1 on the others.
+#: Columns of ``measure_groups``'s rows; ``_FOOT`` is measured only on the candidates
+#: ``stands_behind`` looks at, ``_SURROUND`` on those and on the accepted (``find_candidates``),
+#: -1 on the others.
 _X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND = range(10)
-_ROW = 10
+_ROW = _SURROUND + 1
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -1030,7 +1031,6 @@ class GoalDetector:
             intrinsics.focal_px,
             intrinsics.cx,
             intrinsics.cy,
-            float(r.min_sink - r.hidden_foot_margin),
             float(r.min_sink),
             float(r.hidden_foot_margin),
             float(r.width_tolerance),
@@ -1187,9 +1187,8 @@ def _place_posts(
     focal: float,
     cx: float,
     cy: float,
-    foot_margin: float,
     min_sink: float,
-    foot_tolerance: float,
+    hidden_foot_margin: float,
     width_tolerance: float,
     w: int,
     ground: np.ndarray,
@@ -1205,12 +1204,12 @@ def _place_posts(
     horizon). A row ``from_top`` (a post whose foot something in front may hide) is placed by
     its top instead: where its ray meets the plane of the post's top (the crossbar's upper
     edge), straight above the foot; its base then moves down to where that foot is seen, and
-    it stays a post in a pair only if that foot lies no more than ``foot_margin`` above the
-    carpet's far edge (the neighbouring field's goal, behind this one's, lies beyond it). A
-    row ``behind`` (accepted by ``stands_behind``) is placed so too, and fails ``min_carpet``
-    where that foot cannot be placed, lies less than ``min_sink`` below the carpet's far edge,
-    or more than ``foot_tolerance`` rows below where ``stands_behind`` found the carpet
-    beginning. Then
+    it stays a post in a pair only if that foot lies no more than ``hidden_foot_margin`` less
+    ``min_sink`` above the carpet's far edge (the neighbouring field's goal, behind this one's,
+    lies beyond it). A row ``behind`` (accepted by ``stands_behind``) is placed so too, and
+    fails ``min_carpet`` where that foot cannot be placed, lies less than ``min_sink`` below
+    the carpet's far edge, or more than ``hidden_foot_margin`` rows below where
+    ``stands_behind`` found the carpet beginning. Then
     the width rule: a row not as wide as a post where it stands (within ``width_tolerance``,
     a pixel either way; not asked where the image's side edge cuts it) fails it, and is no
     post in a pair. ``scale`` is full-resolution pixels per index pixel, ``w`` the index
@@ -1254,7 +1253,7 @@ def _place_posts(
                 up = dx * rotation[0, 2] + dy * rotation[1, 2] + dz * rotation[2, 2]
                 row_of_foot = (cy - focal * up / depth) / scale
                 rows[k, _BASE] = max(rows[k, _BASE], np.rint(row_of_foot))
-                if row_of_foot < rows[k, _EDGE] + foot_margin:
+                if row_of_foot < rows[k, _EDGE] + (min_sink - hidden_foot_margin):
                     paired[k] = False
                 # A post accepted alone behind something stands on this carpet, below its far
                 # edge (the neighbouring field's goal, behind the boards, stands beyond it),
@@ -1262,7 +1261,8 @@ def _place_posts(
                 # begins below that thing (lower, the carpet between would show it: a poster
                 # on the wall, seen over the wall).
                 on_carpet = rows[k, _EDGE] + min_sink <= row_of_foot
-                if behind[k] and not (on_carpet and row_of_foot <= rows[k, _FOOT] + foot_tolerance):
+                near = row_of_foot <= rows[k, _FOOT] + hidden_foot_margin
+                if behind[k] and not (on_carpet and near):
                     failed[k], behind[k] = _MIN_CARPET, False
         width = rows[k, _X1] - rows[k, _X0] + 1
         side_cut = _cut_by_side(rows, k, w)

@@ -101,6 +101,10 @@ class OpenCvPipeline:
 
     def __init__(self, config, profile) -> None:
         self.profile = profile
+        # the ball's own hue (vision.ball's min_core): span degrees either side of the class's
+        # upper bound
+        span = profile.ball.core_hue_span
+        self.core = ((config.colour(profile.ball.colour).hue[1] - span) % 360, 2 * span)
         self.ranges = {}
         for c in config.colours:
             lo_h, hi_h = c.hue[0] // 2, c.hue[1] // 2  # OpenCV's 8-bit hue is degrees / 2
@@ -135,7 +139,7 @@ class OpenCvPipeline:
         boundary = np.where(has, green.argmax(axis=0), h)
         ball = None
         best = np.inf
-        n, _, stats, cents = cv2.connectedComponentsWithStats(self.mask(hsv, p.ball.colour))
+        n, labels, stats, cents = cv2.connectedComponentsWithStats(self.mask(hsv, p.ball.colour))
         for i in range(1, n):
             bw, bh, area = stats[i][2:]
             if area < p.ball.min_area or max(bw / bh, bh / bw) > p.ball.max_aspect:
@@ -146,6 +150,12 @@ class OpenCvPipeline:
                 continue
             if cy - edge > p.ball.max_radii_below_edge * radius:
                 continue
+            if self.core[1] > 0:
+                x, y = stats[i][:2]
+                box = (slice(y, y + bh), slice(x, x + bw))
+                hues = 2 * hsv[box][..., 0][labels[box] == i].astype(np.int32)
+                if np.mean((hues - self.core[0]) % 360 <= self.core[1]) < p.ball.min_core:
+                    continue
             d = np.hypot(cx - w / 2, cy - h)
             if d < best:
                 best, ball = d, (cx, cy, radius)

@@ -11,11 +11,13 @@ import math
 import numba
 import numpy as np
 
+from vision.lut import entry_hsv
+
 # Columns of the component statistics.
 AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
 # Columns of the per-candidate measurements (FAILED: the index of the first rule failed in
-# vision.ball.RULES, -1 for none).
-CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, BELOW, FAILED = range(12)
+# vision.ball.RULES, -1 for none; CORE is NaN where it was not measured).
+CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, BELOW, CORE, FAILED = range(13)
 #: How far past the ball's edge (px, plus 0.3 of the radius) the outer background ring lies:
 #: beyond the 2 to 4 px over which real frames blur a ball into what it lies on.
 FAR_RING_PX = 3.0
@@ -327,13 +329,56 @@ def _ring(index, cx, cy, radius, colour, background, reject):
     return bg / seen, rj / seen, own / seen
 
 
+#: Most pixels of a candidate whose hue ``_core_share`` reads (a grid over its box).
+CORE_SAMPLES = 64.0
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _core_share(yuyv, step, index, colour, x0, y0, x1, y1, lo, span):
+    """Share of the ``colour`` pixels in a box whose hue (from the frame's own YUV, as the
+    table computes it) lies within ``span`` degrees above ``lo``; NaN when none is read.
+
+    ``step`` is the index image's subsampling (2: index pixel ``(r, c)`` is row ``2r``'s
+    macropixel ``c``; 1: pixel ``c`` of row ``r``, with its macropixel's chroma). At most
+    about ``CORE_SAMPLES`` pixels are read, on a grid, so a near ball costs no more than a
+    far one.
+    """
+    stride = max(1, int(math.sqrt((x1 - x0 + 1) * (y1 - y0 + 1) / CORE_SAMPLES)))
+    seen = 0
+    core = 0
+    for y in range(y0, y1 + 1, stride):
+        for x in range(x0, x1 + 1, stride):
+            if (index[y, x] & colour) == 0:
+                continue
+            if step == 2:
+                row = yuyv[2 * y]
+                at = 4 * x
+                luma = np.int64(row[at])
+            else:
+                row = yuyv[y]
+                at = 4 * (x >> 1)
+                luma = np.int64(row[at + 2 * (x & 1)])
+            hue, _, _ = entry_hsv(
+                (luma << 16) | (np.int64(row[at + 1]) << 8) | np.int64(row[at + 3])
+            )
+            seen += 1
+            if (hue - lo) % 360 <= span:
+                core += 1
+    return core / seen if seen else np.nan
+
+
 @numba.njit(cache=True)
-def measure_all(index, stats, n, points, min_area, masks, limits, boundary, out, kept):
+def measure_all(
+    index, stats, n, points, min_area, masks, limits, boundary, yuyv, step, core, out, kept
+):
     """Measure every component of at least ``min_area`` pixels and try the rules on it.
 
     ``masks``: colour, field, background, reject. ``limits``: the thresholds in ``RULES``
-    order (all but the size check, which needs the pose). ``out`` rows: the measurements, and
-    the index of the first rule failed (-1: none). Returns the number of rows written; row
+    order (all but the size check, which needs the pose). ``yuyv`` is the frame the index
+    image was made from, ``step`` its subsampling, and ``core`` the hue window (lowest hue,
+    width, degrees) of the ball's own colour, which a candidate that passed every other rule
+    is measured against (a negative width: not measured). ``out`` rows: the measurements,
+    and the index of the first rule failed (-1: none). Returns the number of rows written; row
     ``k`` of ``out`` belongs to component ``kept[k]``.
     """
     colour, field, background, reject = masks[0], masks[1], masks[2], masks[3]
@@ -391,10 +436,19 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, out,
             failed = 8
         elif edge_seen and below > limits[9]:
             failed = 9
+        share = np.nan
+        if failed < 0 and core[1] >= 0.0:
+            # Only for what passed the rest: the frame's bytes are read for a few pixels.
+            share = _core_share(
+                yuyv, step, index, colour, int(x0), int(y0), int(x1), int(y1), core[0], core[1]
+            )
+            if not share >= limits[10]:
+                failed = 10
         row = out[m]
         row[CX], row[CY], row[R] = cx, cy, r
         row[FILL], row[VISIBLE], row[OVERHANG], row[ROUND] = fill, visible, overhang, roundness
-        row[BG], row[RJ], row[OWN], row[BELOW], row[FAILED] = bg, rj, own, below, failed
+        row[BG], row[RJ], row[OWN], row[BELOW] = bg, rj, own, below
+        row[CORE], row[FAILED] = share, failed
         kept[m] = i
         m += 1
     return m

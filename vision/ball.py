@@ -39,6 +39,11 @@ line with the robot's own white toes and red shell below it. So here:
    ball can have at that point of the image, given a pose whose pitch may be off by
    ``pose_pitch_error_deg`` (a ball far away is small; an orange box behind the goal is too
    big for a ball that far).
+6. **Its own hue**: at least ``min_core`` of its pixels have a hue within ``core_hue_span``
+   degrees of the ball class's upper (yellow-ward) hue bound, read from the frame itself.
+   The class reaches far to the red side for the ball's shaded half, its blurred rim and the
+   chroma it shares with the carpet, and there a red robot's pads and a red shirt lie too;
+   but a ball, however small, shows its own hue on its lit part, and they never do.
 
 Of the balls left, the nearest to the robot (the bottom middle of the image) is the ball, as in
 the thesis, among those with at least ``rival_share`` of the evidence the best one has
@@ -60,7 +65,9 @@ from vision.profile import BallRules
 from vision.stages import StageSpec
 
 #: The ball stage (``vision.stages``): the ball and every candidate measured.
-BALL_STAGE = StageSpec("ball", ("index", "boundary", "pose"), ("ball_detected", "ball_candidates"))
+BALL_STAGE = StageSpec(
+    "ball", ("index", "yuyv", "boundary", "pose"), ("ball_detected", "ball_candidates")
+)
 
 #: Most components one frame is searched for (the rest are ignored, never overrun).
 MAX_COMPONENTS = 256
@@ -89,6 +96,9 @@ class BallCandidate:
     rejected_by: str = ""
     #: How many of its radii its centre lies below the field boundary (negative: above it).
     below_edge: float = 0.0
+    #: Share of its pixels in the ball's own hue (``min_core``); None where not measured (it
+    #: failed an earlier rule, or the frame was not given).
+    core: float | None = None
 
 
 #: The rules in the order they are tried; a candidate's ``rejected_by`` names the first it fails.
@@ -103,6 +113,7 @@ RULES = (
     "max_own_colour",
     "boundary_margin",
     "max_radii_below_edge",
+    "min_core",
     "size_tolerance",
 )
 
@@ -134,6 +145,7 @@ class BallCandidates(LazySequence[BallCandidate]):
             failed < 0,
             RULES[failed] if failed >= 0 else "",
             round(float(row[kernels.BELOW]), 2),
+            None if math.isnan(row[kernels.CORE]) else round(float(row[kernels.CORE]), 3),
         )
 
     def __repr__(self) -> str:
@@ -150,12 +162,28 @@ class BallDetector:
     colour, background, reject, field : int
         Index-image masks of the ball's colour, of what it lies on, of what it never touches,
         and of the carpet.
+    hue : tuple of int, optional
+        The ball class's hue range ``(low, high)``, degrees (``low > high`` wraps through 0),
+        for the ``min_core`` rule; without it, or with ``core_hue_span`` 0, no such rule.
     """
 
     def __init__(
-        self, rules: BallRules, colour: int, background: int, reject: int, field: int
+        self,
+        rules: BallRules,
+        colour: int,
+        background: int,
+        reject: int,
+        field: int,
+        hue: tuple[int, int] | None = None,
     ) -> None:
         self.rules = rules
+        # The hue window of the ball's own colour: from span degrees below the class's upper
+        # bound to as far above it (a coarse table's cell may hold a pixel a little beyond).
+        span = float(rules.core_hue_span)
+        self._core = np.array(
+            [(hue[1] - span) % 360.0, 2.0 * span] if hue is not None and span > 0 else [0, -1],
+            dtype=np.float64,
+        )
         self._masks = np.array([colour, field, background, reject], dtype=np.int64)
         self._limits = np.array(
             [
@@ -169,6 +197,7 @@ class BallDetector:
                 rules.max_own_colour,
                 rules.boundary_margin,
                 rules.max_radii_below_edge,
+                rules.min_core,
             ],
             dtype=np.float64,
         )
@@ -192,6 +221,7 @@ class BallDetector:
         pose: CameraPose | None = None,
         intrinsics: Intrinsics | None = None,
         ball_radius_m: float = 0.0325,
+        yuyv: np.ndarray | None = None,
     ) -> tuple[BallCandidate | None, BallCandidates]:
         """The ball and every candidate measured, in index-image pixels.
 
@@ -207,9 +237,24 @@ class BallDetector:
         intrinsics : Intrinsics, optional
         ball_radius_m : float
             The ball's radius, metres.
+        yuyv : numpy.ndarray, optional
+            The frame ``index`` was made from (``(h, 2w)`` or ``(2h, 4w)`` bytes: every pixel
+            or subsampled), whose hues the ``min_core`` rule reads; without it that rule is
+            not asked.
         """
         rules = self.rules
         self._buffers(index.shape)
+        core, step = self._core, 1
+        if yuyv is None:
+            core, yuyv = _NO_CORE, index
+        else:
+            h, w = index.shape
+            step = yuyv.shape[0] // max(h, 1)
+            if step not in (1, 2) or yuyv.ndim != 2 or yuyv.shape[1] // (2 * step) != w:
+                raise ValueError(
+                    f"a YUYV frame of shape {yuyv.shape} is not the frame of an index image of "
+                    f"shape {index.shape}"
+                )
         n, _ = kernels.components(
             index,
             kernels.words(index),
@@ -233,6 +278,9 @@ class BallDetector:
             self._masks,
             self._limits,
             boundary,
+            yuyv,
+            step,
+            core,
             self._measured,
             self._kept,
         )
@@ -282,6 +330,10 @@ class BallDetector:
             if d < best_d:
                 best, best_d = k, d
         return best
+
+
+#: The hue window of a detector asked without the frame: no ``min_core`` rule.
+_NO_CORE = np.array([0.0, -1.0])
 
 
 def evidence(row: np.ndarray, area: float) -> float:

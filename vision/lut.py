@@ -65,7 +65,7 @@ def _byte(x):
 
 
 @numba.njit(cache=True, inline="always")
-def _hsv(index):
+def entry_hsv(index):
     """HSV (degrees, 0..255, 0..255) of LUT entry ``index``, as vision.colorspace computes."""
     y = np.float32(index >> 16)
     u = np.float32((index >> 8) & 0xFF) - _F128
@@ -96,14 +96,14 @@ def _hsv(index):
 @numba.njit(cache=True)
 def _build(lut, hue_bits, sat_bits, val_bits):
     for index in range(lut.size):
-        h, s, v = _hsv(index)
+        h, s, v = entry_hsv(index)
         lut[index] = hue_bits[h] & sat_bits[s] & val_bits[v]
 
 
 @numba.njit(cache=True)
 def _hsv_table(h_out, s_out, v_out):
     for index in range(h_out.size):
-        h, s, v = _hsv(index)
+        h, s, v = entry_hsv(index)
         h_out[index] = h
         s_out[index] = s
         v_out[index] = v

@@ -14,7 +14,7 @@ index_image        yuyv                         index
 field_boundary     index                        boundary
 scan_horizontal    index                        horizontal
 scan_vertical      index                        vertical
-ball               index, boundary, pose        ball_detected, ball_candidates
+ball               index, yuyv, boundary, pose  ball_detected, ball_candidates
 goals              index, boundary, pose        goals, post_candidates
 line_points        horizontal, vertical,        line_points
                    boundary
@@ -165,6 +165,7 @@ class Pipeline:
             self._masks(p.ball.background),
             self._masks(p.ball.reject),
             self._field,
+            config.colour(p.ball.colour).hue,
         )
         self._goal = GoalDetector(
             p.goal,
@@ -286,7 +287,7 @@ class Pipeline:
 
     def _find_ball(self, d: Mapping[str, Any]) -> dict[str, Any]:
         found, candidates = self._ball.detect(
-            d["index"], d["boundary"], d["pose"], self.intrinsics, BALL_RADIUS_M
+            d["index"], d["boundary"], d["pose"], self.intrinsics, BALL_RADIUS_M, d["yuyv"]
         )
         ball = None if found is None else Ball(found.centre, found.radius, found.area)
         return {"ball_detected": ball, "ball_candidates": candidates}

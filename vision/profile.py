@@ -39,6 +39,8 @@ class BallRules:
     max_own_colour: float = 0.3
     boundary_margin: float = 4.0
     max_radii_below_edge: float = 36.0
+    core_hue_span: float = 38.0
+    min_core: float = 0.25
     size_tolerance: float = 1.25
     pose_pitch_error_deg: float = 1.0
     rival_share: float = 0.5

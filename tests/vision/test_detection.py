@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import colorsys
 import dataclasses
 import math
 
 import numpy as np
 import pytest
 
+from vision.ball import BallDetector
 from vision.ball_position import ground_position
 from vision.clusters import blobs_from
+from vision.colorspace import rgb_to_yuyv
 from vision.config import default_config
 from vision.errors import ConfigError, VisionError
 from vision.pipeline import Pipeline
@@ -31,7 +34,12 @@ def synthetic_yuyv(index_like: np.ndarray) -> np.ndarray:
 
 #: The packaged profile for the synthetic frames: 2x the size of their index images, so they
 #: are subsampled as a 640x480 frame is (a frame this small would be classified at every pixel).
-SUBSAMPLED = dataclasses.replace(load_profile("nao-soccer"), index_width=160)
+#: Their luma is a mask, not a colour, so no hue is asked of a ball (``min_core``: tested on
+#: frames of real colours below).
+_PACKAGED = load_profile("nao-soccer")
+SUBSAMPLED = dataclasses.replace(
+    _PACKAGED, index_width=160, ball=dataclasses.replace(_PACKAGED.ball, core_hue_span=0.0)
+)
 
 
 def mask_lut() -> np.ndarray:
@@ -341,6 +349,79 @@ def test_a_speck_too_small_for_how_near_it_lies_is_not_a_ball(pipeline):
     walled = np.full_like(image, MASK["green"])
     disc(walled, 80, 110, 1.8, MASK["orange"])
     assert pipeline.process(synthetic_yuyv(walled)).ball is not None
+
+
+def _hsv_frame(h=240, w=320) -> np.ndarray:
+    """A teal-cast field in RGB: the carpet from row 40 down, a dark hall above it."""
+    rgb = np.empty((h, w, 3), dtype=np.uint8)
+    rgb[:] = _rgb(200, 0.2, 0.25)
+    rgb[40:] = _rgb(175, 0.5, 0.45)
+    return rgb
+
+
+def _rgb(hue: float, s: float, v: float) -> tuple[int, ...]:
+    return tuple(round(255 * c) for c in colorsys.hsv_to_rgb((hue % 360) / 360, s, v))
+
+
+def _paint_disc(rgb, cx, cy, r, colour, above=None):
+    """A disc of ``colour``; only its rows above row ``above``, if given."""
+    yy, xx = np.mgrid[: rgb.shape[0], : rgb.shape[1]]
+    inside = (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
+    if above is not None:
+        inside[above:] = False
+    rgb[inside] = colour
+
+
+def test_a_red_robot_part_of_the_balls_class_but_not_its_hue_is_not_a_ball():
+    # On real frames of RoboCup 2009 the clicked ball class reached from 21 down to -55
+    # degrees of hue (a small ball's shaded half and blurred rim, seen through a teal cast),
+    # and red robot parts, pads and knees against white shells, lay in it at -25 to -50:
+    # ball-sized, round, on carpet and white, they passed every other rule. A ball, however
+    # small, shows its own hue on its lit part: there at least a quarter of its pixels lie
+    # within 38 degrees of the class's upper bound; those parts had none.
+    config = dataclasses.replace(
+        CONFIG,
+        colours=tuple(
+            {
+                "orange": dataclasses.replace(
+                    c, hue=(305, 21), saturation=(37, 147), value=(69, 137)
+                ),
+                "green": dataclasses.replace(
+                    c, hue=(150, 200), saturation=(60, 255), value=(40, 255)
+                ),
+                "white": dataclasses.replace(c, hue=(0, 359), saturation=(0, 50), value=(150, 255)),
+            }.get(c.name, c)
+            for c in CONFIG.colours
+        ),
+    )
+    rgb = _hsv_frame()
+    _paint_disc(rgb, 100, 150, 8, _rgb(-35, 0.35, 0.35))  # the ball: its shaded lower half...
+    _paint_disc(rgb, 100, 146, 8, _rgb(5, 0.45, 0.45), above=150)  # ...its lit top
+    _paint_disc(rgb, 240, 120, 3, _rgb(-35, 0.35, 0.35))  # a far ball, only its top lit
+    _paint_disc(rgb, 240, 119, 3, _rgb(5, 0.45, 0.45), above=119)
+    rgb[150:200, 160:200] = _rgb(190, 0.1, 0.8)  # a robot's white shell, on the carpet...
+    _paint_disc(rgb, 180, 205, 6, _rgb(-38, 0.45, 0.4))  # ...and its red knee pad below it
+    yuyv = rgb_to_yuyv(rgb)
+    d = Pipeline(config, track=False).process(yuyv)
+    by_place = {round(c.centre[0] / 20): c for c in d.ball_candidates}
+    ball, far, pad = by_place[5], by_place[12], by_place[9]
+    assert ball.accepted and ball.core > 0.4
+    assert far.accepted and far.core >= 0.25
+    assert pad.rejected_by == "min_core" and pad.core < 0.1
+    assert d.ball is not None and math.dist(d.ball.centre, ball.centre) < 1
+    # Without the rule the pad passes every other one, and, nearer the robot, is the ball.
+    packaged = load_profile("nao-soccer")
+    off = dataclasses.replace(packaged, ball=dataclasses.replace(packaged.ball, core_hue_span=0))
+    d = Pipeline(config, off, track=False).process(yuyv)
+    assert [c.accepted for c in d.ball_candidates].count(True) == 3
+    assert math.dist(d.ball.centre, pad.centre) < 1
+    # The rule reads the frame's own bytes: a frame that is not the index image's is refused.
+    detector = BallDetector(
+        packaged.ball, MASK["orange"], MASK["green"], 0, MASK["green"], (305, 21)
+    )
+    index = np.zeros((240, 320), dtype=np.uint8)
+    with pytest.raises(ValueError, match="not the frame of an index image"):
+        detector.detect(index, np.zeros(320, np.float32), yuyv=yuyv[:, :320])
 
 
 def test_a_slow_first_frame_says_once_that_the_kernels_are_compiling(monkeypatch, caplog):

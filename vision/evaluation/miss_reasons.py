@@ -49,6 +49,7 @@ def _ball_measures(c: Any) -> dict[str, Any]:
         "reject": c.reject,
         "own_colour": c.own_colour,
         "below_edge": c.below_edge,
+        "core": c.core,
     }
 
 

@@ -91,6 +91,8 @@ def _search_pipeline(config: Config, profile: Profile, wide: dict[str, ColourCla
     for name in wide:
         wide_bits |= search.colour(name).mask
     lut[(lut & taken) != 0] &= np.uint8(~wide_bits & 0xFF)
+    # A wide class's upper hue bound is not where the ball's own hue lies: no min_core here.
+    profile = replace(profile, ball=replace(profile.ball, core_hue_span=0.0))
     return Pipeline(search, profile, lut=lut, track=False)
 
 

@@ -32,7 +32,7 @@ hall          the hall around the field: ``plain`` or ``curtains``      ``plain`
               (``hal.sim.scene.HALLS``: dark grey-green curtains and
               stands, as real frames of a competition hall showed)
 crowd         1 for a competition's clutter (``hal.sim.scene.crowd_objects``): ``0``
-              people, red cables, a red NAO's pads, the neighbouring
+              people, red cables, two red NAOs' pads, the neighbouring
               field's goal behind the yellow one; 2 for those and a
               handler crouching in front of the yellow goal's left post
               (``hal.sim.scene.handler_objects``)

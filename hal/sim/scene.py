@@ -598,9 +598,13 @@ def person_objects(x: float, y: float) -> list[SceneObject]:
     return [*legs, torso, *skin]
 
 
-def red_nao_objects(x: float, y: float) -> list[SceneObject]:
+def red_nao_objects(x: float, y: float, knees: bool = False) -> list[SceneObject]:
     """A red-team NAO as real ones look: beside the team band, round red pads on its shoulders
-    and its head's red ear covers, the ball's size and, through a teal cast, near its hue."""
+    and its head's red ear covers, the ball's size; with ``knees``, pads of the team's red on
+    its knees too. Through a teal cast the team's red lies
+    25-50 degrees of hue to the red side of the ball, inside the class a click on a real ball
+    proposes (it reaches that far for the ball's shaded half); against the white shell and the
+    carpet, such knee pads were most of the false balls on real frames of RoboCup 2009."""
     pads = [
         Sphere((x, y + side * 0.11, 0.40), 0.035, Material.ROBOT_RED, name="red-pad")
         for side in (1.0, -1.0)
@@ -609,13 +613,18 @@ def red_nao_objects(x: float, y: float) -> list[SceneObject]:
         Sphere((x, y + side * 0.07, 0.50), 0.025, Material.ROBOT_RED, name="red-pad")
         for side in (1.0, -1.0)
     ]
+    if knees:  # on the outsides of its knees, seen against the carpet beside it
+        pads += [
+            Sphere((x, y + side * 0.11, 0.17), 0.03, Material.RED_MARKER, name="red-pad")
+            for side in (1.0, -1.0)
+        ]
     return [*robot_objects(RobotPlacement(x, y, "red")), *pads]
 
 
 def crowd_objects(spl: SplField) -> list[SceneObject]:
     """What a competition puts around and on a field, as real frames of RoboCup 2009 show it
     (``sim://spl?crowd=1``): people standing at the carpet's edge and behind the yellow goal,
-    red cables lying across the carpet, a red-team NAO with its red pads, and the neighbouring
+    red cables lying across the carpet, two red-team NAOs with their red pads, and the neighbouring
     field's sky-blue goal standing on the hall's floor behind the yellow goal."""
     cx, cy = spl.carpet_half_extent
     cable = 0.006
@@ -625,6 +634,7 @@ def crowd_objects(spl: SplField) -> list[SceneObject]:
         Cylinder(0, (-1.25, cable), cable, (0.6, 2.6), Material.CABLE_RED, name="cable"),
         Cylinder(1, (1.35, cable), cable, (-cy + 0.2, -0.5), Material.CABLE_RED, name="cable"),
         *red_nao_objects(1.3, -0.35),
+        *red_nao_objects(0.9, 1.1, knees=True),
     ]
     # The neighbour's goal: posts and crossbar as this field's, on the floor beyond the carpet.
     x, centre = cx + 0.8, 1.3

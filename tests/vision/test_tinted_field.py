@@ -12,6 +12,8 @@ detectors back, with the rectangles a user drags taken from the simulator's own 
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -26,6 +28,7 @@ from vision.evaluation.scripted_calibration import (
     choose_ball_frames,
 )
 from vision.pipeline import Pipeline
+from vision.profile import load_profile
 from vision.serve.class_ranges import (
     FIELD_PERCENTILES,
     class_from_pixels,
@@ -139,7 +142,7 @@ def test_a_crowd_is_in_view():
         for _ in range(6):
             frame = camera.capture()
     material = frame.truth.material
-    for thing in (Material.JEANS, Material.SKIN, Material.CABLE_RED, Material.ROBOT_RED):
+    for thing in (Material.JEANS, Material.SKIN, Material.CABLE_RED, Material.RED_MARKER):
         assert (material == thing).sum() > 100, thing.name
     assert (material == Material.SKY_BLUE_GOAL).sum() > 500  # the field's own is behind
     assert not any(p.visible for p in frame.truth.posts if p.goal == "sky-blue")
@@ -190,3 +193,56 @@ def test_a_handler_before_a_post_hides_its_foot_and_the_post_stays_a_post():
     assert hidden >= 25
     assert seen >= 28, seen
     assert ev.figures()["goal_false_frames"] == 0
+
+
+def test_a_red_robots_pads_in_the_balls_class_are_refused_by_their_hue(tinted_calibration):
+    """On real frames of RoboCup 2009 the class a click on the ball proposes reached from 21
+    down to -55 degrees of hue and 69 of value (field A: the ball's shaded half, its blurred
+    rim), and a red NAO's knee and shoulder pads, the team's red 25-50 degrees to the red side
+    of the ball through the cast, lay in it: round, ball-sized, against the white shell and the
+    carpet, they passed every rule but the ball's own hue (``min_core``). ``crowd=1``'s red
+    NAO has such pads; with the simulator's class reaching as far, they pass every other rule
+    too, and that one refuses them while the ball stays."""
+    _, calibrated = tinted_calibration
+    ball_class = calibrated.colour("orange")
+    reaching = replace(ball_class, hue=(305, ball_class.hue[1]), value=(69, ball_class.value[1]))
+    config = replace(
+        calibrated,
+        colours=tuple(reaching if c.name == "orange" else c for c in calibrated.colours),
+    )
+    packaged = load_profile("nao-soccer")
+    without = replace(packaged, ball=replace(packaged.ball, core_hue_span=0.0))
+    pipelines = {
+        "with": Pipeline(config, track=False),
+        "without": Pipeline(config, without, track=False),
+    }
+    pads = {name: 0 for name in pipelines}
+    refused = balls = 0
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=2" + TINT + CROWD) as camera:
+        camera.apply(config.camera)
+        for _ in range(30):
+            frame = camera.capture()
+            material = frame.truth.material
+            for name, pipeline in pipelines.items():
+                found = pipeline.process(frame.yuyv)
+                for c in found.ball_candidates:
+                    x, y = (
+                        min(round(2 * v), n - 1) for v, n in zip(c.centre, (640, 480), strict=True)
+                    )
+                    on_pad = material[y, x] == Material.RED_MARKER
+                    pads[name] += on_pad and c.accepted
+                    refused += name == "with" and on_pad and c.rejected_by == "min_core"
+                balls += (
+                    name == "with"
+                    and found.ball is not None
+                    and (
+                        material[
+                            min(round(2 * found.ball.centre[1]), 479),
+                            min(round(2 * found.ball.centre[0]), 639),
+                        ]
+                        == Material.BALL
+                    )
+                )
+    assert pads["without"] >= 5, pads
+    assert pads["with"] == 0 and refused >= pads["without"], (pads, refused)
+    assert balls == 30

@@ -66,7 +66,9 @@ a place. So here, per goal colour:
    real frames of RoboCup 2009) when the carpet begins below it within ``behind_reach`` times
    its visible height, more than ``base_rows`` below it and ``behind_min_sink`` below the
    carpet's far edge (the thing in front stands on the carpet: where the carpet begins at
-   its far edge, the boards hide the foot of the neighbouring field's goal), and its colour
+   its far edge, the boards hide the foot of the neighbouring field's goal; that edge as it
+   runs on behind the thing in front, read ``behind_edge_reach`` post heights to either
+   side, where the boundary came down to its feet), and its colour
    makes at most ``max_surround`` of what lies around it, and no goal's net crosses it
    (``behind_max_mesh``). With the camera's pose it is placed
    by its top, and that foot must lie below the carpet's far edge and no lower than where the
@@ -406,6 +408,27 @@ _CARPET_RUN = 3
 
 
 @numba.njit(cache=True, boundscheck=False)
+def edge_behind(boundary: np.ndarray, x0: int, x1: int, span: int) -> float:
+    """The carpet's far edge at the middle of columns ``x0..x1`` as it runs on behind what
+    stands there: the line through its highest point within ``span`` columns on either side
+    (infinite where a side has no column). A robot or a person in front of a post stands on
+    the carpet and hides its far edge over their own width, where the field boundary comes
+    down to their feet; beyond them the edge shows again, and straight, slanted or not."""
+    last = boundary.size - 1
+    left, at_left = np.inf, -1
+    for c in range(max(x0 - span, 0), x0):
+        if boundary[c] < left:
+            left, at_left = boundary[c], c
+    right, at_right = np.inf, -1
+    for c in range(min(x1 + span, last), x1, -1):
+        if boundary[c] < right:
+            right, at_right = boundary[c], c
+    if at_left < 0 or at_right < 0:
+        return np.inf
+    return left + (right - left) * (0.5 * (x0 + x1) - at_left) / (at_right - at_left)
+
+
+@numba.njit(cache=True, boundscheck=False)
 def stands_behind(
     index: np.ndarray,
     row: np.ndarray,
@@ -417,6 +440,8 @@ def stands_behind(
     min_sink: float,
     max_surround: float,
     max_mesh: float,
+    boundary: np.ndarray,
+    edge_reach: float,
     feet: np.ndarray,
     buffer: np.ndarray,
 ) -> bool:
@@ -425,24 +450,27 @@ def stands_behind(
     in front of a goal ends the post's columns in the air, above the carpet's far edge, with
     the thing in front below them (on real frames of RoboCup 2009 most of the goals missed).
 
-    Below such a post, the carpet begins where the thing in front stands: per column, the
-    first run of ``_CARPET_RUN`` rows that starts on ``field`` and goes on over ``field`` or
-    ``base_colours`` (no run starts on white, which robots and shirts in front show; a line
-    just past the carpet's start does not break one), the median row over its columns: more
-    than ``least_hidden`` rows below its visible end (the rows ``min_carpet`` looked through),
-    no further than ``reach`` times its visible height (some two fifths of the post in view),
-    and at least ``min_sink`` rows below the carpet's far edge, for the thing in front stands
-    on the carpet, nearer than that edge. Where the carpet begins right at its far edge, what
+    Below such a post, the carpet begins where the thing in front stands: per column, the first
+    run of ``_CARPET_RUN`` rows that starts on ``field`` and goes on over ``field`` or
+    ``base_colours`` (no run starts on white, which robots and shirts in front show; a line just
+    past the carpet's start does not break one), the median row over its columns: more than
+    ``least_hidden`` rows below its visible end (the rows ``min_carpet`` looked through), no
+    further than ``reach`` times its visible height (some two fifths of the post in view), and
+    at least ``min_sink`` rows below the carpet's far edge, for the thing in front stands on the
+    carpet, nearer than that edge. That edge is the higher of the field boundary beside the post
+    and the line it runs on behind the thing in front (``edge_behind``, from ``edge_reach``
+    times the post's visible height to either side): a robot or a person wider than the boundary
+    bridges brings it down to their feet. Where the carpet begins right at its far edge, what
     hides the foot is the field's end (the boards, a wall) and the post stands beyond it: the
     neighbouring field's goal, or a poster on the wall. And a post stands apart: its colour
     makes at most ``max_surround`` of the pixels around it (three widths to either side, half
-    its height above and below, the post itself left out), where a stand, a leg in jeans or
-    a robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
+    its height above and below, the post itself left out), where a stand, a leg in jeans or a
+    robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
     around most posts, 0.09-0.55 around every such patch that passed the rest). And no goal's
     net is in front of it: at most ``max_mesh`` of its own box is the line's white
-    (``base_colours`` but not ``field``), where the neighbouring field's goal seen through
-    this goal's net, over its back, is crossed by the mesh (0.11-0.14 in the simulator's
-    ``crowd=2``; posts behind people on those frames 0.05 at most).
+    (``base_colours`` but not ``field``), where the neighbouring field's goal seen through this
+    goal's net, over its back, is crossed by the mesh (0.11-0.14 in the simulator's ``crowd=2``;
+    posts behind people on those frames 0.05 at most).
 
     The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
     measured, or no carpet found). ``feet`` and ``buffer`` are scratch of at least the
@@ -466,7 +494,8 @@ def stands_behind(
     if foot >= h:
         return False
     row[_FOOT] = foot
-    if foot - base <= least_hidden or foot - row[_EDGE] < min_sink:
+    edge = min(row[_EDGE], edge_behind(boundary, x0, x1, int(edge_reach * height)))
+    if foot - base <= least_hidden or foot - edge < min_sink:
         return False
     share = surround(index, row, colour)
     row[_SURROUND] = share
@@ -595,6 +624,7 @@ _LIMITS = (
     "behind_min_sink",
     "max_surround",
     "behind_max_mesh",
+    "behind_edge_reach",
 )
 
 
@@ -685,6 +715,8 @@ def find_candidates(
                     limits[11],
                     limits[12],
                     limits[13],
+                    boundary,
+                    limits[14],
                     scratch[0],
                     scratch[1],
                 )
@@ -989,6 +1021,7 @@ class GoalDetector:
                 r.behind_min_sink,
                 r.max_surround,
                 r.behind_max_mesh,
+                r.behind_edge_reach,
             )
             self._limits_of = r
         return self._limit_values

@@ -407,6 +407,31 @@ def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):
     assert post.accepted and post.behind and post.foot == 48
 
 
+def test_a_post_behind_someone_wider_than_the_boundary_bridges_is_read_against_the_edge_beyond(
+    pipeline,
+):
+    """Someone in front of a goal, wider than the field boundary bridges, brings it down to
+    their feet over their width: read there, the carpet begins right at its "far edge", as
+    below the boards. Beyond them that edge shows again, and runs on behind them: read
+    against it, the post stands behind someone on the carpet (on real frames of RoboCup 2009,
+    goals seen on fields B and C with A's classes 53.8 -> 55.8 %, 67.3 -> 71.4 %)."""
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[:40] = 0  # the hall, to the carpet's far edge at row 40
+    image[2:30, 40:46] = YELLOW
+    image[28:45, 16:70] = 0  # a person sitting in front, 54 px wide, on the carpet to row 44
+    d, (post,) = candidates(pipeline, image, "yellow")
+    assert d.boundary[36:50].min() >= 44  # the boundary came down to their feet, and beside
+    assert post.accepted and post.behind and post.foot == 45
+    # Behind the boards the edge beyond is where the carpet begins below the post, slanted
+    # or not: there the post still stands beyond the carpet.
+    slanted = np.full((120, 160), GREEN, dtype=np.uint8)
+    for c in range(160):
+        slanted[: 30 + c // 8, c] = 0  # the far edge from row 30 at the left to row 49
+    slanted[2:28, 40:46] = YELLOW  # its foot hidden from row 28 to where the carpet begins
+    d, (post,) = candidates(pipeline, slanted, "yellow")
+    assert post.rejected_by == "min_carpet" and not post.behind, post
+
+
 def test_a_post_seen_through_a_goals_net_stands_behind_that_goal(pipeline):
     """``crowd=2``: the neighbouring field's goal, seen through this goal's net over its back,
     ends in the air as a post behind a person does; the net's white mesh crosses it."""

@@ -1109,10 +1109,18 @@ class GoalDetector:
             # A post alone and something else of its colour (a robot's blue parts, a leg in
             # jeans) look alike; one scattered about by the stands behind it, through a teal
             # cast, is refused alone (a pair joined by its crossbar needs no such care).
+            # And one the image's top edge cuts counts alone only where it shows at least
+            # min_cut_height of itself, as where the carpet hides its edge: a few rows of a
+            # post's foot below the top edge say little (on real frames of RoboCup 2009 the dark
+            # stands beyond the carpet, under the top edge, classed sky-blue in patches 7-11
+            # rows tall, were false goals).
             alone = [
                 p
                 for p in posts
-                if p.accepted and p.surround is not None and p.surround <= r.max_lone_surround
+                if p.accepted
+                and p.surround is not None
+                and p.surround <= r.max_lone_surround
+                and (not p.cut_by_top or p.height >= r.min_cut_height)
             ]
             if not alone:
                 return None

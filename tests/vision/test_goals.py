@@ -485,3 +485,26 @@ def test_a_post_alone_in_its_colour_scattered_about_makes_no_goal(pipeline):
     d, found = candidates(pipeline, image, "sky_blue")
     (post,) = [c for c in found if c.accepted]
     assert post.surround < 0.15 and [g.colour for g in d.goals] == ["sky_blue"]
+
+
+def test_a_few_rows_under_the_top_edge_are_no_goal_alone_but_one_of_a_pair(pipeline):
+    """Real frames of RoboCup 2009: the dark stands beyond the carpet, at the image's top edge,
+    classed sky-blue in patches 7-11 rows tall that rose above the carpet's far edge, were a
+    goal alone. A post the top edge cuts shows its foot only; alone it must show as much of
+    itself as one where the carpet hides its edge (``min_cut_height``); in a pair it needs
+    less."""
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[:4] = 0  # the stands, to the carpet's far edge at row 4
+    image[0:10, 70:76] = SKY  # a patch under the top edge, down onto the carpet
+    d, (patch,) = candidates(pipeline, image, "sky_blue")
+    assert patch.accepted and patch.cut_by_top and patch.height < 20
+    assert d.goals == ()
+    image[0:24, 70:76] = SKY  # as tall as min_cut_height: a post seen close, its top cut
+    d, (post,) = candidates(pipeline, image, "sky_blue")
+    assert post.height >= 20 and [g.colour for g in d.goals] == ["sky_blue"]
+    pair = np.full((120, 160), GREEN, dtype=np.uint8)
+    pair[:4] = 0
+    pair[0:10, 40:46] = SKY  # two such feet as far apart as a goal's posts: a goal
+    pair[0:10, 110:116] = SKY
+    (goal,) = pipeline.process(synthetic_yuyv(pair)).goals
+    assert len(goal.posts) == 2

@@ -10,7 +10,11 @@ line with the robot's own white toes and red shell below it. So here:
 1. **Candidates** are the components of the ball's colour in the index image (pixels up to
    ``reach`` apart connected: across a net's string or a noisy pixel), seeded from every
    ``seed_step``-th row at or below the field boundary (a ball whose centre is on the field
-   has pixels there), each flooded whole.
+   has pixels there), each flooded whole. The boundary read here and in step 5 is its convex
+   minorant (``vision.scanlines.convex_boundary``): a robot's feet, a laptop or a person on
+   the carpet bring the boundary down to where they stand, and a ball lying before them, the
+   carpet's far edge hidden behind, would be above it. (The goals keep the boundary as it
+   is: whether a post's foot is on the carpet is read beside the post.)
 2. **Circle**: the circle most of the component's edge pixels agree with (circles through
    three edge pixels spread round the component, scored by the edge pixels near them), refitted
    by least squares (Kasa) to those, so that a ball partly hidden by a robot's foot, a post or a
@@ -62,6 +66,7 @@ from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics, world_ray
 from vision import _ball_kernels as kernels
 from vision.profile import BallRules
+from vision.scanlines import convex_boundary
 from vision.stages import StageSpec
 
 #: The ball stage (``vision.stages``): the ball and every candidate measured.
@@ -94,7 +99,8 @@ class BallCandidate:
     own_colour: float
     accepted: bool
     rejected_by: str = ""
-    #: How many of its radii its centre lies below the field boundary (negative: above it).
+    #: How many of its radii its centre lies below the field boundary (its convex minorant;
+    #: negative: above it).
     below_edge: float = 0.0
     #: Share of its pixels in the ball's own hue (``min_core``); None where not measured (it
     #: failed an earlier rule, or the frame was not given).
@@ -230,7 +236,7 @@ class BallDetector:
         index : numpy.ndarray
             ``(h, w)`` uint8 colour masks.
         boundary : numpy.ndarray
-            ``(w,)`` field boundary row per column.
+            ``(w,)`` field boundary row per column (its convex minorant is read).
         pose : CameraPose, optional
             The camera's pose; with ``intrinsics`` (the full-resolution camera), enables the
             size check.
@@ -244,6 +250,7 @@ class BallDetector:
         """
         rules = self.rules
         self._buffers(index.shape)
+        boundary = convex_boundary(boundary, index.shape[0])
         core, step = self._core, 1
         if yuyv is None:
             core, yuyv = _NO_CORE, index

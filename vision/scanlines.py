@@ -427,3 +427,53 @@ def field_boundary(
     out = np.empty(w, dtype=np.float32)
     _boundary(index, green, min_run, step, max(bridge, 1), samples, out)
     return out
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _convex_minorant(boundary, step, height, hull_x, hull_y, out):
+    w = boundary.size
+    n = 0
+    for j in range((w - 1) // step + 2):
+        x = min(j * step, w - 1)
+        y = boundary[x]
+        if y >= height or (n and hull_x[n - 1] == x):
+            continue  # no carpet in this column (or the last column, sampled already)
+        # Andrew's monotone chain: a point that lies below the chord from the one before it
+        # to this one (a larger row) is no vertex of the greatest convex function under them
+        while n >= 2:
+            x1, y1, x2, y2 = hull_x[n - 2], hull_y[n - 2], hull_x[n - 1], hull_y[n - 1]
+            if (y2 - y1) * (x - x1) >= (y - y1) * (x2 - x1):
+                n -= 1
+            else:
+                break
+        hull_x[n], hull_y[n] = x, y
+        n += 1
+    k = 0
+    for x in range(w):
+        out[x] = boundary[x]
+        if n < 2 or x < hull_x[0] or x > hull_x[n - 1]:
+            continue
+        while k + 2 < n and hull_x[k + 1] <= x:
+            k += 1
+        x1, y1, x2, y2 = hull_x[k], hull_y[k], hull_x[k + 1], hull_y[k + 1]
+        out[x] = min(out[x], y1 + (y2 - y1) * (x - x1) / (x2 - x1))
+
+
+def convex_boundary(boundary: np.ndarray, height: int, step: int = 4) -> np.ndarray:
+    """The field boundary's convex minorant: ``(w,)`` float32, the greatest convex function
+    of the column (rows grow downward) at or above ``boundary``'s every ``step``-th column
+    that shows carpet (a row above ``height``, the index image's).
+
+    The carpet seen from on it is a convex region of the image, so its far edge is a convex
+    function of the column. A robot, a laptop or a person standing on the carpet hides its
+    far edge over their width, and ``field_boundary`` comes down to their feet there where
+    they are wider than it bridges; the minorant runs on above them, along the edge beside.
+    (B-Human's field boundary is such a hull.) Beyond the first and last columns that show
+    carpet, and where fewer than two do, it is ``boundary`` itself.
+    """
+    w = boundary.size
+    hull_x = np.empty(w + 1, dtype=np.float64)
+    hull_y = np.empty(w + 1, dtype=np.float64)
+    out = np.empty(w, dtype=np.float32)
+    _convex_minorant(boundary, max(int(step), 1), height, hull_x, hull_y, out)
+    return out

@@ -17,6 +17,7 @@ from vision.config import default_config
 from vision.errors import ConfigError, VisionError
 from vision.pipeline import Pipeline
 from vision.profile import TrackingRules, load_profile, parse_profile
+from vision.scanlines import convex_boundary
 from vision.stages import Stage, check_data_flow
 from vision.tracking import BallTracker
 
@@ -349,6 +350,38 @@ def test_a_speck_too_small_for_how_near_it_lies_is_not_a_ball(pipeline):
     walled = np.full_like(image, MASK["green"])
     disc(walled, 80, 110, 1.8, MASK["orange"])
     assert pipeline.process(synthetic_yuyv(walled)).ball is not None
+
+
+def test_a_ball_before_a_robot_wider_than_the_boundary_bridges_is_on_the_field(pipeline):
+    # Real frames of RoboCup 2009: a ball lying before a robot's feet or a laptop on the
+    # carpet, which hide the carpet's far edge over their width; the field boundary came down
+    # to where they stand, and the ball lay above it (balls found on field C 75.0 -> 79.2 %,
+    # B with A's classes 84.2 -> 89.5 %, C with A's 66.7 -> 70.8 %, reading its convex minorant).
+    image = field()  # the carpet's far edge at row 20
+    image[10:55, 45:115] = 0  # a robot standing on the carpet, 70 px wide...
+    image[55:72, 45:115] = MASK["white"]  # ...its white shins and feet down to row 71
+    disc(image, 80, 62, 5, MASK["orange"])  # a ball before them
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.boundary[80] >= 70  # (the boundary as it is: down to the robot's feet)
+    assert d.ball is not None and math.dist(d.ball.centre, (80, 62)) < 1
+    assert d.ball_candidates[0].below_edge > 8  # below the carpet's edge beyond the robot
+
+
+def test_the_field_boundarys_convex_minorant_bridges_notches_and_follows_the_edge():
+    row = np.full(160, 40.0, dtype=np.float32)
+    row[60:100] = 90  # a notch down to someone's feet
+    hull = convex_boundary(row, 120)
+    assert np.allclose(hull, 40.0)
+    slanted = (30 + np.arange(160) / 8).astype(np.float32)  # an edge seen at an angle...
+    notched = slanted.copy()
+    notched[60:100] = 90  # ...and the notch in it
+    assert np.allclose(convex_boundary(notched, 120), slanted, atol=0.01)
+    # a corner of the carpet seen from on it points up: the hull keeps it; columns without
+    # carpet (the index image's height) neither bound it nor are bounded
+    corner = (40 + np.abs(np.arange(160) - 80) / 2).astype(np.float32)
+    corner[:20] = 120
+    hull = convex_boundary(corner, 120)
+    assert np.allclose(hull[20:], corner[20:], atol=0.01) and (hull[:20] == 120).all()
 
 
 def _hsv_frame(h=240, w=320) -> np.ndarray:

@@ -47,7 +47,7 @@ line with the robot's own white toes and red shell below it. So here:
    degrees of the ball class's upper (yellow-ward) hue bound, read from the frame itself.
    The class reaches far to the red side for the ball's shaded half, its blurred rim and the
    chroma it shares with the carpet, and there a red robot's pads and a red shirt lie too;
-   but a ball, however small, shows its own hue on its lit part, and they never do.
+   but a ball, however small, shows its own hue on its lit part, and they seldom do.
 
 Of the balls left, the nearest to the robot (the bottom middle of the image) is the ball, as in
 the thesis, among those with at least ``rival_share`` of the evidence the best one has

@@ -438,8 +438,9 @@ def _convex_minorant(boundary, step, height, hull_x, hull_y, out):
         y = boundary[x]
         if y >= height or (n and hull_x[n - 1] == x):
             continue  # no carpet in this column (or the last column, sampled already)
-        # Andrew's monotone chain: a point that lies below the chord from the one before it
-        # to this one (a larger row) is no vertex of the greatest convex function under them
+        # Andrew's monotone chain: the last vertex is dropped while it lies below (a larger
+        # row than) the chord from the one before it to this point: it is then no vertex of
+        # the greatest convex function at or above them all
         while n >= 2:
             x1, y1, x2, y2 = hull_x[n - 2], hull_y[n - 2], hull_x[n - 1], hull_y[n - 1]
             if (y2 - y1) * (x - x1) >= (y - y1) * (x2 - x1):

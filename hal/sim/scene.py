@@ -600,11 +600,12 @@ def person_objects(x: float, y: float) -> list[SceneObject]:
 
 def red_nao_objects(x: float, y: float, knees: bool = False) -> list[SceneObject]:
     """A red-team NAO as real ones look: beside the team band, round red pads on its shoulders
-    and its head's red ear covers, the ball's size; with ``knees``, pads of the team's red on
-    its knees too. Through a teal cast the team's red lies
-    25-50 degrees of hue to the red side of the ball, inside the class a click on a real ball
-    proposes (it reaches that far for the ball's shaded half); against the white shell and the
-    carpet, such knee pads were most of the false balls on real frames of RoboCup 2009."""
+    and its head's red ear covers, the ball's size; with ``knees``, pads of the band's red on
+    the outsides of its knees too. Through a teal cast the band's red lies 25-50 degrees of hue
+    to the red side of the ball, as the red of real robots' knees and shoulders did, inside the
+    class a click on a real ball proposes (it reaches that far for the ball's shaded half):
+    against the white shell and the carpet, such parts were most of the false balls on real
+    frames of RoboCup 2009."""
     pads = [
         Sphere((x, y + side * 0.11, 0.40), 0.035, Material.ROBOT_RED, name="red-pad")
         for side in (1.0, -1.0)
@@ -624,8 +625,9 @@ def red_nao_objects(x: float, y: float, knees: bool = False) -> list[SceneObject
 def crowd_objects(spl: SplField) -> list[SceneObject]:
     """What a competition puts around and on a field, as real frames of RoboCup 2009 show it
     (``sim://spl?crowd=1``): people standing at the carpet's edge and behind the yellow goal,
-    red cables lying across the carpet, two red-team NAOs with their red pads, and the neighbouring
-    field's sky-blue goal standing on the hall's floor behind the yellow goal."""
+    red cables lying across the carpet, two red-team NAOs with their red pads (one with knee
+    pads), and the neighbouring field's sky-blue goal standing on the hall's floor behind the
+    yellow goal."""
     cx, cy = spl.carpet_half_extent
     cable = 0.006
     objects: list[SceneObject] = [

@@ -142,7 +142,8 @@ def test_a_crowd_is_in_view():
         for _ in range(6):
             frame = camera.capture()
     material = frame.truth.material
-    for thing in (Material.JEANS, Material.SKIN, Material.CABLE_RED, Material.RED_MARKER):
+    things = (Material.JEANS, Material.SKIN, Material.CABLE_RED, Material.ROBOT_RED)
+    for thing in (*things, Material.RED_MARKER):  # (the band's red: bands and knee pads)
         assert (material == thing).sum() > 100, thing.name
     assert (material == Material.SKY_BLUE_GOAL).sum() > 500  # the field's own is behind
     assert not any(p.visible for p in frame.truth.posts if p.goal == "sky-blue")
@@ -226,23 +227,17 @@ def test_a_red_robots_pads_in_the_balls_class_are_refused_by_their_hue(tinted_ca
             for name, pipeline in pipelines.items():
                 found = pipeline.process(frame.yuyv)
                 for c in found.ball_candidates:
-                    x, y = (
-                        min(round(2 * v), n - 1) for v, n in zip(c.centre, (640, 480), strict=True)
-                    )
-                    on_pad = material[y, x] == Material.RED_MARKER
+                    on_pad = _material_at(material, c.centre) == Material.RED_MARKER
                     pads[name] += on_pad and c.accepted
                     refused += name == "with" and on_pad and c.rejected_by == "min_core"
-                balls += (
-                    name == "with"
-                    and found.ball is not None
-                    and (
-                        material[
-                            min(round(2 * found.ball.centre[1]), 479),
-                            min(round(2 * found.ball.centre[0]), 639),
-                        ]
-                        == Material.BALL
-                    )
-                )
+                if name == "with" and found.ball is not None:
+                    balls += _material_at(material, found.ball.centre) == Material.BALL
     assert pads["without"] >= 5, pads
     assert pads["with"] == 0 and refused >= pads["without"], (pads, refused)
     assert balls == 30
+
+
+def _material_at(material: np.ndarray, centre: tuple[float, float]) -> int:
+    """What the frame shows at an index-image point (the index image is half the frame)."""
+    h, w = material.shape
+    return material[min(round(2 * centre[1]), h - 1), min(round(2 * centre[0]), w - 1)]

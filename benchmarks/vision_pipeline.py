@@ -65,6 +65,7 @@ import numpy as np
 import hal
 from hal.geometry import CameraPose
 from hal.host import describe, largest_cache_bytes
+from vision.ball import core_hue_window
 from vision.config import default_config, load_config
 from vision.errors import VisionError
 from vision.evaluation.labelled import iter_frames, load_labels
@@ -101,10 +102,10 @@ class OpenCvPipeline:
 
     def __init__(self, config, profile) -> None:
         self.profile = profile
-        # the ball's own hue (vision.ball's min_core): span degrees either side of the class's
-        # upper bound
-        span = profile.ball.core_hue_span
-        self.core = ((config.colour(profile.ball.colour).hue[1] - span) % 360, 2 * span)
+        # the ball's own hue, as vision.ball's min_core reads it
+        self.core = core_hue_window(
+            config.colour(profile.ball.colour).hue, profile.ball.core_hue_span
+        )
         self.ranges = {}
         for c in config.colours:
             lo_h, hi_h = c.hue[0] // 2, c.hue[1] // 2  # OpenCV's 8-bit hue is degrees / 2
@@ -150,7 +151,7 @@ class OpenCvPipeline:
                 continue
             if cy - edge > p.ball.max_radii_below_edge * radius:
                 continue
-            if self.core[1] > 0:
+            if self.core is not None:
                 x, y = stats[i][:2]
                 box = (slice(y, y + bh), slice(x, x + bw))
                 hues = 2 * hsv[box][..., 0][labels[box] == i].astype(np.int32)

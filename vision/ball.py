@@ -183,13 +183,8 @@ class BallDetector:
         hue: tuple[int, int] | None = None,
     ) -> None:
         self.rules = rules
-        # The hue window of the ball's own colour: from span degrees below the class's upper
-        # bound to as far above it (a coarse table's cell may hold a pixel a little beyond).
-        span = float(rules.core_hue_span)
-        self._core = np.array(
-            [(hue[1] - span) % 360.0, 2.0 * span] if hue is not None and span > 0 else [0, -1],
-            dtype=np.float64,
-        )
+        window = None if hue is None else core_hue_window(hue, rules.core_hue_span)
+        self._core = _NO_CORE if window is None else np.array(window, dtype=np.float64)
         self._masks = np.array([colour, field, background, reject], dtype=np.int64)
         self._limits = np.array(
             [
@@ -339,8 +334,18 @@ class BallDetector:
         return best
 
 
-#: The hue window of a detector asked without the frame: no ``min_core`` rule.
+#: The hue window of a detector with no ``min_core`` rule (no class hue, a span of 0, or asked
+#: without the frame): a negative width, which the kernel reads as "not asked".
 _NO_CORE = np.array([0.0, -1.0])
+
+
+def core_hue_window(hue: tuple[int, int], span: float) -> tuple[float, float] | None:
+    """The ball's own hue for ``min_core``: ``(lowest hue, width)`` in degrees, from ``span``
+    degrees below the ball class's upper hue bound (``hue[1]``) to as far above it (a coarse
+    table's cell may hold a pixel a little beyond); None for a span of 0 (no such rule)."""
+    if span <= 0:
+        return None
+    return ((hue[1] - span) % 360.0, 2.0 * span)
 
 
 def evidence(row: np.ndarray, area: float) -> float:

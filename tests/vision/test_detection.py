@@ -396,15 +396,6 @@ def _rgb(hue: float, s: float, v: float) -> tuple[int, ...]:
     return tuple(round(255 * c) for c in colorsys.hsv_to_rgb((hue % 360) / 360, s, v))
 
 
-def _paint_disc(rgb, cx, cy, r, colour, above=None):
-    """A disc of ``colour``; only its rows above row ``above``, if given."""
-    yy, xx = np.mgrid[: rgb.shape[0], : rgb.shape[1]]
-    inside = (xx - cx) ** 2 + (yy - cy) ** 2 <= r * r
-    if above is not None:
-        inside[above:] = False
-    rgb[inside] = colour
-
-
 def test_a_red_robot_part_of_the_balls_class_but_not_its_hue_is_not_a_ball():
     # On real frames of RoboCup 2009 the clicked ball class reached from 21 down to -55
     # degrees of hue (a small ball's shaded half and blurred rim, seen through a teal cast),
@@ -428,12 +419,12 @@ def test_a_red_robot_part_of_the_balls_class_but_not_its_hue_is_not_a_ball():
         ),
     )
     rgb = _hsv_frame()
-    _paint_disc(rgb, 100, 150, 8, _rgb(-35, 0.35, 0.35))  # the ball: its shaded lower half...
-    _paint_disc(rgb, 100, 146, 8, _rgb(5, 0.45, 0.45), above=150)  # ...its lit top
-    _paint_disc(rgb, 240, 120, 3, _rgb(-35, 0.35, 0.35))  # a far ball, only its top lit
-    _paint_disc(rgb, 240, 119, 3, _rgb(5, 0.45, 0.45), above=119)
+    disc(rgb, 100, 150, 8, _rgb(-35, 0.35, 0.35))  # the ball: its shaded lower half...
+    disc(rgb[:150], 100, 146, 8, _rgb(5, 0.45, 0.45))  # ...its lit top (the rows above 150)
+    disc(rgb, 240, 120, 3, _rgb(-35, 0.35, 0.35))  # a far ball, only its top lit
+    disc(rgb[:119], 240, 119, 3, _rgb(5, 0.45, 0.45))
     rgb[150:200, 160:200] = _rgb(190, 0.1, 0.8)  # a robot's white shell, on the carpet...
-    _paint_disc(rgb, 180, 205, 6, _rgb(-38, 0.45, 0.4))  # ...and its red knee pad below it
+    disc(rgb, 180, 205, 6, _rgb(-38, 0.45, 0.4))  # ...and its red knee pad below it
     yuyv = rgb_to_yuyv(rgb)
     d = Pipeline(config, track=False).process(yuyv)
     by_place = {round(c.centre[0] / 20): c for c in d.ball_candidates}

@@ -11,7 +11,7 @@ import math
 import numba
 import numpy as np
 
-from vision.lut import entry_hsv
+from vision.lut import yuv_hsv
 
 # Columns of the component statistics.
 AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
@@ -358,9 +358,7 @@ def _core_share(yuyv, step, index, colour, x0, y0, x1, y1, lo, span):
                 row = yuyv[y]
                 at = 4 * (x >> 1)
                 luma = np.int64(row[at + 2 * (x & 1)])
-            hue, _, _ = entry_hsv(
-                (luma << 16) | (np.int64(row[at + 1]) << 8) | np.int64(row[at + 3])
-            )
+            hue, _, _ = yuv_hsv(luma, row[at + 1], row[at + 3])
             seen += 1
             if (hue - lo) % 360 <= span:
                 core += 1

@@ -1,9 +1,9 @@
 """The index image (thesis section 4.5, Algorithm 1) and its "painted" view.
 
 ``index_image`` turns a 640x480 YUYV frame into a 320x240 image of colour masks: every other
-row, and one macropixel ``Y0 U Y1 V`` per output pixel, read as one 32-bit word, its ``Y0 U V``
-indexing the LUT (the thesis's type cast of the buffer to ``unsigned int``). It reads a quarter
-of the frame's bytes. ``index_image_full`` labels every pixel instead (each luma with its
+row, and one macropixel ``Y0 U Y1 V`` per output pixel, read as one 32-bit word (the thesis's
+type cast of the buffer to ``unsigned int``), its ``Y0 U V`` indexing the LUT (whose entries lie
+in blocks of nearby colours, ``vision.lut.lut_index``). It reads a quarter of the frame's bytes. ``index_image_full`` labels every pixel instead (each luma with its
 macropixel's chroma).
 
 ``classify`` picks one of the two for a frame so that the index image is about as wide as the
@@ -20,7 +20,7 @@ import numba
 import numpy as np
 
 from vision.config import Config
-from vision.lut import lut_bits_of
+from vision.lut import LUT_PLACES, lut_bits_of
 from vision.stages import StageSpec
 
 #: The index image stage (``vision.stages``): the colour table applied to every pixel of
@@ -41,14 +41,16 @@ def _check(yuyv: np.ndarray, lut: np.ndarray) -> int:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _subsampled(words, lut, out):
+def _subsampled(words, lut, places, out):
+    # places: vision.lut.LUT_PLACES, each channel's bits of the full table's index
+    y_at, u_at, v_at = places[0], places[1], places[2]
     rows, cols = out.shape
     for r in range(rows):
         src = words[2 * r]
         dst = out[r]
         for c in range(cols):
             x = src[c]  # little-endian bytes Y0 U Y1 V -> Y0 | U << 8 | Y1 << 16 | V << 24
-            dst[c] = lut[((x & 0xFF) << 16) | (x & 0xFF00) | (x >> 24)]
+            dst[c] = lut[y_at[x & 0xFF] | u_at[(x >> 8) & 0xFF] | v_at[x >> 24]]
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -71,20 +73,21 @@ def _coarse_shifts(bits: int) -> tuple[np.uint32, ...]:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _full(words, lut, out):
+def _full(words, lut, places, out):
     # Each macropixel read as one word, as _subsampled does, and both its lumas looked up with
     # its chroma: the kernel alone, on 980 distinct real 320x240 buffers, 0.068 ms a frame
     # against 0.088 reading its four bytes one by one. (In benchmarks/vision_pipeline.py the
     # full table's cache misses, between the other stages' work, hide the difference.)
+    y_at, u_at, v_at = places[0], places[1], places[2]
     rows, cols = out.shape
     for r in range(rows):
         src = words[r]
         dst = out[r]
         for m in range(cols // 2):
             x = src[m]  # Y0 | U << 8 | Y1 << 16 | V << 24
-            uv = (x & 0xFF00) | (x >> 24)
-            dst[2 * m] = lut[((x & 0xFF) << 16) | uv]
-            dst[2 * m + 1] = lut[(x & 0xFF0000) | uv]
+            uv = u_at[(x >> 8) & 0xFF] | v_at[x >> 24]
+            dst[2 * m] = lut[y_at[x & 0xFF] | uv]
+            dst[2 * m + 1] = lut[y_at[(x >> 16) & 0xFF] | uv]
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -119,7 +122,7 @@ def index_image(yuyv: np.ndarray, lut: np.ndarray, out: np.ndarray | None = None
         raise ValueError(f"out must be uint8 of shape {shape}, got {out.dtype} {out.shape}")
     words = np.ascontiguousarray(yuyv).view(np.uint32)
     if bits == 8:
-        _subsampled(words, lut, out)
+        _subsampled(words, lut, LUT_PLACES, out)
     else:
         _subsampled_coarse(words, lut, *_coarse_shifts(bits), out)
     return out
@@ -137,7 +140,7 @@ def index_image_full(
         raise ValueError(f"out must be uint8 of shape {shape}, got {out.dtype} {out.shape}")
     words = np.ascontiguousarray(yuyv).view(np.uint32)
     if bits == 8:
-        _full(words, lut, out)
+        _full(words, lut, LUT_PLACES, out)
     else:
         # Y1's top b bits (at bit 16 + s, s = 8 - b) go to bit 2b: down by 24 - 3b
         _full_coarse(words, lut, *_coarse_shifts(bits), np.uint32(24 - 3 * bits), out)

@@ -1,5 +1,15 @@
-"""The colour look-up table (thesis section 4.5): 2^24 entries indexed ``Y << 16 | U << 8 | V``,
-or a coarser one of ``2 ** (3 * bits)`` entries indexed by the top ``bits`` of each channel.
+"""The colour look-up table (thesis section 4.5): 2^24 entries, one for each ``Y, U, V``, or a
+coarser one of ``2 ** (3 * bits)`` entries indexed ``Y' << 2b | U' << b | V'`` by the top
+``b = bits`` of each channel.
+
+The full table's entries are not in the thesis's order (``Y << 16 | U << 8 | V``) but in
+blocks: each 64-byte cache line holds a 4x4x4 cube of YUV values, and each 4 KiB page the
+cubes of all lumas over 4x4 chromas (``lut_index``: a channel's low two bits place it in the
+cube, its high six bits the cube). A frame's pixels crowd about a few colours (the carpet, the
+lines) whose noise spreads them over a few levels of each channel, and the luma most: in
+blocks they touch a third of the cache lines the thesis's order does (on real and simulated
+frames about 1,000 lines a frame against 2,500-3,000), and between the other stages' work,
+which evicts the table, the index image is that much faster (``benchmarks/vision_pipeline.py``).
 
 Each entry is the "colour mask" of that YUV value: bit ``b`` is set when the value falls in the
 HSV box of the colour class with bit ``b`` (several classes may claim one colour). Entries are
@@ -34,8 +44,36 @@ from vision.config import ColourClass, Config
 LUT_SIZE = 1 << 24
 #: Channel resolutions a table may have: 8 is the full table.
 LUT_BITS = (5, 6, 7, 8)
-#: Bumped whenever the conversion behind the table changes, so old cached tables are not used.
-LUT_FORMAT = 1
+#: Bumped whenever the conversion behind the table or its order changes, so old cached tables
+#: are not used (2: the full table in blocks, ``lut_index``).
+LUT_FORMAT = 2
+
+
+def _places(low: int, high: int) -> np.ndarray:
+    value = np.arange(256, dtype=np.uint32)
+    return ((value & 3) << low) | ((value >> 2) << high)
+
+
+#: Where each channel's value goes in a full table's index, rows Y, U, V (``lut_index``):
+#: three look-ups and two ors per pixel, which the kernels take as an argument.
+LUT_PLACES = np.stack([_places(0, 6), _places(2, 12), _places(4, 18)])
+LUT_PLACES.setflags(write=False)
+
+
+def lut_index(y, u, v):
+    """The full table's entry of YUV ``(y, u, v)`` (ints or integer arrays, 0..255): bits 0-5
+    the place in a 4x4x4 cube (two bits of each channel), then the cube's luma, U and V."""
+    return LUT_PLACES[0][y] | LUT_PLACES[1][u] | LUT_PLACES[2][v]
+
+
+def lut_yuv(index):
+    """The YUV ``(y, u, v)`` of full-table entry ``index`` (an int or an integer array), the
+    inverse of ``lut_index``."""
+    y = ((index >> 6) & 63) << 2 | (index & 3)
+    u = ((index >> 12) & 63) << 2 | ((index >> 2) & 3)
+    v = (index >> 18) << 2 | ((index >> 4) & 3)
+    return y, u, v
+
 
 log = logging.getLogger(__name__)
 
@@ -65,11 +103,12 @@ def _byte(x):
 
 
 @numba.njit(cache=True, inline="always")
-def entry_hsv(index):
-    """HSV (degrees, 0..255, 0..255) of LUT entry ``index``, as vision.colorspace computes."""
-    y = np.float32(index >> 16)
-    u = np.float32((index >> 8) & 0xFF) - _F128
-    v = np.float32(index & 0xFF) - _F128
+def yuv_hsv(luma, chroma_u, chroma_v):
+    """HSV (degrees, 0..255, 0..255) of YUV ``(luma, chroma_u, chroma_v)``, as
+    vision.colorspace computes."""
+    y = np.float32(luma)
+    u = np.float32(chroma_u) - _F128
+    v = np.float32(chroma_v) - _F128
     r = _byte(y + _C_RV * v)
     g = _byte((y - _C_GU * u) - _C_GV * v)
     b = _byte(y + _C_BU * u)
@@ -94,19 +133,23 @@ def entry_hsv(index):
 
 
 @numba.njit(cache=True)
-def _build(lut, hue_bits, sat_bits, val_bits):
-    for index in range(lut.size):
-        h, s, v = entry_hsv(index)
-        lut[index] = hue_bits[h] & sat_bits[s] & val_bits[v]
+def _build(lut, places, hue_bits, sat_bits, val_bits):
+    for y in range(256):
+        for u in range(256):
+            for v in range(256):
+                h, s, value = yuv_hsv(y, u, v)
+                lut[places[0, y] | places[1, u] | places[2, v]] = (
+                    hue_bits[h] & sat_bits[s] & val_bits[value]
+                )
 
 
 @numba.njit(cache=True)
-def _hsv_table(h_out, s_out, v_out):
-    for index in range(h_out.size):
-        h, s, v = entry_hsv(index)
-        h_out[index] = h
-        s_out[index] = s
-        v_out[index] = v
+def _hsv_table(places, h_out, s_out, v_out):
+    for y in range(256):
+        for u in range(256):
+            for v in range(256):
+                index = places[0, y] | places[1, u] | places[2, v]
+                h_out[index], s_out[index], v_out[index] = yuv_hsv(y, u, v)
 
 
 @numba.njit(cache=True)
@@ -140,7 +183,7 @@ def channel_bits(colours) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 @numba.njit(cache=True)
-def _coarsen(full, shift, out):
+def _coarsen(full, places, shift, out):
     """Each cell of ``out`` gets every class held by at least half of its full-table entries."""
     bits = 8 - shift
     side = 1 << shift
@@ -153,9 +196,9 @@ def _coarsen(full, shift, out):
         counts[:] = 0
         for y in range(y0, y0 + side):
             for u in range(u0, u0 + side):
-                base = (y << 16) | (u << 8)
+                base = places[0, y] | places[1, u]
                 for v in range(v0, v0 + side):
-                    m = full[base | v]
+                    m = full[base | places[2, v]]
                     for b in range(8):
                         if m & (1 << b):
                             counts[b] += 1
@@ -187,11 +230,11 @@ def build_lut(config: Config, bits: int = 8) -> np.ndarray:
     one for ``bits = 8``."""
     check_lut_bits(bits)
     lut = np.empty(LUT_SIZE, dtype=np.uint8)
-    _build(lut, *channel_bits(config.colours))
+    _build(lut, LUT_PLACES, *channel_bits(config.colours))
     if bits == 8:
         return lut
     coarse = np.empty(1 << (3 * bits), dtype=np.uint8)
-    _coarsen(lut, 8 - bits, coarse)
+    _coarsen(lut, LUT_PLACES, 8 - bits, coarse)
     return coarse
 
 
@@ -283,7 +326,7 @@ class LutEditor:
         self.h = np.empty(LUT_SIZE, dtype=np.int16)
         self.s = np.empty(LUT_SIZE, dtype=np.uint8)
         self.v = np.empty(LUT_SIZE, dtype=np.uint8)
-        _hsv_table(self.h, self.s, self.v)
+        _hsv_table(LUT_PLACES, self.h, self.s, self.v)
         self.lut = np.zeros(LUT_SIZE, dtype=np.uint8)
         for colour in config.colours:
             self.set_class(colour)

@@ -15,6 +15,7 @@ from vision.clusters import blobs_from
 from vision.colorspace import rgb_to_yuyv
 from vision.config import default_config
 from vision.errors import ConfigError, VisionError
+from vision.lut import lut_yuv
 from vision.pipeline import Pipeline
 from vision.profile import TrackingRules, load_profile, parse_profile
 from vision.scanlines import convex_boundary
@@ -45,7 +46,7 @@ SUBSAMPLED = dataclasses.replace(
 
 def mask_lut() -> np.ndarray:
     """LUT mapping Y to itself: a synthetic frame's luma *is* its colour mask."""
-    return (np.arange(1 << 24) >> 16).astype(np.uint8)
+    return lut_yuv(np.arange(1 << 24))[0].astype(np.uint8)
 
 
 def field(h=120, w=160) -> np.ndarray:

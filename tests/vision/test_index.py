@@ -15,12 +15,12 @@ from vision.index_image import (
     palette,
     subsampling,
 )
-from vision.lut import LUT_BITS, LUT_SIZE
+from vision.lut import LUT_BITS, LUT_SIZE, lut_index, lut_yuv
 
 
 def identity_lut():
     """A LUT whose entry is its Y (so the index image shows which luma was read)."""
-    return (np.arange(LUT_SIZE) >> 16).astype(np.uint8)
+    return lut_yuv(np.arange(LUT_SIZE))[0].astype(np.uint8)
 
 
 def test_index_image_reads_y0_of_every_macropixel_of_every_other_row():
@@ -33,7 +33,7 @@ def test_index_image_reads_y0_of_every_macropixel_of_every_other_row():
 
 def test_lut_is_indexed_by_y_u_v():
     lut = np.zeros(LUT_SIZE, dtype=np.uint8)
-    lut[(50 << 16) | (60 << 8) | 70] = 5
+    lut[lut_index(50, 60, 70)] = 5
     yuyv = np.array([[50, 60, 1, 70], [0, 0, 0, 0]], dtype=np.uint8)
     assert index_image(yuyv, lut).tolist() == [[5]]
     full = index_image_full(np.array([[50, 60, 50, 70]], dtype=np.uint8), lut)
@@ -51,7 +51,10 @@ def test_every_pixel_is_looked_up_with_its_own_luma_and_its_macropixels_chroma(b
     luma = yuyv[:, 0::2].astype(np.int64) >> s
     u = np.repeat(yuyv[:, 1::4], 2, axis=1).astype(np.int64) >> s
     v = np.repeat(yuyv[:, 3::4], 2, axis=1).astype(np.int64) >> s
-    expected = lut[(luma << (2 * bits)) | (u << bits) | v]
+    if bits == 8:
+        expected = lut[lut_index(luma, u, v)]
+    else:
+        expected = lut[(luma << (2 * bits)) | (u << bits) | v]
     assert np.array_equal(index_image_full(yuyv, lut), expected)
     half = index_image(yuyv, lut)  # every other row, each macropixel's first luma
     assert np.array_equal(half, expected[0::2, 0::2])

@@ -8,7 +8,7 @@ import pytest
 import vision.lut as lut_module
 from vision.colorspace import yuv_to_hsv
 from vision.config import ColourClass, Config, default_config
-from vision.lut import LUT_SIZE, LutEditor, build_lut, cached_lut
+from vision.lut import LUT_SIZE, LutEditor, build_lut, cached_lut, lut_index, lut_yuv
 
 WRAPPING = Config(
     colours=(
@@ -20,7 +20,7 @@ WRAPPING = Config(
 
 
 def expected_bits(config, indices):
-    yuv = np.stack([indices >> 16, (indices >> 8) & 255, indices & 255], axis=-1)
+    yuv = np.stack(lut_yuv(indices), axis=-1)
     hsv = yuv_to_hsv(yuv)
     bits = np.zeros(len(indices), dtype=np.uint8)
     for c in config.colours:
@@ -40,7 +40,7 @@ def test_every_sampled_entry_matches_the_hsv_ranges(config):
 def test_overlapping_classes_set_several_bits_and_hue_wraps():
     lut = build_lut(WRAPPING)
     # Saturated red (RGB 255, 0, 0) is YUV (76, 85, 255): red and warm at once.
-    assert lut[76 << 16 | 85 << 8 | 255] == 0b011
+    assert lut[lut_index(76, 85, 255)] == 0b011
     # A magenta-red at hue ~345 degrees is red but not warm.
     from vision.colorspace import rgb_to_hsv
 
@@ -48,8 +48,29 @@ def test_overlapping_classes_set_several_bits_and_hue_wraps():
     y, u, v = 0.299 * 250 + 0.587 * 30 + 0.114 * 90, 0, 0
     u = round(128 + 0.564 * (90 - y))
     v = round(128 + 0.713 * (250 - y))
-    assert lut[round(y) << 16 | u << 8 | v] == 0b001
-    assert lut[200 << 16 | 128 << 8 | 128] == 0b100  # light grey is white
+    assert lut[lut_index(round(y), u, v)] == 0b001
+    assert lut[lut_index(200, 128, 128)] == 0b100  # light grey is white
+
+
+def test_every_yuv_value_has_an_entry_of_its_own_and_back():
+    every = np.arange(LUT_SIZE)
+    y, u, v = lut_yuv(every)
+    assert min(y.min(), u.min(), v.min()) == 0 and max(y.max(), u.max(), v.max()) == 255
+    assert np.array_equal(lut_index(y, u, v), every)
+    assert lut_yuv(lut_index(12, 200, 7)) == (12, 200, 7)
+
+
+def test_a_small_cube_of_yuv_values_lies_in_one_cache_line():
+    # What the table's order is for: a colour's noise over a few levels of each channel reads
+    # few 64-byte lines (the index image's speed between the other stages' work).
+    rng = np.random.default_rng(3)
+    for y0, u0, v0 in 4 * rng.integers(0, 64, size=(50, 3)):
+        cube = np.mgrid[y0 : y0 + 4, u0 : u0 + 4, v0 : v0 + 4].reshape(3, -1)
+        entries = np.sort(lut_index(*cube))
+        assert entries[0] % 64 == 0 and np.array_equal(entries, entries[0] + np.arange(64))
+    # and the lumas of one 4x4 block of chromas share a 4 KiB page
+    lumas = lut_index(np.arange(256), 130, 90) // 4096
+    assert np.all(lumas == lumas[0])
 
 
 def test_editing_one_class_equals_a_full_rebuild():

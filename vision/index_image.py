@@ -3,8 +3,9 @@
 ``index_image`` turns a 640x480 YUYV frame into a 320x240 image of colour masks: every other
 row, and one macropixel ``Y0 U Y1 V`` per output pixel, read as one 32-bit word (the thesis's
 type cast of the buffer to ``unsigned int``), its ``Y0 U V`` indexing the LUT (whose entries lie
-in blocks of nearby colours, ``vision.lut.lut_index``). It reads a quarter of the frame's bytes. ``index_image_full`` labels every pixel instead (each luma with its
-macropixel's chroma).
+in blocks of nearby colours, ``vision.lut.lut_index``). It reads a quarter of the frame's
+bytes. ``index_image_full`` labels every pixel instead (each luma with its macropixel's
+chroma).
 
 ``classify`` picks one of the two for a frame so that the index image is about as wide as the
 profile's ``index_width`` (320): a 640x480 frame is subsampled, a 320x240 frame labelled at

@@ -301,15 +301,23 @@ def _roundness(points, cx, cy, r):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _ring(index, cx, cy, radius, colour, background, reject):
+def _ring(index, cx, cy, radius, colour, background, reject, boundary):
     """Shares of ``background``, ``reject`` and ``colour`` pixels on a circle of ``radius``
-    (the part inside the image); all zero when none of it is."""
+    (the part inside the image); all zero when none of it is. Where at least a quarter of the
+    circle lies below the carpet's far edge (``boundary``, per column) the background's share
+    is the better of the whole circle's and that part's: a ball at the far edge lies on the
+    carpet, and the part above shows what stands beyond it, which says nothing of what the
+    ball lies on (on real frames of RoboCup 2009, balls before a robot's feet or a person's
+    legs at the edge, with the dark carpet along it in no class, had 0.16-0.29 of the whole
+    ring)."""
     h, w = index.shape
     samples = max(16, int(2.0 * math.pi * radius))
     seen = 0
     bg = 0
     rj = 0
     own = 0
+    seen_on = 0
+    bg_on = 0
     for k in range(samples):
         a = 2.0 * math.pi * k / samples
         x = round(cx + radius * math.cos(a))
@@ -318,15 +326,19 @@ def _ring(index, cx, cy, radius, colour, background, reject):
             continue
         v = index[y, x]
         seen += 1
+        on = y > boundary[x]
+        seen_on += on
         if v & colour:
             own += 1
         elif v & reject:
             rj += 1
         elif v & background:
             bg += 1
+            bg_on += on
     if seen == 0:
         return 0.0, 0.0, 0.0
-    return bg / seen, rj / seen, own / seen
+    share = max(bg_on / seen_on, bg / seen) if 4 * seen_on >= seen else bg / seen
+    return share, rj / seen, own / seen
 
 
 #: Most pixels of a candidate whose hue ``_core_share`` reads (a grid over its box).
@@ -400,11 +412,13 @@ def measure_all(
         # How far the component's pixels (their centres) reach beyond the circle.
         overhang = max(max(cx - r - x0, x1 - cx - r), max(cy - r - y0, y1 - cy - r))
         roundness = _roundness(edge, cx, cy, r)
-        bg, rj, own = _ring(index, cx, cy, r + 1.0 + 0.15 * r, colour, background, reject)
+        bg, rj, own = _ring(index, cx, cy, r + 1.0 + 0.15 * r, colour, background, reject, boundary)
         # A blurred ball's edge (motion, focus, chroma shared by two pixels) is a band of 2 to
         # 4 px no class holds; what it lies on shows beyond it. The background is the better
         # of the near ring and one past that band.
-        far_bg, _, _ = _ring(index, cx, cy, r + FAR_RING_PX + 0.3 * r, colour, background, reject)
+        far_bg, _, _ = _ring(
+            index, cx, cy, r + FAR_RING_PX + 0.3 * r, colour, background, reject, boundary
+        )
         bg = max(bg, far_bg)
         column = min(max(round(cx), 0), boundary.size - 1)
         # How many of its radii the centre lies below the carpet's far edge: a ball on the

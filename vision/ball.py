@@ -30,7 +30,10 @@ line with the robot's own white toes and red shell below it. So here:
 4. **Colour check around**: on a ring just outside the circle, enough of what a ball lies on or
    in front of (carpet, line: the ``background`` colours), little of what no ball touches (the
    ``reject`` colours: a red robot's shell, a red hoop), and little of its own colour (the
-   circle would then be a piece of something larger and orange).
+   circle would then be a piece of something larger and orange). A ball at the carpet's far
+   edge lies on the carpet, and the ring's part above that edge shows what stands beyond it
+   (the boards, a robot's feet, a person's legs): there the background's share is the better
+   of the whole ring's and that of its part below the edge.
 5. **On the field**: the centre lies no more than ``boundary_margin`` above the field boundary,
    and no more than ``max_radii_below_edge`` of its radii below it. Seen from a camera ``H``
    above the ground, a ball of radius ``R`` lies at most about ``(H - R) / R`` of its radii

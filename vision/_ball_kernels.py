@@ -18,6 +18,9 @@ AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
 # Columns of the per-candidate measurements (FAILED: the index of the first rule failed in
 # vision.ball.RULES, -1 for none; CORE is NaN where it was not measured).
 CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, BELOW, CORE, FAILED = range(13)
+#: The least share of a candidate's circle whose edge pixels touch the carpet for its
+#: roundness to count (``_roundness``).
+MIN_TOUCHING = 0.1
 #: How far past the ball's edge (px, plus 0.3 of the radius) the outer background ring lies:
 #: beyond the 2 to 4 px over which real frames blur a ball into what it lies on.
 FAR_RING_PX = 3.0
@@ -284,9 +287,12 @@ def _fill(index, colour, field, cx, cy, r):
 @numba.njit(cache=True)
 def _roundness(points, cx, cy, r):
     """Share of the edge pixels that touch the carpet lying on the circle (within a pixel, or
-    a tenth of the radius: noise makes a large ball's edge ragged; 1 when none touches it):
-    where a ball meets the carpet its edge is round; a straight edge there is a box or a mat,
-    whatever hides the rest of it."""
+    a tenth of the radius: noise makes a large ball's edge ragged): where a ball meets the
+    carpet its edge is round; a straight edge there is a box or a mat, whatever hides the rest
+    of it. 1 where fewer than ``MIN_TOUCHING`` of the circle's length, or 3 pixels, touch it:
+    a ball's blurred edge is a band no class holds, and the one or two of its pixels that touch
+    the carpet across it show no straight edge (on real frames of RoboCup 2009 a ball before a
+    robot, 2 of 41, off its circle by a pixel's protrusion)."""
     touching = 0
     on_circle = 0
     tolerance = max(1.0, 0.1 * r)
@@ -297,7 +303,9 @@ def _roundness(points, cx, cy, r):
             dx, dy = points[i, 0] - cx, points[i, 1] - cy
             if abs(math.sqrt(dx * dx + dy * dy) - (r - 0.5)) <= tolerance:
                 on_circle += 1
-    return on_circle / touching if touching else 1.0
+    if touching < max(3.0, MIN_TOUCHING * 2.0 * math.pi * r):
+        return 1.0
+    return on_circle / touching
 
 
 @numba.njit(cache=True, boundscheck=False)

@@ -26,7 +26,7 @@ line with the robot's own white toes and red shell below it. So here:
    ball); the ball's colour fills the circle where it is not hidden (orange against carpet
    showing through it: a hoop's thin arc does not fill its circle); and where its edge meets
    the carpet, the edge is round (a box or a mat seen between a robot and a post is straight
-   there).
+   there; where a blurred edge touches the carpet at a pixel or two only, nothing is asked).
 4. **Colour check around**: on a ring just outside the circle, enough of what a ball lies on or
    in front of (carpet, line: the ``background`` colours), little of what no ball touches (the
    ``reject`` colours: a red robot's shell, a red hoop), and little of its own colour (the

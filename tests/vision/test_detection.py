@@ -312,6 +312,19 @@ def test_a_ball_whose_edge_blurs_into_the_carpet_is_found(pipeline):
     assert found.background >= 0.3
 
 
+def test_a_blurred_ball_touching_the_carpet_at_a_pixel_or_two_shows_no_straight_edge(pipeline):
+    # Real frames of RoboCup 2009: a ball before a robot, its blurred edge a band no class
+    # holds, touched the carpet across it at two pixels of a protrusion, off its circle: its
+    # roundness was 0 (balls found on field B 92.1 -> 94.7 %, B with A's classes 89.5 -> 94.7 %)
+    image = field()
+    disc(image, 80, 70, 8, 0)  # the blurred edge
+    disc(image, 80, 70, 6, MASK["orange"])
+    image[70, 72:74] = MASK["orange"]  # a pixel's protrusion across it to the carpet
+    d = pipeline.process(synthetic_yuyv(image))
+    (found,) = d.ball_candidates
+    assert d.ball is not None and found.roundness == 1.0
+
+
 def test_a_nearer_speck_does_not_hide_the_ball(pipeline):
     # on real frames a few ball-coloured pixels on a robot's hand, nearer the robot, passed
     # every rule beside the ball itself

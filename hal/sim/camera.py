@@ -27,7 +27,8 @@ sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the sce
               (another module: pedestal left in, reciprocal gain,      far-ball,
               offset chroma gains, exposure a frame late); see         ball-in-goal,
               ``hal.sim.sensor.SENSORS``                               ball-at-feet,
-                                                                       centre-circle)
+                                                                       centre-circle,
+                                                                       ball-at-edge)
 hall          the hall around the field: ``plain`` or ``curtains``      ``plain``
               (``hal.sim.scene.HALLS``: dark grey-green curtains and
               stands, as real frames of a competition hall showed)

@@ -24,7 +24,7 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
     The thesis's calibration set-up: a still robot, and a white card held up so that it fills
     the white-reference rectangle at the top middle of the image.
 
-Three more show how real frames defeat a ball detector tuned on clean ones, and are seen
+Four more show how real frames defeat a ball detector tuned on clean ones, and are seen
 through the ``nao-v3`` sensor unless the URI names another:
 
 ``far-ball``
@@ -38,6 +38,11 @@ through the ``nao-v3`` sensor unless the URI names another:
 ``ball-at-feet``
     The ball at the robot's feet on the centre line, head bent fully down: the robot's own white
     feet and a dark red band of its shell across the bottom of the frame.
+``ball-at-edge``
+    Still robot 3.5 m from the carpet's side edge, where a person stands; the ball lies in six
+    places just before the person's legs. Seen through a teal cast (``tint=teal``), the ring
+    around the ball lies half on the jeans and half on the carpet in the person's shadow, as
+    balls before people and robots at the carpet's far edge did on real frames of RoboCup 2009.
 
 ``centre-circle``
     No goal in view: the robot walks from its own goal area toward the centre circle, sweeping
@@ -70,6 +75,7 @@ from hal.sim.scene import (
     SplField,
     feet_objects,
     hoop_objects,
+    person_objects,
     tee_objects,
 )
 from hal.spl import BALL_RADIUS_M
@@ -365,6 +371,38 @@ def _ball_at_feet(seed: int) -> Scenario:
     )
 
 
+#: Where ``ball-at-edge``'s person stands: on the carpet, a quarter metre from its side edge.
+EDGE_PERSON_INSET_M = 0.25
+
+
+def _ball_at_edge(seed: int) -> Scenario:
+    rng = np.random.default_rng([seed, 1013])
+    spl = SplField()
+    _, half_width = spl.carpet_half_extent
+    person = (2.3, -half_width + EDGE_PERSON_INSET_M)
+    # The person's legs stand 0.1 m to either side of ``person`` along y, 0.07 m thick: the
+    # ball lies beyond the field-side leg, toward the field, up to a quarter metre along x.
+    places = [
+        (person[0] + float(rng.uniform(-0.25, 0.25)), person[1] + float(rng.uniform(0.22, 0.4)))
+        for _ in range(6)
+    ]
+    hold = 10
+    robot = RobotState(person[0] - 1.0, person[1] + 3.5, -math.pi / 2 + 0.3)
+
+    def state_at(i: int) -> SceneState:
+        ball = places[i // hold]
+        return SceneState(look_at(robot, (*ball, BALL_RADIUS_M)), ball)
+
+    return Scenario(
+        "ball-at-edge",
+        "still robot; the ball before a person standing at the carpet's side edge",
+        hold * len(places),
+        state_at,
+        scene=Scene(extra=tuple(person_objects(*person))),
+        sensor="nao-v3",
+    )
+
+
 def _lighting_step(seed: int) -> Scenario:
     start = RobotState(-2.6, 0.0, 0.0)
     ball = (start.x + 1.0, float(np.random.default_rng([seed, 1007]).uniform(-0.1, 0.1)))
@@ -464,6 +502,7 @@ SCENARIO_NAMES = (
     "ball-in-goal",
     "ball-at-feet",
     "centre-circle",
+    "ball-at-edge",
 )
 
 
@@ -497,6 +536,7 @@ def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
         "ball-in-goal": lambda: _ball_in_goal(seed),
         "ball-at-feet": lambda: _ball_at_feet(seed),
         "centre-circle": lambda: _centre_circle(seed),
+        "ball-at-edge": lambda: _ball_at_edge(seed),
     }
     if name not in builders:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")

@@ -28,13 +28,29 @@ FAR_RING_PX = 3.0
 
 @numba.njit(cache=True, boundscheck=False)
 def components(
-    index, words, colour, field, step, reach, boundary, margin, visited, stack, stats, points
+    index,
+    words,
+    colour,
+    field,
+    reject,
+    step,
+    reach,
+    boundary,
+    margin,
+    visited,
+    stack,
+    stats,
+    points,
 ):
     """Flood every component of ``colour`` met on the seed grid; edge pixels into ``points``.
 
     Pixels up to ``reach`` apart (Chebyshev distance) are connected, so an orange thing seen
     through a net's strings, or broken by noise, is one component and not a crowd of small
     round ones. ``points`` rows are ``x, y, 1 if the pixel touches the carpet (field) else 0``.
+    An edge pixel whose every other 4-neighbour is of ``reject`` (the red of robots) is not
+    written: a ball's lit top, brighter than its class, falls in that red, and the border
+    between the two lies inside the ball (on real frames of RoboCup 2009 the circle fitted
+    to the rest was a third too small).
 
     Returns the number of components and of points written.
     """
@@ -58,13 +74,25 @@ def components(
                 if n >= stats.shape[0]:
                     return n, npts
                 n, npts = _flood(
-                    index, colour, field, reach, r, c, visited, stack, stats, points, n, npts
+                    index,
+                    colour,
+                    field,
+                    reject,
+                    reach,
+                    r,
+                    c,
+                    visited,
+                    stack,
+                    stats,
+                    points,
+                    n,
+                    npts,
                 )
     return n, npts
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _flood(index, colour, field, reach, r, c, visited, stack, stats, points, n, npts):
+def _flood(index, colour, field, reject, reach, r, c, visited, stack, stats, points, n, npts):
     """Flood the component holding pixel ``(r, c)`` into row ``n`` of ``stats``."""
     h, w = index.shape
     visited[r, c] = 1
@@ -91,6 +119,7 @@ def _flood(index, colour, field, reach, r, c, visited, stack, stats, points, n, 
         # the image is not the colour) also reaches across gaps up to `reach` wide.
         edge = False
         on_field = False
+        outer = False  # a 4-neighbour neither of the colour nor of reject: the ball's edge
         for dy in range(-1, 2):
             ny = y + dy
             if ny < 0 or ny >= h:
@@ -108,6 +137,8 @@ def _flood(index, colour, field, reach, r, c, visited, stack, stats, points, n, 
                     edge = True
                     if index[ny, nx] & field:
                         on_field = True
+                    if not index[ny, nx] & reject:
+                        outer = True
         if edge and reach > 1:
             for dy in range(-reach, reach + 1):
                 ny = y + dy
@@ -121,7 +152,7 @@ def _flood(index, colour, field, reach, r, c, visited, stack, stats, points, n, 
                         visited[ny, nx] = 1
                         stack[top] = ny * w + nx
                         top += 1
-        if edge and npts < points.shape[0]:
+        if outer and npts < points.shape[0]:
             points[npts, 0] = x
             points[npts, 1] = y
             points[npts, 2] = 1.0 if on_field else 0.0

@@ -19,7 +19,9 @@ line with the robot's own white toes and red shell below it. So here:
    three edge pixels spread round the component, scored by the edge pixels near them), refitted
    by least squares (Kasa) to those, so that a ball partly hidden by a robot's foot, a post or a
    line in front of it is fitted by its visible round edge, not by the straight one. Edge pixels
-   on the image border are not edges of the ball.
+   on the image border are not edges of the ball, nor those that border only the ``reject``
+   colour: a near ball's lit top, brighter than its class, falls in the robots' red, and that
+   border lies inside the ball.
 3. **Shape**: the component's box is not too elongated and lies within its circle (an orange
    strip is wider than the circle fitted to its round end); it covers enough of its circle (a
    ball mostly hidden is not looked for, an arc fitted by a circle far larger than it is not a
@@ -265,6 +267,7 @@ class BallDetector:
             kernels.words(index),
             self._masks[0],
             self._masks[1],
+            self._masks[3],
             max(int(rules.seed_step), 1),
             max(int(rules.reach), 1),
             boundary,

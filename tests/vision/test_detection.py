@@ -325,6 +325,27 @@ def test_a_blurred_ball_touching_the_carpet_at_a_pixel_or_two_shows_no_straight_
     assert d.ball is not None and found.roundness == 1.0
 
 
+def test_a_ball_whose_lit_top_is_classed_red_is_fitted_by_its_round_edge(pipeline):
+    # Real frames of RoboCup 2009: a near ball's lit top, brighter than its class, fell in the
+    # robots' red (the ball's reject colour), with specks of orange in it; the circle fitted to
+    # the border between the two came out a third too small (balls found on B 94.7 -> 97.4 %,
+    # C 91.7 -> 95.8 %). That border lies inside the ball: it is no edge of it.
+    clean = field()
+    disc(clean, 80, 60, 12, MASK["orange"])
+    (whole,) = pipeline.process(synthetic_yuyv(clean)).ball_candidates
+    yy = np.mgrid[: clean.shape[0], : clean.shape[1]][0]
+    for seed in range(1, 6):
+        rng = np.random.default_rng(seed)
+        image = clean.copy()
+        lit = (image == MASK["orange"]) & (yy < 57 + rng.integers(-1, 2, size=image.shape))
+        image[lit] = MASK["red"]
+        image[lit & (rng.random(image.shape) < 0.08)] = MASK["orange"]
+        d = pipeline.process(synthetic_yuyv(image))
+        assert d.ball is not None
+        assert math.dist(d.ball.centre, whole.centre) < 0.2
+        assert abs(d.ball.radius - whole.radius) < 0.15
+
+
 def test_a_nearer_speck_does_not_hide_the_ball(pipeline):
     # on real frames a few ball-coloured pixels on a robot's hand, nearer the robot, passed
     # every rule beside the ball itself

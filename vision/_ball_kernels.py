@@ -483,7 +483,7 @@ def measure_all(
             failed = 6
         elif own > limits[7]:
             failed = 7
-        elif cy < boundary[column] - limits[8]:
+        elif cy + r < boundary[column] - limits[8]:  # its lowest point above the edge
             failed = 8
         elif edge_seen and below > limits[9]:
             failed = 9

@@ -50,7 +50,7 @@ def components(
     An edge pixel whose every other 4-neighbour is of ``reject`` (the red of robots) is not
     written: a ball's lit top, brighter than its class, falls in that red, and the border
     between the two lies inside the ball (on real frames of RoboCup 2009 the circle fitted
-    to the rest was a third too small).
+    with it was a third too small).
 
     Returns the number of components and of points written.
     """
@@ -483,7 +483,7 @@ def measure_all(
             failed = 6
         elif own > limits[7]:
             failed = 7
-        elif cy + r < boundary[column] - limits[8]:  # its lowest point above the edge
+        elif cy < boundary[column] - limits[8]:
             failed = 8
         elif edge_seen and below > limits[9]:
             failed = 9

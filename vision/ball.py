@@ -36,9 +36,8 @@ line with the robot's own white toes and red shell below it. So here:
    edge lies on the carpet, and the ring's part above that edge shows what stands beyond it
    (the boards, a robot's feet, a person's legs): there the background's share is the better
    of the whole ring's and that of its part below the edge.
-5. **On the field**: its lowest point lies no more than ``boundary_margin`` above the field
-   boundary (a ball at the carpet's far edge has its centre a radius above it), and its centre
-   no more than ``max_radii_below_edge`` of its radii below it. Seen from a camera ``H``
+5. **On the field**: the centre lies no more than ``boundary_margin`` above the field boundary,
+   and no more than ``max_radii_below_edge`` of its radii below it. Seen from a camera ``H``
    above the ground, a ball of radius ``R`` lies at most about ``(H - R) / R`` of its radii
    below the horizon, whatever the camera's tilt (the horizon out of view, the image's top row
    is nearer still), and the horizon lies above the carpet's far edge: no pose is needed to

@@ -415,21 +415,6 @@ def test_a_ball_at_the_carpets_far_edge_is_judged_by_the_carpet_it_lies_on(pipel
     assert d.ball is not None and found.accepted and found.background > 0.5
 
 
-def test_a_near_ball_at_the_carpets_far_edge_may_rise_above_it_by_its_radius(pipeline):
-    # A ball lying at the far edge has its lowest point there and its centre a radius above:
-    # boundary_margin bounds how far its lowest point lies above the edge, not its centre (on
-    # real frames of RoboCup 2009 one such ball, 3 px across, was refused with field A's
-    # classes on field C, 4.3 px above; a near one of radius 8 always was).
-    image = field()  # the carpet's far edge at row 20, the wall above it
-    disc(image, 80, 14, 8, MASK["orange"])
-    d = pipeline.process(synthetic_yuyv(image))
-    (found,) = d.ball_candidates
-    assert d.ball is not None and found.below_edge < -0.5
-    hall = field()
-    disc(hall, 80, 7, 6, MASK["orange"])  # its lowest point 6 px above the edge: in the hall
-    assert pipeline.process(synthetic_yuyv(hall)).ball is None
-
-
 def test_the_field_boundarys_convex_minorant_bridges_notches_and_follows_the_edge():
     row = np.full(160, 40.0, dtype=np.float32)
     row[60:100] = 90  # a notch down to someone's feet

@@ -182,10 +182,29 @@ def _prepare_socket_path(socket_path: Path) -> None:
 
 
 def _bind(socket_path: Path, answer: Callable[[dict], dict]) -> _Server:
-    """The server, its socket created with mode 0600 (no window with a wider mode)."""
+    """The server, its socket created with mode 0600 (no window with a wider mode) and
+    listening before it appears at ``socket_path``: it is bound under a name of its own beside
+    it and then linked there, so whoever sees the path can connect at once (bound there
+    directly, a client could find the path between the bind and the listen and be refused;
+    under load a test did). A path too long for that is bound directly."""
+    staging = socket_path.with_name(f".{socket_path.name}.{os.getpid()}")
+    if len(os.fsencode(staging)) > MAX_SOCKET_PATH:
+        staging = socket_path
     old_umask = os.umask(0o177)
     try:
-        return _Server(str(socket_path), answer)
+        staging.unlink(missing_ok=True)  # (ours: its name holds this process's id)
+        server = _Server(str(staging), answer)
+        if staging != socket_path:
+            try:
+                os.link(staging, socket_path)  # fails if another daemon came in between
+            except OSError:
+                server.server_close()
+                raise
+            finally:
+                staging.unlink(missing_ok=True)
+        return server
+    except FileExistsError:
+        raise ServiceError(f"a daemon is already listening on {socket_path}") from None
     except OSError as exc:
         raise ServiceError(f"cannot create the socket {socket_path}: {exc.strerror}") from None
     finally:

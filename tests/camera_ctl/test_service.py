@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings
 import hal
 from camera_ctl.continuous import ContinuousCalibration
 from camera_ctl.errors import CameraControlError, ServiceError
-from camera_ctl.service import MAX_CLIENTS, MAX_REQUEST_BYTES, send, serve
+from camera_ctl.service import MAX_CLIENTS, MAX_REQUEST_BYTES, MAX_SOCKET_PATH, send, serve
 from camera_ctl.tuning import load_tuning
 from common.control_socket import camctl_socket_path
 from tests.fuzz_properties import daemon_requests
@@ -45,7 +45,7 @@ class Daemon:
         self.thread = threading.Thread(target=self._run, daemon=True)
         self.thread.start()
         deadline = time.monotonic() + 10
-        while True:  # the socket file appears at bind, a moment before it listens
+        while True:  # until it answers (its socket appears once it listens)
             assert time.monotonic() < deadline and self.error is None, self.error
             with contextlib.suppress(ServiceError):
                 if path.exists() and send(path, {"command": "status"})["ok"]:
@@ -172,6 +172,26 @@ def test_unusable_socket_paths_are_one_clear_error(tmp_path, path, message):
     with pytest.raises(ServiceError, match=message):
         serve(camera, calibration, tmp_path / path, frames=1)
     camera.close()
+
+
+@pytest.mark.parametrize("longest", [False, True])
+def test_the_socket_appears_only_once_it_listens_and_nothing_else_is_left(tmp_path, longest):
+    # It is bound under a name of its own beside the path and then linked there, so a client
+    # that sees the path connects at once (bound there directly, one that came between the
+    # bind and the listen was refused). A path with no room for that name is bound directly.
+    directory = tmp_path
+    if longest:  # the socket's path one byte short of the limit
+        directory = tmp_path / ("d" * (MAX_SOCKET_PATH - len(os.fsencode(tmp_path)) - 9))
+        directory.mkdir()
+    d = Daemon(directory / "c.sock")
+    try:
+        with socket.socket(socket.AF_UNIX) as client:
+            client.connect(str(d.path))
+        assert sorted(p.name for p in directory.iterdir()) == ["c.sock"]
+        assert len(os.fsencode(d.path)) <= MAX_SOCKET_PATH
+    finally:
+        d.close()
+    assert not d.path.exists()
 
 
 def test_the_socket_is_private_whatever_the_umask(tmp_path):

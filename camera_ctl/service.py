@@ -192,7 +192,8 @@ def _bind(socket_path: Path, answer: Callable[[dict], dict]) -> _Server:
         staging = socket_path
     old_umask = os.umask(0o177)
     try:
-        staging.unlink(missing_ok=True)  # (ours: its name holds this process's id)
+        if staging != socket_path:
+            staging.unlink(missing_ok=True)  # (ours: its name holds this process's id)
         server = _Server(str(staging), answer)
         if staging != socket_path:
             try:

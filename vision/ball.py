@@ -218,6 +218,8 @@ class BallDetector:
             self._stats = np.empty((MAX_COMPONENTS, 9), dtype=np.float64)
             self._measured = np.empty((MAX_COMPONENTS, kernels.FAILED + 1), dtype=np.float64)
             self._kept = np.empty(MAX_COMPONENTS, dtype=np.intp)
+            self._boundary = np.empty(w, dtype=np.float32)  # its convex minorant
+            self._hull = np.empty((2, w + 1), dtype=np.float64)
             self._shape = shape
 
     def detect(
@@ -250,7 +252,7 @@ class BallDetector:
         """
         rules = self.rules
         self._buffers(index.shape)
-        boundary = convex_boundary(boundary, index.shape[0])
+        boundary = convex_boundary(boundary, index.shape[0], out=self._boundary, hull=self._hull)
         core, step = self._core, 1
         if yuyv is None:
             core, yuyv = _NO_CORE, index

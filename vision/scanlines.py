@@ -460,7 +460,13 @@ def _convex_minorant(boundary, step, height, hull_x, hull_y, out):
         out[x] = min(out[x], y1 + (y2 - y1) * (x - x1) / (x2 - x1))
 
 
-def convex_boundary(boundary: np.ndarray, height: int, step: int = 4) -> np.ndarray:
+def convex_boundary(
+    boundary: np.ndarray,
+    height: int,
+    step: int = 4,
+    out: np.ndarray | None = None,
+    hull: np.ndarray | None = None,
+) -> np.ndarray:
     """The field boundary's convex minorant: ``(w,)`` float32, the greatest convex function
     of the column (rows grow downward) at or above ``boundary``'s every ``step``-th column
     that shows carpet (a row above ``height``, the index image's).
@@ -471,10 +477,20 @@ def convex_boundary(boundary: np.ndarray, height: int, step: int = 4) -> np.ndar
     they are wider than it bridges; the minorant runs on above them, along the edge beside.
     (B-Human's field boundary is such a hull.) Beyond the first and last columns that show
     carpet, and where fewer than two do, it is ``boundary`` itself.
+
+    ``out`` (``(w,)`` float32) and ``hull`` (``(2, w + 1)`` float64 scratch) are buffers a
+    caller that runs every frame keeps (``vision.ball.BallDetector``): without them each call
+    allocates its own.
     """
     w = boundary.size
-    hull_x = np.empty(w + 1, dtype=np.float64)
-    hull_y = np.empty(w + 1, dtype=np.float64)
-    out = np.empty(w, dtype=np.float32)
-    _convex_minorant(boundary, max(int(step), 1), height, hull_x, hull_y, out)
+    if hull is None:
+        hull = np.empty((2, w + 1), dtype=np.float64)
+    if out is None:
+        out = np.empty(w, dtype=np.float32)
+    if out.shape != (w,) or out.dtype != np.float32 or hull.shape != (2, w + 1):
+        raise ValueError(
+            f"buffers for a boundary of {w} columns: out (w,) float32 and hull (2, w + 1), "
+            f"got {out.dtype} {out.shape} and {hull.shape}"
+        )
+    _convex_minorant(boundary, max(int(step), 1), height, hull[0], hull[1], out)
     return out

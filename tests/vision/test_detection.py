@@ -430,6 +430,12 @@ def test_the_field_boundarys_convex_minorant_bridges_notches_and_follows_the_edg
     corner[:20] = 120
     hull = convex_boundary(corner, 120)
     assert np.allclose(hull[20:], corner[20:], atol=0.01) and (hull[:20] == 120).all()
+    # into a caller's buffers, the same; buffers of another width are refused, not overrun
+    out, scratch = np.empty(160, np.float32), np.empty((2, 161))
+    assert convex_boundary(corner, 120, out=out, hull=scratch) is out
+    assert np.array_equal(out, hull)
+    with pytest.raises(ValueError, match="buffers for a boundary of 160 columns"):
+        convex_boundary(corner, 120, out=np.empty(120, np.float32), hull=scratch)
 
 
 def _hsv_frame(h=240, w=320) -> np.ndarray:

@@ -36,7 +36,8 @@ a place. So here, per goal colour:
      cuts above the carpet's edge, whose visible part may be short;
    * ``min_carpet``: it stands on the carpet: in this share of its columns, carpet or line
      (``base_colours``) lies within ``base_rows`` below its base (or half its width, for a
-     near post's shadow; past pixels no class holds, such as the dark far carpet); the base
+     near post's shadow; past pixels no class holds, such as the dark far carpet, and past
+     the ball lying before its foot); the base
      lies at least ``min_sink`` less ``base_blur`` below the carpet's far edge (a poster on
      the wall behind the goal ends above it, on the wall, whose paint may well pass for
      white; a far post's foot blurs into the carpet behind the goal line); and the image's
@@ -124,6 +125,12 @@ _WIDTH_TOLERANCE = POST_RULES.index("width_tolerance")
 #: Most column groups one colour is searched for in a frame (the rest are ignored).
 MAX_GROUPS = 160
 
+#: Most rows of the ball's colour, in post widths, that ``min_carpet`` looks past below a
+#: post's base for the carpet: a ball (13 cm across, a post 10 cm wide) lying before the
+#: post's foot, nearer the camera than the post, as on real frames of RoboCup 2009 of balls
+#: kicked at a post.
+_BALL_WIDTHS = 4
+
 
 def as_words(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``index`` as C-contiguous rows of whole 64-bit words, eight pixels each: its pixels
@@ -204,6 +211,7 @@ def measure_groups(
     min_run: int,
     edge_margin: int,
     base_rows: int,
+    ball: int,
     out: np.ndarray,
 ) -> int:
     """Group neighbouring long columns ending on about the same row (a post's columns all
@@ -211,7 +219,8 @@ def measure_groups(
     (the highest run's) and base (the median bottom: a line touching one column does not
     lower it), the carpet's far edge over it and beside it, the share of its columns with
     ``base_colours`` below each column's end (within ``base_rows`` classified pixels, or
-    half the group's width), and the least share, over the quarters of its height, of rows
+    half the group's width, past up to ``_BALL_WIDTHS`` widths of the ``ball`` mask), and the
+    least share, over the quarters of its height, of rows
     holding half the median row's count of the colour, and the share of the colour in strips as
     wide as the group beside it. Rows into ``out``; returns how many."""
     h, w = index.shape
@@ -247,24 +256,35 @@ def measure_groups(
         # group tall enough to be a post: not a patch of bluish line at the frame's top).
         tall = base - top + 1 >= 4 * width
         reach = max(base_rows, width // 2) if tall else base_rows
-        # Only a post whose top is in view is far enough for its foot to stand in the dark
-        # far carpet: below one the image's top edge cuts, the carpet is near and lit (and a
-        # far bluish line along the top of the frame, classed a goal colour, is no post).
-        depth = 3 * reach if top > 0 else reach
+        # Look further, past unclassified pixels, below a post whose top is in view (its foot
+        # stands in the dark far carpet) or one tall enough (a near post's foot stands in its
+        # own shadow, darker still where a ball lies before it, as on real frames of RoboCup
+        # 2009): not below a short patch the image's top edge cuts (a far bluish line along
+        # the top of the frame, classed a goal colour, is no post).
+        depth = 3 * reach if top > 0 or tall else reach
         for c in range(x0, x1 + 1):
             # Below each column's own end (a post slanting across the image, the camera
             # rolled, ends higher in some columns than the group's median base), past pixels
             # no class holds (the far carpet at a goal's feet is the darkest, and a tinted
             # camera leaves it out of every class).
-            seen = 0
+            # And past the ball: lying on the carpet before a post's foot (in a goal's mouth,
+            # kicked at a post) it hides the foot, and it is at most a few post widths tall;
+            # below it, its own shadow, so the search starts again there.
+            seen, start, past_ball = 0, bottoms[c], 0
             for y in range(bottoms[c] + 1, h):
                 v = index[y, c]
                 if v & base_colours:
                     on_carpet += 1
                     break
+                if v & ball:
+                    past_ball += 1
+                    if past_ball > _BALL_WIDTHS * width:
+                        break
+                    seen, start = 0, y
+                    continue
                 if v != 0:
                     seen += 1
-                if seen >= reach or y - bottoms[c] >= depth:
+                if seen >= reach or y - start >= depth:
                     break
         height = base - top + 1
         # A row holds the post when it has at least half the group's median row width of the
@@ -636,6 +656,7 @@ def find_candidates(
     colours: np.ndarray,
     field: int,
     base_colours: int,
+    ball: int,
     boundary: np.ndarray,
     max_gap: int,
     min_run: int,
@@ -658,7 +679,8 @@ def find_candidates(
     then ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
     ``behind[c]`` says which were), and ``surround`` on the others accepted.
 
-    ``pixels`` and ``words`` are ``as_words(index)``; ``limits`` holds the rules' limits in
+    ``pixels`` and ``words`` are ``as_words(index)``; ``ball`` the ball colour's mask (what
+    ``min_carpet`` looks past, 0: nothing); ``limits`` holds the rules' limits in
     ``_LIMITS``'s order; without the camera's pose (``with_pose`` false) no candidate is a post
     in a pair only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, ``_ROW``).
     Per colour ``c`` the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``,
@@ -679,6 +701,7 @@ def find_candidates(
             min_run,
             edge_margin,
             base_rows,
+            ball,
             measured,
         )
         joined[c, :] = False
@@ -910,13 +933,18 @@ class GoalDetector:
         Each goal colour's index-image bit.
     field, base : int
         Masks of the carpet's colour and of what may lie below a post's base.
+    ball : int
+        Mask of the ball's colour, which may lie before a post's foot (0: none).
     """
 
-    def __init__(self, rules: GoalRules, colours: dict[str, int], field: int, base: int) -> None:
+    def __init__(
+        self, rules: GoalRules, colours: dict[str, int], field: int, base: int, ball: int = 0
+    ) -> None:
         self.rules = rules
         self.colours = colours
         self.field = field
         self.base_mask = base
+        self.ball_mask = ball
         self._masks = np.array(list(colours.values()), dtype=np.int64)
         self._runs = np.empty((5, 0), dtype=np.int32)
         self._measured = np.empty((MAX_GROUPS, _ROW), dtype=np.float64)
@@ -981,6 +1009,7 @@ class GoalDetector:
             self._masks,
             self.field,
             self.base_mask,
+            self.ball_mask,
             boundary,
             r.max_gap,
             r.min_run,

@@ -172,6 +172,7 @@ class Pipeline:
             {c: self._mask(c) for c in p.goal.colours if c in config.names},
             self._field,
             self._masks(p.goal.base_colours),
+            self._mask(p.ball.colour),
         )
         horizontal = {"lines": self._spec(p.lines, p.lines.colour)}
         vertical = {"lines": self._spec(p.lines, p.lines.colour)}

@@ -28,7 +28,8 @@ sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the sce
               offset chroma gains, exposure a frame late); see         ball-in-goal,
               ``hal.sim.sensor.SENSORS``                               ball-at-feet,
                                                                        centre-circle,
-                                                                       ball-at-edge)
+                                                                       ball-at-edge,
+                                                                       ball-at-post)
 hall          the hall around the field: ``plain`` or ``curtains``      ``plain``
               (``hal.sim.scene.HALLS``: dark grey-green curtains and
               stands, as real frames of a competition hall showed)

@@ -24,7 +24,7 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
     The thesis's calibration set-up: a still robot, and a white card held up so that it fills
     the white-reference rectangle at the top middle of the image.
 
-Four more show how real frames defeat a ball detector tuned on clean ones, and are seen
+Five more show how real frames defeat detectors tuned on clean ones, and are seen
 through the ``nao-v3`` sensor unless the URI names another:
 
 ``far-ball``
@@ -43,6 +43,12 @@ through the ``nao-v3`` sensor unless the URI names another:
     places just before the person's legs. Seen through a teal cast (``tint=teal``), the ring
     around the ball lies half on the jeans and half on the carpet in the person's shadow, as
     balls before people and robots at the carpet's far edge did on real frames of RoboCup 2009.
+
+``ball-at-post``
+    Still robot 3 to 5 m from the ball, which lies touching a yellow post's foot on the
+    robot's side; the robot looks at the carpet ahead of it, so the image's top edge cuts the
+    post, and the ball and its shadow hide the post's foot, as balls kicked at a post did on
+    real frames of RoboCup 2009.
 
 ``centre-circle``
     No goal in view: the robot walks from its own goal area toward the centre circle, sweeping
@@ -74,6 +80,7 @@ from hal.sim.scene import (
     SceneObject,
     SplField,
     feet_objects,
+    goal_posts,
     hoop_objects,
     person_objects,
     tee_objects,
@@ -403,6 +410,51 @@ def _ball_at_edge(seed: int) -> Scenario:
     )
 
 
+#: How far ``ball-at-post``'s robot stands from the ball (m), and how far ahead on the carpet
+#: it looks (m): the post some 7-12 px wide in a 320x240 index image, narrower than the ball
+#: before its foot, and cut by the image's top edge, as balls kicked at a post were seen on
+#: real frames of RoboCup 2009.
+BALL_AT_POST_DISTANCES_M = (3.0, 4.0, 5.0)
+BALL_AT_POST_LOOK_M = 1.5
+
+
+def _ball_at_post(seed: int) -> Scenario:
+    rng = np.random.default_rng([seed, 1014])
+    spl = SplField()
+    posts = [(x, y) for colour, _, x, y in goal_posts(spl) if colour == "yellow"]
+    hold = 10
+    placements = []
+    for k, distance in enumerate(BALL_AT_POST_DISTANCES_M * 2):
+        px, py = posts[k % 2]
+        heading = float(rng.uniform(-0.4, 0.4))
+        ahead = np.array([math.cos(heading), math.sin(heading)])
+        # The ball touches the post on the robot's side, up to a third of its width off the
+        # line from the robot through the post: it hides all or part of the post's foot.
+        gap = spl.post_radius + BALL_RADIUS_M + float(rng.uniform(0.0, 0.03))
+        aside = float(rng.uniform(-0.04, 0.04)) * np.array([-ahead[1], ahead[0]])
+        ball = np.array([px, py]) - gap * ahead + aside
+        robot = ball - distance * ahead
+        placements.append((RobotState(float(robot[0]), float(robot[1]), heading), tuple(ball)))
+
+    def state_at(i: int) -> SceneState:
+        robot, ball = placements[i // hold]
+        ahead = (
+            robot.x + BALL_AT_POST_LOOK_M * math.cos(robot.heading),
+            robot.y + BALL_AT_POST_LOOK_M * math.sin(robot.heading),
+            0.0,
+        )
+        return SceneState(look_at(robot, ahead), ball)
+
+    return Scenario(
+        "ball-at-post",
+        "still robot 3-5 m from the ball, which lies at a yellow post's foot before it",
+        hold * len(placements),
+        state_at,
+        scene=Scene(),  # (no robot between: the ball is what hides the foot)
+        sensor="nao-v3",
+    )
+
+
 def _lighting_step(seed: int) -> Scenario:
     start = RobotState(-2.6, 0.0, 0.0)
     ball = (start.x + 1.0, float(np.random.default_rng([seed, 1007]).uniform(-0.1, 0.1)))
@@ -503,6 +555,7 @@ SCENARIO_NAMES = (
     "ball-at-feet",
     "centre-circle",
     "ball-at-edge",
+    "ball-at-post",
 )
 
 
@@ -537,6 +590,7 @@ def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
         "ball-at-feet": lambda: _ball_at_feet(seed),
         "centre-circle": lambda: _centre_circle(seed),
         "ball-at-edge": lambda: _ball_at_edge(seed),
+        "ball-at-post": lambda: _ball_at_post(seed),
     }
     if name not in builders:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")

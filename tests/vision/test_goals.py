@@ -16,6 +16,7 @@ from tests.vision.test_detection import (
     CONFIG,
     MASK,
     SUBSAMPLED,
+    disc,
     field,
     mask_lut,
     synthetic_yuyv,
@@ -326,6 +327,22 @@ def test_a_bluish_line_along_the_top_of_the_frame_is_no_post(pipeline):
     assert [c.rejected_by for c in found] == ["min_carpet"]
 
 
+def test_a_near_posts_foot_behind_the_ball_and_its_shadow_stands_on_the_carpet(pipeline):
+    # On real frames of RoboCup 2009 a ball kicked at a post lay before its foot, the post cut
+    # by the frame's top edge: below its columns, its own dark foot, the ball, the ball's
+    # shadow, then the carpet (carpet found under 2 or 3 of its 6-9 columns before)
+    image = field()
+    image[0:50, 60:66] = YELLOW
+    image[50:60, 60:66] = 0  # the post's shadow at its foot, darker than any class
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and post.carpet == 1.0 and post.cut_by_top
+    disc(image, 63, 57, 5, MASK["orange"])  # the ball before its foot, wider than the post
+    image[62:65, 58:69] = 0  # and the ball's own shadow
+    _, found = candidates(pipeline, image, "yellow")
+    (post,) = (c for c in found if c.height > 10)
+    assert post.accepted and post.carpet == 1.0, post
+
+
 def test_centre_circle_shows_no_goal():
     # the frames where a post that counts only as one of a pair, the lower end of a far
     # yellow goal's, was reported alone (frames 5 and 22; a far bluish line along the top
@@ -338,6 +355,22 @@ def test_centre_circle_shows_no_goal():
             frame = camera.capture()
             found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
             assert found.goals == (), frame.sequence
+
+
+def test_ball_at_post_sees_the_post_whose_foot_the_ball_hides():
+    # the simulator's own of the real frames above: the goal was seen in 50 of the 60 frames
+    # before the search for the carpet below a post looked past the ball and a near post's
+    # dark foot, in all 60 after
+    config = CONFIG
+    pipeline = Pipeline(config, track=False)
+    seen = 0
+    with hal.open_camera("sim://spl?scenario=ball-at-post&seed=1") as camera:
+        camera.apply(config.camera)
+        for _ in range(60):
+            frame = camera.capture()
+            found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
+            seen += any(g.colour == "yellow" for g in found.goals)
+    assert seen >= 58, seen
 
 
 def test_a_robot_in_front_of_a_posts_lower_part_leaves_one_post(pipeline):

@@ -48,7 +48,8 @@ a place. So here, per goal colour:
      side over its rows: a post stands apart from what is behind it, where a leg in jeans, a
      robot's blue parts or the stands seen through a teal cast are patches of the colour that
      go on sideways (on real frames of RoboCup 2009: 0.17-0.69 for those, 0.02-0.18 for most
-     posts; not asked of a post joined from pieces, whose strips hold the post itself);
+     posts; of a post joined from pieces, beside the whole of it: each piece's strips held
+     the others, and a leg in jeans is many pieces too);
    * ``width_tolerance``: with the camera's pose, its width is a post's where its base
      stands (not asked of a post the image's side edge cuts).
 
@@ -313,24 +314,32 @@ def measure_groups(
                 if counts[y] >= least:
                     held += 1
             fill = min(fill, held / (b - a))
-        # The colour beside it, in strips as wide as it on either side over its rows: a post
-        # stands apart from its background; a leg's or a robot's patch continues sideways.
-        beside, held_beside = 0, 0
-        for y in range(top, base + 1):
-            for c in range(max(x0 - width, 0), x0):
-                beside += 1
-                if index[y, c] & colour:
-                    held_beside += 1
-            for c in range(x1 + 1, min(x1 + width, w - 1) + 1):
-                beside += 1
-                if index[y, c] & colour:
-                    held_beside += 1
         out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
         out[n, _EDGE], out[n, _CARPET], out[n, _FILL] = edge, on_carpet / width, fill
-        out[n, _SIDE] = held_beside / beside if beside else 0.0
+        out[n, _SIDE] = side_colour(index, colour, x0, x1, top, base)
         out[n, _FOOT], out[n, _SURROUND] = -1.0, -1.0
         n += 1
     return n
+
+
+@numba.njit(cache=True, boundscheck=False)
+def side_colour(index: np.ndarray, colour: int, x0: int, x1: int, top: int, base: int) -> float:
+    """The share of ``colour`` in strips as wide as columns ``x0..x1`` on either side of them,
+    over rows ``top..base``: a post stands apart from its background; a leg's or a robot's
+    patch continues sideways (0 where the image has no column beside it)."""
+    w = index.shape[1]
+    width = x1 - x0 + 1
+    beside, held = 0, 0
+    for y in range(top, base + 1):
+        for c in range(max(x0 - width, 0), x0):
+            beside += 1
+            if index[y, c] & colour:
+                held += 1
+        for c in range(x1 + 1, min(x1 + width, w - 1) + 1):
+            beside += 1
+            if index[y, c] & colour:
+                held += 1
+    return held / beside if beside else 0.0
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -582,10 +591,13 @@ def join_occluded(
     post at the same top is wider than tall), is one post: its columns all the groups', its
     top the highest, and its foot, carpet and fill those of the group that reaches lowest (the
     others' lower part is the thing in front). Pieces narrower than ``min_width`` at the run's
-    ends, other than the lowest, stay apart: they are a post's soft edge (a column the post
-    only partly covers ends early), not what something in front left of it. The rows go into
-    ``out``, and into ``joined`` which of them were joined so (their foot may be hidden too:
-    their place on the ground is read from their top); returns how many rows."""
+    ends, other than the lowest, stay apart when the lowest is a post's width itself: they are
+    a post's soft edge (a column the post only partly covers ends early), not what something
+    in front left of it; where every piece is that thin (a far post blurred into columns of
+    1-2 px of its colour, as on real frames of RoboCup 2009), they are all of it. The rows go
+    into ``out``, and into ``joined`` which of them were joined so (their foot may be hidden
+    too: their place on the ground is read from their top; the strips beside them, which held
+    the other pieces, are ``find_candidates``' to measure again); returns how many rows."""
     n = rows.shape[0]
     m = 0
     k = 0
@@ -605,10 +617,13 @@ def join_occluded(
             if rows[q, _BASE] > rows[deepest, _BASE]:
                 deepest = q
         first, last = k, end - 1
-        while first < deepest and rows[first, _X1] - rows[first, _X0] + 1 < min_width:
-            first += 1
-        while last > deepest and rows[last, _X1] - rows[last, _X0] + 1 < min_width:
-            last -= 1
+        # (only beside a piece that is a post's width itself: a post whose every piece is
+        # thinner, blurred into 1-2 px of its colour each, is all of them)
+        if rows[deepest, _X1] - rows[deepest, _X0] + 1 >= min_width:
+            while first < deepest and rows[first, _X1] - rows[first, _X0] + 1 < min_width:
+                first += 1
+            while last > deepest and rows[last, _X1] - rows[last, _X0] + 1 < min_width:
+                last -= 1
         for q in range(k, first):
             out[m] = rows[q]
             m += 1
@@ -618,8 +633,6 @@ def join_occluded(
             out[m, _TOP] = min(out[m, _TOP], rows[q, _TOP])
             out[m, _EDGE] = min(out[m, _EDGE], rows[q, _EDGE])
         joined[m] = last > first
-        if last > first:  # each piece's strips beside it held the other pieces: the post itself
-            out[m, _SIDE] = 0.0
         m += 1
         for q in range(last + 1, end):
             out[m] = rows[q]
@@ -706,6 +719,12 @@ def find_candidates(
         )
         joined[c, :] = False
         m = join_occluded(measured[:n], limits[2], limits[3], rows[c], joined[c])
+        for k in range(m):
+            if joined[c, k]:  # each piece's strips held the others: beside the whole post
+                row = rows[c, k]
+                row[_SIDE] = side_colour(
+                    index, colours[c], int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
+                )
         judge_groups(
             rows[c, :m],
             joined[c, :m],

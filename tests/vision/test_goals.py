@@ -385,6 +385,38 @@ def test_a_robot_in_front_of_a_posts_lower_part_leaves_one_post(pipeline):
     assert (post.x0, post.x1, post.top, post.base) == (40, 45, 5, 59)
 
 
+def test_a_post_blurred_into_thin_pieces_something_in_front_split_is_all_of_them(pipeline):
+    # On real frames of RoboCup 2009 a far post behind a robot showed as columns of 1-2 px of
+    # its colour, each ending at another row: joined, they are the post (none alone is wide
+    # enough to keep the others as its soft edge)
+    image = field()
+    image[5:31, 40:42] = YELLOW
+    image[5:51, 42:44] = YELLOW  # the piece that reaches the carpet
+    image[5:39, 44:46] = YELLOW
+    image[31:60, 40:42] = 0  # a robot in front of the rest
+    image[39:60, 44:46] = 0
+    _, found = candidates(pipeline, image, "yellow")
+    (post,) = found
+    assert post.occluded and post.accepted, post
+    assert (post.x0, post.x1, post.top, post.base) == (40, 45, 5, 50)
+
+
+def test_thin_pieces_joined_from_a_patch_that_goes_on_sideways_are_no_post(pipeline):
+    # A leg in jeans classed sky-blue: a few of its columns rise to the same top and end at
+    # different rows, so they join like a post's pieces; the colour beside them is measured
+    # beside all of them (on real frames of RoboCup 2009 one such was half of a false goal)
+    image = field()
+    image[20:60, 90:110] = SKY
+    image[20:46, 114:130] = SKY
+    image[10:41, 110:112] = SKY
+    image[10:56, 112:114] = SKY
+    image[41:60, 110:112] = 0
+    image[56:60, 112:114] = 0
+    _, found = candidates(pipeline, image, "sky_blue")
+    joined = [c for c in found if c.occluded]
+    assert joined and all(c.rejected_by == "max_side_colour" for c in joined), found
+
+
 def test_a_crossbar_meeting_its_post_at_the_same_top_is_not_joined_to_it(pipeline):
     image = field()
     image[5:60, 40:46] = YELLOW

@@ -641,6 +641,9 @@ def join_occluded(
     return m
 
 
+#: ``find_candidates``' rotation where there is no pose (not read).
+_NO_ROTATION = np.eye(3)
+
 #: The post rules' limits as ``find_candidates`` reads them (``GoalDetector._limits``).
 _LIMITS = (
     "min_rise",
@@ -677,6 +680,8 @@ def find_candidates(
     base_rows: int,
     limits: np.ndarray,
     with_pose: bool,
+    rotation: np.ndarray,
+    camera: np.ndarray,
     runs: np.ndarray,
     measured: np.ndarray,
     rows: np.ndarray,
@@ -684,13 +689,20 @@ def find_candidates(
     failed: np.ndarray,
     paired: np.ndarray,
     behind: np.ndarray,
+    ground: np.ndarray,
+    expected: np.ndarray,
     counts: np.ndarray,
 ) -> None:
-    """Steps 1-3 of the module's text but the width rule, for each goal colour in one call
-    (called once a frame; each call from Python costs as much as the work on a colour with
-    few pixels): ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``,
-    then ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
-    ``behind[c]`` says which were), and ``surround`` on the others accepted.
+    """Steps 1-3 of the module's text for each goal colour in one call (called once a frame;
+    each call from Python costs as much as the work on a colour with few pixels):
+    ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``, then
+    ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
+    ``behind[c]`` says which were), ``surround`` on the others accepted, and with the camera's
+    pose ``_place_posts`` (the width rule, and where each post stands) on those that may be
+    posts: ``rotation`` is the pose's, ``camera`` holds its position (3), the focal length and
+    principal point (full-resolution px), full-resolution px per index px, and the profile's
+    ``min_sink``, ``hidden_foot_margin`` and ``width_tolerance``; ``ground[c]`` (``MAX_GROUPS``,
+    2) and ``expected[c]`` (``MAX_GROUPS``) take what it measures, NaN where it did not.
 
     ``pixels`` and ``words`` are ``as_words(index)``; ``ball`` the ball colour's mask (what
     ``min_carpet`` looks past, 0: nothing); ``limits`` holds the rules' limits in
@@ -702,6 +714,8 @@ def find_candidates(
     or in a pair only)."""
     h, w = index.shape
     tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
+    need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
+    from_top = np.empty(MAX_GROUPS, dtype=np.bool_)
     for c in range(colours.size):
         column_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
         n = measure_groups(
@@ -766,9 +780,36 @@ def find_candidates(
                     failed[c, k] = -1
             elif failed[c, k] < 0:  # (for a post alone: GoalDetector._goal)
                 rows[c, k, _SURROUND] = surround(index, rows[c, k], colours[c])
-        possible = 0
         for k in range(m):
             paired[c, k] = paired[c, k] and with_pose
+        if with_pose:
+            ground[c, :m] = np.nan
+            expected[c, :m] = np.nan
+            for k in range(m):
+                need[k] = failed[c, k] < 0 or paired[c, k]
+                from_top[k] = joined[c, k] or behind[c, k]
+            _place_posts(
+                rows[c, :m],
+                need[:m],
+                from_top[:m],
+                behind[c, :m],
+                camera[6],
+                rotation,
+                camera[:3],
+                camera[3],
+                camera[4],
+                camera[5],
+                camera[7],
+                camera[8],
+                camera[9],
+                w,
+                ground[c, :m],
+                expected[c, :m],
+                failed[c, :m],
+                paired[c, :m],
+            )
+        possible = 0
+        for k in range(m):
             possible += failed[c, k] < 0 or paired[c, k]
         counts[c, 0], counts[c, 1] = m, possible
 
@@ -969,6 +1010,9 @@ class GoalDetector:
         self._measured = np.empty((MAX_GROUPS, _ROW), dtype=np.float64)
         self._limits_of: GoalRules | None = None
         self._limit_values = np.empty(len(_LIMITS), dtype=np.float64)
+        self._camera = np.zeros(10, dtype=np.float64)  # find_candidates' ``camera``
+        k = len(colours)
+        self._unplaced = (np.empty((k, 0, 2)), np.empty((k, 0)))
 
     def detect(
         self,
@@ -983,37 +1027,34 @@ class GoalDetector:
         ``intrinsics`` is the full-resolution camera model (needed with ``pose``).
         """
         goals: list[Goal] = []
-        candidates: list[PostCandidates] = []
-        with_pose = pose is not None and intrinsics is not None
-        found = self._find(index, boundary, with_pose)
-        for (name, mask), (rows, occluded, behind, failed, paired, possible) in zip(
-            self.colours.items(), found, strict=True
-        ):
-            placed = self._placed(
-                name, rows, occluded, behind, failed, paired, index.shape, pose, intrinsics
-            )
-            candidates.append(placed)
+        if pose is None or intrinsics is None:
+            pose = intrinsics = None
+        candidates = self._find(index, boundary, pose, intrinsics)
+        for (name, mask), (placed, possible) in zip(self.colours.items(), candidates, strict=True):
             posts = placed.posts() if possible else []
             if posts:
                 goal = self._goal(index, name, mask, posts, pose, intrinsics)
                 if goal is not None:
                     goals.append(goal)
-        return goals, Chained(candidates)
+        return goals, Chained([placed for placed, _ in candidates])
 
     # --- posts ----------------------------------------------------------------------------
 
     def _find(
-        self, index: np.ndarray, boundary: np.ndarray, with_pose: bool
-    ) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, int]]:
-        """Each goal colour's column groups measured and judged by the post rules but the
-        width's (``find_candidates``): per colour its rows, whether each was joined from pieces
-        (``join_occluded``), whether each was accepted as standing behind something
-        (``stands_behind``), the first rule each fails (an index into ``POST_RULES``, -1:
-        none), whether it may still be a post in a pair (only ``with_pose``), and how many may
-        be posts."""
+        self,
+        index: np.ndarray,
+        boundary: np.ndarray,
+        pose: CameraPose | None,
+        intrinsics: Intrinsics | None,
+    ) -> list[tuple[PostCandidates, int]]:
+        """Each goal colour's column groups measured and judged by the post rules
+        (``find_candidates``), and how many of them may be posts. Without the camera's
+        ``pose`` (and the full-resolution ``intrinsics``) there is no width to check, no place
+        on the ground, and no post in a pair only."""
         r = self.rules
-        if self._runs.shape[1] != index.shape[1]:
-            self._runs = np.empty((5, index.shape[1]), dtype=np.int32)
+        w = index.shape[1]
+        if self._runs.shape[1] != w:
+            self._runs = np.empty((5, w), dtype=np.int32)
         # The frame's results in arrays of their own, handed out as views (the candidates read
         # them after the next frame has come): a few allocations, not a copy of each.
         k = len(self.colours)
@@ -1022,6 +1063,25 @@ class GoalDetector:
         joined, paired, behind = flags
         failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
         counts = np.empty((k, 2), dtype=np.int64)
+        with_pose = pose is not None and intrinsics is not None
+        if with_pose:
+            assert pose is not None and intrinsics is not None
+            ground = np.empty((k, MAX_GROUPS, 2), dtype=np.float64)
+            expected = np.empty((k, MAX_GROUPS), dtype=np.float64)
+            rotation = np.ascontiguousarray(pose.rotation, dtype=np.float64)
+            camera = self._camera
+            camera[:3] = pose.position
+            camera[3:7] = (
+                intrinsics.focal_px,
+                intrinsics.cx,
+                intrinsics.cy,
+                intrinsics.width / w,
+            )
+            camera[7:] = (r.min_sink, r.hidden_foot_margin, r.width_tolerance)
+        else:
+            # (not read: arrays of the kinds the kernel was compiled for)
+            ground, expected = self._unplaced
+            rotation, camera = _NO_ROTATION, self._camera
         find_candidates(
             index,
             *as_words(index),
@@ -1036,6 +1096,8 @@ class GoalDetector:
             r.base_rows,
             self._limits(),
             with_pose,
+            rotation,
+            camera,
             self._runs,
             self._measured,
             rows,
@@ -1043,11 +1105,27 @@ class GoalDetector:
             failed,
             paired,
             behind,
+            ground,
+            expected,
             counts,
         )
         return [
-            (rows[c, :m], joined[c, :m], behind[c, :m], failed[c, :m], paired[c, :m], possible)
-            for c, (m, possible) in enumerate(counts.tolist())
+            (
+                PostCandidates(
+                    name,
+                    rows[c, :m],
+                    expected[c, :m] if with_pose else None,
+                    ground[c, :m] if with_pose else None,
+                    failed[c, :m],
+                    paired[c, :m],
+                    joined[c, :m],
+                    behind[c, :m],
+                ),
+                possible,
+            )
+            for c, (name, (m, possible)) in enumerate(
+                zip(self.colours, counts.tolist(), strict=True)
+            )
         ]
 
     def _limits(self) -> np.ndarray:
@@ -1073,55 +1151,6 @@ class GoalDetector:
             )
             self._limits_of = r
         return self._limit_values
-
-    def _placed(
-        self,
-        name: str,
-        rows: np.ndarray,
-        occluded: np.ndarray,
-        behind: np.ndarray,
-        failed: np.ndarray,
-        paired: np.ndarray,
-        shape: tuple[int, int],
-        pose: CameraPose | None,
-        intrinsics: Intrinsics | None,
-    ) -> PostCandidates:
-        """One colour's judged groups (``_find``) with the width rule, which needs the
-        camera's ``pose`` and full-resolution ``intrinsics``: without them there is no width
-        to check, and no post in a pair only."""
-        r = self.rules
-        if pose is None or intrinsics is None:
-            return PostCandidates(name, rows, None, None, failed, paired, occluded, behind)
-        n, w = len(rows), shape[1]
-        # Where a post's base stands and its width there, for those the other rules leave
-        # (few: the ground projection costs more than all the rules); pairing and placing
-        # the goal use the same ground points.
-        expected = np.full(n, np.nan)
-        ground = np.full((n, 2), np.nan)
-        need = (failed < 0) | paired
-        if not need.any():
-            return PostCandidates(name, rows, expected, ground, failed, paired, occluded, behind)
-        _place_posts(
-            rows,
-            need,
-            occluded | behind,
-            behind,
-            intrinsics.width / w,
-            np.ascontiguousarray(pose.rotation, dtype=np.float64),
-            np.asarray(pose.position, dtype=np.float64),
-            intrinsics.focal_px,
-            intrinsics.cx,
-            intrinsics.cy,
-            float(r.min_sink),
-            float(r.hidden_foot_margin),
-            float(r.width_tolerance),
-            w,
-            ground,
-            expected,
-            failed,
-            paired,
-        )
-        return PostCandidates(name, rows, expected, ground, failed, paired, occluded, behind)
 
     # --- goals ----------------------------------------------------------------------------
 

@@ -1064,8 +1064,7 @@ class GoalDetector:
         failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
         counts = np.empty((k, 2), dtype=np.int64)
         with_pose = pose is not None and intrinsics is not None
-        if with_pose:
-            assert pose is not None and intrinsics is not None
+        if pose is not None and intrinsics is not None:
             ground = np.empty((k, MAX_GROUPS, 2), dtype=np.float64)
             expected = np.empty((k, MAX_GROUPS), dtype=np.float64)
             rotation = np.ascontiguousarray(pose.rotation, dtype=np.float64)

@@ -428,8 +428,9 @@ def _ball_at_post(seed: int) -> Scenario:
         px, py = posts[k % 2]
         heading = float(rng.uniform(-0.4, 0.4))
         ahead = np.array([math.cos(heading), math.sin(heading)])
-        # The ball touches the post on the robot's side, up to a third of its width off the
-        # line from the robot through the post: it hides all or part of the post's foot.
+        # The ball touches the post on the robot's side, up to 4 cm (two fifths of the post's
+        # width) off the line from the robot through the post: it hides all or part of the
+        # post's foot.
         gap = spl.post_radius + BALL_RADIUS_M + float(rng.uniform(0.0, 0.03))
         aside = float(rng.uniform(-0.04, 0.04)) * np.array([-ahead[1], ahead[0]])
         ball = np.array([px, py]) - gap * ahead + aside

@@ -358,9 +358,9 @@ def test_centre_circle_shows_no_goal():
 
 
 def test_ball_at_post_sees_the_post_whose_foot_the_ball_hides():
-    # the simulator's own of the real frames above: the goal was seen in 50 of the 60 frames
-    # before the search for the carpet below a post looked past the ball and a near post's
-    # dark foot, in all 60 after
+    # the simulator's scene of the real frames of the test above: the goal was seen in 50 of 60
+    # frames before the search for the carpet below a post looked past the ball and a near
+    # post's dark foot, in all 60 after
     config = CONFIG
     pipeline = Pipeline(config, track=False)
     seen = 0

@@ -43,7 +43,9 @@ a place. So here, per goal colour:
      white; a far post's foot blurs into the carpet behind the goal line); and the image's
      bottom edge does not cut it;
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
-     above a line below is not one post);
+     above a line below is not one post); a row's run of the colour through its columns counts
+     as far as it goes on beside them, up to its width (a post a rolled camera slants past its
+     columns, whose other columns ended too high to group with them);
    * ``max_side_colour``: little of its colour beside it, in strips as wide as it on either
      side over its rows: a post stands apart from what is behind it, where a leg in jeans, a
      robot's blue parts or the stands seen through a teal cast are patches of the colour that
@@ -221,9 +223,10 @@ def measure_groups(
     lower it), the carpet's far edge over it and beside it, the share of its columns with
     ``base_colours`` below each column's end (within ``base_rows`` classified pixels, or
     half the group's width, past up to ``_BALL_WIDTHS`` widths of the ``ball`` mask), and the
-    least share, over the quarters of its height, of rows
-    holding half the median row's count of the colour, and the share of the colour in strips as
-    wide as the group beside it. Rows into ``out``; returns how many."""
+    least share, over the quarters of its height, of rows holding half the median row's count
+    of the colour (a row's run through the group going on beside it counted up to the group's
+    width), and the share of the colour in strips as wide as the group beside it. Rows into
+    ``out``; returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
@@ -294,9 +297,22 @@ def measure_groups(
         hist[: width + 1] = 0
         for y in range(top, base + 1):
             k = 0
+            first, last = -1, -1
             for c in range(x0, x1 + 1):
                 if index[y, c] & colour:
                     k += 1
+                    last = c
+                    if first < 0:
+                        first = c
+            # A post slanting past the group's columns (their runs end at rows too far apart
+            # to group with the rest) holds the row in a run that goes on beside them.
+            if first >= 0:
+                a, b = first, last
+                while a > max(x0 - width, 0) and index[y, a - 1] & colour:
+                    a -= 1
+                while b < min(x1 + width, w - 1) and index[y, b + 1] & colour:
+                    b += 1
+                k = max(k, min(width, first - a + b - last + k))
             counts[y - top] = k
             hist[k] += 1
         # the median row count, from the counts' histogram (no sort, no allocation)

@@ -295,6 +295,19 @@ def test_a_post_slanted_by_a_rolled_camera_keeps_its_colour(pipeline):
     assert post.colour_fill >= 0.9
 
 
+def test_a_post_slanting_past_its_columns_holds_its_rows_beside_them(pipeline):
+    # On real frames of RoboCup 2009 a rolled camera's post, cut by the top edge, wavered
+    # across its columns: those of its upper half ended too high to group with the rest, and
+    # in the group's columns its upper quarters held 2 of 6-8 px (min_colour)
+    image = field()
+    image[0:21, 40:46] = YELLOW
+    image[21:60, 44:50] = YELLOW
+    _, found = candidates(pipeline, image, "yellow")
+    post = max(found, key=lambda c: c.height)
+    assert (post.x0, post.x1, post.top, post.base) == (44, 49, 0, 59)
+    assert post.accepted and post.colour_fill == 1.0, post
+
+
 def test_a_far_posts_blurred_foot_may_end_just_above_the_carpets_edge(pipeline):
     image = np.full((120, 160), GREEN, dtype=np.uint8)
     image[:41] = 0  # the hall and the dark far carpet behind the goal line, to row 40

@@ -96,7 +96,12 @@ class ScanLines:
     names: tuple[str, ...] = ()
 
     def named(self, names: tuple[str, ...]) -> ScanLines:
-        """The same lines with the specs named (``names[k]`` is spec ``k``)."""
+        """The same lines with the specs named (``names[k]`` is spec ``k``; ValueError where
+        a line's spec has no name)."""
+        if len(self.rows) and int(self.rows[:, 0].max()) >= len(names):
+            raise ValueError(
+                f"scan lines of spec {int(self.rows[:, 0].max())}, but only {len(names)} names"
+            )
         return ScanLines(self.direction, self.rows, tuple(names))
 
     def of(self, spec: int | str) -> np.ndarray:
@@ -109,6 +114,8 @@ class ScanLines:
                 raise KeyError(
                     f"no scan spec {spec!r}; these are {', '.join(self.names) or 'unnamed'}"
                 ) from None
+        if len(self.names) == 1 and spec == 0:  # every row is that spec's (a view, no mask)
+            return self.rows[:, 1:]
         return self.rows[self.rows[:, 0] == spec, 1:]
 
     def lines(self, spec: int | str) -> list[ScanLine]:

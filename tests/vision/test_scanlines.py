@@ -82,6 +82,21 @@ def test_vertical_scans_every_step_th_column():
     assert lines.lines(0)[0].centre == (0.0, 12.5)
 
 
+def test_each_named_spec_gives_its_own_lines_and_every_spec_needs_a_name():
+    line = ScanSpec(W, G, before=3, colour_min=2, after=3, window=20)
+    image = row((G, 8), (OR, 6), (G, 8), (W, 3), (G, 8))
+    both = scan(image, HORIZONTAL, [BALL, line], step=1)
+    named = both.named(("ball", "line"))
+    assert named.of("ball")[:, 1:3].tolist() == [[8, 13]]
+    assert named.of("line")[:, 1:3].tolist() == [[22, 24]]
+    alone = scan(image, HORIZONTAL, [line], step=1).named(("line",))
+    assert alone.of("line").tolist() == named.of("line").tolist()
+    with pytest.raises(ValueError, match="only 1 names"):
+        both.named(("ball",))  # the white line's spec would be read as the ball's
+    with pytest.raises(KeyError, match="ball"):
+        alone.of("ball")
+
+
 def reference(px, spec):
     """Algorithm 2 walked pixel by pixel, written for clarity (the oracle)."""
 

@@ -1079,8 +1079,9 @@ class GoalDetector:
         joined, paired, behind = flags
         failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
         counts = np.empty((k, 2), dtype=np.int64)
-        with_pose = pose is not None and intrinsics is not None
+        with_pose = False
         if pose is not None and intrinsics is not None:
+            with_pose = True
             ground = np.empty((k, MAX_GROUPS, 2), dtype=np.float64)
             expected = np.empty((k, MAX_GROUPS), dtype=np.float64)
             rotation = np.ascontiguousarray(pose.rotation, dtype=np.float64)

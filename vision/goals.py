@@ -215,6 +215,7 @@ def measure_groups(
     edge_margin: int,
     base_rows: int,
     ball: int,
+    limits: np.ndarray,
     out: np.ndarray,
 ) -> int:
     """Group neighbouring long columns ending on about the same row (a post's columns all
@@ -254,6 +255,24 @@ def measure_groups(
         edge = boundary[max(x0 - pad, 0)]
         for c in range(max(x0 - pad, 0), min(x1 + pad, w - 1) + 1):
             edge = min(edge, boundary[c])
+        out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
+        out[n, _EDGE], out[n, _FOOT], out[n, _SURROUND] = edge, -1.0, -1.0
+        height = base - top + 1
+        # The shape rules decide most groups (on real frames of RoboCup 2009 five in six: a
+        # goal colour scattered over the stands through a teal cast, in patches a pixel or two
+        # wide), and what they rule out needs nothing more measured (NaN: not measured); but
+        # a piece join_occluded may join into a post, and a far post's lower end, do.
+        shape = _shape_rule(
+            top, base, edge, width, limits[0], limits[1], limits[2], limits[3], limits[4]
+        )
+        if not (
+            shape < 0
+            or _far_end(shape, top <= 0, edge >= limits[0], width, limits[2])
+            or _piece_shape(height, width, limits[3])
+        ):
+            out[n, _CARPET], out[n, _FILL], out[n, _SIDE] = np.nan, np.nan, np.nan
+            n += 1
+            continue
         on_carpet = 0
         # A near post's foot stands in its own shadow, a band of dark carpet no class holds
         # as wide as the post is: look that far down for carpet, at least base_rows (for a
@@ -290,7 +309,6 @@ def measure_groups(
                     seen += 1
                 if seen >= reach or y - start >= depth:
                     break
-        height = base - top + 1
         # A row holds the post when it has at least half the group's median row width of the
         # colour: a post seen with the camera rolled (a robot leaning, walking) slants across
         # more columns than it is wide, and the box's fill would call it patchy.
@@ -330,10 +348,8 @@ def measure_groups(
                 if counts[y] >= least:
                     held += 1
             fill = min(fill, held / (b - a))
-        out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
-        out[n, _EDGE], out[n, _CARPET], out[n, _FILL] = edge, on_carpet / width, fill
+        out[n, _CARPET], out[n, _FILL] = on_carpet / width, fill
         out[n, _SIDE] = side_colour(index, colour, x0, x1, top, base)
-        out[n, _FOOT], out[n, _SURROUND] = -1.0, -1.0
         n += 1
     return n
 
@@ -375,6 +391,47 @@ def _median_floor(values: np.ndarray, a: int, b: int, buffer: np.ndarray) -> int
 
 
 @numba.njit(cache=True, boundscheck=False)
+def _shape_rule(
+    top: float,
+    base: float,
+    edge: float,
+    width: float,
+    min_rise: float,
+    min_cut_height: float,
+    min_width: float,
+    min_height: float,
+    min_elongation: float,
+) -> int:
+    """The first of the shape rules (``min_rise`` to ``min_elongation``, read off a group's
+    columns, top, base and the carpet's far edge over it) that a group fails; -1: none."""
+    height = base - top + 1
+    cut = top <= 0
+    # Cut by the image's top edge, a post shows only its lower part, whose shape says
+    # little; that it rises above the carpet's edge says it stands up. Where the carpet
+    # fills the top row too, neither can be seen: it must then be tall and thin.
+    edge_seen = edge >= min_rise
+    # (a post's top is above the camera, so above the carpet's far edge: one whose top is in
+    # view below a carpet that fills the top row is a cable or a leg)
+    if not ((edge - top >= min_rise) if edge_seen else (cut and height >= min_cut_height)):
+        return 0
+    if width < min_width:
+        return 1
+    if not (cut or height >= min_height):
+        return 2
+    if not ((cut and edge_seen) or height >= min_elongation * width):
+        return 3
+    return -1
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _far_end(first: int, cut: bool, edge_seen: bool, width: float, min_width: float) -> bool:
+    """Whether a group that fails shape rule ``first`` may still be the lower end of a far
+    post in a pair (``judge_groups``): it fails only ``min_rise``, the image's top edge cuts it
+    where the carpet reaches the top row too, and it is a post's width."""
+    return first == 0 and cut and not edge_seen and width >= min_width
+
+
+@numba.njit(cache=True, boundscheck=False)
 def judge_groups(
     rows: np.ndarray,
     occluded: np.ndarray,
@@ -406,36 +463,29 @@ def judge_groups(
         top, base, edge = rows[k, _TOP], rows[k, _BASE], rows[k, _EDGE]
         width, height = rows[k, _X1] - rows[k, _X0] + 1, base - top + 1
         cut = top <= 0
-        # Cut by the image's top edge, a post shows only its lower part, whose shape says
-        # little; that it rises above the carpet's edge says it stands up. Where the carpet
-        # fills the top row too, neither can be seen: it must then be tall and thin.
-        edge_seen = edge >= min_rise
+        edge_seen = edge >= min_rise  # (not: the carpet fills the top row)
+        first = _shape_rule(
+            top, base, edge, width, min_rise, min_cut_height, min_width, min_height, min_elongation
+        )
         checks = (
-            # (a post's top is above the camera, so above the carpet's far edge: one whose
-            # top is in view below a carpet that fills the top row is a cable or a leg)
-            (edge - top >= min_rise) if edge_seen else (cut and height >= min_cut_height),
-            width >= min_width,
-            cut or height >= min_height,
-            (cut and edge_seen) or height >= min_elongation * width,
             rows[k, _CARPET] >= min_carpet and base < h - 1 and base - edge >= min_sink,
             rows[k, _FILL] >= min_colour,
             rows[k, _SIDE] <= max_side_colour,
         )
-        first = -1
-        for rule in range(len(checks)):
-            if not checks[rule]:
-                first = rule
-                break
+        if first < 0:
+            for rule in range(len(checks)):
+                if not checks[rule]:
+                    first = _MIN_CARPET + rule
+                    break
         failed[k] = first
         # The lower end of a post far away, below a frame's top edge the carpet also reaches:
         # too short to be sure of alone, a post where its pair is found (with the pose, when
         # its width fits too). A post whose lower part something in front hides
         # (``join_occluded``) may have its foot hidden too: without the carpet below, a post
         # only where its pair is found.
-        far_end = (
-            first == 0 and cut and not edge_seen and checks[1] and checks[4] and checks[5]
-        ) and checks[6]
-        only_carpet = first == _MIN_CARPET and checks[5] and checks[6]
+        in_colour = checks[1] and checks[2]  # min_colour and max_side_colour
+        far_end = _far_end(first, cut, edge_seen, width, min_width) and checks[0] and in_colour
+        only_carpet = first == _MIN_CARPET and in_colour
         hidden_foot = occluded[k] and only_carpet
         paired[k] = far_end or hidden_foot
         # (one the image's side edge cuts has no width nor surroundings to tell it from a
@@ -591,8 +641,15 @@ def _cut_by_side(rows: np.ndarray, k: int, w: int) -> bool:
 def _post_piece(rows: np.ndarray, k: int, min_height: float) -> bool:
     """Whether column group ``k`` can be part of a post: at least half a far post's height and
     three times taller than wide (a crossbar's end is wider than tall; noise is short)."""
-    height = rows[k, _BASE] - rows[k, _TOP] + 1
-    tall: bool = height >= min_height / 2 and height >= 3 * (rows[k, _X1] - rows[k, _X0] + 1)
+    return _piece_shape(
+        rows[k, _BASE] - rows[k, _TOP] + 1, rows[k, _X1] - rows[k, _X0] + 1, min_height
+    )
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _piece_shape(height: float, width: float, min_height: float) -> bool:
+    """``_post_piece`` of a group ``height`` rows tall and ``width`` columns wide."""
+    tall: bool = height >= min_height / 2 and height >= 3 * width
     return tall
 
 
@@ -745,6 +802,7 @@ def find_candidates(
             edge_margin,
             base_rows,
             ball,
+            limits,
             measured,
         )
         joined[c, :] = False
@@ -836,10 +894,12 @@ class PostCandidate:
 
     ``rise`` is how far its top lies above the carpet's far edge (negative: below it), ``sink``
     how far its base lies below that edge;
-    ``carpet`` the share of carpet or line just below its base; ``colour`` the least fill of
-    its colour over the quarters of its height; ``expected_width`` a post's width where its
-    base stands and ``ground_m`` where that is on the ground, in the pose's frame (with the
-    camera's pose, for the candidates the other rules leave). ``paired_only``: rejected alone,
+    ``carpet`` the share of carpet or line just below its base; ``colour_fill`` the least fill
+    of its colour over the quarters of its height (these two and ``side_colour`` None where
+    the shape rules, ``min_rise`` to ``min_elongation``, rejected it without them);
+    ``expected_width`` a post's width where its base stands and ``ground_m`` where that is on
+    the ground, in the pose's frame (with the camera's pose, for the candidates the other
+    rules leave). ``paired_only``: rejected alone,
     but a post when it pairs with another into a goal (see ``POST_RULES``).
     """
 
@@ -852,8 +912,8 @@ class PostCandidate:
     sink: float
     cut_by_top: bool
     elongation: float
-    carpet: float
-    colour_fill: float
+    carpet: float | None
+    colour_fill: float | None
     expected_width: float | None
     accepted: bool
     rejected_by: str = ""
@@ -862,7 +922,7 @@ class PostCandidate:
     #: Joined from column groups something in front split (``join_occluded``).
     occluded: bool = False
     #: The share of its colour in strips as wide as it on either side.
-    side_colour: float = 0.0
+    side_colour: float | None = 0.0
     #: Accepted as a post behind something that hides its foot (``stands_behind``).
     behind: bool = False
     #: Where ``stands_behind`` found the carpet below it (row); None where not measured (the
@@ -884,6 +944,12 @@ class PostCandidate:
     def base_point(self) -> tuple[float, float]:
         """Where the post's axis meets the carpet: the middle of its bottom."""
         return (0.5 * (self.x0 + self.x1), float(self.base))
+
+
+def _measured(value: float) -> float | None:
+    """A colour measure of a candidate to three places, None where the shape rules decided
+    without it (``measure_groups``)."""
+    return None if math.isnan(value) else round(value, 3)
 
 
 class PostCandidates(LazySequence[PostCandidate]):
@@ -927,15 +993,15 @@ class PostCandidates(LazySequence[PostCandidate]):
             round(base - edge, 1),
             top <= 0,
             round((base - top + 1) / (x1 - x0 + 1), 2),
-            round(carpet, 3),
-            round(fill, 3),
+            _measured(carpet),
+            _measured(fill),
             round(expected, 2) if known else None,
             failed < 0,
             "" if failed < 0 else POST_RULES[failed],
             bool(self._paired[i]),
             tuple(self._ground[i].tolist()) if known and self._ground is not None else None,
             bool(self._occluded[i]),
-            round(side, 3),
+            _measured(side),
             bool(self._behind[i]),
             int(foot) if foot >= 0 else None,
             round(surround, 3) if surround >= 0 else None,
@@ -1231,6 +1297,7 @@ class GoalDetector:
         crossbar = side
         if side == 0 and c.top > 0:
             crossbar = self._crossbar_side(index, mask, c)
+        assert c.colour_fill is not None  # (a post passed the shape rules: it was measured)
         area = int(c.width * c.height * c.colour_fill)
         return GoalPost(c.colour, c.base_point, area, float(c.top), float(c.width), crossbar)
 

@@ -734,6 +734,11 @@ _LIMITS = (
     "max_surround",
     "behind_max_mesh",
     "behind_edge_reach",
+    "spacing_tolerance",
+    "min_width_ratio",
+    "max_width_ratio",
+    "min_crossbar",
+    "max_lone_surround",
 )
 
 
@@ -765,8 +770,10 @@ def find_candidates(
     ground: np.ndarray,
     expected: np.ndarray,
     counts: np.ndarray,
+    possible: np.ndarray,
+    chosen: np.ndarray,
 ) -> None:
-    """Steps 1-3 of the module's text for each goal colour in one call (called once a frame;
+    """Steps 1-4 of the module's text for each goal colour in one call (called once a frame;
     each call from Python costs as much as the work on a colour with few pixels):
     ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``, then
     ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
@@ -783,8 +790,9 @@ def find_candidates(
     in a pair only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, ``_ROW``).
     Per colour ``c`` the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``,
     ``failed[c]``, ``paired[c]`` and ``behind[c]`` are its candidates, as ``join_occluded`` and
-    ``judge_groups`` give them, and ``counts[c, 1]`` how many of them may be posts (accepted,
-    or in a pair only)."""
+    ``judge_groups`` give them, ``counts[c, 1]`` how many of them may be posts (accepted, or
+    in a pair only), ``possible[c]`` which (scratch of ``MAX_GROUPS``), and ``chosen[c]``
+    ``choose_goal``'s goal of them."""
     h, w = index.shape
     tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
@@ -882,10 +890,29 @@ def find_candidates(
                 failed[c, :m],
                 paired[c, :m],
             )
-        possible = 0
+        n = 0
         for k in range(m):
-            possible += failed[c, k] < 0 or paired[c, k]
-        counts[c, 0], counts[c, 1] = m, possible
+            if failed[c, k] < 0 or paired[c, k]:
+                possible[c, n] = k
+                n += 1
+        counts[c, 0], counts[c, 1] = m, n
+        choose_goal(
+            index,
+            colours[c],
+            rows[c],
+            possible[c, :n],
+            failed[c],
+            expected[c],
+            ground[c],
+            with_pose,
+            limits[1],
+            limits[15],
+            limits[16],
+            limits[17],
+            limits[18],
+            limits[19],
+            chosen[c],
+        )
 
 
 @dataclass(frozen=True, slots=True)
@@ -954,11 +981,18 @@ def _measured(value: float) -> float | None:
 
 class PostCandidates(LazySequence[PostCandidate]):
     """One colour's measured column groups, each made a ``PostCandidate`` when read: most
-    frames have dozens, of which a detector needs the few that pass."""
+    frames have dozens, and the detector itself reads none of them (``choose_goal`` works on
+    the rows).
+
+    ``rows`` and the rest are the frame's arrays for every goal colour, of which this one's
+    are at ``c``, its first ``count`` entries (``expected`` and ``ground`` None without the
+    camera's pose)."""
 
     def __init__(
         self,
         colour: str,
+        c: int,
+        count: int,
         rows: np.ndarray,
         expected: np.ndarray | None,
         ground: np.ndarray | None,
@@ -968,20 +1002,22 @@ class PostCandidates(LazySequence[PostCandidate]):
         behind: np.ndarray,
     ) -> None:
         self.colour = colour
+        self._c, self._count = c, count
         self._rows, self._expected, self._ground = rows, expected, ground
         self._failed, self._paired, self._occluded = failed, paired, occluded
         self._behind = behind
 
     def __len__(self) -> int:
-        return len(self._rows)
+        return self._count
 
     def _make(self, i: int) -> PostCandidate:
-        # Python floats first: numpy scalars cost ten times as much each (a candidate is read
-        # in every frame with a post)
-        x0, x1, top, base, edge, carpet, fill, side, foot, surround = self._rows[i].tolist()
-        x0, x1, top, base, failed = int(x0), int(x1), int(top), int(base), int(self._failed[i])
+        c = self._c
+        # Python floats first: numpy scalars cost ten times as much each
+        x0, x1, top, base, edge, carpet, fill, side, foot, surround = self._rows[c, i].tolist()
+        x0, x1, top, base = int(x0), int(x1), int(top), int(base)
+        failed = int(self._failed[c, i])
         # without the camera's pose no candidate has a width to expect nor a place on the ground
-        expected = math.nan if self._expected is None else float(self._expected[i])
+        expected = math.nan if self._expected is None else float(self._expected[c, i])
         known = not math.isnan(expected)
         return PostCandidate(
             self.colour,
@@ -998,19 +1034,14 @@ class PostCandidates(LazySequence[PostCandidate]):
             round(expected, 2) if known else None,
             failed < 0,
             "" if failed < 0 else POST_RULES[failed],
-            bool(self._paired[i]),
-            tuple(self._ground[i].tolist()) if known and self._ground is not None else None,
-            bool(self._occluded[i]),
+            bool(self._paired[c, i]),
+            tuple(self._ground[c, i].tolist()) if known and self._ground is not None else None,
+            bool(self._occluded[c, i]),
             _measured(side),
-            bool(self._behind[i]),
+            bool(self._behind[c, i]),
             int(foot) if foot >= 0 else None,
             round(surround, 3) if surround >= 0 else None,
         )
-
-    def posts(self) -> list[PostCandidate]:
-        """The candidates accepted, or posts in a pair only."""
-        failed, paired = self._failed.tolist(), self._paired.tolist()
-        return [self._make(k) for k in range(len(failed)) if failed[k] < 0 or paired[k]]
 
 
 class Chained(LazySequence[PostCandidate]):
@@ -1065,6 +1096,17 @@ class Goal:
     bearing_rad: float | None = None
 
 
+def _goal_post(colour: str, row: np.ndarray, crossbar: int) -> GoalPost:
+    """A ``GoalPost`` of a candidate's row (``measure_groups``'), its crossbar leaving toward
+    ``crossbar``."""
+    values = row.tolist()
+    x0, x1, top, base, fill = (values[k] for k in (_X0, _X1, _TOP, _BASE, _FILL))
+    width, height = x1 - x0 + 1, base - top + 1
+    return GoalPost(
+        colour, (0.5 * (x0 + x1), base), int(width * height * fill), top, width, crossbar
+    )
+
+
 class GoalDetector:
     """Goal posts and goals of each goal colour (see the module's text).
 
@@ -1095,6 +1137,7 @@ class GoalDetector:
         self._camera = np.zeros(10, dtype=np.float64)  # find_candidates' ``camera``
         k = len(colours)
         self._unplaced = (np.empty((k, 0, 2)), np.empty((k, 0)))
+        self._possible = np.empty((k, MAX_GROUPS), dtype=np.int64)  # (choose_goal's)
 
     def detect(
         self,
@@ -1108,17 +1151,27 @@ class GoalDetector:
 
         ``intrinsics`` is the full-resolution camera model (needed with ``pose``).
         """
-        goals: list[Goal] = []
         if pose is None or intrinsics is None:
             pose = intrinsics = None
-        candidates = self._find(index, boundary, pose, intrinsics)
-        for (name, mask), (placed, possible) in zip(self.colours.items(), candidates, strict=True):
-            posts = placed.posts() if possible else []
-            if posts:
-                goal = self._goal(index, name, mask, posts, pose, intrinsics)
-                if goal is not None:
-                    goals.append(goal)
-        return goals, Chained([placed for placed, _ in candidates])
+        candidates, chosen, rows, ground = self._find(index, boundary, pose, intrinsics)
+        goals = [
+            self._goal(
+                placed.colour,
+                rows[c],
+                None if ground is None else ground[c],
+                left,
+                right,
+                side,
+                pose,
+                intrinsics,
+                index,
+            )
+            for c, (placed, (left, right, side)) in enumerate(
+                zip(candidates, chosen.tolist(), strict=True)
+            )
+            if left >= 0
+        ]
+        return goals, Chained(candidates)
 
     # --- posts ----------------------------------------------------------------------------
 
@@ -1128,11 +1181,12 @@ class GoalDetector:
         boundary: np.ndarray,
         pose: CameraPose | None,
         intrinsics: Intrinsics | None,
-    ) -> list[tuple[PostCandidates, int]]:
-        """Each goal colour's column groups measured and judged by the post rules
-        (``find_candidates``), and how many of them may be posts. Without the camera's
-        ``pose`` (and the full-resolution ``intrinsics``) there is no width to check, no place
-        on the ground, and no post in a pair only."""
+    ) -> tuple[list[PostCandidates], np.ndarray, np.ndarray, np.ndarray | None]:
+        """Each goal colour's column groups measured and judged by the post rules, and the
+        posts of its goal (``find_candidates``): the candidates, the goal's rows per colour
+        (``choose_goal``'s ``out``), and the frame's rows and ground points (None without the
+        pose). Without the camera's ``pose`` (and the full-resolution ``intrinsics``) there is
+        no width to check, no place on the ground, and no post in a pair only."""
         r = self.rules
         w = index.shape[1]
         if self._runs.shape[1] != w:
@@ -1145,6 +1199,7 @@ class GoalDetector:
         joined, paired, behind = flags
         failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
         counts = np.empty((k, 2), dtype=np.int64)
+        chosen = np.empty((k, 3), dtype=np.int64)
         with_pose = False
         if pose is not None and intrinsics is not None:
             with_pose = True
@@ -1190,25 +1245,15 @@ class GoalDetector:
             ground,
             expected,
             counts,
+            self._possible,
+            chosen,
         )
-        return [
-            (
-                PostCandidates(
-                    name,
-                    rows[c, :m],
-                    expected[c, :m] if with_pose else None,
-                    ground[c, :m] if with_pose else None,
-                    failed[c, :m],
-                    paired[c, :m],
-                    joined[c, :m],
-                    behind[c, :m],
-                ),
-                possible,
-            )
-            for c, (name, (m, possible)) in enumerate(
-                zip(self.colours, counts.tolist(), strict=True)
-            )
+        placed, at = (expected, ground) if with_pose else (None, None)
+        candidates = [
+            PostCandidates(name, c, m, rows, placed, at, failed, paired, joined, behind)
+            for c, (name, m) in enumerate(zip(self.colours, counts[:, 0].tolist(), strict=True))
         ]
+        return candidates, chosen, rows, at
 
     def _limits(self) -> np.ndarray:
         """The rules' limits in ``_LIMITS``'s order (made again when ``rules`` is replaced)."""
@@ -1230,6 +1275,11 @@ class GoalDetector:
                 r.max_surround,
                 r.behind_max_mesh,
                 r.behind_edge_reach,
+                r.spacing_tolerance,
+                r.min_width_ratio,
+                r.max_width_ratio,
+                r.min_crossbar,
+                r.max_lone_surround,
             )
             self._limits_of = r
         return self._limit_values
@@ -1238,93 +1288,32 @@ class GoalDetector:
 
     def _goal(
         self,
-        index: np.ndarray,
-        name: str,
-        mask: int,
-        posts: list[PostCandidate],
+        colour: str,
+        rows: np.ndarray,
+        ground: np.ndarray | None,
+        left: int,
+        right: int,
+        side: int,
         pose: CameraPose | None,
         intrinsics: Intrinsics | None,
-    ) -> Goal | None:
-        r = self.rules
-        best = None
-        for i in range(len(posts)):
-            for j in range(i + 1, len(posts)):
-                a, b = sorted((posts[i], posts[j]), key=lambda p: p.x0)
-                if not self._spacing_fits(a, b):
-                    continue
-                bar = self._crossbar_between(index, mask, a, b)
-                if bar is not None and bar < r.min_crossbar:
-                    continue
-                score = abs(a.base - b.base) / max(a.height, b.height)
-                if best is None or score < best[0]:
-                    best = (score, a, b)
-        if best is not None:
-            _, a, b = best
-            left, right = self._post(a, index, mask, +1), self._post(b, index, mask, -1)
-            centre = (0.5 * (left.base[0] + right.base[0]), 0.5 * (left.base[1] + right.base[1]))
-            goal, chosen = Goal(name, (left, right), centre), [a, b]
+        index: np.ndarray,
+    ) -> Goal:
+        """The goal ``choose_goal`` chose of one colour's ``rows``: posts ``left`` and ``right``,
+        or ``left`` alone (``right`` -1), its crossbar leaving toward ``side``; placed on the
+        field from the posts' ``ground`` points when each has one (with the camera's pose)."""
+        if right >= 0:
+            a, b = _goal_post(colour, rows[left], +1), _goal_post(colour, rows[right], -1)
+            centre = (0.5 * (a.base[0] + b.base[0]), 0.5 * (a.base[1] + b.base[1]))
+            goal = Goal(colour, (a, b), centre)
+            chosen: tuple[int, ...] = (left, right)
         else:
-            # A post that counts only as one of a pair (``paired_only``) is no goal alone.
-            # A post alone and something else of its colour (a robot's blue parts, a leg in
-            # jeans) look alike; one scattered about by the stands behind it, through a teal
-            # cast, is refused alone (a pair joined by its crossbar needs no such care).
-            # And one the image's top edge cuts counts alone only where it shows at least
-            # min_cut_height of itself, as where the carpet hides its edge: a few rows of a
-            # post's foot below the top edge say little (on real frames of RoboCup 2009 the dark
-            # stands beyond the carpet, under the top edge, classed sky-blue in patches 7-11
-            # rows tall, were false goals).
-            alone = [
-                p
-                for p in posts
-                if p.accepted
-                and p.surround is not None
-                and p.surround <= r.max_lone_surround
-                and (not p.cut_by_top or p.height >= r.min_cut_height)
-            ]
-            if not alone:
-                return None
-            tallest = max(alone, key=lambda p: (p.height, p.width))
-            post = self._post(tallest, index, mask, 0)
-            goal, chosen = Goal(name, (post,), post.base), [tallest]
-        if pose is not None and intrinsics is not None:
-            grounds = [c.ground_m for c in chosen if c.ground_m is not None]
-            if len(grounds) == len(chosen):
-                goal = self._locate(goal, grounds, pose, intrinsics, index.shape[1])
+            post = _goal_post(colour, rows[left], side)
+            goal, chosen = Goal(colour, (post,), post.base), (left,)
+        if ground is not None and pose is not None and intrinsics is not None:
+            points = [(float(ground[k, 0]), float(ground[k, 1])) for k in chosen]
+            if not any(math.isnan(x) for x, _ in points):
+                goal = self._locate(goal, points, pose, intrinsics, index.shape[1])
         return goal
-
-    def _post(self, c: PostCandidate, index: np.ndarray, mask: int, side: int) -> GoalPost:
-        """``side``: the side the other post was found on (0: none, so look for a crossbar)."""
-        crossbar = side
-        if side == 0 and c.top > 0:
-            crossbar = self._crossbar_side(index, mask, c)
-        assert c.colour_fill is not None  # (a post passed the shape rules: it was measured)
-        area = int(c.width * c.height * c.colour_fill)
-        return GoalPost(c.colour, c.base_point, area, float(c.top), float(c.width), crossbar)
-
-    def _spacing_fits(self, a: PostCandidate, b: PostCandidate) -> bool:
-        r = self.rules
-        if a.ground_m is not None and b.ground_m is not None:  # with the camera's pose
-            spacing = math.dist(a.ground_m, b.ground_m)
-            return abs(spacing - GOAL_POST_SPACING_M) <= r.spacing_tolerance * GOAL_POST_SPACING_M
-        # Without a pose: both the separation and the widths scale as one over the distance.
-        # A goal seen obliquely looks narrower (cos of the angle), a 2 px post's width is
-        # coarse: hence the wide band.
-        ratio = (b.base_point[0] - a.base_point[0]) / (0.5 * (a.width + b.width))
-        expected = GOAL_POST_SPACING_M / GOAL_POST_DIAMETER_M
-        return r.min_width_ratio * expected <= ratio <= r.max_width_ratio * expected
-
-    def _crossbar_between(
-        self, index: np.ndarray, mask: int, a: PostCandidate, b: PostCandidate
-    ) -> float | None:
-        """Share of the columns between the posts with the colour near the line joining their
-        tops, or None when a top is cut by the image's edge (the crossbar may be out of view)."""
-        if a.top <= 0 or b.top <= 0 or b.x0 - a.x1 < 2:
-            return None
-        return _bar_between(index, mask, a.x1, a.top, b.x0, b.top, float(max(a.width, b.width)))
-
-    def _crossbar_side(self, index: np.ndarray, mask: int, c: PostCandidate) -> int:
-        """-1 or +1 when a crossbar leaves the post's top toward smaller or larger x."""
-        return _bar_side(index, mask, c.x0, c.x1, c.top, c.width, float(self.rules.min_crossbar))
 
     def _locate(
         self,
@@ -1477,12 +1466,109 @@ def _place_posts(
 
 
 @numba.njit(cache=True, boundscheck=False)
+def choose_goal(
+    index: np.ndarray,
+    mask: int,
+    rows: np.ndarray,
+    possible: np.ndarray,
+    failed: np.ndarray,
+    expected: np.ndarray,
+    ground: np.ndarray,
+    with_pose: bool,
+    min_cut_height: float,
+    spacing_tolerance: float,
+    min_width_ratio: float,
+    max_width_ratio: float,
+    min_crossbar: float,
+    max_lone_surround: float,
+    out: np.ndarray,
+) -> None:
+    """Step 4 of the module's text on one colour's candidates, compiled (a frame's posts are
+    a few, but read as records in Python they cost more than finding them): of the rows
+    ``possible`` names (those that may be posts, left to right), the pair that best fits one
+    goal, else the tallest post alone that stands apart from its colour. Into ``out`` the
+    left and the right post's row (-1: none; a post alone is the left) and the side a lone
+    post's crossbar leaves toward (-1, +1; 0 for none or a pair). With the camera's pose
+    (``with_pose``), ``expected`` and ``ground`` are ``_place_posts``' (NaN: not placed)."""
+    out[0], out[1], out[2] = -1, -1, 0
+    n = possible.shape[0]
+    best = np.inf
+    for i in range(n):
+        a = possible[i]
+        ax0, ax1, atop, abase = rows[a, _X0], rows[a, _X1], rows[a, _TOP], rows[a, _BASE]
+        for j in range(i + 1, n):
+            b = possible[j]
+            bx0, bx1, btop, bbase = rows[b, _X0], rows[b, _X1], rows[b, _TOP], rows[b, _BASE]
+            wa, wb = ax1 - ax0 + 1, bx1 - bx0 + 1
+            if with_pose and not (math.isnan(expected[a]) or math.isnan(expected[b])):
+                # the bases' distance on the ground is the goal's width
+                spacing = math.hypot(ground[b, 0] - ground[a, 0], ground[b, 1] - ground[a, 1])
+                fits = abs(spacing - GOAL_POST_SPACING_M) <= spacing_tolerance * GOAL_POST_SPACING_M
+            else:
+                # Without a pose: both the separation and the widths scale as one over the
+                # distance. A goal seen obliquely looks narrower (cos of the angle), a 2 px
+                # post's width is coarse: hence the wide band.
+                ratio = (0.5 * (bx0 + bx1) - 0.5 * (ax0 + ax1)) / (0.5 * (wa + wb))
+                spaced = GOAL_POST_SPACING_M / GOAL_POST_DIAMETER_M
+                fits = min_width_ratio * spaced <= ratio <= max_width_ratio * spaced
+            if not fits:
+                continue
+            # a crossbar of the colour joins two tops in view (where a top is cut by the
+            # image's edge the crossbar may be out of view)
+            if atop > 0 and btop > 0 and bx0 - ax1 >= 2:
+                thickness = float(max(wa, wb))
+                bar = _bar_between(index, mask, int(ax1), int(atop), int(bx0), int(btop), thickness)
+                if bar < min_crossbar:
+                    continue
+            score = abs(abase - bbase) / max(abase - atop + 1, bbase - btop + 1)
+            if score < best:
+                best, out[0], out[1] = score, a, b
+    if out[0] >= 0:
+        return
+    # A post that counts only as one of a pair (``paired_only``) is no goal alone.
+    # A post alone and something else of its colour (a robot's blue parts, a leg in jeans)
+    # look alike; one scattered about by the stands behind it, through a teal cast, is refused
+    # alone (a pair joined by its crossbar needs no such care). And one the image's top edge
+    # cuts counts alone only where it shows at least min_cut_height of itself, as where the
+    # carpet hides its edge: a few rows of a post's foot below the top edge say little (on
+    # real frames of RoboCup 2009 the dark stands beyond the carpet, under the top edge,
+    # classed sky-blue in patches 7-11 rows tall, were false goals).
+    tallest, height, width = -1, -1.0, -1.0
+    for i in range(n):
+        k = possible[i]
+        top, base = rows[k, _TOP], rows[k, _BASE]
+        h, w = base - top + 1, rows[k, _X1] - rows[k, _X0] + 1
+        alone = (
+            failed[k] < 0
+            and 0 <= rows[k, _SURROUND] <= max_lone_surround
+            and (top > 0 or h >= min_cut_height)
+        )
+        if alone and (h > height or (h == height and w > width)):
+            tallest, height, width = k, h, w
+    if tallest < 0:
+        return
+    out[0] = tallest
+    top = int(rows[tallest, _TOP])
+    if top > 0:
+        out[2] = _bar_side(
+            index,
+            mask,
+            int(rows[tallest, _X0]),
+            int(rows[tallest, _X1]),
+            top,
+            int(width),
+            min_crossbar,
+        )
+
+
+@numba.njit(cache=True, boundscheck=False)
 def _bar_between(
     index: np.ndarray, mask: int, x1: int, top1: int, x0: int, top0: int, thickness: float
 ) -> float:
-    """``_crossbar_between``'s share, compiled: the columns strictly between ``x1`` and ``x0``,
-    each at the row of the straight line from ``(x1, top1)`` to ``(x0, top0)`` (computed as
-    ``np.interp`` does, rounded as ``np.rint``)."""
+    """The crossbar between two posts' tops (``choose_goal``): the share of the columns
+    strictly between ``x1`` and ``x0`` with ``mask`` within ``thickness`` rows of the straight
+    line from ``(x1, top1)`` to ``(x0, top0)`` (computed as ``np.interp`` does, rounded as
+    ``np.rint``)."""
     slope = (top0 - top1) / (x0 - x1)
     hits = 0
     for x in range(x1 + 1, x0):
@@ -1495,10 +1581,11 @@ def _bar_between(
 def _bar_side(
     index: np.ndarray, mask: int, x0: int, x1: int, top: int, width: int, least: float
 ) -> int:
-    """``_crossbar_side``, compiled: along the post's top row, up to four widths (at least 6
-    columns) to either side, the side whose share of columns with the colour near that row
-    is the larger and at least ``least`` (-1 first: it wins a tie); 0 for neither. A side with
-    fewer than 3 columns in the image is not looked at."""
+    """The side a lone post's crossbar leaves toward (``choose_goal``): along the post's top
+    row, up to four widths (at least 6 columns) to either side, the side whose share of
+    columns with the colour near that row is the larger and at least ``least`` (-1 first: it
+    wins a tie); 0 for neither. A side with fewer than 3 columns in the image is not looked
+    at."""
     reach = max(4 * width, 6)
     best, side = least, 0
     left = min(reach, x0)  # columns x0 - 1 down to x0 - left

@@ -110,6 +110,19 @@ def test_bluish_paint_on_the_carpet_is_no_post_however_tall_it_looks(pipeline):
     assert all(c.rise < 0 for c in found)  # both lie below the carpet's far edge
 
 
+def test_what_the_shape_rules_reject_is_not_looked_at_for_colour(pipeline):
+    # (--why shows nothing there) but a tall thin piece something in front may have split
+    # from a post is: join_occluded may join it into one.
+    image = field()
+    image[40:46, 20:22] = SKY  # a speck of bluish paint, short and thin
+    image[40:70, 70:73] = SKY  # a line running away from the robot: tall and thin
+    _, found = candidates(pipeline, image, "sky_blue")
+    speck, piece = sorted(found, key=lambda c: c.height)
+    assert speck.rejected_by == piece.rejected_by == "min_rise"
+    assert (speck.carpet, speck.colour_fill, speck.side_colour) == (None, None, None)
+    assert None not in (piece.carpet, piece.colour_fill, piece.side_colour)
+
+
 def test_paint_at_the_top_edge_of_a_frame_full_of_carpet_is_no_post(pipeline):
     image = np.full((120, 160), GREEN, dtype=np.uint8)
     image[0:6, 50:60] = SKY

@@ -226,8 +226,11 @@ def measure_groups(
     half the group's width, past up to ``_BALL_WIDTHS`` widths of the ``ball`` mask), and the
     least share, over the quarters of its height, of rows holding half the median row's count
     of the colour (a row's run through the group going on beside it counted up to the group's
-    width), and the share of the colour in strips as wide as the group beside it. Rows into
-    ``out``; returns how many."""
+    width), and the share of the colour in strips as wide as the group beside it. Those three
+    colour measures are NaN on a group the shape rules (``_shape_rule``, with ``limits`` in
+    ``_LIMITS``' order) reject, unless ``join_occluded`` may join it into a post
+    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). Rows into ``out``;
+    returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
@@ -926,8 +929,8 @@ class PostCandidate:
     the shape rules, ``min_rise`` to ``min_elongation``, rejected it without them);
     ``expected_width`` a post's width where its base stands and ``ground_m`` where that is on
     the ground, in the pose's frame (with the camera's pose, for the candidates the other
-    rules leave). ``paired_only``: rejected alone,
-    but a post when it pairs with another into a goal (see ``POST_RULES``).
+    rules leave). ``paired_only``: rejected alone, but a post when it pairs with another into
+    a goal (see ``POST_RULES``).
     """
 
     colour: str
@@ -948,7 +951,8 @@ class PostCandidate:
     ground_m: tuple[float, float] | None = None
     #: Joined from column groups something in front split (``join_occluded``).
     occluded: bool = False
-    #: The share of its colour in strips as wide as it on either side.
+    #: The share of its colour in strips as wide as it on either side (None: not measured,
+    #: as ``carpet``).
     side_colour: float | None = 0.0
     #: Accepted as a post behind something that hides its foot (``stands_behind``).
     behind: bool = False

@@ -212,6 +212,18 @@ def test_posts_cut_by_the_frame_need_no_crossbar_but_the_right_separation(pipeli
     assert len(goal.posts) == 1
 
 
+def test_of_the_pairs_that_fit_the_goal_is_the_one_whose_bases_are_level(pipeline):
+    # Three posts, cut by the top edge (no crossbar to ask for), every two a goal's width
+    # apart for their widths: the two whose feet stand on the same row are the goal (a third
+    # post of the colour is the other goal's, or a robot's leg).
+    image = field()
+    image[0:60, 10:16] = YELLOW
+    image[0:60, 80:86] = YELLOW
+    image[0:52, 150:156] = YELLOW
+    (goal,) = pipeline.process(synthetic_yuyv(image)).goals
+    assert [post.base for post in goal.posts] == [(12.5, 59.0), (82.5, 59.0)]
+
+
 def test_every_rule_a_candidate_can_fail_is_a_key_of_the_packaged_profile():
     """``rejected_by`` names the profile key to look at (and to tune)."""
     import tomllib

@@ -212,6 +212,23 @@ def test_posts_cut_by_the_frame_need_no_crossbar_but_the_right_separation(pipeli
     assert len(goal.posts) == 1
 
 
+def test_the_lower_ends_of_a_far_goals_posts_are_a_goal_only_as_a_pair(pipeline):
+    # A robot looking down at the carpet, which fills the frame to its top row: of a far goal
+    # only the feet of its posts show, 8 rows under the top edge, too few to be sure of alone
+    # (min_cut_height). With the pose they stand 1.4 m apart and are as wide as posts there,
+    # 4 m away: together they are the goal; one alone is nothing.
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[0:8, 40:44] = YELLOW
+    image[0:8, 100:104] = YELLOW
+    pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, 0.4)
+    d = pipeline.process(synthetic_yuyv(image), pose)
+    assert all(c.rejected_by == "min_rise" and c.paired_only for c in d.post_candidates)
+    (goal,) = d.goals
+    assert [post.base for post in goal.posts] == [(41.5, 7.0), (101.5, 7.0)]
+    image[0:8, 100:104] = GREEN
+    assert pipeline.process(synthetic_yuyv(image), pose).goals == ()
+
+
 def test_of_the_pairs_that_fit_the_goal_is_the_one_whose_bases_are_level(pipeline):
     # Three posts, cut by the top edge (no crossbar to ask for), every two a goal's width
     # apart for their widths: the two whose feet stand on the same row are the goal (a third

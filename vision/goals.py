@@ -1202,7 +1202,7 @@ class GoalDetector:
                 side,
                 pose,
                 intrinsics,
-                index,
+                index.shape[1],
             )
             for c, (placed, (left, right, side)) in enumerate(
                 zip(candidates, chosen.tolist(), strict=True)
@@ -1334,11 +1334,12 @@ class GoalDetector:
         side: int,
         pose: CameraPose | None,
         intrinsics: Intrinsics | None,
-        index: np.ndarray,
+        width: int,
     ) -> Goal:
         """The goal ``choose_goal`` chose of one colour's ``rows``: posts ``left`` and ``right``,
         or ``left`` alone (``right`` -1), its crossbar leaving toward ``side``; placed on the
-        field from the posts' ``ground`` points when each has one (with the camera's pose)."""
+        field from the posts' ``ground`` points when each has one (with the camera's pose;
+        ``width`` is the index image's)."""
         if right >= 0:
             a, b = _goal_post(colour, rows[left], +1), _goal_post(colour, rows[right], -1)
             centre = (0.5 * (a.base[0] + b.base[0]), 0.5 * (a.base[1] + b.base[1]))
@@ -1350,7 +1351,7 @@ class GoalDetector:
         if ground is not None and pose is not None and intrinsics is not None:
             points = [(float(ground[k, 0]), float(ground[k, 1])) for k in chosen]
             if not any(math.isnan(x) for x, _ in points):
-                goal = self._locate(goal, points, pose, intrinsics, index.shape[1])
+                goal = self._locate(goal, points, pose, intrinsics, width)
         return goal
 
     def _locate(

@@ -825,11 +825,11 @@ def find_candidates(
     ``min_carpet`` looks past, 0: nothing); ``limits`` holds the rules' limits in
     ``_LIMITS``'s order; without the camera's pose (``with_pose`` false) no candidate is a post
     in a pair only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, ``_ROW``).
-    Per colour ``c`` the first ``counts[c, 0]`` entries of ``rows[c]``, ``joined[c]``,
+    Per colour ``c`` the first ``counts[c]`` entries of ``rows[c]``, ``joined[c]``,
     ``failed[c]``, ``paired[c]`` and ``behind[c]`` are its candidates, as ``join_occluded`` and
-    ``judge_groups`` give them, ``counts[c, 1]`` how many of them may be posts (accepted, or
-    in a pair only), ``possible[c]`` which (scratch of ``MAX_GROUPS``), and ``chosen[c]``
-    ``choose_goal``'s goal of them."""
+    ``judge_groups`` give them; ``possible[c]`` is scratch (``MAX_GROUPS``) for those that may
+    be posts (accepted, or in a pair only), and ``chosen[c]`` takes ``choose_goal``'s goal of
+    them."""
     h, w = index.shape
     tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
@@ -932,7 +932,7 @@ def find_candidates(
             if failed[c, k] < 0 or paired[c, k]:
                 possible[c, n] = k
                 n += 1
-        counts[c, 0], counts[c, 1] = m, n
+        counts[c] = m
         choose_goal(
             index,
             colours[c],
@@ -1236,7 +1236,7 @@ class GoalDetector:
         flags = np.empty((3, k, MAX_GROUPS), dtype=np.bool_)
         joined, paired, behind = flags
         failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
-        counts = np.empty((k, 2), dtype=np.int64)
+        counts = np.empty(k, dtype=np.int64)
         chosen = np.empty((k, 3), dtype=np.int64)
         with_pose = False
         if pose is not None and intrinsics is not None:
@@ -1289,7 +1289,7 @@ class GoalDetector:
         placed, at = (expected, ground) if with_pose else (None, None)
         candidates = [
             PostCandidates(name, c, m, rows, placed, at, failed, paired, joined, behind)
-            for c, (name, m) in enumerate(zip(self.colours, counts[:, 0].tolist(), strict=True))
+            for c, (name, m) in enumerate(zip(self.colours, counts.tolist(), strict=True))
         ]
         return candidates, chosen, rows, at
 

@@ -76,6 +76,7 @@ from vision.profile import load_profile
 
 STAGES = (
     "index_image",
+    "column_runs",
     "field_boundary",
     "scan_horizontal",
     "scan_vertical",

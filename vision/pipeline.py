@@ -11,9 +11,10 @@ is refused when it is built, not when a frame arrives:
 stage              requires                     provides
 =================  ===========================  ======================================
 index_image        yuyv                         index
-field_boundary     index                        boundary
+column_runs        index                        column_runs
+field_boundary     column_runs                  boundary
 scan_horizontal    index                        horizontal
-scan_vertical      index                        vertical
+scan_vertical      column_runs                  vertical
 ball               index, yuyv, boundary, pose  ball_detected, ball_candidates
 goals              index, boundary, pose        goals, post_candidates
 line_points        horizontal, vertical,        line_points
@@ -26,8 +27,9 @@ ball_tracking      ball_located                 ball_tracked
 The reported ball is the last refinement the pipeline has (``ball_tracked``, or
 ``ball_located`` without tracking). A stage sees only what it requires and each datum has one
 provider (``vision.stages``). The scan lines are found for the named spec ``lines`` (white
-paint), horizontal and vertical. The ball and the goals are found from the index image itself
-(``vision.ball``, ``vision.goals``), not from scan lines.
+paint), horizontal and vertical; the vertical ones and the field boundary read the columns
+once, run-length encoded (``column_runs``). The ball and the goals are found from the index
+image itself (``vision.ball``, ``vision.goals``), not from scan lines.
 Every run returns the detections and how long each stage took.
 """
 
@@ -54,17 +56,21 @@ from vision.index_image import INDEX_STAGE, classify, index_shape
 from vision.lut import cached_lut, give_way
 from vision.profile import Profile, load_profile
 from vision.scanlines import (
+    BOUNDARY_STEP,
+    COLUMN_RUNS_STAGE,
     FIELD_BOUNDARY_STAGE,
     HORIZONTAL,
     LINE_POINTS_STAGE,
     SCAN_HORIZONTAL_STAGE,
     SCAN_VERTICAL_STAGE,
-    VERTICAL,
+    ColumnRuns,
     LinePoints,
     ScanSpec,
-    field_boundary,
+    boundary_from_runs,
+    column_runs,
     line_points,
     scan,
+    scan_columns,
     specs_array,
 )
 from vision.stages import check_data_flow, run_stages
@@ -179,11 +185,18 @@ class Pipeline:
         self._horizontal_names, self._vertical_names = tuple(horizontal), tuple(vertical)
         self._horizontal_table = specs_array(horizontal.values())
         self._vertical_table = specs_array(vertical.values())
+        # The columns both the vertical scans and the field boundary read, with the bits
+        # either reads, run-length encoded once a frame into arrays kept from frame to frame.
+        self._column_step = math.gcd(p.scan_step, BOUNDARY_STEP)
+        scanned = np.bitwise_or.reduce(self._vertical_table[:, :2].ravel())
+        self._column_bits = self._field | int(scanned)
+        self._column_runs: ColumnRuns | None = None
         self.tracker = BallTracker(p.tracking) if track else None
         self._last_radius = 0.0  # of the last detection the tracker accepted
         # Each stage as its module declares it (``*_STAGE``), bound to the work done here.
         self.stages = (
             INDEX_STAGE.bind(self._index_image),
+            COLUMN_RUNS_STAGE.bind(self._runs_of_columns),
             FIELD_BOUNDARY_STAGE.bind(self._field_boundary),
             SCAN_HORIZONTAL_STAGE.bind(self._scan_horizontal),
             SCAN_VERTICAL_STAGE.bind(self._scan_vertical),
@@ -275,15 +288,22 @@ class Pipeline:
         width = self.profile.index_width
         return {"index": classify(yuyv, self.lut, width, out=self._index_buffer)}
 
+    def _runs_of_columns(self, d: Mapping[str, Any]) -> dict[str, Any]:
+        runs = column_runs(
+            d["index"], self._column_bits, step=self._column_step, out=self._column_runs
+        )
+        self._column_runs = runs
+        return {"column_runs": runs}
+
     def _field_boundary(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        return {"boundary": field_boundary(d["index"], self._field)}
+        return {"boundary": boundary_from_runs(d["column_runs"], self._field)}
 
     def _scan_horizontal(self, d: Mapping[str, Any]) -> dict[str, Any]:
         found = scan(d["index"], HORIZONTAL, self._horizontal_table, self.profile.scan_step)
         return {"horizontal": found.named(self._horizontal_names)}
 
     def _scan_vertical(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        found = scan(d["index"], VERTICAL, self._vertical_table, self.profile.scan_step)
+        found = scan_columns(d["column_runs"], self._vertical_table, self.profile.scan_step)
         return {"vertical": found.named(self._vertical_names)}
 
     def _find_ball(self, d: Mapping[str, Any]) -> dict[str, Any]:

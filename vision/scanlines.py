@@ -11,6 +11,10 @@ reported runs from the first to the last colour pixel of the stretch.
 All colours of one direction are found in one pass over each line. The kernels never read
 outside the image, whatever its shape (a property test checks this).
 
+The columns are read once a frame (``column_runs``): every scanned column, gathered and
+run-length encoded, feeds both the vertical scans and the field boundary, which then walk
+runs, not pixels (a column of a real frame is some 18 runs of 240 pixels).
+
 ``scan_pairs`` finds the Bioloid port's two-coloured posts: a run of colour A followed, within a
 few pixels, by a run of colour B.
 """
@@ -25,11 +29,13 @@ import numpy as np
 
 from vision.stages import StageSpec
 
-#: The stages of this module (``vision.stages``): the field's edge, the white lines' scan lines
-#: each way, and the line points taken from them below that edge.
-FIELD_BOUNDARY_STAGE = StageSpec("field_boundary", ("index",), ("boundary",))
+#: The stages of this module (``vision.stages``): the columns run-length encoded once, the
+#: field's edge and the vertical scan lines read from those runs, the horizontal scan lines,
+#: and the white lines' points taken from the scan lines below that edge.
+COLUMN_RUNS_STAGE = StageSpec("column_runs", ("index",), ("column_runs",))
+FIELD_BOUNDARY_STAGE = StageSpec("field_boundary", ("column_runs",), ("boundary",))
 SCAN_HORIZONTAL_STAGE = StageSpec("scan_horizontal", ("index",), ("horizontal",))
-SCAN_VERTICAL_STAGE = StageSpec("scan_vertical", ("index",), ("vertical",))
+SCAN_VERTICAL_STAGE = StageSpec("scan_vertical", ("column_runs",), ("vertical",))
 LINE_POINTS_STAGE = StageSpec(
     "line_points", ("horizontal", "vertical", "boundary"), ("line_points",)
 )
@@ -212,29 +218,40 @@ def _scan_runs(values, starts, m, n, line, k, spec, out, count):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _scan(index, direction, step, first, specs, out):
+def _scan_rows(index, step, first, specs, out):
     h, w = index.shape
-    lines = h if direction == 0 else w
-    n = w if direction == 0 else h
-    buffer = np.empty(n, dtype=np.uint8)
-    values = np.empty(n, dtype=np.uint8)
-    starts = np.empty(n + 1, dtype=np.int32)
+    values = np.empty(w, dtype=np.uint8)
+    starts = np.empty(w + 1, dtype=np.int32)
+    relevant = _relevant(specs)
+    count = 0
+    for line in range(first, h, step):
+        m, present = _runs(index[line], w, relevant, values, starts)
+        for k in range(specs.shape[0]):
+            if present & specs[k, 0]:  # a line without the colour has no transition of it
+                count = _scan_runs(values, starts, m, w, line, k, specs[k], out, count)
+    return count
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _scan_columns(values, starts, counts, present, first, run_step, every, height, specs, out):
+    count = 0
+    for q in range(0, counts.size, every):
+        line = first + q * run_step
+        for k in range(specs.shape[0]):
+            if present[q] & specs[k, 0]:
+                count = _scan_runs(
+                    values[q], starts[q], counts[q], height, line, k, specs[k], out, count
+                )
+    return count
+
+
+@numba.njit(cache=True)
+def _relevant(specs):
+    """The bits any spec reads: its colour and its background."""
     relevant = 0
     for k in range(specs.shape[0]):
         relevant |= specs[k, 0] | specs[k, 1]
-    count = 0
-    for line in range(first, lines, step):
-        if direction == 0:
-            px = index[line]
-        else:
-            for i in range(n):
-                buffer[i] = index[i, line]
-            px = buffer
-        m, present = _runs(px, n, relevant, values, starts)
-        for k in range(specs.shape[0]):
-            if present & specs[k, 0]:  # a line without the colour has no transition of it
-                count = _scan_runs(values, starts, m, n, line, k, specs[k], out, count)
-    return count
+    return relevant
 
 
 def scan(index: np.ndarray, direction: int, specs, step: int = 2, first: int = 0) -> ScanLines:
@@ -244,9 +261,42 @@ def scan(index: np.ndarray, direction: int, specs, step: int = 2, first: int = 0
     if step < 1 or first < 0:
         raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
     table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
+    if direction == VERTICAL:
+        runs = column_runs(index, int(_relevant(table)), step=step, first=first)
+        return scan_columns(runs, table, step)
     out = _scratch()
-    n = _scan(index, direction, step, first, table, out)
+    n = _scan_rows(index, step, first, table, out)
     return ScanLines(direction, out[:n].copy())
+
+
+def scan_columns(runs: ColumnRuns, specs, step: int | None = None) -> ScanLines:
+    """The vertical scan (``scan(index, VERTICAL, ...)``) read off a frame's column runs:
+    every ``step``-th column from the runs' first (default: every column they hold).
+
+    Raises ValueError where the runs do not hold those columns or lack a bit a spec reads.
+    """
+    table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
+    step = runs.step if step is None else step
+    every = runs.every(step)
+    missing = int(_relevant(table)) & ~runs.relevant
+    if missing:
+        raise ValueError(
+            f"the column runs keep the bits {runs.relevant:#x}; the scan also reads {missing:#x}"
+        )
+    out = _scratch()
+    n = _scan_columns(
+        runs.values,
+        runs.starts,
+        runs.counts,
+        runs.present,
+        runs.first,
+        runs.step,
+        every,
+        runs.height,
+        table,
+        out,
+    )
+    return ScanLines(VERTICAL, out[:n].copy())
 
 
 _SCRATCH = threading.local()
@@ -267,6 +317,93 @@ def scan_horizontal(index, specs, step: int = 2) -> ScanLines:
 
 def scan_vertical(index, specs, step: int = 2) -> ScanLines:
     return scan(index, VERTICAL, specs, step)
+
+
+# --- column runs ----------------------------------------------------------------------------
+
+
+@dataclass(slots=True)
+class ColumnRuns:
+    """Every ``step``-th column of an index image from ``first``, run-length encoded over the
+    ``relevant`` bits: column ``first + q * step`` holds ``values[q, i]`` from row
+    ``starts[q, i]`` to ``starts[q, i + 1]``, for ``i < counts[q]``; ``present[q]`` is the OR
+    of its values. Made by ``column_runs``, which may fill the same arrays frame after frame.
+    """
+
+    first: int
+    step: int
+    relevant: int
+    height: int
+    width: int
+    values: np.ndarray
+    starts: np.ndarray
+    counts: np.ndarray
+    present: np.ndarray
+
+    def every(self, step: int) -> int:
+        """How many of the runs' columns apart every ``step``-th column is (ValueError where
+        the runs do not hold them)."""
+        if step < 1 or step % self.step:
+            raise ValueError(
+                f"column runs taken {self.step} columns apart hold no scan {step} apart"
+            )
+        return step // self.step
+
+    def fits(self, shape: tuple[int, int], relevant: int, step: int, first: int) -> bool:
+        return (self.height, self.width, self.relevant, self.step, self.first) == (
+            *shape,
+            relevant,
+            step,
+            first,
+        )
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _column_runs(index, first, step, relevant, buffer, values, starts, counts, present):
+    h = index.shape[0]
+    for q in range(counts.size):
+        column = first + q * step
+        for i in range(h):
+            buffer[i] = index[i, column]
+        m, bits = _runs(buffer, h, relevant, values[q], starts[q])
+        counts[q] = m
+        present[q] = bits
+
+
+def column_runs(
+    index: np.ndarray,
+    relevant: int,
+    *,
+    step: int = 2,
+    first: int = 0,
+    out: ColumnRuns | None = None,
+) -> ColumnRuns:
+    """Run-length encode every ``step``-th column of ``index`` from ``first`` over the
+    ``relevant`` bits, once for every reader of the columns (``scan_columns``,
+    ``boundary_from_runs``). ``out``: the runs of an earlier frame of the same shape, whose
+    arrays are filled again (a frame's runs are some 190 KiB, fresh pages on every call)."""
+    _check_index(index)
+    h, w = index.shape
+    if step < 1 or first < 0:
+        raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
+    if out is None or not out.fits((h, w), relevant, step, first):
+        k = len(range(first, w, step))
+        out = ColumnRuns(
+            first,
+            step,
+            relevant,
+            h,
+            w,
+            np.empty((k, h), dtype=np.uint8),
+            np.empty((k, h + 1), dtype=np.int32),
+            np.empty(k, dtype=np.int32),
+            np.empty(k, dtype=np.uint8),
+        )
+    buffer = np.empty(h, dtype=np.uint8)
+    _column_runs(
+        index, first, step, relevant, buffer, out.values, out.starts, out.counts, out.present
+    )
+    return out
 
 
 # --- line points ----------------------------------------------------------------------------
@@ -379,31 +516,39 @@ def scan_pairs(
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _boundary(index, green, min_run, step, bridge, samples, out):
-    h, w = index.shape
+def _boundary_samples(values, starts, counts, every, green, min_run, h, samples):
     for j in range(samples.size):
-        col = j * step
+        q = j * every
         top = h  # no field in this column
         # Up from the bottom, +2 a carpet pixel and -1 any other: the edge is the top of a
         # run of at least min_run carpet pixels where that score peaks. Lines, a ball or a
         # robot on the carpet cost less than the carpet beyond them gives back (a ball at
         # the feet may be taller than the carpet seen above it); carpet-coloured pixels in
         # the hall above (noise, jeans, a dark stand seen through a teal cast) make up for
-        # the rows of hall between only where they are over a third of them.
+        # the rows of hall between only where they are over a third of them. Read by runs:
+        # in a run of carpet the score grows to its top, so only a run's top can be the edge.
         score = 0
         best = -2 * h - 1
-        run = 0
-        for r in range(h - 1, -1, -1):
-            if index[r, col] & green:
-                score += 2
-                run += 1
-                if run >= min_run and score >= best:
-                    best, top = score, r
+        i = counts[q] - 1
+        while i >= 0:
+            end = starts[q, i + 1]
+            if values[q, i] & green:
+                while i >= 0 and values[q, i] & green:  # runs of carpet and other bits
+                    i -= 1
+                begin = starts[q, i + 1]
+                score += 2 * (end - begin)
+                if end - begin >= min_run and score >= best:
+                    best, top = score, begin
             else:
-                score -= 1
-                run = 0
+                score -= end - starts[q, i]
+                i -= 1
         samples[j] = top
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _bridge(samples, step, bridge, h, out):
     # The highest edge among `bridge` neighbouring samples, then linear interpolation.
+    w = out.size
     half = bridge // 2
     last = samples.size - 1
     for j in range(samples.size):
@@ -419,8 +564,12 @@ def _boundary(index, green, min_run, step, bridge, samples, out):
         out[x] = out[last * step]
 
 
+#: The field boundary's sampling: every BOUNDARY_STEP-th column.
+BOUNDARY_STEP = 4
+
+
 def field_boundary(
-    index: np.ndarray, green: int, *, step: int = 4, min_run: int = 4, bridge: int = 9
+    index: np.ndarray, green: int, *, step: int = BOUNDARY_STEP, min_run: int = 4, bridge: int = 9
 ) -> np.ndarray:
     """The top edge of the field in each column: ``(w,)`` float32 row, ``h`` where no field.
 
@@ -429,10 +578,32 @@ def field_boundary(
     highest edge among ``bridge`` neighbouring samples, so a robot or post standing on the
     field does not cut a notch into it; then interpolated to every column.
     """
-    w = index.shape[1]
-    samples = np.empty((w + step - 1) // step, dtype=np.int32)
-    out = np.empty(w, dtype=np.float32)
-    _boundary(index, green, min_run, step, max(bridge, 1), samples, out)
+    runs = column_runs(index, green, step=step)
+    return boundary_from_runs(runs, green, step=step, min_run=min_run, bridge=bridge)
+
+
+def boundary_from_runs(
+    runs: ColumnRuns,
+    green: int,
+    *,
+    step: int = BOUNDARY_STEP,
+    min_run: int = 4,
+    bridge: int = 9,
+) -> np.ndarray:
+    """``field_boundary`` read off a frame's column runs, which must hold every ``step``-th
+    column from column 0 and keep the ``green`` bits (ValueError otherwise)."""
+    if runs.first != 0 or green & ~runs.relevant:
+        raise ValueError(
+            f"the field boundary needs runs from column 0 keeping the bits {green:#x}; "
+            f"these start at column {runs.first} and keep {runs.relevant:#x}"
+        )
+    every = runs.every(step)
+    samples = np.empty((runs.width + step - 1) // step, dtype=np.int32)
+    out = np.empty(runs.width, dtype=np.float32)
+    _boundary_samples(
+        runs.values, runs.starts, runs.counts, every, green, min_run, runs.height, samples
+    )
+    _bridge(samples, step, max(bridge, 1), runs.height, out)
     return out
 
 

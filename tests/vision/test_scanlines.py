@@ -12,8 +12,11 @@ from vision.scanlines import (
     HORIZONTAL,
     VERTICAL,
     ScanSpec,
+    boundary_from_runs,
+    column_runs,
     field_boundary,
     scan,
+    scan_columns,
     scan_pairs,
 )
 
@@ -193,3 +196,51 @@ def test_field_boundary_ignores_carpet_coloured_specks_in_the_hall_above():
     image[70:110, 30:40] = OR  # a big ball near the bottom, 40 rows tall
     boundary = field_boundary(image, G, step=4, min_run=4, bridge=5)
     assert np.all(np.abs(boundary - 50) <= 2)
+
+
+def reference_edge(column, green, min_run):
+    """The field's edge in one column, pixel by pixel from the bottom (the oracle): the top
+    of a run of at least ``min_run`` carpet pixels where a score, +2 carpet and -1 anything
+    else, peaks (the highest such row on a tie); ``len(column)`` where there is none."""
+    h = len(column)
+    score, best, top, run = 0, None, h, 0
+    for r in range(h - 1, -1, -1):
+        carpet = bool(column[r] & green)
+        score += 2 if carpet else -1
+        run = run + 1 if carpet else 0
+        if run >= min_run and (best is None or score >= best):
+            best, top = score, r
+    return top
+
+
+@settings(max_examples=150, deadline=None)
+@given(index_images, st.integers(1, 5), st.sampled_from([G, G | W]))
+def test_the_field_s_edge_read_off_column_runs_is_the_one_pixels_give(image, min_run, green):
+    # Columns are run-length encoded once for the vertical scans and the field boundary both:
+    # runs of every second column, over the bits either reads, give each sampled column's
+    # edge as the pixels do, and the vertical scans the plain scan gives.
+    w = image.shape[1]
+    runs = column_runs(image, G | OR | W, step=2)
+    boundary = boundary_from_runs(runs, green, step=4, min_run=min_run, bridge=1)
+    edges = [reference_edge(image[:, x].tolist(), green, min_run) for x in range(0, w, 4)]
+    assert boundary[::4].tolist() == edges
+    assert boundary.tolist() == field_boundary(image, green, min_run=min_run, bridge=1).tolist()
+    spec = ScanSpec(OR, G | W, 2, 1, 2, window=8)
+    for step in (2, 4):
+        assert (
+            scan_columns(runs, [spec], step).rows.tolist()
+            == scan(image, VERTICAL, [spec], step=step).rows.tolist()
+        )
+
+
+def test_column_runs_refuse_a_reader_they_cannot_serve():
+    image = np.full((8, 12), G, dtype=np.uint8)
+    runs = column_runs(image, G | OR, step=2)
+    with pytest.raises(ValueError, match="taken 2 columns apart hold no scan 3 apart"):
+        scan_columns(runs, [BALL], 3)
+    with pytest.raises(ValueError, match="also reads 0x4"):
+        scan_columns(runs, [ScanSpec(W, G, 1, 1, 1)], 2)
+    with pytest.raises(ValueError, match="keeping the bits 0x4"):
+        boundary_from_runs(runs, W)
+    with pytest.raises(ValueError, match="start at column 1"):
+        boundary_from_runs(column_runs(image, G, step=2, first=1), G)

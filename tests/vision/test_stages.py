@@ -109,7 +109,7 @@ def test_stage_inputs_are_only_the_requirements():
 def test_scan_specs_are_found_by_name(soccer_frame):
     pipeline = Pipeline(default_config())
     data = {"yuyv": soccer_frame[0], "pose": None}
-    run_stages(pipeline.stages[:3], data)
+    run_stages(pipeline.stages[:4], data)
     horizontal = data["horizontal"]
     assert horizontal.names == ("lines",)
     assert horizontal.of("lines").shape[1] == 4  # line, start, end, count

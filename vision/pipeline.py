@@ -299,12 +299,12 @@ class Pipeline:
         return {"boundary": boundary_from_runs(d["column_runs"], self._field)}
 
     def _scan_horizontal(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        found = scan(d["index"], HORIZONTAL, self._horizontal_table, self.profile.scan_step)
-        return {"horizontal": found.named(self._horizontal_names)}
+        step, names = self.profile.scan_step, self._horizontal_names
+        return {"horizontal": scan(d["index"], HORIZONTAL, self._horizontal_table, step, 0, names)}
 
     def _scan_vertical(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        found = scan_columns(d["column_runs"], self._vertical_table, self.profile.scan_step)
-        return {"vertical": found.named(self._vertical_names)}
+        step, names = self.profile.scan_step, self._vertical_names
+        return {"vertical": scan_columns(d["column_runs"], self._vertical_table, step, names)}
 
     def _find_ball(self, d: Mapping[str, Any]) -> dict[str, Any]:
         found, candidates = self._ball.detect(

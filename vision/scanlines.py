@@ -254,28 +254,45 @@ def _relevant(specs):
     return relevant
 
 
-def scan(index: np.ndarray, direction: int, specs, step: int = 2, first: int = 0) -> ScanLines:
+def scan(
+    index: np.ndarray,
+    direction: int,
+    specs,
+    step: int = 2,
+    first: int = 0,
+    names: tuple[str, ...] = (),
+) -> ScanLines:
     """Scan every ``step``-th row (``HORIZONTAL``) or column (``VERTICAL``) from ``first`` for
-    the transitions of each ``ScanSpec`` (or of a table from ``specs_array``)."""
+    the transitions of each ``ScanSpec`` (or of a table from ``specs_array``); ``names``, if
+    given, names the specs in order (as ``ScanLines.named`` does, checked before the scan)."""
     _check_index(index)
     if step < 1 or first < 0:
         raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
-    table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
+    table = _table(specs, names)
     if direction == VERTICAL:
         runs = column_runs(index, int(_relevant(table)), step=step, first=first)
-        return scan_columns(runs, table, step)
+        return scan_columns(runs, table, step, names)
     out = _scratch()
     n = _scan_rows(index, step, first, table, out)
-    return ScanLines(direction, out[:n].copy())
+    return ScanLines(direction, out[:n].copy(), names)
 
 
-def scan_columns(runs: ColumnRuns, specs, step: int | None = None) -> ScanLines:
+def _table(specs, names: tuple[str, ...]) -> np.ndarray:
+    table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
+    if names and len(names) < len(table):
+        raise ValueError(f"{len(table)} scan specs, but only {len(names)} names")
+    return table
+
+
+def scan_columns(
+    runs: ColumnRuns, specs, step: int | None = None, names: tuple[str, ...] = ()
+) -> ScanLines:
     """The vertical scan (``scan(index, VERTICAL, ...)``) read off a frame's column runs:
     every ``step``-th column from the runs' first (default: every column they hold).
 
     Raises ValueError where the runs do not hold those columns or lack a bit a spec reads.
     """
-    table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
+    table = _table(specs, names)
     step = runs.step if step is None else step
     every = runs.every(step)
     missing = int(_relevant(table)) & ~runs.relevant
@@ -296,7 +313,7 @@ def scan_columns(runs: ColumnRuns, specs, step: int | None = None) -> ScanLines:
         table,
         out,
     )
-    return ScanLines(VERTICAL, out[:n].copy())
+    return ScanLines(VERTICAL, out[:n].copy(), names)
 
 
 _SCRATCH = threading.local()

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from vision.errors import VisionError
@@ -43,6 +43,11 @@ class Stage:
     requires: tuple[str, ...]
     provides: tuple[str, ...]
     run: Callable[[Mapping[str, Any]], dict[str, Any]]
+    # ``provides`` as a set, to check a stage's result against once a frame at little cost
+    provided: frozenset[str] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "provided", frozenset(self.provides))
 
 
 class StageInputs(Mapping[str, Any]):
@@ -97,7 +102,7 @@ def run_stages(stages: Sequence[Stage], data: dict[str, Any]) -> dict[str, float
     for stage in stages:
         start = clock()
         result = stage.run(StageInputs(stage, data))
-        if len(result) != len(stage.provides) or not all(k in result for k in stage.provides):
+        if result.keys() != stage.provided:
             raise VisionError(
                 f"pipeline stage {stage.name!r} returned {', '.join(sorted(result)) or 'nothing'}"
                 f" but provides {', '.join(stage.provides)}"

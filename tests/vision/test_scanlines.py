@@ -96,6 +96,10 @@ def test_each_named_spec_gives_its_own_lines_and_every_spec_needs_a_name():
     assert alone.of("line").tolist() == named.of("line").tolist()
     with pytest.raises(ValueError, match="only 1 names"):
         both.named(("ball",))  # the white line's spec would be read as the ball's
+    with pytest.raises(ValueError, match="2 scan specs, but only 1 names"):
+        scan(image, HORIZONTAL, [BALL, line], step=1, names=("ball",))
+    given = scan(image, VERTICAL, [BALL, line], step=1, names=("ball", "line"))
+    assert given.names == ("ball", "line")
     with pytest.raises(KeyError, match="ball"):
         alone.of("ball")
 

@@ -138,6 +138,15 @@ class BallCandidates(LazySequence[BallCandidate]):
     def __len__(self) -> int:
         return len(self._measured)
 
+    def circle(self, i: int) -> tuple[tuple[float, float], float, int]:
+        """Candidate ``i``'s centre ``(x, y)``, radius and area, as its record has them."""
+        row = self._measured[i]
+        return (
+            (float(row[kernels.CX]), float(row[kernels.CY])),
+            float(row[kernels.R]),
+            int(self._areas[i]),
+        )
+
     def _make(self, i: int) -> BallCandidate:
         row = self._measured[i]
         failed = int(row[kernels.FAILED])
@@ -231,7 +240,23 @@ class BallDetector:
         ball_radius_m: float = 0.0325,
         yuyv: np.ndarray | None = None,
     ) -> tuple[BallCandidate | None, BallCandidates]:
-        """The ball and every candidate measured, in index-image pixels.
+        """The ball and every candidate measured, in index-image pixels (``find``'s
+        arguments; the ball as a record of its own)."""
+        best, candidates = self.find(index, boundary, pose, intrinsics, ball_radius_m, yuyv)
+        return (None if best is None else candidates[best]), candidates
+
+    def find(
+        self,
+        index: np.ndarray,
+        boundary: np.ndarray,
+        pose: CameraPose | None = None,
+        intrinsics: Intrinsics | None = None,
+        ball_radius_m: float = 0.0325,
+        yuyv: np.ndarray | None = None,
+    ) -> tuple[int | None, BallCandidates]:
+        """Which candidate is the ball (None for none) and every candidate measured, in
+        index-image pixels; ``BallCandidates.circle`` reads the ball's place without making
+        its record (some 7 us a frame).
 
         Parameters
         ----------
@@ -318,7 +343,7 @@ class BallDetector:
             kept[:, kernels.X0 : kernels.Y1 + 1].astype(np.int32),
             kept[:, kernels.AREA].astype(np.int32),
         )
-        return (None if best is None else candidates[best]), candidates
+        return best, candidates
 
     def _choose(
         self, measured: np.ndarray, passed: list[int], kept: np.ndarray, w: int, h: int

@@ -307,10 +307,10 @@ class Pipeline:
         return {"vertical": scan_columns(d["column_runs"], self._vertical_table, step, names)}
 
     def _find_ball(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        found, candidates = self._ball.detect(
+        best, candidates = self._ball.find(
             d["index"], d["boundary"], d["pose"], self.intrinsics, BALL_RADIUS_M, d["yuyv"]
         )
-        ball = None if found is None else Ball(found.centre, found.radius, found.area)
+        ball = None if best is None else Ball(*candidates.circle(best))
         return {"ball_detected": ball, "ball_candidates": candidates}
 
     def _goals(self, d: Mapping[str, Any]) -> dict[str, Any]:

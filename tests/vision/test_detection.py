@@ -100,6 +100,9 @@ def test_the_ball_nearest_the_robot_wins_and_off_field_orange_is_ignored(pipelin
     d = pipeline.process(synthetic_yuyv(image))
     assert math.dist(d.ball.centre, (120, 90)) < 1.0
     assert len(d.ball_candidates) == 2
+    # the pipeline reads the ball off the candidates' arrays; their records say the same
+    (chosen,) = [c for c in d.ball_candidates if math.dist(c.centre, d.ball.centre) < 1e-9]
+    assert (chosen.radius, chosen.area) == (d.ball.radius, d.ball.area) and chosen.accepted
 
 
 def test_a_far_ball_of_two_pixels_radius_is_found_and_noise_specks_are_not(pipeline):

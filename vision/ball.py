@@ -231,20 +231,6 @@ class BallDetector:
             self._hull = np.empty((2, w + 1), dtype=np.float64)
             self._shape = shape
 
-    def detect(
-        self,
-        index: np.ndarray,
-        boundary: np.ndarray,
-        pose: CameraPose | None = None,
-        intrinsics: Intrinsics | None = None,
-        ball_radius_m: float = 0.0325,
-        yuyv: np.ndarray | None = None,
-    ) -> tuple[BallCandidate | None, BallCandidates]:
-        """The ball and every candidate measured, in index-image pixels (``find``'s
-        arguments; the ball as a record of its own)."""
-        best, candidates = self.find(index, boundary, pose, intrinsics, ball_radius_m, yuyv)
-        return (None if best is None else candidates[best]), candidates
-
     def find(
         self,
         index: np.ndarray,
@@ -255,8 +241,8 @@ class BallDetector:
         yuyv: np.ndarray | None = None,
     ) -> tuple[int | None, BallCandidates]:
         """Which candidate is the ball (None for none) and every candidate measured, in
-        index-image pixels; ``BallCandidates.circle`` reads the ball's place without making
-        its record (some 7 us a frame).
+        index-image pixels: ``candidates[best]`` is the ball's record, and
+        ``candidates.circle(best)`` its place without making the record (some 7 us a frame).
 
         Parameters
         ----------

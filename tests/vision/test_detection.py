@@ -502,7 +502,7 @@ def test_a_red_robot_part_of_the_balls_class_but_not_its_hue_is_not_a_ball():
     )
     index = np.zeros((240, 320), dtype=np.uint8)
     with pytest.raises(ValueError, match="not the frame of an index image"):
-        detector.detect(index, np.zeros(320, np.float32), yuyv=yuyv[:, :320])
+        detector.find(index, np.zeros(320, np.float32), yuyv=yuyv[:, :320])
 
 
 def test_a_slow_first_frame_says_once_that_the_kernels_are_compiling(monkeypatch, caplog):

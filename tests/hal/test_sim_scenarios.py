@@ -204,18 +204,6 @@ def test_ball_at_feet_shows_the_robots_own_toes_and_red_shell_at_the_bottom():
         assert (frame.truth.material == Material.LINE).sum() > 1000  # lying on a line
 
 
-def test_no_ball_shows_a_red_hoop_and_red_feet():
-    from hal.sim.scene import Material
-
-    seen, wanted = set(), {Material.RED_HOOP, Material.ROBOT_RED}
-    with hal.open_camera("sim://spl?scenario=no-ball&seed=1") as camera:
-        for _ in range(180):
-            seen |= set(np.unique(camera.capture().truth.material[::4, ::4]).tolist())
-            if wanted <= seen:
-                break  # both in view (by frame 138 of 180): the rest of the walk adds nothing
-    assert wanted <= seen
-
-
 def test_a_simulated_frame_carries_its_robot_s_head_joints_as_a_nao_would():
     """Robot-side code takes the camera's pose from ``Frame.head`` (what a NAO reads off its
     joints), never from ``Frame.truth`` (the simulator's knowledge)."""

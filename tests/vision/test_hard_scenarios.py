@@ -6,9 +6,13 @@ noise) with the packaged config and profile, as ``vision eval`` runs it.
 
 from __future__ import annotations
 
+import numpy as np
+
+import hal
 from hal.sim.scenarios import make_scenario
+from hal.sim.scene import Material
 from vision.config import default_config
-from vision.evaluation.evaluate import evaluate
+from vision.evaluation.evaluate import Evaluation, evaluate, score_frame
 from vision.pipeline import Pipeline
 
 
@@ -41,6 +45,16 @@ def test_a_ball_at_the_robots_feet_is_always_found():
 def test_a_red_hoop_and_red_feet_are_not_balls():
     # Through nao-v3, whose noise makes red shade into orange: the harder of the two sensors.
     # The clean sensor's run (42 s of CI for the same frames) is in the README's simulator
-    # table, which benchmarks and closing notes re-run.
-    ev = _evaluate("no-ball", "nao-v3")
+    # table, which benchmarks and closing notes re-run. The walk must show both, or the test
+    # would pass on a scenario that lost them (the hoop comes into view by frame 138 of 180).
+    pipeline = Pipeline(default_config())
+    ev, seen = Evaluation("no-ball"), set()
+    with hal.open_camera("sim://spl?scenario=no-ball&seed=1&sensor=nao-v3") as camera:
+        camera.apply(pipeline.config.camera)
+        for _ in range(make_scenario("no-ball", 1).length):
+            frame = camera.capture()
+            seen |= set(np.unique(frame.truth.material[::4, ::4]).tolist())
+            score_frame(ev, frame, pipeline.process(frame.yuyv, frame.truth.camera_pose))
+    assert {Material.RED_HOOP, Material.ROBOT_RED} <= seen
+    assert ev.frames == make_scenario("no-ball", 1).length
     assert ev.ball_false_positives <= 0.01 * ev.frames

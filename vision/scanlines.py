@@ -615,8 +615,10 @@ def boundary_from_runs(
             f"these start at column {runs.first} and keep {runs.relevant:#x}"
         )
     every = runs.every(step)
-    samples = np.empty((runs.width + step - 1) // step, dtype=np.int32)
     out = np.empty(runs.width, dtype=np.float32)
+    if runs.width == 0:
+        return out  # (the kernels index the last sample, which an empty image has not)
+    samples = np.empty((runs.width + step - 1) // step, dtype=np.int32)
     _boundary_samples(
         runs.values, runs.starts, runs.counts, every, green, min_run, runs.height, samples
     )

@@ -248,3 +248,4 @@ def test_column_runs_refuse_a_reader_they_cannot_serve():
         boundary_from_runs(runs, W)
     with pytest.raises(ValueError, match="start at column 1"):
         boundary_from_runs(column_runs(image, G, step=2, first=1), G)
+    assert field_boundary(np.zeros((8, 0), dtype=np.uint8), G).shape == (0,)

@@ -229,7 +229,7 @@ def test_the_field_s_edge_read_off_column_runs_is_the_one_pixels_give(image, min
     edges = [reference_edge(image[:, x].tolist(), green, min_run) for x in range(0, w, 4)]
     assert boundary[::4].tolist() == edges
     assert boundary.tolist() == field_boundary(image, green, min_run=min_run, bridge=1).tolist()
-    spec = ScanSpec(OR, G | W, 2, 1, 2, window=8)
+    spec = ScanSpec(OR, G, 2, 1, 2, window=8)  # white is in the runs, not in the scan
     for step in (2, 4):
         assert (
             scan_columns(runs, [spec], step).rows.tolist()

@@ -167,7 +167,7 @@ _lowest_bit: Any = intrinsic(_lowest_bit_typed)
 
 
 @numba.njit(cache=True, boundscheck=False)
-def column_runs(
+def longest_runs(
     index: np.ndarray,
     words: np.ndarray,
     w: int,
@@ -812,7 +812,7 @@ def find_candidates(
 ) -> None:
     """Steps 1-4 of the module's text for each goal colour in one call (called once a frame;
     each call from Python costs as much as the work on a colour with few pixels):
-    ``column_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``, then
+    ``longest_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``, then
     ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
     ``behind[c]`` says which were), ``surround`` on the others accepted, and with the camera's
     pose ``_place_posts`` (the width rule, and where each post stands) on those that may be
@@ -835,7 +835,7 @@ def find_candidates(
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
     from_top = np.empty(MAX_GROUPS, dtype=np.bool_)
     for c in range(colours.size):
-        column_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
+        longest_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
         n = measure_groups(
             index,
             colours[c],

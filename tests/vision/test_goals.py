@@ -21,7 +21,7 @@ from tests.vision.test_detection import (
     mask_lut,
     synthetic_yuyv,
 )
-from vision.goals import POST_RULES, _median_floor, as_words, column_runs
+from vision.goals import POST_RULES, _median_floor, as_words, longest_runs
 from vision.pipeline import Pipeline
 
 YELLOW, SKY, GREEN, WHITE = MASK["yellow"], MASK["sky_blue"], MASK["green"], MASK["white"]
@@ -45,9 +45,9 @@ def goal_posts_of(image):
     return image
 
 
-def longest_runs(index, colour, max_gap):
+def plain_longest_runs(index, colour, max_gap):
     """Column by column, the longest run of ``colour`` (gaps of up to ``max_gap`` bridged, the
-    first of two as long): the plain reading of what ``column_runs`` computes."""
+    first of two as long): the plain reading of what ``longest_runs`` computes."""
     tops, bottoms = [], []
     for column in index.T:
         rows = np.flatnonzero(column & colour)
@@ -63,7 +63,7 @@ def longest_runs(index, colour, max_gap):
 
 
 @pytest.mark.parametrize("width", [160, 77, 8, 3])
-def test_column_runs_are_each_columns_longest_run_at_any_width_and_layout(width):
+def test_longest_runs_are_each_columns_longest_run_at_any_width_and_layout(width):
     # Sparse pixels of the colour (as a goal colour is, even scattered by a tinted camera),
     # other classes' bits among them, some columns dense; a width that is no whole number of
     # 8-pixel words and a view of a wider image (not contiguous) take the padded path.
@@ -76,8 +76,8 @@ def test_column_runs_are_each_columns_longest_run_at_any_width_and_layout(width)
                 tops = np.empty(width, np.int32)
                 bottoms = np.empty(width, np.int32)
                 scratch = np.empty((3, width), np.int32)
-                column_runs(*as_words(index), width, YELLOW, max_gap, tops, bottoms, scratch)
-                expected = longest_runs(index, YELLOW, max_gap)
+                longest_runs(*as_words(index), width, YELLOW, max_gap, tops, bottoms, scratch)
+                expected = plain_longest_runs(index, YELLOW, max_gap)
                 assert (tops.tolist(), bottoms.tolist()) == expected
 
 

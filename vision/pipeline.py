@@ -71,6 +71,7 @@ from vision.scanlines import (
     line_points,
     scan,
     scan_columns,
+    spec_bits,
     specs_array,
 )
 from vision.stages import check_data_flow, run_stages
@@ -188,8 +189,7 @@ class Pipeline:
         # The columns both the vertical scans and the field boundary read, with the bits
         # either reads, run-length encoded once a frame into arrays kept from frame to frame.
         self._column_step = math.gcd(p.scan_step, BOUNDARY_STEP)
-        scanned = np.bitwise_or.reduce(self._vertical_table[:, :2].ravel())
-        self._column_bits = self._field | int(scanned)
+        self._column_bits = self._field | int(spec_bits(self._vertical_table))
         self._column_runs: ColumnRuns | None = None
         self.tracker = BallTracker(p.tracking) if track else None
         self._last_radius = 0.0  # of the last detection the tracker accepted

@@ -222,7 +222,7 @@ def _scan_rows(index, step, first, specs, out):
     h, w = index.shape
     values = np.empty(w, dtype=np.uint8)
     starts = np.empty(w + 1, dtype=np.int32)
-    relevant = _relevant(specs)
+    relevant = spec_bits(specs)
     count = 0
     for line in range(first, h, step):
         m, present = _runs(index[line], w, relevant, values, starts)
@@ -246,8 +246,9 @@ def _scan_columns(values, starts, counts, present, first, run_step, every, heigh
 
 
 @numba.njit(cache=True)
-def _relevant(specs):
-    """The bits any spec reads: its colour and its background."""
+def spec_bits(specs):
+    """The bits any spec of a ``specs_array`` table reads: its colour and its background (the
+    bits ``column_runs`` must keep for a scan of them)."""
     relevant = 0
     for k in range(specs.shape[0]):
         relevant |= specs[k, 0] | specs[k, 1]
@@ -270,7 +271,7 @@ def scan(
         raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
     table = _table(specs, names)
     if direction == VERTICAL:
-        runs = column_runs(index, int(_relevant(table)), step=step, first=first)
+        runs = column_runs(index, int(spec_bits(table)), step=step, first=first)
         return scan_columns(runs, table, step, names)
     out = _scratch()
     n = _scan_rows(index, step, first, table, out)
@@ -295,7 +296,7 @@ def scan_columns(
     table = _table(specs, names)
     step = runs.step if step is None else step
     every = runs.every(step)
-    missing = int(_relevant(table)) & ~runs.relevant
+    missing = int(spec_bits(table)) & ~runs.relevant
     if missing:
         raise ValueError(
             f"the column runs keep the bits {runs.relevant:#x}; the scan also reads {missing:#x}"
@@ -376,8 +377,9 @@ class ColumnRuns:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _column_runs(index, first, step, relevant, buffer, values, starts, counts, present):
+def _column_runs(index, first, step, relevant, values, starts, counts, present):
     h = index.shape[0]
+    buffer = np.empty(h, dtype=np.uint8)  # a column's pixels, gathered
     for q in range(counts.size):
         column = first + q * step
         for i in range(h):
@@ -416,10 +418,7 @@ def column_runs(
             np.empty(k, dtype=np.int32),
             np.empty(k, dtype=np.uint8),
         )
-    buffer = np.empty(h, dtype=np.uint8)
-    _column_runs(
-        index, first, step, relevant, buffer, out.values, out.starts, out.counts, out.present
-    )
+    _column_runs(index, first, step, relevant, out.values, out.starts, out.counts, out.present)
     return out
 
 

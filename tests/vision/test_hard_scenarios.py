@@ -48,13 +48,13 @@ def test_a_red_hoop_and_red_feet_are_not_balls():
     # table, which benchmarks and closing notes re-run. The walk must show both, or the test
     # would pass on a scenario that lost them (the hoop comes into view by frame 138 of 180).
     pipeline = Pipeline(default_config())
-    ev, seen = Evaluation("no-ball"), set()
+    ev, seen, frames = Evaluation("no-ball"), set(), make_scenario("no-ball", 1).length
     with hal.open_camera("sim://spl?scenario=no-ball&seed=1&sensor=nao-v3") as camera:
         camera.apply(pipeline.config.camera)
-        for _ in range(make_scenario("no-ball", 1).length):
+        for _ in range(frames):
             frame = camera.capture()
             seen |= set(np.unique(frame.truth.material[::4, ::4]).tolist())
             score_frame(ev, frame, pipeline.process(frame.yuyv, frame.truth.camera_pose))
     assert {Material.RED_HOOP, Material.ROBOT_RED} <= seen
-    assert ev.frames == make_scenario("no-ball", 1).length
+    assert ev.frames == frames
     assert ev.ball_false_positives <= 0.01 * ev.frames

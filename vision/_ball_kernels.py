@@ -1,7 +1,7 @@
 """The compiled kernels of ``vision.ball``: components, circle fits, the measurements.
 
-numba code, kept apart from the typed API of ``vision.ball`` (which calls ``components`` and
-``measure_all``); see that module for what each measurement means.
+numba code, kept apart from the typed API of ``vision.ball`` (which calls ``find_measured``:
+``components``, then ``measure_all``); see that module for what each measurement means.
 """
 
 from __future__ import annotations
@@ -16,8 +16,13 @@ from vision.lut import yuv_hsv
 # Columns of the component statistics.
 AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
 # Columns of the per-candidate measurements (FAILED: the index of the first rule failed in
-# vision.ball.RULES, -1 for none; CORE is NaN where it was not measured).
+# vision.ball.RULES, -1 for none; CORE is NaN where it was not measured), then the component's
+# box (BOX_X0 to BOX_Y1, inclusive) and its pixel count (PIXELS), so that one row is all a
+# candidate's record is made from.
 CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, BELOW, CORE, FAILED = range(13)
+BOX_X0, BOX_Y0, BOX_X1, BOX_Y1, PIXELS = range(13, 18)
+#: Columns of a row of measurements.
+MEASURED = PIXELS + 1
 #: The least share of a candidate's circle whose edge pixels touch the carpet for its
 #: roundness to count (``_roundness``).
 MIN_TOUCHING = 0.1
@@ -417,18 +422,16 @@ def _core_share(yuyv, step, index, colour, x0, y0, x1, y1, lo, span):
 
 
 @numba.njit(cache=True)
-def measure_all(
-    index, stats, n, points, min_area, masks, limits, boundary, yuyv, step, core, out, kept
-):
+def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv, step, core, out):
     """Measure every component of at least ``min_area`` pixels and try the rules on it.
 
     ``masks``: colour, field, background, reject. ``limits``: the thresholds in ``RULES``
     order (all but the size check, which needs the pose). ``yuyv`` is the frame the index
     image was made from, ``step`` its subsampling, and ``core`` the hue window (lowest hue,
     width, degrees) of the ball's own colour, which a candidate that passed every other rule
-    is measured against (a negative width: not measured). ``out`` rows: the measurements,
-    and the index of the first rule failed (-1: none). Returns the number of rows written; row
-    ``k`` of ``out`` belongs to component ``kept[k]``.
+    is measured against (a negative width: not measured). ``out`` rows (``MEASURED``
+    columns): the measurements, the index of the first rule failed (-1: none), and the
+    component's box and area. Returns the number of rows written.
     """
     colour, field, background, reject = masks[0], masks[1], masks[2], masks[3]
     m = 0
@@ -500,9 +503,52 @@ def measure_all(
         row[FILL], row[VISIBLE], row[OVERHANG], row[ROUND] = fill, visible, overhang, roundness
         row[BG], row[RJ], row[OWN], row[BELOW] = bg, rj, own, below
         row[CORE], row[FAILED] = share, failed
-        kept[m] = i
+        row[BOX_X0], row[BOX_Y0], row[BOX_X1], row[BOX_Y1] = x0, y0, x1, y1
+        row[PIXELS] = area
         m += 1
     return m
+
+
+@numba.njit(cache=True)
+def find_measured(
+    index,
+    words,
+    masks,
+    seeds,
+    min_area,
+    limits,
+    boundary,
+    yuyv,
+    step,
+    core,
+    visited,
+    stack,
+    stats,
+    points,
+    out,
+):
+    """``components``, then ``measure_all`` on them, in one call (each call from Python costs
+    a few microseconds of a frame's budget). ``masks``: colour, field, background, reject;
+    ``seeds``: the seed step and the reach (px) ``components`` reads, and ``limits[8]`` is
+    the boundary margin. Returns how many rows of ``out`` were written."""
+    n, _ = components(
+        index,
+        words,
+        masks[0],
+        masks[1],
+        masks[3],
+        seeds[0],
+        seeds[1],
+        boundary,
+        limits[8],
+        visited,
+        stack,
+        stats,
+        points,
+    )
+    return measure_all(
+        index, stats, n, points, min_area, masks, limits, boundary, yuyv, step, core, out
+    )
 
 
 def words(index: np.ndarray) -> np.ndarray:

@@ -132,8 +132,8 @@ RULES = (
 class BallCandidates(LazySequence[BallCandidate]):
     """The candidates of one frame: measured in one compiled pass, made objects when read."""
 
-    def __init__(self, measured: np.ndarray, boxes: np.ndarray, areas: np.ndarray) -> None:
-        self._measured, self._boxes, self._areas = measured, boxes, areas
+    def __init__(self, measured: np.ndarray) -> None:
+        self._measured = measured  # one row a candidate (``kernels.MEASURED`` columns)
 
     def __len__(self) -> int:
         return len(self._measured)
@@ -144,17 +144,18 @@ class BallCandidates(LazySequence[BallCandidate]):
         return (
             (float(row[kernels.CX]), float(row[kernels.CY])),
             float(row[kernels.R]),
-            int(self._areas[i]),
+            int(row[kernels.PIXELS]),
         )
 
     def _make(self, i: int) -> BallCandidate:
         row = self._measured[i]
         failed = int(row[kernels.FAILED])
+        box = row[kernels.BOX_X0 : kernels.BOX_Y1 + 1]
         return BallCandidate(
             (float(row[kernels.CX]), float(row[kernels.CY])),
             float(row[kernels.R]),
-            int(self._areas[i]),
-            tuple(int(v) for v in self._boxes[i]),  # type: ignore[arg-type]
+            int(row[kernels.PIXELS]),
+            (int(box[0]), int(box[1]), int(box[2]), int(box[3])),
             round(float(row[kernels.FILL]), 3),
             round(float(row[kernels.VISIBLE]), 3),
             round(float(row[kernels.OVERHANG]), 3),
@@ -216,6 +217,7 @@ class BallDetector:
             ],
             dtype=np.float64,
         )
+        self._seeds = np.array([max(int(rules.seed_step), 1), max(int(rules.reach), 1)])
         self._shape: tuple[int, int] | None = None
 
     def _buffers(self, shape: tuple[int, int]) -> None:
@@ -225,8 +227,7 @@ class BallDetector:
             self._stack = np.empty(h * w, dtype=np.int32)
             self._points = np.empty((h * w, 3), dtype=np.float64)
             self._stats = np.empty((MAX_COMPONENTS, 9), dtype=np.float64)
-            self._measured = np.empty((MAX_COMPONENTS, kernels.FAILED + 1), dtype=np.float64)
-            self._kept = np.empty(MAX_COMPONENTS, dtype=np.intp)
+            self._measured = np.empty((MAX_COMPONENTS, kernels.MEASURED), dtype=np.float64)
             self._boundary = np.empty(w, dtype=np.float32)  # its convex minorant
             self._hull = np.empty((2, w + 1), dtype=np.float64)
             self._shape = shape
@@ -275,46 +276,32 @@ class BallDetector:
                     f"a YUYV frame of shape {yuyv.shape} is not the frame of an index image of "
                     f"shape {index.shape}"
                 )
-        n, _ = kernels.components(
+        m = kernels.find_measured(
             index,
             kernels.words(index),
-            self._masks[0],
-            self._masks[1],
-            self._masks[3],
-            max(int(rules.seed_step), 1),
-            max(int(rules.reach), 1),
-            boundary,
-            float(rules.boundary_margin),
-            self._visited,
-            self._stack,
-            self._stats,
-            self._points,
-        )
-        m = kernels.measure_all(
-            index,
-            self._stats,
-            n,
-            self._points,
-            float(rules.min_area),
             self._masks,
+            self._seeds,
+            float(rules.min_area),
             self._limits,
             boundary,
             yuyv,
             step,
             core,
+            self._visited,
+            self._stack,
+            self._stats,
+            self._points,
             self._measured,
-            self._kept,
         )
-        kept = self._stats[self._kept[:m]]  # the components measured (a copy)
-        measured = self._measured[:m].copy()
+        measured = self._measured[:m].copy()  # the candidates' own (the buffer is the next frame's)
         h, w = index.shape
         passed = []
         for k in range(m):
             row = measured[k]
             if row[kernels.FAILED] >= 0:
                 continue
-            cx, cy, r = row[kernels.CX], row[kernels.CY], row[kernels.R]
             if pose is not None and intrinsics is not None and rules.size_tolerance > 0:
+                cx, cy, r = row[kernels.CX], row[kernels.CY], row[kernels.R]
                 low, high = expected_radius_range(
                     cx, cy, w, pose, intrinsics, ball_radius_m, rules.pose_pitch_error_deg
                 )
@@ -323,24 +310,18 @@ class BallDetector:
                     row[kernels.FAILED] = RULES.index("size_tolerance")
                     continue
             passed.append(k)
-        best = self._choose(measured, passed, kept, w, h)
-        candidates = BallCandidates(
-            measured,
-            kept[:, kernels.X0 : kernels.Y1 + 1].astype(np.int32),
-            kept[:, kernels.AREA].astype(np.int32),
-        )
+        best = self._choose(measured, passed, w, h)
+        candidates = BallCandidates(measured)
         return best, candidates
 
-    def _choose(
-        self, measured: np.ndarray, passed: list[int], kept: np.ndarray, w: int, h: int
-    ) -> int | None:
+    def _choose(self, measured: np.ndarray, passed: list[int], w: int, h: int) -> int | None:
         """Of the candidates that passed every rule, the ball: the nearest the robot (the
         image's bottom middle) among those with at least ``rival_share`` of the best one's
         evidence (``evidence``). A field has one ball; on real frames a speck on a red
         robot's hand or a person passes the rules beside it, nearer, with far less."""
         if not passed:
             return None
-        weights = [evidence(measured[k], kept[k, kernels.AREA]) for k in passed]
+        weights = [evidence(measured[k]) for k in passed]
         floor = self.rules.rival_share * max(weights)
         best, best_d = None, math.inf
         for k, weight in zip(passed, weights, strict=True):
@@ -367,10 +348,11 @@ def core_hue_window(hue: tuple[int, int], span: float) -> tuple[float, float] | 
     return ((hue[1] - span) % 360.0, 2.0 * span)
 
 
-def evidence(row: np.ndarray, area: float) -> float:
+def evidence(row: np.ndarray) -> float:
     """How much a candidate that passed the rules looks like a ball: the square root of its
     area (a ball's size in pixels), times the share of its circle it fills (at most 1) and
-    the share of carpet or line around it."""
+    the share of carpet or line around it (``row``: its measurements, ``kernels.MEASURED``)."""
+    area = float(row[kernels.PIXELS])
     return math.sqrt(area) * min(float(row[kernels.VISIBLE]), 1.0) * float(row[kernels.BG])
 
 

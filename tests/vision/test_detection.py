@@ -103,6 +103,10 @@ def test_the_ball_nearest_the_robot_wins_and_off_field_orange_is_ignored(pipelin
     # the pipeline reads the ball off the candidates' arrays; their records say the same
     (chosen,) = [c for c in d.ball_candidates if math.dist(c.centre, d.ball.centre) < 1e-9]
     assert (chosen.radius, chosen.area) == (d.ball.radius, d.ball.area) and chosen.accepted
+    # and each record's box and area are its own component's: the painted disc's pixels
+    ys, xs = np.nonzero(image[:, 100:] == MASK["orange"])
+    assert chosen.bbox == (100 + xs.min(), ys.min(), 100 + xs.max(), ys.max())
+    assert chosen.area == len(xs)
 
 
 def test_a_far_ball_of_two_pixels_radius_is_found_and_noise_specks_are_not(pipeline):

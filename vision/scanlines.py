@@ -580,6 +580,14 @@ def _bridge(samples, step, bridge, h, out):
         out[x] = out[last * step]
 
 
+@numba.njit(cache=True, boundscheck=False)
+def _boundary(values, starts, counts, every, green, min_run, h, step, bridge, out):
+    # _boundary_samples then _bridge in one call from Python (each costs a few microseconds)
+    samples = np.empty((out.size + step - 1) // step, dtype=np.int32)
+    _boundary_samples(values, starts, counts, every, green, min_run, h, samples)
+    _bridge(samples, step, bridge, h, out)
+
+
 #: The field boundary's sampling: every BOUNDARY_STEP-th column.
 BOUNDARY_STEP = 4
 
@@ -617,11 +625,18 @@ def boundary_from_runs(
     out = np.empty(runs.width, dtype=np.float32)
     if runs.width == 0:
         return out  # (the kernels index the last sample, which an empty image has not)
-    samples = np.empty((runs.width + step - 1) // step, dtype=np.int32)
-    _boundary_samples(
-        runs.values, runs.starts, runs.counts, every, green, min_run, runs.height, samples
+    _boundary(
+        runs.values,
+        runs.starts,
+        runs.counts,
+        every,
+        green,
+        min_run,
+        runs.height,
+        step,
+        max(bridge, 1),
+        out,
     )
-    _bridge(samples, step, max(bridge, 1), runs.height, out)
     return out
 
 

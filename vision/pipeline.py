@@ -40,7 +40,7 @@ import math
 import threading
 import time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -193,6 +193,7 @@ class Pipeline:
         self._column_runs: ColumnRuns | None = None
         self.tracker = BallTracker(p.tracking) if track else None
         self._last_radius = 0.0  # of the last detection the tracker accepted
+        self._scaled: tuple[Intrinsics, int, float, Intrinsics] | None = None  # _index_camera
         # Each stage as its module declares it (``*_STAGE``), bound to the work done here.
         self.stages = (
             INDEX_STAGE.bind(self._index_image),
@@ -325,8 +326,7 @@ class Pipeline:
         ball = d["ball_detected"]
         if ball is None:
             return {"ball_located": None}
-        scale = d["index"].shape[1] / self.intrinsics.width
-        small = self.intrinsics.scaled(scale)
+        scale, small = self._index_camera(d["index"].shape[1])
         distance = distance_from_size(ball.radius, small, BALL_RADIUS_M)
         position = None
         if d["pose"] is not None:
@@ -337,7 +337,18 @@ class Pipeline:
                 self.intrinsics,
                 BALL_RADIUS_M,
             )
-        return {"ball_located": replace(ball, distance_m=distance, position_m=position)}
+        # (made directly: dataclasses.replace took three times as long, 3 us a frame)
+        located = Ball(ball.centre, ball.radius, ball.area, distance, position, ball.tracked)
+        return {"ball_located": located}
+
+    def _index_camera(self, width: int) -> tuple[float, Intrinsics]:
+        """Index-image pixels per frame pixel, and the camera as the index image of
+        ``width`` columns sees it (``Intrinsics.scaled``; kept while neither changes)."""
+        kept = self._scaled
+        if kept is None or kept[0] is not self.intrinsics or kept[1] != width:
+            scale = width / self.intrinsics.width
+            kept = self._scaled = (self.intrinsics, width, scale, self.intrinsics.scaled(scale))
+        return kept[2], kept[3]
 
     def _ball_tracking(self, d: Mapping[str, Any]) -> dict[str, Any]:
         ball = d["ball_located"]

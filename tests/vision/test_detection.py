@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from hal.spl import BALL_RADIUS_M
 from vision.ball import BallDetector
 from vision.ball_position import ground_position
 from vision.clusters import blobs_from
@@ -107,6 +108,21 @@ def test_the_ball_nearest_the_robot_wins_and_off_field_orange_is_ignored(pipelin
     ys, xs = np.nonzero(image[:, 100:] == MASK["orange"])
     assert chosen.bbox == (100 + xs.min(), ys.min(), 100 + xs.max(), ys.max())
     assert chosen.area == len(xs)
+
+
+def test_the_ball_s_distance_is_read_with_the_camera_the_pipeline_has_now():
+    image = field()
+    disc(image, 80, 70, 6, MASK["orange"])
+    frame = synthetic_yuyv(image)
+    pipeline = Pipeline(CONFIG, SUBSAMPLED, track=False, lut=mask_lut())
+    camera = pipeline.intrinsics
+    ball = pipeline.process(frame).ball
+    # pinhole: the index image sees the camera at its own scale (160 of 640 columns here)
+    focal = camera.focal_px * 160 / camera.width
+    assert ball.distance_m == pytest.approx(focal * BALL_RADIUS_M / ball.radius)
+    # a longer lens put in place between frames makes the same ball twice as far
+    pipeline.intrinsics = dataclasses.replace(camera, focal_px=2 * camera.focal_px)
+    assert pipeline.process(frame).ball.distance_m == pytest.approx(2 * ball.distance_m)
 
 
 def test_a_far_ball_of_two_pixels_radius_is_found_and_noise_specks_are_not(pipeline):

@@ -20,7 +20,7 @@ AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
 # box (BOX_X0 to BOX_Y1, inclusive) and its pixel count (PIXELS), so that one row is all a
 # candidate's record is made from.
 CX, CY, R, FILL, VISIBLE, OVERHANG, ROUND, BG, RJ, OWN, BELOW, CORE, FAILED = range(13)
-BOX_X0, BOX_Y0, BOX_X1, BOX_Y1, PIXELS = range(13, 18)
+BOX_X0, BOX_Y0, BOX_X1, BOX_Y1, PIXELS = range(FAILED + 1, FAILED + 6)
 #: Columns of a row of measurements.
 MEASURED = PIXELS + 1
 #: The least share of a candidate's circle whose edge pixels touch the carpet for its

@@ -179,7 +179,8 @@ class BallDetector:
     Parameters
     ----------
     rules : BallRules
-        The thresholds (``vision.profile``).
+        The thresholds (``vision.profile``), read when the detector is made (the compiled
+        kernels take them as arrays): a detector for other rules is a new detector.
     colour, background, reject, field : int
         Index-image masks of the ball's colour, of what it lies on, of what it never touches,
         and of the carpet.
@@ -197,7 +198,7 @@ class BallDetector:
         field: int,
         hue: tuple[int, int] | None = None,
     ) -> None:
-        self.rules = rules
+        self._rules = rules
         window = None if hue is None else core_hue_window(hue, rules.core_hue_span)
         self._core = _NO_CORE if window is None else np.array(window, dtype=np.float64)
         self._masks = np.array([colour, field, background, reject], dtype=np.int64)
@@ -219,6 +220,11 @@ class BallDetector:
         )
         self._seeds = np.array([max(int(rules.seed_step), 1), max(int(rules.reach), 1)])
         self._shape: tuple[int, int] | None = None
+
+    @property
+    def rules(self) -> BallRules:
+        """The thresholds this detector was made with."""
+        return self._rules
 
     def _buffers(self, shape: tuple[int, int]) -> None:
         if self._shape != shape:

@@ -549,13 +549,3 @@ def find_measured(
     return measure_all(
         index, stats, n, points, min_area, masks, limits, boundary, yuyv, step, core, out
     )
-
-
-def words(index: np.ndarray) -> np.ndarray:
-    """The index image's rows as uint64 words (a view when its width is a multiple of 8)."""
-    h, w = index.shape
-    if w % 8 == 0 and index.flags.c_contiguous:
-        return index.view(np.uint64)
-    padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
-    padded[:, :w] = index
-    return padded.view(np.uint64)

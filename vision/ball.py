@@ -70,6 +70,7 @@ import numpy as np
 from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics, world_ray
 from vision import _ball_kernels as kernels
+from vision.index_image import as_words
 from vision.profile import BallRules
 from vision.scanlines import convex_boundary
 from vision.stages import StageSpec
@@ -284,7 +285,7 @@ class BallDetector:
                 )
         m = kernels.find_measured(
             index,
-            kernels.words(index),
+            as_words(index)[1],
             self._masks,
             self._seeds,
             float(rules.min_area),

@@ -108,6 +108,7 @@ from numba.extending import intrinsic
 from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics, plane_point
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
+from vision.index_image import as_words
 from vision.profile import GoalRules
 from vision.stages import StageSpec
 
@@ -136,18 +137,6 @@ MAX_GROUPS = 160
 #: post's foot, nearer the camera than the post, as on real frames of RoboCup 2009 of balls
 #: kicked at a post.
 _BALL_WIDTHS = 4
-
-
-def as_words(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``index`` as C-contiguous rows of whole 64-bit words, eight pixels each: its pixels
-    (``index`` itself where its rows are contiguous and whole words, else a copy padded with
-    pixels of no class) and those viewed as words."""
-    h, w = index.shape
-    if w % 8 or not index.flags.c_contiguous:
-        padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
-        padded[:, :w] = index
-        index = padded
-    return index, index.view(np.uint64)
 
 
 def _lowest_bit_typed(typingctx: Any, value: Any) -> Any:

@@ -148,6 +148,20 @@ def index_image_full(
     return out
 
 
+def as_words(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``index`` as C-contiguous rows of whole 64-bit words, eight pixels each: its pixels
+    (``index`` itself where its rows are contiguous and whole words, else a copy padded with
+    pixels of no class) and those viewed as words. The kernels that go by a class's pixels
+    read a row eight pixels at a time so, and skip the words without it (``vision.ball``,
+    ``vision.goals``)."""
+    h, w = index.shape
+    if w % 8 or not index.flags.c_contiguous:
+        padded = np.zeros((h, -(-w // 8) * 8), dtype=np.uint8)
+        padded[:, :w] = index
+        index = padded
+    return index, index.view(np.uint64)
+
+
 def subsampling(frame_width: int, index_width: int = 320) -> int:
     """How many frame pixels one index-image pixel spans each way: 2 for a frame at least
     twice ``index_width`` wide (every other row and column), else 1 (every pixel)."""

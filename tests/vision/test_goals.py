@@ -21,7 +21,8 @@ from tests.vision.test_detection import (
     mask_lut,
     synthetic_yuyv,
 )
-from vision.goals import POST_RULES, _median_floor, as_words, longest_runs
+from vision.goals import POST_RULES, _median_floor, longest_runs
+from vision.index_image import as_words
 from vision.pipeline import Pipeline
 
 YELLOW, SKY, GREEN, WHITE = MASK["yellow"], MASK["sky_blue"], MASK["green"], MASK["white"]

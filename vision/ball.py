@@ -153,9 +153,7 @@ class BallCandidates(LazySequence[BallCandidate]):
         failed = int(row[kernels.FAILED])
         box = row[kernels.BOX_X0 : kernels.BOX_Y1 + 1]
         return BallCandidate(
-            (float(row[kernels.CX]), float(row[kernels.CY])),
-            float(row[kernels.R]),
-            int(row[kernels.PIXELS]),
+            *self.circle(i),
             (int(box[0]), int(box[1]), int(box[2]), int(box[3])),
             round(float(row[kernels.FILL]), 3),
             round(float(row[kernels.VISIBLE]), 3),

@@ -248,12 +248,13 @@ def stage_budget() -> dict[str, float]:
 def over_budget(r: dict[str, float], label: str, budget: dict[str, float]) -> list[str]:
     """The stages (and the whole) of set ``label``, full table, over their share."""
     over = [
-        f"{stage} {r[f'{label}_lut8_{stage}_ms']:.3f} ms (budget {limit:.3f})"
+        # (to the tenth of a microsecond: a stage just over its share reads as over it)
+        f"{stage} {r[f'{label}_lut8_{stage}_ms']:.4f} ms (budget {limit:.3f})"
         for stage, limit in budget.items()
         if stage != "total" and r.get(f"{label}_lut8_{stage}_ms", 0.0) > limit
     ]
     if r[f"{label}_lut8_ms"] > budget["total"]:
-        over.append(f"the whole {r[f'{label}_lut8_ms']:.3f} ms (budget {budget['total']:.3f})")
+        over.append(f"the whole {r[f'{label}_lut8_ms']:.4f} ms (budget {budget['total']:.3f})")
     return over
 
 

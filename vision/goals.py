@@ -40,8 +40,13 @@ a place. So here, per goal colour:
      the ball lying before its foot); the base
      lies at least ``min_sink`` less ``base_blur`` below the carpet's far edge (a poster on
      the wall behind the goal ends above it, on the wall, whose paint may well pass for
-     white; a far post's foot blurs into the carpet behind the goal line); and the image's
-     bottom edge does not cut it;
+     white; a far post's foot blurs into the carpet behind the goal line). A post whose
+     lower end lies within ``base_rows`` of the image's bottom edge, no carpet found below
+     it, is close by with its foot below the image (a robot at its own goal's post, on real
+     frames of RoboCup 2009): its carpet is read beside its lowest ``base_rows`` rows instead,
+     the lesser share of strips as wide as it on either side (``_carpet_beside``; none where a
+     side edge cuts it too), and with the camera's pose it is placed by its top, or nowhere
+     where the image's top edge cuts it too (``foot_below``);
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
      above a line below is not one post); a row's run of the colour through its columns counts
      as far as it goes on beside them, up to its width (a post a rolled camera slants past its
@@ -221,9 +226,9 @@ def longest_runs(
 
 #: Columns of ``measure_groups``'s rows; ``_FOOT`` is measured only on the candidates
 #: ``stands_behind`` looks at, ``_SURROUND`` on those and on the accepted (``find_candidates``),
-#: -1 on the others.
-_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND = range(10)
-_ROW = _SURROUND + 1
+#: -1 on the others; ``_BELOW`` is 1 where the foot lies below the image (``_carpet_beside``).
+_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND, _BELOW = range(11)
+_ROW = _BELOW + 1
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -283,6 +288,7 @@ def measure_groups(
             edge = min(edge, boundary[c])
         out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
         out[n, _EDGE], out[n, _FOOT], out[n, _SURROUND] = edge, -1.0, -1.0
+        out[n, _BELOW] = 0.0
         height = base - top + 1
         # The shape rules decide most groups (on real frames of RoboCup 2009 five in six: a
         # goal colour scattered over the stands through a teal cast, in patches a pixel or two
@@ -374,10 +380,41 @@ def measure_groups(
                 if counts[y] >= least:
                     held += 1
             fill = min(fill, held / (b - a))
-        out[n, _CARPET], out[n, _FILL] = on_carpet / width, fill
+        carpet = on_carpet / width
+        # A post close by, its lower end within base_rows of the image's bottom edge and no
+        # carpet found below it (the rows looked at run out of the image, whose last rows a
+        # lens darkens): its foot is below the image, and the carpet it stands on shows beside
+        # its lower end (on real frames of RoboCup 2009 a robot at its own goal's post).
+        if base + base_rows >= h - 1 and carpet < limits[5]:
+            carpet = _carpet_beside(index, base_colours, x0, x1, base, min(base_rows, height))
+            out[n, _BELOW] = 1.0
+        out[n, _CARPET], out[n, _FILL] = carpet, fill
         out[n, _SIDE] = side_colour(index, colour, x0, x1, top, base)
         n += 1
     return n
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _carpet_beside(
+    index: np.ndarray, base_colours: int, x0: int, x1: int, base: int, rows: int
+) -> float:
+    """The carpet a post whose foot lies below the image stands on, seen beside it: of the
+    strips as wide as columns ``x0..x1`` on either side over its lowest ``rows`` rows (to
+    ``base``), the lesser share of ``base_colours`` (0 where the image has no column on one
+    side: a post that edge cuts too shows nothing of what it stands on there)."""
+    w = index.shape[1]
+    width = x1 - x0 + 1
+    least = 1.0
+    for first, last in ((max(x0 - width, 0), x0 - 1), (x1 + 1, min(x1 + width, w - 1))):
+        if last < first:
+            return 0.0
+        held = 0
+        for y in range(base - rows + 1, base + 1):
+            for c in range(first, last + 1):
+                if index[y, c] & base_colours:
+                    held += 1
+        least = min(least, held / ((last - first + 1) * rows))
+    return least
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -461,7 +498,6 @@ def _far_end(first: int, cut: bool, edge_seen: bool, width: float, min_width: fl
 def judge_groups(
     rows: np.ndarray,
     occluded: np.ndarray,
-    h: int,
     w: int,
     min_rise: float,
     min_cut_height: float,
@@ -482,8 +518,8 @@ def judge_groups(
     it fails (-1: none), into ``paired`` whether it may still be a post in a pair, into
     ``behind`` whether it may be a post standing behind something that hides its foot (it
     fails only ``min_carpet``, neither the image's top nor its side edge cuts it and it is
-    ``behind_min_elongation`` times taller than wide: ``stands_behind`` decides). ``h`` and
-    ``w`` are the index image's size. Compiled: written with numpy, these few dozen rows a
+    ``behind_min_elongation`` times taller than wide: ``stands_behind`` decides). ``w`` is the
+    index image's width. Compiled: written with numpy, these few dozen rows a
     frame cost more than finding them. ``min_sink`` is the profile's less its ``base_blur``."""
     for k in range(rows.shape[0]):
         top, base, edge = rows[k, _TOP], rows[k, _BASE], rows[k, _EDGE]
@@ -494,7 +530,7 @@ def judge_groups(
             top, base, edge, width, min_rise, min_cut_height, min_width, min_height, min_elongation
         )
         checks = (
-            rows[k, _CARPET] >= min_carpet and base < h - 1 and base - edge >= min_sink,
+            rows[k, _CARPET] >= min_carpet and base - edge >= min_sink,
             rows[k, _FILL] >= min_colour,
             rows[k, _SIDE] <= max_side_colour,
         )
@@ -819,7 +855,7 @@ def find_candidates(
     ``judge_groups`` give them; ``possible[c]`` is scratch (``MAX_GROUPS``) for those that may
     be posts (accepted, or in a pair only), and ``chosen[c]`` takes ``choose_goal``'s goal of
     them."""
-    h, w = index.shape
+    w = index.shape[1]
     tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
     from_top = np.empty(MAX_GROUPS, dtype=np.bool_)
@@ -850,7 +886,6 @@ def find_candidates(
         judge_groups(
             rows[c, :m],
             joined[c, :m],
-            h,
             w,
             limits[0],
             limits[1],
@@ -894,8 +929,14 @@ def find_candidates(
             ground[c, :m] = np.nan
             expected[c, :m] = np.nan
             for k in range(m):
-                need[k] = failed[c, k] < 0 or paired[c, k]
-                from_top[k] = joined[c, k] or behind[c, k]
+                # A post whose foot is below the image is placed by its top, and one whose top
+                # the image cuts too has no place on the ground to give, nor a width to check
+                # there (its foot, nearer than the bottom row shows, is unseen).
+                below = rows[c, k, _BELOW] > 0
+                need[k] = (failed[c, k] < 0 or paired[c, k]) and not (
+                    below and rows[c, k, _TOP] <= 0
+                )
+                from_top[k] = joined[c, k] or behind[c, k] or below
             _place_posts(
                 rows[c, :m],
                 need[:m],
@@ -947,7 +988,8 @@ class PostCandidate:
 
     ``rise`` is how far its top lies above the carpet's far edge (negative: below it), ``sink``
     how far its base lies below that edge;
-    ``carpet`` the share of carpet or line just below its base; ``colour_fill`` the least fill
+    ``carpet`` the share of carpet or line just below its base (beside its lower end where its
+    foot lies below the image, ``foot_below``); ``colour_fill`` the least fill
     of its colour over the quarters of its height (these two and ``side_colour`` None where
     the shape rules, ``min_rise`` to ``min_elongation``, rejected it without them);
     ``expected_width`` a post's width where its base stands and ``ground_m`` where that is on
@@ -985,6 +1027,10 @@ class PostCandidate:
     #: The share of its colour around it (``surround``), measured on the accepted and on
     #: those ``stands_behind`` looked at (None on the others).
     surround: float | None = None
+    #: Its foot lies below the image (a post close by): ``carpet`` was read beside its lower
+    #: end, and with the camera's pose it is placed by its top (not at all where the image's
+    #: top edge cuts it too).
+    foot_below: bool = False
 
     @property
     def width(self) -> int:
@@ -1040,7 +1086,9 @@ class PostCandidates(LazySequence[PostCandidate]):
     def _make(self, i: int) -> PostCandidate:
         c = self._c
         # Python floats first: numpy scalars cost ten times as much each
-        x0, x1, top, base, edge, carpet, fill, side, foot, surround = self._rows[c, i].tolist()
+        x0, x1, top, base, edge, carpet, fill, side, foot, surround, below = self._rows[
+            c, i
+        ].tolist()
         x0, x1, top, base = int(x0), int(x1), int(top), int(base)
         failed = int(self._failed[c, i])
         # without the camera's pose no candidate has a width to expect nor a place on the ground
@@ -1068,6 +1116,7 @@ class PostCandidates(LazySequence[PostCandidate]):
             bool(self._behind[c, i]),
             int(foot) if foot >= 0 else None,
             round(surround, 3) if surround >= 0 else None,
+            below > 0,
         )
 
 

@@ -24,7 +24,7 @@ They reproduce the thesis's experiments (section 5.1.1) and add the ones later w
     The thesis's calibration set-up: a still robot, and a white card held up so that it fills
     the white-reference rectangle at the top middle of the image.
 
-Five more show how real frames defeat detectors tuned on clean ones, and are seen
+The rest show how real frames defeat detectors tuned on clean ones, and are seen
 through the ``nao-v3`` sensor unless the URI names another:
 
 ``far-ball``
@@ -49,6 +49,12 @@ through the ``nao-v3`` sensor unless the URI names another:
     robot's side; the robot looks at the carpet ahead of it, so the image's top edge cuts the
     post, and the ball and its shadow hide the post's foot, as balls kicked at a post did on
     real frames of RoboCup 2009.
+
+``at-post``
+    Still robot 0.45 to 0.75 m from a yellow post, looking at it (a goalie beside its own
+    post): the post crosses the whole frame, its foot below the image's bottom edge and its
+    top above the top edge, the carpet beside its lower end, as on a real frame of RoboCup
+    2009.
 
 ``centre-circle``
     No goal in view: the robot walks from its own goal area toward the centre circle, sweeping
@@ -456,6 +462,42 @@ def _ball_at_post(seed: int) -> Scenario:
     )
 
 
+AT_POST_DISTANCES_M = (0.45, 0.6, 0.75)
+#: Where ``at-post`` looks on the post: this high above its foot, so that the image's bottom
+#: edge cuts the post above the foot and the top edge below the crossbar.
+AT_POST_LOOK_HEIGHT_M = 0.3
+
+
+def _at_post(seed: int) -> Scenario:
+    rng = np.random.default_rng([seed, 1015])
+    spl = SplField()
+    posts = [(x, y) for colour, _, x, y in goal_posts(spl) if colour == "yellow"]
+    hold = 10
+    placements = []
+    for k, distance in enumerate(AT_POST_DISTANCES_M * 2):
+        px, py = posts[k % 2]
+        # On the field side of the post, up to 35 degrees off the goal line's normal, toward
+        # the goal's middle or away from it, the post a little off the image's middle.
+        off = float(rng.uniform(-0.6, 0.6))
+        robot = (px - distance * math.cos(off), py + distance * math.sin(off))
+        heading = math.atan2(py - robot[1], px - robot[0])
+        aside = float(rng.uniform(-0.08, 0.08))
+        target = (px - aside * math.sin(heading), py + aside * math.cos(heading))
+        placements.append((RobotState(robot[0], robot[1], heading), target))
+
+    def state_at(i: int) -> SceneState:
+        robot, (tx, ty) = placements[i // hold]
+        return SceneState(look_at(robot, (tx, ty, AT_POST_LOOK_HEIGHT_M), 0.0), None)
+
+    return Scenario(
+        "at-post",
+        "still robot a step from a yellow post, looking at it: the post crosses the frame",
+        hold * len(placements),
+        state_at,
+        sensor="nao-v3",
+    )
+
+
 def _lighting_step(seed: int) -> Scenario:
     start = RobotState(-2.6, 0.0, 0.0)
     ball = (start.x + 1.0, float(np.random.default_rng([seed, 1007]).uniform(-0.1, 0.1)))
@@ -557,6 +599,7 @@ SCENARIO_NAMES = (
     "centre-circle",
     "ball-at-edge",
     "ball-at-post",
+    "at-post",
 )
 
 
@@ -592,6 +635,7 @@ def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
         "centre-circle": lambda: _centre_circle(seed),
         "ball-at-edge": lambda: _ball_at_edge(seed),
         "ball-at-post": lambda: _ball_at_post(seed),
+        "at-post": lambda: _at_post(seed),
     }
     if name not in builders:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")

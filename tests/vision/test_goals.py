@@ -413,6 +413,61 @@ def test_centre_circle_shows_no_goal():
             assert found.goals == (), frame.sequence
 
 
+def close_post(image):
+    """A post close by, crossing the frame from its top edge to the lens's dark last rows (no
+    class), the carpet on both sides of its lower end."""
+    image[0:118, 60:80] = YELLOW
+    image[118:] = 0
+    return image
+
+
+def test_a_post_whose_foot_is_below_the_image_stands_on_the_carpet_beside_it(pipeline):
+    # On real frames of RoboCup 2009 a robot at its own goal's post saw the post cross the
+    # whole frame, its foot below the image: no carpet below its columns, but beside them
+    d, (post,) = candidates(pipeline, close_post(field()), "yellow")
+    assert post.accepted and post.foot_below and post.cut_by_top and post.carpet == 1.0
+    assert [len(g.posts) for g in d.goals] == [1]
+
+
+def test_a_patch_to_the_bottom_edge_without_carpet_beside_it_is_no_post(pipeline):
+    # Something other than carpet on one side of its lower end (a robot's or a person's legs
+    # before it): nothing says it stands on the carpet
+    image = close_post(field())
+    image[80:, 40:60] = 0
+    d, (post,) = candidates(pipeline, image, "yellow")
+    assert post.foot_below and post.rejected_by == "min_carpet" and d.goals == ()
+    # nor does a side edge that cuts it, leaving nothing of the carpet on that side in view
+    image = close_post(field())
+    image[:, 80:] = YELLOW
+    image[118:] = 0
+    d, (post,) = candidates(pipeline, image, "yellow")
+    assert post.foot_below and post.rejected_by == "min_carpet" and d.goals == ()
+
+
+def test_at_post_sees_the_post_crossing_the_frame_and_claims_no_place_for_it():
+    # the simulator's scene of the real frame above (a goalie beside its own post): the post
+    # was seen in none of the 60 frames before the carpet beside a post whose foot is below
+    # the image counted. With the camera's pose, neither of its ends is in view to place it by.
+    pipeline = Pipeline(CONFIG, track=False)
+    seen = 0
+    with hal.open_camera("sim://spl?scenario=at-post&seed=1") as camera:
+        camera.apply(CONFIG.camera)
+        for _ in range(60):
+            frame = camera.capture()
+            found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
+            true_columns = [
+                (p.base_px[0] / 2, p.radius_px / 2)
+                for p in frame.truth.posts
+                if p.goal == "yellow" and p.base_px is not None
+            ]
+            for goal in found.goals:
+                assert goal.colour == "yellow" and goal.position_m is None, goal
+                ((x, _),) = (post.base for post in goal.posts)
+                assert any(abs(x - u) <= 3 + r for u, r in true_columns), (x, true_columns)
+                seen += 1
+    assert seen >= 57, seen
+
+
 def test_ball_at_post_sees_the_post_whose_foot_the_ball_hides():
     # the simulator's scene of the real frames of the test above: the goal was seen in 50 of 60
     # frames before the search for the carpet below a post looked past the ball and a near

@@ -45,6 +45,10 @@ realtime      1 to pace frames at 30 fps on the wall clock (a late       ``0``
               reader gets the newest frame; the sequence skips the
               dropped ones), 0 to deliver them as fast as they are
               computed
+width,        the frame size: 640x480, or 320x240, the module's QVGA     ``640``, ``480``
+height        mode (as many teams ran it at RoboCup 2009: its scaler
+              averages 2x2 blocks of the 640x480 array, and a frame's
+              chroma is shared by two of its pixels)
 ============  =======================================================  ================
 
 Like the real camera, it powers up in auto mode (see ``hal.sim.sensor``); commands that use a
@@ -126,7 +130,13 @@ URI_PARAMETERS = {
     "crowd": "0, 1 or 2",
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
+    "width": "640 or 320 (with height=480 or 240)",
+    "height": "480 or 240 (with width=640 or 320)",
 }
+
+#: The frame sizes of the NAO V3 module, width to height: VGA, its pixel array, and QVGA, which
+#: many teams ran at RoboCup 2009 (``SensorModel``'s ``scale`` 2).
+FRAME_SIZES = {640: 480, 320: 240}
 
 
 @dataclass(frozen=True, slots=True)
@@ -171,7 +181,11 @@ class SimCamera:
     uri : str
         The URI it was opened with (for ``info``).
     intrinsics : Intrinsics, optional
-        The camera's pinhole model (default: the NAO's).
+        The pinhole model of the camera's pixel array (default: the NAO's, 640x480).
+    size : tuple of int, optional
+        ``(width, height)`` of the frames: the pixel array's (the default) or half of it, the
+        module's scaled mode (``hal.sim.sensor.SensorModel``'s ``scale``: a NAO V3's QVGA).
+        Frames, their ground truth and ``frame_intrinsics`` are in the frames' own pixels.
     sensor : SensorParameters, optional
         The sensor model's constants (default: the clean ``default`` sensor).
     hall : str
@@ -193,6 +207,7 @@ class SimCamera:
         uri: str = "sim://spl",
         hall: str = "plain",
         intrinsics: Intrinsics | None = None,
+        size: tuple[int, int] | None = None,
         sensor: SensorParameters | None = None,
     ) -> None:
         if delay is not None and delay < 1:
@@ -203,6 +218,26 @@ class SimCamera:
             raise CameraSelectError(f"unknown camera {camera!r}; this device has {self.CAMERAS}")
         self.scenario = scenario
         self.intrinsics = intrinsics or Intrinsics.nao()
+        array = (self.intrinsics.width, self.intrinsics.height)
+        sizes = {k: (array[0] // k, array[1] // k) for k in SensorModel.SCALES}
+        scale = 1 if size is None else next((k for k, s in sizes.items() if s == tuple(size)), 0)
+        if not scale:
+            given = "x".join(map(str, size or ()))
+            known = " or ".join(f"{w}x{h}" for w, h in sizes.values())
+            raise ValueError(f"frame size {given}: this camera gives {known}")
+        #: The camera as its frames see it: the pixel array's, or that of its scaled mode,
+        #: whose pixel (u, v) is the mean of the array's block around (k u + (k-1)/2, ...).
+        self.frame_intrinsics = (
+            self.intrinsics
+            if scale == 1
+            else Intrinsics(
+                array[0] // scale,
+                array[1] // scale,
+                self.intrinsics.focal_px / scale,
+                (self.intrinsics.cx - (scale - 1) / 2) / scale,
+                (self.intrinsics.cy - (scale - 1) / 2) / scale,
+            )
+        )
         self.light = light
         self.temperature_k = temperature_k
         self.flicker = flicker or Flicker()
@@ -210,7 +245,7 @@ class SimCamera:
         self.realtime = realtime
         self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
         self._renderer = Renderer(scenario.scene, self.intrinsics, hall_albedo(hall))
-        self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed, sensor)
+        self._sensor = SensorModel(*array, seed, sensor, scale)
         own = self._sensor.params.control_delays
         self.delay = 1 if delay is None else delay
         #: Controls whose delay is not ``delay`` (the sensor's own, unless a delay was given).
@@ -219,8 +254,8 @@ class SimCamera:
         self.info = CameraInfo(
             uri,
             "sim",
-            self.intrinsics.width,
-            self.intrinsics.height,
+            self.frame_intrinsics.width,
+            self.frame_intrinsics.height,
             1.0 / self._period_s,
             self.CAMERAS,
             card=self._sensor.params.card or self.CARD,
@@ -336,8 +371,8 @@ class SimCamera:
         robot = getattr(truth, "robot", None)  # the simulated robot reports its head joints
         return Frame(
             yuyv,
-            self.intrinsics.width,
-            self.intrinsics.height,
+            self.frame_intrinsics.width,
+            self.frame_intrinsics.height,
             timestamp_ns,
             index,
             self._camera,
@@ -362,10 +397,11 @@ class SimCamera:
 
     def _truth(self, view: View, settings: CameraSettings) -> Any:
         state = view.state
+        k = self._sensor.scale  # (a scaled frame's pixel shows its block's top-left material)
         return make_truth(
             pose=view.pose,
-            intrinsics=self.intrinsics,
-            material=view.render.material,
+            intrinsics=self.frame_intrinsics,
+            material=view.render.material[::k, ::k],
             spl=self.scenario.scene.spl,
             robot=state.robot,
             ball=state.ball,
@@ -451,6 +487,10 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
             scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + crowd)
         )
     sensor = _parse("sensor", str, scenario.sensor, lambda v: v in SENSORS)
+    width = _parse("width", int, 640, lambda v: v in FRAME_SIZES)
+    height = _parse("height", int, FRAME_SIZES[width], lambda v: v in FRAME_SIZES.values())
+    if FRAME_SIZES[width] != height:
+        raise p.error("height", f"{FRAME_SIZES[width]} with width={width}")
     flicker = Flicker(
         depth=_parse("flicker", float, 0.1, lambda v: 0.0 <= v <= 1.0),
         mains_hz=_parse("mains", float, 50.0, lambda v: v in (50.0, 60.0)),
@@ -468,6 +508,7 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
         uri=uri.text,
         sensor=replace(SENSORS[sensor], tint=_parse("tint", parse_tint, (1.0, 1.0, 1.0))),
         hall=_parse("hall", str, "plain", lambda v: v in HALLS),
+        size=(width, height),
     )
 
 

@@ -269,20 +269,41 @@ class SensorModel:
     Parameters
     ----------
     width, height : int
-        Image size.
+        Size of the pixel array (what the radiance is rendered at).
     seed : int
         Seed of the noise pool (the model is deterministic for a seed and frame number).
     params : SensorParameters, optional
         Physical constants.
+    scale : int, optional
+        1: frames of the pixel array's size; 2: the module's half-size mode (a NAO V3's QVGA,
+        320x240 of its 640x480 array, as many teams ran it at RoboCup 2009), whose image
+        processor averages each 2x2 block of processed pixels before the 4:2:2 encoding (the
+        OV7670's down-sampling block, ``SCALING_DCWCTR`` 0x72, averages as it halves), so a
+        frame's chroma is shared by two of its own pixels, each two of the array wide.
     """
 
     _POOL_SIZE = 1 << 22
+    #: The frame sizes a module gives, as fractions of its pixel array (``scale``).
+    SCALES = (1, 2)
 
     def __init__(
-        self, width: int, height: int, seed: int, params: SensorParameters | None = None
+        self,
+        width: int,
+        height: int,
+        seed: int,
+        params: SensorParameters | None = None,
+        scale: int = 1,
     ) -> None:
+        if scale not in self.SCALES or width % (2 * scale) or height % scale:
+            raise ValueError(
+                f"a {width}x{height} pixel array gives no frames 1/{scale} its size; "
+                f"scales: {', '.join(map(str, self.SCALES))}"
+            )
         self.width = width
         self.height = height
+        self.scale = scale
+        #: The delivered frames' size.
+        self.frame_width, self.frame_height = width // scale, height // scale
         self.params = params or SensorParameters()
         self.seed = seed
         self._noise_pool = np.random.default_rng(seed).standard_normal(
@@ -401,7 +422,8 @@ class SensorModel:
         flicker=None,
         blur_px: tuple[float, float] = (0.0, 0.0),
     ) -> tuple[np.ndarray, RawStatistics]:
-        """One frame: radiance ``(3, H, W)`` in, YUYV ``(H, 2W)`` uint8 out.
+        """One frame: radiance ``(3, H, W)`` of the pixel array in, YUYV ``(H, 2W)`` uint8 out
+        (``H, W``: ``frame_height``, ``frame_width``).
 
         Parameters
         ----------
@@ -474,6 +496,9 @@ class SensorModel:
         return self._noise_pool[offset : offset + n].reshape(3, self.height, self.width)
 
     def _isp(self, rgb: np.ndarray, settings: CameraSettings) -> tuple[np.ndarray, float]:
+        if self.scale > 1:  # the scaler: each frame pixel the mean of a block of the array's
+            k = self.scale
+            rgb = rgb.reshape(3, self.frame_height, k, self.frame_width, k).mean(axis=(2, 4))
         r, g, b = rgb
         y = 0.299 * r + 0.587 * g + 0.114 * b
         # 4:2:2: chroma of each horizontal pixel pair from its mean (the conversion is linear).
@@ -504,7 +529,7 @@ class SensorModel:
             )
             y, u, v = y[flip], u[flip], v[flip]
 
-        out = np.empty((self.height, 2 * self.width), dtype=np.uint8)
+        out = np.empty((self.frame_height, 2 * self.frame_width), dtype=np.uint8)
         out[:, 0::2] = _to_byte(y)
         out[:, 1::4] = _to_byte(u + np.float32(128.5))
         out[:, 3::4] = _to_byte(v + np.float32(128.5))

@@ -23,6 +23,37 @@ def test_every_scenario_delivers_frames_with_truth(name, open_manual):
     assert json["ball"]["visible"] == truth.ball_visible
 
 
+def test_the_qvga_mode_gives_320x240_frames_and_their_truth_in_their_own_pixels(open_manual):
+    # As many teams ran the NAO V3 at RoboCup 2009 (the real frames of Graz are 320x240): the
+    # same scene, each frame pixel the mean of a 2x2 block of the 640x480 array.
+    vga = open_manual("sim://spl?scenario=goal-view&seed=1")
+    qvga = open_manual("sim://spl?scenario=goal-view&seed=1&width=320&height=240")
+    assert (qvga.info.width, qvga.info.height) == (320, 240)
+    for _ in range(40):  # (goal-view shows one post, then from its 35th frame both)
+        big, small = vga.capture(), qvga.capture()
+    assert small.yuyv.shape == (240, 640) and (small.width, small.height) == (320, 240)
+    assert small.truth.material.shape == small.truth.line_mask.shape == (240, 320)
+    # pixel (u, v) of the frame is the block around (2u + 0.5, 2v + 0.5) of the array
+    for a, b in zip(big.truth.posts, small.truth.posts, strict=True):
+        assert a.visible == b.visible
+        if a.base_px is not None:
+            assert np.allclose(b.base_px, (np.array(a.base_px) - 0.5) / 2)
+            assert b.radius_px == pytest.approx(a.radius_px / 2)
+    assert sum(p.visible for p in small.truth.posts) == 2
+    # and what the frame shows is the array's, averaged: the image's luma, block by block
+    luma = big.yuyv[:, 0::2].astype(float).reshape(240, 2, 320, 2).mean(axis=(1, 3))
+    assert np.median(np.abs(small.yuyv[:, 0::2] - luma)) < 8  # (each frame its own noise)
+
+
+@pytest.mark.parametrize(
+    "query, named",
+    [("width=100", "width='100'"), ("width=320&height=480", "240 with width=320")],
+)
+def test_a_frame_size_the_module_lacks_is_refused(query, named):
+    with pytest.raises(hal.CameraUriError, match=named):
+        hal.open_camera(f"sim://spl?{query}")
+
+
 def test_same_seed_same_frames_other_seed_other_frames(open_manual):
     a = open_manual("sim://spl?scenario=ball-toward&seed=4")
     b = open_manual("sim://spl?scenario=ball-toward&seed=4")

@@ -277,3 +277,30 @@ def test_nao_v3_frames_hold_several_times_the_colours_of_clean_ones():
 def test_an_unknown_sensor_is_refused_with_the_known_ones():
     with pytest.raises(hal.CameraUriError, match="sensor"):
         hal.open_camera("sim://spl?sensor=nao-v9")
+
+
+def test_the_half_size_mode_averages_each_2x2_block_of_the_pixel_array():
+    # A NAO V3 run at 320x240 (as many teams ran it at RoboCup 2009): the module's scaler
+    # averages its 640x480 array, so each frame pixel is the mean of a 2x2 block and a chroma
+    # sample spans 4 pixels of the array (taking every other pixel would alias instead).
+    rng = np.random.default_rng(3)
+    radiance = np.repeat(np.repeat(rng.uniform(0.1, 0.9, (3, H // 4, W // 4)), 4, 1), 4, 2)
+    radiance = radiance.astype(np.float32)
+    radiance[:, :, 1::2] *= np.float32(0.5)  # stripes one array pixel wide
+    full = SensorModel(W, H, seed=1, params=SensorParameters(gamma=1.0))
+    half = SensorModel(W, H, seed=1, params=SensorParameters(gamma=1.0), scale=2)
+    assert (half.frame_width, half.frame_height) == (W // 2, H // 2)
+    y, u, v = expose(full, NEUTRAL, radiance)
+    y2, u2, v2 = expose(half, NEUTRAL, radiance)
+    assert y2.shape == (H // 2, W // 2) and u2.shape == (H // 2, W // 4)
+    blocks = y.reshape(H // 2, 2, W // 2, 2).mean(axis=(1, 3))
+    assert np.abs(y2 - blocks).max() <= 1.0
+    assert np.abs(u2 - u.reshape(H // 2, 2, W // 4, 2).mean(axis=(1, 3))).max() <= 1.0
+    assert np.abs(v2 - v.reshape(H // 2, 2, W // 4, 2).mean(axis=(1, 3))).max() <= 1.0
+    # the stripes are averaged away, not sampled
+    assert np.abs(y2 - y[::2, ::2]).max() > 10
+
+
+def test_a_pixel_array_gives_no_other_frame_size():
+    with pytest.raises(ValueError, match="1/3"):
+        SensorModel(W, H, seed=1, scale=3)

@@ -180,6 +180,22 @@ def test_eval_scores_a_scenario(capsys):
     assert figures["ball_centre_error_px_median"] < 1.5
 
 
+def test_eval_scores_a_scenario_at_the_nao_v3_s_qvga_size(capsys):
+    args = ["eval", "--scenario", "static-ball", "--size", "320x240", "--frames", "12", "--json"]
+    assert main(args) == 0
+    figures = json.loads(capsys.readouterr().out)
+    assert figures["ball_detection_rate"] == 1.0 and figures["ball_centre_error_px_median"] < 0.5
+
+
+def test_eval_refuses_a_size_the_simulated_camera_lacks(capsys):
+    assert main(["eval", "--scenario", "static-ball", "--size", "100x100"]) == 1
+    assert "width='100' is not valid; expected 640 or 320" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as refused:
+        main(["eval", "--scenario", "static-ball", "--size", "big"])
+    assert refused.value.code == 2
+    assert "'big' is not an image size like 320x240" in capsys.readouterr().err
+
+
 def test_eval_refuses_an_unknown_scenario(capsys):
     assert main(["eval", "--scenario", "penalty-shootout"]) == 1
     assert "unknown scenario 'penalty-shootout'; known: static-ball" in capsys.readouterr().err

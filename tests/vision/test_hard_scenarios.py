@@ -30,6 +30,21 @@ def test_far_balls_are_found_out_to_5_m():
     assert ev.ball_false_positives <= 0.01 * ev.frames
 
 
+def test_a_qvga_camera_classified_at_every_pixel_finds_the_ball_out_to_4_5_m():
+    # A NAO V3 run at 320x240, as the real frames of RoboCup 2009 are: its scaler averages
+    # each 2x2 block and its chroma spans two frame pixels, so the ball's colour blends into
+    # the carpet sooner than in a 640x480 frame's every other pixel. Its first 60 frames are
+    # the ball at 2.5-4.5 m; beyond 5.5 m (radius 2 px) the scaler leaves a handful of its
+    # pixels in the ball's class, as it does on real 320x240 frames, and it is lost (README).
+    pipeline = Pipeline(default_config())
+    uri = "sim://spl?scenario=far-ball&seed=1&sensor=nao-v3&width=320&height=240"
+    ev = evaluate(pipeline, uri, 60)
+    assert ev.ball_right == ev.ball_should_be_seen == 60, ev.figures()
+    # in the frame's own pixels: classified at its resolution, scored without halving it
+    assert ev.figures()["ball_centre_error_px_median"] < 0.5
+    assert ev.ball_false_positives == 0
+
+
 def test_a_ball_in_front_of_on_and_behind_the_goal_line_is_found():
     ev = _evaluate("ball-in-goal")
     assert ev.ball_right / ev.ball_should_be_seen >= 0.9

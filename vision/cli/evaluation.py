@@ -10,9 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from common.commandline import positive_int
-from vision.cli.options import (
-    load_config_or_default,
-)
+from vision.cli.options import image_size, load_config_or_default
 from vision.errors import VisionError
 
 
@@ -46,9 +44,9 @@ def _eval(args: argparse.Namespace) -> int:
     from vision.pipeline import Pipeline
 
     if isinstance(args.frames, Path):
-        if args.scenario or args.plot or args.sensor:
+        if args.scenario or args.plot or args.sensor or args.size:
             raise VisionError(
-                "--frames DIR scores labelled frames: --scenario, --sensor and "
+                "--frames DIR scores labelled frames: --scenario, --sensor, --size and "
                 "--plot are for the simulator"
             )
         return _eval_frames(args, args.frames)
@@ -65,6 +63,8 @@ def _eval(args: argparse.Namespace) -> int:
     uri = f"sim://spl?scenario={args.scenario}&seed={args.seed}"
     if args.sensor:
         uri += f"&sensor={args.sensor}"
+    if args.size:
+        uri += "&width={}&height={}".format(*args.size)
     with tqdm(
         total=frames, unit="frame", disable=not sys.stderr.isatty(), desc=args.scenario
     ) as progress:
@@ -92,6 +92,13 @@ def add_command(commands: Any) -> None:
     )
     evaluation.add_argument(
         "--sensor", help="sensor model: default or nao-v3 (default: the scenario's own)"
+    )
+    evaluation.add_argument(
+        "--size",
+        type=image_size,
+        metavar="WxH",
+        help="simulated frames' size: 640x480 (default) or 320x240, the NAO V3's QVGA mode "
+        "(classified at every pixel)",
     )
     evaluation.add_argument("--config", help="config file (default: the packaged one)")
     evaluation.add_argument("--profile", default="nao-soccer", help="detection profile")

@@ -68,6 +68,16 @@ def port_number(text: str) -> int:
     return int(text)
 
 
+def image_size(text: str) -> tuple[int, int]:
+    """An ``argparse`` type: an image size ``WxH`` (``hal.raw_frames.parse_size``)."""
+    from hal.raw_frames import parse_size
+
+    try:
+        return parse_size(text)
+    except ValueError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def frame_rate(text: str) -> float:
     """An ``argparse`` type: frames a second, 0 (no limit) or more."""
     try:

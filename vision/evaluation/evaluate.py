@@ -1,7 +1,8 @@
 """Accuracy of the pipeline on simulated scenarios, against their ground truth.
 
-All pixel figures are in index-image pixels (320x240; ground truth, given at 640x480, is
-halved). Per frame:
+All pixel figures are in index-image pixels (320x240; ground truth, given in the frame's own
+pixels, is halved for a 640x480 frame and taken as it is for a 320x240 one, which is
+classified at every pixel). Per frame:
 
 * the ball **should be seen** when at least half of it is in view (``visible_fraction >= 0.5``);
 * a reported ball (detected or tracked) is **right** when its centre lies inside the true ball's
@@ -31,6 +32,7 @@ from dataclasses import dataclass, field
 import hal
 from hal.sim.scene import SplField, goal_posts
 from vision.evaluation.figures import median, rate
+from vision.index_image import subsampling
 from vision.pipeline import Pipeline
 
 GOAL_TOLERANCE_PX = 3.0
@@ -109,18 +111,20 @@ class Evaluation:
         )
 
 
-def score_frame(ev: Evaluation, frame, detections) -> None:
-    """Add one frame's detections to the evaluation."""
+def score_frame(ev: Evaluation, frame, detections, index_width: int = 320) -> None:
+    """Add one frame's detections to the evaluation (``index_width``: the profile's, which
+    sets the index image's resolution for the frame's width: ``subsampling``)."""
     truth = frame.truth
+    scale = 1.0 / subsampling(frame.width, index_width)  # index pixels per frame pixel
     ev.frames += 1
     ev.pipeline_ms.append(sum(detections.timings_ms.values()))
     ball = detections.ball
     centre = (
         None
         if truth.ball_center_px is None
-        else (truth.ball_center_px[0] / 2, truth.ball_center_px[1] / 2)
+        else (truth.ball_center_px[0] * scale, truth.ball_center_px[1] * scale)
     )
-    radius = None if truth.ball_radius_px is None else max(truth.ball_radius_px / 2, 2.0)
+    radius = None if truth.ball_radius_px is None else max(truth.ball_radius_px * scale, 2.0)
     should = truth.ball_visible_fraction >= 0.5 and centre is not None
     ev.ball_should_be_seen += should
     found, error = False, None
@@ -151,7 +155,10 @@ def score_frame(ev: Evaluation, frame, detections) -> None:
         if len(bases) != 2:
             continue
         ev.goal_frames += 1
-        mid = ((bases[0][0] + bases[1][0]) / 4, (bases[0][1] + bases[1][1]) / 4)
+        mid = (
+            (bases[0][0] + bases[1][0]) * scale / 2,
+            (bases[0][1] + bases[1][1]) * scale / 2,
+        )
         name = colour.replace("-", "_")
         goal = next((g for g in detections.goals if g.colour == name and len(g.posts) == 2), None)
         if goal is not None:
@@ -160,7 +167,7 @@ def score_frame(ev: Evaluation, frame, detections) -> None:
             ev.goal_seen += error <= GOAL_TOLERANCE_PX
     false = False
     for goal in detections.goals:
-        if not all(_on_true_post(p.base[0], goal.colour, truth.posts) for p in goal.posts):
+        if not all(_on_true_post(p.base[0], goal.colour, truth.posts, scale) for p in goal.posts):
             false = True
         elif goal.position_m is not None:
             _score_goal_position(ev, goal, truth.camera_pose)
@@ -187,12 +194,13 @@ def _score_goal_position(ev: Evaluation, goal, pose) -> None:
     ev.goal_bearing_errors.append(abs(math.degrees(error)))
 
 
-def _on_true_post(x: float, colour: str, posts) -> bool:
-    """Whether index-image column ``x`` lies on a true post of goal ``colour``."""
+def _on_true_post(x: float, colour: str, posts, scale: float) -> bool:
+    """Whether index-image column ``x`` lies on a true post of goal ``colour`` (``scale``:
+    index pixels per frame pixel)."""
     for post in posts:
         if post.goal.replace("-", "_") != colour or post.base_px is None:
             continue
-        if abs(x - post.base_px[0] / 2) <= GOAL_TOLERANCE_PX + post.radius_px / 2:
+        if abs(x - post.base_px[0] * scale) <= GOAL_TOLERANCE_PX + post.radius_px * scale:
             return True
     return False
 
@@ -208,7 +216,7 @@ def evaluate(pipeline: Pipeline, uri: str, frames: int, progress=None) -> Evalua
                 raise hal.HalError(f"{uri} gives no ground truth: evaluation needs sim://")
             ev = ev or Evaluation(frame.truth.scenario)
             detections = pipeline.process(frame.yuyv, frame.truth.camera_pose)
-            score_frame(ev, frame, detections)
+            score_frame(ev, frame, detections, pipeline.profile.index_width)
             if progress is not None:
                 progress.update()
     return ev

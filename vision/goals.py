@@ -78,7 +78,8 @@ a place. So here, per goal colour:
    its far edge, the boards hide the foot of the neighbouring field's goal; that edge as it
    runs on behind the thing in front, read ``behind_edge_reach`` post heights to either
    side, where the boundary came down to its feet), and its colour
-   makes at most ``max_surround`` of what lies around it, and no goal's net crosses it
+   makes at most ``max_surround`` of what lies around it (its own crossbar left out), and no
+   goal's net crosses it
    (``behind_max_mesh``). With the camera's pose it is placed
    by its top, and that foot must lie below the carpet's far edge and no lower than where the
    carpet begins below the thing in front.
@@ -599,6 +600,7 @@ def stands_behind(
     max_mesh: float,
     boundary: np.ndarray,
     edge_reach: float,
+    min_crossbar: float,
     feet: np.ndarray,
     buffer: np.ndarray,
 ) -> bool:
@@ -621,10 +623,12 @@ def stands_behind(
     hides the foot is the field's end (the boards, a wall) and the post stands beyond it: the
     neighbouring field's goal, or a poster on the wall. And a post stands apart: its colour
     makes at most ``max_surround`` of the pixels around it (three widths to either side, half
-    its height above and below, the post itself left out), where a stand, a leg in jeans or a
+    its height above and below, the post itself left out, and its crossbar where one leaves
+    its top: ``_bar_side`` with ``min_crossbar``), where a stand, a leg in jeans or a
     robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
-    around most posts, 0.09-0.55 around every such patch that passed the rest). And no goal's
-    net is in front of it: at most ``max_mesh`` of its own box is the line's white
+    around most posts, 0.09-0.55 around every such patch that passed the rest; the crossbar
+    made 0.08-0.12 around the post a robot stood before in the simulator's QVGA frames). And
+    no goal's net is in front of it: at most ``max_mesh`` of its own box is the line's white
     (``base_colours`` but not ``field``), where the neighbouring field's goal seen through this
     goal's net, over its back, is crossed by the mesh (0.11-0.14 in the simulator's ``crowd=2``;
     posts behind people on those frames 0.05 at most).
@@ -654,7 +658,8 @@ def stands_behind(
     edge = min(row[_EDGE], edge_behind(boundary, x0, x1, int(edge_reach * height)))
     if foot - base <= least_hidden or foot - edge < min_sink:
         return False
-    share = surround(index, row, colour)
+    side = _bar_side(index, colour, x0, x1, top, width, min_crossbar) if top > 0 else 0
+    share = surround(index, row, colour, side)
     row[_SURROUND] = share
     if share > max_surround:
         return False
@@ -670,20 +675,25 @@ def stands_behind(
 
 
 @numba.njit(cache=True, boundscheck=False)
-def surround(index: np.ndarray, row: np.ndarray, colour: int) -> float:
+def surround(index: np.ndarray, row: np.ndarray, colour: int, bar_side: int = 0) -> float:
     """The share of ``colour`` among the pixels around a candidate (``row`` of
     ``measure_groups``): three widths to either side, half its height above and below, the
-    candidate itself left out (1.0 where nothing is around it)."""
+    candidate itself left out (1.0 where nothing is around it), and so are the rows of a
+    crossbar leaving its top toward ``bar_side`` (-1, +1; 0: none) on that side, those
+    ``_bar_side`` looks through: a post's own crossbar is no patch of its colour about it."""
     h, w = index.shape
     x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
     width, height = x1 - x0 + 1, base - top + 1
     y0, y1 = max(top - height // 2, 0), min(base + height // 2, h - 1)
     c0, c1 = max(x0 - 3 * width, 0), min(x1 + 3 * width, w - 1)
+    half = max(width, 2)  # (as _colour_near's rows about the top)
+    bar_c0, bar_c1 = (c0, x0 - 1) if bar_side < 0 else (x1 + 1, c1)
     held, total = 0, 0
     for y in range(y0, y1 + 1):
         own = top <= y <= base
+        bar = bar_side != 0 and abs(y - top) <= half
         for c in range(c0, c1 + 1):
-            if own and x0 <= c <= x1:
+            if (own and x0 <= c <= x1) or (bar and bar_c0 <= c <= bar_c1):
                 continue
             total += 1
             if index[y, c] & colour:
@@ -916,6 +926,7 @@ def find_candidates(
                     limits[13],
                     boundary,
                     limits[14],
+                    limits[18],
                     scratch[0],
                     scratch[1],
                 )

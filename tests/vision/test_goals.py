@@ -569,6 +569,27 @@ def test_a_post_behind_something_stands_apart_from_its_colour(pipeline):
     assert post.rejected_by == "min_carpet" and not post.behind and post.surround > 0.06
 
 
+def test_a_post_behind_something_is_not_crowded_by_its_own_crossbar(pipeline):
+    """The simulator's QVGA mode with ``crowd=1``: a robot before the right post hides its
+    foot, and the crossbar leaving the post's top made 0.08-0.12 of the pixels around it,
+    over ``max_surround`` (goals seen with the pose in 10 of walk-to-ball's 40 frames); its
+    own crossbar is no patch of its colour about it."""
+    image = field()
+    image[5:25, 40:44] = YELLOW  # a post 4 px wide, its lower part hidden from row 25...
+    image[25:51, 30:54] = 0  # ...by a robot on the carpet down to row 50
+    image[5:10, 44:110] = YELLOW  # its crossbar, leaving its top toward the right
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert (post.x1, post.top, post.base, post.foot) == (43, 5, 24, 51)
+    assert post.accepted and post.behind and post.surround == 0.0
+    assert [g.colour for g in d.goals] == ["yellow"]
+    # the same colour elsewhere about it still counts
+    image[12:24, 50:54] = YELLOW
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert post.rejected_by == "min_carpet" and post.surround > 0.06
+
+
 def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):
     """The neighbouring field's goal, or a poster on the wall: below what hides its foot the
     carpet begins right at its far edge, not nearer, where a person in front would sit."""

@@ -167,6 +167,19 @@ def test_the_crowd_makes_no_false_ball_or_goal_and_hides_few_goals(
     assert figures["goal_false_frames"] == 0, figures
 
 
+def test_the_crowd_at_qvga_hides_few_goals():
+    """The same walk through the NAO V3's QVGA mode (320x240, as the real frames of RoboCup
+    2009): the robot before the right post hides its foot, and the crossbar leaving its top
+    made 0.08-0.12 of the pixels around the rest (``max_surround`` 0.06): goals seen in 10 of
+    these 30 frames before that crossbar was left out of them (``vision.goals.surround``)."""
+    uri = "sim://spl?scenario=walk-to-ball&seed=2&sensor=nao-v3&width=320&height=240" + CROWD
+    figures = evaluate(Pipeline(default_config()), uri, 30).figures()
+    assert figures["goal_both_posts_frames"] == 30, figures
+    assert figures["goal_detection_rate"] >= 0.85, figures
+    assert figures["goal_false_frames"] == 0, figures
+    assert figures["ball_detection_rate"] >= 0.9, figures
+
+
 def test_a_handler_before_a_post_hides_its_foot_and_the_post_stays_a_post():
     """``crowd=2``: a handler crouching in front of the yellow goal's left post, as people sat
     and knelt at the goals of RoboCup 2009's real frames, hides the post's lower half, so its

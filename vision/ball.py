@@ -44,10 +44,12 @@ line with the robot's own white toes and red shell below it. So here:
    know that a 2 px speck on the carpet just before the robot is no ball (not asked where
    the carpet reaches the image's top row: the horizon may then be in view behind something
    green, a wall or a banner, that the boundary took for the carpet). And when the
-   camera's pose is known, the radius is within ``size_tolerance`` of the radii a
-   ball can have at that point of the image, given a pose whose pitch may be off by
-   ``pose_pitch_error_deg`` (a ball far away is small; an orange box behind the goal is too
-   big for a ball that far).
+   camera's pose is known, the radius is at most ``size_tolerance`` times the largest a
+   ball can have at that point of the image and at least ``min_size_share`` of the smallest,
+   given a pose whose pitch may be off by ``pose_pitch_error_deg`` (a ball far away is
+   small; an orange box behind the goal is too big for a ball that far; a blurred ball's rim
+   falls out of its class, the more of it the smaller the ball, so a ball may look much
+   smaller than it is, never much bigger).
 6. **Its own hue**: at least ``min_core`` of its pixels have a hue within ``core_hue_span``
    degrees of the ball class's upper (yellow-ward) hue bound, read from the frame itself.
    The class reaches far to the red side for the ball's shaded half, its blurred rim and the
@@ -311,7 +313,7 @@ class BallDetector:
                     cx, cy, w, pose, intrinsics, ball_radius_m, rules.pose_pitch_error_deg
                 )
                 # (high is 0 above the horizon: no ball there)
-                if not low / rules.size_tolerance <= r <= high * rules.size_tolerance:
+                if not low * rules.min_size_share <= r <= high * rules.size_tolerance:
                     row[kernels.FAILED] = RULES.index("size_tolerance")
                     continue
             passed.append(k)

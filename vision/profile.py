@@ -42,6 +42,7 @@ class BallRules:
     core_hue_span: float = 38.0
     min_core: float = 0.25
     size_tolerance: float = 1.25
+    min_size_share: float = 0.5
     pose_pitch_error_deg: float = 1.0
     rival_share: float = 0.5
 

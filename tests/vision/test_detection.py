@@ -215,6 +215,16 @@ def test_with_the_pose_a_ball_of_the_wrong_size_for_its_place_is_refused():
     d = pipeline.process(synthetic_yuyv(huge), pose)
     assert d.ball is None and d.ball_candidates[0].rejected_by == "size_tolerance"
     assert pipeline.process(synthetic_yuyv(huge)).ball is not None  # no pose: no size check
+    # A blurred ball whose rim fell out of its class looks smaller than it is (real frames of
+    # RoboCup 2009: down to 0.55 of the labelled radius), a speck there much smaller still.
+    blurred = field()
+    disc(blurred, 80, 90, 0.65 * right, MASK["orange"])
+    assert pipeline.process(synthetic_yuyv(blurred), pose).ball is not None
+    speck = field()
+    disc(speck, 80, 90, 0.4 * right, MASK["orange"])
+    d = pipeline.process(synthetic_yuyv(speck), pose)
+    assert d.ball is None and d.ball_candidates[0].rejected_by == "size_tolerance"
+    assert pipeline.process(synthetic_yuyv(speck)).ball is not None
 
 
 def test_line_points_lie_on_the_lines_below_the_field_edge(pipeline):

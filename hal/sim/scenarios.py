@@ -416,6 +416,11 @@ def _ball_at_edge(seed: int) -> Scenario:
     )
 
 
+def _yellow_posts(spl: SplField) -> list[tuple[float, float]]:
+    """Where the yellow goal's two posts stand (m): the goal the post scenarios look at."""
+    return [(x, y) for colour, _, x, y in goal_posts(spl) if colour == "yellow"]
+
+
 #: How far ``ball-at-post``'s robot stands from the ball (m), and how far ahead on the carpet
 #: it looks (m): the post some 7-12 px wide in a 320x240 index image, narrower than the ball
 #: before its foot, and cut by the image's top edge, as balls kicked at a post were seen on
@@ -427,7 +432,7 @@ BALL_AT_POST_LOOK_M = 1.5
 def _ball_at_post(seed: int) -> Scenario:
     rng = np.random.default_rng([seed, 1014])
     spl = SplField()
-    posts = [(x, y) for colour, _, x, y in goal_posts(spl) if colour == "yellow"]
+    posts = _yellow_posts(spl)
     hold = 10
     placements = []
     for k, distance in enumerate(BALL_AT_POST_DISTANCES_M * 2):
@@ -471,7 +476,7 @@ AT_POST_LOOK_HEIGHT_M = 0.3
 def _at_post(seed: int) -> Scenario:
     rng = np.random.default_rng([seed, 1015])
     spl = SplField()
-    posts = [(x, y) for colour, _, x, y in goal_posts(spl) if colour == "yellow"]
+    posts = _yellow_posts(spl)
     hold = 10
     placements = []
     for k, distance in enumerate(AT_POST_DISTANCES_M * 2):

@@ -16,11 +16,14 @@ videobuf2 driver, so the real backend code meets the same answers it meets on a 
   an unknown id is EINVAL).
 
 Frames: when a filled buffer is wanted, the next frame of the simulated camera is written into
-it (decimated for the smaller sizes), stamped with ``CLOCK_MONOTONIC`` and the stream's sequence
-number. With ``paced=True`` frames arrive at the frame rate on the wall clock and a late reader
-gets the newest one (the sequence shows the dropped ones); otherwise a frame is ready whenever
-a buffer is queued. The driver's control values are translated into the simulated camera's
-controls by the profile, so the pictures respond to exposure, gain and white balance.
+it, stamped with ``CLOCK_MONOTONIC`` and the stream's sequence number. S_FMT switches the
+simulated module to the size chosen (its scaled modes: a NAO V3's QVGA averages 2x2 blocks of
+its array, as the real module does), or, for a source without them, whole macropixels of every
+n-th row and column are taken. With ``paced=True`` frames arrive at the frame rate on the wall
+clock and a late reader gets the newest one (the sequence shows the dropped ones); otherwise a
+frame is ready whenever a buffer is queued. The driver's control values are translated into the
+simulated camera's controls by the profile, so the pictures respond to exposure, gain and white
+balance.
 
 Faults a test can inject: ``vanish()`` (every call then fails with ENODEV, as after an unplug),
 ``stall()`` (no more frames: captures time out), ``fail_control(cid, errno)``.
@@ -260,10 +263,19 @@ class EmulatedVideoDevice:
         if self._buffers:
             raise oserror(errno.EBUSY, "buffers are allocated")
         want = (fmt.fmt.pix.width, fmt.fmt.pix.height)
-        self.width, self.height = min(
-            self.profile.sizes, key=lambda s: abs(s[0] * s[1] - want[0] * want[1])
+        self.switch_size(
+            min(self.profile.sizes, key=lambda s: abs(s[0] * s[1] - want[0] * want[1]))
         )
         self._g_fmt(handle, fmt)
+
+    def switch_size(self, size: tuple[int, int]) -> None:
+        """Stream frames of ``size`` (one of the profile's): the source camera switched to its
+        own mode for that size where it has one (``SimCamera.resize``), as the real driver
+        sets the sensor's."""
+        self.width, self.height = size
+        resize = getattr(self.source, "resize", None)
+        if resize is not None:
+            resize(size)
 
     def _s_parm(self, handle: _Handle, parm: Any) -> None:
         if parm.type != _CAPTURE:
@@ -470,8 +482,9 @@ class EmulatedVideoDevice:
 
 
 def decimated(frame: Any, width: int, height: int) -> np.ndarray:
-    """A source frame's YUYV at ``width`` x ``height``: whole macropixels from every n-th row
-    and column (the source is 640x480; the driver's sizes divide it)."""
+    """A source frame's YUYV at ``width`` x ``height``: the frame itself where the source gives
+    that size, else whole macropixels from every n-th row and column (the driver's sizes
+    divide the source's)."""
     factor = frame.width // width
     if factor == 1:
         return frame.yuyv
@@ -520,9 +533,11 @@ class EmulatedVideoCapture:
         if prop in (cv2.CAP_PROP_FRAME_WIDTH, cv2.CAP_PROP_FRAME_HEIGHT):
             want = dict(zip(("w", "h"), (device.width, device.height), strict=True))
             want["w" if prop == cv2.CAP_PROP_FRAME_WIDTH else "h"] = int(value)
-            device.width, device.height = min(
-                device.profile.sizes,
-                key=lambda s: abs(s[0] - want["w"]) + abs(s[1] - want["h"]),
+            device.switch_size(
+                min(
+                    device.profile.sizes,
+                    key=lambda s: abs(s[0] - want["w"]) + abs(s[1] - want["h"]),
+                )
             )
             return True
         if prop == cv2.CAP_PROP_FPS:

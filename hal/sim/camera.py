@@ -48,7 +48,8 @@ realtime      1 to pace frames at 30 fps on the wall clock (a late       ``0``
 width,        the frame size: 640x480, or 320x240, the module's QVGA     ``640``, ``480``
 height        mode (as many teams ran it at RoboCup 2009: its scaler
               averages 2x2 blocks of the 640x480 array, and a frame's
-              chroma is shared by two of its pixels)
+              chroma is shared by two of its pixels), or 160x120
+              (QQVGA, 4x4 blocks)
 ============  =======================================================  ================
 
 Like the real camera, it powers up in auto mode (see ``hal.sim.sensor``); commands that use a
@@ -130,13 +131,13 @@ URI_PARAMETERS = {
     "crowd": "0, 1 or 2",
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
-    "width": "640 or 320 (with height=480 or 240)",
-    "height": "480 or 240 (with width=640 or 320)",
+    "width": "640, 320 or 160 (with height=480, 240 or 120)",
+    "height": "480, 240 or 120 (with width=640, 320 or 160)",
 }
 
-#: The frame sizes of the NAO V3 module, width to height: VGA, its pixel array, and QVGA, which
-#: many teams ran at RoboCup 2009 (``SensorModel``'s ``scale`` 2).
-FRAME_SIZES = {640: 480, 320: 240}
+#: The frame sizes of the NAO V3 module, width to height: VGA, its pixel array; QVGA, which
+#: many teams ran at RoboCup 2009, and QQVGA (``SensorModel``'s ``scale`` 2 and 4).
+FRAME_SIZES = {640: 480, 320: 240, 160: 120}
 
 
 @dataclass(frozen=True, slots=True)
@@ -183,9 +184,9 @@ class SimCamera:
     intrinsics : Intrinsics, optional
         The pinhole model of the camera's pixel array (default: the NAO's, 640x480).
     size : tuple of int, optional
-        ``(width, height)`` of the frames: the pixel array's (the default) or half of it, the
-        module's scaled mode (``hal.sim.sensor.SensorModel``'s ``scale``: a NAO V3's QVGA).
-        Frames, their ground truth and ``frame_intrinsics`` are in the frames' own pixels.
+        ``(width, height)`` of the frames: the pixel array's (the default) or a fraction of it,
+        the module's scaled modes (``resize``: a NAO V3's QVGA and QQVGA). Frames, their
+        ground truth and ``frame_intrinsics`` are in the frames' own pixels.
     sensor : SensorParameters, optional
         The sensor model's constants (default: the clean ``default`` sensor).
     hall : str
@@ -218,13 +219,56 @@ class SimCamera:
             raise CameraSelectError(f"unknown camera {camera!r}; this device has {self.CAMERAS}")
         self.scenario = scenario
         self.intrinsics = intrinsics or Intrinsics.nao()
+        self.light = light
+        self.temperature_k = temperature_k
+        self.flicker = flicker or Flicker()
+        self.report = report
+        self.realtime = realtime
+        self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
+        self._renderer = Renderer(scenario.scene, self.intrinsics, hall_albedo(hall))
+        self._seed = seed
+        self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed, sensor)
+        self.frame_intrinsics = self.intrinsics
+        own = self._sensor.params.control_delays
+        self.delay = 1 if delay is None else delay
+        #: Controls whose delay is not ``delay`` (the sensor's own, unless a delay was given).
+        self.delays: dict[str, int] = dict(own) if delay is None and own else {}
+        self._period_s = self._sensor.params.frame_period_s
+        self.info = CameraInfo(
+            uri,
+            "sim",
+            self.intrinsics.width,
+            self.intrinsics.height,
+            1.0 / self._period_s,
+            self.CAMERAS,
+            card=self._sensor.params.card or self.CARD,
+        )
+        if size is not None:
+            self.resize(size)
+        self._camera = camera
+        self._sequence = 0
+        self._closed = False
+        self._start_ns = time.monotonic_ns()
+        # What was last written (or chosen by the auto modes), and what the sensor is using.
+        self._requested = default_settings()
+        self._active = self._requested
+        self._pending: list[tuple[int, dict[str, Any]]] = []
+        self._set_flips_for(camera)
+
+    def resize(self, size: tuple[int, int]) -> None:
+        """Deliver frames of ``size`` ``(width, height)`` from the next one on: the pixel
+        array's, or a fraction of it the module's scaler gives (``SensorModel.SCALES``: a NAO
+        V3's QVGA and QQVGA), as a V4L2 driver's S_FMT switches the sensor's mode. Ground
+        truth and ``frame_intrinsics`` follow. ValueError for a size the module lacks."""
         array = (self.intrinsics.width, self.intrinsics.height)
         sizes = {k: (array[0] // k, array[1] // k) for k in SensorModel.SCALES}
-        scale = 1 if size is None else next((k for k, s in sizes.items() if s == tuple(size)), 0)
+        scale = next((k for k, s in sizes.items() if s == tuple(size)), 0)
         if not scale:
-            given = "x".join(map(str, size or ()))
-            known = " or ".join(f"{w}x{h}" for w, h in sizes.values())
+            given = "x".join(map(str, size))
+            known = ", ".join(f"{w}x{h}" for w, h in sizes.values())
             raise ValueError(f"frame size {given}: this camera gives {known}")
+        if scale != self._sensor.scale:
+            self._sensor = SensorModel(*array, self._seed, self._sensor.params, scale)
         #: The camera as its frames see it: the pixel array's, or that of its scaled mode,
         #: whose pixel (u, v) is the mean of the array's block around (k u + (k-1)/2, ...).
         self.frame_intrinsics = (
@@ -238,37 +282,7 @@ class SimCamera:
                 (self.intrinsics.cy - (scale - 1) / 2) / scale,
             )
         )
-        self.light = light
-        self.temperature_k = temperature_k
-        self.flicker = flicker or Flicker()
-        self.report = report
-        self.realtime = realtime
-        self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
-        self._renderer = Renderer(scenario.scene, self.intrinsics, hall_albedo(hall))
-        self._sensor = SensorModel(*array, seed, sensor, scale)
-        own = self._sensor.params.control_delays
-        self.delay = 1 if delay is None else delay
-        #: Controls whose delay is not ``delay`` (the sensor's own, unless a delay was given).
-        self.delays: dict[str, int] = dict(own) if delay is None and own else {}
-        self._period_s = self._sensor.params.frame_period_s
-        self.info = CameraInfo(
-            uri,
-            "sim",
-            self.frame_intrinsics.width,
-            self.frame_intrinsics.height,
-            1.0 / self._period_s,
-            self.CAMERAS,
-            card=self._sensor.params.card or self.CARD,
-        )
-        self._camera = camera
-        self._sequence = 0
-        self._closed = False
-        self._start_ns = time.monotonic_ns()
-        # What was last written (or chosen by the auto modes), and what the sensor is using.
-        self._requested = default_settings()
-        self._active = self._requested
-        self._pending: list[tuple[int, dict[str, Any]]] = []
-        self._set_flips_for(camera)
+        self.info = replace(self.info, width=sizes[scale][0], height=sizes[scale][1])
 
     # --- Camera protocol ------------------------------------------------------------------
 

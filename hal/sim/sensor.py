@@ -279,12 +279,13 @@ class SensorModel:
         320x240 of its 640x480 array, as many teams ran it at RoboCup 2009), whose image
         processor averages each 2x2 block of processed pixels before the 4:2:2 encoding (the
         OV7670's down-sampling block, ``SCALING_DCWCTR`` 0x72, averages as it halves), so a
-        frame's chroma is shared by two of its own pixels, each two of the array wide.
+        frame's chroma is shared by two of its own pixels, each two of the array wide; 4: its
+        quarter-size mode (QQVGA), 4x4 blocks.
     """
 
     _POOL_SIZE = 1 << 22
     #: The frame sizes a module gives, as fractions of its pixel array (``scale``).
-    SCALES = (1, 2)
+    SCALES = (1, 2, 4)
 
     def __init__(
         self,

@@ -70,6 +70,20 @@ def test_a_size_the_driver_lacks_is_refused_naming_the_one_it_offered(emulated_n
         assert camera.capture().yuyv.shape == (240, 640)
 
 
+def test_a_320x240_stream_is_the_modules_qvga_mode(emulated_nao):
+    # S_FMT switches the module to its QVGA mode (its scaler averages 2x2 blocks of the
+    # 640x480 array), so the frames and their ground truth are the simulated camera's own at
+    # that size, not every other macropixel of a 640x480 frame.
+    with hal.open_camera("nao:///dev/video0?width=320&height=240") as camera:
+        frame = camera.capture()
+        source = emulated_nao.video.recent[frame.sequence]
+    assert (source.width, source.height) == (320, 240) and source.truth.material.shape == (240, 320)
+    assert np.array_equal(frame.yuyv, source.yuyv)
+    with hal.open_camera("nao:///dev/video0") as camera:  # and back to the full array
+        frame = camera.capture()
+    assert emulated_nao.video.recent[frame.sequence].yuyv.shape == frame.yuyv.shape == (480, 1280)
+
+
 def test_a_device_without_streaming_is_refused_by_the_v4l2_layer(emulated_kernel):
     add_uvc(emulated_kernel, profile=dataclasses.replace(UVC_WEBCAM, streaming=False))
     with V4l2Device("/dev/video0") as device:

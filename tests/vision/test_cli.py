@@ -189,7 +189,7 @@ def test_eval_scores_a_scenario_at_the_nao_v3_s_qvga_size(capsys):
 
 def test_eval_refuses_a_size_the_simulated_camera_lacks(capsys):
     assert main(["eval", "--scenario", "static-ball", "--size", "100x100"]) == 1
-    assert "width='100' is not valid; expected 640 or 320" in capsys.readouterr().err
+    assert "width='100' is not valid; expected 640, 320 or 160" in capsys.readouterr().err
     with pytest.raises(SystemExit) as refused:
         main(["eval", "--scenario", "static-ball", "--size", "big"])
     assert refused.value.code == 2

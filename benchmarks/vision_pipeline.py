@@ -267,38 +267,54 @@ def distinct_buffers(frames: list[np.ndarray]) -> list[np.ndarray]:
     return [f.copy() for _ in range(copies) for f in frames]
 
 
+def _tables(config, r: dict[str, float] | None = None) -> dict[int, np.ndarray]:
+    """The full table and each coarse one of ``config``, timing their builds into ``r``."""
+    r = {} if r is None else r
+    start = time.perf_counter()
+    build_lut(config)
+    r["lut_build_first_call_s"] = time.perf_counter() - start  # includes loading numba code
+    start = time.perf_counter()
+    tables = {8: build_lut(config)}
+    r["lut_build_s"] = time.perf_counter() - start
+    for bits in (7, 6, 5):
+        start = time.perf_counter()
+        tables[bits] = build_lut(config, bits)
+        r[f"lut{bits}_build_s"] = time.perf_counter() - start
+    return tables
+
+
 def run(
     passes: int,
     config=None,
     real: list[np.ndarray] | None = None,
     sim: bool = True,
 ) -> dict[str, float]:
-    config = config or default_config()
+    """Time the sets; ``config`` is the real frames' field calibration (default: the packaged
+    classes). The simulated sets always run the packaged classes, which are made for them: a
+    real field's through the simulator's colours would time another picture (on field A's,
+    its sky-blue held half the pixels of the ``nao-v3`` frames)."""
+    packaged = default_config()
+    configs = {"sim": packaged, "real": config or packaged}
     profile = load_profile("nao-soccer")
     r: dict[str, float] = {}
 
+    kinds = (["sim"] if sim else []) + (["real"] if real else [])
+    tables: dict[str, dict[int, np.ndarray]] = {}
+    for kind in kinds:  # (the build times in r: the first's)
+        same = next((k for k in tables if configs[k] is configs[kind]), None)
+        tables[kind] = tables[same] if same else _tables(configs[kind], r if not tables else None)
+    first = configs[kinds[0]] if kinds else packaged
+    editor = LutEditor(first)
     start = time.perf_counter()
-    full = build_lut(config)
-    r["lut_build_first_call_s"] = time.perf_counter() - start  # includes loading numba code
-    start = time.perf_counter()
-    full = build_lut(config)
-    r["lut_build_s"] = time.perf_counter() - start
-    tables = {8: full}
-    for bits in (7, 6, 5):
-        start = time.perf_counter()
-        tables[bits] = build_lut(config, bits)
-        r[f"lut{bits}_build_s"] = time.perf_counter() - start
-    editor = LutEditor(config)
-    start = time.perf_counter()
-    editor.set_class(config.colour(profile.ball.colour))
+    editor.set_class(first.colour(profile.ball.colour))
     r["lut_class_rebuild_ms"] = 1e3 * (time.perf_counter() - start)
 
     sets: dict[str, tuple] = {}
     poses: dict[int, CameraPose] = {}  # the nao+pose set's, by buffer
     sample: list[np.ndarray] = []
     if sim:
-        smooth, _ = frames_of("default", SMOOTH_SCENARIOS, 4, config)
-        noisy, noisy_poses = frames_of("nao-v3", NOISY_SCENARIOS, 6, config)
+        smooth, _ = frames_of("default", SMOOTH_SCENARIOS, 4, packaged)
+        noisy, noisy_poses = frames_of("nao-v3", NOISY_SCENARIOS, 6, packaged)
         ring = [np.empty_like(smooth[0]) for _ in range(4)]
 
         def smooth_buffers():
@@ -330,29 +346,37 @@ def run(
 
     start = time.perf_counter()
     pipelines = {
-        bits: Pipeline(config, profile, track=False, lut=table) for bits, table in tables.items()
+        kind: {
+            bits: Pipeline(configs[kind], profile, track=False, lut=table)
+            for bits, table in tables[kind].items()
+        }
+        for kind in kinds
     }
-    pipelines[8].process(sample[0])
+    pipelines[kinds[0]][8].process(sample[0])
     r["pipeline_first_call_s"] = time.perf_counter() - start
-    baseline = OpenCvPipeline(config, profile)
-    baseline.process(sample[0])
-    stage_times: dict[int, dict[str, list[float]]] = {bits: {} for bits in pipelines}
+    baselines_of = {kind: OpenCvPipeline(configs[kind], profile) for kind in kinds}
+    baselines_of[kinds[0]].process(sample[0])
+    stage_times: dict[int, dict[str, list[float]]] = {bits: {} for bits in tables[kinds[0]]}
 
-    def ours(bits, label):
+    def ours(pipeline, bits, label):
         def process(buf):
-            d = pipelines[bits].process(buf, poses[id(buf)] if label == "posed" else None)
+            d = pipeline.process(buf, poses[id(buf)] if label == "posed" else None)
             for name, ms in d.timings_ms.items():
                 stage_times[bits].setdefault(name, []).append(ms)
 
         return process
 
     for label, (buffers, n) in sets.items():
+        kind = "real" if label == "real" else "sim"
+        baseline = baselines_of[kind]
         baselines = []
-        for bits in pipelines:
+        for bits, pipeline in pipelines[kind].items():
             # One table at a time beside the baseline: tables of other sizes in between would
             # evict this one from the cache, which no robot does.
             stage_times[bits] = {}
-            times = alternate({"ours": ours(bits, label), "opencv": baseline.process}, buffers, n)
+            times = alternate(
+                {"ours": ours(pipeline, bits, label), "opencv": baseline.process}, buffers, n
+            )
             ms = 1e3 * statistics.median(times["ours"])
             opencv = 1e3 * statistics.median(times["opencv"])
             baselines.append(opencv)
@@ -362,17 +386,16 @@ def run(
                 r[f"{label}_lut{bits}_{stage}_ms"] = statistics.median(values)
         r[f"{label}_opencv_ms"] = statistics.median(baselines)
     # How differently each coarse table classifies the (noisiest) frames' pixels.
-    reference = [index_image(f, full) for f in sample]
+    kind = kinds[0]
+    reference = [index_image(f, tables[kind][8]) for f in sample]
     for bits in (7, 6, 5):
         differ = sum(
-            int((index_image(f, tables[bits]) != ref).sum())
+            int((index_image(f, tables[kind][bits]) != ref).sum())
             for f, ref in zip(sample, reference, strict=True)
         )
         r[f"lut{bits}_pixels_differing_fraction"] = differ / sum(ref.size for ref in reference)
-    agree = sum(
-        (pipelines[6].process(f).ball is None) == (pipelines[8].process(f).ball is None)
-        for f in sample
-    )
+    ours6, ours8 = pipelines[kind][6], pipelines[kind][8]
+    agree = sum((ours6.process(f).ball is None) == (ours8.process(f).ball is None) for f in sample)
     r["lut6_ball_agreement_fraction"] = agree / len(sample)
     return r
 
@@ -389,7 +412,11 @@ def main(argv: list[str] | None = None) -> int:
         metavar="DIR",
         help="also time a folder of labelled real frames (DIR/labels.json)",
     )
-    parser.add_argument("--config", help="colour classes (default: the packaged ones)")
+    parser.add_argument(
+        "--config",
+        help="the real frames' colour classes (default: the packaged ones, which the "
+        "simulated sets always run)",
+    )
     parser.add_argument(
         "--no-sim", action="store_true", help="leave out the simulated sets (with --frames)"
     )

@@ -97,8 +97,8 @@ def add_command(commands: Any) -> None:
         "--size",
         type=image_size,
         metavar="WxH",
-        help="simulated frames' size: 640x480 (default) or 320x240, the NAO V3's QVGA mode "
-        "(classified at every pixel)",
+        help="simulated frames' size: 640x480 (default), 320x240 (the NAO V3's QVGA mode, "
+        "classified at every pixel) or 160x120",
     )
     evaluation.add_argument("--config", help="config file (default: the packaged one)")
     evaluation.add_argument("--profile", default="nao-soccer", help="detection profile")

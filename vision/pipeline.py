@@ -13,7 +13,7 @@ stage              requires                     provides
 index_image        yuyv                         index
 column_runs        index                        column_runs
 field_boundary     column_runs                  boundary
-scan_horizontal    index                        horizontal
+scan_horizontal    index, boundary              horizontal
 scan_vertical      column_runs                  vertical
 ball               index, yuyv, boundary, pose  ball_detected, ball_candidates
 goals              index, boundary, pose        goals, post_candidates
@@ -68,6 +68,7 @@ from vision.scanlines import (
     ScanSpec,
     boundary_from_runs,
     column_runs,
+    first_row_below,
     line_points,
     scan,
     scan_columns,
@@ -301,7 +302,9 @@ class Pipeline:
 
     def _scan_horizontal(self, d: Mapping[str, Any]) -> dict[str, Any]:
         step, names = self.profile.scan_step, self._horizontal_names
-        return {"horizontal": scan(d["index"], HORIZONTAL, self._horizontal_table, step, 0, names)}
+        first = first_row_below(d["boundary"], step)
+        table = self._horizontal_table
+        return {"horizontal": scan(d["index"], HORIZONTAL, table, step, first, names)}
 
     def _scan_vertical(self, d: Mapping[str, Any]) -> dict[str, Any]:
         step, names = self.profile.scan_step, self._vertical_names

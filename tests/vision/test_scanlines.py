@@ -15,6 +15,8 @@ from vision.scanlines import (
     boundary_from_runs,
     column_runs,
     field_boundary,
+    first_row_below,
+    line_points,
     scan,
     scan_columns,
     scan_pairs,
@@ -159,6 +161,30 @@ def test_kernel_agrees_with_the_reference_on_any_image(image, step, before, colo
         assert [tuple(map(int, f)) for f in found] == expected
         n = lines.shape[1]
         assert ((found[:, 1] >= 0) & (found[:, 2] < n) & (found[:, 1] <= found[:, 2])).all()
+
+
+@settings(max_examples=150, deadline=None)
+@given(index_images, st.integers(1, 3), st.data())
+def test_rows_above_the_field_boundary_hold_no_line_point(image, step, data):
+    # The pipeline's horizontal scan starts at first_row_below: the line points are those of
+    # a scan of every row, whatever the boundary (a row per column, on the image or below it).
+    h, w = image.shape
+    rows = st.floats(0.0, float(h), allow_nan=False)
+    boundary = np.array(data.draw(st.lists(rows, min_size=w, max_size=w)), dtype=np.float32)
+    lines = ScanSpec(W, G, before=1, colour_min=1, after=1, window=4)
+    first = first_row_below(boundary, step)
+    assert first % step == 0 and first <= max(float(boundary.min()), 0.0) + step
+    none = np.empty((0, 4), dtype=np.int32)
+    everything = line_points(scan(image, HORIZONTAL, [lines], step=step).of(0), none, boundary)
+    below = scan(image, HORIZONTAL, [lines], step=step, first=first).of(0)
+    assert np.array_equal(line_points(below, none, boundary), everything)
+
+
+def test_the_first_row_below_the_boundary_is_on_the_scan_rows():
+    assert first_row_below(np.array([40.0, 37.5, 90.0]), 2) == 38
+    assert first_row_below(np.array([37.0]), 2) == 38  # row 37 is not scanned; 36 lies above
+    assert first_row_below(np.array([0.0, 50.0]), 2) == 0  # the carpet reaches the top row
+    assert first_row_below(np.array([], dtype=np.float32), 2) == 0
 
 
 @settings(max_examples=60, deadline=None)

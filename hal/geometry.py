@@ -77,6 +77,18 @@ class Intrinsics:
             self.cy * factor,
         )
 
+    def binned(self, k: int) -> Intrinsics:
+        """The same camera whose image is the mean of each ``k`` x ``k`` block of this one's
+        (a sensor's scaled mode): pixel ``(u, v)`` of it is the block around
+        ``(k u + (k - 1) / 2, k v + (k - 1) / 2)``."""
+        return Intrinsics(
+            self.width // k,
+            self.height // k,
+            self.focal_px / k,
+            (self.cx - (k - 1) / 2) / k,
+            (self.cy - (k - 1) / 2) / k,
+        )
+
     def pixel_directions(self) -> np.ndarray:
         """Unit viewing directions of every pixel centre in the camera frame, ``(H, W, 3)``."""
         u = np.arange(self.width, dtype=np.float64)

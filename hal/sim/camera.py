@@ -77,7 +77,7 @@ from hal.errors import (
     ControlError,
 )
 from hal.frame import Frame, HeadJoints
-from hal.geometry import Intrinsics
+from hal.geometry import NAO_HEIGHT, NAO_WIDTH, Intrinsics
 from hal.robots.nao import camera_pose
 from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_settings
 from hal.sim.illumination import Flicker, illuminant_rgb
@@ -115,6 +115,24 @@ _MODES_OF = {
     for control in controls
 }
 
+
+def frame_sizes(width: int, height: int) -> dict[int, int]:
+    """The frame sizes, width to height, of a module whose pixel array is ``width`` x
+    ``height``: the array's and its scaled modes' (``SensorModel.SCALES``)."""
+    return {width // k: height // k for k in SensorModel.SCALES}
+
+
+#: The frame sizes of the NAO V3 module, width to height: VGA, its pixel array; QVGA, which
+#: many teams ran at RoboCup 2009, and QQVGA.
+FRAME_SIZES = frame_sizes(NAO_WIDTH, NAO_HEIGHT)
+
+
+def _either(values) -> str:
+    """``a, b or c``."""
+    *rest, last = map(str, values)
+    return f"{', '.join(rest)} or {last}" if rest else last
+
+
 URI_PARAMETERS = {
     "scenario": "one of " + ", ".join(SCENARIO_NAMES),
     "seed": "a whole number >= 0",
@@ -131,13 +149,9 @@ URI_PARAMETERS = {
     "crowd": "0, 1 or 2",
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
-    "width": "640, 320 or 160 (with height=480, 240 or 120)",
-    "height": "480, 240 or 120 (with width=640, 320 or 160)",
+    "width": f"{_either(FRAME_SIZES)} (with height={_either(FRAME_SIZES.values())})",
+    "height": f"{_either(FRAME_SIZES.values())} (with width={_either(FRAME_SIZES)})",
 }
-
-#: The frame sizes of the NAO V3 module, width to height: VGA, its pixel array; QVGA, which
-#: many teams ran at RoboCup 2009, and QQVGA (``SensorModel``'s ``scale`` 2 and 4).
-FRAME_SIZES = {640: 480, 320: 240, 160: 120}
 
 
 @dataclass(frozen=True, slots=True)
@@ -227,8 +241,10 @@ class SimCamera:
         self._illuminant = illuminant_rgb(temperature_k) * np.float32(light)
         self._renderer = Renderer(scenario.scene, self.intrinsics, hall_albedo(hall))
         self._seed = seed
-        self._sensor = SensorModel(self.intrinsics.width, self.intrinsics.height, seed, sensor)
-        self.frame_intrinsics = self.intrinsics
+        scale = 1 if size is None else self._scale_of(size)
+        self._sensor = SensorModel(*self._array, seed, sensor, scale)
+        #: The camera as its frames see it: the pixel array's, or that of its scaled mode.
+        self.frame_intrinsics = self.intrinsics.binned(scale)
         own = self._sensor.params.control_delays
         self.delay = 1 if delay is None else delay
         #: Controls whose delay is not ``delay`` (the sensor's own, unless a delay was given).
@@ -237,14 +253,12 @@ class SimCamera:
         self.info = CameraInfo(
             uri,
             "sim",
-            self.intrinsics.width,
-            self.intrinsics.height,
+            self.frame_intrinsics.width,
+            self.frame_intrinsics.height,
             1.0 / self._period_s,
             self.CAMERAS,
             card=self._sensor.params.card or self.CARD,
         )
-        if size is not None:
-            self.resize(size)
         self._camera = camera
         self._sequence = 0
         self._closed = False
@@ -260,29 +274,28 @@ class SimCamera:
         array's, or a fraction of it the module's scaler gives (``SensorModel.SCALES``: a NAO
         V3's QVGA and QQVGA), as a V4L2 driver's S_FMT switches the sensor's mode. Ground
         truth and ``frame_intrinsics`` follow. ValueError for a size the module lacks."""
-        array = (self.intrinsics.width, self.intrinsics.height)
-        sizes = {k: (array[0] // k, array[1] // k) for k in SensorModel.SCALES}
-        scale = next((k for k, s in sizes.items() if s == tuple(size)), 0)
-        if not scale:
-            given = "x".join(map(str, size))
-            known = ", ".join(f"{w}x{h}" for w, h in sizes.values())
-            raise ValueError(f"frame size {given}: this camera gives {known}")
+        scale = self._scale_of(size)
         if scale != self._sensor.scale:
-            self._sensor = SensorModel(*array, self._seed, self._sensor.params, scale)
-        #: The camera as its frames see it: the pixel array's, or that of its scaled mode,
-        #: whose pixel (u, v) is the mean of the array's block around (k u + (k-1)/2, ...).
-        self.frame_intrinsics = (
-            self.intrinsics
-            if scale == 1
-            else Intrinsics(
-                array[0] // scale,
-                array[1] // scale,
-                self.intrinsics.focal_px / scale,
-                (self.intrinsics.cx - (scale - 1) / 2) / scale,
-                (self.intrinsics.cy - (scale - 1) / 2) / scale,
-            )
+            self._sensor = SensorModel(*self._array, self._seed, self._sensor.params, scale)
+        self.frame_intrinsics = self.intrinsics.binned(scale)
+        self.info = replace(
+            self.info, width=self.frame_intrinsics.width, height=self.frame_intrinsics.height
         )
-        self.info = replace(self.info, width=sizes[scale][0], height=sizes[scale][1])
+
+    @property
+    def _array(self) -> tuple[int, int]:
+        """The pixel array's size."""
+        return self.intrinsics.width, self.intrinsics.height
+
+    def _scale_of(self, size: tuple[int, int]) -> int:
+        """The module's scale (``SensorModel.SCALES``) whose frames are ``size``; ValueError
+        naming the sizes it gives where none is."""
+        sizes = frame_sizes(*self._array)
+        if tuple(size) not in sizes.items():
+            given = "x".join(map(str, size))
+            known = ", ".join(f"{w}x{h}" for w, h in sizes.items())
+            raise ValueError(f"frame size {given}: this camera gives {known}")
+        return self._array[0] // size[0]
 
     # --- Camera protocol ------------------------------------------------------------------
 

@@ -43,3 +43,16 @@ def test_one_pixels_plane_point_is_the_vectorised_intersections_for_that_pixel()
                 assert one == pytest.approx(tuple(point), abs=1e-9)
                 seen["up" if upward else "ground"] += 1
     assert min(seen.values()) > 100  # each case was met many times
+
+
+def test_a_binned_camera_sees_each_point_at_its_blocks_place():
+    # pixel (u, v) of a 2x2-binned image is the block around (2u + 0.5, 2v + 0.5)
+    full = Intrinsics.nao()
+    half = full.binned(2)
+    assert (half.width, half.height) == (320, 240)
+    pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, 0.3)
+    for point in ((2.0, 0.4, 0.0), (1.0, -0.3, 0.2)):
+        (u, v), _ = pose.project(np.array(point), full)
+        (u2, v2), _ = pose.project(np.array(point), half)
+        assert (u2, v2) == pytest.approx(((u - 0.5) / 2, (v - 0.5) / 2))
+    assert full.binned(1) == full

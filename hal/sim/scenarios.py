@@ -416,9 +416,13 @@ def _ball_at_edge(seed: int) -> Scenario:
     )
 
 
-def _yellow_posts(spl: SplField) -> list[tuple[float, float]]:
-    """Where the yellow goal's two posts stand (m): the goal the post scenarios look at."""
-    return [(x, y) for colour, _, x, y in goal_posts(spl) if colour == "yellow"]
+def _at_each_yellow_post(
+    spl: SplField, distances: tuple[float, ...]
+) -> list[tuple[float, float, float]]:
+    """Each of ``distances`` (m) once at each of the yellow goal's posts, the posts in turn:
+    ``(post x, post y, distance)``, the stands of the post scenarios."""
+    posts = [(x, y) for colour, _, x, y in goal_posts(spl) if colour == "yellow"]
+    return [(*posts[k % 2], d) for k, d in enumerate(distances * 2)]
 
 
 #: How far ``ball-at-post``'s robot stands from the ball (m), and how far ahead on the carpet
@@ -432,11 +436,9 @@ BALL_AT_POST_LOOK_M = 1.5
 def _ball_at_post(seed: int) -> Scenario:
     rng = np.random.default_rng([seed, 1014])
     spl = SplField()
-    posts = _yellow_posts(spl)
     hold = 10
     placements = []
-    for k, distance in enumerate(BALL_AT_POST_DISTANCES_M * 2):
-        px, py = posts[k % 2]
+    for px, py, distance in _at_each_yellow_post(spl, BALL_AT_POST_DISTANCES_M):
         heading = float(rng.uniform(-0.4, 0.4))
         ahead = np.array([math.cos(heading), math.sin(heading)])
         # The ball touches the post on the robot's side, up to 4 cm (two fifths of the post's
@@ -475,12 +477,9 @@ AT_POST_LOOK_HEIGHT_M = 0.3
 
 def _at_post(seed: int) -> Scenario:
     rng = np.random.default_rng([seed, 1015])
-    spl = SplField()
-    posts = _yellow_posts(spl)
     hold = 10
     placements = []
-    for k, distance in enumerate(AT_POST_DISTANCES_M * 2):
-        px, py = posts[k % 2]
+    for px, py, distance in _at_each_yellow_post(SplField(), AT_POST_DISTANCES_M):
         # On the field side of the post, up to 35 degrees off the goal line's normal, toward
         # the goal's middle or away from it, the post a little off the image's middle.
         off = float(rng.uniform(-0.6, 0.6))

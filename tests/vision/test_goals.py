@@ -273,25 +273,32 @@ def _true_centre(colour: str) -> tuple[float, float]:
     return (sum(p[0] for p in posts) / 2, sum(p[1] for p in posts) / 2)
 
 
+def simulated(scenario: str, frames: int):
+    """Each of a scenario's first ``frames`` frames (seed 1, the packaged config) with what the
+    pipeline found in it, given the camera's pose."""
+    pipeline = Pipeline(CONFIG, track=False)
+    with hal.open_camera(f"sim://spl?scenario={scenario}&seed=1") as camera:
+        camera.apply(CONFIG.camera)
+        for _ in range(frames):
+            frame = camera.capture()
+            yield frame, pipeline.process(frame.yuyv, frame.truth.camera_pose)
+
+
 def test_the_goal_is_placed_on_the_field_from_both_posts_or_one_post_and_its_crossbar():
     """goal-view: the head turns from one post in view to both; the pipeline has the pose."""
-    pipeline = Pipeline(CONFIG, track=False)
     centre = _true_centre("yellow")
     by_posts = {1: [], 2: []}
-    with hal.open_camera("sim://spl?scenario=goal-view&seed=1") as camera:
-        camera.apply(CONFIG.camera)
-        for _ in range(90):
-            frame = camera.capture()
-            pose = frame.truth.camera_pose
-            for goal in pipeline.process(frame.yuyv, pose).goals:
-                if goal.position_m is None:
-                    continue
-                error = math.dist(goal.position_m, centre)
-                bearing = math.atan2(centre[1] - pose.position[1], centre[0] - pose.position[0])
-                bearing_error = (goal.bearing_rad - (bearing - pose.angles[0]) + math.pi) % (
-                    2 * math.pi
-                ) - math.pi
-                by_posts[len(goal.posts)].append((error, abs(bearing_error)))
+    for frame, found in simulated("goal-view", 90):
+        pose = frame.truth.camera_pose
+        for goal in found.goals:
+            if goal.position_m is None:
+                continue
+            error = math.dist(goal.position_m, centre)
+            bearing = math.atan2(centre[1] - pose.position[1], centre[0] - pose.position[0])
+            bearing_error = (goal.bearing_rad - (bearing - pose.angles[0]) + math.pi) % (
+                2 * math.pi
+            ) - math.pi
+            by_posts[len(goal.posts)].append((error, abs(bearing_error)))
     assert len(by_posts[2]) >= 40 and len(by_posts[1]) >= 5
     for n, tolerance_m in ((2, 0.05), (1, 0.25)):
         errors = np.array(by_posts[n])
@@ -403,14 +410,8 @@ def test_centre_circle_shows_no_goal():
     # the frames where a post that counts only as one of a pair, the lower end of a far
     # yellow goal's, was reported alone (frames 5 and 22; a far bluish line along the top
     # standing on carpet, seed 2's, is test_a_bluish_line_along_the_top_of_the_frame_is_no_post)
-    config = CONFIG
-    pipeline = Pipeline(config, track=False)
-    with hal.open_camera("sim://spl?scenario=centre-circle&seed=1") as camera:
-        camera.apply(config.camera)
-        for _ in range(25):
-            frame = camera.capture()
-            found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
-            assert found.goals == (), frame.sequence
+    for frame, found in simulated("centre-circle", 25):
+        assert found.goals == (), frame.sequence
 
 
 def close_post(image):
@@ -448,23 +449,18 @@ def test_at_post_sees_the_post_crossing_the_frame_and_claims_no_place_for_it():
     # the simulator's scene of the real frame above (a goalie beside its own post): the post
     # was seen in none of the 60 frames before the carpet beside a post whose foot is below
     # the image counted. With the camera's pose, neither of its ends is in view to place it by.
-    pipeline = Pipeline(CONFIG, track=False)
     seen = 0
-    with hal.open_camera("sim://spl?scenario=at-post&seed=1") as camera:
-        camera.apply(CONFIG.camera)
-        for _ in range(60):
-            frame = camera.capture()
-            found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
-            true_columns = [
-                (p.base_px[0] / 2, p.radius_px / 2)
-                for p in frame.truth.posts
-                if p.goal == "yellow" and p.base_px is not None
-            ]
-            for goal in found.goals:
-                assert goal.colour == "yellow" and goal.position_m is None, goal
-                ((x, _),) = (post.base for post in goal.posts)
-                assert any(abs(x - u) <= 3 + r for u, r in true_columns), (x, true_columns)
-                seen += 1
+    for frame, found in simulated("at-post", 60):
+        true_columns = [
+            (p.base_px[0] / 2, p.radius_px / 2)
+            for p in frame.truth.posts
+            if p.goal == "yellow" and p.base_px is not None
+        ]
+        for goal in found.goals:
+            assert goal.colour == "yellow" and goal.position_m is None, goal
+            ((x, _),) = (post.base for post in goal.posts)
+            assert any(abs(x - u) <= 3 + r for u, r in true_columns), (x, true_columns)
+            seen += 1
     assert seen >= 57, seen
 
 
@@ -472,15 +468,9 @@ def test_ball_at_post_sees_the_post_whose_foot_the_ball_hides():
     # the simulator's scene of the real frames of the test above: the goal was seen in 50 of 60
     # frames before the search for the carpet below a post looked past the ball and a near
     # post's dark foot, in all 60 after
-    config = CONFIG
-    pipeline = Pipeline(config, track=False)
-    seen = 0
-    with hal.open_camera("sim://spl?scenario=ball-at-post&seed=1") as camera:
-        camera.apply(config.camera)
-        for _ in range(60):
-            frame = camera.capture()
-            found = pipeline.process(frame.yuyv, frame.truth.camera_pose)
-            seen += any(g.colour == "yellow" for g in found.goals)
+    seen = sum(
+        any(g.colour == "yellow" for g in found.goals) for _, found in simulated("ball-at-post", 60)
+    )
     assert seen >= 58, seen
 
 

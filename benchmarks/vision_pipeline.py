@@ -424,7 +424,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     cv2.setNumThreads(1)  # one core, like ours
     try:
-        config = load_config(args.config) if args.config else default_config()
+        config = load_config(args.config) if args.config else None  # (run: the packaged)
         real = None
         if args.frames is not None:
             real = [yuyv.copy() for _, yuyv in iter_frames(args.frames, load_labels(args.frames))]

@@ -686,7 +686,7 @@ def surround(index: np.ndarray, row: np.ndarray, colour: int, bar_side: int = 0)
     width, height = x1 - x0 + 1, base - top + 1
     y0, y1 = max(top - height // 2, 0), min(base + height // 2, h - 1)
     c0, c1 = max(x0 - 3 * width, 0), min(x1 + 3 * width, w - 1)
-    half = max(width, 2)  # (as _colour_near's rows about the top)
+    half = _near_rows(width)  # the rows _bar_side looked through about the top
     bar_c0, bar_c1 = (c0, x0 - 1) if bar_side < 0 else (x1 + 1, c1)
     held, total = 0, 0
     for y in range(y0, y1 + 1):
@@ -1690,11 +1690,18 @@ def _bar_side(
     return side
 
 
+@numba.njit(cache=True)
+def _near_rows(thickness: float) -> int:
+    """How many rows to either side of a crossbar's line ``_colour_near`` looks through: its
+    ``thickness``, at least 2."""
+    return max(int(thickness), 2)
+
+
 @numba.njit(cache=True, boundscheck=False)
 def _colour_near(index: np.ndarray, mask: int, x: int, y: int, thickness: float) -> int:
     """1 where column ``x`` has colour ``mask`` within ``thickness`` rows (at least 2) of
     ``y``, else 0."""
-    half = max(int(thickness), 2)
+    half = _near_rows(thickness)
     for yy in range(max(y - half, 0), min(y + half + 1, index.shape[0])):
         if index[yy, x] & mask:
             return 1

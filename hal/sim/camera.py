@@ -38,6 +38,9 @@ crowd         1 for a competition's clutter (``hal.sim.scene.crowd_objects``): `
               field's goal behind the yellow one; 2 for those and a
               handler crouching in front of the yellow goal's left post
               (``hal.sim.scene.handler_objects``)
+boards        1 for white advertising boards behind each goal, beyond   ``0``
+              the carpet (``hal.sim.scene.board_objects``): a post's
+              lower part is seen against them
 tint          a module whose own white balance is off: ``teal`` (the     ``none``
               cast of real NAO V3 frames of a hall), ``none``, or
               ``R,G,B`` gains (``hal.sim.sensor.TINTS``)
@@ -83,7 +86,7 @@ from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_set
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
-from hal.sim.scene import HALLS, crowd_objects, hall_albedo, handler_objects
+from hal.sim.scene import HALLS, board_objects, crowd_objects, hall_albedo, handler_objects
 from hal.sim.sensor import (
     SENSORS,
     SIM_CONTROLS,
@@ -147,6 +150,7 @@ URI_PARAMETERS = {
     "sensor": "one of " + ", ".join(SENSORS),
     "hall": "one of " + ", ".join(HALLS),
     "crowd": "0, 1 or 2",
+    "boards": "0 or 1",
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
     "realtime": "0 or 1",
     "width": f"{_either(FRAME_SIZES)} (with height={_either(FRAME_SIZES.values())})",
@@ -512,6 +516,11 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
             crowd += tuple(handler_objects(scenario.scene.spl))
         scenario = replace(
             scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + crowd)
+        )
+    if _parse("boards", int, 0, lambda v: v in (0, 1)):
+        boards = tuple(board_objects(scenario.scene.spl))
+        scenario = replace(
+            scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + boards)
         )
     sensor = _parse("sensor", str, scenario.sensor, lambda v: v in SENSORS)
     width = _parse("width", int, 640, lambda v: v in FRAME_SIZES)

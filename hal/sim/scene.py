@@ -70,6 +70,7 @@ class Material(enum.IntEnum):
     SHIRT = 30
     SKIN = 31
     CABLE_RED = 32
+    BOARD = 33
 
 
 #: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
@@ -112,6 +113,8 @@ ALBEDO[Material.JEANS] = (0.05, 0.08, 0.16)
 ALBEDO[Material.SHIRT] = (0.035, 0.035, 0.04)
 ALBEDO[Material.SKIN] = (0.55, 0.30, 0.20)
 ALBEDO[Material.CABLE_RED] = (0.42, 0.04, 0.04)
+# Advertising boards around a competition's field (``board_objects``): white printed panels.
+ALBEDO[Material.BOARD] = (0.78, 0.78, 0.76)
 
 #: Materials that lie on the ground plane, and the ball's tee: they receive the ball's shadow.
 #: Halls ``sim://spl?hall=NAME`` shows: materials whose reflectance differs from ``ALBEDO``.
@@ -662,6 +665,20 @@ def crowd_objects(spl: SplField) -> list[SceneObject]:
         )
     )
     return objects
+
+
+def board_objects(spl: SplField) -> list[SceneObject]:
+    """White advertising boards (``sim://spl?boards=1``) standing on the floor just beyond the
+    carpet behind each goal, half a metre tall and wider than the goal, as real frames of
+    RoboCup 2009 show them: seen from the field, a post's lower part stands before their
+    white, with which a thin post shares its chroma (two pixels share it, the lens blurs
+    it)."""
+    cx, _ = spl.carpet_half_extent
+    half, height, thick = 1.5, 0.5, 0.02
+    return [
+        Box((x, -half, 0.0), (x + thick, half, height), Material.BOARD, name="board")
+        for x in (cx + 0.05, -cx - 0.05 - thick)
+    ]
 
 
 def handler_objects(spl: SplField) -> list[SceneObject]:

@@ -180,6 +180,25 @@ def test_the_crowd_at_qvga_hides_few_goals():
     assert figures["ball_detection_rate"] >= 0.9, figures
 
 
+def test_the_boards_stand_behind_the_goal_and_a_posts_lower_part_before_them():
+    """``boards=1``: white boards beyond the carpet behind each goal, as real frames of
+    RoboCup 2009 showed them; seen from the field, the yellow posts' lower part stands before
+    them, and the boards' white lies beside it."""
+    uri = "sim://spl?scenario=walk-to-ball&seed=1&width=320&height=240&boards=1"
+    with hal.open_camera(uri) as camera:
+        frame = camera.capture()
+    material = frame.truth.material
+    boards = material == Material.BOARD
+    assert boards.sum() > 2000
+    rows = np.flatnonzero(boards.any(axis=1))
+    posts = np.flatnonzero((material[rows] == Material.YELLOW_GOAL).any(axis=0))
+    edges = np.setdiff1d(np.r_[posts - 1, posts + 1], posts)  # the columns beside them
+    assert posts.size >= 8 and edges.size >= 4
+    assert (material[rows][:, edges] == Material.BOARD).mean() > 0.5
+    with pytest.raises(hal.CameraUriError, match="boards="):
+        hal.open_camera("sim://spl?boards=2")
+
+
 def test_a_handler_before_a_post_hides_its_foot_and_the_post_stays_a_post():
     """``crowd=2``: a handler crouching in front of the yellow goal's left post, as people sat
     and knelt at the goals of RoboCup 2009's real frames, hides the post's lower half, so its

@@ -46,7 +46,14 @@ a place. So here, per goal colour:
      frames of RoboCup 2009): its carpet is read beside its lowest ``base_rows`` rows instead,
      the lesser share of strips as wide as it on either side (``_carpet_beside``; none where a
      side edge cuts it too), and with the camera's pose it is placed by its top, or nowhere
-     where the image's top edge cuts it too (``foot_below``);
+     where the image's top edge cuts it too (``foot_below``). Any other post without the
+     carpet below it may have a faded lower part (``faded_foot``: a thin post before the
+     white boards behind a goal, on real frames of RoboCup 2009): where only pixels of no
+     class and of its colour, that colour in ``faded_min_colour`` of their rows, lie between
+     its columns' ends and the carpet, within ``faded_reach`` times its height, and that
+     foot lies ``behind_min_sink`` below the carpet's far edge, its base is that foot
+     (``faded``: how many rows of it faded; its colour measures are its coloured part's; not
+     asked of a piece ``join_occluded`` may join, which its shape alone does not make a post);
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
      above a line below is not one post); a row's run of the colour through its columns counts
      as far as it goes on beside them, up to its width (a post a rolled camera slants past its
@@ -227,15 +234,17 @@ def longest_runs(
 
 #: Columns of ``measure_groups``'s rows; ``_FOOT`` is measured only on the candidates
 #: ``stands_behind`` looks at, ``_SURROUND`` on those and on the accepted (``find_candidates``),
-#: -1 on the others; ``_BELOW`` is 1 where the foot lies below the image (``_carpet_beside``).
-_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND, _BELOW = range(11)
-_ROW = _BELOW + 1
+#: -1 on the others; ``_BELOW`` is 1 where the foot lies below the image (``_carpet_beside``);
+#: ``_FADED`` the rows of a post's faded lower part (``faded_foot``) its base took in, else 0.
+_X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND, _BELOW, _FADED = range(12)
+_ROW = _FADED + 1
 
 
 @numba.njit(cache=True, boundscheck=False)
 def measure_groups(
     index: np.ndarray,
     colour: int,
+    field: int,
     base_colours: int,
     boundary: np.ndarray,
     tops: np.ndarray,
@@ -258,12 +267,13 @@ def measure_groups(
     width), and the share of the colour in strips as wide as the group beside it. Those three
     colour measures are NaN on a group the shape rules (``_shape_rule``, with ``limits`` in
     ``_LIMITS``' order) reject, unless ``join_occluded`` may join it into a post
-    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). Rows into ``out``;
-    returns how many."""
+    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). A group without
+    the carpet below it whose faded lower part (``faded_foot``) reaches the carpet, ``field``,
+    takes that part into its base. Rows into ``out``; returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
-    ends = np.empty(w, dtype=np.int64)  # a group's column ends, sorted for their median
+    ends = np.empty(2 * w, dtype=np.int64)  # a group's column ends, sorted for their median
     n = 0
     x = 0
     while x < w and n < out.shape[0]:
@@ -289,7 +299,7 @@ def measure_groups(
             edge = min(edge, boundary[c])
         out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
         out[n, _EDGE], out[n, _FOOT], out[n, _SURROUND] = edge, -1.0, -1.0
-        out[n, _BELOW] = 0.0
+        out[n, _BELOW], out[n, _FADED] = 0.0, 0.0
         height = base - top + 1
         # The shape rules decide most groups (on real frames of RoboCup 2009 five in six: a
         # goal colour scattered over the stands through a teal cast, in patches a pixel or two
@@ -382,17 +392,100 @@ def measure_groups(
                     held += 1
             fill = min(fill, held / (b - a))
         carpet = on_carpet / width
-        # A post close by, its lower end within base_rows of the image's bottom edge and no
-        # carpet found below it (the rows looked at run out of the image, whose last rows a
-        # lens darkens): its foot is below the image, and the carpet it stands on shows beside
-        # its lower end (on real frames of RoboCup 2009 a robot at its own goal's post).
-        if base + base_rows >= h - 1 and carpet < limits[5]:
-            carpet = _carpet_beside(index, base_colours, x0, x1, base, min(base_rows, height))
-            out[n, _BELOW] = 1.0
-        out[n, _CARPET], out[n, _FILL] = carpet, fill
+        # (read over the part of its colour, as the fill: the faded part has little of it)
         out[n, _SIDE] = side_colour(index, colour, x0, x1, top, base)
+        if base + base_rows >= h - 1:
+            # A post close by, its lower end within base_rows of the image's bottom edge and
+            # no carpet found below it (the rows looked at run out of the image, whose last
+            # rows a lens darkens): its foot is below the image, and the carpet it stands on
+            # shows beside its lower end (on real frames of RoboCup 2009 a robot at its own
+            # goal's post).
+            if carpet < limits[5]:
+                carpet = _carpet_beside(index, base_colours, x0, x1, base, min(base_rows, height))
+                out[n, _BELOW] = 1.0
+        elif shape < 0 and carpet < limits[5] and limits[20] > 0:
+            # (a post by its own shape: not a piece join_occluded may join, whose faded edge
+            # would make the joined post's foot)
+            foot, reached, patches = faded_foot(
+                index,
+                colour,
+                field,
+                base_colours,
+                x0,
+                x1,
+                bottoms,
+                limits[20] * height,
+                base_rows,
+                ends,
+            )
+            # Its foot must lie clearly below the carpet's far edge, as behind something
+            # (behind_min_sink): just below the boards the carpet begins at that edge.
+            sunk = foot - edge >= limits[11]
+            if reached >= limits[5] and patches >= limits[21] and sunk and foot > base:
+                out[n, _BASE], out[n, _FADED] = foot, foot - base
+                carpet = reached
+        out[n, _CARPET], out[n, _FILL] = carpet, fill
         n += 1
     return n
+
+
+@numba.njit(cache=True, boundscheck=False)
+def faded_foot(
+    index: np.ndarray,
+    colour: int,
+    field: int,
+    base_colours: int,
+    x0: int,
+    x1: int,
+    bottoms: np.ndarray,
+    reach: float,
+    base_rows: int,
+    buffer: np.ndarray,
+) -> tuple[int, float, float]:
+    """Where a group's faded lower part meets the carpet: a thin post's lower part seen
+    before something bright (the white boards behind a goal) shares its chroma with them
+    (two pixels share it, the lens blurs it), and through a teal cast the post's own colour,
+    barely one, fades to no class there, but stays darker than the boards. Below each
+    column's end (``bottoms``), within ``reach`` rows, only pixels of no class and of the
+    colour, to the ``field`` colour, or to a line (``base_colours``) with the field within
+    ``base_rows`` below its first row (a post stands on the goal line).
+
+    Returns the foot (the median of the rows just above where the columns reached the carpet,
+    but no more than ``base_rows`` below the colour's last patch: past it, pixels of no class
+    are the dark carpet at the post's foot, or the shadow of something before it; -1 where no
+    column reached the carpet), the share of the columns that reached it, and the share of
+    rows of the faded part (below the lowest column's end, to where the carpet begins) in
+    which the colour shows in some column: a faded post keeps patches of its colour, the dark
+    back of a person before a post (no class either) has none. ``buffer`` is scratch of at
+    least ``2 * (x1 - x0 + 1)``."""
+    h = index.shape[0]
+    n, lowest = 0, 0
+    for c in range(x0, x1 + 1):
+        lowest = max(lowest, bottoms[c])
+        end = min(bottoms[c] + 1 + int(reach), h)
+        for y in range(bottoms[c] + 1, end):
+            v = index[y, c]
+            if v & base_colours:
+                z = y  # through a line to the carpet below it
+                while z < min(y + base_rows, h - 1) and not index[z, c] & field:
+                    z += 1
+                if index[z, c] & field:
+                    buffer[n] = y - 1
+                    n += 1
+                break
+            if v != 0 and not (v & colour):
+                break
+    if n == 0:
+        return -1, 0.0, 0.0
+    foot = _median_floor(buffer, 0, n, buffer[n:])
+    held, last = 0, lowest  # rows with the colour, and the last of them
+    for y in range(lowest + 1, foot + 1):
+        for c in range(x0, x1 + 1):
+            if index[y, c] & colour:
+                held += 1
+                last = y
+                break
+    return min(foot, last + base_rows), n / (x1 - x0 + 1), held / max(foot - lowest, 1)
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -811,6 +904,8 @@ _LIMITS = (
     "max_width_ratio",
     "min_crossbar",
     "max_lone_surround",
+    "faded_reach",
+    "faded_min_colour",
 )
 
 
@@ -874,6 +969,7 @@ def find_candidates(
         n = measure_groups(
             index,
             colours[c],
+            field,
             base_colours,
             boundary,
             tops,
@@ -1042,6 +1138,9 @@ class PostCandidate:
     #: end, and with the camera's pose it is placed by its top (not at all where the image's
     #: top edge cuts it too).
     foot_below: bool = False
+    #: Rows of its faded lower part (``faded_foot``) that ``base`` takes in: its colour ends
+    #: that many rows above its base (0: none).
+    faded: int = 0
 
     @property
     def width(self) -> int:
@@ -1097,7 +1196,7 @@ class PostCandidates(LazySequence[PostCandidate]):
     def _make(self, i: int) -> PostCandidate:
         c = self._c
         # Python floats first: numpy scalars cost ten times as much each
-        x0, x1, top, base, edge, carpet, fill, side, foot, surround, below = self._rows[
+        x0, x1, top, base, edge, carpet, fill, side, foot, surround, below, faded = self._rows[
             c, i
         ].tolist()
         x0, x1, top, base = int(x0), int(x1), int(top), int(base)
@@ -1128,6 +1227,7 @@ class PostCandidates(LazySequence[PostCandidate]):
             int(foot) if foot >= 0 else None,
             round(surround, 3) if surround >= 0 else None,
             below > 0,
+            int(faded),
         )
 
 
@@ -1367,6 +1467,8 @@ class GoalDetector:
                 r.max_width_ratio,
                 r.min_crossbar,
                 r.max_lone_surround,
+                r.faded_reach,
+                r.faded_min_colour,
             )
             self._limits_of = r
         return self._limit_values

@@ -2,15 +2,21 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import numpy as np
 import pytest
 
 import hal
 from tests.vision.serving import blind_start, calibrate_on_a_frozen_frame
+from tests.vision.test_detection import MASK
+from tests.vision.test_goals import before_the_boards
 from vision.config import default_config, load_config
 from vision.evaluation.evaluate import evaluate
+from vision.goals import PostCandidate
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
-from vision.serve.auto_calibration import propose_all
+from vision.serve.auto_calibration import _post_class, propose_all
 from vision.serve.server_requests import Malformed, parse_request
 
 ROLES = ("orange", "green", "white", "yellow", "sky_blue")
@@ -65,3 +71,20 @@ def test_the_request_is_one_of_the_protocol():
     assert parse_request('{"type": "auto", "what": "all"}')["what"] == "all"
     with pytest.raises(Malformed, match="field, white, ball or all"):
         parse_request('{"type": "auto", "what": "goal"}')
+
+
+def test_a_posts_class_is_set_from_its_coloured_part_not_its_faded_foot():
+    """A post whose lower part faded before the boards (``PostCandidate.faded``) keeps a few
+    patches of the class there, of a greyer colour: the class is set from the part above."""
+    index = before_the_boards()
+    hsv = np.zeros((*index.shape, 3), dtype=np.int16)  # (as frame_yuv_hsv gives it)
+    hsv[...] = (50, 200, 160)  # the post's colour above, and the patches below greyer
+    hsv[31:50] = (100, 60, 90)
+    post = PostCandidate(
+        "yellow", 40, 45, 5, 49, 35.0, 9.0, False, 7.5, 1.0, 1.0, None, True, faded=19
+    )
+    colour = default_config().colour("yellow")
+    proposed = _post_class(colour, hsv, index, MASK["yellow"], post, 1.0)
+    assert proposed is not None and proposed.hue[0] <= 50 <= proposed.hue[1] < 100
+    unfaded = _post_class(colour, hsv, index, MASK["yellow"], replace(post, faded=0), 1.0)
+    assert unfaded is not None and unfaded.hue[1] >= 100  # (what it took in without it)

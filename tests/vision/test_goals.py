@@ -651,6 +651,68 @@ def test_with_the_pose_a_post_behind_something_is_placed_by_its_top(pipeline):
     assert found[0.27].ground_m[0] > 10.0
 
 
+def before_the_boards(carpet_from: int = 50) -> np.ndarray:
+    """The carpet's far edge at row 40 and white boards beyond it (rows 25-39); a yellow post
+    in columns 40-45 whose colour ends at row 30 before the boards, below which its faded
+    part holds no class with patches of yellow (rows 34-35, 40-41, 46-47) down to the carpet
+    at ``carpet_from``: as real frames of RoboCup 2009 show a thin post before the boards."""
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[:40] = 0
+    image[25:40] = WHITE
+    image[5:31, 40:46] = YELLOW
+    image[31:carpet_from, 40:46] = 0
+    for row in range(34, carpet_from - 1, 6):
+        image[row : row + 2, 40:46] = YELLOW
+    return image
+
+
+def test_a_posts_faded_lower_part_before_the_boards_reaches_the_carpet(pipeline):
+    """Field B of RoboCup 2009: a thin yellow post before the white boards shares its chroma
+    with them and fades to no class, darker than the boards, from where they begin to its
+    foot on the carpet; its base is that foot, and the colour measures are its coloured
+    part's."""
+    d, (post,) = candidates(pipeline, before_the_boards(), "yellow")
+    assert post.accepted and (post.top, post.base, post.faded) == (5, 49, 19)
+    assert post.sink == 9 and post.carpet == 1.0 and post.colour_fill == 1.0
+    assert [g.colour for g in d.goals] == ["yellow"]
+    assert d.goals[0].posts[0].base == (42.5, 49.0)
+    # standing on the goal line, its foot is where the line begins
+    image = before_the_boards()
+    image[46:50, 40:46] = WHITE
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and (post.base, post.faded) == (45, 15)
+    # Below its last patch of colour, the dark carpet at its foot no class holds, or the
+    # shadow of a robot before it (the simulator's walk-to-ball, crowd=1 and boards=1 at
+    # 320x240 through tint=teal: feet 7-9 px below the true ones): the foot is base_rows
+    # below that last patch at most.
+    image = before_the_boards(carpet_from=56)
+    image[48:56, 40:46] = 0  # the last patch at rows 46-47...
+    image[37:39, 40:46] = YELLOW  # (...and one more above, for faded_min_colour)
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and (post.base, post.faded) == (51, 21)
+
+
+def test_a_faded_part_is_no_foot_at_the_carpets_far_edge_crossed_or_without_its_colour(
+    pipeline,
+):
+    # Its foot at the carpet's far edge (the carpet begins right below the boards: the
+    # neighbouring field's goal behind them), no more than behind something.
+    _, (post,) = candidates(pipeline, before_the_boards(carpet_from=42), "yellow")
+    assert post.rejected_by == "min_carpet" and post.faded == 0 and post.base == 30
+    # Crossed by something of another class (the boards' white), or without patches of its
+    # colour (what a person's dark back before a post is: behind_a_person), its foot is not
+    # seen: it is at most a post behind something (stands_behind), its base where its
+    # colour ends.
+    for change in ("crossed by white", "crossed by a robot's blue", "no patches"):
+        image = before_the_boards(carpet_from=60)
+        if change == "no patches":
+            image[31:60, 40:46] = 0
+        else:  # (white with no carpet after it: not the goal line)
+            image[48:50, 40:46] = WHITE if change == "crossed by white" else SKY
+        _, (post,) = candidates(pipeline, image, "yellow")
+        assert post.behind and post.faded == 0 and post.base == 30, change
+
+
 def test_a_post_alone_in_its_colour_scattered_about_makes_no_goal(pipeline):
     """Real frames of RoboCup 2009: a robot's blue parts or a leg in jeans, seen sky-blue
     through a teal cast among the specks the stands scatter, pass every post rule; alone,

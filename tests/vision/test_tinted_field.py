@@ -199,6 +199,34 @@ def test_the_boards_stand_behind_the_goal_and_a_posts_lower_part_before_them():
         hal.open_camera("sim://spl?boards=2")
 
 
+def test_posts_before_the_boards_behind_the_crowd_stand_on_their_feet_at_qvga(tinted_calibration):
+    """``boards=1`` with the crowd, at 320x240 through the cast, as field B of RoboCup 2009
+    showed it: the right post's lower part, seen before the white boards and partly behind a
+    red robot, fades to no class with patches of yellow, and its columns end in the air;
+    ``vision.goals.faded_foot`` finds its foot on the carpet below. In walk-to-ball's first 60
+    frames, goals seen without the pose 19 -> 24; with the pose 46 as before, once that foot
+    was bounded to ``base_rows`` below the last patch (read on into the dark carpet it was
+    7-9 px too low in two frames, which then paired no more: 44)."""
+    _, calibrated = tinted_calibration
+    uri = "sim://spl?scenario=walk-to-ball&seed=1&width=320&height=240&boards=1" + TINT + CROWD
+    pipeline = Pipeline(calibrated, track=False)
+    seen, faded, ev = {True: 0, False: 0}, 0, {}
+    with hal.open_camera(uri) as camera:
+        camera.apply(calibrated.camera)
+        for _ in range(60):
+            frame = camera.capture()
+            for pose in (True, False):
+                ev.setdefault(pose, Evaluation(frame.truth.scenario))
+                before = ev[pose].goal_seen
+                detections = pipeline.process(frame.yuyv, frame.truth.camera_pose if pose else None)
+                score_frame(ev[pose], frame, detections, pipeline.profile.index_width)
+                seen[pose] += ev[pose].goal_seen - before
+                faded += pose and any(c.accepted and c.faded for c in detections.post_candidates)
+    assert faded >= 10, faded
+    assert seen[True] >= 46 and seen[False] >= 23, seen
+    assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())
+
+
 def test_a_handler_before_a_post_hides_its_foot_and_the_post_stays_a_post():
     """``crowd=2``: a handler crouching in front of the yellow goal's left post, as people sat
     and knelt at the goals of RoboCup 2009's real frames, hides the post's lower half, so its

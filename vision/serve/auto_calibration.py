@@ -97,7 +97,8 @@ def _search_pipeline(config: Config, profile: Profile, wide: dict[str, ColourCla
 
 
 def _best_post(found: Detections, colour: str) -> PostCandidate | None:
-    """The tallest accepted post of ``colour`` that belongs to a goal found and is tall and
+    """The tallest accepted post of ``colour`` (in its colour: ``PostCandidate.faded`` left
+    out) that belongs to a goal found and is tall and
     thin in view (``MIN_ELONGATION``, even where the image's top edge cuts it): a post alone,
     or a wide thing the top edge cuts (a leg, a wall's edge through the wide class), is not
     trusted to set a class."""
@@ -108,7 +109,7 @@ def _best_post(found: Detections, colour: str) -> PostCandidate | None:
     ]
     bases = [post.base[0] for goal in found.goals if goal.colour == colour for post in goal.posts]
     in_goal = [p for p in posts if any(p.x0 - 1 <= x <= p.x1 + 1 for x in bases)]
-    return max(in_goal, key=lambda p: p.base - p.top, default=None)
+    return max(in_goal, key=lambda p: p.base - p.faded - p.top, default=None)
 
 
 def _post_class(
@@ -121,10 +122,12 @@ def _post_class(
 ) -> ColourClass | None:
     """``colour`` from the pixels of the post's inner part (``POST_INSET`` of its width and
     height off each side) that the wide class held: what made it a post, not what is behind
-    its edges. None when too few are left to set a class from."""
+    its edges, nor its faded lower part (``PostCandidate.faded``). None when too few are left
+    to set a class from."""
+    end = post.base - post.faded  # where its colour ends
     dx = int((post.x1 - post.x0 + 1) * POST_INSET)
-    dy = int((post.base - post.top + 1) * POST_INSET / 2)
-    rows = np.arange(post.top + dy, post.base - dy + 1)
+    dy = int((end - post.top + 1) * POST_INSET / 2)
+    rows = np.arange(post.top + dy, end - dy + 1)
     cols = np.arange(post.x0 + dx, post.x1 - dx + 1)
     held = (index[np.ix_(rows, cols)] & bit) != 0
     if held.sum() < MIN_POST_PIXELS:

@@ -66,7 +66,7 @@ class GoalRules:
     min_sink: float = 1.0
     base_blur: float = 2.0
     hidden_foot_margin: float = 4.0
-    behind_min_elongation: float = 4.0
+    behind_min_elongation: float = 3.5
     behind_reach: float = 1.5
     behind_min_sink: float = 4.0
     behind_edge_reach: float = 1.0

@@ -546,6 +546,18 @@ def test_a_post_behind_a_person_in_front_of_it_is_a_post(pipeline):
     assert [g.colour for g in d.goals] == ["yellow"]
 
 
+def test_a_near_post_behind_something_shows_less_than_four_times_its_width(pipeline):
+    """Field B of RoboCup 2009: near sky-blue posts behind a person or a robot showed 3.7-3.9
+    times their width above them (``behind_min_elongation``)."""
+    image = behind_a_person()
+    image[5:36, 40:48] = YELLOW  # 31 rows of it in view, 8 px wide: 3.9
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and post.behind and post.elongation == 3.88
+    image[5:36, 40:50] = YELLOW  # 10 px wide: 3.1, a patch rather than a post
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.rejected_by == "min_carpet" and not post.behind
+
+
 def test_a_post_behind_something_stands_apart_from_its_colour(pipeline):
     """The stands seen through a teal cast scatter the sky-blue class about: a patch of it
     above a person in jeans is shaped like a post, but its colour goes on around it."""

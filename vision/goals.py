@@ -52,8 +52,9 @@ a place. So here, per goal colour:
      class and of its colour, that colour in ``faded_min_colour`` of their rows, lie between
      its columns' ends and the carpet, within ``faded_reach`` times its height, and that
      foot lies ``behind_min_sink`` below the carpet's far edge, its base is that foot
-     (``faded``: how many rows of it faded; its colour measures are its coloured part's; not
-     asked of a piece ``join_occluded`` may join, which its shape alone does not make a post);
+     (``faded``: how many rows of it faded; its colour measures are its coloured part's).
+     This is read after ``join_occluded`` (``take_faded_feet``): the pieces of a post split by
+     something in front are one post by then, and a piece's faded edge is not its foot;
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
      above a line below is not one post); a row's run of the colour through its columns counts
      as far as it goes on beside them, up to its width (a post a rolled camera slants past its
@@ -244,7 +245,6 @@ _ROW = _FADED + 1
 def measure_groups(
     index: np.ndarray,
     colour: int,
-    field: int,
     base_colours: int,
     boundary: np.ndarray,
     tops: np.ndarray,
@@ -267,13 +267,12 @@ def measure_groups(
     width), and the share of the colour in strips as wide as the group beside it. Those three
     colour measures are NaN on a group the shape rules (``_shape_rule``, with ``limits`` in
     ``_LIMITS``' order) reject, unless ``join_occluded`` may join it into a post
-    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). A group without
-    the carpet below it whose faded lower part (``faded_foot``) reaches the carpet, ``field``,
-    takes that part into its base. Rows into ``out``; returns how many."""
+    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). Rows into ``out``;
+    returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
-    ends = np.empty(2 * w, dtype=np.int64)  # a group's column ends, sorted for their median
+    ends = np.empty(w, dtype=np.int64)  # a group's column ends, sorted for their median
     n = 0
     x = 0
     while x < w and n < out.shape[0]:
@@ -392,41 +391,60 @@ def measure_groups(
                     held += 1
             fill = min(fill, held / (b - a))
         carpet = on_carpet / width
-        # (read over the part of its colour, as the fill: the faded part has little of it)
-        out[n, _SIDE] = side_colour(index, colour, x0, x1, top, base)
-        if base + base_rows >= h - 1:
-            # A post close by, its lower end within base_rows of the image's bottom edge and
-            # no carpet found below it (the rows looked at run out of the image, whose last
-            # rows a lens darkens): its foot is below the image, and the carpet it stands on
-            # shows beside its lower end (on real frames of RoboCup 2009 a robot at its own
-            # goal's post).
-            if carpet < limits[5]:
-                carpet = _carpet_beside(index, base_colours, x0, x1, base, min(base_rows, height))
-                out[n, _BELOW] = 1.0
-        elif shape < 0 and carpet < limits[5] and limits[20] > 0:
-            # (a post by its own shape: not a piece join_occluded may join, whose faded edge
-            # would make the joined post's foot)
-            foot, reached, patches = faded_foot(
-                index,
-                colour,
-                field,
-                base_colours,
-                x0,
-                x1,
-                bottoms,
-                limits[20] * height,
-                base_rows,
-                ends,
-            )
-            # Its foot must lie clearly below the carpet's far edge, as behind something
-            # (behind_min_sink): just below the boards the carpet begins at that edge.
-            sunk = foot - edge >= limits[11]
-            if reached >= limits[5] and patches >= limits[21] and sunk and foot > base:
-                out[n, _BASE], out[n, _FADED] = foot, foot - base
-                carpet = reached
+        # A post close by, its lower end within base_rows of the image's bottom edge and no
+        # carpet found below it (the rows looked at run out of the image, whose last rows a
+        # lens darkens): its foot is below the image, and the carpet it stands on shows beside
+        # its lower end (on real frames of RoboCup 2009 a robot at its own goal's post).
+        if base + base_rows >= h - 1 and carpet < limits[5]:
+            carpet = _carpet_beside(index, base_colours, x0, x1, base, min(base_rows, height))
+            out[n, _BELOW] = 1.0
         out[n, _CARPET], out[n, _FILL] = carpet, fill
+        out[n, _SIDE] = side_colour(index, colour, x0, x1, top, base)
         n += 1
     return n
+
+
+@numba.njit(cache=True, boundscheck=False)
+def take_faded_feet(
+    index: np.ndarray,
+    rows: np.ndarray,
+    colour: int,
+    field: int,
+    base_colours: int,
+    bottoms: np.ndarray,
+    base_rows: int,
+    limits: np.ndarray,
+    buffer: np.ndarray,
+) -> None:
+    """The posts among ``rows`` (``join_occluded``'s: a post split by something in front is
+    one by now) that the shape rules pass, found no carpet below them and do not reach the
+    image's bottom edge, take the foot of their faded lower part (``faded_foot``) where most
+    of their columns reach the carpet so, the colour shows in ``faded_min_colour`` of its rows
+    and it lies ``behind_min_sink`` below the carpet's far edge (below the boards the carpet
+    begins right at that edge): ``_BASE`` becomes that foot, ``_FADED`` the rows it added,
+    ``_CARPET`` the share of columns that reached it. Their colour measures stay those of
+    their coloured part. ``limits`` in ``_LIMITS``' order; ``buffer`` scratch of ``2 * w``."""
+    h = index.shape[0]
+    if limits[20] <= 0:
+        return
+    for k in range(rows.shape[0]):
+        row = rows[k]
+        top, base, edge = row[_TOP], row[_BASE], row[_EDGE]
+        x0, x1 = int(row[_X0]), int(row[_X1])
+        if not row[_CARPET] < limits[5] or row[_BELOW] > 0 or base + base_rows >= h - 1:
+            continue
+        shape = _shape_rule(
+            top, base, edge, x1 - x0 + 1, limits[0], limits[1], limits[2], limits[3], limits[4]
+        )
+        if shape >= 0:
+            continue
+        reach = limits[20] * (base - top + 1)
+        foot, reached, patches = faded_foot(
+            index, colour, field, base_colours, x0, x1, bottoms, reach, base_rows, buffer
+        )
+        sunk = foot - edge >= limits[11]
+        if reached >= limits[5] and patches >= limits[21] and sunk and foot > base:
+            row[_BASE], row[_FADED], row[_CARPET] = foot, foot - base, reached
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -942,7 +960,8 @@ def find_candidates(
 ) -> None:
     """Steps 1-4 of the module's text for each goal colour in one call (called once a frame;
     each call from Python costs as much as the work on a colour with few pixels):
-    ``longest_runs``, ``measure_groups``, ``join_occluded``, ``judge_groups``, then
+    ``longest_runs``, ``measure_groups``, ``join_occluded``, ``take_faded_feet``,
+    ``judge_groups``, then
     ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
     ``behind[c]`` says which were), ``surround`` on the others accepted, and with the camera's
     pose ``_place_posts`` (the width rule, and where each post stands) on those that may be
@@ -963,13 +982,13 @@ def find_candidates(
     w = index.shape[1]
     tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
+    feet = np.empty(2 * w, dtype=np.int64)  # (for take_faded_feet)
     from_top = np.empty(MAX_GROUPS, dtype=np.bool_)
     for c in range(colours.size):
         longest_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
         n = measure_groups(
             index,
             colours[c],
-            field,
             base_colours,
             boundary,
             tops,
@@ -989,6 +1008,9 @@ def find_candidates(
                 row[_SIDE] = side_colour(
                     index, colours[c], int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
                 )
+        take_faded_feet(
+            index, rows[c, :m], colours[c], field, base_colours, bottoms, base_rows, limits, feet
+        )
         judge_groups(
             rows[c, :m],
             joined[c, :m],

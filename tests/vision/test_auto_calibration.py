@@ -13,10 +13,10 @@ from tests.vision.test_detection import MASK
 from tests.vision.test_goals import before_the_boards
 from vision.config import default_config, load_config
 from vision.evaluation.evaluate import evaluate
-from vision.goals import PostCandidate
-from vision.pipeline import Pipeline
+from vision.goals import Goal, GoalPost, PostCandidate
+from vision.pipeline import Detections, Pipeline
 from vision.profile import load_profile
-from vision.serve.auto_calibration import _post_class, propose_all
+from vision.serve.auto_calibration import _best_post, _post_class, propose_all
 from vision.serve.server_requests import Malformed, parse_request
 
 ROLES = ("orange", "green", "white", "yellow", "sky_blue")
@@ -88,3 +88,25 @@ def test_a_posts_class_is_set_from_its_coloured_part_not_its_faded_foot():
     assert proposed is not None and proposed.hue[0] <= 50 <= proposed.hue[1] < 100
     unfaded = _post_class(colour, hsv, index, MASK["yellow"], replace(post, faded=0), 1.0)
     assert unfaded is not None and unfaded.hue[1] >= 100  # (what it took in without it)
+
+
+def test_of_a_goals_post_split_in_two_the_half_whose_colour_reaches_its_foot_sets_the_class():
+    """Field B of RoboCup 2009: a post before a dark curtain above and the boards below
+    grouped into two halves side by side; the goal took the taller, whose lower part faded
+    before the boards, and its class saw 11.5 % of the field's goals, the other's 40.4 %."""
+
+    def post(x0, x1, top, base, faded=0):
+        return PostCandidate(
+            "yellow", x0, x1, top, base, 1.0, 1.0, False, 20.0, 1.0, 1.0, None, True, faded=faded
+        )
+
+    faded, whole, apart = (
+        post(160, 163, 76, 180, faded=22),
+        post(164, 167, 102, 179),
+        post(200, 203, 10, 150),
+    )
+    goal = Goal("yellow", (GoalPost("yellow", (161.5, 180.0), 300),), (161.5, 180.0))
+    found = Detections(ball=None, goals=(goal,), post_candidates=[faded, whole, apart])
+    assert _best_post(found, "yellow") is whole  # (not the one apart from the goal's post)
+    found = Detections(ball=None, goals=(goal,), post_candidates=[faded, apart])
+    assert _best_post(found, "yellow") is faded  # where it is all there is

@@ -204,9 +204,9 @@ def test_posts_before_the_boards_behind_the_crowd_stand_on_their_feet_at_qvga(ti
     showed it: the right post's lower part, seen before the white boards and partly behind a
     red robot, fades to no class with patches of yellow, and its columns end in the air;
     ``vision.goals.faded_foot`` finds its foot on the carpet below. In walk-to-ball's first 60
-    frames, goals seen without the pose 19 -> 24; with the pose 46 as before, once that foot
+    frames, goals seen without the pose 19 -> 24; with the pose 54 either way, once that foot
     was bounded to ``base_rows`` below the last patch (read on into the dark carpet it was
-    7-9 px too low in two frames, which then paired no more: 44)."""
+    7-9 px too low, and those posts paired no more)."""
     _, calibrated = tinted_calibration
     uri = "sim://spl?scenario=walk-to-ball&seed=1&width=320&height=240&boards=1" + TINT + CROWD
     pipeline = Pipeline(calibrated, track=False)
@@ -222,8 +222,8 @@ def test_posts_before_the_boards_behind_the_crowd_stand_on_their_feet_at_qvga(ti
                 score_frame(ev[pose], frame, detections, pipeline.profile.index_width)
                 seen[pose] += ev[pose].goal_seen - before
                 faded += pose and any(c.accepted and c.faded for c in detections.post_candidates)
-    assert faded >= 10, faded
-    assert seen[True] >= 46 and seen[False] >= 23, seen
+    assert faded >= 4, faded
+    assert seen[True] >= 53 and seen[False] >= 23, seen
     assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())
 
 

@@ -149,13 +149,16 @@ def test_a_crowd_is_in_view():
     assert not any(p.visible for p in frame.truth.posts if p.goal == "sky-blue")
 
 
-@pytest.mark.parametrize("tinted, goals", [(False, 0.9), (True, 0.75)])
+@pytest.mark.parametrize("tinted, goals", [(False, 0.9), (True, 0.85)])
 def test_the_crowd_makes_no_false_ball_or_goal_and_hides_few_goals(
     tinted_calibration, tinted, goals
 ):
     """A robot before a post hid its foot and split it (goals seen 33 % plain, 13 % tinted,
-    before ``vision.goals.join_occluded``; 93 % and 80 % with it); the neighbour's goal behind,
-    placed by its top, must not pass for this field's; red pads, cables and skin are no ball."""
+    before ``vision.goals.join_occluded``; 93 % and 80 % with it, 87 % tinted once a post
+    behind something could show 3.5 times its width); a faded foot read on one piece before
+    the pieces were joined kept it apart from them (80 % again: ``take_faded_feet`` comes
+    after the join). The neighbour's goal behind, placed by its top, must not pass for this
+    field's; red pads, cables and skin are no ball."""
     packaged, calibrated = tinted_calibration
     config, look = (calibrated, TINT) if tinted else (packaged, "&sensor=nao-v3")
     uri = "sim://spl?scenario=walk-to-ball&seed=2" + look + CROWD

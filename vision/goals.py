@@ -77,8 +77,9 @@ a place. So here, per goal colour:
    (no more than ``hidden_foot_margin`` above its far edge: the neighbouring field's goal,
    behind this one's, is not), and the goal's centre lies between the feet.
 
-   A candidate that fails ``min_carpet`` alone, its top in view, no side edge cutting it and
-   ``behind_min_elongation`` times taller than wide, is a post standing behind something that
+   A candidate that fails ``min_carpet`` alone, no side edge cutting it and
+   ``behind_min_elongation`` times taller than wide (``behind_cut_min_elongation`` where the
+   image's top edge cuts it), is a post standing behind something that
    hides its foot (``stands_behind``: a person or a robot in front, most of the goals missed on
    real frames of RoboCup 2009) when the carpet begins below it within ``behind_reach`` times
    its visible height, more than ``base_rows`` below it and ``behind_min_sink`` below the
@@ -621,6 +622,7 @@ def judge_groups(
     min_colour: float,
     max_side_colour: float,
     behind_min_elongation: float,
+    behind_cut_min_elongation: float,
     failed: np.ndarray,
     paired: np.ndarray,
     behind: np.ndarray,
@@ -629,8 +631,9 @@ def judge_groups(
     ``measure_groups``, after ``join_occluded``): into ``failed`` the index of the first rule
     it fails (-1: none), into ``paired`` whether it may still be a post in a pair, into
     ``behind`` whether it may be a post standing behind something that hides its foot (it
-    fails only ``min_carpet``, neither the image's top nor its side edge cuts it and it is
-    ``behind_min_elongation`` times taller than wide: ``stands_behind`` decides). ``w`` is the
+    fails only ``min_carpet``, the image's side edge does not cut it and it is
+    ``behind_min_elongation`` times taller than wide, ``behind_cut_min_elongation`` where the
+    image's top edge cuts it: ``stands_behind`` decides). ``w`` is the
     index image's width. Compiled: written with numpy, these few dozen rows a
     frame cost more than finding them. ``min_sink`` is the profile's less its ``base_blur``."""
     for k in range(rows.shape[0]):
@@ -663,12 +666,10 @@ def judge_groups(
         hidden_foot = occluded[k] and only_carpet
         paired[k] = far_end or hidden_foot
         # (one the image's side edge cuts has no width nor surroundings to tell it from a
-        # poster on the wall)
-        behind[k] = (
-            only_carpet
-            and not (cut or _cut_by_side(rows, k, w))
-            and height >= behind_min_elongation * width
-        )
+        # poster on the wall; one its top edge cuts shows only part of its height, which
+        # must then be nearer a whole post's eight widths than a garment's)
+        elongation = behind_cut_min_elongation if cut else behind_min_elongation
+        behind[k] = only_carpet and not _cut_by_side(rows, k, w) and height >= elongation * width
 
 
 #: Rows of carpet in a row that ``stands_behind`` takes for the carpet (a speck of noise in a
@@ -924,6 +925,7 @@ _LIMITS = (
     "max_lone_surround",
     "faded_reach",
     "faded_min_colour",
+    "behind_cut_min_elongation",
 )
 
 
@@ -1025,6 +1027,7 @@ def find_candidates(
             limits[7],
             limits[8],
             limits[9],
+            limits[22],
             failed[c, :m],
             paired[c, :m],
             behind[c, :m],
@@ -1058,12 +1061,13 @@ def find_candidates(
             ground[c, :m] = np.nan
             expected[c, :m] = np.nan
             for k in range(m):
-                # A post whose foot is below the image is placed by its top, and one whose top
-                # the image cuts too has no place on the ground to give, nor a width to check
-                # there (its foot, nearer than the bottom row shows, is unseen).
+                # A post whose foot is below the image, or behind something, is placed by its
+                # top, and one whose top the image cuts too has no place on the ground to give,
+                # nor a width to check there (its foot, nearer than the bottom row shows or
+                # hidden, is unseen).
                 below = rows[c, k, _BELOW] > 0
                 need[k] = (failed[c, k] < 0 or paired[c, k]) and not (
-                    below and rows[c, k, _TOP] <= 0
+                    (below or behind[c, k]) and rows[c, k, _TOP] <= 0
                 )
                 from_top[k] = joined[c, k] or behind[c, k] or below
             _place_posts(
@@ -1491,6 +1495,7 @@ class GoalDetector:
                 r.max_lone_surround,
                 r.faded_reach,
                 r.faded_min_colour,
+                r.behind_cut_min_elongation,
             )
             self._limits_of = r
         return self._limit_values

@@ -67,6 +67,7 @@ class GoalRules:
     base_blur: float = 2.0
     hidden_foot_margin: float = 4.0
     behind_min_elongation: float = 3.5
+    behind_cut_min_elongation: float = 6.0
     behind_reach: float = 1.5
     behind_min_sink: float = 4.0
     behind_edge_reach: float = 1.0

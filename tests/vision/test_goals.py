@@ -558,6 +558,30 @@ def test_a_near_post_behind_something_shows_less_than_four_times_its_width(pipel
     assert post.rejected_by == "min_carpet" and not post.behind
 
 
+def test_a_post_cut_by_the_top_behind_something_shows_six_times_its_width(pipeline):
+    """Field B of RoboCup 2009: a yellow post cut by the image's top edge, its foot behind a
+    robot's head, showed 11.8 times its width; on field A a person's trousers cut so showed
+    4.4 and passed every other rule of a post behind something
+    (``behind_cut_min_elongation``). With the camera's pose such a post has no place on the
+    ground: its top is out of view, its foot hidden."""
+    image = behind_a_person()
+    image[0:36, 40:46] = YELLOW  # 36 rows in view, 6 px wide: 6
+    d, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and post.behind and post.cut_by_top and post.foot == 71
+    assert [g.colour for g in d.goals] == ["yellow"]
+    pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, 0.2)
+    placed = next(
+        c
+        for c in pipeline.process(synthetic_yuyv(image), pose).post_candidates
+        if c.colour == "yellow"
+    )
+    assert placed.accepted and placed.behind and placed.ground_m is None
+    assert placed.base == 35  # (not moved down to a foot read from a top it cannot see)
+    image[0:36, 40:49] = YELLOW  # 9 px wide: 4, a garment rather than a post
+    d, (post,) = candidates(pipeline, image, "yellow")
+    assert post.rejected_by == "min_carpet" and not post.behind and d.goals == ()
+
+
 def test_a_post_behind_something_stands_apart_from_its_colour(pipeline):
     """The stands seen through a teal cast scatter the sky-blue class about: a patch of it
     above a person in jeans is shaped like a post, but its colour goes on around it."""

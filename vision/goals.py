@@ -838,8 +838,24 @@ def _piece_shape(height: float, width: float, min_height: float) -> bool:
 
 
 @numba.njit(cache=True, boundscheck=False)
+def _soft_edge(rows: np.ndarray, k: int, min_width: float, least: float) -> bool:
+    """Whether column group ``k``, at an end of a run ``join_occluded`` joins, is a post's soft
+    edge rather than a piece of it: narrower than ``min_width`` and shorter than ``least``
+    rows."""
+    soft: bool = rows[k, _X1] - rows[k, _X0] + 1 < min_width and (
+        rows[k, _BASE] - rows[k, _TOP] + 1 < least
+    )
+    return soft
+
+
+@numba.njit(cache=True, boundscheck=False)
 def join_occluded(
-    rows: np.ndarray, min_width: float, min_height: float, out: np.ndarray, joined: np.ndarray
+    rows: np.ndarray,
+    min_width: float,
+    min_height: float,
+    max_side_colour: float,
+    out: np.ndarray,
+    joined: np.ndarray,
 ) -> int:
     """Column groups ``measure_groups`` split where something in front hides part of a post: a
     robot or a person before its lower part ends some of its columns high, so they group apart
@@ -850,8 +866,13 @@ def join_occluded(
     others' lower part is the thing in front). Pieces narrower than ``min_width`` at the run's
     ends, other than the lowest, stay apart when the lowest is a post's width itself: they are
     a post's soft edge (a column the post only partly covers ends early), not what something
-    in front left of it; where every piece is that thin (a far post blurred into columns of
-    1-2 px of its colour, as on real frames of RoboCup 2009), they are all of it. The rows go
+    in front left of it. But where they crowd the lowest piece off ``max_side_colour`` and are
+    at least half its height (and ``min_height``), they are the post's own columns, whose
+    colour the boards or the net behind broke up where they ended (on real frames of RoboCup
+    2009 a yellow post 12 px wide before the boards: columns of 1-3 px below one top, ending
+    23-48 rows apart). Where every piece is that
+    thin (a far post blurred into columns of 1-2 px of its colour, as on real frames of
+    RoboCup 2009), they are all of it. The rows go
     into ``out``, and into ``joined`` which of them were joined so (their foot may be hidden
     too: their place on the ground is read from their top; the strips beside them, which held
     the other pieces, are ``find_candidates``' to measure again); returns how many rows."""
@@ -877,9 +898,12 @@ def join_occluded(
         # (only beside a piece that is a post's width itself: a post whose every piece is
         # thinner, blurred into 1-2 px of its colour each, is all of them)
         if rows[deepest, _X1] - rows[deepest, _X0] + 1 >= min_width:
-            while first < deepest and rows[first, _X1] - rows[first, _X0] + 1 < min_width:
+            least = np.inf  # every thin piece a soft edge (a NaN side colour: not measured)
+            if rows[deepest, _SIDE] > max_side_colour:
+                least = max(0.5 * (rows[deepest, _BASE] - rows[deepest, _TOP] + 1), min_height)
+            while first < deepest and _soft_edge(rows, first, min_width, least):
                 first += 1
-            while last > deepest and rows[last, _X1] - rows[last, _X0] + 1 < min_width:
+            while last > deepest and _soft_edge(rows, last, min_width, least):
                 last -= 1
         for q in range(k, first):
             out[m] = rows[q]
@@ -1003,7 +1027,7 @@ def find_candidates(
             measured,
         )
         joined[c, :] = False
-        m = join_occluded(measured[:n], limits[2], limits[3], rows[c], joined[c])
+        m = join_occluded(measured[:n], limits[2], limits[3], limits[8], rows[c], joined[c])
         for k in range(m):
             if joined[c, k]:  # each piece's strips held the others: beside the whole post
                 row = rows[c, k]

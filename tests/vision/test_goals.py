@@ -502,6 +502,37 @@ def test_a_post_blurred_into_thin_pieces_something_in_front_split_is_all_of_them
     assert (post.x0, post.x1, post.top, post.base) == (40, 45, 5, 50)
 
 
+def test_a_posts_own_columns_its_colour_broke_up_are_no_soft_edge(pipeline):
+    """Field C of RoboCup 2009: a yellow post 12 px wide before the white boards showed as
+    columns of 1-3 px below one top, ending 23-48 rows apart where the boards broke its
+    colour up; kept apart as soft edges, they crowded the one piece reaching the carpet off
+    ``max_side_colour``. Where they crowd it so, a thin piece at least half as tall as that
+    piece (and a far post's ``min_height``) is the post's; a shorter one is still its soft
+    edge, and where they do not, every thin one is, as before."""
+    image = field()
+    image[5:60, 40:48] = WHITE  # the boards behind where the colour broke up
+    image[5:17, 40] = YELLOW  # 12 rows: a soft edge
+    image[5:41, 41] = YELLOW  # 36 rows
+    image[5:60, 42:45] = YELLOW  # the piece reaching the carpet, 55 rows
+    image[5:45, 45] = YELLOW
+    image[5:60, 46] = YELLOW
+    image[5:43, 47] = YELLOW
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 <= 42 <= c.x1)
+    assert post.accepted and (post.x0, post.x1, post.top, post.base) == (41, 47, 5, 59), found
+    assert post.side_colour < 0.1 and [g.colour for g in d.goals] == ["yellow"]
+    image[5:41, 41] = WHITE  # ...but a piece shorter than half of it is its soft edge:
+    image[5:26, 41] = YELLOW  # 21 rows
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 <= 42 <= c.x1)
+    assert (post.x0, post.x1) == (42, 47), found
+    image[5:41, 41] = YELLOW  # 36 rows again, but nothing on the other side to crowd it:
+    image[5:60, 45:48] = WHITE
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 <= 42 <= c.x1)
+    assert post.accepted and (post.x0, post.x1, post.occluded) == (42, 44, False), found
+
+
 def test_thin_pieces_joined_from_a_patch_that_goes_on_sideways_are_no_post(pipeline):
     # A leg in jeans classed sky-blue: a few of its columns rise to the same top and end at
     # different rows, so they join like a post's pieces; the colour beside them is measured

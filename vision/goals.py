@@ -91,7 +91,8 @@ a place. So here, per goal colour:
    goal's net crosses it
    (``behind_max_mesh``). With the camera's pose it is placed
    by its top, and that foot must lie below the carpet's far edge and no lower than where the
-   carpet begins below the thing in front.
+   carpet begins below the thing in front; one the image's top edge cuts has no top to be
+   placed by, and is then no post.
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -1085,13 +1086,16 @@ def find_candidates(
             ground[c, :m] = np.nan
             expected[c, :m] = np.nan
             for k in range(m):
-                # A post whose foot is below the image, or behind something, is placed by its
-                # top, and one whose top the image cuts too has no place on the ground to give,
-                # nor a width to check there (its foot, nearer than the bottom row shows or
-                # hidden, is unseen).
+                # A post whose foot is below the image is placed by its top, and one whose top
+                # the image cuts too has no place on the ground to give, nor a width to check
+                # there (its foot, nearer than the bottom row shows, is unseen).
                 below = rows[c, k, _BELOW] > 0
+                if behind[c, k] and rows[c, k, _TOP] <= 0:
+                    # behind something, its top cut too: nothing to place it by, so nothing
+                    # the pose could check says it stands on this carpet
+                    failed[c, k], behind[c, k] = _MIN_CARPET, False
                 need[k] = (failed[c, k] < 0 or paired[c, k]) and not (
-                    (below or behind[c, k]) and rows[c, k, _TOP] <= 0
+                    below and rows[c, k, _TOP] <= 0
                 )
                 from_top[k] = joined[c, k] or behind[c, k] or below
             _place_posts(

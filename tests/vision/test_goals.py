@@ -474,6 +474,28 @@ def test_ball_at_post_sees_the_post_whose_foot_the_ball_hides():
     assert seen >= 58, seen
 
 
+def test_ball_at_post_with_a_handler_sees_the_cut_post_behind_them_only_without_the_pose():
+    """The simulator's scene of field B's cut post behind something: ``crowd=2``'s handler
+    crouches before the yellow goal's left post, whose top the frame's top edge cuts, at
+    320x240. Without the pose (as the real frames) the post above them is a post; with it,
+    nothing places such a post on the ground for the pose to check, and it is none."""
+    pipeline = Pipeline(CONFIG, track=False)
+    uri = "sim://spl?scenario=ball-at-post&seed=1&crowd=2&width=320&height=240"
+    seen = {True: 0, False: 0}
+    with hal.open_camera(uri) as camera:
+        camera.apply(CONFIG.camera)
+        for i in range(30):
+            frame = camera.capture()
+            if i < 20:  # (the third stand of the robot's is the one behind the handler)
+                continue
+            for with_pose in (True, False):
+                found = pipeline.process(frame.yuyv, frame.truth.camera_pose if with_pose else None)
+                seen[with_pose] += any(
+                    c.accepted and c.behind and c.cut_by_top for c in found.post_candidates
+                )
+    assert seen[False] >= 2 and seen[True] == 0, seen
+
+
 def test_a_robot_in_front_of_a_posts_lower_part_leaves_one_post(pipeline):
     """Real frames and ``crowd=1``: a robot standing before a post hides its lower left part,
     so those columns end high and group apart from the strip that reaches the foot."""
@@ -593,8 +615,8 @@ def test_a_post_cut_by_the_top_behind_something_shows_six_times_its_width(pipeli
     """Field B of RoboCup 2009: a yellow post cut by the image's top edge, its foot behind a
     robot's head, showed 11.8 times its width; on field A a person's trousers cut so showed
     4.4 and passed every other rule of a post behind something
-    (``behind_cut_min_elongation``). With the camera's pose such a post has no place on the
-    ground: its top is out of view, its foot hidden."""
+    (``behind_cut_min_elongation``). With the camera's pose such a post is none: its top out of
+    view and its foot hidden, nothing places it on the ground for the pose to check."""
     image = behind_a_person()
     image[0:36, 40:46] = YELLOW  # 36 rows in view, 6 px wide: 6
     d, (post,) = candidates(pipeline, image, "yellow")
@@ -606,8 +628,7 @@ def test_a_post_cut_by_the_top_behind_something_shows_six_times_its_width(pipeli
         for c in pipeline.process(synthetic_yuyv(image), pose).post_candidates
         if c.colour == "yellow"
     )
-    assert placed.accepted and placed.behind and placed.ground_m is None
-    assert placed.base == 35  # (not moved down to a foot read from a top it cannot see)
+    assert placed.rejected_by == "min_carpet" and not placed.behind and placed.ground_m is None
     image[0:36, 40:49] = YELLOW  # 9 px wide: 4, a garment rather than a post
     d, (post,) = candidates(pipeline, image, "yellow")
     assert post.rejected_by == "min_carpet" and not post.behind and d.goals == ()

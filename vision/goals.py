@@ -79,20 +79,18 @@ a place. So here, per goal colour:
 
    A candidate that fails ``min_carpet`` alone, no side edge cutting it and
    ``behind_min_elongation`` times taller than wide (``behind_cut_min_elongation`` where the
-   image's top edge cuts it), is a post standing behind something that
-   hides its foot (``stands_behind``: a person or a robot in front, most of the goals missed on
-   real frames of RoboCup 2009) when the carpet begins below it within ``behind_reach`` times
-   its visible height, more than ``base_rows`` below it and ``behind_min_sink`` below the
-   carpet's far edge (the thing in front stands on the carpet: where the carpet begins at
-   its far edge, the boards hide the foot of the neighbouring field's goal; that edge as it
-   runs on behind the thing in front, read ``behind_edge_reach`` post heights to either
-   side, where the boundary came down to its feet), and its colour
-   makes at most ``max_surround`` of what lies around it (its own crossbar left out), and no
-   goal's net crosses it
-   (``behind_max_mesh``). With the camera's pose it is placed
-   by its top, and that foot must lie below the carpet's far edge and no lower than where the
-   carpet begins below the thing in front; one the image's top edge cuts has no top to be
-   placed by, and is then no post.
+   image's top edge cuts it), is a post standing behind something that hides its foot
+   (``stands_behind``: a person or a robot in front, most of the goals missed on real frames of
+   RoboCup 2009) when the carpet begins below it within ``behind_reach`` times its visible
+   height, more than ``base_rows`` below it and ``behind_min_sink`` below the carpet's far edge
+   (the thing in front stands on the carpet: where the carpet begins at its far edge, the
+   boards hide the foot of the neighbouring field's goal; that edge as it runs on behind the
+   thing in front, read ``behind_edge_reach`` post heights to either side, where the boundary
+   came down to its feet), and its colour makes at most ``max_surround`` of what lies around it
+   (its own crossbar left out), and no goal's net crosses it (``behind_max_mesh``). With the
+   camera's pose it is placed by its top, and that foot must lie below the carpet's far edge
+   and no lower than where the carpet begins below the thing in front; one the image's top edge
+   cuts has no top to be placed by, and is then no post.
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -871,10 +869,9 @@ def join_occluded(
     at least half its height (and ``min_height``), they are the post's own columns, whose
     colour the boards or the net behind broke up where they ended (on real frames of RoboCup
     2009 a yellow post 12 px wide before the boards: columns of 1-3 px below one top, ending
-    23-48 rows apart). Where every piece is that
-    thin (a far post blurred into columns of 1-2 px of its colour, as on real frames of
-    RoboCup 2009), they are all of it. The rows go
-    into ``out``, and into ``joined`` which of them were joined so (their foot may be hidden
+    23-48 rows apart). Where every piece is that thin (a far post blurred into columns of 1-2
+    px of its colour, as on real frames of RoboCup 2009), they are all of it. The rows go into
+    ``out``, and into ``joined`` which of them were joined so (their foot may be hidden
     too: their place on the ground is read from their top; the strips beside them, which held
     the other pieces, are ``find_candidates``' to measure again); returns how many rows."""
     n = rows.shape[0]

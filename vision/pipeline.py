@@ -282,6 +282,14 @@ class Pipeline:
             self._fast_frames += time.perf_counter() - start < COMPILE_NOTICE_S / 10
             self._compiling = self._fast_frames < 30
 
+    def find_goals(
+        self, index: np.ndarray, boundary: np.ndarray, pose: CameraPose | None = None
+    ) -> tuple[list[Goal], Sequence[Any]]:
+        """The goal stage alone on an index image and field boundary of the caller's (the
+        goals, and every post candidate measured): *auto: all* tries index images it masked
+        itself."""
+        return self._goal.detect(index, boundary, pose, self.intrinsics)
+
     def _index_image(self, d: Mapping[str, Any]) -> dict[str, Any]:
         yuyv = d["yuyv"]
         shape = index_shape(yuyv.shape, self.profile.index_width)

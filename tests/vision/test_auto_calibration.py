@@ -11,12 +11,21 @@ import hal
 from tests.vision.serving import blind_start, calibrate_on_a_frozen_frame
 from tests.vision.test_detection import MASK
 from tests.vision.test_goals import before_the_boards
+from vision.colorspace import rgb_to_yuyv
 from vision.config import default_config, load_config
 from vision.evaluation.evaluate import evaluate
 from vision.goals import Goal, GoalPost, PostCandidate
 from vision.pipeline import Detections, Pipeline
 from vision.profile import load_profile
-from vision.serve.auto_calibration import _best_post, _post_class, propose_all
+from vision.serve.auto_calibration import (
+    NARROW_SPANS,
+    _best_post,
+    _empty,
+    _goal_share,
+    _narrow_windows,
+    _post_class,
+    propose_all,
+)
 from vision.serve.server_requests import Malformed, parse_request
 
 ROLES = ("orange", "green", "white", "yellow", "sky_blue")
@@ -65,6 +74,66 @@ def test_what_it_does_not_find_it_names_and_leaves_empty():
     for colour in ("yellow", "sky_blue"):
         assert "drag a rectangle" in proposal.found[colour]
         assert by_name[colour].saturation == (255, 255) and by_name[colour].value == (0, 0)
+
+
+def hall_behind_a_post(hall_rgb: tuple[int, int, int]) -> np.ndarray:
+    """A 320x240 frame: teal carpet from row 90 with a white line, a hall of ``hall_rgb``
+    above it, and a sky-blue post (hue about 220 degrees) in columns 150-159 from row 20 to
+    its foot on the carpet at row 150."""
+    rgb = np.zeros((240, 320, 3), dtype=np.uint8)
+    rgb[:90] = hall_rgb
+    rgb[90:] = (30, 120, 90)  # the carpet
+    rgb[190:196] = (200, 200, 200)  # a line across it
+    rgb[20:151, 150:160] = (20, 60, 140)  # the post
+    return rgb_to_yuyv(rgb)
+
+
+def test_a_post_the_wide_class_sees_as_part_of_the_hall_is_found_in_a_narrower_hue():
+    """Field C of RoboCup 2009: through the teal cast the hall behind a sky-blue post was
+    bluish too, the wide sky-blue window held both, and the post was part of one patch with
+    the hall: no post. A window of that hue range 20-40 degrees wide holds the post alone; the
+    class set from it is kept, for classified with it the frame shows its goal again."""
+    profile = load_profile("nao-soccer")
+    bluish = hall_behind_a_post((40, 110, 140))  # hue about 198 degrees, in the wide window
+    proposal = propose_all(blind_start(ROLES), profile, bluish)
+    assert proposal.found["sky_blue"] == "the post in columns 150-159", proposal.found
+    sky = next(c for c in proposal.classes if c.name == "sky_blue")
+    assert 200 < sky.hue[0] <= sky.hue[1] < 245, sky
+    start = blind_start(ROLES)
+    by_name = {c.name: c for c in proposal.classes}
+    config = replace(start, colours=tuple(by_name.get(c.name, c) for c in start.colours))
+    found = Pipeline(config, profile, track=False).process(bluish)
+    assert [g.colour for g in found.goals] == ["sky_blue"]
+    # a hall no wide class holds: the wide class alone finds the post, as before
+    grey = hall_behind_a_post((90, 90, 90))
+    assert propose_all(blind_start(ROLES), profile, grey).found["sky_blue"] == (
+        "the post in columns 150-159"
+    )
+
+
+def test_a_posts_class_is_kept_only_where_the_frame_shows_its_goal_again():
+    """On field A of RoboCup 2009 narrower windows found a leg in jeans shaped like a post; the
+    class set from it found no goal in the frame, where a true post's class finds its goal and
+    holds little but that post."""
+    profile = load_profile("nao-soccer")
+    frame = hall_behind_a_post((90, 90, 90))
+    start = blind_start(ROLES)
+    by_name = {c.name: c for c in propose_all(start, profile, frame).classes}
+    config = replace(start, colours=tuple(by_name.get(c.name, c) for c in start.colours))
+    assert _goal_share(config, profile, frame, "sky_blue") > 0.9
+    nothing = replace(
+        config,
+        colours=tuple(_empty(c) if c.name == "sky_blue" else c for c in config.colours),
+    )
+    assert _goal_share(nothing, profile, frame, "sky_blue") is None
+
+
+def test_narrower_windows_lie_inside_the_wide_one_wrapping_or_not():
+    for wide in ((185, 255), (300, 45)):
+        arc = (wide[1] - wide[0]) % 360
+        for lo, hi in _narrow_windows(wide):
+            assert (hi - lo) % 360 in NARROW_SPANS
+            assert (lo - wide[0]) % 360 + (hi - lo) % 360 <= arc
 
 
 def test_the_request_is_one_of_the_protocol():

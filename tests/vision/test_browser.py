@@ -267,8 +267,10 @@ def test_calibration_saves_a_config_that_vision_run_loads(page, one_frame, tmp_p
 
 
 def test_auto_all_proposes_every_class_and_says_what_it_did_not_find(page, one_frame):
-    """One press on a frame with the ball and no goal in view: the ball's class holds the
-    ball, and the message names the posts it did not find."""
+    """One press on a frame with the ball and no sky-blue goal in view: the ball's class holds
+    the ball, and the message names the posts it did not find. (The yellow goal's posts stand
+    at the frame's top edge, cut by it: the wide yellow class held the hall's wall behind them
+    too, a narrower window holds a post alone, and the message names it.)"""
     uri, frame = one_frame
     hsv = yuv_to_hsv(yuyv_to_yuv444(frame.yuyv))
     with background_server(uri) as running:
@@ -276,7 +278,8 @@ def test_auto_all_proposes_every_class_and_says_what_it_did_not_find(page, one_f
         _wait_frames(page, 2)
         page.click("#auto-all")
         page.wait_for_selector("#message:has-text('orange: the ball at')")
-        assert "no yellow post found" in page.locator("#message").inner_text()
+        message = page.locator("#message").inner_text()
+        assert "no sky_blue post found" in message and "yellow: the post in columns" in message
         orange = running.server.calibration.config.colour("orange")
     x, y = (round(c) for c in frame.truth.ball_center_px)
     assert orange.contains(hsv[y - 3 : y + 4, x - 3 : x + 4]).mean() > 0.9

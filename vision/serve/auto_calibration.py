@@ -10,10 +10,15 @@ the lines), and the pipeline's ball and goal rules pick from what those classes 
 thing on the carpet and the tall thin ones that stand on it. The ball found becomes the click
 of *auto: ball* (``propose_from_click``); the tallest post of a goal found, for each colour,
 sets that colour from the pixels of its inner part the wide class held (what a rectangle
-dragged inside it gives, without what lies behind its edges). A class whose object was not
-found is set to hold nothing (``_empty``), and the reply says so: the user clicks or drags that
-one. Kept as it was, a class made for another camera may hold some of this one's carpet,
-which then gives way to it: posts everywhere.
+dragged inside it gives, without what lies behind its edges). Such a class is kept only where,
+classified with it, the frame shows a goal of that colour again (``_goal_share``). Where the
+wide class finds no such post (on real frames of RoboCup 2009 a wall or the stands seen
+through a teal cast fill the wide sky-blue window, and a post in front of them is part of one
+patch), windows of its hue range ``NARROW_SPANS`` wide are searched in turn, and of those
+whose post's class passes, the class whose pixels lie in the frame's posts the most is kept. A
+class whose object was not found is set to hold nothing (``_empty``), and the reply says so: the
+user clicks or drags that one. Kept as it was, a class made for another camera may hold some of
+this one's carpet, which then gives way to it: posts everywhere.
 
 Requires
     the configuration being calibrated (its other classes: the red the ball rules reject),
@@ -58,6 +63,11 @@ POST_INSET = 0.25
 MIN_ELONGATION = 4.0
 #: Fewest of a post's pixels a class is set from.
 MIN_POST_PIXELS = 20
+#: Widths (degrees) of the hue windows searched, NARROW_STEP apart, inside a goal colour's
+#: wide window where the wide class found no post it could keep: on field C of RoboCup 2009
+#: the wide sky-blue held the hall behind the post too; 215-235 held the post alone.
+NARROW_SPANS = (20, 30, 40)
+NARROW_STEP = 10
 
 
 @dataclass
@@ -142,6 +152,99 @@ def _post_class(
     return class_from_pixels(colour, pixels)
 
 
+def _narrow_windows(hue: tuple[int, int]) -> list[tuple[int, int]]:
+    """The hue windows (degrees) ``NARROW_SPANS`` wide, ``NARROW_STEP`` apart, inside the
+    window ``hue`` (which may wrap through 0)."""
+    lo, hi = hue
+    arc = (hi - lo) % 360
+    return [
+        (((lo + start) % 360), ((lo + start + span) % 360))
+        for span in NARROW_SPANS
+        for start in range(0, arc - span + 1, NARROW_STEP)
+    ]
+
+
+def _in_hue(hue: np.ndarray, window: tuple[int, int]) -> np.ndarray:
+    """Where ``hue`` (degrees) lies in ``window`` (inclusive; it may wrap through 0)."""
+    lo, hi = window
+    return (hue >= lo) & (hue <= hi) if lo <= hi else (hue >= lo) | (hue <= hi)
+
+
+def _goal_share(config: Config, profile: Profile, yuyv: np.ndarray, colour: str) -> float | None:
+    """Classified with ``config``, the share of ``colour``'s pixels in the frame that lie in
+    its accepted posts, or None where the frame then shows no goal of that colour: a class set
+    from a post must find that post's goal again (one set from a leg in jeans or a patch of the
+    stands, shaped like a post in a wide class, finds none)."""
+    lut = build_lut(config)  # (not the disk cache's: a trial, not a config in use)
+    pipeline = Pipeline(config, profile, lut=lut, track=False)
+    pipeline.lut = pipeline.prepare_lut(lut)
+    found = pipeline.process(yuyv, keep_index=True)
+    assert found.index is not None
+    if not any(goal.colour == colour for goal in found.goals):
+        return None
+    held = (found.index & config.colour(colour).mask) != 0
+    in_posts = 0
+    for post in found.post_candidates:
+        if post.colour == colour and post.accepted:
+            in_posts += int(held[post.top : post.base + 1, post.x0 : post.x1 + 1].sum())
+    return in_posts / max(int(held.sum()), 1)
+
+
+#: A post's class tried (``_search_post``): its share in posts, the class, the post.
+_Trial = tuple[float, ColourClass, PostCandidate]
+
+
+def _search_post(
+    proposed: Config,
+    profile: Profile,
+    yuyv: np.ndarray,
+    hsv: np.ndarray,
+    search: Pipeline,
+    found: Detections,
+    colour: str,
+) -> tuple[ColourClass, PostCandidate] | None:
+    """``colour``'s class from the best post the wide class found, kept where it finds that
+    post's goal again (``_goal_share``); else the same in each narrower window of the wide
+    one's hue (``_narrow_windows``: the wide class's pixels outside it left out of the index
+    image, the goal stage run again on it), keeping the class whose pixels lie in posts the
+    most. None where no window gives one."""
+    assert found.index is not None and found.boundary is not None
+    bit = proposed.colour(colour).mask
+    scale = (yuyv.shape[1] // 2) / found.index.shape[1]
+    h, w = found.index.shape
+    rows = np.minimum((np.arange(h) * scale).astype(int), hsv.shape[0] - 1)
+    cols = np.minimum((np.arange(w) * scale).astype(int), hsv.shape[1] - 1)
+    hue = hsv[np.ix_(rows, cols)][..., 0]
+
+    def tried(index: np.ndarray, seen: Detections) -> _Trial | None:
+        post = _best_post(seen, colour)
+        if post is None:
+            return None
+        proposal = _post_class(proposed.colour(colour), hsv, index, bit, post, scale)
+        if proposal is None:
+            return None
+        trial = replace(
+            proposed,
+            colours=tuple(proposal if c.name == colour else c for c in proposed.colours),
+        )
+        share = _goal_share(trial, profile, yuyv, colour)
+        return None if share is None else (share, proposal, post)
+
+    kept = tried(found.index, found)
+    if kept is None:
+        trials = []
+        for window in _narrow_windows(WIDE[colour]):
+            index = found.index.copy()
+            index[~_in_hue(hue, window)] &= np.uint8(~bit & 0xFF)
+            goals, candidates = search.find_goals(index, found.boundary)
+            seen = replace(found, goals=tuple(goals), post_candidates=candidates)
+            trial = tried(index, seen)
+            if trial is not None:
+                trials.append(trial)
+        kept = max(trials, key=lambda t: t[0], default=None)
+    return None if kept is None else (kept[1], kept[2])
+
+
 def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoProposal:
     """The field, the lines, the ball and each goal colour proposed from one frame (see the
     module docstring); ``ValueError`` when the frame shows no field or no line."""
@@ -163,7 +266,8 @@ def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoPropo
     goal_colours = [c for c in profile.goal.colours if c in proposed.names and c in WIDE]
     wide = {profile.ball.colour: _wide(proposed.colour(profile.ball.colour), WIDE["ball"])}
     wide |= {c: _wide(proposed.colour(c), WIDE[c]) for c in goal_colours}
-    found = _search_pipeline(proposed, profile, wide).process(yuyv, keep_index=True)
+    search = _search_pipeline(proposed, profile, wide)
+    found = search.process(yuyv, keep_index=True)
     assert found.index is not None
     scale = (yuyv.shape[1] // 2) / found.index.shape[1]
     ball = found.ball
@@ -178,12 +282,8 @@ def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoPropo
         out.classes.append(propose_from_click(proposed.colour(name), hsv, x, y))
         out.found[name] = f"the ball at ({x}, {y})"
     for colour in goal_colours:
-        post = _best_post(found, colour)
-        proposal = None
-        if post is not None:
-            bit = proposed.colour(colour).mask
-            proposal = _post_class(proposed.colour(colour), hsv, found.index, bit, post, scale)
-        if post is None or proposal is None:
+        result = _search_post(proposed, profile, yuyv, hsv, search, found, colour)
+        if result is None:
             # Kept as it was, a class made for another camera holds some of this one's carpet
             # or walls (through a teal cast the packaged sky-blue is the carpet's far edge),
             # and the carpet gives way to it: posts everywhere. Until a rectangle sets it, it
@@ -191,6 +291,7 @@ def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoPropo
             out.classes.append(_empty(proposed.colour(colour)))
             out.found[colour] = f"no {colour} post found: drag a rectangle inside one"
             continue
+        proposal, post = result
         out.classes.append(proposal)
         x0, x1 = round(post.x0 * scale), round(post.x1 * scale + scale - 1)
         out.found[colour] = f"the post in columns {x0}-{x1}"

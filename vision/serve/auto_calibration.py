@@ -196,6 +196,7 @@ _Trial = tuple[float, ColourClass, PostCandidate]
 
 def _search_post(
     proposed: Config,
+    decided: Config,
     profile: Profile,
     yuyv: np.ndarray,
     hsv: np.ndarray,
@@ -203,11 +204,11 @@ def _search_post(
     found: Detections,
     colour: str,
 ) -> tuple[ColourClass, PostCandidate] | None:
-    """``colour``'s class from the best post the wide class found, kept where it finds that
-    post's goal again (``_goal_share``); else the same in each narrower window of the wide
-    one's hue (``_narrow_windows``: the wide class's pixels outside it left out of the index
-    image, the goal stage run again on it), keeping the class whose pixels lie in posts the
-    most. None where no window gives one."""
+    """``colour``'s class from the best post the wide class found, kept where, with it among the
+    classes ``decided`` so far, it finds that post's goal again (``_goal_share``); else the same
+    in each narrower window of the wide one's hue (``_narrow_windows``: the wide class's pixels
+    outside it left out of the index image, the goal stage run again on it), keeping the class
+    whose pixels lie in posts the most. None where no window gives one."""
     assert found.index is not None and found.boundary is not None
     bit = proposed.colour(colour).mask
     scale = (yuyv.shape[1] // 2) / found.index.shape[1]
@@ -224,8 +225,8 @@ def _search_post(
         if proposal is None:
             return None
         trial = replace(
-            proposed,
-            colours=tuple(proposal if c.name == colour else c for c in proposed.colours),
+            decided,
+            colours=tuple(proposal if c.name == colour else c for c in decided.colours),
         )
         share = _goal_share(trial, profile, yuyv, colour)
         return None if share is None else (share, proposal, post)
@@ -281,8 +282,18 @@ def propose_all(config: Config, profile: Profile, yuyv: np.ndarray) -> AutoPropo
         )
         out.classes.append(propose_from_click(proposed.colour(name), hsv, x, y))
         out.found[name] = f"the ball at ({x}, {y})"
+    # What the posts' classes are tried among: the field, the lines and the ball as proposed,
+    # the goal colours not yet set holding nothing (a class made for another camera may hold
+    # this one's carpet, which then gives way to it).
+    decided = replace(
+        proposed,
+        colours=tuple(
+            out.classes[-1] if c.name == name else _empty(c) if c.name in goal_colours else c
+            for c in proposed.colours
+        ),
+    )
     for colour in goal_colours:
-        result = _search_post(proposed, profile, yuyv, hsv, search, found, colour)
+        result = _search_post(proposed, decided, profile, yuyv, hsv, search, found, colour)
         if result is None:
             # Kept as it was, a class made for another camera holds some of this one's carpet
             # or walls (through a teal cast the packaged sky-blue is the carpet's far edge),

@@ -14,7 +14,7 @@ from mcap_ros2.decoder import DecoderFactory
 
 from bioloid.cli import main as bioloid
 from bioloid.gait import WalkCommand, standing_pose, step_poses
-from bioloid.run import BELIEF_TOPIC, robot_description_path
+from bioloid.run import BELIEF_TOPIC, BUS_RETRIES, robot_description_path
 from bioloid.simulated_run import run_maze
 from hal.emulated.dynamixel import EmulatedServoBus
 from hal.recording import RecordingReader
@@ -28,11 +28,13 @@ from hal.sim.maze import make_maze
 @pytest.fixture
 def body():
     """A robot on emulated servos in maze 1, standing at its start: the walking model, a
-    ``walk(command, steps)`` that walks it, and the robot on the HAL (to read its servos)."""
+    ``walk(command, steps)`` that walks it, and the robot on the HAL (to read its servos),
+    whose bus retries as a run's does (``BUS_RETRIES``: on a machine two test runs share, an
+    emulated servo's status packet came after the read had given up on it)."""
     description = load_robot_description(robot_description_path())
     with (
         EmulatedServoBus(description.ids, clock=lambda: 0.0) as servos,
-        DynamixelBus(servos.port) as bus,
+        DynamixelBus(servos.port, description.baudrate, retries=BUS_RETRIES) as bus,
     ):
         robot = Robot(bus, description)
         robot.start()

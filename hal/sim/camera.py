@@ -86,7 +86,14 @@ from hal.settings import CameraSettings, ControlInfo, check_settings, coerce_set
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.render import Renderer
 from hal.sim.scenarios import SCENARIO_NAMES, Scenario, make_scenario
-from hal.sim.scene import HALLS, board_objects, crowd_objects, hall_albedo, handler_objects
+from hal.sim.scene import (
+    HALLS,
+    SceneObject,
+    board_objects,
+    crowd_objects,
+    hall_albedo,
+    handler_objects,
+)
 from hal.sim.sensor import (
     SENSORS,
     SIM_CONTROLS,
@@ -510,17 +517,16 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
     hold = _parse("hold", int, 10, lambda v: v >= 1)
     scenario = make_scenario(scenario_name, seed, hold=hold)
     crowded = _parse("crowd", int, 0, lambda v: v in (0, 1, 2))
+    added: tuple[SceneObject, ...] = ()  # what the URI puts into the scenario's scene
     if crowded:
-        crowd = tuple(crowd_objects(scenario.scene.spl))
+        added += tuple(crowd_objects(scenario.scene.spl))
         if crowded == 2:
-            crowd += tuple(handler_objects(scenario.scene.spl))
-        scenario = replace(
-            scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + crowd)
-        )
+            added += tuple(handler_objects(scenario.scene.spl))
     if _parse("boards", int, 0, lambda v: v in (0, 1)):
-        boards = tuple(board_objects(scenario.scene.spl))
+        added += tuple(board_objects(scenario.scene.spl))
+    if added:
         scenario = replace(
-            scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + boards)
+            scenario, scene=replace(scenario.scene, extra=scenario.scene.extra + added)
         )
     sensor = _parse("sensor", str, scenario.sensor, lambda v: v in SENSORS)
     width = _parse("width", int, 640, lambda v: v in FRAME_SIZES)

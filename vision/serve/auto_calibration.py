@@ -126,6 +126,15 @@ def _best_post(found: Detections, colour: str) -> PostCandidate | None:
     return max(beside, key=lambda p: (p.faded == 0, p.base - p.top), default=None)
 
 
+def _at_index(hsv: np.ndarray, rows: np.ndarray, cols: np.ndarray, scale: float) -> np.ndarray:
+    """The frame's ``hsv`` at the index image's ``rows`` and ``cols`` (``scale`` frame pixels
+    per index pixel): ``(len(rows), len(cols), 3)``."""
+    frame_rows = np.minimum((rows * scale).astype(int), hsv.shape[0] - 1)
+    frame_cols = np.minimum((cols * scale).astype(int), hsv.shape[1] - 1)
+    picked: np.ndarray = hsv[np.ix_(frame_rows, frame_cols)]
+    return picked
+
+
 def _post_class(
     colour: ColourClass,
     hsv: np.ndarray,
@@ -146,9 +155,7 @@ def _post_class(
     held = (index[np.ix_(rows, cols)] & bit) != 0
     if held.sum() < MIN_POST_PIXELS:
         return None
-    frame_rows = np.minimum((rows * scale).astype(int), hsv.shape[0] - 1)
-    frame_cols = np.minimum((cols * scale).astype(int), hsv.shape[1] - 1)
-    pixels = hsv[np.ix_(frame_rows, frame_cols)][held]
+    pixels = _at_index(hsv, rows, cols, scale)[held]
     return class_from_pixels(colour, pixels)
 
 
@@ -213,9 +220,7 @@ def _search_post(
     bit = proposed.colour(colour).mask
     scale = (yuyv.shape[1] // 2) / found.index.shape[1]
     h, w = found.index.shape
-    rows = np.minimum((np.arange(h) * scale).astype(int), hsv.shape[0] - 1)
-    cols = np.minimum((np.arange(w) * scale).astype(int), hsv.shape[1] - 1)
-    hue = hsv[np.ix_(rows, cols)][..., 0]
+    hue = _at_index(hsv, np.arange(h), np.arange(w), scale)[..., 0]
 
     def tried(index: np.ndarray, seen: Detections) -> _Trial | None:
         post = _best_post(seen, colour)

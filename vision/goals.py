@@ -169,6 +169,53 @@ def _lowest_bit_typed(typingctx: Any, value: Any) -> Any:
 _lowest_bit: Any = intrinsic(_lowest_bit_typed)
 
 
+def _bit_count_typed(typingctx: Any, value: Any) -> Any:
+    """``_bit_count``'s typing and code: a uint64 in, LLVM's ``ctpop`` of it out."""
+    if value != numba.types.uint64:
+        return None
+
+    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+        return builder.ctpop(args[0])
+
+    return numba.types.uint64(numba.types.uint64), codegen
+
+
+#: How many bits of a uint64 are set, in compiled code (one instruction where the CPU has
+#: it, a few otherwise).
+_bit_count: Any = intrinsic(_bit_count_typed)
+
+_ALL_BYTES = np.uint64(0xFFFFFFFFFFFFFFFF)
+_LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits
+_HIGH_1 = np.uint64(0x8080808080808080)  # each byte's high bit
+
+
+@numba.njit(cache=True, boundscheck=False)
+def count_colour(words: np.ndarray, y: int, every: np.uint64, c0: int, c1: int) -> int:
+    """How many of row ``y``'s pixels ``c0`` to ``c1`` (inclusive; none where ``c1 < c0``)
+    hold a bit of a colour, eight at a time: ``words`` are ``as_words``' and ``every`` the
+    colour's mask in each byte of a uint64. A word's bytes that hold it get their high bit
+    set, without a carry from one byte into the next, and those bits are counted."""
+    if c1 < c0:
+        return 0
+    k0, k1 = c0 >> 3, c1 >> 3
+    total = 0
+    for k in range(k0, k1 + 1):
+        held = words[y, k] & every
+        if k == k0:  # (the lowest byte is the first pixel: little-endian)
+            held &= _ALL_BYTES << np.uint64(8 * (c0 & 7))
+        if k == k1:
+            held &= _ALL_BYTES >> np.uint64(8 * (7 - (c1 & 7)))
+        total += int(_bit_count((((held & _LOW_7) + _LOW_7) | held) & _HIGH_1))
+    return total
+
+
+@numba.njit(cache=True)
+def every_byte(colour: int) -> np.uint64:
+    """A colour's mask (its low byte) in each byte of a uint64, for reading eight pixels of an
+    index image at a time (``count_colour``, ``longest_runs``)."""
+    return np.uint64(colour & 0xFF) * np.uint64(0x0101010101010101)
+
+
 @numba.njit(cache=True, boundscheck=False)
 def longest_runs(
     index: np.ndarray,
@@ -199,7 +246,7 @@ def longest_runs(
     not as no branch predictor learns)."""
     h = index.shape[0]
     start, last, best = scratch[0], scratch[1], scratch[2]
-    every = np.uint64(colour & 0xFF) * np.uint64(0x0101010101010101)  # the colour in each byte
+    every = every_byte(colour)
     byte = np.uint64(0xFF)
     n_words = words.shape[1]
     live = np.empty(n_words, dtype=np.int64)  # a row's words that hold the colour
@@ -244,6 +291,7 @@ _ROW = _FADED + 1
 @numba.njit(cache=True, boundscheck=False)
 def measure_groups(
     index: np.ndarray,
+    words: np.ndarray,
     colour: int,
     base_colours: int,
     boundary: np.ndarray,
@@ -267,8 +315,8 @@ def measure_groups(
     width), and the share of the colour in strips as wide as the group beside it. Those three
     colour measures are NaN on a group the shape rules (``_shape_rule``, with ``limits`` in
     ``_LIMITS``' order) reject, unless ``join_occluded`` may join it into a post
-    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). Rows into ``out``;
-    returns how many."""
+    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). ``words`` are
+    ``as_words``' of ``index``. Rows into ``out``; returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
@@ -399,7 +447,7 @@ def measure_groups(
             carpet = _carpet_beside(index, base_colours, x0, x1, base, min(base_rows, height))
             out[n, _BELOW] = 1.0
         out[n, _CARPET], out[n, _FILL] = carpet, fill
-        out[n, _SIDE] = side_colour(index, colour, x0, x1, top, base)
+        out[n, _SIDE] = side_colour(words, w, colour, x0, x1, top, base)
         n += 1
     return n
 
@@ -530,22 +578,21 @@ def _carpet_beside(
 
 
 @numba.njit(cache=True, boundscheck=False)
-def side_colour(index: np.ndarray, colour: int, x0: int, x1: int, top: int, base: int) -> float:
+def side_colour(
+    words: np.ndarray, w: int, colour: int, x0: int, x1: int, top: int, base: int
+) -> float:
     """The share of ``colour`` in strips as wide as columns ``x0..x1`` on either side of them,
     over rows ``top..base``: a post stands apart from its background; a leg's or a robot's
-    patch continues sideways (0 where the image has no column beside it)."""
-    w = index.shape[1]
+    patch continues sideways (0 where the image has no column beside it). ``words`` are
+    ``as_words``' of an index image ``w`` pixels wide (counted eight pixels at a time)."""
     width = x1 - x0 + 1
-    beside, held = 0, 0
+    a0, a1 = max(x0 - width, 0), x0 - 1  # the strip left of the columns
+    b0, b1 = x1 + 1, min(x1 + width, w - 1)  # and right of them
+    every = every_byte(colour)
+    held = 0
     for y in range(top, base + 1):
-        for c in range(max(x0 - width, 0), x0):
-            beside += 1
-            if index[y, c] & colour:
-                held += 1
-        for c in range(x1 + 1, min(x1 + width, w - 1) + 1):
-            beside += 1
-            if index[y, c] & colour:
-                held += 1
+        held += count_colour(words, y, every, a0, a1) + count_colour(words, y, every, b0, b1)
+    beside = (max(a1 - a0 + 1, 0) + max(b1 - b0 + 1, 0)) * max(base - top + 1, 0)
     return held / beside if beside else 0.0
 
 
@@ -700,6 +747,7 @@ def edge_behind(boundary: np.ndarray, x0: int, x1: int, span: int) -> float:
 @numba.njit(cache=True, boundscheck=False)
 def stands_behind(
     index: np.ndarray,
+    words: np.ndarray,
     row: np.ndarray,
     colour: int,
     field: int,
@@ -745,8 +793,8 @@ def stands_behind(
     posts behind people on those frames 0.05 at most).
 
     The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
-    measured, or no carpet found). ``feet`` and ``buffer`` are scratch of at least the
-    candidate's width."""
+    measured, or no carpet found). ``words`` are ``as_words``' of ``index``; ``feet`` and
+    ``buffer`` are scratch of at least the candidate's width."""
     h = index.shape[0]
     x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
     width, height = x1 - x0 + 1, base - top + 1
@@ -770,7 +818,7 @@ def stands_behind(
     if foot - base <= least_hidden or foot - edge < min_sink:
         return False
     side = _bar_side(index, colour, x0, x1, top, width, min_crossbar) if top > 0 else 0
-    share = surround(index, row, colour, side)
+    share = surround(words, index.shape[1], row, colour, side)
     row[_SURROUND] = share
     if share > max_surround:
         return False
@@ -786,29 +834,37 @@ def stands_behind(
 
 
 @numba.njit(cache=True, boundscheck=False)
-def surround(index: np.ndarray, row: np.ndarray, colour: int, bar_side: int = 0) -> float:
+def surround(words: np.ndarray, w: int, row: np.ndarray, colour: int, bar_side: int = 0) -> float:
     """The share of ``colour`` among the pixels around a candidate (``row`` of
     ``measure_groups``): three widths to either side, half its height above and below, the
     candidate itself left out (1.0 where nothing is around it), and so are the rows of a
     crossbar leaving its top toward ``bar_side`` (-1, +1; 0: none) on that side, those
-    ``_bar_side`` looks through: a post's own crossbar is no patch of its colour about it."""
-    h, w = index.shape
+    ``_bar_side`` looks through: a post's own crossbar is no patch of its colour about it.
+    ``words`` are ``as_words``' of an index image ``w`` pixels wide.
+
+    Counted eight pixels at a time (``count_colour``): around a near post the pixels are tens
+    of thousands (on the simulator's ``nao-v3`` frames a goal seen close took 0.05 ms a frame
+    pixel by pixel)."""
+    h = words.shape[0]
     x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
     width, height = x1 - x0 + 1, base - top + 1
     y0, y1 = max(top - height // 2, 0), min(base + height // 2, h - 1)
     c0, c1 = max(x0 - 3 * width, 0), min(x1 + 3 * width, w - 1)
     half = _near_rows(width)  # the rows _bar_side looked through about the top
-    bar_c0, bar_c1 = (c0, x0 - 1) if bar_side < 0 else (x1 + 1, c1)
+    every = every_byte(colour)
     held, total = 0, 0
     for y in range(y0, y1 + 1):
-        own = top <= y <= base
         bar = bar_side != 0 and abs(y - top) <= half
-        for c in range(c0, c1 + 1):
-            if (own and x0 <= c <= x1) or (bar and bar_c0 <= c <= bar_c1):
-                continue
-            total += 1
-            if index[y, c] & colour:
-                held += 1
+        # the strip left of the candidate, its own columns, the strip right of it
+        if not (bar and bar_side < 0):
+            held += count_colour(words, y, every, c0, x0 - 1)
+            total += x0 - c0
+        if not top <= y <= base:
+            held += count_colour(words, y, every, x0, x1)
+            total += width
+        if not (bar and bar_side > 0):
+            held += count_colour(words, y, every, x1 + 1, c1)
+            total += c1 - x1
     return held / total if total else 1.0
 
 
@@ -1012,6 +1068,7 @@ def find_candidates(
         longest_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
         n = measure_groups(
             index,
+            words,
             colours[c],
             base_colours,
             boundary,
@@ -1030,7 +1087,13 @@ def find_candidates(
             if joined[c, k]:  # each piece's strips held the others: beside the whole post
                 row = rows[c, k]
                 row[_SIDE] = side_colour(
-                    index, colours[c], int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
+                    words,
+                    w,
+                    colours[c],
+                    int(row[_X0]),
+                    int(row[_X1]),
+                    int(row[_TOP]),
+                    int(row[_BASE]),
                 )
         take_faded_feet(
             index, rows[c, :m], colours[c], field, base_colours, bottoms, base_rows, limits, feet
@@ -1058,6 +1121,7 @@ def find_candidates(
             if behind[c, k]:
                 behind[c, k] = stands_behind(
                     index,
+                    words,
                     rows[c, k],
                     colours[c],
                     field,
@@ -1076,7 +1140,7 @@ def find_candidates(
                 if behind[c, k]:
                     failed[c, k] = -1
             elif failed[c, k] < 0:  # (for a post alone: GoalDetector._goal)
-                rows[c, k, _SURROUND] = surround(index, rows[c, k], colours[c])
+                rows[c, k, _SURROUND] = surround(words, w, rows[c, k], colours[c])
         for k in range(m):
             paired[c, k] = paired[c, k] and with_pose
         if with_pose:

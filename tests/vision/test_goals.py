@@ -21,7 +21,7 @@ from tests.vision.test_detection import (
     mask_lut,
     synthetic_yuyv,
 )
-from vision.goals import POST_RULES, _median_floor, longest_runs
+from vision.goals import POST_RULES, _median_floor, longest_runs, side_colour, surround
 from vision.index_image import as_words
 from vision.pipeline import Pipeline
 
@@ -80,6 +80,61 @@ def test_longest_runs_are_each_columns_longest_run_at_any_width_and_layout(width
                 longest_runs(*as_words(index), width, YELLOW, max_gap, tops, bottoms, scratch)
                 expected = plain_longest_runs(index, YELLOW, max_gap)
                 assert (tops.tolist(), bottoms.tolist()) == expected
+
+
+def plain_surround(index, x0, x1, top, base, colour, bar_side):
+    """The share of ``colour`` around a candidate's box, pixel by pixel, as ``surround``
+    defines it: three widths to either side, half its height above and below, the box left
+    out, and on ``bar_side`` the rows within its width (at least 2) of its top."""
+    h, w = index.shape
+    width, height = x1 - x0 + 1, base - top + 1
+    rows = range(max(top - height // 2, 0), min(base + height // 2, h - 1) + 1)
+    columns = range(max(x0 - 3 * width, 0), min(x1 + 3 * width, w - 1) + 1)
+    near = max(width, 2)
+    held = total = 0
+    for y in rows:
+        for c in columns:
+            own = top <= y <= base and x0 <= c <= x1
+            bar = bar_side and abs(y - top) <= near and (c < x0 if bar_side < 0 else c > x1)
+            if not (own or bar):
+                total += 1
+                held += bool(index[y, c] & colour)
+    return held / total if total else 1.0
+
+
+def plain_side_colour(index, x0, x1, top, base, colour):
+    """The share of ``colour`` in the strips as wide as columns ``x0..x1`` beside them."""
+    w = index.shape[1]
+    width = x1 - x0 + 1
+    strips = index[
+        top : base + 1,
+        list(range(max(x0 - width, 0), x0)) + list(range(x1 + 1, min(x1 + width, w - 1) + 1)),
+    ]
+    return float(np.mean(strips & colour != 0)) if strips.size else 0.0
+
+
+@pytest.mark.parametrize("width", [160, 77, 8, 3])
+def test_the_colour_about_a_candidate_counted_by_words_is_what_its_pixels_hold(width):
+    # surround and side_colour count eight pixels at a time: boxes that start and end inside
+    # a word, at the image's edges, one column wide or as wide as the image, on images whose
+    # width is no whole number of words, against the pixel by pixel reading.
+    rng = np.random.default_rng(width)
+    index = np.where(rng.random((60, width)) < 0.3, YELLOW, 0).astype(np.uint8)
+    index |= np.where(rng.random(index.shape) < 0.4, GREEN | SKY, 0).astype(np.uint8)
+    words = as_words(index)[1]
+    row = np.zeros(12)
+    for _ in range(300):
+        x0 = int(rng.integers(0, width))
+        x1 = int(rng.integers(x0, min(width, x0 + 20)))
+        top = int(rng.integers(0, 60))
+        base = int(rng.integers(top, 60))
+        row[:4] = x0, x1, top, base
+        for colour in (YELLOW, GREEN | YELLOW):
+            for side in (-1, 0, 1):
+                expected = plain_surround(index, x0, x1, top, base, colour, side)
+                assert surround(words, width, row, colour, side) == pytest.approx(expected)
+            expected = plain_side_colour(index, x0, x1, top, base, colour)
+            assert side_colour(words, width, colour, x0, x1, top, base) == pytest.approx(expected)
 
 
 def test_a_groups_base_is_the_median_of_its_column_ends_rounded_down():

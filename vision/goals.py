@@ -40,7 +40,10 @@ a place. So here, per goal colour:
      the ball lying before its foot); the base
      lies at least ``min_sink`` less ``base_blur`` below the carpet's far edge (a poster on
      the wall behind the goal ends above it, on the wall, whose paint may well pass for
-     white; a far post's foot blurs into the carpet behind the goal line). A post whose
+     white; a far post's foot blurs into the carpet behind the goal line), ``crossbar_blur``
+     less again for a post ``crossbar_min_elongation`` times taller than wide whose crossbar
+     leaves its top toward one side only (``_bar_alone``: a goal at the carpet's far end
+     stands just before that edge; a poster has no crossbar). A post whose
      lower end lies within ``base_rows`` of the image's bottom edge, no carpet found below
      it, is close by with its foot below the image (a robot at its own goal's post, on real
      frames of RoboCup 2009): its carpet is read beside its lowest ``base_rows`` rows instead,
@@ -655,6 +658,8 @@ def _far_end(first: int, cut: bool, edge_seen: bool, width: float, min_width: fl
 
 @numba.njit(cache=True, boundscheck=False)
 def judge_groups(
+    index: np.ndarray,
+    colour: int,
     rows: np.ndarray,
     occluded: np.ndarray,
     w: int,
@@ -669,6 +674,9 @@ def judge_groups(
     max_side_colour: float,
     behind_min_elongation: float,
     behind_cut_min_elongation: float,
+    min_crossbar: float,
+    crossbar_blur: float,
+    crossbar_min_elongation: float,
     failed: np.ndarray,
     paired: np.ndarray,
     behind: np.ndarray,
@@ -681,7 +689,10 @@ def judge_groups(
     ``behind_min_elongation`` times taller than wide, ``behind_cut_min_elongation`` where the
     image's top edge cuts it: ``stands_behind`` decides). ``w`` is the
     index image's width. Compiled: written with numpy, these few dozen rows a
-    frame cost more than finding them. ``min_sink`` is the profile's less its ``base_blur``."""
+    frame cost more than finding them. ``min_sink`` is the profile's less its ``base_blur``;
+    a group ``crossbar_min_elongation`` times taller than wide whose crossbar of ``colour``
+    leaves its top toward one side only (``_bar_alone`` with ``min_crossbar`` on ``index``)
+    may lie ``crossbar_blur`` more above the carpet's far edge."""
     for k in range(rows.shape[0]):
         top, base, edge = rows[k, _TOP], rows[k, _BASE], rows[k, _EDGE]
         width, height = rows[k, _X1] - rows[k, _X0] + 1, base - top + 1
@@ -690,8 +701,22 @@ def judge_groups(
         first = _shape_rule(
             top, base, edge, width, min_rise, min_cut_height, min_width, min_height, min_elongation
         )
+        carpet = rows[k, _CARPET] >= min_carpet
+        sunk = base - edge >= min_sink
+        if (
+            first < 0
+            and carpet
+            and not sunk
+            and top > 0
+            and height >= crossbar_min_elongation * width
+            and base - edge >= min_sink - crossbar_blur
+        ):
+            # A goal at the carpet's far end stands just before it, its foot blurred into the
+            # dark carpet there; its crossbar says it is a goal, not a poster on the wall.
+            x0, x1 = int(rows[k, _X0]), int(rows[k, _X1])
+            sunk = _bar_alone(index, colour, x0, x1, int(top), int(width), min_crossbar)
         checks = (
-            rows[k, _CARPET] >= min_carpet and base - edge >= min_sink,
+            carpet and sunk,
             rows[k, _FILL] >= min_colour,
             rows[k, _SIDE] <= max_side_colour,
         )
@@ -1004,6 +1029,8 @@ _LIMITS = (
     "faded_reach",
     "faded_min_colour",
     "behind_cut_min_elongation",
+    "crossbar_blur",
+    "crossbar_min_elongation",
 )
 
 
@@ -1099,6 +1126,8 @@ def find_candidates(
             index, rows[c, :m], colours[c], field, base_colours, bottoms, base_rows, limits, feet
         )
         judge_groups(
+            index,
+            colours[c],
             rows[c, :m],
             joined[c, :m],
             w,
@@ -1113,6 +1142,9 @@ def find_candidates(
             limits[8],
             limits[9],
             limits[22],
+            limits[18],
+            limits[23],
+            limits[24],
             failed[c, :m],
             paired[c, :m],
             behind[c, :m],
@@ -1585,6 +1617,8 @@ class GoalDetector:
                 r.faded_reach,
                 r.faded_min_colour,
                 r.behind_cut_min_elongation,
+                r.crossbar_blur,
+                r.crossbar_min_elongation,
             )
             self._limits_of = r
         return self._limit_values
@@ -1884,28 +1918,50 @@ def _bar_between(
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _bar_side(
-    index: np.ndarray, mask: int, x0: int, x1: int, top: int, width: int, least: float
-) -> int:
-    """The side a lone post's crossbar leaves toward (``choose_goal``): along the post's top
-    row, up to four widths (at least 6 columns) to either side, the side whose share of
-    columns with the colour near that row is the larger and at least ``least`` (-1 first: it
-    wins a tie); 0 for neither. A side with fewer than 3 columns in the image is not looked
-    at."""
+def _bar_shares(
+    index: np.ndarray, mask: int, x0: int, x1: int, top: int, width: int
+) -> tuple[float, float]:
+    """Along a post's top row, up to four widths (at least 6 columns) to its left and to its
+    right, the share of columns with ``mask`` near that row (``_colour_near``): where its
+    crossbar leaves it (-1 for a side with fewer than 3 columns in the image: not looked at).
+    """
     reach = max(4 * width, 6)
-    best, side = least, 0
     left = min(reach, x0)  # columns x0 - 1 down to x0 - left
     right = min(reach, index.shape[1] - 1 - x1)  # columns x1 + 1 up to x1 + right
-    for s, first, count in ((-1, x0 - 1, left), (1, x1 + 1, right)):
+    shares = [-1.0, -1.0]
+    for i, (s, first, count) in enumerate(((-1, x0 - 1, left), (1, x1 + 1, right))):
         if count < 3:
             continue
         hits = 0
         for k in range(count):
             hits += _colour_near(index, mask, first + s * k, top, float(width))
-        share = hits / count
-        if share >= best:
-            best, side = share, s
-    return side
+        shares[i] = hits / count
+    return shares[0], shares[1]
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _bar_side(
+    index: np.ndarray, mask: int, x0: int, x1: int, top: int, width: int, least: float
+) -> int:
+    """The side a lone post's crossbar leaves toward (``choose_goal``): of ``_bar_shares``,
+    the side whose share is the larger and at least ``least`` (+1 wins a tie); 0 for
+    neither."""
+    left, right = _bar_shares(index, mask, x0, x1, top, width)
+    if right >= least and right >= left:
+        return 1
+    return -1 if left >= least else 0
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _bar_alone(
+    index: np.ndarray, mask: int, x0: int, x1: int, top: int, width: int, least: float
+) -> bool:
+    """Whether a crossbar leaves a post's top toward one side only (``_bar_shares``: at least
+    ``least`` on that side, less than ``1 - least`` on the other, or no room there): a goal's
+    corner, where a robot's blue shoulders or the stands seen through a teal cast go on to
+    both sides."""
+    left, right = _bar_shares(index, mask, x0, x1, top, width)
+    return (left >= least and right < 1.0 - least) or (right >= least and left < 1.0 - least)
 
 
 @numba.njit(cache=True)

@@ -65,6 +65,8 @@ class GoalRules:
     min_carpet: float = 0.5
     min_sink: float = 1.0
     base_blur: float = 2.0
+    crossbar_blur: float = 2.0
+    crossbar_min_elongation: float = 6.0
     hidden_foot_margin: float = 4.0
     behind_min_elongation: float = 3.5
     behind_cut_min_elongation: float = 6.0

@@ -900,3 +900,35 @@ def test_a_few_rows_under_the_top_edge_are_no_goal_alone_but_one_of_a_pair(pipel
     pair[0:10, 110:116] = SKY
     (goal,) = pipeline.process(synthetic_yuyv(pair)).goals
     assert len(goal.posts) == 2
+
+
+def test_a_goal_at_the_carpets_far_end_stands_just_before_that_edge(pipeline):
+    """On real frames of RoboCup 2009 a goal at the far end of the field stood so near the
+    carpet's far edge that its post's foot, blurred into the dark carpet there, ended 2-3 px
+    above it, or, behind someone sitting in front, the carpet began only 3 px below it. A
+    crossbar leaving the post's top toward one side only says it is a goal there, which a
+    poster on the wall and the neighbouring field's goal behind the boards are not."""
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[:40] = 0  # the hall, to the carpet's far edge at row 40
+    image[10:38, 40:43] = YELLOW  # a post 3 px wide, 28 rows tall, ending 3 rows above it
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.rejected_by == "min_carpet" and post.sink == -3
+    image[10:13, 43:80] = YELLOW  # its crossbar, leaving its top toward the right
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert post.accepted and [g.colour for g in d.goals] == ["yellow"]
+    # the colour going on to both sides of its top is no goal's corner (a robot's arms)
+    image[10:13, 20:40] = YELLOW
+    _, found = candidates(pipeline, image, "yellow")
+    assert not any(c.accepted for c in found)
+    image[10:13, 20:40] = 0
+    # nor a post 4 rows above that edge, nor one shorter than crossbar_min_elongation widths
+    image[37, 40:43] = 0
+    _, found = candidates(pipeline, image, "yellow")
+    assert next(c for c in found if c.x0 == 40).rejected_by == "min_carpet"
+    squat = np.full((120, 160), GREEN, dtype=np.uint8)
+    squat[:40] = 0
+    squat[16:38, 40:44] = YELLOW  # 4 px wide, 22 rows: 5.5 widths
+    squat[16:19, 44:80] = YELLOW
+    _, found = candidates(pipeline, squat, "yellow")
+    assert next(c for c in found if c.x0 == 40).rejected_by == "min_carpet"

@@ -214,6 +214,36 @@ def test_field_boundary_bridges_an_object_standing_on_the_field():
     assert np.allclose(boundary, 20)
 
 
+def test_field_boundary_takes_in_the_thin_carpet_beyond_the_far_goal_line():
+    # At the field's far end the carpet behind the goal line is 2-3 rows deep, fewer than a
+    # run of the edge needs, and the line between may be too dark for its class (on real
+    # frames of RoboCup 2009): the edge was read below the line, under the feet of the
+    # goal's posts standing on it.
+    image = np.zeros((60, 80), dtype=np.uint8)
+    image[20:23, :] = G  # the strip behind the goal line, 3 rows
+    image[23:25, :] = W  # the goal line
+    image[23:25, 40:] = 0  # (too dark for white there)
+    image[25:, :] = G
+
+    def edge(image):
+        return field_boundary(image, G, step=4, min_run=4, bridge=5)
+
+    assert np.allclose(edge(image), 20)
+    # no further than that: the same strip 3 rows above the line is the hall's, a thin line
+    # of carpet beyond it another's, and a strip in one sampled column alone a speck
+    image[20:23, :], image[17:20, :] = 0, G
+    assert np.allclose(edge(image), 25)
+    image[17:20, :], image[20:23, :], image[16:18, :] = 0, G, G
+    assert np.allclose(edge(image), 20)
+    image[16:18, :], image[20:23, :], image[20:23, 40] = 0, 0, G
+    assert np.allclose(edge(image), 25)
+    # nor beyond three rows of something else: a line is two at most
+    image[20:23, 40], image[19:22, :], image[22:25, :] = 0, G, 0
+    assert np.allclose(edge(image), 25)
+    image[22, :] = G
+    assert np.allclose(edge(image), 19)
+
+
 def test_field_boundary_ignores_carpet_coloured_specks_in_the_hall_above():
     # Through a teal cast the hall above the field is speckled with the carpet's class: runs
     # of it high up must not lift the edge; a ball taller than the carpet seen above it must
@@ -228,19 +258,48 @@ def test_field_boundary_ignores_carpet_coloured_specks_in_the_hall_above():
     assert np.all(np.abs(boundary - 50) <= 2)
 
 
-def reference_edge(column, green, min_run):
+def reference_edge(column, green, min_run, strips=False):
     """The field's edge in one column, pixel by pixel from the bottom (the oracle): the top
     of a run of at least ``min_run`` carpet pixels where a score, +2 carpet and -1 anything
-    else, peaks (the highest such row on a tie); ``len(column)`` where there is none."""
+    else, peaks (the highest such row on a tie); ``len(column)`` where there is none. With
+    ``strips``, also the top of a run of at least 2 that begins at most 2 rows above the top
+    of such a run where the edge then was (the carpet beyond a line)."""
     h = len(column)
-    score, best, top, run = 0, None, h, 0
+    score, best, top, run, solid = 0, None, h, 0, False
+    below = (h, False)  # the edge where the current run began, and whether a long run's
     for r in range(h - 1, -1, -1):
         carpet = bool(column[r] & green)
         score += 2 if carpet else -1
+        if carpet and not run:
+            below = (top, solid)
         run = run + 1 if carpet else 0
-        if run >= min_run and (best is None or score >= best):
-            best, top = score, r
+        strip = strips and run >= 2 and below[1] and below[0] - (r + run) <= 2
+        if (run >= min_run or strip) and (best is None or score >= best):
+            best, top, solid = score, r, run >= min_run
     return top
+
+
+def reference_edges(image, green, min_run, step):
+    """Every ``step``-th column's edge: ``reference_edge``, lifted to the carpet beyond a line
+    where a neighbouring sample is lifted too, to within 2 rows of it."""
+    columns = [image[:, x].tolist() for x in range(0, image.shape[1], step)]
+    solid = [reference_edge(c, green, min_run) for c in columns]
+    lifted = [reference_edge(c, green, min_run, strips=True) for c in columns]
+    edges = list(solid)
+    for j, edge in enumerate(lifted):
+        neighbours = [k for k in (j - 1, j + 1) if 0 <= k < len(columns)]
+        if edge < solid[j] and any(
+            lifted[k] < solid[k] and abs(lifted[k] - edge) <= 2 for k in neighbours
+        ):
+            edges[j] = edge
+    return edges
+
+
+strips_of_carpet = hnp.arrays(
+    np.uint8,
+    hnp.array_shapes(min_dims=2, max_dims=2, min_side=4, max_side=40),
+    elements=st.sampled_from([0, G, W]),
+).map(lambda image: np.repeat(image, 2, axis=1))  # (neighbouring samples alike, some)
 
 
 @settings(max_examples=150, deadline=None)
@@ -249,11 +308,9 @@ def test_the_field_s_edge_read_off_column_runs_is_the_one_pixels_give(image, min
     # Columns are run-length encoded once for the vertical scans and the field boundary both:
     # runs of every second column, over the bits either reads, give each sampled column's
     # edge as the pixels do, and the vertical scans the plain scan gives.
-    w = image.shape[1]
     runs = column_runs(image, G | OR | W, step=2)
     boundary = boundary_from_runs(runs, green, step=4, min_run=min_run, bridge=1)
-    edges = [reference_edge(image[:, x].tolist(), green, min_run) for x in range(0, w, 4)]
-    assert boundary[::4].tolist() == edges
+    assert boundary[::4].tolist() == reference_edges(image, green, min_run, 4)
     assert boundary.tolist() == field_boundary(image, green, min_run=min_run, bridge=1).tolist()
     spec = ScanSpec(OR, G, 2, 1, 2, window=8)  # white is in the runs, not in the scan
     for step in (2, 4):
@@ -261,6 +318,16 @@ def test_the_field_s_edge_read_off_column_runs_is_the_one_pixels_give(image, min
             scan_columns(runs, [spec], step).rows.tolist()
             == scan(image, VERTICAL, [spec], step=step).rows.tolist()
         )
+
+
+@settings(max_examples=150, deadline=None)
+@given(strips_of_carpet, st.integers(3, 5))
+def test_the_carpet_beyond_a_line_lifts_the_edge_as_the_pixels_say(image, min_run):
+    # Thin runs of carpet above lines, alike in neighbouring samples (the image's columns in
+    # pairs, sampled every second one), where the edge may be lifted.
+    runs = column_runs(image, G | W, step=2)
+    boundary = boundary_from_runs(runs, G, step=2, min_run=min_run, bridge=1)
+    assert boundary[::2].tolist() == reference_edges(image, G, min_run, 2)
 
 
 def test_column_runs_refuse_a_reader_they_cannot_serve():

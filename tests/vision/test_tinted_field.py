@@ -170,6 +170,26 @@ def test_the_crowd_makes_no_false_ball_or_goal_and_hides_few_goals(
     assert figures["goal_false_frames"] == 0, figures
 
 
+def test_the_far_goal_stands_on_the_thin_carpet_beyond_its_line(tinted_calibration):
+    """Seen from the other half of the field, through the cast, the carpet behind the far
+    goal line is 2-3 rows deep, fewer than a run of the field's edge needs, as on field A of
+    RoboCup 2009: the edge was read below the line, under the feet of the posts standing on
+    it, and the right post failed ``min_carpet`` (2-5 px above that edge): both posts seen in
+    16 of the crowd walk's first 20 frames. ``vision.scanlines`` takes in that strip where it
+    goes on beside: 19."""
+    _, calibrated = tinted_calibration
+    pipeline = Pipeline(calibrated, track=False)
+    uri = "sim://spl?scenario=walk-to-ball&seed=2" + TINT + CROWD
+    both = 0
+    with hal.open_camera(uri) as camera:
+        camera.apply(calibrated.camera)
+        for _ in range(20):
+            frame = camera.capture()
+            d = pipeline.process(frame.yuyv, frame.truth.camera_pose)
+            both += any(len(g.posts) == 2 for g in d.goals)
+    assert both >= 19, both
+
+
 def test_the_crowd_at_qvga_hides_few_goals():
     """The same walk through the NAO V3's QVGA mode (320x240, as the real frames of RoboCup
     2009): the robot before the right post hides its foot, and the crossbar leaving its top

@@ -542,39 +542,6 @@ def scan_pairs(
 # --- field boundary -------------------------------------------------------------------------
 
 
-@numba.njit(cache=True, boundscheck=False)
-def _column_edge(values, starts, count, green, min_run, h, strips):
-    # Up from the bottom, +2 a carpet pixel and -1 any other: the edge is the top of a run of
-    # at least min_run carpet pixels where that score peaks. Lines, a ball or a robot on the
-    # carpet cost less than the carpet beyond them gives back (a ball at the feet may be
-    # taller than the carpet seen above it); carpet-coloured pixels in the hall above (noise,
-    # jeans, a dark stand seen through a teal cast) make up for the rows of hall between only
-    # where they are over a third of them. Read by runs: in a run of carpet the score grows
-    # to its top, so only a run's top can be the edge. With ``strips``, also the top of
-    # _STRIP_ROWS or more carpet rows at most _LINE_ROWS above such a run's top (the carpet
-    # beyond a line).
-    top = h  # no field in this column
-    score = 0
-    best = -2 * h - 1
-    solid = False  # whether the edge so far is the top of a run of min_run rows
-    i = count - 1
-    while i >= 0:
-        end = starts[i + 1]
-        if values[i] & green:
-            while i >= 0 and values[i] & green:  # runs of carpet and other bits
-                i -= 1
-            begin = starts[i + 1]
-            rows = end - begin
-            score += 2 * rows
-            strip = strips and solid and rows >= _STRIP_ROWS and top - end <= _LINE_ROWS
-            if (rows >= min_run or strip) and score >= best:
-                best, top, solid = score, begin, rows >= min_run
-        else:
-            score -= end - starts[i]
-            i -= 1
-    return top
-
-
 #: The carpet beyond a line (``_boundary_samples``): at least this many rows of it, at most
 #: ``_LINE_ROWS`` rows between it and the run of carpet below.
 _STRIP_ROWS = 2
@@ -583,24 +550,68 @@ _LINE_ROWS = 2
 
 @numba.njit(cache=True, boundscheck=False)
 def _boundary_samples(values, starts, counts, every, green, min_run, h, samples):
-    # Each sampled column's edge (_column_edge). The carpet just beyond a line, too thin for
-    # a run of the edge, lifts it where it goes on in the samples to either side: at the
-    # field's far end the strip behind the goal line is 2-3 rows deep (on real frames of
-    # RoboCup 2009), and the goal's posts stand on that line; a speck of the carpet's colour
-    # in the hall just above its edge goes on sideways no further than itself.
     n = samples.size
-    solid = np.empty(n, dtype=np.int32)
-    lifted = np.empty(n, dtype=np.int32)
+    lifted = np.empty(n, dtype=np.int32)  # each sample's edge lifted to the carpet beyond a line
+    strips = 0
     for j in range(n):
         q = j * every
-        solid[j] = _column_edge(values[q], starts[q], counts[q], green, min_run, h, False)
-        lifted[j] = _column_edge(values[q], starts[q], counts[q], green, min_run, h, True)
-        samples[j] = solid[j]
+        top = lift = h  # no field in this column
+        # Up from the bottom, +2 a carpet pixel and -1 any other: the edge is the top of a
+        # run of at least min_run carpet pixels where that score peaks. Lines, a ball or a
+        # robot on the carpet cost less than the carpet beyond them gives back (a ball at
+        # the feet may be taller than the carpet seen above it); carpet-coloured pixels in
+        # the hall above (noise, jeans, a dark stand seen through a teal cast) make up for
+        # the rows of hall between only where they are over a third of them. Read by runs:
+        # in a run of carpet the score grows to its top, so only a run's top can be the edge.
+        # Lifted, the edge may also be the top of _STRIP_ROWS carpet rows at most _LINE_ROWS
+        # above such a run's top (the carpet beyond a line), read in the same pass.
+        score = 0
+        best = best_lift = -2 * h - 1
+        solid = False  # whether the lifted edge so far is the top of a run of min_run rows
+        i = counts[q] - 1
+        while i >= 0:
+            end = starts[q, i + 1]
+            if values[q, i] & green:
+                while i >= 0 and values[q, i] & green:  # runs of carpet and other bits
+                    i -= 1
+                begin = starts[q, i + 1]
+                rows = end - begin
+                score += 2 * rows
+                if rows >= min_run:
+                    if score >= best:
+                        best, top = score, begin
+                    if score >= best_lift:
+                        best_lift, lift, solid = score, begin, True
+                elif solid and rows >= _STRIP_ROWS and lift - end <= _LINE_ROWS:
+                    if score >= best_lift:
+                        best_lift, lift, solid = score, begin, False
+            else:
+                score -= end - starts[q, i]
+                i -= 1
+        samples[j], lifted[j] = top, lift
+        strips += lift < top
+    # The carpet just beyond a line, too thin for a run of the edge, lifts it where it goes
+    # on in a neighbouring sample: at the field's far end the strip behind the goal line is
+    # 2-3 rows deep (on real frames of RoboCup 2009), and the goal's posts stand on that
+    # line; a speck of the carpet's colour in the hall just above its edge goes on sideways
+    # no further than itself.
+    if strips < 2:
+        return
+    previous = h  # the sample before this one, as it was before it was lifted
     for j in range(n):
-        if lifted[j] < solid[j]:
-            for k in (j - 1, j + 1):
-                if 0 <= k < n and lifted[k] < solid[k] and abs(lifted[k] - lifted[j]) <= _LINE_ROWS:
-                    samples[j] = lifted[j]
+        solid_here = samples[j]
+        if lifted[j] < solid_here:
+            left = (
+                j > 0 and lifted[j - 1] < previous and abs(lifted[j - 1] - lifted[j]) <= _LINE_ROWS
+            )
+            right = (
+                j + 1 < n
+                and lifted[j + 1] < samples[j + 1]
+                and abs(lifted[j + 1] - lifted[j]) <= _LINE_ROWS
+            )
+            if left or right:
+                samples[j] = lifted[j]
+        previous = solid_here
 
 
 @numba.njit(cache=True, boundscheck=False)

@@ -224,63 +224,73 @@ def longest_runs(
     index: np.ndarray,
     words: np.ndarray,
     w: int,
-    colour: int,
+    colours: np.ndarray,
     max_gap: int,
-    tops: np.ndarray,
-    bottoms: np.ndarray,
-    scratch: np.ndarray,
+    runs: np.ndarray,
 ) -> None:
-    """Per column, the longest run of ``colour`` pixels (gaps up to ``max_gap`` bridged): its
-    first and last row (``tops[x] = -1`` where the column has none; the first of two as long).
-    ``index`` and ``words`` are ``as_words``' pixels and words, ``w`` the image's own width
-    (the pixels may be padded to whole words); ``scratch`` is (3, w) int32 for each column's
+    """Per column and per colour of ``colours``, the longest run of that colour's pixels (gaps
+    up to ``max_gap`` bridged): its first and last row into ``runs[c, 0]`` and ``runs[c, 1]``
+    (-1 where the column has none; the first of two as long). ``index`` and ``words`` are
+    ``as_words``' pixels and words, ``w`` the image's own width (the pixels may be padded to
+    whole words); ``runs`` is (len(colours), 5, w) int32, rows 2-4 scratch for each column's
     open run.
 
     A goal's colour is sparse (a few percent of the pixels, even where a tinted camera scatters
     it over the stands), so the work goes by its pixels, not by all pixels: rows are read eight
-    pixels at a time as one 64-bit word; the words that hold the colour are listed first, and
-    in each only its pixels with the colour are visited, by their lowest set bit (a word's
-    first pixel is its lowest byte: little-endian, as x86-64 and ARMv8 are); a run is closed
-    only when the next pixel of its column shows it has ended. On the real 320x240 frames of
-    RoboCup 2009, each frame in turn, 9-15 us for the yellow and 30-40 us for the sky-blue,
-    against 0.28 ms for a pass that updates every column at every row; listing the words
-    without a branch on each, rather than testing each word and then each of its eight pixels,
-    took that sky-blue from 34-49 us (noise on the stands, through a teal cast, holds it or
-    not as no branch predictor learns)."""
+    pixels at a time as one 64-bit word, once for every colour; the words that hold any of
+    them are listed first, and in each only its pixels with a colour are visited, by their
+    lowest set bit (a word's first pixel is its lowest byte: little-endian, as x86-64 and
+    ARMv8 are); a run is closed only when the next pixel of its column shows it has ended. On
+    the real 320x240 frames of RoboCup 2009, each frame in turn, 9-15 us for the yellow and
+    30-40 us for the sky-blue, against 0.28 ms for a pass that updates every column at every
+    row; listing the words without a branch on each, rather than testing each word and then
+    each of its eight pixels, took that sky-blue from 34-49 us (noise on the stands, through a
+    teal cast, holds it or not as no branch predictor learns)."""
     h = index.shape[0]
-    start, last, best = scratch[0], scratch[1], scratch[2]
-    every = every_byte(colour)
+    k = colours.size
+    every = np.empty(k, dtype=np.uint64)  # each colour in each byte
+    union = np.uint64(0)
+    for c in range(k):
+        every[c] = every_byte(colours[c])
+        union |= every[c]
     byte = np.uint64(0xFF)
     n_words = words.shape[1]
-    live = np.empty(n_words, dtype=np.int64)  # a row's words that hold the colour
-    for x in range(w):
-        tops[x], bottoms[x], start[x], last[x], best[x] = -1, -1, -1, -1, 0
+    live = np.empty(n_words, dtype=np.int64)  # a row's words that hold a colour
+    for c in range(k):
+        for x in range(w):
+            runs[c, 0, x], runs[c, 1, x], runs[c, 2, x], runs[c, 3, x] = -1, -1, -1, -1
+            runs[c, 4, x] = 0
     for y in range(h):
         row_words = words[y]
-        # which words hold the colour, without a branch on each ...
+        # which words hold a colour, without a branch on each ...
         n = 0
-        for k in range(n_words):
-            live[n] = k
-            n += (row_words[k] & every) != 0
+        for q in range(n_words):
+            live[n] = q
+            n += (row_words[q] & union) != 0
         for i in range(n):
-            k = live[i]
-            held = row_words[k] & every
-            # ... and in each, only its pixels that hold it, lowest byte first.
-            while held:
-                b = _lowest_bit(held) >> np.uint64(3)  # its byte
-                held &= ~(byte << (b << np.uint64(3)))
-                x = 8 * k + int(b)
-                s, t = start[x], last[x]
-                if s < 0:
-                    start[x] = y
-                elif y - t - 1 > max_gap:  # the open run ended max_gap rows after t
-                    if t - s + 1 > best[x]:
-                        best[x], tops[x], bottoms[x] = t - s + 1, s, t
-                    start[x] = y
-                last[x] = y
-    for x in range(w):
-        if start[x] >= 0 and last[x] - start[x] + 1 > best[x]:
-            tops[x], bottoms[x] = start[x], last[x]
+            q = live[i]
+            for c in range(k):
+                tops, bottoms = runs[c, 0], runs[c, 1]
+                start, last, best = runs[c, 2], runs[c, 3], runs[c, 4]
+                held = row_words[q] & every[c]
+                # ... and in each, only its pixels that hold it, lowest byte first.
+                while held:
+                    b = _lowest_bit(held) >> np.uint64(3)  # its byte
+                    held &= ~(byte << (b << np.uint64(3)))
+                    x = 8 * q + int(b)
+                    s, t = start[x], last[x]
+                    if s < 0:
+                        start[x] = y
+                    elif y - t - 1 > max_gap:  # the open run ended max_gap rows after t
+                        if t - s + 1 > best[x]:
+                            best[x], tops[x], bottoms[x] = t - s + 1, s, t
+                        start[x] = y
+                    last[x] = y
+    for c in range(k):
+        for x in range(w):
+            s, t = runs[c, 2, x], runs[c, 3, x]
+            if s >= 0 and t - s + 1 > runs[c, 4, x]:
+                runs[c, 0, x], runs[c, 1, x] = s, t
 
 
 #: Columns of ``measure_groups``'s rows; ``_FOOT`` is measured only on the candidates
@@ -1080,19 +1090,20 @@ def find_candidates(
     ``pixels`` and ``words`` are ``as_words(index)``; ``ball`` the ball colour's mask (what
     ``min_carpet`` looks past, 0: nothing); ``limits`` holds the rules' limits in
     ``_LIMITS``'s order; without the camera's pose (``with_pose`` false) no candidate is a post
-    in a pair only. ``runs`` is (5, w) int32 scratch, ``measured`` (``MAX_GROUPS``, ``_ROW``).
+    in a pair only. ``runs`` is (len(colours), 5, w) int32 (``longest_runs``'), ``measured``
+    (``MAX_GROUPS``, ``_ROW``).
     Per colour ``c`` the first ``counts[c]`` entries of ``rows[c]``, ``joined[c]``,
     ``failed[c]``, ``paired[c]`` and ``behind[c]`` are its candidates, as ``join_occluded`` and
     ``judge_groups`` give them; ``possible[c]`` is scratch (``MAX_GROUPS``) for those that may
     be posts (accepted, or in a pair only), and ``chosen[c]`` takes ``choose_goal``'s goal of
     them."""
     w = index.shape[1]
-    tops, bottoms, scratch = runs[0], runs[1], runs[2:5]
+    longest_runs(pixels, words, w, colours, max_gap, runs)
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
     feet = np.empty(2 * w, dtype=np.int64)  # (for take_faded_feet)
     from_top = np.empty(MAX_GROUPS, dtype=np.bool_)
     for c in range(colours.size):
-        longest_runs(pixels, words, w, colours[c], max_gap, tops, bottoms, scratch)
+        tops, bottoms, scratch = runs[c, 0], runs[c, 1], runs[c, 2:5]
         n = measure_groups(
             index,
             words,
@@ -1464,7 +1475,7 @@ class GoalDetector:
         self.base_mask = base
         self.ball_mask = ball
         self._masks = np.array(list(colours.values()), dtype=np.int64)
-        self._runs = np.empty((5, 0), dtype=np.int32)
+        self._runs = np.empty((len(colours), 5, 0), dtype=np.int32)
         self._measured = np.empty((MAX_GROUPS, _ROW), dtype=np.float64)
         self._limits_of: GoalRules | None = None
         self._limit_values = np.empty(len(_LIMITS), dtype=np.float64)
@@ -1523,8 +1534,8 @@ class GoalDetector:
         no width to check, no place on the ground, and no post in a pair only."""
         r = self.rules
         w = index.shape[1]
-        if self._runs.shape[1] != w:
-            self._runs = np.empty((5, w), dtype=np.int32)
+        if self._runs.shape[2] != w:
+            self._runs = np.empty((len(self.colours), 5, w), dtype=np.int32)
         # The frame's results in arrays of their own, handed out as views (the candidates read
         # them after the next frame has come): a few allocations, not a copy of each.
         k = len(self.colours)

@@ -74,12 +74,12 @@ def test_longest_runs_are_each_columns_longest_run_at_any_width_and_layout(width
         wide |= np.where(rng.random(wide.shape) < 0.3, GREEN, 0).astype(np.uint8)
         for index in (np.ascontiguousarray(wide[:, :width]), wide[:, 5:]):
             for max_gap in (0, 2):
-                tops = np.empty(width, np.int32)
-                bottoms = np.empty(width, np.int32)
-                scratch = np.empty((3, width), np.int32)
-                longest_runs(*as_words(index), width, YELLOW, max_gap, tops, bottoms, scratch)
-                expected = plain_longest_runs(index, YELLOW, max_gap)
-                assert (tops.tolist(), bottoms.tolist()) == expected
+                runs = np.empty((2, 5, width), np.int32)
+                colours = np.array([YELLOW, GREEN])  # (each colour's runs in one pass)
+                longest_runs(*as_words(index), width, colours, max_gap, runs)
+                for c, colour in enumerate(colours):
+                    expected = plain_longest_runs(index, colour, max_gap)
+                    assert (runs[c, 0].tolist(), runs[c, 1].tolist()) == expected
 
 
 def plain_surround(index, x0, x1, top, base, colour, bar_side):

@@ -302,37 +302,17 @@ _ROW = _FADED + 1
 
 
 @numba.njit(cache=True, boundscheck=False)
-def measure_groups(
-    index: np.ndarray,
-    words: np.ndarray,
-    colour: int,
-    base_colours: int,
-    boundary: np.ndarray,
+def _group_columns(
     tops: np.ndarray,
     bottoms: np.ndarray,
+    boundary: np.ndarray,
     min_run: int,
     edge_margin: int,
-    base_rows: int,
-    ball: int,
-    limits: np.ndarray,
     out: np.ndarray,
 ) -> int:
-    """Group neighbouring long columns ending on about the same row (a post's columns all
-    stand on its base; a crossbar's end higher up) and measure each group: its columns, top
-    (the highest run's) and base (the median bottom: a line touching one column does not
-    lower it), the carpet's far edge over it and beside it, the share of its columns with
-    ``base_colours`` below each column's end (within ``base_rows`` classified pixels, or
-    half the group's width, past up to ``_BALL_WIDTHS`` widths of the ``ball`` mask), and the
-    least share, over the quarters of its height, of rows holding half the median row's count
-    of the colour (a row's run through the group going on beside it counted up to the group's
-    width), and the share of the colour in strips as wide as the group beside it. Those three
-    colour measures are NaN on a group the shape rules (``_shape_rule``, with ``limits`` in
-    ``_LIMITS``' order) reject, unless ``join_occluded`` may join it into a post
-    (``_piece_shape``) or it may be a far post's lower end (``_far_end``). ``words`` are
-    ``as_words``' of ``index``. Rows into ``out``; returns how many."""
-    h, w = index.shape
-    counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
-    hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
+    """``measure_groups``' groups, their shape only: columns, top, base and the carpet's far
+    edge over and beside them into ``out`` (the other measures not yet taken); how many."""
+    w = tops.size
     ends = np.empty(w, dtype=np.int64)  # a group's column ends, sorted for their median
     n = 0
     x = 0
@@ -360,21 +340,77 @@ def measure_groups(
         out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
         out[n, _EDGE], out[n, _FOOT], out[n, _SURROUND] = edge, -1.0, -1.0
         out[n, _BELOW], out[n, _FADED] = 0.0, 0.0
-        height = base - top + 1
+        n += 1
+    return n
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _joinable(rows: np.ndarray, k: int, n: int, min_height: float) -> bool:
+    """Whether ``join_occluded`` may join group ``k`` of ``n`` to a neighbour: both pieces of a
+    post (``_post_piece``), touching, their tops in view and within 2 rows of each other (a
+    run it joins has every top within a row of its first's)."""
+    if rows[k, _TOP] <= 0 or not _post_piece(rows, k, min_height):
+        return False
+    for q in (k - 1, k + 1):
+        if 0 <= q < n and rows[q, _TOP] > 0 and abs(rows[q, _TOP] - rows[k, _TOP]) <= 2:
+            a, b = min(q, k), max(q, k)
+            if rows[b, _X0] == rows[a, _X1] + 1 and _post_piece(rows, q, min_height):
+                return True
+    return False
+
+
+@numba.njit(cache=True, boundscheck=False)
+def measure_groups(
+    index: np.ndarray,
+    words: np.ndarray,
+    colour: int,
+    base_colours: int,
+    boundary: np.ndarray,
+    tops: np.ndarray,
+    bottoms: np.ndarray,
+    min_run: int,
+    edge_margin: int,
+    base_rows: int,
+    ball: int,
+    limits: np.ndarray,
+    out: np.ndarray,
+) -> int:
+    """Group neighbouring long columns ending on about the same row (a post's columns all
+    stand on its base; a crossbar's end higher up) and measure each group: its columns, top
+    (the highest run's) and base (the median bottom: a line touching one column does not
+    lower it), the carpet's far edge over it and beside it, the share of its columns with
+    ``base_colours`` below each column's end (within ``base_rows`` classified pixels, or
+    half the group's width, past up to ``_BALL_WIDTHS`` widths of the ``ball`` mask), and the
+    least share, over the quarters of its height, of rows holding half the median row's count
+    of the colour (a row's run through the group going on beside it counted up to the group's
+    width), and the share of the colour in strips as wide as the group beside it. Those three
+    colour measures are NaN on a group the shape rules (``_shape_rule``, with ``limits`` in
+    ``_LIMITS``' order) reject, unless ``join_occluded`` may join it into a post with a
+    neighbour (``_joinable``) or it may be a far post's lower end (``_far_end``). ``words``
+    are ``as_words``' of ``index``. Rows into ``out``; returns how many."""
+    h, w = index.shape
+    counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
+    hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
+    n = _group_columns(tops, bottoms, boundary, min_run, edge_margin, out)
+    for g in range(n):
+        x0, x1 = int(out[g, _X0]), int(out[g, _X1])
+        top, base, edge = int(out[g, _TOP]), int(out[g, _BASE]), out[g, _EDGE]
+        width, height = x1 - x0 + 1, base - top + 1
         # The shape rules decide most groups (on real frames of RoboCup 2009 five in six: a
         # goal colour scattered over the stands through a teal cast, in patches a pixel or two
         # wide), and what they rule out needs nothing more measured (NaN: not measured); but
-        # a piece join_occluded may join into a post, and a far post's lower end, do.
+        # a piece join_occluded may join into a post, and a far post's lower end, do. (A thin
+        # patch of the stands is the shape of a piece too, but alone: measuring each cost the
+        # goal stage 0.01 ms a frame on field A's frames.)
         shape = _shape_rule(
             top, base, edge, width, limits[0], limits[1], limits[2], limits[3], limits[4]
         )
         if not (
             shape < 0
             or _far_end(shape, top <= 0, edge >= limits[0], width, limits[2])
-            or _piece_shape(height, width, limits[3])
+            or _joinable(out, g, n, limits[3])
         ):
-            out[n, _CARPET], out[n, _FILL], out[n, _SIDE] = np.nan, np.nan, np.nan
-            n += 1
+            out[g, _CARPET], out[g, _FILL], out[g, _SIDE] = np.nan, np.nan, np.nan
             continue
         on_carpet = 0
         # A near post's foot stands in its own shadow, a band of dark carpet no class holds
@@ -458,10 +494,9 @@ def measure_groups(
         # its lower end (on real frames of RoboCup 2009 a robot at its own goal's post).
         if base + base_rows >= h - 1 and carpet < limits[5]:
             carpet = _carpet_beside(index, base_colours, x0, x1, base, min(base_rows, height))
-            out[n, _BELOW] = 1.0
-        out[n, _CARPET], out[n, _FILL] = carpet, fill
-        out[n, _SIDE] = side_colour(words, w, colour, x0, x1, top, base)
-        n += 1
+            out[g, _BELOW] = 1.0
+        out[g, _CARPET], out[g, _FILL] = carpet, fill
+        out[g, _SIDE] = side_colour(words, w, colour, x0, x1, top, base)
     return n
 
 

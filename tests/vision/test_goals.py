@@ -167,8 +167,10 @@ def test_bluish_paint_on_the_carpet_is_no_post_however_tall_it_looks(pipeline):
 
 
 def test_what_the_shape_rules_reject_is_not_looked_at_for_colour(pipeline):
-    # (--why shows nothing there) but a tall thin piece something in front may have split
-    # from a post is: join_occluded may join it into one.
+    # (--why shows nothing there) but a tall thin piece that something in front may have
+    # split from a post is, where it touches another such piece: join_occluded may join them
+    # into one. A piece alone is not (the stands seen through a teal cast are full of them:
+    # measuring each cost the goal stage 0.01 ms a frame on real frames of RoboCup 2009).
     image = field()
     image[40:46, 20:22] = SKY  # a speck of bluish paint, short and thin
     image[40:70, 70:73] = SKY  # a line running away from the robot: tall and thin
@@ -176,7 +178,12 @@ def test_what_the_shape_rules_reject_is_not_looked_at_for_colour(pipeline):
     speck, piece = sorted(found, key=lambda c: c.height)
     assert speck.rejected_by == piece.rejected_by == "min_rise"
     assert (speck.carpet, speck.colour_fill, speck.side_colour) == (None, None, None)
-    assert None not in (piece.carpet, piece.colour_fill, piece.side_colour)
+    assert (piece.carpet, piece.colour_fill, piece.side_colour) == (None, None, None)
+    image[41:56, 73:75] = SKY  # another piece beside it, ending higher, its top a row lower
+    _, found = candidates(pipeline, image, "sky_blue")
+    pieces = [c for c in found if c.x0 >= 70]
+    assert len(pieces) == 2 and all(c.rejected_by == "min_rise" for c in pieces)
+    assert all(None not in (c.carpet, c.colour_fill, c.side_colour) for c in pieces)
 
 
 def test_paint_at_the_top_edge_of_a_frame_full_of_carpet_is_no_post(pipeline):

@@ -651,8 +651,8 @@ def field_boundary(
     """The top edge of the field in each column: ``(w,)`` float32 row, ``h`` where no field.
 
     Per ``step``-th column, the top of the run of ``min_run`` or more green pixels (or of at
-    least ``_STRIP_ROWS`` of them at most ``_LINE_ROWS`` above such a run, where the same
-    goes on in the columns sampled to either side: the carpet beyond the far goal line)
+    least ``_STRIP_ROWS`` of them at most ``_LINE_ROWS`` above such a run, where a sampled
+    column beside it shows the same within ``_LINE_ROWS``: the carpet beyond the far goal line)
     where a score counted up from the bottom (+2 green, -1 anything else) peaks; then the
     highest edge among ``bridge`` neighbouring samples, so a robot or post standing on the
     field does not cut a notch into it; then interpolated to every column.

@@ -73,7 +73,7 @@ class GoalRules:
     behind_reach: float = 1.5
     behind_min_sink: float = 4.0
     behind_edge_reach: float = 1.0
-    faded_reach: float = 1.5
+    faded_reach: float = 2.0
     faded_min_colour: float = 0.25
     max_surround: float = 0.06
     behind_max_mesh: float = 0.08

@@ -842,6 +842,27 @@ def test_a_posts_faded_lower_part_before_the_boards_reaches_the_carpet(pipeline)
     assert post.accepted and (post.base, post.faded) == (51, 21)
 
 
+def test_a_post_cut_by_the_top_edge_may_show_less_of_its_colour_than_of_its_faded_part(pipeline):
+    """Field A of RoboCup 2009: a yellow post cut by the image's top edge showed 15 rows of
+    its colour, then 22 rows faded before the boards down to the carpet: its faded part may
+    be up to ``faded_reach`` (2) times what shows of its colour."""
+    image = before_the_boards(carpet_from=45)
+    image[0:16, 40:46] = YELLOW  # 16 rows of its colour in view, from the top edge...
+    image[16:45, 40:46] = 0  # ...then 29 rows faded, with patches of its colour
+    for row in range(19, 44, 6):
+        image[row : row + 2, 40:46] = YELLOW
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert post.cut_by_top and post.accepted and (post.base, post.faded) == (44, 29)
+    assert [g.colour for g in d.goals] == ["yellow"]
+    shorter = dataclasses.replace(
+        SUBSAMPLED, goal=dataclasses.replace(SUBSAMPLED.goal, faded_reach=1.5)
+    )
+    found = Pipeline(CONFIG, shorter, track=False, lut=mask_lut()).process(synthetic_yuyv(image))
+    post = next(c for c in found.post_candidates if c.x0 == 40)
+    assert post.rejected_by == "min_carpet" and post.faded == 0
+
+
 def test_a_faded_part_is_no_foot_at_the_carpets_far_edge_crossed_or_without_its_colour(
     pipeline,
 ):

@@ -240,7 +240,7 @@ def test_field_boundary_takes_in_the_thin_carpet_beyond_the_far_goal_line():
     # nor beyond three rows of something else: a line is two at most
     image[20:23, 40], image[19:22, :], image[22:25, :] = 0, G, 0
     assert np.allclose(edge(image), 25)
-    image[22, :] = G
+    image[22, :] = G  # (and 4 rows of carpet are a run of the edge's own)
     assert np.allclose(edge(image), 19)
 
 
@@ -299,7 +299,7 @@ strips_of_carpet = hnp.arrays(
     np.uint8,
     hnp.array_shapes(min_dims=2, max_dims=2, min_side=4, max_side=40),
     elements=st.sampled_from([0, G, W]),
-).map(lambda image: np.repeat(image, 2, axis=1))  # (neighbouring samples alike, some)
+).map(lambda image: np.repeat(image, 4, axis=1))  # (sampled every 2nd: in pairs alike)
 
 
 @settings(max_examples=150, deadline=None)
@@ -323,8 +323,8 @@ def test_the_field_s_edge_read_off_column_runs_is_the_one_pixels_give(image, min
 @settings(max_examples=150, deadline=None)
 @given(strips_of_carpet, st.integers(3, 5))
 def test_the_carpet_beyond_a_line_lifts_the_edge_as_the_pixels_say(image, min_run):
-    # Thin runs of carpet above lines, alike in neighbouring samples (the image's columns in
-    # pairs, sampled every second one), where the edge may be lifted.
+    # Thin runs of carpet above lines, alike in neighbouring samples (each column four times
+    # over, sampled every second one: in pairs), where the edge may be lifted.
     runs = column_runs(image, G | W, step=2)
     boundary = boundary_from_runs(runs, G, step=2, min_run=min_run, bridge=1)
     assert boundary[::2].tolist() == reference_edges(image, G, min_run, 2)

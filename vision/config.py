@@ -66,6 +66,14 @@ class Rect:
     height: int
 
 
+def in_hue_window(hue: np.ndarray, window: tuple[int, int]) -> np.ndarray:
+    """Where ``hue`` (degrees) lies in ``window`` (inclusive; ``window[0] > window[1]`` wraps
+    through 0)."""
+    lo, hi = window
+    inside: np.ndarray = (hue >= lo) & (hue <= hi) if lo <= hi else (hue >= lo) | (hue <= hi)
+    return inside
+
+
 @dataclass(frozen=True, slots=True)
 class ColourClass:
     """A colour of interest: its bit in the index image and its HSV box.
@@ -88,10 +96,10 @@ class ColourClass:
     def contains(self, hsv: np.ndarray) -> np.ndarray:
         """Which HSV values ``(..., 3)`` (H degrees, S and V 0..255) fall in this class."""
         h, s, v = hsv[..., 0], hsv[..., 1], hsv[..., 2]
-        lo, hi = self.hue
-        in_hue = (h >= lo) & (h <= hi) if lo <= hi else (h >= lo) | (h <= hi)
+        in_hue = in_hue_window(h, self.hue)
         in_s = (s >= self.saturation[0]) & (s <= self.saturation[1])
-        return in_hue & in_s & (v >= self.value[0]) & (v <= self.value[1])
+        inside: np.ndarray = in_hue & in_s & (v >= self.value[0]) & (v <= self.value[1])
+        return inside
 
 
 @dataclass(frozen=True, slots=True)

@@ -34,7 +34,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from vision.config import ColourClass, Config
+from vision.config import ColourClass, Config, in_hue_window
 from vision.goals import PostCandidate
 from vision.lut import build_lut
 from vision.pipeline import Detections, Pipeline
@@ -171,12 +171,6 @@ def _narrow_windows(hue: tuple[int, int]) -> list[tuple[int, int]]:
     ]
 
 
-def _in_hue(hue: np.ndarray, window: tuple[int, int]) -> np.ndarray:
-    """Where ``hue`` (degrees) lies in ``window`` (inclusive; it may wrap through 0)."""
-    lo, hi = window
-    return (hue >= lo) & (hue <= hi) if lo <= hi else (hue >= lo) | (hue <= hi)
-
-
 def _goal_share(config: Config, profile: Profile, yuyv: np.ndarray, colour: str) -> float | None:
     """Classified with ``config``, the share of ``colour``'s pixels in the frame that lie in
     its accepted posts, or None where the frame then shows no goal of that colour: a class set
@@ -241,7 +235,7 @@ def _search_post(
         trials = []
         for window in _narrow_windows(WIDE[colour]):
             index = found.index.copy()
-            index[~_in_hue(hue, window)] &= np.uint8(~bit & 0xFF)
+            index[~in_hue_window(hue, window)] &= np.uint8(~bit & 0xFF)
             goals, candidates = search.find_goals(index, found.boundary)
             seen = replace(found, goals=tuple(goals), post_candidates=candidates)
             trial = tried(index, seen)

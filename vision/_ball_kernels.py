@@ -11,6 +11,7 @@ import math
 import numba
 import numpy as np
 
+from vision.index_image import every_byte
 from vision.lut import yuv_hsv
 
 # Columns of the component statistics.
@@ -65,7 +66,7 @@ def components(
     npts = 0
     # Rows are read 8 pixels at a time (``words``: the index rows as uint64, zero-padded to
     # whole words): a word with no pixel of the colour is skipped at once, and most are.
-    pattern = np.uint64(colour) * np.uint64(0x0101010101010101)
+    pattern = every_byte(colour)
     for r in range(0, h, step):
         row = words[r]
         for k in range(row.size):

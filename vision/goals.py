@@ -125,7 +125,7 @@ from numba.extending import intrinsic
 from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics, plane_point
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
-from vision.index_image import as_words
+from vision.index_image import as_words, every_byte
 from vision.profile import GoalRules
 from vision.stages import StageSpec
 
@@ -210,13 +210,6 @@ def count_colour(words: np.ndarray, y: int, every: np.uint64, c0: int, c1: int) 
             held &= _ALL_BYTES >> np.uint64(8 * (7 - (c1 & 7)))
         total += int(_bit_count((((held & _LOW_7) + _LOW_7) | held) & _HIGH_1))
     return total
-
-
-@numba.njit(cache=True)
-def every_byte(colour: int) -> np.uint64:
-    """A colour's mask (its low byte) in each byte of a uint64, for reading eight pixels of an
-    index image at a time (``count_colour``, ``longest_runs``)."""
-    return np.uint64(colour & 0xFF) * np.uint64(0x0101010101010101)
 
 
 @numba.njit(cache=True, boundscheck=False)

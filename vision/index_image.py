@@ -162,6 +162,13 @@ def as_words(index: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return index, index.view(np.uint64)
 
 
+@numba.njit(cache=True)
+def every_byte(colour: int) -> np.uint64:
+    """A colour's mask (its low byte) in each byte of a uint64: ``as_words``' words ANDed with
+    it hold the colour's pixels (eight at a time, in ``vision.goals`` and the ball's kernels)."""
+    return np.uint64(colour & 0xFF) * np.uint64(0x0101010101010101)
+
+
 def subsampling(frame_width: int, index_width: int = 320) -> int:
     """How many frame pixels one index-image pixel spans each way: 2 for a frame at least
     twice ``index_width`` wide (every other row and column), else 1 (every pixel)."""

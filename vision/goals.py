@@ -943,14 +943,7 @@ def _cut_by_side(rows: np.ndarray, k: int, w: int) -> bool:
 def _post_piece(rows: np.ndarray, k: int, min_height: float) -> bool:
     """Whether column group ``k`` can be part of a post: at least half a far post's height and
     three times taller than wide (a crossbar's end is wider than tall; noise is short)."""
-    return _piece_shape(
-        rows[k, _BASE] - rows[k, _TOP] + 1, rows[k, _X1] - rows[k, _X0] + 1, min_height
-    )
-
-
-@numba.njit(cache=True, boundscheck=False)
-def _piece_shape(height: float, width: float, min_height: float) -> bool:
-    """``_post_piece`` of a group ``height`` rows tall and ``width`` columns wide."""
+    height, width = rows[k, _BASE] - rows[k, _TOP] + 1, rows[k, _X1] - rows[k, _X0] + 1
     tall: bool = height >= min_height / 2 and height >= 3 * width
     return tall
 

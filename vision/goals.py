@@ -19,6 +19,10 @@ a place. So here, per goal colour:
    person) hides part of a post's lower half, its columns end at different rows and group
    apart: touching groups with the same top in view, each tall and thin (``_post_piece``), are
    joined back into one post (``join_occluded``), whose foot is that of the columns reaching lowest.
+   Where a tinted camera broke a post's colour up column by column (its pixels fall to no class
+   in patches), touching groups each thinner than a post, around the tallest and sharing its
+   rows, are one post too if together they have most of a post's shape and stand apart from
+   their colour (``_join_fragments``).
 3. **Rules**, in order (``POST_RULES``); each candidate keeps what was measured:
 
    * ``min_rise``: it rises above the carpet's far edge (the highest field boundary over the
@@ -291,7 +295,8 @@ def longest_runs(
 #: -1 on the others; ``_BELOW`` is 1 where the foot lies below the image (``_carpet_beside``);
 #: ``_FADED`` the rows of a post's faded lower part (``faded_foot``) its base took in, else 0.
 _X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND, _BELOW, _FADED = range(12)
-_ROW = _FADED + 1
+_PIECES = 12  # how many column groups ``_join_fragments`` joined into it (1: it alone)
+_ROW = _PIECES + 1
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -325,16 +330,128 @@ def _group_columns(
         for c in range(x0, x1 + 1):
             top = min(top, tops[c])
         base = _median_floor(bottoms, x0, x1 + 1, ends)
-        width = x1 - x0 + 1
-        pad = width + edge_margin
-        edge = boundary[max(x0 - pad, 0)]
-        for c in range(max(x0 - pad, 0), min(x1 + pad, w - 1) + 1):
-            edge = min(edge, boundary[c])
-        out[n, _X0], out[n, _X1], out[n, _TOP], out[n, _BASE] = x0, x1, top, base
-        out[n, _EDGE], out[n, _FOOT], out[n, _SURROUND] = edge, -1.0, -1.0
-        out[n, _BELOW], out[n, _FADED] = 0.0, 0.0
+        _set_group(out, n, x0, x1, top, base, boundary, edge_margin)
         n += 1
     return n
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _set_group(
+    out: np.ndarray,
+    g: int,
+    x0: int,
+    x1: int,
+    top: float,
+    base: float,
+    boundary: np.ndarray,
+    edge_margin: int,
+) -> None:
+    """Row ``g`` of ``out``: a group's columns, top and base, and the carpet's far edge over it
+    and ``edge_margin`` more than its width beside it (the other measures not yet taken)."""
+    w = boundary.size
+    pad = x1 - x0 + 1 + edge_margin
+    edge = boundary[max(x0 - pad, 0)]
+    for c in range(max(x0 - pad, 0), min(x1 + pad, w - 1) + 1):
+        edge = min(edge, boundary[c])
+    out[g, _X0], out[g, _X1], out[g, _TOP], out[g, _BASE] = x0, x1, top, base
+    out[g, _EDGE], out[g, _FOOT], out[g, _SURROUND] = edge, -1.0, -1.0
+    out[g, _BELOW], out[g, _FADED], out[g, _PIECES] = 0.0, 0.0, 1.0
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _join_fragments(
+    rows: np.ndarray,
+    n: int,
+    words: np.ndarray,
+    colour: int,
+    bottoms: np.ndarray,
+    boundary: np.ndarray,
+    edge_margin: int,
+    min_width: float,
+    min_elongation: float,
+    max_side_colour: float,
+) -> int:
+    """Join the fragments of a post whose colour the camera broke up column by column: through
+    a teal cast a post's pixels fall to no class or to a kindred class in patches (two pixels
+    share their chroma), so each column's longest run is a different piece of it and the
+    columns group apart, each thinner than ``min_width`` (on real frames of RoboCup 2009 a
+    yellow post 8 px wide in pieces of 1-2 px, their runs 13-71 rows long, ending 54 rows
+    apart). Around the tallest of a run of touching thin groups, the touching thin groups
+    each with at least half its rows beside the tallest's are one post, if together they are
+    as wide as ``min_width``, ``min_elongation`` times taller than wide (most of a post: a leg
+    in jeans at the image's top edge, broken up so too, showed 2.7) and stand apart, their
+    colour at most ``max_side_colour`` of strips as wide as them beside them (``side_colour``:
+    a robot's blue parts and a person's jeans, broken up so too, go on sideways), and their
+    tops are not all within a row of each other (pieces of one top are what something in front
+    of a post left of it, ``join_occluded``'s to join, its foot hidden). Its top is
+    their highest, its base their lowest (each piece's own base is its columns' median), and
+    its columns' ends (``bottoms``) are at least that base: the carpet is looked for below the
+    post, not below where a column's colour broke off. ``words`` are ``as_words``' of the
+    index image. In place; returns how many rows are left."""
+    w = bottoms.size
+    m = 0
+    k = 0
+    while k < n:
+        end = k
+        while (
+            end < n
+            and rows[end, _X1] - rows[end, _X0] + 1 < min_width
+            and (end == k or rows[end, _X0] == rows[end - 1, _X1] + 1)
+        ):
+            end += 1
+        if end - k < 2:  # no run of thin pieces here: the group stays as it is
+            rows[m] = rows[k]
+            m += 1
+            k += 1
+            continue
+        tallest = k
+        for q in range(k + 1, end):
+            if rows[q, _BASE] - rows[q, _TOP] > rows[tallest, _BASE] - rows[tallest, _TOP]:
+                tallest = q
+        first, last = tallest, tallest
+        while first > k and _beside(rows, first - 1, tallest):
+            first -= 1
+        while last < end - 1 and _beside(rows, last + 1, tallest):
+            last += 1
+        for q in range(k, first):
+            rows[m] = rows[q]
+            m += 1
+        x0, x1 = int(rows[first, _X0]), int(rows[last, _X1])
+        top, base = rows[first, _TOP], rows[first, _BASE]
+        for q in range(first + 1, last + 1):
+            top, base = min(top, rows[q, _TOP]), max(base, rows[q, _BASE])
+        level = True  # their tops within a row: something in front split it (join_occluded)
+        for q in range(first + 1, last + 1):
+            level = level and abs(rows[q, _TOP] - rows[first, _TOP]) <= 1
+        if (
+            last > first
+            and not level
+            and x1 - x0 + 1 >= min_width
+            and base - top + 1 >= min_elongation * (x1 - x0 + 1)
+            and side_colour(words, w, colour, x0, x1, int(top), int(base)) <= max_side_colour
+        ):
+            _set_group(rows, m, x0, x1, top, base, boundary, edge_margin)
+            rows[m, _PIECES] = last - first + 1
+            for c in range(x0, x1 + 1):
+                bottoms[c] = max(bottoms[c], int(base))
+            m += 1
+        else:
+            for q in range(first, last + 1):
+                rows[m] = rows[q]
+                m += 1
+        for q in range(last + 1, end):
+            rows[m] = rows[q]
+            m += 1
+        k = end
+    return m
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _beside(rows: np.ndarray, q: int, p: int) -> bool:
+    """Whether group ``q`` has at least half its rows beside group ``p``'s."""
+    shared = min(rows[q, _BASE], rows[p, _BASE]) - max(rows[q, _TOP], rows[p, _TOP]) + 1
+    half: bool = 2 * shared >= rows[q, _BASE] - rows[q, _TOP] + 1
+    return half
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -385,6 +502,9 @@ def measure_groups(
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
     n = _group_columns(tops, bottoms, boundary, min_run, edge_margin, out)
+    n = _join_fragments(
+        out, n, words, colour, bottoms, boundary, edge_margin, limits[2], limits[25], limits[26]
+    )
     for g in range(n):
         x0, x1 = int(out[g, _X0]), int(out[g, _X1])
         top, base, edge = int(out[g, _TOP]), int(out[g, _BASE]), out[g, _EDGE]
@@ -1062,6 +1182,8 @@ _LIMITS = (
     "behind_cut_min_elongation",
     "crossbar_blur",
     "crossbar_min_elongation",
+    "fragments_min_elongation",
+    "fragments_max_side_colour",
 )
 
 
@@ -1320,6 +1442,9 @@ class PostCandidate:
     #: Rows of its faded lower part (``faded_foot``) that ``base`` takes in: its colour ends
     #: that many rows above its base (0: none).
     faded: int = 0
+    #: How many column groups it was joined from, its colour broken up column by column
+    #: (``_join_fragments``); 1: one group.
+    pieces: int = 1
 
     @property
     def width(self) -> int:
@@ -1375,9 +1500,9 @@ class PostCandidates(LazySequence[PostCandidate]):
     def _make(self, i: int) -> PostCandidate:
         c = self._c
         # Python floats first: numpy scalars cost ten times as much each
-        x0, x1, top, base, edge, carpet, fill, side, foot, surround, below, faded = self._rows[
-            c, i
-        ].tolist()
+        x0, x1, top, base, edge, carpet, fill, side, foot, surround, below, faded, pieces = (
+            self._rows[c, i].tolist()
+        )
         x0, x1, top, base = int(x0), int(x1), int(top), int(base)
         failed = int(self._failed[c, i])
         # without the camera's pose no candidate has a width to expect nor a place on the ground
@@ -1407,6 +1532,7 @@ class PostCandidates(LazySequence[PostCandidate]):
             round(surround, 3) if surround >= 0 else None,
             below > 0,
             int(faded),
+            int(pieces),
         )
 
 
@@ -1651,6 +1777,8 @@ class GoalDetector:
                 r.behind_cut_min_elongation,
                 r.crossbar_blur,
                 r.crossbar_min_elongation,
+                r.fragments_min_elongation,
+                r.fragments_max_side_colour,
             )
             self._limits_of = r
         return self._limit_values

@@ -67,6 +67,8 @@ class GoalRules:
     base_blur: float = 2.0
     crossbar_blur: float = 2.0
     crossbar_min_elongation: float = 6.0
+    fragments_min_elongation: float = 6.0
+    fragments_max_side_colour: float = 0.1
     hidden_foot_margin: float = 4.0
     behind_min_elongation: float = 3.5
     behind_cut_min_elongation: float = 6.0

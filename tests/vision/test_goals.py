@@ -633,6 +633,44 @@ def test_thin_pieces_joined_from_a_patch_that_goes_on_sideways_are_no_post(pipel
     assert joined and all(c.rejected_by == "max_side_colour" for c in joined), found
 
 
+def broken_up_post(image: np.ndarray, colour: int) -> np.ndarray:
+    """A post in columns 40-47 from row 10 to its base at row 59 on the carpet, its colour
+    broken up as a teal cast breaks it on real frames of RoboCup 2009: each pair of columns
+    (two pixels share their chroma) loses it over four rows, each pair at another height, so
+    each column's longest run is another piece of the post."""
+    image[10:60, 40:48] = colour
+    for pair, at in enumerate((0.36, 0.7, 0.2, 0.56)):  # where each pair's colour drops out
+        row = 10 + int(at * 50)
+        image[row : row + 4, 40 + 2 * pair : 42 + 2 * pair] = 0
+    return image
+
+
+def test_a_post_whose_colour_the_camera_broke_up_column_by_column_is_one_post(pipeline):
+    d, found = candidates(pipeline, broken_up_post(field(), YELLOW), "yellow")
+    (post,) = [c for c in found if c.accepted]
+    assert (post.x0, post.x1, post.top, post.base, post.pieces) == (40, 47, 10, 59, 4), found
+    assert [g.colour for g in d.goals] == ["yellow"]
+    # the carpet is looked for below the post, not below where a piece's colour broke off
+    assert post.carpet == 1.0
+
+
+def test_pieces_of_the_colour_that_go_on_sideways_or_are_short_are_no_broken_up_post(pipeline):
+    # A robot's blue parts and a person's jeans break up so too, but their colour goes on
+    # beside them (real frames of RoboCup 2009: 0.19-0.42 of it, such posts 0.00-0.03) ...
+    image = broken_up_post(field(), SKY)
+    image[10:60:7, 32:40] = SKY  # a row of the colour in seven beside it, on either side
+    image[13:60:7, 48:56] = SKY
+    d, found = candidates(pipeline, image, "sky_blue")
+    assert not any(c.pieces > 1 for c in found) and not d.goals, found
+    # ... and a leg cut by the image's top edge shows less than most of a post's height (2.7
+    # times its width there; a post 8)
+    image = field()
+    for pair, (top, base) in enumerate(((0, 20), (6, 33), (0, 22), (8, 33))):
+        image[top : base + 1, 40 + 2 * pair : 42 + 2 * pair] = SKY
+    d, found = candidates(pipeline, image, "sky_blue")
+    assert not any(c.pieces > 1 for c in found) and not d.goals, found
+
+
 def test_a_crossbar_meeting_its_post_at_the_same_top_is_not_joined_to_it(pipeline):
     image = field()
     image[5:60, 40:46] = YELLOW

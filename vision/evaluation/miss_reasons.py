@@ -63,6 +63,7 @@ def _post_measures(c: PostCandidate) -> dict[str, Any]:
         "cut_by_top": c.cut_by_top,
         "foot_below": c.foot_below,
         "faded": c.faded,
+        "pieces": c.pieces,
         "elongation": c.elongation,
         "carpet": c.carpet,
         "colour_fill": c.colour_fill,

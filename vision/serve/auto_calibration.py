@@ -123,7 +123,7 @@ def _best_post(found: Detections, colour: str) -> PostCandidate | None:
     bases = [post.base[0] for goal in found.goals if goal.colour == colour for post in goal.posts]
     in_goal = [p for p in posts if any(p.x0 - 1 <= x <= p.x1 + 1 for x in bases)]
     beside = [p for p in posts if any(p.x1 >= q.x0 - 1 and p.x0 <= q.x1 + 1 for q in in_goal)]
-    return max(beside, key=lambda p: (p.faded == 0, p.base - p.top), default=None)
+    return max(beside, key=lambda p: (p.faded == 0, p.pieces == 1, p.base - p.top), default=None)
 
 
 def _at_index(hsv: np.ndarray, rows: np.ndarray, cols: np.ndarray, scale: float) -> np.ndarray:

@@ -23,11 +23,11 @@ report        which settings a frame carries: ``exposed`` (those it    ``exposed
 camera        ``lower`` or ``upper``                                   ``lower``
 hold          frames per ball distance in ``static-ball``              ``10``
 sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the scenario's
-              real NAO V3 module's colours and noise) or ``imx219``    (``nao-v3`` for
-              (another module: pedestal left in, reciprocal gain,      far-ball,
-              offset chroma gains, exposure a frame late); see         ball-in-goal,
-              ``hal.sim.sensor.SENSORS``                               ball-at-feet,
-                                                                       centre-circle,
+              real NAO V3 module's colours and noise), ``nao-v3-chroma`` (``nao-v3`` for
+              (``nao-v3`` with, at 320x240, real frames' chroma       far-ball,
+              noise) or ``imx219`` (another module: pedestal left     ball-in-goal,
+              in, reciprocal gain, offset chroma gains, exposure a    ball-at-feet,
+              frame late); see ``hal.sim.sensor.SENSORS``              centre-circle,
                                                                        ball-at-edge,
                                                                        ball-at-post)
 hall          the hall around the field: ``plain`` or ``curtains``      ``plain``

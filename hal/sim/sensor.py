@@ -34,6 +34,10 @@ simulator has (``sim://spl?sensor=NAME``):
     small pixel: a small full well, more read noise, fixed-pattern column offsets and row
     noise. The result has the distinct colours and short runs that make a full colour table
     miss the cache and scan lines cost more on real frames.
+``nao-v3-chroma``
+    ``nao-v3`` with, in its 320x240 mode, the chroma noise measured on real NAO V3 frames of
+    RoboCup 2009 at that size: twice ``nao-v3``'s, and running down the columns (each row's
+    chroma the mean of its own and the row above's) rather than along the rows.
 
 Control ranges are the thesis's (section 4.3): exposure, gain, red and blue chroma, brightness
 0-255, contrast 0-127. The sensor's own auto modes (``auto_exposure``, ``auto_gain``,
@@ -49,7 +53,7 @@ model deterministic for a seed and fast enough for more than 100 frames per seco
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -123,6 +127,12 @@ class SensorParameters:
         about a Gaussian of 0.7 px).
     chroma_filter : bool
         The ISP low-passes U and V across neighbouring macropixels (``[1 2 1] / 4``).
+    qvga_chroma_noise : tuple of float
+        In the 320x240 mode (``scale`` 2): RMS of the noise the ISP adds to U and V, codes
+        per pixel pair, fresh per frame, after the horizontal chroma filter ((0, 0): none).
+    qvga_chroma_rows : bool
+        In the 320x240 mode: U and V of each row are the mean of its own and the row above's
+        (as a scaler's line buffer makes them), so chroma noise runs down the columns.
     column_noise_dn : float
         RMS of a fixed offset per column (the column amplifiers' mismatch), DN after the gain.
     row_noise_dn : float
@@ -165,6 +175,8 @@ class SensorParameters:
     veiling_glare: float = 0.0
     lens_blur: float = 0.0
     chroma_filter: bool = False
+    qvga_chroma_noise: tuple[float, float] = (0.0, 0.0)
+    qvga_chroma_rows: bool = False
     column_noise_dn: float = 0.0
     row_noise_dn: float = 0.0
     isp_black_level_dn: int | None = None
@@ -237,6 +249,17 @@ SENSORS: dict[str, SensorParameters] = {
         card="simulated late-pipeline camera module",
     ),
 }
+
+# ``nao-v3`` in its 320x240 mode with the chroma noise of real NAO V3 frames of RoboCup 2009
+# (320x240), measured on the carpet: U and V noise of RMS 2.2 and 1.6 codes, each pixel pair's
+# correlated with the row below's (0.46, 0.58), not with the row after that (0.0) and little
+# with the next pair's (0.32). ``nao-v3`` gives 1.0 and 1.2, 0.0, 0.6-0.7; these parameters
+# give 2.2 and 1.6, 0.47, 0.04-0.14 (tests/hal/test_sim_sensor.py). Not yet ``nao-v3``'s own:
+# through it the tinted hall's crowd makes false goals that ``nao-v3`` did not show, even with
+# a calibration on its own frames (README, "What the real frames taught the simulator").
+SENSORS["nao-v3-chroma"] = replace(
+    SENSORS["nao-v3"], qvga_chroma_noise=(2.9, 2.0), qvga_chroma_rows=True
+)
 
 
 #: Gain laws (``SensorParameters.gain_law``): analogue gain of a gain code.
@@ -486,7 +509,7 @@ class SensorModel:
         rgb = np.take(self._tone_lut, self._codes, out=self._rgb)  # (3, H, W), 0..255
 
         raw_means = signal[:, ::8, ::8].reshape(3, -1).mean(axis=1) / np.maximum(gains, 1e-6)
-        yuyv, mean_y = self._isp(rgb, settings)
+        yuyv, mean_y = self._isp(rgb, settings, frame_index)
         return yuyv, RawStatistics(mean_y, raw_means)
 
     def _noise(self, frame_index: int) -> np.ndarray:
@@ -496,7 +519,19 @@ class SensorModel:
         )
         return self._noise_pool[offset : offset + n].reshape(3, self.height, self.width)
 
-    def _isp(self, rgb: np.ndarray, settings: CameraSettings) -> tuple[np.ndarray, float]:
+    def _chroma_noise(self, frame_index: int, shape: tuple[int, ...]) -> np.ndarray:
+        """Unit Gaussian noise for U and V of one frame, a window of the pool of its own."""
+        n = 2 * shape[0] * shape[1]
+        offset = int(
+            np.random.default_rng([self.seed, frame_index, 13]).integers(
+                0, self._noise_pool.size - n
+            )
+        )
+        return self._noise_pool[offset : offset + n].reshape(2, *shape)
+
+    def _isp(
+        self, rgb: np.ndarray, settings: CameraSettings, frame_index: int = 0
+    ) -> tuple[np.ndarray, float]:
         if self.scale > 1:  # the scaler: each frame pixel the mean of a block of the array's
             k = self.scale
             rgb = rgb.reshape(3, self.frame_height, k, self.frame_width, k).mean(axis=(2, 4))
@@ -507,8 +542,15 @@ class SensorModel:
         u = 0.282 * (b[:, 0::2] + b[:, 1::2]) - 0.564 * yp
         v = 0.3565 * (r[:, 0::2] + r[:, 1::2]) - 0.713 * yp
 
-        if self.params.chroma_filter:
+        p = self.params
+        if p.chroma_filter:
             u, v = _low_pass_rows(u), _low_pass_rows(v)
+        if self.scale == 2 and p.qvga_chroma_noise != (0.0, 0.0):
+            noise = self._chroma_noise(frame_index, u.shape)
+            u = u + noise[0] * np.float32(p.qvga_chroma_noise[0])
+            v = v + noise[1] * np.float32(p.qvga_chroma_noise[1])
+        if self.scale == 2 and p.qvga_chroma_rows:
+            u, v = _mean_with_row_above(u), _mean_with_row_above(v)
         sat = settings.saturation / 128.0
         if settings.hue:
             h = math.radians(settings.hue)
@@ -550,6 +592,14 @@ def _low_pass_rows(a: np.ndarray) -> np.ndarray:
     out[:, :-1] += a[:, 1:] * np.float32(0.25)
     out[:, 0] += a[:, 0] * np.float32(0.25)
     out[:, -1] += a[:, -1] * np.float32(0.25)
+    return out
+
+
+def _mean_with_row_above(a: np.ndarray) -> np.ndarray:
+    """Each row the mean of itself and the row above (the first row as it is)."""
+    out = a.copy()
+    out[1:] += a[:-1]
+    out[1:] *= np.float32(0.5)
     return out
 
 

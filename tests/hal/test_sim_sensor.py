@@ -304,3 +304,59 @@ def test_the_half_size_mode_averages_each_2x2_block_of_the_pixel_array():
 def test_a_pixel_array_gives_no_other_frame_size():
     with pytest.raises(ValueError, match="1/3"):
         SensorModel(W, H, seed=1, scale=3)
+
+
+def carpet_chroma_noise(sensor: str) -> dict[str, float]:
+    """The chroma noise on the carpet of ``walk-to-ball``'s 320x240 frames, per pixel pair:
+    U's and V's RMS about their 9x9 mean, and U's correlation with the pair below, two rows
+    below and beside (medians over three frames)."""
+    import cv2
+
+    from vision.config import default_config
+
+    uri = f"sim://spl?scenario=walk-to-ball&seed=1&sensor={sensor}&width=320&height=240"
+    figures: dict[str, list[float]] = {}
+    with hal.open_camera(uri) as camera:
+        camera.apply(default_config().camera)
+        for i in range(12):
+            frame = camera.capture()
+            if i % 4:
+                continue
+            material = frame.truth.material
+            step = material.shape[0] // frame.yuyv.shape[0]
+            carpet = (material[::step, ::step] == Material.CARPET).astype(np.uint8)
+            inside = cv2.erode(carpet, np.ones((9, 9), np.uint8))[:, 0::2] > 0  # pairs
+            keep = inside[:-2, :-1] & inside[2:, :-1] & inside[:-2, 1:]
+            for name, offset in (("u", 1), ("v", 3)):
+                c = frame.yuyv[:, offset::4].astype(np.float32)
+                d = c - cv2.blur(c, (9, 9))
+                here = d[:-2, :-1][keep]
+                figures.setdefault(f"{name}_rms", []).append(float(here.std()))
+                if name == "u":
+                    near = {"below": d[1:-1, :-1], "two_below": d[2:, :-1], "beside": d[:-2, 1:]}
+                    for key, other in near.items():
+                        figures.setdefault(key, []).append(np.corrcoef(here, other[keep])[0, 1])
+    return {key: float(np.median(values)) for key, values in figures.items()}
+
+
+def test_nao_v3_chroma_has_the_chroma_noise_of_real_qvga_frames():
+    """Real NAO V3 frames of RoboCup 2009 (320x240, three fields), on the carpet: U's noise of
+    RMS 2.2 codes and V's 1.6, each pixel pair's correlated with the pair below's (U 0.46),
+    not with the pair two rows down (0.0), little with the next pair's (0.32). ``nao-v3``
+    gave 1.0 and 1.2, 0.0 below and 0.6-0.7 beside: its chroma noise ran along the rows,
+    where the real frames' runs down the columns."""
+    real = carpet_chroma_noise("nao-v3-chroma")
+    assert 1.8 <= real["u_rms"] <= 2.7 and 1.3 <= real["v_rms"] <= 2.0, real
+    assert 0.35 <= real["below"] <= 0.6 and abs(real["two_below"]) < 0.15, real
+    assert real["beside"] < 0.3, real
+    before = carpet_chroma_noise("nao-v3")
+    assert before["u_rms"] < 1.4 and before["below"] < 0.25 < before["beside"], before
+
+
+def test_nao_v3_chroma_is_nao_v3_but_at_320x240():
+    """Measured on 320x240 frames only, so made only there: at 640x480 the same frames."""
+    frames = []
+    for sensor in ("nao-v3", "nao-v3-chroma"):
+        with hal.open_camera(f"sim://spl?scenario=static-ball&seed=1&sensor={sensor}") as camera:
+            frames.append(camera.capture().yuyv)
+    np.testing.assert_array_equal(*frames)

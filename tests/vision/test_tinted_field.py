@@ -54,11 +54,13 @@ def post_rectangle(material: np.ndarray, goal: Material) -> tuple[int, int, int,
     return (x0 + 1, int(np.percentile(rows, 20)), max(x1 - 1, x0 + 2), int(np.percentile(rows, 80)))
 
 
-@pytest.fixture(scope="module")
-def tinted_calibration():
+def calibrate_through(look: str):
+    """The packaged config and the README's steps scripted on frames of ``look`` (URI
+    parameters): a rectangle in a yellow post of ``walk-to-ball``'s and in a sky-blue one of
+    ``ball-in-goal``'s, clicks on three of the walk's balls."""
     config = default_config()
     frames = []
-    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=1" + TINT) as camera:
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=1" + look) as camera:
         camera.apply(config.camera)
         for i in range(45):
             frame = camera.capture()
@@ -69,7 +71,7 @@ def tinted_calibration():
             if i % 10 == 0:
                 (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
                 frames.append(BallFrame(frame.yuyv, ((x, y, r),)))
-    with hal.open_camera("sim://spl?scenario=ball-in-goal&seed=1" + TINT) as camera:
+    with hal.open_camera("sim://spl?scenario=ball-in-goal&seed=1" + look) as camera:
         camera.apply(config.camera)
         for _ in range(10):
             frame = camera.capture()
@@ -78,6 +80,11 @@ def tinted_calibration():
     done = calibrate(config, choose_ball_frames(frames, 3), [yellow, sky], ROLES)
     assert done.frames_used <= 5
     return config, done.config
+
+
+@pytest.fixture(scope="module")
+def tinted_calibration():
+    return calibrate_through(TINT)
 
 
 def test_the_packaged_classes_see_nothing_through_the_cast(tinted_calibration):
@@ -338,3 +345,40 @@ def test_a_ball_before_a_person_at_the_carpets_edge_is_found(tinted_calibration,
     figures = evaluate(Pipeline(calibrated, track=False), uri, 60).figures()
     assert figures["ball_detection_rate"] >= 0.95, figures
     assert figures["ball_false_positives_per_frame"] == 0.0, figures
+
+
+#: The cast at 320x240 through the sensor with the real frames' chroma noise
+#: (``hal.sim.sensor``'s ``nao-v3-chroma``: twice ``nao-v3``'s, running down the columns).
+REAL_CHROMA = TINT.replace("nao-v3", "nao-v3-chroma") + "&width=320&height=240"
+
+
+@pytest.fixture(scope="module")
+def real_chroma_calibration():
+    return calibrate_through(REAL_CHROMA)[1]
+
+
+@pytest.mark.parametrize("crowd, goals", [("", 0.95), (CROWD, 0.85)])
+def test_through_the_real_chroma_noise_the_steps_bring_the_detectors_back(
+    real_chroma_calibration, crowd, goals
+):
+    # calibrated on its own frames: all of the walk's goals and balls, 90 % of the goals
+    # with the crowd, nothing false
+    uri = "sim://spl?scenario=walk-to-ball&seed=2" + REAL_CHROMA + crowd
+    figures = evaluate(Pipeline(real_chroma_calibration), uri, 30).figures()
+    assert figures["ball_detection_rate"] >= 0.95, figures
+    assert figures["ball_false_positives_per_frame"] == 0.0, figures
+    assert figures["goal_detection_rate"] >= goals, figures
+    assert figures["goal_false_frames"] == 0, figures
+
+
+@pytest.mark.xfail(strict=True, reason="the neighbour's goal stands on a floor classed carpet")
+def test_through_the_real_chroma_noise_the_neighbours_goal_is_no_goal(real_chroma_calibration):
+    """Known not to hold yet: through ``nao-v3-chroma`` the green class the steps make from the
+    noisier carpet takes in the dark floor between the fields, which the cast paints in the
+    carpet's hue, and the neighbouring field's sky-blue goal, 4.6-5.1 m away and 2.1-2.5 m
+    aside, stands on it, 4-6 rows above this field's edge: a lone post with its width where it
+    stands (false goals in 6 of these 60 frames; none through ``nao-v3``), as the neighbour's
+    goal beyond the boards was on the real frames."""
+    uri = "sim://spl?scenario=ball-at-post&seed=2" + REAL_CHROMA + CROWD
+    figures = evaluate(Pipeline(real_chroma_calibration), uri, 60).figures()
+    assert figures["goal_false_frames"] == 0, figures

@@ -359,6 +359,16 @@ def _set_group(
 
 
 @numba.njit(cache=True, boundscheck=False)
+def _copy_rows(source: np.ndarray, a: int, b: int, target: np.ndarray, m: int) -> int:
+    """Rows ``a`` to ``b - 1`` of ``source`` into ``target`` from its row ``m`` on (in place
+    too, where ``m`` is at most ``a``); returns the row after them."""
+    for q in range(a, b):
+        target[m] = source[q]
+        m += 1
+    return m
+
+
+@numba.njit(cache=True, boundscheck=False)
 def _join_fragments(
     rows: np.ndarray,
     n: int,
@@ -413,9 +423,7 @@ def _join_fragments(
             first -= 1
         while last < end - 1 and _beside(rows, last + 1, tallest):
             last += 1
-        for q in range(k, first):
-            rows[m] = rows[q]
-            m += 1
+        m = _copy_rows(rows, k, first, rows, m)
         x0, x1 = int(rows[first, _X0]), int(rows[last, _X1])
         top, base = rows[first, _TOP], rows[first, _BASE]
         for q in range(first + 1, last + 1):
@@ -436,12 +444,8 @@ def _join_fragments(
                 bottoms[c] = max(bottoms[c], int(base))
             m += 1
         else:
-            for q in range(first, last + 1):
-                rows[m] = rows[q]
-                m += 1
-        for q in range(last + 1, end):
-            rows[m] = rows[q]
-            m += 1
+            m = _copy_rows(rows, first, last + 1, rows, m)
+        m = _copy_rows(rows, last + 1, end, rows, m)
         k = end
     return m
 
@@ -1135,9 +1139,7 @@ def join_occluded(
                 first += 1
             while last > deepest and _soft_edge(rows, last, min_width, least):
                 last -= 1
-        for q in range(k, first):
-            out[m] = rows[q]
-            m += 1
+        m = _copy_rows(rows, k, first, out, m)
         out[m] = rows[deepest]
         out[m, _X0], out[m, _X1] = rows[first, _X0], rows[last, _X1]
         for q in range(first, last + 1):
@@ -1145,9 +1147,7 @@ def join_occluded(
             out[m, _EDGE] = min(out[m, _EDGE], rows[q, _EDGE])
         joined[m] = last > first
         m += 1
-        for q in range(last + 1, end):
-            out[m] = rows[q]
-            m += 1
+        m = _copy_rows(rows, last + 1, end, out, m)
         k = end
     return m
 

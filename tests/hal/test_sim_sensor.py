@@ -318,7 +318,7 @@ def carpet_chroma_noise(sensor: str) -> dict[str, float]:
     figures: dict[str, list[float]] = {}
     with hal.open_camera(uri) as camera:
         camera.apply(default_config().camera)
-        for i in range(12):
+        for i in range(9):
             frame = camera.capture()
             if i % 4:
                 continue

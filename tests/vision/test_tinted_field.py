@@ -376,9 +376,10 @@ def test_through_the_real_chroma_noise_the_neighbours_goal_is_no_goal(real_chrom
     """Known not to hold yet: through ``nao-v3-chroma`` the green class the steps make from the
     noisier carpet takes in the dark floor between the fields, which the cast paints in the
     carpet's hue, and the neighbouring field's sky-blue goal, 4.6-5.1 m away and 2.1-2.5 m
-    aside, stands on it, 4-6 rows above this field's edge: a lone post with its width where it
-    stands (false goals in 4 of these 30 frames, 6 of 60; none through ``nao-v3``), as the
-    neighbour's goal beyond the boards was on the real frames."""
+    aside, stands on it, 4-6 rows above this field's edge or below an edge that floor lifted
+    above it: a lone post with its width where it stands (false goals in 4 of these 30 frames,
+    6 of 60; none through ``nao-v3``), as the neighbour's goal beyond the boards was on the
+    real frames."""
     uri = "sim://spl?scenario=ball-at-post&seed=2" + REAL_CHROMA + CROWD
     figures = evaluate(Pipeline(real_chroma_calibration), uri, 30).figures()
     assert figures["goal_false_frames"] == 0, figures

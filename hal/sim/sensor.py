@@ -488,7 +488,7 @@ class SensorModel:
         # preallocated planes: at this size fresh temporaries cost more than the arithmetic.
         gains = self.channel_gains(settings)
         e = p.electrons_per_dn
-        noise = self._noise(frame_index)
+        noise = self._noise((3, self.height, self.width), frame_index)
         noisy = self._work
         for c in range(3):
             n = noisy[c]
@@ -512,22 +512,13 @@ class SensorModel:
         yuyv, mean_y = self._isp(rgb, settings, frame_index)
         return yuyv, RawStatistics(mean_y, raw_means)
 
-    def _noise(self, frame_index: int) -> np.ndarray:
-        n = self.height * self.width * 3
-        offset = int(
-            np.random.default_rng([self.seed, frame_index]).integers(0, self._noise_pool.size - n)
-        )
-        return self._noise_pool[offset : offset + n].reshape(3, self.height, self.width)
-
-    def _chroma_noise(self, frame_index: int, shape: tuple[int, ...]) -> np.ndarray:
-        """Unit Gaussian noise for U and V of one frame, a window of the pool of its own."""
-        n = 2 * shape[0] * shape[1]
-        offset = int(
-            np.random.default_rng([self.seed, frame_index, 13]).integers(
-                0, self._noise_pool.size - n
-            )
-        )
-        return self._noise_pool[offset : offset + n].reshape(2, *shape)
+    def _noise(self, shape: tuple[int, ...], *key: int) -> np.ndarray:
+        """Unit Gaussian noise of ``shape``: a window of the pool, placed by the seed and
+        ``key`` (the frame's index; the chroma's noise adds a number of its own)."""
+        n = math.prod(shape)
+        rng = np.random.default_rng([self.seed, *key])
+        offset = int(rng.integers(0, self._noise_pool.size - n))
+        return self._noise_pool[offset : offset + n].reshape(shape)
 
     def _isp(
         self, rgb: np.ndarray, settings: CameraSettings, frame_index: int = 0
@@ -546,7 +537,7 @@ class SensorModel:
         if p.chroma_filter:
             u, v = _low_pass_rows(u), _low_pass_rows(v)
         if self.scale == 2 and p.qvga_chroma_noise != (0.0, 0.0):
-            noise = self._chroma_noise(frame_index, u.shape)
+            noise = self._noise((2, *u.shape), frame_index, 13)
             u = u + noise[0] * np.float32(p.qvga_chroma_noise[0])
             v = v + noise[1] * np.float32(p.qvga_chroma_noise[1])
         if self.scale == 2 and p.qvga_chroma_rows:

@@ -57,7 +57,9 @@ a place. So here, per goal colour:
      carpet below it may have a faded lower part (``faded_foot``: a thin post before the
      white boards behind a goal, on real frames of RoboCup 2009): where only pixels of no
      class and of its colour, that colour in ``faded_min_colour`` of their rows, lie between
-     its columns' ends and the carpet, within ``faded_reach`` times its height, and that
+     its columns' ends and the carpet, within ``faded_reach`` times its height (and the
+     boards' white where its edge columns share their chroma, and specks of another class
+     no more than ``faded_max_speckle`` rows long, the sensor's chroma noise), and that
      foot lies ``behind_min_sink`` below the carpet's far edge, its base is that foot
      (``faded``: how many rows of it faded; its colour measures are its coloured part's).
      This is read after ``join_occluded`` (``take_faded_feet``): the pieces of a post split by
@@ -652,12 +654,24 @@ def take_faded_feet(
         if shape >= 0:
             continue
         reach = limits[20] * (base - top + 1)
+        speckle = int(limits[27])
         foot, reached, patches = faded_foot(
-            index, colour, field, base_colours, x0, x1, bottoms, reach, base_rows, buffer
+            index, colour, field, base_colours, x0, x1, bottoms, reach, base_rows, speckle, buffer
         )
         sunk = foot - edge >= limits[11]
         if reached >= limits[5] and patches >= limits[21] and sunk and foot > base:
             row[_BASE], row[_FADED], row[_CARPET] = foot, foot - base, reached
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _post_shows(index: np.ndarray, y: int, x0: int, x1: int, colour: int) -> bool:
+    """Whether a faded post shows in row ``y`` of its columns ``x0..x1``: one of them holds
+    its ``colour`` or no class (``faded_foot``)."""
+    for c in range(x0, x1 + 1):
+        v = index[y, c]
+        if v == 0 or v & colour:
+            return True
+    return False
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -671,6 +685,7 @@ def faded_foot(
     bottoms: np.ndarray,
     reach: float,
     base_rows: int,
+    max_speckle: int,
     buffer: np.ndarray,
 ) -> tuple[int, float, float]:
     """Where a group's faded lower part meets the carpet: a thin post's lower part seen
@@ -679,7 +694,16 @@ def faded_foot(
     barely one, fades to no class there, but stays darker than the boards. Below each
     column's end (``bottoms``), within ``reach`` rows, only pixels of no class and of the
     colour, to the ``field`` colour, or to a line (``base_colours``) with the field within
-    ``base_rows`` below its first row (a post stands on the goal line).
+    ``base_rows`` below its first row (a post stands on the goal line). Two more go by on
+    the way: the line's white with no field that near below it, the boards themselves where
+    an edge column of the post shares their chroma (the post's colour shows the thinner
+    there, and the neighbouring field's goal behind the boards, its foot at the carpet's far
+    edge with none of its colour over them, stays out by that and by ``faded_min_colour``),
+    and runs of another class no more than ``max_speckle`` rows long: the sensor's chroma
+    noise, which runs down a column over two rows at most, dots a faded part with specks of
+    the classes around (a robot or a person before the post is a longer patch, and ends the
+    column). Each goes by only where the post still shows in that row (``_post_shows``):
+    white or another class across all its columns is something before it.
 
     Returns the foot (the median of the rows just above where the columns reached the carpet,
     but no more than ``base_rows`` below the colour's last patch: past it, pixels of no class
@@ -694,6 +718,7 @@ def faded_foot(
     for c in range(x0, x1 + 1):
         lowest = max(lowest, bottoms[c])
         end = min(bottoms[c] + 1 + int(reach), h)
+        speck = 0  # rows of another class so far, in a row
         for y in range(bottoms[c] + 1, end):
             v = index[y, c]
             if v & base_colours:
@@ -703,9 +728,16 @@ def faded_foot(
                 if index[z, c] & field:
                     buffer[n] = y - 1
                     n += 1
-                break
-            if v != 0 and not (v & colour):
-                break
+                    break
+                if not _post_shows(index, y, x0, x1, colour):
+                    break  # white across the whole post is before it
+                speck = 0  # the boards' white, no carpet near below: on down through it
+            elif v != 0 and not (v & colour):
+                speck += 1
+                if speck > max_speckle or not _post_shows(index, y, x0, x1, colour):
+                    break
+            else:
+                speck = 0
     if n == 0:
         return -1, 0.0, 0.0
     foot = _median_floor(buffer, 0, n, buffer[n:])
@@ -1184,6 +1216,7 @@ _LIMITS = (
     "crossbar_min_elongation",
     "fragments_min_elongation",
     "fragments_max_side_colour",
+    "faded_max_speckle",
 )
 
 
@@ -1779,6 +1812,7 @@ class GoalDetector:
                 r.crossbar_min_elongation,
                 r.fragments_min_elongation,
                 r.fragments_max_side_colour,
+                r.faded_max_speckle,
             )
             self._limits_of = r
         return self._limit_values

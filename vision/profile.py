@@ -77,6 +77,7 @@ class GoalRules:
     behind_edge_reach: float = 1.0
     faded_reach: float = 2.0
     faded_min_colour: float = 0.25
+    faded_max_speckle: int = 1
     max_surround: float = 0.06
     behind_max_mesh: float = 0.08
     max_lone_surround: float = 0.15

@@ -922,6 +922,38 @@ def test_a_faded_part_is_no_foot_at_the_carpets_far_edge_crossed_or_without_its_
         assert post.behind and post.faded == 0 and post.base == 30, change
 
 
+def test_a_faded_part_goes_on_through_the_boards_white_and_specks_of_noise(pipeline):
+    """Real frames of RoboCup 2009 at 320x240: before the boards, a post's edge columns share
+    the boards' chroma and show their white, and the sensor's chroma noise (running down a
+    column over two rows) dots the faded part with specks of the classes around; the foot is
+    still where the carpet begins. A patch of another class two rows long in most of its
+    columns is something before it (``faded_max_speckle`` 1)."""
+    image = before_the_boards()
+    image[31:49:3, 40] = WHITE  # its edge columns: the boards' white, no carpet near below
+    image[32:49:4, 45] = WHITE
+    image[37, 41] = image[42, 43] = SKY  # specks of one row
+    image[44, 42] = MASK["orange"]
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and (post.base, post.faded, post.carpet) == (49, 19, 1.0)
+    # (its foot not seen, it is at most a post behind something, its base where its colour
+    # ends: stands_behind)
+    image[43:45, 40:44] = SKY  # two rows of it in four of its six columns
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.behind and post.faded == 0 and post.base == 30
+    # With no specks allowed, a row of them in four of its columns ends those (two of six
+    # reach the carpet)...
+    strict = dataclasses.replace(
+        SUBSAMPLED, goal=dataclasses.replace(SUBSAMPLED.goal, faded_max_speckle=0)
+    )
+    image = before_the_boards()
+    image[37, 41:45] = SKY
+    found = Pipeline(CONFIG, strict, track=False, lut=mask_lut()).process(synthetic_yuyv(image))
+    post = next(c for c in found.post_candidates if c.x0 == 40)
+    assert post.behind and post.faded == 0 and post.base == 30
+    _, (post,) = candidates(pipeline, image, "yellow")  # ...one row of them in four: specks
+    assert post.accepted and post.faded == 19
+
+
 def test_a_post_alone_in_its_colour_scattered_about_makes_no_goal(pipeline):
     """Real frames of RoboCup 2009: a robot's blue parts or a leg in jeans, seen sky-blue
     through a teal cast among the specks the stands scatter, pass every post rule; alone,

@@ -236,25 +236,31 @@ def test_posts_before_the_boards_behind_the_crowd_stand_on_their_feet_at_qvga(ti
     ``vision.goals.faded_foot`` finds its foot on the carpet below. In walk-to-ball's first 60
     frames, goals seen without the pose 19 -> 24; with the pose 54 either way, once that foot
     was bounded to ``base_rows`` below the last patch (read on into the dark carpet it was
-    7-9 px too low, and those posts paired no more)."""
-    _, calibrated = tinted_calibration
-    uri = "sim://spl?scenario=walk-to-ball&seed=1&width=320&height=240&boards=1" + TINT + CROWD
+    7-9 px too low, and those posts paired no more). Through the boards' white in the post's
+    edge columns and specks of other classes (``faded_max_speckle``): 24 -> 32 without the
+    pose, 55 -> 57 with it, posts on faded feet 5 -> 13."""
+    ev, faded = walk_before_the_boards(tinted_calibration[1], TINT + "&width=320&height=240")
+    assert faded >= 10, faded
+    assert ev[True].goal_seen >= 56 and ev[False].goal_seen >= 30
+    assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())
+
+
+def walk_before_the_boards(calibrated, look: str) -> tuple[dict[bool, Evaluation], int]:
+    """walk-to-ball's first 60 frames with ``boards=1`` and the crowd through ``look`` (URI
+    parameters, the size among them), scored with the camera's pose and without it
+    (``{pose: Evaluation}``), and in how many of them a post stood on its faded foot."""
+    uri = "sim://spl?scenario=walk-to-ball&seed=1&boards=1" + look + CROWD
     pipeline = Pipeline(calibrated, track=False)
-    seen, faded, ev = {True: 0, False: 0}, 0, {}
+    ev, faded = {pose: Evaluation("walk-to-ball") for pose in (True, False)}, 0
     with hal.open_camera(uri) as camera:
         camera.apply(calibrated.camera)
         for _ in range(60):
             frame = camera.capture()
-            for pose in (True, False):
-                ev.setdefault(pose, Evaluation(frame.truth.scenario))
-                before = ev[pose].goal_seen
+            for pose, evaluation in ev.items():
                 detections = pipeline.process(frame.yuyv, frame.truth.camera_pose if pose else None)
-                score_frame(ev[pose], frame, detections, pipeline.profile.index_width)
-                seen[pose] += ev[pose].goal_seen - before
+                score_frame(evaluation, frame, detections, pipeline.profile.index_width)
                 faded += pose and any(c.accepted and c.faded for c in detections.post_candidates)
-    assert faded >= 4, faded
-    assert seen[True] >= 53 and seen[False] >= 23, seen
-    assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())
+    return ev, faded
 
 
 def test_a_handler_before_a_post_hides_its_foot_and_the_post_stays_a_post():
@@ -369,6 +375,20 @@ def test_through_the_real_chroma_noise_the_steps_bring_the_detectors_back(
     assert figures["ball_false_positives_per_frame"] == 0.0, figures
     assert figures["goal_detection_rate"] >= goals, figures
     assert figures["goal_false_frames"] == 0, figures
+
+
+def test_through_the_real_chroma_noise_posts_before_the_boards_stand_on_their_feet(
+    real_chroma_calibration,
+):
+    """The walk before the boards through ``nao-v3-chroma`` at 320x240: the chroma noise of
+    the real frames dots each post's faded part with specks of other classes, which ended
+    every column they fell in (posts on faded feet 0 of 60, goals seen without the pose 17);
+    a speck one row long no more does (``faded_max_speckle``: 4, and 21; with the pose 51 ->
+    52). Without the pose the neighbour's goal stays a false goal in 5 frames, as below."""
+    ev, faded = walk_before_the_boards(real_chroma_calibration, REAL_CHROMA)
+    assert faded >= 3, faded
+    assert ev[True].goal_seen >= 51 and ev[False].goal_seen >= 20
+    assert ev[True].figures()["goal_false_frames"] == 0
 
 
 @pytest.mark.xfail(strict=True, reason="the neighbour's goal stands on a floor classed carpet")

@@ -270,7 +270,7 @@ class Pipeline:
         """``run_stages``, saying so when it is slow: until a frame has gone through quickly,
         the stages' compiled kernels may be compiling (numba builds each at its first call, and
         some only once a ball or a post is in view), which on a fresh install keeps the first
-        frames some 20 s. Logged once a process, ``COMPILE_NOTICE_S`` into such a frame."""
+        frames 20-60 s. Logged once a process, ``COMPILE_NOTICE_S`` into such a frame."""
         timer = threading.Timer(COMPILE_NOTICE_S, _say_compiling)
         timer.daemon = True
         timer.start()
@@ -384,7 +384,7 @@ def _say_compiling() -> None:
     if not _said_compiling.is_set():
         _said_compiling.set()
         logging.getLogger("vision").warning(
-            "compiling the detectors' kernels (numba, once per install: about 20 s; cached after)"
+            "compiling the detectors' kernels (numba, once per install: 20-60 s; cached after)"
         )
 
 

@@ -384,7 +384,7 @@ def test_through_the_real_chroma_noise_posts_before_the_boards_stand_on_their_fe
     the real frames dots each post's faded part with specks of other classes, which ended
     every column they fell in (posts on faded feet 0 of 60, goals seen without the pose 17);
     a speck one row long no more does (``faded_max_speckle``: 4, and 21; with the pose 51 ->
-    52). Without the pose the neighbour's goal stays a false goal in 5 frames, as below."""
+    52). Without the pose 5 of its frames show a false goal, before and after; with it none."""
     ev, faded = walk_before_the_boards(real_chroma_calibration, REAL_CHROMA)
     assert faded >= 3, faded
     assert ev[True].goal_seen >= 51 and ev[False].goal_seen >= 20

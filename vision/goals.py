@@ -642,6 +642,7 @@ def take_faded_feet(
     h = index.shape[0]
     if limits[20] <= 0:
         return
+    speckle = int(limits[27])
     for k in range(rows.shape[0]):
         row = rows[k]
         top, base, edge = row[_TOP], row[_BASE], row[_EDGE]
@@ -654,7 +655,6 @@ def take_faded_feet(
         if shape >= 0:
             continue
         reach = limits[20] * (base - top + 1)
-        speckle = int(limits[27])
         foot, reached, patches = faded_foot(
             index, colour, field, base_colours, x0, x1, bottoms, reach, base_rows, speckle, buffer
         )

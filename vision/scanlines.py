@@ -336,8 +336,16 @@ def first_row_below(boundary: np.ndarray, step: int) -> int:
     a line's centre on or below the boundary), so the horizontal scan starts here. On real
     frames of RoboCup 2009 a third of the rows (the stands above the carpet) are left unread,
     and the horizontal scan took 0.030-0.031 ms against 0.034-0.035 ms."""
-    top = float(np.min(boundary)) if boundary.size else 0.0
+    top = _least(boundary) if boundary.size else 0.0  # (np.min: 5 us a frame, mostly calling)
     return step * math.ceil(top / step) if math.isfinite(top) and top > 0 else 0
+
+
+@numba.njit(cache=True)
+def _least(values):
+    least = values[0]
+    for v in values:
+        least = min(least, v)
+    return float(least)
 
 
 def scan_horizontal(index, specs, step: int = 2) -> ScanLines:

@@ -85,6 +85,23 @@ def test_ball_is_found_with_its_centre_and_radius(pipeline):
     assert d.ball.radius == pytest.approx(6.5, abs=0.8)
 
 
+def test_each_frame_is_judged_afresh_whatever_the_frame_before_held(pipeline):
+    # The ball kernels mark the pixels they flood in a buffer the detector keeps from frame
+    # to frame: a mark left over from one frame would hide the next frame's ball there.
+    first, second = field(), field()
+    disc(first, 80.3, 70.6, 6, MASK["orange"])
+    disc(second, 30, 90, 5, MASK["orange"])
+    for blob in range(12):  # orange specks all over the first: many components to clear
+        disc(first, 10 + 12 * blob, 30 + 5 * (blob % 3), 1, MASK["orange"])
+    frames = [synthetic_yuyv(first), synthetic_yuyv(second), synthetic_yuyv(field())]
+    for image, centre in [(0, (80.3, 70.6)), (0, (80.3, 70.6)), (1, (30, 90)), (2, None)] * 2:
+        d = pipeline.process(frames[image])
+        if centre is None:
+            assert d.ball is None
+        else:
+            assert d.ball is not None and math.dist(d.ball.centre, centre) < 1.0
+
+
 def test_ball_touching_a_line_is_found(pipeline):
     image = field()
     image[60:66, :] = MASK["white"]

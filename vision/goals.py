@@ -121,16 +121,15 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
 
 import numba
 import numpy as np
-from llvmlite import ir
-from numba.extending import intrinsic
 
 from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics, plane_point
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
+from vision._bits import bit_count as _bit_count
+from vision._bits import lowest_bit as _lowest_bit
 from vision.index_image import as_words, every_byte
 from vision.profile import GoalRules
 from vision.stages import StageSpec
@@ -161,37 +160,6 @@ MAX_GROUPS = 160
 #: kicked at a post.
 _BALL_WIDTHS = 4
 
-
-def _lowest_bit_typed(typingctx: Any, value: Any) -> Any:
-    """``_lowest_bit``'s typing and code: a uint64 in, LLVM's ``cttz`` of it out."""
-    if value != numba.types.uint64:
-        return None
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.cttz(args[0], ir.Constant(ir.IntType(1), 1))
-
-    return numba.types.uint64(numba.types.uint64), codegen
-
-
-#: The index of the lowest set bit of a non-zero uint64, in compiled code (one instruction on
-#: x86-64 and ARMv8; numba has no public function for it).
-_lowest_bit: Any = intrinsic(_lowest_bit_typed)
-
-
-def _bit_count_typed(typingctx: Any, value: Any) -> Any:
-    """``_bit_count``'s typing and code: a uint64 in, LLVM's ``ctpop`` of it out."""
-    if value != numba.types.uint64:
-        return None
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.ctpop(args[0])
-
-    return numba.types.uint64(numba.types.uint64), codegen
-
-
-#: How many bits of a uint64 are set, in compiled code (one instruction where the CPU has
-#: it, a few otherwise).
-_bit_count: Any = intrinsic(_bit_count_typed)
 
 _ALL_BYTES = np.uint64(0xFFFFFFFFFFFFFFFF)
 _LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits

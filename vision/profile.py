@@ -139,6 +139,10 @@ def parse_profile(text: str, source: str = "<string>") -> Profile:
     profile = parse_rules(Profile, text, source, _SECTIONS)
     if profile.lut_bits not in LUT_BITS:
         raise ConfigError(f"{source}: lut_bits must be 5, 6, 7 or 8, not {profile.lut_bits}")
+    if profile.lines.colour_min < 1:
+        raise ConfigError(
+            f"{source}: lines.colour_min must be at least 1 pixel, not {profile.lines.colour_min}"
+        )
     if profile.index_width < 2 or profile.index_width % 2:
         raise ConfigError(
             f"{source}: index_width must be an even number of pixels, not {profile.index_width}"

@@ -13,7 +13,13 @@ outside the image, whatever its shape (a property test checks this).
 
 The columns are read once a frame (``column_runs``): every scanned column, gathered and
 run-length encoded, feeds both the vertical scans and the field boundary, which then walk
-runs, not pixels (a column of a real frame is some 18 runs of 240 pixels).
+runs, not pixels (a column of a real frame is some 18 runs of 240 pixels). The rows are read
+eight pixels at a time (``as_words``): a row without the colour is passed over at once, and
+one with it is turned into bitsets of the colour and of its background, a bit a pixel, in
+which each stretch and what lies before and after it are found 64 pixels at a time
+(``_scan_row``). On the real 320x240 frames of RoboCup 2009, each frame in turn with the
+OpenCV way's work between them, the horizontal scan took 16-22 against 26-36 us a frame with
+each row run-length encoded (the same lines on every frame).
 
 ``scan_pairs`` finds the Bioloid port's two-coloured posts: a run of colour A followed, within a
 few pixels, by a run of colour B.
@@ -28,6 +34,8 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
+from vision._bits import bit_count, highest_bit, lowest_bit
+from vision.index_image import as_words, every_byte
 from vision.stages import StageSpec
 
 #: The stages of this module (``vision.stages``): the columns run-length encoded once, the
@@ -44,6 +52,10 @@ LINE_POINTS_STAGE = StageSpec(
 HORIZONTAL = 0
 VERTICAL = 1
 MAX_LINES = 8192
+_ALL_BYTES = np.uint64(0xFFFFFFFFFFFFFFFF)
+_LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits
+_HIGH_1 = np.uint64(0x8080808080808080)  # each byte's high bit
+_GATHER = np.uint64(0x0102040810204080)  # byte i's low bit to bit 56 + i (``_byte_bits``)
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,7 +69,8 @@ class ScanSpec:
     background : int
         Mask of the colours that count as background (green, perhaps white).
     before, colour_min, after : int
-        The thesis's GPB, CP and GPA thresholds.
+        The thesis's GPB, CP and GPA thresholds (``colour_min`` at least 1: a stretch with
+        no pixel of the colour is no line of it).
     window : int
         How far past the stretch the ``after`` background pixels are counted (thesis: 20).
     colour_max : int
@@ -72,6 +85,10 @@ class ScanSpec:
     after: int
     window: int = 20
     colour_max: int = 0
+
+    def __post_init__(self) -> None:
+        if self.colour_min < 1:
+            raise ValueError(f"a scan's colour_min must be at least 1, not {self.colour_min}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -218,18 +235,146 @@ def _scan_runs(values, starts, m, n, line, k, spec, out, count):
     return count
 
 
+@numba.njit(cache=True, inline="always")
+def _byte_bits(word, pattern):
+    """The bytes of an eight-pixel ``word`` holding any bit of ``pattern`` (the mask in every
+    byte) as the 8 low bits of the result, pixel 0 lowest: a byte's high bit set where it holds
+    one, then the eight high bits gathered by one multiplication (no two partial products
+    meet, so nothing carries into the top byte)."""
+    held = word & pattern
+    high = (((held & _LOW_7) + _LOW_7) | held) & _HIGH_1
+    return ((high >> np.uint64(7)) * _GATHER) >> np.uint64(56)
+
+
+@numba.njit(cache=True, inline="always")
+def _next_set(bits, i, beyond):
+    """The first bit at or after ``i`` set in the bitset ``bits`` (uint64 words, bit ``j`` of
+    word ``j // 64``), else ``beyond``."""
+    k = i >> 6
+    if k >= bits.size:
+        return beyond
+    word = bits[k] & (_ALL_BYTES << np.uint64(i & 63))
+    while word == 0:
+        k += 1
+        if k >= bits.size:
+            return beyond
+        word = bits[k]
+    return 64 * k + int(lowest_bit(word))
+
+
+@numba.njit(cache=True, inline="always")
+def _last_set(bits, i):
+    """The last bit before ``i`` set in the bitset ``bits``, else -1."""
+    if i <= 0:
+        return -1
+    k = (i - 1) >> 6
+    word = bits[k] & (_ALL_BYTES >> np.uint64(63 - ((i - 1) & 63)))
+    while word == 0:
+        k -= 1
+        if k < 0:
+            return -1
+        word = bits[k]
+    return 64 * k + int(highest_bit(word))
+
+
+@numba.njit(cache=True, inline="always")
+def _count_set(bits, a, b):
+    """How many bits of the bitset ``bits`` are set in ``[a, b)``."""
+    if b <= a:
+        return 0
+    total = 0
+    for k in range(a >> 6, min((b + 63) >> 6, bits.size)):
+        word = bits[k]
+        if k == a >> 6:
+            word &= _ALL_BYTES << np.uint64(a & 63)
+        if k == (b - 1) >> 6:
+            word &= _ALL_BYTES >> np.uint64(63 - ((b - 1) & 63))
+        total += int(bit_count(word))
+    return total
+
+
 @numba.njit(cache=True, boundscheck=False)
-def _scan_rows(index, step, first, specs, out):
-    h, w = index.shape
-    values = np.empty(w, dtype=np.uint8)
-    starts = np.empty(w + 1, dtype=np.int32)
-    relevant = spec_bits(specs)
+def _scan_row(row_words, w, line, k, spec, colour_bits, ground_bits, other_bits, out, count):
+    """Algorithm 2 for one spec along one row, a bit a pixel: the row's eight-pixel words
+    (``as_words``) turned into a bitset of the colour's pixels and one of the background's
+    (background, not the colour), in which each stretch (what is not background) around a
+    pixel of the colour, the background before it and the ``window`` after it are found and
+    counted 64 pixels at a time. The lines are ``_scan_runs``' on the row's runs (the oracle
+    test of ``tests/vision/test_scanlines.py`` holds both to a pixel-by-pixel walk); a stretch
+    with no pixel of the colour, which the runs also walk, is no line of it."""
+    colour, background = spec[0], spec[1]
+    before_min, colour_min, after_min, window, colour_max = (
+        spec[2],
+        spec[3],
+        spec[4],
+        spec[5],
+        spec[6],
+    )
+    in_colour, in_ground = every_byte(colour), every_byte(background)
+    held = np.uint64(0)
+    for q in range(row_words.size):
+        held |= row_words[q] & in_colour
+    if held == 0:
+        return count  # (most rows of a frame hold no line)
+    n = row_words.size
+    for b in range(colour_bits.size):
+        colours, grounds = np.uint64(0), np.uint64(0)
+        for j in range(min(8, n - 8 * b)):
+            word = row_words[8 * b + j]
+            c = _byte_bits(word, in_colour)
+            colours |= c << np.uint64(8 * j)
+            grounds |= (_byte_bits(word, in_ground) & ~c) << np.uint64(8 * j)
+        colour_bits[b], ground_bits[b] = colours, grounds
+        other_bits[b] = ~grounds  # (bits past the row's end: no background)
+    pos = 0  # the pixels before it are read
+    while True:
+        c = _next_set(colour_bits, pos, w)  # the next pixel of the colour
+        if c >= w:
+            break
+        start = _last_set(ground_bits, c) + 1  # the stretch: what is not background
+        end = min(_next_set(ground_bits, c, w), w)
+        found = _count_set(colour_bits, c, end)
+        last = _last_set(colour_bits, end)
+        before = start - 1 - _last_set(other_bits, start)  # the background just before it
+        after = _count_set(ground_bits, end, min(end + window, w))
+        # The image border is unknown, not "not background": next to it, ask only for as
+        # much background as the image shows on that side, but always for some.
+        reaches_border = start - before == 0
+        need_before = min(before_min, max(before, 1)) if reaches_border else before_min
+        need_after = max(1, min(after_min, w - end))
+        ok = before >= need_before and found >= colour_min and after >= need_after
+        if ok and (colour_max == 0 or found <= colour_max) and count < out.shape[0]:
+            out[count, 0] = k
+            out[count, 1] = line
+            out[count, 2] = c
+            out[count, 3] = last
+            out[count, 4] = found
+            count += 1
+        pos = end
+    return count
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _scan_rows(words, w, step, first, specs, out):
+    n = (words.shape[1] + 7) // 8  # a row's bitsets: 64 pixels a word
+    colour_bits = np.empty(n, dtype=np.uint64)
+    ground_bits = np.empty(n, dtype=np.uint64)
+    other_bits = np.empty(n, dtype=np.uint64)
     count = 0
-    for line in range(first, h, step):
-        m, present = _runs(index[line], w, relevant, values, starts)
+    for line in range(first, words.shape[0], step):
         for k in range(specs.shape[0]):
-            if present & specs[k, 0]:  # a line without the colour has no transition of it
-                count = _scan_runs(values, starts, m, w, line, k, specs[k], out, count)
+            count = _scan_row(
+                words[line],
+                w,
+                line,
+                k,
+                specs[k],
+                colour_bits,
+                ground_bits,
+                other_bits,
+                out,
+                count,
+            )
     return count
 
 
@@ -275,11 +420,12 @@ def scan(
         runs = column_runs(index, int(spec_bits(table)), step=step, first=first)
         return scan_columns(runs, table, step, names)
     out = _scratch()
-    n = _scan_rows(index, step, first, table, out)
+    n = _scan_rows(as_words(index)[1], index.shape[1], step, first, table, out)
     return ScanLines(direction, out[:n].copy(), names)
 
 
 def _table(specs, names: tuple[str, ...]) -> np.ndarray:
+    # (a table is specs_array's, made once of checked ScanSpecs: not checked again per frame)
     table = specs if isinstance(specs, np.ndarray) else specs_array(specs)
     if names and len(names) < len(table):
         raise ValueError(f"{len(table)} scan specs, but only {len(names)} names")

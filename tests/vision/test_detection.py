@@ -318,6 +318,8 @@ def test_profiles_refuse_unknown_keys_and_wrong_types():
         parse_profile("[goal]\nmin_run = 'big'\n", "p.toml")
     with pytest.raises(ConfigError, match="unknown profile 'basketball'"):
         load_profile("basketball")
+    with pytest.raises(ConfigError, match=r"p\.toml: lines\.colour_min must be at least 1"):
+        parse_profile("[lines]\ncolour_min = 0\n", "p.toml")
 
 
 def test_pipeline_reports_the_track_through_a_missed_frame_and_an_outlier():

@@ -149,18 +149,29 @@ index_images = hnp.arrays(
 @settings(max_examples=150, deadline=None)
 @given(index_images, st.integers(1, 3), st.integers(0, 6), st.integers(1, 4), st.integers(0, 6))
 def test_kernel_agrees_with_the_reference_on_any_image(image, step, before, colour_min, after):
-    spec = ScanSpec(OR, G | W, before, colour_min, after, window=8)
+    # Two specs in one pass, of other colours, backgrounds and windows: the rows are read by
+    # the colour's pixels eight at a time, the columns by their runs, and both must give the
+    # walk's lines, in its order, for each spec (any width: a row's last word is padded).
+    ball = ScanSpec(OR, G | W, before, colour_min, after, window=8)
+    line = ScanSpec(W, G, after, 1, before, window=5, colour_max=3)
     for direction in (HORIZONTAL, VERTICAL):
-        found = scan(image, direction, [spec], step=step).of(0)
         lines = image if direction == HORIZONTAL else image.T
-        expected = [
-            (i, *r)
-            for i in range(0, lines.shape[0], step)
-            for r in reference(lines[i].tolist(), spec)
-        ]
-        assert [tuple(map(int, f)) for f in found] == expected
-        n = lines.shape[1]
-        assert ((found[:, 1] >= 0) & (found[:, 2] < n) & (found[:, 1] <= found[:, 2])).all()
+        scanned = scan(image, direction, [ball, line], step=step)
+        for k, spec in enumerate((ball, line)):
+            found = scanned.of(k)
+            expected = [
+                (i, *r)
+                for i in range(0, lines.shape[0], step)
+                for r in reference(lines[i].tolist(), spec)
+            ]
+            assert [tuple(map(int, f)) for f in found] == expected
+            n = lines.shape[1]
+            assert ((found[:, 1] >= 0) & (found[:, 2] < n) & (found[:, 1] <= found[:, 2])).all()
+
+
+def test_a_scan_asks_for_at_least_one_pixel_of_its_colour():
+    with pytest.raises(ValueError, match="colour_min must be at least 1"):
+        ScanSpec(W, G, 1, 0, 1)
 
 
 @settings(max_examples=150, deadline=None)

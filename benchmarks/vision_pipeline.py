@@ -76,7 +76,7 @@ from vision.profile import load_profile
 
 STAGES = (
     "index_image",
-    "column_runs",
+    "column_bits",
     "field_boundary",
     "scan_horizontal",
     "scan_vertical",

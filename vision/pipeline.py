@@ -11,10 +11,10 @@ is refused when it is built, not when a frame arrives:
 stage              requires                     provides
 =================  ===========================  ======================================
 index_image        yuyv                         index
-column_runs        index                        column_runs
-field_boundary     column_runs                  boundary
+column_bits        index                        column_bits
+field_boundary     column_bits                  boundary
 scan_horizontal    index, boundary              horizontal
-scan_vertical      column_runs                  vertical
+scan_vertical      column_bits, boundary        vertical
 ball               index, yuyv, boundary, pose  ball_detected, ball_candidates
 goals              index, boundary, pose        goals, post_candidates
 line_points        horizontal, vertical,        line_points
@@ -28,7 +28,7 @@ The reported ball is the last refinement the pipeline has (``ball_tracked``, or
 ``ball_located`` without tracking). A stage sees only what it requires and each datum has one
 provider (``vision.stages``). The scan lines are found for the named spec ``lines`` (white
 paint), horizontal and vertical; the vertical ones and the field boundary read the columns
-once, run-length encoded (``column_runs``). The ball and the goals are found from the index
+once, as a bitset per class bit (``column_bits``). The ball and the goals are found from the index
 image itself (``vision.ball``, ``vision.goals``), not from scan lines.
 Every run returns the detections and how long each stage took.
 """
@@ -57,17 +57,17 @@ from vision.lut import cached_lut, give_way
 from vision.profile import Profile, load_profile
 from vision.scanlines import (
     BOUNDARY_STEP,
-    COLUMN_RUNS_STAGE,
+    COLUMN_BITS_STAGE,
     FIELD_BOUNDARY_STAGE,
     HORIZONTAL,
     LINE_POINTS_STAGE,
     SCAN_HORIZONTAL_STAGE,
     SCAN_VERTICAL_STAGE,
-    ColumnRuns,
+    ColumnBits,
     LinePoints,
     ScanSpec,
-    boundary_from_runs,
-    column_runs,
+    boundary_from_bits,
+    column_bits,
     first_row_below,
     line_points,
     scan,
@@ -188,17 +188,17 @@ class Pipeline:
         self._horizontal_table = specs_array(horizontal.values())
         self._vertical_table = specs_array(vertical.values())
         # The columns both the vertical scans and the field boundary read, with the bits
-        # either reads, run-length encoded once a frame into arrays kept from frame to frame.
+        # either reads, as bitsets made once a frame into an array kept from frame to frame.
         self._column_step = math.gcd(p.scan_step, BOUNDARY_STEP)
-        self._column_bits = self._field | int(spec_bits(self._vertical_table))
-        self._column_runs: ColumnRuns | None = None
+        self._column_relevant = self._field | int(spec_bits(self._vertical_table))
+        self._columns: ColumnBits | None = None
         self.tracker = BallTracker(p.tracking) if track else None
         self._last_radius = 0.0  # of the last detection the tracker accepted
         self._scaled: tuple[Intrinsics, int, float, Intrinsics] | None = None  # _index_camera
         # Each stage as its module declares it (``*_STAGE``), bound to the work done here.
         self.stages = (
             INDEX_STAGE.bind(self._index_image),
-            COLUMN_RUNS_STAGE.bind(self._runs_of_columns),
+            COLUMN_BITS_STAGE.bind(self._bits_of_columns),
             FIELD_BOUNDARY_STAGE.bind(self._field_boundary),
             SCAN_HORIZONTAL_STAGE.bind(self._scan_horizontal),
             SCAN_VERTICAL_STAGE.bind(self._scan_vertical),
@@ -298,15 +298,14 @@ class Pipeline:
         width = self.profile.index_width
         return {"index": classify(yuyv, self.lut, width, out=self._index_buffer)}
 
-    def _runs_of_columns(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        runs = column_runs(
-            d["index"], self._column_bits, step=self._column_step, out=self._column_runs
-        )
-        self._column_runs = runs
-        return {"column_runs": runs}
+    def _bits_of_columns(self, d: Mapping[str, Any]) -> dict[str, Any]:
+        relevant, step = self._column_relevant, self._column_step
+        bits = column_bits(d["index"], relevant, step=step, out=self._columns)
+        self._columns = bits
+        return {"column_bits": bits}
 
     def _field_boundary(self, d: Mapping[str, Any]) -> dict[str, Any]:
-        return {"boundary": boundary_from_runs(d["column_runs"], self._field)}
+        return {"boundary": boundary_from_bits(d["column_bits"], self._field)}
 
     def _scan_horizontal(self, d: Mapping[str, Any]) -> dict[str, Any]:
         step, names = self.profile.scan_step, self._horizontal_names
@@ -316,7 +315,9 @@ class Pipeline:
 
     def _scan_vertical(self, d: Mapping[str, Any]) -> dict[str, Any]:
         step, names = self.profile.scan_step, self._vertical_names
-        return {"vertical": scan_columns(d["column_runs"], self._vertical_table, step, names)}
+        first = first_row_below(d["boundary"], 1)
+        table = self._vertical_table
+        return {"vertical": scan_columns(d["column_bits"], table, step, names, first)}
 
     def _find_ball(self, d: Mapping[str, Any]) -> dict[str, Any]:
         best, candidates = self._ball.find(

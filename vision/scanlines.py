@@ -11,15 +11,16 @@ reported runs from the first to the last colour pixel of the stretch.
 All colours of one direction are found in one pass over each line. The kernels never read
 outside the image, whatever its shape (a property test checks this).
 
-The columns are read once a frame (``column_runs``): every scanned column, gathered and
-run-length encoded, feeds both the vertical scans and the field boundary, which then walk
-runs, not pixels (a column of a real frame is some 18 runs of 240 pixels). The rows are read
-eight pixels at a time (``as_words``): a row without the colour is passed over at once, and
-one with it is turned into bitsets of the colour and of its background, a bit a pixel, in
-which each stretch and what lies before and after it are found 64 pixels at a time
-(``_scan_row``). On the real 320x240 frames of RoboCup 2009, each frame in turn with the
-OpenCV way's work between them, the horizontal scan took 16-22 against 26-36 us a frame with
-each row run-length encoded (the same lines on every frame).
+Both directions scan bitsets, a bit a pixel (``_scan_bits``): in those of the colour and of
+the background, each stretch around a pixel of the colour and what lies before and after it
+are found 64 pixels at a time, rather than pixel by pixel or run by run, whose branches on
+every change of class a real frame's noise makes unpredictable. The rows are read eight pixels
+at a time (``as_words``): a row without the colour is passed over at once, and one with it is
+turned into the bitsets (``_row_bits``). The columns are read once a frame into a bitset per
+class bit (``column_bits``), which feeds both the vertical scans and the field boundary. On the
+real 320x240 frames of RoboCup 2009, each frame in turn with the OpenCV way's work between
+them, the horizontal scan took 16-22 against 26-36 us a frame with each row run-length encoded
+(the same lines on every frame).
 
 ``scan_pairs`` finds the Bioloid port's two-coloured posts: a run of colour A followed, within a
 few pixels, by a run of colour B.
@@ -41,10 +42,10 @@ from vision.stages import StageSpec
 #: The stages of this module (``vision.stages``): the columns run-length encoded once, the
 #: field's edge and the vertical scan lines read from those runs, the horizontal scan lines,
 #: and the white lines' points taken from the scan lines below that edge.
-COLUMN_RUNS_STAGE = StageSpec("column_runs", ("index",), ("column_runs",))
-FIELD_BOUNDARY_STAGE = StageSpec("field_boundary", ("column_runs",), ("boundary",))
+COLUMN_BITS_STAGE = StageSpec("column_bits", ("index",), ("column_bits",))
+FIELD_BOUNDARY_STAGE = StageSpec("field_boundary", ("column_bits",), ("boundary",))
 SCAN_HORIZONTAL_STAGE = StageSpec("scan_horizontal", ("index", "boundary"), ("horizontal",))
-SCAN_VERTICAL_STAGE = StageSpec("scan_vertical", ("column_runs",), ("vertical",))
+SCAN_VERTICAL_STAGE = StageSpec("scan_vertical", ("column_bits", "boundary"), ("vertical",))
 LINE_POINTS_STAGE = StageSpec(
     "line_points", ("horizontal", "vertical", "boundary"), ("line_points",)
 )
@@ -56,6 +57,10 @@ _ALL_BYTES = np.uint64(0xFFFFFFFFFFFFFFFF)
 _LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits
 _HIGH_1 = np.uint64(0x8080808080808080)  # each byte's high bit
 _GATHER = np.uint64(0x0102040810204080)  # byte i's low bit to bit 56 + i (``_byte_bits``)
+# (``_column_bits``' transposition: the halves, quarters and eighths of a word it swaps)
+_M32 = np.uint64(0x00000000FFFFFFFF)
+_M16 = np.uint64(0x0000FFFF0000FFFF)
+_M8 = np.uint64(0x00FF00FF00FF00FF)
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,84 +162,6 @@ def specs_array(specs) -> np.ndarray:
     ).reshape(-1, 7)
 
 
-@numba.njit(cache=True, boundscheck=False)
-def _runs(px, n, relevant, values, starts):
-    """Run-length encode one line's ``relevant`` bits: ``values[i]`` held from ``starts[i]``
-    to ``starts[i+1]``. Returns the number of runs and the OR of all values.
-
-    Bits no spec reads are dropped first, so that a noisy row whose pixels flip between
-    classes no scan looks at is one run, not dozens.
-    """
-    m = 0
-    prev = -1
-    present = 0
-    for pos in range(n):
-        v = px[pos] & relevant
-        if v != prev:
-            values[m] = v
-            starts[m] = pos
-            m += 1
-            prev = v
-            present |= v
-    starts[m] = n
-    return m, present
-
-
-@numba.njit(cache=True, boundscheck=False)
-def _scan_runs(values, starts, m, n, line, k, spec, out, count):
-    """Algorithm 2 for one spec over a run-length encoded line (same result as walking the
-    pixels one by one, in far fewer steps: a carpet row is a few dozen runs)."""
-    colour, background = spec[0], spec[1]
-    before_min, colour_min, after_min, window, colour_max = (
-        spec[2],
-        spec[3],
-        spec[4],
-        spec[5],
-        spec[6],
-    )
-    i = 0
-    while i < m:
-        before = 0
-        while i < m and (values[i] & background) != 0 and (values[i] & colour) == 0:
-            before += starts[i + 1] - starts[i]
-            i += 1
-        if i >= m:
-            break
-        stretch = starts[i]
-        first = -1
-        last = -1
-        found = 0
-        while i < m and not ((values[i] & background) != 0 and (values[i] & colour) == 0):
-            if values[i] & colour:
-                found += starts[i + 1] - starts[i]
-                if first < 0:
-                    first = starts[i]
-                last = starts[i + 1] - 1
-            i += 1
-        pos = starts[i]
-        stop = min(pos + window, n)
-        after = 0
-        j = i
-        while j < m and starts[j] < stop:
-            if (values[j] & background) != 0 and (values[j] & colour) == 0:
-                after += min(starts[j + 1], stop) - starts[j]
-            j += 1
-        # The image border is unknown, not "not background": next to it, ask only for as
-        # much background as the image shows on that side, but always for some.
-        reaches_border = stretch - before == 0
-        need_before = min(before_min, max(before, 1)) if reaches_border else before_min
-        need_after = max(1, min(after_min, n - pos))
-        ok = before >= need_before and found >= colour_min and after >= need_after
-        if ok and (colour_max == 0 or found <= colour_max) and count < out.shape[0]:
-            out[count, 0] = k
-            out[count, 1] = line
-            out[count, 2] = first
-            out[count, 3] = last
-            out[count, 4] = found
-            count += 1
-    return count
-
-
 @numba.njit(cache=True, inline="always")
 def _byte_bits(word, pattern):
     """The bytes of an eight-pixel ``word`` holding any bit of ``pattern`` (the mask in every
@@ -294,15 +221,16 @@ def _count_set(bits, a, b):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _scan_row(row_words, w, line, k, spec, colour_bits, ground_bits, other_bits, out, count):
-    """Algorithm 2 for one spec along one row, a bit a pixel: the row's eight-pixel words
-    (``as_words``) turned into a bitset of the colour's pixels and one of the background's
-    (background, not the colour), in which each stretch (what is not background) around a
-    pixel of the colour, the background before it and the ``window`` after it are found and
-    counted 64 pixels at a time. The lines are ``_scan_runs``' on the row's runs (the oracle
-    test of ``tests/vision/test_scanlines.py`` holds both to a pixel-by-pixel walk); a stretch
-    with no pixel of the colour, which the runs also walk, is no line of it."""
-    colour, background = spec[0], spec[1]
+def _scan_bits(colour_bits, ground_bits, other_bits, n, line, k, spec, out, count, skip=0):
+    """Algorithm 2 for one spec along one line of ``n`` pixels, a bit a pixel: in the bitsets
+    of the colour's pixels, of the background's (background and not the colour) and of the
+    rest (``other_bits``: not background, past the line's end too), each stretch (what is not
+    background) around a pixel of the colour, the background just before it and the
+    background among the ``window`` pixels after it are found and counted 64 pixels at a time
+    (the oracle test of ``tests/vision/test_scanlines.py`` holds this to a pixel-by-pixel
+    walk of the thesis's counters). Lines into ``out`` from row ``count``; returns the new
+    count. A stretch whose pixels of the colour all lie before pixel ``skip`` is left out, and
+    one that reaches it is read whole."""
     before_min, colour_min, after_min, window, colour_max = (
         spec[2],
         spec[3],
@@ -310,38 +238,24 @@ def _scan_row(row_words, w, line, k, spec, colour_bits, ground_bits, other_bits,
         spec[5],
         spec[6],
     )
-    in_colour, in_ground = every_byte(colour), every_byte(background)
-    held = np.uint64(0)
-    for q in range(row_words.size):
-        held |= row_words[q] & in_colour
-    if held == 0:
-        return count  # (most rows of a frame hold no line)
-    n = row_words.size
-    for b in range(colour_bits.size):
-        colours, grounds = np.uint64(0), np.uint64(0)
-        for j in range(min(8, n - 8 * b)):
-            word = row_words[8 * b + j]
-            c = _byte_bits(word, in_colour)
-            colours |= c << np.uint64(8 * j)
-            grounds |= (_byte_bits(word, in_ground) & ~c) << np.uint64(8 * j)
-        colour_bits[b], ground_bits[b] = colours, grounds
-        other_bits[b] = ~grounds  # (bits past the row's end: no background)
-    pos = 0  # the pixels before it are read
+    pos = skip  # the pixels before it are read
     while True:
-        c = _next_set(colour_bits, pos, w)  # the next pixel of the colour
-        if c >= w:
+        c = _next_set(colour_bits, pos, n)  # the next pixel of the colour
+        if c >= n:
             break
         start = _last_set(ground_bits, c) + 1  # the stretch: what is not background
-        end = min(_next_set(ground_bits, c, w), w)
+        if start < pos:  # (only where the first stretch begins before ``skip``)
+            c = _next_set(colour_bits, start, n)
+        end = min(_next_set(ground_bits, c, n), n)
         found = _count_set(colour_bits, c, end)
         last = _last_set(colour_bits, end)
         before = start - 1 - _last_set(other_bits, start)  # the background just before it
-        after = _count_set(ground_bits, end, min(end + window, w))
+        after = _count_set(ground_bits, end, min(end + window, n))
         # The image border is unknown, not "not background": next to it, ask only for as
         # much background as the image shows on that side, but always for some.
         reaches_border = start - before == 0
         need_before = min(before_min, max(before, 1)) if reaches_border else before_min
-        need_after = max(1, min(after_min, w - end))
+        need_after = max(1, min(after_min, n - end))
         ok = before >= need_before and found >= colour_min and after >= need_after
         if ok and (colour_max == 0 or found <= colour_max) and count < out.shape[0]:
             out[count, 0] = k
@@ -355,6 +269,30 @@ def _scan_row(row_words, w, line, k, spec, colour_bits, ground_bits, other_bits,
 
 
 @numba.njit(cache=True, boundscheck=False)
+def _row_bits(row_words, colour, background, colour_bits, ground_bits, other_bits):
+    """A row's eight-pixel words (``as_words``) as ``_scan_bits``' bitsets for one spec's
+    ``colour`` and ``background``; False, with nothing made, where the row holds no pixel of
+    the colour (most rows of a frame hold no line)."""
+    in_colour, in_ground = every_byte(colour), every_byte(background)
+    held = np.uint64(0)
+    for q in range(row_words.size):
+        held |= row_words[q] & in_colour
+    if held == 0:
+        return False
+    n = row_words.size
+    for b in range(colour_bits.size):
+        colours, grounds = np.uint64(0), np.uint64(0)
+        for j in range(min(8, n - 8 * b)):
+            word = row_words[8 * b + j]
+            c = _byte_bits(word, in_colour)
+            colours |= c << np.uint64(8 * j)
+            grounds |= (_byte_bits(word, in_ground) & ~c) << np.uint64(8 * j)
+        colour_bits[b], ground_bits[b] = colours, grounds
+        other_bits[b] = ~grounds  # (bits past the row's end: no background)
+    return True
+
+
+@numba.njit(cache=True, boundscheck=False)
 def _scan_rows(words, w, step, first, specs, out):
     n = (words.shape[1] + 7) // 8  # a row's bitsets: 64 pixels a word
     colour_bits = np.empty(n, dtype=np.uint64)
@@ -363,38 +301,41 @@ def _scan_rows(words, w, step, first, specs, out):
     count = 0
     for line in range(first, words.shape[0], step):
         for k in range(specs.shape[0]):
-            count = _scan_row(
-                words[line],
-                w,
-                line,
-                k,
-                specs[k],
-                colour_bits,
-                ground_bits,
-                other_bits,
-                out,
-                count,
-            )
+            spec = specs[k]
+            if _row_bits(words[line], spec[0], spec[1], colour_bits, ground_bits, other_bits):
+                count = _scan_bits(
+                    colour_bits, ground_bits, other_bits, w, line, k, spec, out, count
+                )
     return count
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _scan_columns(values, starts, counts, present, first, run_step, every, height, specs, out):
+def _scan_columns(planes, first, bits_step, every, height, specs, from_row, out):
+    n = planes.shape[2]
+    colour_bits = np.empty(n, dtype=np.uint64)
+    ground_bits = np.empty(n, dtype=np.uint64)
+    other_bits = np.empty(n, dtype=np.uint64)
     count = 0
-    for q in range(0, counts.size, every):
-        line = first + q * run_step
+    for q in range(0, planes.shape[1], every):
+        line = first + q * bits_step
         for k in range(specs.shape[0]):
-            if present[q] & specs[k, 0]:
-                count = _scan_runs(
-                    values[q], starts[q], counts[q], height, line, k, specs[k], out, count
-                )
+            spec = specs[k]
+            if not _mask_bits(planes, q, spec[0], colour_bits):
+                continue  # (a column without the colour has no line of it)
+            _mask_bits(planes, q, spec[1], ground_bits)
+            for b in range(n):
+                ground_bits[b] &= ~colour_bits[b]
+                other_bits[b] = ~ground_bits[b]
+            count = _scan_bits(
+                colour_bits, ground_bits, other_bits, height, line, k, spec, out, count, from_row
+            )
     return count
 
 
 @numba.njit(cache=True)
 def spec_bits(specs):
     """The bits any spec of a ``specs_array`` table reads: its colour and its background (the
-    bits ``column_runs`` must keep for a scan of them)."""
+    bits ``column_bits`` must keep for a scan of them)."""
     relevant = 0
     for k in range(specs.shape[0]):
         relevant |= specs[k, 0] | specs[k, 1]
@@ -417,8 +358,8 @@ def scan(
         raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
     table = _table(specs, names)
     if direction == VERTICAL:
-        runs = column_runs(index, int(spec_bits(table)), step=step, first=first)
-        return scan_columns(runs, table, step, names)
+        bits = column_bits(index, int(spec_bits(table)), step=step, first=first)
+        return scan_columns(bits, table, step, names)
     out = _scratch()
     n = _scan_rows(as_words(index)[1], index.shape[1], step, first, table, out)
     return ScanLines(direction, out[:n].copy(), names)
@@ -433,33 +374,31 @@ def _table(specs, names: tuple[str, ...]) -> np.ndarray:
 
 
 def scan_columns(
-    runs: ColumnRuns, specs, step: int | None = None, names: tuple[str, ...] = ()
+    bits: ColumnBits,
+    specs,
+    step: int | None = None,
+    names: tuple[str, ...] = (),
+    from_row: int = 0,
 ) -> ScanLines:
-    """The vertical scan (``scan(index, VERTICAL, ...)``) read off a frame's column runs:
-    every ``step``-th column from the runs' first (default: every column they hold).
+    """The vertical scan (``scan(index, VERTICAL, ...)``) read off a frame's column bitsets:
+    every ``step``-th column from their first (default: every column they hold). With
+    ``from_row``, only the lines with a pixel of their colour at or below that row (read
+    whole): the pipeline's vertical scan starts at the field boundary's highest point
+    (``first_row_below``), above which no line's centre is a line point.
 
-    Raises ValueError where the runs do not hold those columns or lack a bit a spec reads.
+    Raises ValueError where the bitsets do not hold those columns or lack a bit a spec reads.
     """
     table = _table(specs, names)
-    step = runs.step if step is None else step
-    every = runs.every(step)
-    missing = int(spec_bits(table)) & ~runs.relevant
+    step = bits.step if step is None else step
+    every = bits.every(step)
+    missing = int(spec_bits(table)) & ~bits.relevant
     if missing:
         raise ValueError(
-            f"the column runs keep the bits {runs.relevant:#x}; the scan also reads {missing:#x}"
+            f"the column bitsets keep the bits {bits.relevant:#x}; the scan also reads {missing:#x}"
         )
     out = _scratch()
     n = _scan_columns(
-        runs.values,
-        runs.starts,
-        runs.counts,
-        runs.present,
-        runs.first,
-        runs.step,
-        every,
-        runs.height,
-        table,
-        out,
+        bits.planes, bits.first, bits.step, every, bits.height, table, max(from_row, 0), out
     )
     return ScanLines(VERTICAL, out[:n].copy(), names)
 
@@ -502,33 +441,29 @@ def scan_vertical(index, specs, step: int = 2) -> ScanLines:
     return scan(index, VERTICAL, specs, step)
 
 
-# --- column runs ----------------------------------------------------------------------------
+# --- column bitsets ------------------------------------------------------------------------
 
 
 @dataclass(slots=True)
-class ColumnRuns:
-    """Every ``step``-th column of an index image from ``first``, run-length encoded over the
-    ``relevant`` bits: column ``first + q * step`` holds ``values[q, i]`` from row
-    ``starts[q, i]`` to ``starts[q, i + 1]``, for ``i < counts[q]``; ``present[q]`` is the OR
-    of its values. Made by ``column_runs``, which may fill the same arrays frame after frame.
-    """
+class ColumnBits:
+    """Every ``step``-th column of an index image from ``first``, as a bitset over its rows for
+    each bit of ``relevant``: bit ``r`` of ``planes[b, q]`` (64 rows a uint64 word) is set where
+    row ``r`` of column ``first + q * step`` holds class bit ``b``. Made by ``column_bits``,
+    which may fill the same array frame after frame."""
 
     first: int
     step: int
     relevant: int
     height: int
     width: int
-    values: np.ndarray
-    starts: np.ndarray
-    counts: np.ndarray
-    present: np.ndarray
+    planes: np.ndarray  # (8, columns, words) uint64; only the relevant bits' are filled
 
     def every(self, step: int) -> int:
-        """How many of the runs' columns apart every ``step``-th column is (ValueError where
-        the runs do not hold them)."""
+        """How many of the bitsets' columns apart every ``step``-th column is (ValueError
+        where they do not hold them)."""
         if step < 1 or step % self.step:
             raise ValueError(
-                f"column runs taken {self.step} columns apart hold no scan {step} apart"
+                f"column bitsets taken {self.step} columns apart hold no scan {step} apart"
             )
         return step // self.step
 
@@ -542,48 +477,122 @@ class ColumnRuns:
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _column_runs(index, first, step, relevant, values, starts, counts, present):
-    h = index.shape[0]
-    buffer = np.empty(h, dtype=np.uint8)  # a column's pixels, gathered
-    for q in range(counts.size):
-        column = first + q * step
-        for i in range(h):
-            buffer[i] = index[i, column]
-        m, bits = _runs(buffer, h, relevant, values[q], starts[q])
-        counts[q] = m
-        present[q] = bits
+def _mask_bits(planes, q, mask, out):
+    """Column ``q``'s bitset of the pixels holding any bit of ``mask`` (the OR of its bits'
+    planes) into ``out``; whether any is set."""
+    held = np.uint64(0)
+    first = True
+    for b in range(8):
+        if (mask >> b) & 1:
+            for k in range(out.size):
+                out[k] = planes[b, q, k] if first else out[k] | planes[b, q, k]
+                held |= out[k]
+            first = False
+    if first:
+        out[:] = 0
+    return held != 0
 
 
-def column_runs(
+@numba.njit(cache=True, boundscheck=False, inline="always")
+def _eight_rows(words, r0, h, q, pattern):
+    """Rows ``r0`` to ``r0 + 7`` of word ``q`` (eight pixels of each row) as one uint64: bit
+    ``i`` of byte ``j`` set where row ``r0 + i`` holds a bit of ``pattern`` at pixel ``j``. A
+    byte's high bit is set where it holds one, and each row's word is shifted right by 7 less
+    its row: byte ``j`` then gathers the eight rows of pixel ``j``, a bit a row."""
+    gathered = np.uint64(0)
+    for i in range(8):
+        if r0 + i < h:
+            held = words[r0 + i, q] & pattern
+            high = (((held & _LOW_7) + _LOW_7) | held) & _HIGH_1
+            gathered |= high >> np.uint64(7 - i)
+    return gathered
+
+
+@numba.njit(cache=True, inline="always")
+def _swap_bytes(a, b, shift, mask):
+    t = ((a >> shift) ^ b) & mask
+    return a ^ (t << shift), b ^ t
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _column_bits(words, w, first, step, relevant, planes):
+    """Each relevant bit's plane of the chosen columns, 64 rows by 8 columns at a time: eight
+    ``_eight_rows`` of a word (byte ``j`` of the ``k``-th: its pixel ``j``'s rows ``8k`` to
+    ``8k + 7``) are transposed as an 8x8 matrix of bytes (three rounds of swaps), which leaves
+    in the ``j``-th the 64 rows of pixel ``j``: one word of that column's bitset, stored once.
+    Held in registers, not in an array: in one, the same work took twice as long."""
+    h, n_words = words.shape
+    columns, n64 = planes.shape[1], planes.shape[2]
+    s32, s16, s8 = np.uint64(32), np.uint64(16), np.uint64(8)
+    for b in range(8):
+        if not (relevant >> b) & 1:
+            continue
+        pattern = every_byte(1 << b)
+        for k in range(n64):
+            r = 64 * k
+            for q in range(n_words):
+                x0 = 8 * q  # the word's first pixel, and its first column read
+                c = 0 if x0 <= first else (x0 - first + step - 1) // step
+                if c >= columns or first + c * step > x0 + 7:
+                    continue
+                g0 = _eight_rows(words, r, h, q, pattern)
+                g1 = _eight_rows(words, r + 8, h, q, pattern)
+                g2 = _eight_rows(words, r + 16, h, q, pattern)
+                g3 = _eight_rows(words, r + 24, h, q, pattern)
+                g4 = _eight_rows(words, r + 32, h, q, pattern)
+                g5 = _eight_rows(words, r + 40, h, q, pattern)
+                g6 = _eight_rows(words, r + 48, h, q, pattern)
+                g7 = _eight_rows(words, r + 56, h, q, pattern)
+                g0, g4 = _swap_bytes(g0, g4, s32, _M32)
+                g1, g5 = _swap_bytes(g1, g5, s32, _M32)
+                g2, g6 = _swap_bytes(g2, g6, s32, _M32)
+                g3, g7 = _swap_bytes(g3, g7, s32, _M32)
+                g0, g2 = _swap_bytes(g0, g2, s16, _M16)
+                g1, g3 = _swap_bytes(g1, g3, s16, _M16)
+                g4, g6 = _swap_bytes(g4, g6, s16, _M16)
+                g5, g7 = _swap_bytes(g5, g7, s16, _M16)
+                g0, g1 = _swap_bytes(g0, g1, s8, _M8)
+                g2, g3 = _swap_bytes(g2, g3, s8, _M8)
+                g4, g5 = _swap_bytes(g4, g5, s8, _M8)
+                g6, g7 = _swap_bytes(g6, g7, s8, _M8)
+                x = first + c * step
+                while x <= x0 + 7 and c < columns:
+                    j = x - x0
+                    if j < 4:
+                        bits = g0 if j == 0 else g1 if j == 1 else g2 if j == 2 else g3
+                    else:
+                        bits = g4 if j == 4 else g5 if j == 5 else g6 if j == 6 else g7
+                    planes[b, c, k] = bits
+                    c += 1
+                    x += step
+
+
+def column_bits(
     index: np.ndarray,
     relevant: int,
     *,
     step: int = 2,
     first: int = 0,
-    out: ColumnRuns | None = None,
-) -> ColumnRuns:
-    """Run-length encode every ``step``-th column of ``index`` from ``first`` over the
-    ``relevant`` bits, once for every reader of the columns (``scan_columns``,
-    ``boundary_from_runs``). ``out``: the runs of an earlier frame of the same shape, whose
-    arrays are filled again (a frame's runs are some 190 KiB, fresh pages on every call)."""
+    out: ColumnBits | None = None,
+) -> ColumnBits:
+    """Every ``step``-th column of ``index`` from ``first`` as bitsets of its rows, one for each
+    bit of ``relevant``, made once for every reader of the columns (``scan_columns``,
+    ``boundary_from_bits``). ``out``: the bitsets of an earlier frame of the same shape, filled
+    again.
+
+    On the real 320x240 frames of RoboCup 2009 a column was some 18 runs of 240 pixels: read
+    pixel by pixel and run-length encoded, the columns cost the pipeline more than its ball or
+    goal stages' share, and most of it was branches on noise; here every step is the same.
+    """
     _check_index(index)
     h, w = index.shape
     if step < 1 or first < 0:
         raise ValueError(f"step must be >= 1 and first >= 0, got step={step} first={first}")
     if out is None or not out.fits((h, w), relevant, step, first):
         k = len(range(first, w, step))
-        out = ColumnRuns(
-            first,
-            step,
-            relevant,
-            h,
-            w,
-            np.empty((k, h), dtype=np.uint8),
-            np.empty((k, h + 1), dtype=np.int32),
-            np.empty(k, dtype=np.int32),
-            np.empty(k, dtype=np.uint8),
-        )
-    _column_runs(index, first, step, relevant, out.values, out.starts, out.counts, out.present)
+        planes = np.zeros((8, k, (h + 63) // 64), dtype=np.uint64)  # (all words stored)
+        out = ColumnBits(first, step, relevant, h, w, planes)
+    _column_bits(as_words(index)[1], w, first, step, relevant & 0xFF, out.planes)
     return out
 
 
@@ -702,46 +711,61 @@ _STRIP_ROWS = 2
 _LINE_ROWS = 2
 
 
+@numba.njit(cache=True, inline="always")
+def _last_unset(bits, i):
+    """The last bit before ``i`` not set in the bitset ``bits``, else -1."""
+    if i <= 0:
+        return -1
+    k = (i - 1) >> 6
+    word = ~bits[k] & (_ALL_BYTES >> np.uint64(63 - ((i - 1) & 63)))
+    while word == 0:
+        k -= 1
+        if k < 0:
+            return -1
+        word = ~bits[k]
+    return 64 * k + int(highest_bit(word))
+
+
 @numba.njit(cache=True, boundscheck=False)
-def _boundary_samples(values, starts, counts, every, green, min_run, h, samples):
+def _boundary_samples(planes, every, green, min_run, h, samples):
     n = samples.size
     lifted = np.empty(n, dtype=np.int32)  # each sample's edge lifted to the carpet beyond a line
+    carpet = np.empty(planes.shape[2], dtype=np.uint64)
     strips = 0
     for j in range(n):
-        q = j * every
+        _mask_bits(planes, j * every, green, carpet)
         top = lift = h  # no field in this column
         # Up from the bottom, +2 a carpet pixel and -1 any other: the edge is the top of a
         # run of at least min_run carpet pixels where that score peaks. Lines, a ball or a
         # robot on the carpet cost less than the carpet beyond them gives back (a ball at
         # the feet may be taller than the carpet seen above it); carpet-coloured pixels in
         # the hall above (noise, jeans, a dark stand seen through a teal cast) make up for
-        # the rows of hall between only where they are over a third of them. Read by runs:
-        # in a run of carpet the score grows to its top, so only a run's top can be the edge.
-        # Lifted, the edge may also be the top of _STRIP_ROWS carpet rows at most _LINE_ROWS
-        # above such a run's top (the carpet beyond a line), read in the same pass.
+        # the rows of hall between only where they are over a third of them. Read by runs of
+        # the carpet's bitset: in a run the score grows to its top, so only a run's top can
+        # be the edge. Lifted, the edge may also be the top of _STRIP_ROWS carpet rows at most
+        # _LINE_ROWS above such a run's top (the carpet beyond a line), read in the same pass.
         score = 0
         best = best_lift = -2 * h - 1
         solid = False  # whether the lifted edge so far is the top of a run of min_run rows
-        i = counts[q] - 1
-        while i >= 0:
-            end = starts[q, i + 1]
-            if values[q, i] & green:
-                while i >= 0 and values[q, i] & green:  # runs of carpet and other bits
-                    i -= 1
-                begin = starts[q, i + 1]
-                rows = end - begin
-                score += 2 * rows
-                if rows >= min_run:
-                    if score >= best:
-                        best, top = score, begin
-                    if score >= best_lift:
-                        best_lift, lift, solid = score, begin, True
-                elif solid and rows >= _STRIP_ROWS and lift - end <= _LINE_ROWS:
-                    if score >= best_lift:
-                        best_lift, lift, solid = score, begin, False
-            else:
-                score -= end - starts[q, i]
-                i -= 1
+        above = h  # the rows from here down are read
+        while above > 0:
+            bottom = _last_set(carpet, above)  # the next run of carpet up, by its lowest row
+            if bottom < 0:
+                break  # (no carpet above: the score only falls)
+            score -= above - 1 - bottom
+            begin = _last_unset(carpet, bottom) + 1
+            end = bottom + 1
+            rows = end - begin
+            score += 2 * rows
+            if rows >= min_run:
+                if score >= best:
+                    best, top = score, begin
+                if score >= best_lift:
+                    best_lift, lift, solid = score, begin, True
+            elif solid and rows >= _STRIP_ROWS and lift - end <= _LINE_ROWS:
+                if score >= best_lift:
+                    best_lift, lift, solid = score, begin, False
+            above = begin
         samples[j], lifted[j] = top, lift
         strips += lift < top
     # The carpet just beyond a line, too thin for a run of the edge, lifts it where it goes
@@ -788,10 +812,10 @@ def _bridge(samples, step, bridge, h, out):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _boundary(values, starts, counts, every, green, min_run, h, step, bridge, out):
+def _boundary(planes, every, green, min_run, h, step, bridge, out):
     # _boundary_samples then _bridge in one call from Python (each costs a few microseconds)
     samples = np.empty((out.size + step - 1) // step, dtype=np.int32)
-    _boundary_samples(values, starts, counts, every, green, min_run, h, samples)
+    _boundary_samples(planes, every, green, min_run, h, samples)
     _bridge(samples, step, bridge, h, out)
 
 
@@ -811,41 +835,30 @@ def field_boundary(
     highest edge among ``bridge`` neighbouring samples, so a robot or post standing on the
     field does not cut a notch into it; then interpolated to every column.
     """
-    runs = column_runs(index, green, step=step)
-    return boundary_from_runs(runs, green, step=step, min_run=min_run, bridge=bridge)
+    bits = column_bits(index, green, step=step)
+    return boundary_from_bits(bits, green, step=step, min_run=min_run, bridge=bridge)
 
 
-def boundary_from_runs(
-    runs: ColumnRuns,
+def boundary_from_bits(
+    bits: ColumnBits,
     green: int,
     *,
     step: int = BOUNDARY_STEP,
     min_run: int = 4,
     bridge: int = 9,
 ) -> np.ndarray:
-    """``field_boundary`` read off a frame's column runs, which must hold every ``step``-th
+    """``field_boundary`` read off a frame's column bitsets, which must hold every ``step``-th
     column from column 0 and keep the ``green`` bits (ValueError otherwise)."""
-    if runs.first != 0 or green & ~runs.relevant:
+    if bits.first != 0 or green & ~bits.relevant:
         raise ValueError(
-            f"the field boundary needs runs from column 0 keeping the bits {green:#x}; "
-            f"these start at column {runs.first} and keep {runs.relevant:#x}"
+            f"the field boundary needs column bitsets from column 0 keeping the bits "
+            f"{green:#x}; these start at column {bits.first} and keep {bits.relevant:#x}"
         )
-    every = runs.every(step)
-    out = np.empty(runs.width, dtype=np.float32)
-    if runs.width == 0:
+    every = bits.every(step)
+    out = np.empty(bits.width, dtype=np.float32)
+    if bits.width == 0:
         return out  # (the kernels index the last sample, which an empty image has not)
-    _boundary(
-        runs.values,
-        runs.starts,
-        runs.counts,
-        every,
-        green,
-        min_run,
-        runs.height,
-        step,
-        max(bridge, 1),
-        out,
-    )
+    _boundary(bits.planes, every, green, min_run, bits.height, step, max(bridge, 1), out)
     return out
 
 

@@ -12,8 +12,8 @@ from vision.scanlines import (
     HORIZONTAL,
     VERTICAL,
     ScanSpec,
-    boundary_from_runs,
-    column_runs,
+    boundary_from_bits,
+    column_bits,
     field_boundary,
     first_row_below,
     line_points,
@@ -177,8 +177,8 @@ def test_a_scan_asks_for_at_least_one_pixel_of_its_colour():
 @settings(max_examples=150, deadline=None)
 @given(index_images, st.integers(1, 3), st.data())
 def test_rows_above_the_field_boundary_hold_no_line_point(image, step, data):
-    # The pipeline's horizontal scan starts at first_row_below: the line points are those of
-    # a scan of every row, whatever the boundary (a row per column, on the image or below it).
+    # The pipeline's scans start at first_row_below: the line points are those of a scan of
+    # every row and column, whatever the boundary (a row per column, on the image or below).
     h, w = image.shape
     rows = st.floats(0.0, float(h), allow_nan=False)
     boundary = np.array(data.draw(st.lists(rows, min_size=w, max_size=w)), dtype=np.float32)
@@ -189,6 +189,13 @@ def test_rows_above_the_field_boundary_hold_no_line_point(image, step, data):
     everything = line_points(scan(image, HORIZONTAL, [lines], step=step).of(0), none, boundary)
     below = scan(image, HORIZONTAL, [lines], step=step, first=first).of(0)
     assert np.array_equal(line_points(below, none, boundary), everything)
+    # and the vertical scan from the boundary's highest row (each line that reaches it, whole)
+    columns = scan(image, VERTICAL, [lines], step=step).of(0)
+    everything = line_points(none, columns, boundary)
+    top = first_row_below(boundary, 1)
+    below = scan_columns(column_bits(image, G | W, step=step), [lines], from_row=top).of(0)
+    assert below.tolist() == columns[columns[:, 2] >= top].tolist()
+    assert np.array_equal(line_points(none, below, boundary), everything)
 
 
 def test_the_first_row_below_the_boundary_is_on_the_scan_rows():
@@ -315,12 +322,12 @@ strips_of_carpet = hnp.arrays(
 
 @settings(max_examples=150, deadline=None)
 @given(index_images, st.integers(1, 5), st.sampled_from([G, G | W]))
-def test_the_field_s_edge_read_off_column_runs_is_the_one_pixels_give(image, min_run, green):
-    # Columns are run-length encoded once for the vertical scans and the field boundary both:
-    # runs of every second column, over the bits either reads, give each sampled column's
-    # edge as the pixels do, and the vertical scans the plain scan gives.
-    runs = column_runs(image, G | OR | W, step=2)
-    boundary = boundary_from_runs(runs, green, step=4, min_run=min_run, bridge=1)
+def test_the_field_s_edge_read_off_column_bitsets_is_the_one_pixels_give(image, min_run, green):
+    # Columns are made bitsets once for the vertical scans and the field boundary both:
+    # every second column's, of the bits either reads, give each sampled column's edge as
+    # the pixels do, and the vertical scans the plain scan gives.
+    runs = column_bits(image, G | OR | W, step=2)
+    boundary = boundary_from_bits(runs, green, step=4, min_run=min_run, bridge=1)
     assert boundary[::4].tolist() == reference_edges(image, green, min_run, 4)
     assert boundary.tolist() == field_boundary(image, green, min_run=min_run, bridge=1).tolist()
     spec = ScanSpec(OR, G, 2, 1, 2, window=8)  # white is in the runs, not in the scan
@@ -336,20 +343,20 @@ def test_the_field_s_edge_read_off_column_runs_is_the_one_pixels_give(image, min
 def test_the_carpet_beyond_a_line_lifts_the_edge_as_the_pixels_say(image, min_run):
     # Thin runs of carpet above lines, alike in neighbouring samples (each column four times
     # over, sampled every second one: in pairs), where the edge may be lifted.
-    runs = column_runs(image, G | W, step=2)
-    boundary = boundary_from_runs(runs, G, step=2, min_run=min_run, bridge=1)
+    runs = column_bits(image, G | W, step=2)
+    boundary = boundary_from_bits(runs, G, step=2, min_run=min_run, bridge=1)
     assert boundary[::2].tolist() == reference_edges(image, G, min_run, 2)
 
 
-def test_column_runs_refuse_a_reader_they_cannot_serve():
+def test_column_bitsets_refuse_a_reader_they_cannot_serve():
     image = np.full((8, 12), G, dtype=np.uint8)
-    runs = column_runs(image, G | OR, step=2)
+    runs = column_bits(image, G | OR, step=2)
     with pytest.raises(ValueError, match="taken 2 columns apart hold no scan 3 apart"):
         scan_columns(runs, [BALL], 3)
     with pytest.raises(ValueError, match="also reads 0x4"):
         scan_columns(runs, [ScanSpec(W, G, 1, 1, 1)], 2)
     with pytest.raises(ValueError, match="keeping the bits 0x4"):
-        boundary_from_runs(runs, W)
+        boundary_from_bits(runs, W)
     with pytest.raises(ValueError, match="start at column 1"):
-        boundary_from_runs(column_runs(image, G, step=2, first=1), G)
+        boundary_from_bits(column_bits(image, G, step=2, first=1), G)
     assert field_boundary(np.zeros((8, 0), dtype=np.uint8), G).shape == (0,)

@@ -13,6 +13,7 @@ import numpy as np
 
 from vision.index_image import every_byte
 from vision.lut import yuv_hsv
+from vision.scanlines import CONVEX_STEP, _convex_minorant
 
 # Columns of the component statistics.
 AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
@@ -518,6 +519,8 @@ def find_measured(
     seeds,
     min_area,
     limits,
+    field_edge,
+    hull,
     boundary,
     yuyv,
     step,
@@ -528,10 +531,14 @@ def find_measured(
     points,
     out,
 ):
-    """``components``, then ``measure_all`` on them, in one call (each call from Python costs
-    a few microseconds of a frame's budget). ``masks``: colour, field, background, reject;
-    ``seeds``: the seed step and the reach (px) ``components`` reads, and ``limits[8]`` is
-    the boundary margin. Returns how many rows of ``out`` were written."""
+    """The field boundary's convex minorant (``vision.scanlines.convex_boundary``, of
+    ``field_edge`` into ``boundary``, with ``hull`` its scratch), ``components``, then
+    ``measure_all`` on them, in one call: each call from Python costs a few microseconds of a
+    frame's budget, and three to six times as many when the CPU has just done other work, as a
+    robot's does between frames. ``masks``: colour, field, background, reject; ``seeds``: the
+    seed step and the reach (px) ``components`` reads, and ``limits[8]`` is the boundary
+    margin. Returns how many rows of ``out`` were written."""
+    _convex_minorant(field_edge, CONVEX_STEP, index.shape[0], hull[0], hull[1], boundary)
     n, _ = components(
         index,
         words,

@@ -74,7 +74,6 @@ from hal.geometry import CameraPose, Intrinsics, world_ray
 from vision import _ball_kernels as kernels
 from vision.index_image import as_words
 from vision.profile import BallRules
-from vision.scanlines import convex_boundary
 from vision.stages import StageSpec
 
 #: The ball stage (``vision.stages``): the ball and every candidate measured.
@@ -271,7 +270,6 @@ class BallDetector:
         """
         rules = self.rules
         self._buffers(index.shape)
-        boundary = convex_boundary(boundary, index.shape[0], out=self._boundary, hull=self._hull)
         core, step = self._core, 1
         if yuyv is None:
             core, yuyv = _NO_CORE, index
@@ -291,6 +289,8 @@ class BallDetector:
             float(rules.min_area),
             self._limits,
             boundary,
+            self._hull,
+            self._boundary,  # its convex minorant, made there
             yuyv,
             step,
             core,

@@ -893,10 +893,14 @@ def _convex_minorant(boundary, step, height, hull_x, hull_y, out):
         out[x] = min(out[x], y1 + (y2 - y1) * (x - x1) / (x2 - x1))
 
 
+#: The columns apart at which ``convex_boundary`` samples the field boundary.
+CONVEX_STEP = 4
+
+
 def convex_boundary(
     boundary: np.ndarray,
     height: int,
-    step: int = 4,
+    step: int = CONVEX_STEP,
     out: np.ndarray | None = None,
     hull: np.ndarray | None = None,
 ) -> np.ndarray:

@@ -748,7 +748,8 @@ def _boundary_samples(planes, every, green, min_run, h, samples):
         best = best_lift = -2 * h - 1
         solid = False  # whether the lifted edge so far is the top of a run of min_run rows
         above = h  # the rows from here down are read
-        while above > 0:
+        # (until even carpet in every row above could not bring the score back to either peak)
+        while above > 0 and score + 2 * above >= min(best, best_lift):
             bottom = _last_set(carpet, above)  # the next run of carpet up, by its lowest row
             if bottom < 0:
                 break  # (no carpet above: the score only falls)

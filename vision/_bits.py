@@ -4,56 +4,42 @@ population count, which numba has no public function for, as numba intrinsics.""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numba
 from llvmlite import ir
 from numba.extending import intrinsic
 
+_TRUE = ir.Constant(ir.IntType(1), 1)  # (the zero-input-is-undefined flag: never given 0)
 
-def _lowest_bit_typed(typingctx: Any, value: Any) -> Any:
-    """``lowest_bit``'s typing and code: a uint64 in, LLVM's ``cttz`` of it out."""
-    if value != numba.types.uint64:
-        return None
 
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.cttz(args[0], ir.Constant(ir.IntType(1), 1))
+def _uint64_intrinsic(name: str, emit: Callable[[Any, Any], Any]) -> Any:
+    """A numba intrinsic of one uint64 to one uint64, whose code ``emit(builder, value)``
+    makes; ``name`` names its typing function (numba's templates are keyed by it)."""
 
-    return numba.types.uint64(numba.types.uint64), codegen
+    def typed(typingctx: Any, value: Any) -> Any:
+        if value != numba.types.uint64:
+            return None
+
+        def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
+            return emit(builder, args[0])
+
+        return numba.types.uint64(numba.types.uint64), codegen
+
+    typed.__name__ = typed.__qualname__ = name
+    return intrinsic(typed)
 
 
 #: The index of the lowest set bit of a non-zero uint64, in compiled code (one instruction on
-#: x86-64 and ARMv8; numba has no public function for it).
-lowest_bit: Any = intrinsic(_lowest_bit_typed)
-
-
-def _highest_bit_typed(typingctx: Any, value: Any) -> Any:
-    """``highest_bit``'s typing and code: a uint64 in, 63 less LLVM's ``ctlz`` of it out."""
-    if value != numba.types.uint64:
-        return None
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        zeros = builder.ctlz(args[0], ir.Constant(ir.IntType(1), 1))
-        return builder.sub(ir.Constant(ir.IntType(64), 63), zeros)
-
-    return numba.types.uint64(numba.types.uint64), codegen
-
+#: x86-64 and ARMv8).
+lowest_bit: Any = _uint64_intrinsic("lowest_bit", lambda b, v: b.cttz(v, _TRUE))
 
 #: The index of the highest set bit of a non-zero uint64, in compiled code.
-highest_bit: Any = intrinsic(_highest_bit_typed)
-
-
-def _bit_count_typed(typingctx: Any, value: Any) -> Any:
-    """``bit_count``'s typing and code: a uint64 in, LLVM's ``ctpop`` of it out."""
-    if value != numba.types.uint64:
-        return None
-
-    def codegen(context: Any, builder: Any, signature: Any, args: Any) -> Any:
-        return builder.ctpop(args[0])
-
-    return numba.types.uint64(numba.types.uint64), codegen
-
+highest_bit: Any = _uint64_intrinsic(
+    "highest_bit", lambda b, v: b.sub(ir.Constant(ir.IntType(64), 63), b.ctlz(v, _TRUE))
+)
 
 #: How many bits of a uint64 are set, in compiled code (one instruction where the CPU has
 #: it, a few otherwise).
-bit_count: Any = intrinsic(_bit_count_typed)
+bit_count: Any = _uint64_intrinsic("bit_count", lambda b, v: b.ctpop(v))

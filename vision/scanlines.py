@@ -54,6 +54,7 @@ HORIZONTAL = 0
 VERTICAL = 1
 MAX_LINES = 8192
 _ALL_BYTES = np.uint64(0xFFFFFFFFFFFFFFFF)
+_NO_BITS = np.uint64(0)
 _LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits
 _HIGH_1 = np.uint64(0x8080808080808080)  # each byte's high bit
 _GATHER = np.uint64(0x0102040810204080)  # byte i's low bit to bit 56 + i (``_byte_bits``)
@@ -190,17 +191,18 @@ def _next_set(bits, i, beyond):
 
 
 @numba.njit(cache=True, inline="always")
-def _last_set(bits, i):
-    """The last bit before ``i`` set in the bitset ``bits``, else -1."""
+def _last_set(bits, i, flip=_NO_BITS):
+    """The last bit before ``i`` set in the bitset ``bits`` (with ``flip`` all ones: not set),
+    else -1."""
     if i <= 0:
         return -1
     k = (i - 1) >> 6
-    word = bits[k] & (_ALL_BYTES >> np.uint64(63 - ((i - 1) & 63)))
+    word = (bits[k] ^ flip) & (_ALL_BYTES >> np.uint64(63 - ((i - 1) & 63)))
     while word == 0:
         k -= 1
         if k < 0:
             return -1
-        word = bits[k]
+        word = bits[k] ^ flip
     return 64 * k + int(highest_bit(word))
 
 
@@ -221,12 +223,12 @@ def _count_set(bits, a, b):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _scan_bits(colour_bits, ground_bits, other_bits, n, line, k, spec, out, count, skip=0):
+def _scan_bits(colour_bits, ground_bits, n, line, k, spec, out, count, skip=0):
     """Algorithm 2 for one spec along one line of ``n`` pixels, a bit a pixel: in the bitsets
-    of the colour's pixels, of the background's (background and not the colour) and of the
-    rest (``other_bits``: not background, past the line's end too), each stretch (what is not
-    background) around a pixel of the colour, the background just before it and the
-    background among the ``window`` pixels after it are found and counted 64 pixels at a time
+    of the colour's pixels and of the background's (background and not the colour), each
+    stretch (what is not background) around a pixel of the colour, the background just before
+    it and the background among the ``window`` pixels after it are found and counted 64
+    pixels at a time
     (the oracle test of ``tests/vision/test_scanlines.py`` holds this to a pixel-by-pixel
     walk of the thesis's counters). Lines into ``out`` from row ``count``; returns the new
     count. A stretch whose pixels of the colour all lie before pixel ``skip`` is left out, and
@@ -249,7 +251,7 @@ def _scan_bits(colour_bits, ground_bits, other_bits, n, line, k, spec, out, coun
         end = min(_next_set(ground_bits, c, n), n)
         found = _count_set(colour_bits, c, end)
         last = _last_set(colour_bits, end)
-        before = start - 1 - _last_set(other_bits, start)  # the background just before it
+        before = start - 1 - _last_set(ground_bits, start, _ALL_BYTES)  # background before it
         after = _count_set(ground_bits, end, min(end + window, n))
         # The image border is unknown, not "not background": next to it, ask only for as
         # much background as the image shows on that side, but always for some.
@@ -269,7 +271,7 @@ def _scan_bits(colour_bits, ground_bits, other_bits, n, line, k, spec, out, coun
 
 
 @numba.njit(cache=True, boundscheck=False)
-def _row_bits(row_words, colour, background, colour_bits, ground_bits, other_bits):
+def _row_bits(row_words, colour, background, colour_bits, ground_bits):
     """A row's eight-pixel words (``as_words``) as ``_scan_bits``' bitsets for one spec's
     ``colour`` and ``background``; False, with nothing made, where the row holds no pixel of
     the colour (most rows of a frame hold no line)."""
@@ -288,7 +290,6 @@ def _row_bits(row_words, colour, background, colour_bits, ground_bits, other_bit
             colours |= c << np.uint64(8 * j)
             grounds |= (_byte_bits(word, in_ground) & ~c) << np.uint64(8 * j)
         colour_bits[b], ground_bits[b] = colours, grounds
-        other_bits[b] = ~grounds  # (bits past the row's end: no background)
     return True
 
 
@@ -297,15 +298,12 @@ def _scan_rows(words, w, step, first, specs, out):
     n = (words.shape[1] + 7) // 8  # a row's bitsets: 64 pixels a word
     colour_bits = np.empty(n, dtype=np.uint64)
     ground_bits = np.empty(n, dtype=np.uint64)
-    other_bits = np.empty(n, dtype=np.uint64)
     count = 0
     for line in range(first, words.shape[0], step):
         for k in range(specs.shape[0]):
             spec = specs[k]
-            if _row_bits(words[line], spec[0], spec[1], colour_bits, ground_bits, other_bits):
-                count = _scan_bits(
-                    colour_bits, ground_bits, other_bits, w, line, k, spec, out, count
-                )
+            if _row_bits(words[line], spec[0], spec[1], colour_bits, ground_bits):
+                count = _scan_bits(colour_bits, ground_bits, w, line, k, spec, out, count)
     return count
 
 
@@ -314,7 +312,6 @@ def _scan_columns(planes, first, bits_step, every, height, specs, from_row, out)
     n = planes.shape[2]
     colour_bits = np.empty(n, dtype=np.uint64)
     ground_bits = np.empty(n, dtype=np.uint64)
-    other_bits = np.empty(n, dtype=np.uint64)
     count = 0
     for q in range(0, planes.shape[1], every):
         line = first + q * bits_step
@@ -325,9 +322,8 @@ def _scan_columns(planes, first, bits_step, every, height, specs, from_row, out)
             _mask_bits(planes, q, spec[1], ground_bits)
             for b in range(n):
                 ground_bits[b] &= ~colour_bits[b]
-                other_bits[b] = ~ground_bits[b]
             count = _scan_bits(
-                colour_bits, ground_bits, other_bits, height, line, k, spec, out, count, from_row
+                colour_bits, ground_bits, height, line, k, spec, out, count, from_row
             )
     return count
 
@@ -712,21 +708,6 @@ _STRIP_ROWS = 2
 _LINE_ROWS = 2
 
 
-@numba.njit(cache=True, inline="always")
-def _last_unset(bits, i):
-    """The last bit before ``i`` not set in the bitset ``bits``, else -1."""
-    if i <= 0:
-        return -1
-    k = (i - 1) >> 6
-    word = ~bits[k] & (_ALL_BYTES >> np.uint64(63 - ((i - 1) & 63)))
-    while word == 0:
-        k -= 1
-        if k < 0:
-            return -1
-        word = ~bits[k]
-    return 64 * k + int(highest_bit(word))
-
-
 @numba.njit(cache=True, boundscheck=False)
 def _boundary_samples(planes, every, green, min_run, h, samples):
     n = samples.size
@@ -755,7 +736,7 @@ def _boundary_samples(planes, every, green, min_run, h, samples):
             if bottom < 0:
                 break  # (no carpet above: the score only falls)
             score -= above - 1 - bottom
-            begin = _last_unset(carpet, bottom) + 1
+            begin = _last_set(carpet, bottom, _ALL_BYTES) + 1
             end = bottom + 1
             rows = end - begin
             score += 2 * rows

@@ -577,7 +577,7 @@ def column_bits(
     again.
 
     On the real 320x240 frames of RoboCup 2009 a column is some 18 runs of 240 pixels: read
-    pixel by pixel and run-length encoded, the columns took 54-57 us a frame, most of it in
+    pixel by pixel and run-length encoded, the columns took 53-57 us a frame, most of it in
     branches on noise; as bitsets, in which every step is the same whatever the pixels, 31-34
     us (each frame in its own buffer, the OpenCV way's work between frames; alternate runs).
     """

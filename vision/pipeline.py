@@ -28,8 +28,8 @@ The reported ball is the last refinement the pipeline has (``ball_tracked``, or
 ``ball_located`` without tracking). A stage sees only what it requires and each datum has one
 provider (``vision.stages``). The scan lines are found for the named spec ``lines`` (white
 paint), horizontal and vertical; the vertical ones and the field boundary read the columns
-once, as a bitset per class bit (``column_bits``). The ball and the goals are found from the index
-image itself (``vision.ball``, ``vision.goals``), not from scan lines.
+once, as a bitset per class bit (``column_bits``). The ball and the goals are found from the
+index image itself (``vision.ball``, ``vision.goals``), not from scan lines.
 Every run returns the detections and how long each stage took.
 """
 

@@ -228,11 +228,10 @@ def _scan_bits(colour_bits, ground_bits, n, line, k, spec, out, count, skip=0):
     of the colour's pixels and of the background's (background and not the colour), each
     stretch (what is not background) around a pixel of the colour, the background just before
     it and the background among the ``window`` pixels after it are found and counted 64
-    pixels at a time
-    (the oracle test of ``tests/vision/test_scanlines.py`` holds this to a pixel-by-pixel
-    walk of the thesis's counters). Lines into ``out`` from row ``count``; returns the new
-    count. A stretch whose pixels of the colour all lie before pixel ``skip`` is left out, and
-    one that reaches it is read whole."""
+    pixels at a time (the oracle test of ``tests/vision/test_scanlines.py`` holds this to a
+    pixel-by-pixel walk of the thesis's counters). Lines into ``out`` from row ``count``;
+    returns the new count. A stretch whose pixels of the colour all lie before pixel ``skip``
+    is left out, and one that reaches it is read whole."""
     before_min, colour_min, after_min, window, colour_max = (
         spec[2],
         spec[3],

@@ -149,9 +149,10 @@ index_images = hnp.arrays(
 @settings(max_examples=150, deadline=None)
 @given(index_images, st.integers(1, 3), st.integers(0, 6), st.integers(1, 4), st.integers(0, 6))
 def test_kernel_agrees_with_the_reference_on_any_image(image, step, before, colour_min, after):
-    # Two specs in one pass, of other colours, backgrounds and windows: the rows are read by
-    # the colour's pixels eight at a time, the columns by their runs, and both must give the
-    # walk's lines, in its order, for each spec (any width: a row's last word is padded).
+    # Two specs in one pass, of other colours, backgrounds and windows: the rows are made
+    # bitsets from words of eight pixels, the columns eight rows by eight at a time, and both
+    # must give the walk's lines, in its order, for each spec (any shape: a row's last word is
+    # padded, a column's last rows are fewer than eight).
     ball = ScanSpec(OR, G | W, before, colour_min, after, window=8)
     line = ScanSpec(W, G, after, 1, before, window=5, colour_max=3)
     for direction in (HORIZONTAL, VERTICAL):
@@ -167,6 +168,33 @@ def test_kernel_agrees_with_the_reference_on_any_image(image, step, before, colo
             assert [tuple(map(int, f)) for f in found] == expected
             n = lines.shape[1]
             assert ((found[:, 1] >= 0) & (found[:, 2] < n) & (found[:, 1] <= found[:, 2])).all()
+
+
+large_index_images = hnp.arrays(
+    np.uint8,
+    hnp.array_shapes(min_dims=2, max_dims=2, min_side=65, max_side=140),
+    elements=st.sampled_from([0, 0, OR, OR, G | OR, G, G, W]),
+)
+
+
+@settings(max_examples=20, deadline=None)
+@given(large_index_images, st.integers(1, 2), st.integers(0, 30), st.integers(1, 20))
+def test_lines_longer_than_a_word_of_bits_agree_with_the_reference(image, step, before, after):
+    # Rows and columns of more than 64 pixels: stretches, the background before them and
+    # the window after them that cross from one word of the bitsets into the next, and
+    # columns whose last 64-row word is partly past the image's bottom.
+    spec = ScanSpec(OR, G | W, before, 1, after, window=20)
+    for direction in (HORIZONTAL, VERTICAL):
+        lines = image if direction == HORIZONTAL else image.T
+        found = scan(image, direction, [spec], step=step).of(0)
+        expected = [
+            (i, *r)
+            for i in range(0, lines.shape[0], step)
+            for r in reference(lines[i].tolist(), spec)
+        ]
+        assert [tuple(map(int, f)) for f in found] == expected
+    boundary = boundary_from_bits(column_bits(image, G, step=2), G, step=4, bridge=1)
+    assert boundary[::4].tolist() == reference_edges(image, G, 4, 4)
 
 
 def test_a_scan_asks_for_at_least_one_pixel_of_its_colour():
@@ -326,14 +354,14 @@ def test_the_field_s_edge_read_off_column_bitsets_is_the_one_pixels_give(image, 
     # Columns are made bitsets once for the vertical scans and the field boundary both:
     # every second column's, of the bits either reads, give each sampled column's edge as
     # the pixels do, and the vertical scans the plain scan gives.
-    runs = column_bits(image, G | OR | W, step=2)
-    boundary = boundary_from_bits(runs, green, step=4, min_run=min_run, bridge=1)
+    bits = column_bits(image, G | OR | W, step=2)
+    boundary = boundary_from_bits(bits, green, step=4, min_run=min_run, bridge=1)
     assert boundary[::4].tolist() == reference_edges(image, green, min_run, 4)
     assert boundary.tolist() == field_boundary(image, green, min_run=min_run, bridge=1).tolist()
-    spec = ScanSpec(OR, G, 2, 1, 2, window=8)  # white is in the runs, not in the scan
+    spec = ScanSpec(OR, G, 2, 1, 2, window=8)  # white is in the bitsets, not in the scan
     for step in (2, 4):
         assert (
-            scan_columns(runs, [spec], step).rows.tolist()
+            scan_columns(bits, [spec], step).rows.tolist()
             == scan(image, VERTICAL, [spec], step=step).rows.tolist()
         )
 
@@ -341,22 +369,22 @@ def test_the_field_s_edge_read_off_column_bitsets_is_the_one_pixels_give(image, 
 @settings(max_examples=150, deadline=None)
 @given(strips_of_carpet, st.integers(3, 5))
 def test_the_carpet_beyond_a_line_lifts_the_edge_as_the_pixels_say(image, min_run):
-    # Thin runs of carpet above lines, alike in neighbouring samples (each column four times
+    # Thin strips of carpet above lines, alike in neighbouring samples (each column four times
     # over, sampled every second one: in pairs), where the edge may be lifted.
-    runs = column_bits(image, G | W, step=2)
-    boundary = boundary_from_bits(runs, G, step=2, min_run=min_run, bridge=1)
+    bits = column_bits(image, G | W, step=2)
+    boundary = boundary_from_bits(bits, G, step=2, min_run=min_run, bridge=1)
     assert boundary[::2].tolist() == reference_edges(image, G, min_run, 2)
 
 
 def test_column_bitsets_refuse_a_reader_they_cannot_serve():
     image = np.full((8, 12), G, dtype=np.uint8)
-    runs = column_bits(image, G | OR, step=2)
+    bits = column_bits(image, G | OR, step=2)
     with pytest.raises(ValueError, match="taken 2 columns apart hold no scan 3 apart"):
-        scan_columns(runs, [BALL], 3)
+        scan_columns(bits, [BALL], 3)
     with pytest.raises(ValueError, match="also reads 0x4"):
-        scan_columns(runs, [ScanSpec(W, G, 1, 1, 1)], 2)
+        scan_columns(bits, [ScanSpec(W, G, 1, 1, 1)], 2)
     with pytest.raises(ValueError, match="keeping the bits 0x4"):
-        boundary_from_bits(runs, W)
+        boundary_from_bits(bits, W)
     with pytest.raises(ValueError, match="start at column 1"):
         boundary_from_bits(column_bits(image, G, step=2, first=1), G)
     assert field_boundary(np.zeros((8, 0), dtype=np.uint8), G).shape == (0,)

@@ -1,6 +1,7 @@
 """Bit tricks for the kernels that read an index image eight pixels at a time, as one 64-bit
 word (``vision.index_image.as_words``): LLVM's count-trailing-zeros, count-leading-zeros and
-population count, which numba has no public function for, as numba intrinsics."""
+population count, which numba has no public function for, as numba intrinsics, and the test of
+which of a word's eight bytes hold anything."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numba
+import numpy as np
 from llvmlite import ir
 from numba.extending import intrinsic
 
@@ -43,3 +45,16 @@ highest_bit: Any = _uint64_intrinsic(
 #: How many bits of a uint64 are set, in compiled code (one instruction where the CPU has
 #: it, a few otherwise).
 bit_count: Any = _uint64_intrinsic("bit_count", lambda b, v: b.ctpop(v))
+
+#: Every bit of a uint64 (shifted, a mask of a word's first or last bytes or bits).
+ALL_ONES = np.uint64(0xFFFFFFFFFFFFFFFF)
+_LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits
+_HIGH_1 = np.uint64(0x8080808080808080)  # each byte's high bit
+
+
+@numba.njit(cache=True, inline="always")
+def nonzero_bytes(word):
+    """``word`` (a uint64) with each byte's high bit set where that byte is not zero and every
+    other bit clear, without a branch: adding 0x7F to a byte's low seven bits carries into its
+    high bit unless they are all zero, and the byte's own high bit is ORed in."""
+    return (((word & _LOW_7) + _LOW_7) | word) & _HIGH_1

@@ -128,6 +128,7 @@ import numpy as np
 from common.lazy import LazySequence
 from hal.geometry import CameraPose, Intrinsics, plane_point
 from hal.spl import GOAL_HEIGHT_M, GOAL_POST_DIAMETER_M, GOAL_POST_SPACING_M
+from vision._bits import ALL_ONES, nonzero_bytes
 from vision._bits import bit_count as _bit_count
 from vision._bits import lowest_bit as _lowest_bit
 from vision.index_image import as_words, every_byte
@@ -161,11 +162,6 @@ MAX_GROUPS = 160
 _BALL_WIDTHS = 4
 
 
-_ALL_BYTES = np.uint64(0xFFFFFFFFFFFFFFFF)
-_LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits
-_HIGH_1 = np.uint64(0x8080808080808080)  # each byte's high bit
-
-
 @numba.njit(cache=True, boundscheck=False)
 def count_colour(words: np.ndarray, y: int, every: np.uint64, c0: int, c1: int) -> int:
     """How many of row ``y``'s pixels ``c0`` to ``c1`` (inclusive; none where ``c1 < c0``)
@@ -179,10 +175,10 @@ def count_colour(words: np.ndarray, y: int, every: np.uint64, c0: int, c1: int) 
     for k in range(k0, k1 + 1):
         held = words[y, k] & every
         if k == k0:  # (the lowest byte is the first pixel: little-endian)
-            held &= _ALL_BYTES << np.uint64(8 * (c0 & 7))
+            held &= ALL_ONES << np.uint64(8 * (c0 & 7))
         if k == k1:
-            held &= _ALL_BYTES >> np.uint64(8 * (7 - (c1 & 7)))
-        total += int(_bit_count((((held & _LOW_7) + _LOW_7) | held) & _HIGH_1))
+            held &= ALL_ONES >> np.uint64(8 * (7 - (c1 & 7)))
+        total += int(_bit_count(nonzero_bytes(held)))
     return total
 
 

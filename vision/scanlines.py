@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-from vision._bits import bit_count, highest_bit, lowest_bit
+from vision._bits import ALL_ONES, bit_count, highest_bit, lowest_bit, nonzero_bytes
 from vision.index_image import as_words, every_byte
 from vision.stages import StageSpec
 
@@ -53,10 +53,7 @@ LINE_POINTS_STAGE = StageSpec(
 HORIZONTAL = 0
 VERTICAL = 1
 MAX_LINES = 8192
-_ALL_BYTES = np.uint64(0xFFFFFFFFFFFFFFFF)
 _NO_BITS = np.uint64(0)
-_LOW_7 = np.uint64(0x7F7F7F7F7F7F7F7F)  # each byte's low seven bits
-_HIGH_1 = np.uint64(0x8080808080808080)  # each byte's high bit
 _GATHER = np.uint64(0x0102040810204080)  # byte i's low bit to bit 56 + i (``_byte_bits``)
 # (``_column_bits``' transposition: the halves, quarters and eighths of a word it swaps)
 _M32 = np.uint64(0x00000000FFFFFFFF)
@@ -169,8 +166,7 @@ def _byte_bits(word, pattern):
     byte) as the 8 low bits of the result, pixel 0 lowest: a byte's high bit set where it holds
     one, then the eight high bits gathered by one multiplication (no two partial products
     meet, so nothing carries into the top byte)."""
-    held = word & pattern
-    high = (((held & _LOW_7) + _LOW_7) | held) & _HIGH_1
+    high = nonzero_bytes(word & pattern)
     return ((high >> np.uint64(7)) * _GATHER) >> np.uint64(56)
 
 
@@ -181,7 +177,7 @@ def _next_set(bits, i, beyond):
     k = i >> 6
     if k >= bits.size:
         return beyond
-    word = bits[k] & (_ALL_BYTES << np.uint64(i & 63))
+    word = bits[k] & (ALL_ONES << np.uint64(i & 63))
     while word == 0:
         k += 1
         if k >= bits.size:
@@ -197,7 +193,7 @@ def _last_set(bits, i, flip=_NO_BITS):
     if i <= 0:
         return -1
     k = (i - 1) >> 6
-    word = (bits[k] ^ flip) & (_ALL_BYTES >> np.uint64(63 - ((i - 1) & 63)))
+    word = (bits[k] ^ flip) & (ALL_ONES >> np.uint64(63 - ((i - 1) & 63)))
     while word == 0:
         k -= 1
         if k < 0:
@@ -215,9 +211,9 @@ def _count_set(bits, a, b):
     for k in range(a >> 6, min((b + 63) >> 6, bits.size)):
         word = bits[k]
         if k == a >> 6:
-            word &= _ALL_BYTES << np.uint64(a & 63)
+            word &= ALL_ONES << np.uint64(a & 63)
         if k == (b - 1) >> 6:
-            word &= _ALL_BYTES >> np.uint64(63 - ((b - 1) & 63))
+            word &= ALL_ONES >> np.uint64(63 - ((b - 1) & 63))
         total += int(bit_count(word))
     return total
 
@@ -250,7 +246,7 @@ def _scan_bits(colour_bits, ground_bits, n, line, k, spec, out, count, skip=0):
         end = min(_next_set(ground_bits, c, n), n)
         found = _count_set(colour_bits, c, end)
         last = _last_set(colour_bits, end)
-        before = start - 1 - _last_set(ground_bits, start, _ALL_BYTES)  # background before it
+        before = start - 1 - _last_set(ground_bits, start, ALL_ONES)  # background before it
         after = _count_set(ground_bits, end, min(end + window, n))
         # The image border is unknown, not "not background": next to it, ask only for as
         # much background as the image shows on that side, but always for some.
@@ -497,9 +493,7 @@ def _eight_rows(words, r0, h, q, pattern):
     gathered = np.uint64(0)
     for i in range(8):
         if r0 + i < h:
-            held = words[r0 + i, q] & pattern
-            high = (((held & _LOW_7) + _LOW_7) | held) & _HIGH_1
-            gathered |= high >> np.uint64(7 - i)
+            gathered |= nonzero_bytes(words[r0 + i, q] & pattern) >> np.uint64(7 - i)
     return gathered
 
 
@@ -735,7 +729,7 @@ def _boundary_samples(planes, every, green, min_run, h, samples):
             if bottom < 0:
                 break  # (no carpet above: the score only falls)
             score -= above - 1 - bottom
-            begin = _last_set(carpet, bottom, _ALL_BYTES) + 1
+            begin = _last_set(carpet, bottom, ALL_ONES) + 1
             end = bottom + 1
             rows = end - begin
             score += 2 * rows

@@ -59,6 +59,7 @@ _GATHER = np.uint64(0x0102040810204080)  # byte i's low bit to bit 56 + i (``_by
 _M32 = np.uint64(0x00000000FFFFFFFF)
 _M16 = np.uint64(0x0000FFFF0000FFFF)
 _M8 = np.uint64(0x00FF00FF00FF00FF)
+_LOW_BITS = np.uint64(0x0101010101010101)  # each byte's lowest bit
 
 
 @dataclass(frozen=True, slots=True)
@@ -485,16 +486,51 @@ def _mask_bits(planes, q, mask, out):
 
 
 @numba.njit(cache=True, boundscheck=False, inline="always")
-def _eight_rows(words, r0, h, q, pattern):
-    """Rows ``r0`` to ``r0 + 7`` of word ``q`` (eight pixels of each row) as one uint64: bit
-    ``i`` of byte ``j`` set where row ``r0 + i`` holds a bit of ``pattern`` at pixel ``j``. A
-    byte's high bit is set where it holds one, and each row's word is shifted right by 7 less
-    its row: byte ``j`` then gathers the eight rows of pixel ``j``, a bit a row."""
+def _eight_rows(words, r0, n, q, b):
+    """Rows ``r0`` to ``r0 + n - 1`` (``n`` at most 8) of word ``q`` (eight pixels of each row)
+    as one uint64: bit ``i`` of byte ``j`` set where row ``r0 + i`` holds class bit ``b`` at
+    pixel ``j``. Each row's word is shifted so that bit ``b`` of every byte is its lowest,
+    masked, and shifted up to bit ``i``: byte ``j`` then gathers the rows of pixel ``j``, a bit
+    a row (three operations a row; testing each byte for any bit of a mask took six)."""
     gathered = np.uint64(0)
-    for i in range(8):
-        if r0 + i < h:
-            gathered |= nonzero_bytes(words[r0 + i, q] & pattern) >> np.uint64(7 - i)
+    for i in range(n):
+        gathered |= ((words[r0 + i, q] >> b) & _LOW_BITS) << np.uint64(i)
     return gathered
+
+
+@numba.njit(cache=True, boundscheck=False, inline="always")
+def _sixty_four_rows(words, r, h, q, b):
+    """Rows ``r`` to ``r + 63`` of word ``q`` as eight ``_eight_rows``, the image's rows only:
+    where all are in it (every word of the bitsets but the last), eight rows each, a constant
+    count the compiler unrolls with no test of a row (the columns took 10-30 % longer with one
+    test a row)."""
+    if r + 64 <= h:
+        return (
+            _eight_rows(words, r, 8, q, b),
+            _eight_rows(words, r + 8, 8, q, b),
+            _eight_rows(words, r + 16, 8, q, b),
+            _eight_rows(words, r + 24, 8, q, b),
+            _eight_rows(words, r + 32, 8, q, b),
+            _eight_rows(words, r + 40, 8, q, b),
+            _eight_rows(words, r + 48, 8, q, b),
+            _eight_rows(words, r + 56, 8, q, b),
+        )
+    return (
+        _eight_rows(words, r, _rows_of(r, h), q, b),
+        _eight_rows(words, r + 8, _rows_of(r + 8, h), q, b),
+        _eight_rows(words, r + 16, _rows_of(r + 16, h), q, b),
+        _eight_rows(words, r + 24, _rows_of(r + 24, h), q, b),
+        _eight_rows(words, r + 32, _rows_of(r + 32, h), q, b),
+        _eight_rows(words, r + 40, _rows_of(r + 40, h), q, b),
+        _eight_rows(words, r + 48, _rows_of(r + 48, h), q, b),
+        _eight_rows(words, r + 56, _rows_of(r + 56, h), q, b),
+    )
+
+
+@numba.njit(cache=True, inline="always")
+def _rows_of(r0, h):
+    """How many of the eight rows from ``r0`` an image of ``h`` rows has."""
+    return max(0, min(8, h - r0))
 
 
 @numba.njit(cache=True, inline="always")
@@ -516,7 +552,7 @@ def _column_bits(words, w, first, step, relevant, planes):
     for b in range(8):
         if not (relevant >> b) & 1:
             continue
-        pattern = every_byte(1 << b)
+        bit = np.uint64(b)
         for k in range(n64):
             r = 64 * k
             for q in range(n_words):
@@ -524,14 +560,7 @@ def _column_bits(words, w, first, step, relevant, planes):
                 c = 0 if x0 <= first else (x0 - first + step - 1) // step
                 if c >= columns or first + c * step > x0 + 7:
                     continue
-                g0 = _eight_rows(words, r, h, q, pattern)
-                g1 = _eight_rows(words, r + 8, h, q, pattern)
-                g2 = _eight_rows(words, r + 16, h, q, pattern)
-                g3 = _eight_rows(words, r + 24, h, q, pattern)
-                g4 = _eight_rows(words, r + 32, h, q, pattern)
-                g5 = _eight_rows(words, r + 40, h, q, pattern)
-                g6 = _eight_rows(words, r + 48, h, q, pattern)
-                g7 = _eight_rows(words, r + 56, h, q, pattern)
+                g0, g1, g2, g3, g4, g5, g6, g7 = _sixty_four_rows(words, r, h, q, bit)
                 g0, g4 = _swap_bytes(g0, g4, s32, _M32)
                 g1, g5 = _swap_bytes(g1, g5, s32, _M32)
                 g2, g6 = _swap_bytes(g2, g6, s32, _M32)
@@ -573,6 +602,10 @@ def column_bits(
     pixel by pixel and run-length encoded, the columns took 53-57 us a frame, most of it in
     branches on noise; as bitsets, in which every step is the same whatever the pixels, 31-34
     us (each frame in its own buffer, the OpenCV way's work between frames; alternate runs).
+    Each row's bit taken by a shift rather than a test of its byte, and no test of a row in
+    the words wholly inside the image: 18-19 us against 24-25 us for the carpet's and the
+    lines' bits of every other column (the kernel alone, after the OpenCV way's work, its
+    index image read just before as the pipeline's is).
     """
     _check_index(index)
     h, w = index.shape

@@ -263,6 +263,11 @@ def longest_runs(
 _X0, _X1, _TOP, _BASE, _EDGE, _CARPET, _FILL, _SIDE, _FOOT, _SURROUND, _BELOW, _FADED = range(12)
 _PIECES = 12  # how many column groups ``_join_fragments`` joined into it (1: it alone)
 _ROW = _PIECES + 1
+#: Columns ``find_candidates``' record adds to each row: the first rule failed (-1: none),
+#: the flags (0 or 1), the width a post should have where it stands and that place (x, y; NaN
+#: without the camera's pose).
+_FAILED, _PAIRED, _JOINED, _BEHIND, _EXPECTED, _GROUND = range(_ROW, _ROW + 6)
+_RECORD = _GROUND + 2
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -1204,19 +1209,11 @@ def find_candidates(
     camera: np.ndarray,
     runs: np.ndarray,
     measured: np.ndarray,
-    rows: np.ndarray,
-    joined: np.ndarray,
-    failed: np.ndarray,
-    paired: np.ndarray,
-    behind: np.ndarray,
-    ground: np.ndarray,
-    expected: np.ndarray,
-    counts: np.ndarray,
     possible: np.ndarray,
-    chosen: np.ndarray,
-) -> None:
+) -> tuple[np.ndarray, np.ndarray]:
     """Steps 1-4 of the module's text for each goal colour in one call (called once a frame;
-    each call from Python costs as much as the work on a colour with few pixels):
+    each call from Python costs as much as the work on a colour with few pixels, and each
+    argument and array made there more):
     ``longest_runs``, ``measure_groups``, ``join_occluded``, ``take_faded_feet``,
     ``judge_groups``, then
     ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
@@ -1224,20 +1221,32 @@ def find_candidates(
     pose ``_place_posts`` (the width rule, and where each post stands) on those that may be
     posts: ``rotation`` is the pose's, ``camera`` holds its position (3), the focal length and
     principal point (full-resolution px), full-resolution px per index px, and the profile's
-    ``min_sink``, ``hidden_foot_margin`` and ``width_tolerance``; ``ground[c]`` (``MAX_GROUPS``,
-    2) and ``expected[c]`` (``MAX_GROUPS``) take what it measures, NaN where it did not.
+    ``min_sink``, ``hidden_foot_margin`` and ``width_tolerance``; where each post stands and
+    the width it should have there are what it measures, NaN where it did not.
 
     ``pixels`` and ``words`` are ``as_words(index)``; ``ball`` the ball colour's mask (what
     ``min_carpet`` looks past, 0: nothing); ``limits`` holds the rules' limits in
     ``_LIMITS``'s order; without the camera's pose (``with_pose`` false) no candidate is a post
     in a pair only. ``runs`` is (len(colours), 5, w) int32 (``longest_runs``'), ``measured``
-    (``MAX_GROUPS``, ``_ROW``).
-    Per colour ``c`` the first ``counts[c]`` entries of ``rows[c]``, ``joined[c]``,
-    ``failed[c]``, ``paired[c]`` and ``behind[c]`` are its candidates, as ``join_occluded`` and
-    ``judge_groups`` give them; ``possible[c]`` is scratch (``MAX_GROUPS``) for those that may
-    be posts (accepted, or in a pair only), and ``chosen[c]`` takes ``choose_goal``'s goal of
-    them."""
+    (``MAX_GROUPS``, ``_ROW``) and ``possible`` (len(colours), ``MAX_GROUPS``) scratch.
+
+    Returns the frame's candidates, ``record`` (len(colours), most candidates of a colour,
+    ``_RECORD``): per colour ``c`` its first ``summary[c, 0]`` rows are its candidates as
+    ``join_occluded`` and ``judge_groups`` give them, ``measure_groups``' measures and then
+    ``_FAILED`` (the first rule failed, -1: none), ``_PAIRED``, ``_JOINED``, ``_BEHIND`` (0 or
+    1), ``_EXPECTED`` and ``_GROUND`` (x, y); ``summary[c, 1:]`` is ``choose_goal``'s goal of
+    them. Made here, one array each, a frame's own (the candidates are read after the next
+    frame has come)."""
     w = index.shape[1]
+    k_colours = colours.size
+    rows = np.empty((k_colours, MAX_GROUPS, _ROW), dtype=np.float64)
+    joined = np.zeros((k_colours, MAX_GROUPS), dtype=np.bool_)
+    paired = np.zeros((k_colours, MAX_GROUPS), dtype=np.bool_)
+    behind = np.zeros((k_colours, MAX_GROUPS), dtype=np.bool_)
+    failed = np.empty((k_colours, MAX_GROUPS), dtype=np.int64)
+    ground = np.full((k_colours, MAX_GROUPS, 2), np.nan)
+    expected = np.full((k_colours, MAX_GROUPS), np.nan)
+    summary = np.empty((k_colours, 4), dtype=np.int64)
     longest_runs(pixels, words, w, colours, max_gap, runs)
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
     feet = np.empty(2 * w, dtype=np.int64)  # (for take_faded_feet)
@@ -1259,7 +1268,6 @@ def find_candidates(
             limits,
             measured,
         )
-        joined[c, :] = False
         m = join_occluded(measured[:n], limits[2], limits[3], limits[8], rows[c], joined[c])
         for k in range(m):
             if joined[c, k]:  # each piece's strips held the others: beside the whole post
@@ -1327,8 +1335,6 @@ def find_candidates(
         for k in range(m):
             paired[c, k] = paired[c, k] and with_pose
         if with_pose:
-            ground[c, :m] = np.nan
-            expected[c, :m] = np.nan
             for k in range(m):
                 # A post whose foot is below the image is placed by its top, and one whose top
                 # the image cuts too has no place on the ground to give, nor a width to check
@@ -1367,7 +1373,7 @@ def find_candidates(
             if failed[c, k] < 0 or paired[c, k]:
                 possible[c, n] = k
                 n += 1
-        counts[c] = m
+        summary[c, 0] = m
         choose_goal(
             index,
             colours[c],
@@ -1383,8 +1389,21 @@ def find_candidates(
             limits[17],
             limits[18],
             limits[19],
-            chosen[c],
+            summary[c, 1:],
         )
+    most = 0
+    for c in range(k_colours):
+        most = max(most, summary[c, 0])
+    record = np.empty((k_colours, most, _RECORD), dtype=np.float64)
+    for c in range(k_colours):
+        for k in range(summary[c, 0]):
+            out = record[c, k]
+            out[:_ROW] = rows[c, k]
+            out[_FAILED], out[_PAIRED] = failed[c, k], paired[c, k]
+            out[_JOINED], out[_BEHIND] = joined[c, k], behind[c, k]
+            out[_EXPECTED] = expected[c, k]
+            out[_GROUND], out[_GROUND + 1] = ground[c, k, 0], ground[c, k, 1]
+    return record, summary
 
 
 @dataclass(frozen=True, slots=True)
@@ -1468,42 +1487,26 @@ class PostCandidates(LazySequence[PostCandidate]):
     frames have dozens, and the detector itself reads none of them (``choose_goal`` works on
     the rows).
 
-    ``rows`` and the rest are the frame's arrays for every goal colour, of which this one's
-    are at ``c``, its first ``count`` entries (``expected`` and ``ground`` None without the
-    camera's pose)."""
+    ``record`` is the frame's ``find_candidates`` record for every goal colour, of which this
+    one's are at ``c``, its first ``count`` rows."""
 
-    def __init__(
-        self,
-        colour: str,
-        c: int,
-        count: int,
-        rows: np.ndarray,
-        expected: np.ndarray | None,
-        ground: np.ndarray | None,
-        failed: np.ndarray,
-        paired: np.ndarray,
-        occluded: np.ndarray,
-        behind: np.ndarray,
-    ) -> None:
+    def __init__(self, colour: str, c: int, count: int, record: np.ndarray) -> None:
         self.colour = colour
-        self._c, self._count = c, count
-        self._rows, self._expected, self._ground = rows, expected, ground
-        self._failed, self._paired, self._occluded = failed, paired, occluded
-        self._behind = behind
+        self._c, self._count, self._record = c, count, record
 
     def __len__(self) -> int:
         return self._count
 
     def _make(self, i: int) -> PostCandidate:
-        c = self._c
-        # Python floats first: numpy scalars cost ten times as much each
-        x0, x1, top, base, edge, carpet, fill, side, foot, surround, below, faded, pieces = (
-            self._rows[c, i].tolist()
-        )
+        # Python floats first, in one call: numpy scalars cost ten times as much each
+        values = self._record[self._c, i].tolist()
+        x0, x1, top, base, edge, carpet, fill, side, foot, surround, below, faded, pieces = values[
+            :_ROW
+        ]
         x0, x1, top, base = int(x0), int(x1), int(top), int(base)
-        failed = int(self._failed[c, i])
+        failed = int(values[_FAILED])
         # without the camera's pose no candidate has a width to expect nor a place on the ground
-        expected = math.nan if self._expected is None else float(self._expected[c, i])
+        expected = values[_EXPECTED]
         known = not math.isnan(expected)
         return PostCandidate(
             self.colour,
@@ -1520,11 +1523,11 @@ class PostCandidates(LazySequence[PostCandidate]):
             round(expected, 2) if known else None,
             failed < 0,
             "" if failed < 0 else POST_RULES[failed],
-            bool(self._paired[c, i]),
-            tuple(self._ground[c, i].tolist()) if known and self._ground is not None else None,
-            bool(self._occluded[c, i]),
+            values[_PAIRED] > 0,
+            (values[_GROUND], values[_GROUND + 1]) if known else None,
+            values[_JOINED] > 0,
             _measured(side),
-            bool(self._behind[c, i]),
+            values[_BEHIND] > 0,
             int(foot) if foot >= 0 else None,
             round(surround, 3) if surround >= 0 else None,
             below > 0,
@@ -1625,7 +1628,6 @@ class GoalDetector:
         self._limit_values = np.empty(len(_LIMITS), dtype=np.float64)
         self._camera = np.zeros(10, dtype=np.float64)  # find_candidates' ``camera``
         k = len(colours)
-        self._unplaced = (np.empty((k, 0, 2)), np.empty((k, 0)))
         self._possible = np.empty((k, MAX_GROUPS), dtype=np.int64)  # (choose_goal's)
 
     def detect(
@@ -1642,24 +1644,16 @@ class GoalDetector:
         """
         if pose is None or intrinsics is None:
             pose = intrinsics = None
-        candidates, chosen, rows, ground = self._find(index, boundary, pose, intrinsics)
-        goals = [
-            self._goal(
-                placed.colour,
-                rows[c],
-                None if ground is None else ground[c],
-                left,
-                right,
-                side,
-                pose,
-                intrinsics,
-                index.shape[1],
-            )
-            for c, (placed, (left, right, side)) in enumerate(
-                zip(candidates, chosen.tolist(), strict=True)
-            )
-            if left >= 0
-        ]
+        record, summary = self._find(index, boundary, pose, intrinsics)
+        goals = []
+        candidates = []
+        for c, (name, (count, left, right, side)) in enumerate(
+            zip(self.colours, summary.tolist(), strict=True)
+        ):
+            candidates.append(PostCandidates(name, c, count, record))
+            if left >= 0:
+                goal = self._goal(name, record[c], left, right, side, pose, intrinsics, index)
+                goals.append(goal)
         return goals, Chained(candidates)
 
     # --- posts ----------------------------------------------------------------------------
@@ -1670,30 +1664,18 @@ class GoalDetector:
         boundary: np.ndarray,
         pose: CameraPose | None,
         intrinsics: Intrinsics | None,
-    ) -> tuple[list[PostCandidates], np.ndarray, np.ndarray, np.ndarray | None]:
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Each goal colour's column groups measured and judged by the post rules, and the
-        posts of its goal (``find_candidates``): the candidates, the goal's rows per colour
-        (``choose_goal``'s ``out``), and the frame's rows and ground points (None without the
-        pose). Without the camera's ``pose`` (and the full-resolution ``intrinsics``) there is
-        no width to check, no place on the ground, and no post in a pair only."""
+        posts of its goal: ``find_candidates``' record and summary. Without the camera's
+        ``pose`` (and the full-resolution ``intrinsics``) there is no width to check, no place
+        on the ground, and no post in a pair only."""
         r = self.rules
         w = index.shape[1]
         if self._runs.shape[2] != w:
             self._runs = np.empty((len(self.colours), 5, w), dtype=np.int32)
-        # The frame's results in arrays of their own, handed out as views (the candidates read
-        # them after the next frame has come): a few allocations, not a copy of each.
-        k = len(self.colours)
-        rows = np.empty((k, MAX_GROUPS, _ROW), dtype=np.float64)
-        flags = np.empty((3, k, MAX_GROUPS), dtype=np.bool_)
-        joined, paired, behind = flags
-        failed = np.empty((k, MAX_GROUPS), dtype=np.int64)
-        counts = np.empty(k, dtype=np.int64)
-        chosen = np.empty((k, 3), dtype=np.int64)
         with_pose = False
         if pose is not None and intrinsics is not None:
             with_pose = True
-            ground = np.empty((k, MAX_GROUPS, 2), dtype=np.float64)
-            expected = np.empty((k, MAX_GROUPS), dtype=np.float64)
             rotation = np.ascontiguousarray(pose.rotation, dtype=np.float64)
             camera = self._camera
             camera[:3] = pose.position
@@ -1705,10 +1687,9 @@ class GoalDetector:
             )
             camera[7:] = (r.min_sink, r.hidden_foot_margin, r.width_tolerance)
         else:
-            # (not read: arrays of the kinds the kernel was compiled for)
-            ground, expected = self._unplaced
+            # (not read: an array of the kind the kernel was compiled for)
             rotation, camera = _NO_ROTATION, self._camera
-        find_candidates(
+        record, summary = find_candidates(
             index,
             *as_words(index),
             self._masks,
@@ -1726,23 +1707,9 @@ class GoalDetector:
             camera,
             self._runs,
             self._measured,
-            rows,
-            joined,
-            failed,
-            paired,
-            behind,
-            ground,
-            expected,
-            counts,
             self._possible,
-            chosen,
         )
-        placed, at = (expected, ground) if with_pose else (None, None)
-        candidates = [
-            PostCandidates(name, c, m, rows, placed, at, failed, paired, joined, behind)
-            for c, (name, m) in enumerate(zip(self.colours, counts.tolist(), strict=True))
-        ]
-        return candidates, chosen, rows, at
+        return record, summary
 
     def _limits(self) -> np.ndarray:
         """The rules' limits in ``_LIMITS``'s order (made again when ``rules`` is replaced)."""
@@ -1787,18 +1754,17 @@ class GoalDetector:
         self,
         colour: str,
         rows: np.ndarray,
-        ground: np.ndarray | None,
         left: int,
         right: int,
         side: int,
         pose: CameraPose | None,
         intrinsics: Intrinsics | None,
-        width: int,
+        index: np.ndarray,
     ) -> Goal:
-        """The goal ``choose_goal`` chose of one colour's ``rows``: posts ``left`` and ``right``,
-        or ``left`` alone (``right`` -1), its crossbar leaving toward ``side``; placed on the
-        field from the posts' ``ground`` points when each has one (with the camera's pose;
-        ``width`` is the index image's)."""
+        """The goal ``choose_goal`` chose of one colour's ``rows`` (its part of the record):
+        posts ``left`` and ``right``, or ``left`` alone (``right`` -1), its crossbar leaving
+        toward ``side``; placed on the field from the posts' ground points when each has one
+        (with the camera's pose)."""
         if right >= 0:
             a, b = _goal_post(colour, rows[left], +1), _goal_post(colour, rows[right], -1)
             centre = (0.5 * (a.base[0] + b.base[0]), 0.5 * (a.base[1] + b.base[1]))
@@ -1807,10 +1773,10 @@ class GoalDetector:
         else:
             post = _goal_post(colour, rows[left], side)
             goal, chosen = Goal(colour, (post,), post.base), (left,)
-        if ground is not None and pose is not None and intrinsics is not None:
-            points = [(float(ground[k, 0]), float(ground[k, 1])) for k in chosen]
+        if pose is not None and intrinsics is not None:
+            points = [(float(rows[k, _GROUND]), float(rows[k, _GROUND + 1])) for k in chosen]
             if not any(math.isnan(x) for x, _ in points):
-                goal = self._locate(goal, points, pose, intrinsics, width)
+                goal = self._locate(goal, points, pose, intrinsics, index.shape[1])
         return goal
 
     def _locate(

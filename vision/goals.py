@@ -475,6 +475,7 @@ def measure_groups(
     are ``as_words``' of ``index``. Rows into ``out``; returns how many."""
     h, w = index.shape
     counts = np.empty(h, dtype=np.int64)  # per row of a group: pixels of the colour
+    every = every_byte(colour)
     hist = np.empty(w + 2, dtype=np.int64)  # how many rows have each count
     n = _group_columns(tops, bottoms, boundary, min_run, edge_margin, out)
     n = _join_fragments(
@@ -541,23 +542,19 @@ def measure_groups(
         # more columns than it is wide, and the box's fill would call it patchy.
         hist[: width + 1] = 0
         for y in range(top, base + 1):
-            k = 0
-            first, last = -1, -1
-            for c in range(x0, x1 + 1):
-                if index[y, c] & colour:
-                    k += 1
-                    last = c
-                    if first < 0:
-                        first = c
+            k = count_colour(words, y, every, x0, x1)  # (eight pixels at a time)
             # A post slanting past the group's columns (their runs end at rows too far apart
-            # to group with the rest) holds the row in a run that goes on beside them.
-            if first >= 0:
-                a, b = first, last
-                while a > max(x0 - width, 0) and index[y, a - 1] & colour:
-                    a -= 1
-                while b < min(x1 + width, w - 1) and index[y, b + 1] & colour:
-                    b += 1
-                k = max(k, min(width, first - a + b - last + k))
+            # to group with the rest) holds the row in a run that goes on beside them: from
+            # its first or last column, where that holds the colour.
+            if k:
+                a, b = x0, x1
+                if index[y, x0] & colour:
+                    while a > max(x0 - width, 0) and index[y, a - 1] & colour:
+                        a -= 1
+                if index[y, x1] & colour:
+                    while b < min(x1 + width, w - 1) and index[y, b + 1] & colour:
+                        b += 1
+                k = max(k, min(width, x0 - a + b - x1 + k))
             counts[y - top] = k
             hist[k] += 1
         # the median row count, from the counts' histogram (no sort, no allocation)

@@ -65,6 +65,7 @@ a small speck on a robot's hand or a person's shirt passes the rules too, often 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -302,9 +303,10 @@ class BallDetector:
         )
         measured = self._measured[:m].copy()  # the candidates' own (the buffer is the next frame's)
         h, w = index.shape
+        # Python floats, in one call: numpy's scalars cost ten times as much each to read.
+        rows = measured.tolist()
         passed = []
-        for k in range(m):
-            row = measured[k]
+        for k, row in enumerate(rows):
             if row[kernels.FAILED] >= 0:
                 continue
             if pose is not None and intrinsics is not None and rules.size_tolerance > 0:
@@ -314,27 +316,26 @@ class BallDetector:
                 )
                 # (high is 0 above the horizon: no ball there)
                 if not low * rules.min_size_share <= r <= high * rules.size_tolerance:
-                    row[kernels.FAILED] = RULES.index("size_tolerance")
+                    measured[k, kernels.FAILED] = RULES.index("size_tolerance")
                     continue
             passed.append(k)
-        best = self._choose(measured, passed, w, h)
-        candidates = BallCandidates(measured)
-        return best, candidates
+        best = self._choose(rows, passed, w, h)
+        return best, BallCandidates(measured)
 
-    def _choose(self, measured: np.ndarray, passed: list[int], w: int, h: int) -> int | None:
+    def _choose(self, rows: list[list[float]], passed: list[int], w: int, h: int) -> int | None:
         """Of the candidates that passed every rule, the ball: the nearest the robot (the
         image's bottom middle) among those with at least ``rival_share`` of the best one's
         evidence (``evidence``). A field has one ball; on real frames a speck on a red
         robot's hand or a person passes the rules beside it, nearer, with far less."""
         if not passed:
             return None
-        weights = [evidence(measured[k]) for k in passed]
+        weights = [evidence(rows[k]) for k in passed]
         floor = self.rules.rival_share * max(weights)
         best, best_d = None, math.inf
         for k, weight in zip(passed, weights, strict=True):
             if weight < floor:
                 continue
-            row = measured[k]
+            row = rows[k]
             d = math.hypot(row[kernels.CX] - w / 2.0, row[kernels.CY] - h)
             if d < best_d:
                 best, best_d = k, d
@@ -355,7 +356,7 @@ def core_hue_window(hue: tuple[int, int], span: float) -> tuple[float, float] | 
     return ((hue[1] - span) % 360.0, 2.0 * span)
 
 
-def evidence(row: np.ndarray) -> float:
+def evidence(row: Sequence[float]) -> float:
     """How much a candidate that passed the rules looks like a ball: the square root of its
     area (a ball's size in pixels), times the share of its circle it fills (at most 1) and
     the share of carpet or line around it (``row``: its measurements, ``kernels.MEASURED``)."""

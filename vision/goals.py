@@ -1644,13 +1644,15 @@ class GoalDetector:
         record, summary = self._find(index, boundary, pose, intrinsics)
         goals = []
         candidates = []
+        width = index.shape[1]
         for c, (name, (count, left, right, side)) in enumerate(
             zip(self.colours, summary.tolist(), strict=True)
         ):
             candidates.append(PostCandidates(name, c, count, record))
             if left >= 0:
-                goal = self._goal(name, record[c], left, right, side, pose, intrinsics, index)
-                goals.append(goal)
+                goals.append(
+                    self._goal(name, record[c], left, right, side, pose, intrinsics, width)
+                )
         return goals, Chained(candidates)
 
     # --- posts ----------------------------------------------------------------------------
@@ -1756,12 +1758,12 @@ class GoalDetector:
         side: int,
         pose: CameraPose | None,
         intrinsics: Intrinsics | None,
-        index: np.ndarray,
+        width: int,
     ) -> Goal:
         """The goal ``choose_goal`` chose of one colour's ``rows`` (its part of the record):
         posts ``left`` and ``right``, or ``left`` alone (``right`` -1), its crossbar leaving
         toward ``side``; placed on the field from the posts' ground points when each has one
-        (with the camera's pose)."""
+        (with the camera's pose; ``width`` is the index image's)."""
         if right >= 0:
             a, b = _goal_post(colour, rows[left], +1), _goal_post(colour, rows[right], -1)
             centre = (0.5 * (a.base[0] + b.base[0]), 0.5 * (a.base[1] + b.base[1]))
@@ -1773,7 +1775,7 @@ class GoalDetector:
         if pose is not None and intrinsics is not None:
             points = [(float(rows[k, _GROUND]), float(rows[k, _GROUND + 1])) for k in chosen]
             if not any(math.isnan(x) for x, _ in points):
-                goal = self._locate(goal, points, pose, intrinsics, index.shape[1])
+                goal = self._locate(goal, points, pose, intrinsics, width)
         return goal
 
     def _locate(

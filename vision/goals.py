@@ -88,18 +88,20 @@ a place. So here, per goal colour:
 
    A candidate that fails ``min_carpet`` alone, no side edge cutting it and
    ``behind_min_elongation`` times taller than wide (``behind_cut_min_elongation`` where the
-   image's top edge cuts it), is a post standing behind something that hides its foot
-   (``stands_behind``: a person or a robot in front, most of the goals missed on real frames of
-   RoboCup 2009) when the carpet begins below it within ``behind_reach`` times its visible
-   height, more than ``base_rows`` below it and ``behind_min_sink`` below the carpet's far edge
-   (the thing in front stands on the carpet: where the carpet begins at its far edge, the
-   boards hide the foot of the neighbouring field's goal; that edge as it runs on behind the
-   thing in front, read ``behind_edge_reach`` post heights to either side, where the boundary
-   came down to its feet), and its colour makes at most ``max_surround`` of what lies around it
-   (its own crossbar left out), and no goal's net crosses it (``behind_max_mesh``). With the
-   camera's pose it is placed by its top, and that foot must lie below the carpet's far edge
-   and no lower than where the carpet begins below the thing in front; one the image's top edge
-   cuts has no top to be placed by, and is then no post.
+   image's top edge cuts it) over all its own columns (``own_columns``: those beside it that
+   hold its colour down most of its rows, their runs broken by the camera), is a post
+   standing behind something that hides its foot (``stands_behind``: a person or a robot in
+   front, most of the goals missed on real frames of RoboCup 2009) when the carpet begins
+   below it within ``behind_reach`` times its visible height, more than ``base_rows`` below
+   it and ``behind_min_sink`` below the carpet's far edge (the thing in front stands on the
+   carpet: where the carpet begins at its far edge, the boards hide the foot of the
+   neighbouring field's goal; that edge as it runs on behind the thing in front, read
+   ``behind_edge_reach`` post heights to either side, where the boundary came down to its
+   feet), and its colour makes at most ``max_surround`` of what lies around it (its own
+   columns and crossbar left out), and no goal's net crosses it (``behind_max_mesh``). With
+   the camera's pose it is placed by its top, and that foot must lie below the carpet's far
+   edge and no lower than where the carpet begins below the thing in front; one the image's
+   top edge cuts has no top to be placed by, and is then no post.
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -847,7 +849,8 @@ def judge_groups(
     ``behind`` whether it may be a post standing behind something that hides its foot (it
     fails only ``min_carpet``, the image's side edge does not cut it and it is
     ``behind_min_elongation`` times taller than wide, ``behind_cut_min_elongation`` where the
-    image's top edge cuts it: ``stands_behind`` decides). ``w`` is the
+    image's top edge cuts it, over its own columns, ``own_columns``: ``stands_behind``
+    decides). ``w`` is the
     index image's width. Compiled: written with numpy, these few dozen rows a
     frame cost more than finding them. ``min_sink`` is the profile's less its ``base_blur``;
     a group ``crossbar_min_elongation`` times taller than wide whose crossbar of ``colour``
@@ -900,7 +903,12 @@ def judge_groups(
         # poster on the wall; one its top edge cuts shows only part of its height, which
         # must then be nearer a whole post's eight widths than a garment's)
         elongation = behind_cut_min_elongation if cut else behind_min_elongation
-        behind[k] = only_carpet and not _cut_by_side(rows, k, w) and height >= elongation * width
+        behind[k] = False
+        if only_carpet and not _cut_by_side(rows, k, w):
+            x0, x1 = own_columns(
+                index, colour, int(rows[k, _X0]), int(rows[k, _X1]), int(top), int(base)
+            )
+            behind[k] = 0 < x0 and x1 < w - 1 and height >= elongation * (x1 - x0 + 1)
 
 
 #: Rows of carpet in a row that ``stands_behind`` takes for the carpet (a speck of noise in a
@@ -967,7 +975,8 @@ def stands_behind(
     hides the foot is the field's end (the boards, a wall) and the post stands beyond it: the
     neighbouring field's goal, or a poster on the wall. And a post stands apart: its colour
     makes at most ``max_surround`` of the pixels around it (three widths to either side, half
-    its height above and below, the post itself left out, and its crossbar where one leaves
+    its height above and below, the post itself and its own columns beside it
+    (``own_columns``) left out, and its crossbar where one leaves
     its top: ``_bar_side`` with ``min_crossbar``), where a stand, a leg in jeans or a
     robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
     around most posts, 0.09-0.55 around every such patch that passed the rest; the crossbar
@@ -1003,7 +1012,8 @@ def stands_behind(
     if foot - base <= least_hidden or foot - edge < min_sink:
         return False
     side = _bar_side(index, colour, x0, x1, top, width, min_crossbar) if top > 0 else 0
-    share = surround(words, index.shape[1], row, colour, side)
+    own0, own1 = own_columns(index, colour, x0, x1, top, base)
+    share = surround(words, index.shape[1], own0, own1, top, base, colour, side)
     row[_SURROUND] = share
     if share > max_surround:
         return False
@@ -1019,9 +1029,18 @@ def stands_behind(
 
 
 @numba.njit(cache=True, boundscheck=False)
-def surround(words: np.ndarray, w: int, row: np.ndarray, colour: int, bar_side: int = 0) -> float:
-    """The share of ``colour`` among the pixels around a candidate (``row`` of
-    ``measure_groups``): three widths to either side, half its height above and below, the
+def surround(
+    words: np.ndarray,
+    w: int,
+    x0: int,
+    x1: int,
+    top: int,
+    base: int,
+    colour: int,
+    bar_side: int = 0,
+) -> float:
+    """The share of ``colour`` among the pixels around a candidate in columns ``x0..x1``, rows
+    ``top..base``: three widths to either side, half its height above and below, the
     candidate itself left out (1.0 where nothing is around it), and so are the rows of a
     crossbar leaving its top toward ``bar_side`` (-1, +1; 0: none) on that side, those
     ``_bar_side`` looks through: a post's own crossbar is no patch of its colour about it.
@@ -1031,7 +1050,6 @@ def surround(words: np.ndarray, w: int, row: np.ndarray, colour: int, bar_side: 
     of thousands (on the simulator's ``nao-v3`` frames a goal seen close took 0.05 ms a frame
     pixel by pixel)."""
     h = words.shape[0]
-    x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
     width, height = x1 - x0 + 1, base - top + 1
     y0, y1 = max(top - height // 2, 0), min(base + height // 2, h - 1)
     c0, c1 = max(x0 - 3 * width, 0), min(x1 + 3 * width, w - 1)
@@ -1051,6 +1069,39 @@ def surround(words: np.ndarray, w: int, row: np.ndarray, colour: int, bar_side: 
             held += count_colour(words, y, every, x1 + 1, c1)
             total += c1 - x1
     return held / total if total else 1.0
+
+
+#: Least share of a post's rows in which a column beside it holds the post's colour for that
+#: column to be the post's own (``own_columns``).
+_OWN_COLUMN = 0.5
+
+
+@numba.njit(cache=True, boundscheck=False)
+def own_columns(
+    index: np.ndarray, colour: int, x0: int, x1: int, top: int, base: int
+) -> tuple[int, int]:
+    """Columns ``x0..x1`` grown by each column beside them that holds ``colour`` in at least
+    ``_OWN_COLUMN`` of rows ``top..base``: the post's own, its longest run ended short by
+    the camera. Through a teal cast a post's edge columns share their chroma with the dark
+    hall beside them and lose its colour every few rows (field B of RoboCup 2009: a post 6 px
+    wide kept as its 3 middle columns), and what lies around the post and how slender it is
+    are read past them (``judge_groups``' ``behind``, ``stands_behind``)."""
+    w = index.shape[1]
+    least = _OWN_COLUMN * (base - top + 1)
+    while x0 > 0 and _column_count(index, colour, x0 - 1, top, base) >= least:
+        x0 -= 1
+    while x1 < w - 1 and _column_count(index, colour, x1 + 1, top, base) >= least:
+        x1 += 1
+    return x0, x1
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _column_count(index: np.ndarray, colour: int, c: int, top: int, base: int) -> int:
+    held = 0
+    for y in range(top, base + 1):
+        if index[y, c] & colour:
+            held += 1
+    return held
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -1328,7 +1379,9 @@ def find_candidates(
                 if behind[c, k]:
                     failed[c, k] = -1
             elif failed[c, k] < 0:  # (for a post alone: GoalDetector._goal)
-                rows[c, k, _SURROUND] = surround(words, w, rows[c, k], colours[c])
+                x0, x1 = int(rows[c, k, _X0]), int(rows[c, k, _X1])
+                top, base = int(rows[c, k, _TOP]), int(rows[c, k, _BASE])
+                rows[c, k, _SURROUND] = surround(words, w, x0, x1, top, base, colours[c])
         for k in range(m):
             paired[c, k] = paired[c, k] and with_pose
         if with_pose:

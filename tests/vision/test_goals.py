@@ -122,17 +122,16 @@ def test_the_colour_about_a_candidate_counted_by_words_is_what_its_pixels_hold(w
     index = np.where(rng.random((60, width)) < 0.3, YELLOW, 0).astype(np.uint8)
     index |= np.where(rng.random(index.shape) < 0.4, GREEN | SKY, 0).astype(np.uint8)
     words = as_words(index)[1]
-    row = np.zeros(12)
     for _ in range(300):
         x0 = int(rng.integers(0, width))
         x1 = int(rng.integers(x0, min(width, x0 + 20)))
         top = int(rng.integers(0, 60))
         base = int(rng.integers(top, 60))
-        row[:4] = x0, x1, top, base
         for colour in (YELLOW, GREEN | YELLOW):
             for side in (-1, 0, 1):
                 expected = plain_surround(index, x0, x1, top, base, colour, side)
-                assert surround(words, width, row, colour, side) == pytest.approx(expected)
+                found = surround(words, width, x0, x1, top, base, colour, side)
+                assert found == pytest.approx(expected)
             expected = plain_side_colour(index, x0, x1, top, base, colour)
             assert side_colour(words, width, colour, x0, x1, top, base) == pytest.approx(expected)
 
@@ -766,6 +765,35 @@ def test_a_post_behind_something_is_not_crowded_by_its_own_crossbar(pipeline):
     _, found = candidates(pipeline, image, "yellow")
     post = next(c for c in found if c.x0 == 40)
     assert post.rejected_by == "min_carpet" and post.surround > 0.06
+
+
+def test_a_post_behind_something_is_not_crowded_by_its_own_broken_edge_columns(pipeline):
+    """Field B of RoboCup 2009: a post behind a person, 6 px wide, its edge columns sharing
+    their chroma with the dark hall beside them, lost its colour every few rows there; their
+    runs ended short of the rest, the group kept the 3 middle columns and its edge columns made
+    0.079 of the pixels around it, over ``max_surround``. A column beside a post that holds its
+    colour down most of its rows is the post's own (``own_columns``), and the post is as
+    slender as all its columns show: a garment in the post's colour, its edges broken so, is
+    wider than a post behind something (the simulator's crowd in jeans seen sky-blue)."""
+
+    def broken(image, columns):
+        for c in columns:
+            image[5:36, c] = YELLOW
+            image[9:36:8, c] = image[10:36:8, c] = image[11:36:8, c] = 0  # three rows in eight
+
+    image = behind_a_person()
+    image[5:36, 40:46] = 0
+    image[5:36, 41:44] = YELLOW  # the post's 3 middle columns...
+    broken(image, (39, 40, 44, 45))  # ...and its edge columns, 7 px in all: 31 rows, 4.4
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 <= 42 <= c.x1)
+    assert (post.x0, post.x1) == (41, 43)
+    assert post.accepted and post.behind and post.surround == 0.0
+    assert [g.colour for g in d.goals] == ["yellow"]
+    broken(image, (35, 36, 37, 38, 46, 47, 48, 49))  # 15 px in all: 2.1, a garment
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 <= 42 <= c.x1)
+    assert post.rejected_by == "min_carpet" and not post.behind and d.goals == ()
 
 
 def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):

@@ -99,6 +99,31 @@ def test_a_region_on_one_post_grows_to_the_venues_darker_posts_but_not_to_what_i
     assert not grown.contains(lit_hsv[35:, :20]).any()  # nor the carpet
 
 
+def test_a_region_on_a_pale_post_grows_in_hue_to_another_fields_posts_up_to_what_is_beside():
+    # Through a teal cast a post's pale paint has a hue the camera's noise spreads wide, and
+    # each field's light moves it: on real frames of RoboCup 2009 the yellow classes made on
+    # each field spanned hues 57-116, 50-126 and 77-136. Grown in hue as far as nothing in
+    # the frame comes in, a class made on one field holds the posts of another; something of
+    # a hue beside it in the frame still stops it.
+    rng = np.random.default_rng(6)
+    lit = _tinted_frame()
+    _hsv_patch(lit, (10, 90), (30, 40), (60, 70, 150), rng)
+    other = _tinted_frame()
+    _hsv_patch(other, (10, 70), (120, 126), (86, 70, 150), rng)  # the next field's post
+    lit_yuyv = rgb_to_yuyv(lit)
+    other_hsv = ct.frame_yuv_hsv(rgb_to_yuyv(other))[1]
+    yellow = default_config().colour("yellow")
+    grown = ct.class_from_region(lit_yuyv, yellow, [32, 20, 37, 79])
+    assert grown.contains(other_hsv[10:70, 120:126]).mean() > 0.85
+    hsv = ct.frame_yuv_hsv(lit_yuyv)[1]
+    held = ct.grow_margins(ct.class_from_pixels(yellow, hsv[20:80, 32:38]), hsv[:0], 2)
+    assert held.contains(other_hsv[10:70, 120:126]).mean() < 0.3  # the noise margins' reach
+    _hsv_patch(lit, (40, 60), (70, 100), (80, 70, 150), rng)  # a patch of that hue beside
+    lit_yuyv = rgb_to_yuyv(lit)
+    grown = ct.class_from_region(lit_yuyv, yellow, [32, 20, 37, 79])
+    assert grown.contains(ct.frame_yuv_hsv(lit_yuyv)[1][40:60, 70:100]).mean() < 0.02
+
+
 @pytest.fixture(scope="module")
 def hard_frames():
     """Frames of the nao-v3 sensor (the simulator's harder, real-sensor colours and noise)

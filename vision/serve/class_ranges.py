@@ -32,6 +32,19 @@ FIELD_PERCENTILES = (0.5, 99.5)
 #: noise, so the next frame of the same object is still inside.
 HUE_MARGIN_DEG = 4
 SV_MARGIN = 10
+#: Most hue degrees ``grow_margins`` widens each side of a class by, as far as nothing else in
+#: the frame comes in: for a region dragged inside a post (``class_from_region``) and for the
+#: object clicked (``propose_from_click``, the ball). A post's pale paint seen through a teal
+#: cast has a hue the noise spreads wide and each field's light moves: on real frames of
+#: RoboCup 2009 the yellow made on each field spanned hues 57-116, 50-126 and 77-136. With 8
+#: (the noise margins' reach) goals seen A 95.1, B 88.5 %, B with A's classes 65.4, C with A's
+#: 81.6 %; with 32 97.6, 92.3, 82.7 and 93.9 %, no false goal more (16: 95.1, 90.4, 71.2,
+#: 83.7; 48 to 90 about as 32). The ball's saturated orange has a narrower hue; with 16 the
+#: one-click calibration (auto: all) found balls B 86.8 -> 89.5 %, C 62.5 -> 75.0 %, the
+#: clicked one the same, no false ball more (with 24, C's clicked 95.8 -> 87.5 %, auto: all
+#: B 73.7 %).
+REGION_HUE_REACH = 32
+CLICK_HUE_REACH = 16
 #: Pixels below these are too grey or too dark for their hue to mean anything.
 CHROMATIC_MIN_S = 40
 CHROMATIC_MIN_V = 30
@@ -84,7 +97,7 @@ def class_from_region(yuyv: np.ndarray, colour: ColourClass, rect: list[int]) ->
     joined = np.unique(labels[y0:y1, x0:x1])
     region = np.isin(labels, joined[joined > 0])
     others = hsv[~ndimage.binary_dilation(region, iterations=2)]
-    return grow_margins(found, others, tolerance=max(2, int(region.sum()) // 200))
+    return grow_margins(found, others, max(2, int(region.sum()) // 200), REGION_HUE_REACH)
 
 
 def classes_holding(config: Config, hsv: np.ndarray) -> list[str]:
@@ -313,12 +326,15 @@ def _with_bounds(colour: ColourClass, b: list[int]) -> ColourClass:
     return replace(colour, hue=(b[0], b[1]), saturation=(b[2], b[3]), value=(b[4], b[5]))
 
 
-def grow_margins(colour: ColourClass, others: np.ndarray, tolerance: int) -> ColourClass:
-    """Widen each of ``colour``'s six bounds by up to its noise margin, one step at a time,
-    stopping a bound before the step that would take in more than ``tolerance`` of the
-    ``others`` pixels (``(n, 3)`` HSV that are not the object): the margin where nothing else
-    is, a tight edge where something else is close (an orange ball beside a yellow post)."""
-    steps = [(-1, HUE_MARGIN_DEG * 2), (1, HUE_MARGIN_DEG * 2)] + [
+def grow_margins(
+    colour: ColourClass, others: np.ndarray, tolerance: int, hue_reach: int = 2 * HUE_MARGIN_DEG
+) -> ColourClass:
+    """Widen each of ``colour``'s six bounds, one step at a time, its hue by up to
+    ``hue_reach`` degrees and its saturation and value by up to their noise margin, stopping a
+    bound before the step that would take in more than ``tolerance`` of the ``others`` pixels
+    (``(n, 3)`` HSV that are not the object): the margin where nothing else is, a tight edge
+    where something else is close (an orange ball beside a yellow post)."""
+    steps = [(-1, hue_reach), (1, hue_reach)] + [
         (-2, SV_MARGIN),
         (2, SV_MARGIN),
     ] * 2
@@ -353,7 +369,7 @@ def propose_from_click(colour: ColourClass, hsv: np.ndarray, x: int, y: int) -> 
         core = region
     tight = class_from_pixels(colour, hsv[core], margins=False)
     others = hsv[~ndimage.binary_dilation(region, iterations=2)]
-    return grow_margins(tight, others, tolerance=max(2, int(core.sum()) // 200))
+    return grow_margins(tight, others, max(2, int(core.sum()) // 200), CLICK_HUE_REACH)
 
 
 def histograms(hsv: np.ndarray, step: int = 2) -> dict[str, list[int]]:

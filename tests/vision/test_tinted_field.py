@@ -384,11 +384,16 @@ def test_through_the_real_chroma_noise_posts_before_the_boards_stand_on_their_fe
     the real frames dots each post's faded part with specks of other classes, which ended
     every column they fell in (posts on faded feet 0 of 60, goals seen without the pose 17);
     a speck one row long no more does (``faded_max_speckle``: 4, and 21; with the pose 51 ->
-    52). Without the pose 5 of its frames show a false goal, before and after; with it none."""
+    52). Without the pose 5 of its frames showed a false goal, the crowd's jeans seen sky-blue
+    behind a robot, narrow columns of them left as a post behind something. The noise breaks
+    the edge columns of posts and garments alike, their runs ending short of the middle
+    ones': read over all its own columns (``vision.goals.own_columns``), a post stands apart
+    from its colour and the jeans are too wide (with the pose 52 -> 56, false goals without
+    it 5 -> 0, as on field B of RoboCup 2009)."""
     ev, faded = walk_before_the_boards(real_chroma_calibration, REAL_CHROMA)
     assert faded >= 3, faded
-    assert ev[True].goal_seen >= 51 and ev[False].goal_seen >= 20
-    assert ev[True].figures()["goal_false_frames"] == 0
+    assert ev[True].goal_seen >= 55 and ev[False].goal_seen >= 20
+    assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())
 
 
 @pytest.mark.xfail(strict=True, reason="the neighbour's goal stands on a floor classed carpet")

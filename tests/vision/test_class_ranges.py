@@ -124,6 +124,27 @@ def test_a_region_on_a_pale_post_grows_in_hue_to_another_fields_posts_up_to_what
     assert grown.contains(ct.frame_yuv_hsv(lit_yuyv)[1][40:60, 70:100]).mean() < 0.02
 
 
+def test_a_clicked_ball_grows_in_hue_to_its_look_under_another_light_up_to_what_is_beside():
+    # The ball's saturated orange has a narrower hue than a post's pale paint, but another
+    # field's light moves it too: the class a click makes grows up to CLICK_HUE_REACH where
+    # nothing else in the frame comes in (on real frames of RoboCup 2009 the one-click
+    # calibration found more balls on two fields of three), and stops at what lies beside.
+    rng = np.random.default_rng(8)
+    lit = _tinted_frame()
+    _hsv_patch(lit, (50, 62), (60, 72), (20, 200, 170), rng)
+    other = _tinted_frame()
+    _hsv_patch(other, (50, 62), (60, 72), (32, 200, 170), rng)  # the ball on the next field
+    orange = default_config().colour("orange")
+    hsv = ct.frame_yuv_hsv(rgb_to_yuyv(lit))[1]
+    ball = ct.propose_from_click(orange, hsv, 66, 56)
+    other_ball = ct.frame_yuv_hsv(rgb_to_yuyv(other))[1][50:62, 60:72]
+    assert ball.contains(other_ball).mean() > 0.85
+    _hsv_patch(lit, (90, 110), (120, 150), (32, 200, 170), rng)  # something of that hue
+    hsv = ct.frame_yuv_hsv(rgb_to_yuyv(lit))[1]
+    ball = ct.propose_from_click(orange, hsv, 66, 56)
+    assert ball.contains(hsv[90:110, 120:150]).mean() < 0.02
+
+
 @pytest.fixture(scope="module")
 def hard_frames():
     """Frames of the nao-v3 sensor (the simulator's harder, real-sensor colours and noise)

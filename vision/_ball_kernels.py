@@ -423,17 +423,29 @@ def _core_share(yuyv, step, index, colour, x0, y0, x1, y1, lo, span):
     return core / seen if seen else np.nan
 
 
+@numba.njit(cache=True, inline="always")
+def _whole_disc_on_carpet(r, fill, visible, roundness, edge_seen, below, least_r, shape, depth):
+    """Whether a candidate is a ball whose own shape says enough to need nothing of the
+    carpet around it (``min_background``): a disc at least ``least_r`` px in radius, filled,
+    in view and round to ``shape``, lying ``depth`` of its radii or more below the carpet's
+    far edge (so on the field, not beyond it). On real frames of RoboCup 2009 a ball resting
+    against a robot's feet had 0.07 of its ring on carpet or line, fill, roundness and view
+    0.999-1; tiny specks (a radius of 2 px) are round by default and stay asked."""
+    return r >= least_r and min(fill, roundness, visible) >= shape and edge_seen and below >= depth
+
+
 @numba.njit(cache=True)
 def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv, step, core, out):
     """Measure every component of at least ``min_area`` pixels and try the rules on it.
 
     ``masks``: colour, field, background, reject. ``limits``: the thresholds in ``RULES``
-    order (all but the size check, which needs the pose). ``yuyv`` is the frame the index
-    image was made from, ``step`` its subsampling, and ``core`` the hue window (lowest hue,
-    width, degrees) of the ball's own colour, which a candidate that passed every other rule
-    is measured against (a negative width: not measured). ``out`` rows (``MEASURED``
-    columns): the measurements, the index of the first rule failed (-1: none), and the
-    component's box and area. Returns the number of rows written.
+    order (all but the size check, which needs the pose), then ``_whole_disc_on_carpet``'s
+    three (``bare_min_radius``, ``bare_min_shape``, ``bare_min_radii_below_edge``). ``yuyv``
+    is the frame the index image was made from, ``step`` its subsampling, and ``core`` the hue
+    window (lowest hue, width, degrees) of the ball's own colour, which a candidate that passed
+    every other rule is measured against (a negative width: not measured). ``out`` rows
+    (``MEASURED`` columns): the measurements, the index of the first rule failed (-1: none),
+    and the component's box and area. Returns the number of rows written.
     """
     colour, field, background, reject = masks[0], masks[1], masks[2], masks[3]
     m = 0
@@ -482,7 +494,9 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv
             failed = 3
         elif roundness < limits[4]:
             failed = 4
-        elif bg < limits[5]:
+        elif bg < limits[5] and not _whole_disc_on_carpet(
+            r, fill, visible, roundness, edge_seen, below, limits[11], limits[12], limits[13]
+        ):
             failed = 5
         elif rj > limits[6]:
             failed = 6

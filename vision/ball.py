@@ -35,7 +35,10 @@ line with the robot's own white toes and red shell below it. So here:
    circle would then be a piece of something larger and orange). A ball at the carpet's far
    edge lies on the carpet, and the ring's part above that edge shows what stands beyond it
    (the boards, a robot's feet, a person's legs): there the background's share is the better
-   of the whole ring's and that of its part below the edge.
+   of the whole ring's and that of its part below the edge. A whole disc, at least
+   ``bare_min_radius`` px and ``bare_min_shape`` filled, in view and round, lying
+   ``bare_min_radii_below_edge`` radii or more below that edge, needs no background: its own
+   shape says it is a ball (one resting against a robot's feet has their clutter all round).
 5. **On the field**: the centre lies no more than ``boundary_margin`` above the field boundary,
    and no more than ``max_radii_below_edge`` of its radii below it. Seen from a camera ``H``
    above the ground, a ball of radius ``R`` lies at most about ``(H - R) / R`` of its radii
@@ -216,6 +219,9 @@ class BallDetector:
                 rules.boundary_margin,
                 rules.max_radii_below_edge,
                 rules.min_core,
+                rules.bare_min_radius,
+                rules.bare_min_shape,
+                rules.bare_min_radii_below_edge,
             ],
             dtype=np.float64,
         )

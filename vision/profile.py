@@ -35,6 +35,9 @@ class BallRules:
     min_fill: float = 0.8
     min_roundness: float = 0.7
     min_background: float = 0.3
+    bare_min_radius: float = 4.0
+    bare_min_shape: float = 0.95
+    bare_min_radii_below_edge: float = 1.0
     max_reject: float = 0.2
     max_own_colour: float = 0.3
     boundary_margin: float = 4.0

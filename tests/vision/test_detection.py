@@ -467,6 +467,34 @@ def test_a_ball_at_the_carpets_far_edge_is_judged_by_the_carpet_it_lies_on(pipel
     assert d.ball is not None and found.accepted and found.background > 0.5
 
 
+def test_a_whole_ball_against_a_robots_feet_needs_no_carpet_around_it(pipeline):
+    # Real frames of RoboCup 2009 (field B): a ball resting against a robot's feet, the dark
+    # clutter of its legs and shadow all around it, had 0.07 of its ring on carpet or line. A
+    # whole, round disc of a ball's size on the field says it is one by itself
+    # (bare_min_radius, bare_min_shape, bare_min_radii_below_edge: balls found on B 97.4 ->
+    # 100 %); a speck, a part of a disc, or one at the carpet's far edge is still asked.
+    image = field()
+    image[50:95, 50:110] = 0  # the robot's feet and shadow, no class
+    disc(image, 80, 70, 6, MASK["orange"])
+    d = pipeline.process(synthetic_yuyv(image))
+    (found,) = d.ball_candidates
+    assert found.background < 0.1 and found.accepted and d.ball is not None
+    image[50:95, 50:110] = 0
+    disc(image, 80, 70, 2, MASK["orange"])  # a speck
+    (speck,) = pipeline.process(synthetic_yuyv(image)).ball_candidates
+    assert speck.rejected_by == "min_background"
+    image[50:95, 50:110] = 0
+    disc(image, 80, 70, 6, MASK["orange"])
+    image[64:77, 80:87] = 0  # a third of it hidden: not a whole disc
+    (part,) = pipeline.process(synthetic_yuyv(image)).ball_candidates
+    assert part.rejected_by == "min_background"
+    image = field()
+    image[20:40, 50:110] = 0  # the clutter at the carpet's far edge, the ball on it
+    disc(image, 80, 24, 6, MASK["orange"])
+    (at_edge,) = pipeline.process(synthetic_yuyv(image)).ball_candidates
+    assert at_edge.rejected_by == "min_background"
+
+
 def test_the_field_boundarys_convex_minorant_bridges_notches_and_follows_the_edge():
     row = np.full(160, 40.0, dtype=np.float32)
     row[60:100] = 90  # a notch down to someone's feet

@@ -124,22 +124,38 @@ def test_a_region_on_a_pale_post_grows_in_hue_to_another_fields_posts_up_to_what
     assert grown.contains(ct.frame_yuv_hsv(lit_yuyv)[1][40:60, 70:100]).mean() < 0.02
 
 
-def test_a_clicked_ball_grows_in_hue_to_its_look_under_another_light_up_to_what_is_beside():
-    # The ball's saturated orange has a narrower hue than a post's pale paint, but another
-    # field's light moves it too: the class a click makes grows up to CLICK_HUE_REACH where
+def test_a_saturated_posts_class_keeps_to_the_noise_margins_in_hue():
+    # A sound camera's yellow post is saturated, its hue hardly moved by the noise: the class
+    # a rectangle on it makes grows in hue by the noise margins' reach only, so it does not
+    # take in the ball's orange where the ball is not in the frame.
+    rng = np.random.default_rng(7)
+    lit = _tinted_frame()
+    _hsv_patch(lit, (10, 90), (30, 40), (55, 220, 210), rng)
+    lit_yuyv = rgb_to_yuyv(lit)
+    hsv = ct.frame_yuv_hsv(lit_yuyv)[1]
+    assert ct.hue_reach(hsv[20:80, 32:38], ct.REGION_HUE_REACH) == 2 * ct.HUE_MARGIN_DEG
+    grown = ct.class_from_region(lit_yuyv, default_config().colour("yellow"), [32, 20, 37, 79])
+    assert grown.hue[0] >= 55 - 10 - 2 * ct.HUE_MARGIN_DEG  # its noise, margin and reach
+    ball = np.array([[35, 220, 210]])  # a sound camera's ball, 20 degrees away
+    assert not grown.contains(ball).any()
+
+
+def test_a_clicked_pale_ball_grows_in_hue_to_its_look_under_another_light_up_to_what_is_beside():
+    # Through a teal cast the ball is a pale pinkish red, its hue spread by the noise and
+    # moved by each field's light: the class a click makes grows up to CLICK_HUE_REACH where
     # nothing else in the frame comes in (on real frames of RoboCup 2009 the one-click
     # calibration found more balls on two fields of three), and stops at what lies beside.
     rng = np.random.default_rng(8)
     lit = _tinted_frame()
-    _hsv_patch(lit, (50, 62), (60, 72), (20, 200, 170), rng)
+    _hsv_patch(lit, (50, 62), (60, 72), (20, 110, 150), rng)
     other = _tinted_frame()
-    _hsv_patch(other, (50, 62), (60, 72), (32, 200, 170), rng)  # the ball on the next field
+    _hsv_patch(other, (50, 62), (60, 72), (32, 110, 150), rng)  # the ball on the next field
     orange = default_config().colour("orange")
     hsv = ct.frame_yuv_hsv(rgb_to_yuyv(lit))[1]
     ball = ct.propose_from_click(orange, hsv, 66, 56)
     other_ball = ct.frame_yuv_hsv(rgb_to_yuyv(other))[1][50:62, 60:72]
     assert ball.contains(other_ball).mean() > 0.85
-    _hsv_patch(lit, (90, 110), (120, 150), (32, 200, 170), rng)  # something of that hue
+    _hsv_patch(lit, (90, 110), (120, 150), (32, 110, 150), rng)  # something of that hue
     hsv = ct.frame_yuv_hsv(rgb_to_yuyv(lit))[1]
     ball = ct.propose_from_click(orange, hsv, 66, 56)
     assert ball.contains(hsv[90:110, 120:150]).mean() < 0.02

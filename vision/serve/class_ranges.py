@@ -34,17 +34,24 @@ HUE_MARGIN_DEG = 4
 SV_MARGIN = 10
 #: Most hue degrees ``grow_margins`` widens each side of a class by, as far as nothing else in
 #: the frame comes in: for a region dragged inside a post (``class_from_region``) and for the
-#: object clicked (``propose_from_click``, the ball). A post's pale paint seen through a teal
-#: cast has a hue the noise spreads wide and each field's light moves: on real frames of
-#: RoboCup 2009 the yellow made on each field spanned hues 57-116, 50-126 and 77-136. With 8
-#: (the noise margins' reach) goals seen A 95.1, B 88.5 %, B with A's classes 65.4, C with A's
-#: 81.6 %; with 32 97.6, 92.3, 82.7 and 93.9 %, no false goal more (16: 95.1, 90.4, 71.2,
-#: 83.7; 48 to 90 about as 32). The ball's saturated orange has a narrower hue; with 16 the
-#: one-click calibration (auto: all) found balls B 86.8 -> 89.5 %, C 62.5 -> 75.0 %, the
-#: clicked one the same, no false ball more (with 24, C's clicked 95.8 -> 87.5 %, auto: all
-#: B 73.7 %).
+#: object clicked (``propose_from_click``, the ball), if its pixels are pale (``hue_reach``).
+#: A post's pale paint seen through a teal cast has a hue the noise spreads wide and each
+#: field's light moves: on real frames of RoboCup 2009 the yellow made on each field spanned
+#: hues 57-116, 50-126 and 77-136. With 8 (the noise margins' reach) goals seen A 95.1, B
+#: 88.5 %, B with A's classes 65.4, C with A's 81.6 %; with 32 97.6, 92.3, 82.7 and 93.9 %, no
+#: false goal more (16: 95.1, 90.4, 71.2, 83.7; 48 to 90 about as 32). The ball's orange has a
+#: narrower hue; with 16 the one-click calibration (auto: all) found balls B 86.8 -> 89.5 %, C
+#: 62.5 -> 75.0 %, the clicked one the same, no false ball more (with 24, C's clicked 95.8 ->
+#: 87.5 %, auto: all B 73.7 %).
 REGION_HUE_REACH = 32
 CLICK_HUE_REACH = 16
+#: The chroma (S * V / 255) at and above which a class's hue grows by the noise margins'
+#: reach alone: a sound camera's saturated posts and ball, whose hues the noise hardly moves
+#: (a yellow post's 150 or more), so that a post's class does not reach the ball's hue where
+#: the ball is not in the frame. The posts on those real frames showed 19-33 (yellow) and
+#: 45-47 (sky-blue): with 150 they grow as with the flat reach above, every figure the same;
+#: with 100, goals seen B 92.3 -> 90.4 %, B with A's classes 82.7 -> 76.9 %.
+PALE_CHROMA = 150.0
 #: Pixels below these are too grey or too dark for their hue to mean anything.
 CHROMATIC_MIN_S = 40
 CHROMATIC_MIN_V = 30
@@ -97,7 +104,8 @@ def class_from_region(yuyv: np.ndarray, colour: ColourClass, rect: list[int]) ->
     joined = np.unique(labels[y0:y1, x0:x1])
     region = np.isin(labels, joined[joined > 0])
     others = hsv[~ndimage.binary_dilation(region, iterations=2)]
-    return grow_margins(found, others, max(2, int(region.sum()) // 200), REGION_HUE_REACH)
+    reach = hue_reach(hsv[y0:y1, x0:x1], REGION_HUE_REACH)
+    return grow_margins(found, others, max(2, int(region.sum()) // 200), reach)
 
 
 def classes_holding(config: Config, hsv: np.ndarray) -> list[str]:
@@ -326,6 +334,18 @@ def _with_bounds(colour: ColourClass, b: list[int]) -> ColourClass:
     return replace(colour, hue=(b[0], b[1]), saturation=(b[2], b[3]), value=(b[4], b[5]))
 
 
+def hue_reach(pixels: np.ndarray, most: int) -> int:
+    """How many hue degrees a class of ``pixels`` (HSV, any shape ``(..., 3)``) may grow by
+    (``grow_margins``): the noise margins' ``2 * HUE_MARGIN_DEG`` for pixels whose chroma
+    (S * V / 255, their distance from grey) is ``PALE_CHROMA`` or more, and more for paler
+    ones, in inverse proportion to it, up to ``most``: a pixel's hue is known to within its
+    noise over its chroma."""
+    flat = pixels.reshape(-1, 3).astype(np.float64)
+    chroma = float(np.median(flat[:, 1] * flat[:, 2])) / 255.0 if flat.size else PALE_CHROMA
+    base = 2 * HUE_MARGIN_DEG
+    return int(min(max(base * PALE_CHROMA / max(chroma, 1.0), base), most))
+
+
 def grow_margins(
     colour: ColourClass, others: np.ndarray, tolerance: int, hue_reach: int = 2 * HUE_MARGIN_DEG
 ) -> ColourClass:
@@ -369,7 +389,8 @@ def propose_from_click(colour: ColourClass, hsv: np.ndarray, x: int, y: int) -> 
         core = region
     tight = class_from_pixels(colour, hsv[core], margins=False)
     others = hsv[~ndimage.binary_dilation(region, iterations=2)]
-    return grow_margins(tight, others, max(2, int(core.sum()) // 200), CLICK_HUE_REACH)
+    reach = hue_reach(hsv[core], CLICK_HUE_REACH)
+    return grow_margins(tight, others, max(2, int(core.sum()) // 200), reach)
 
 
 def histograms(hsv: np.ndarray, step: int = 2) -> dict[str, list[int]]:

@@ -97,11 +97,13 @@ a place. So here, per goal colour:
    carpet: where the carpet begins at its far edge, the boards hide the foot of the
    neighbouring field's goal; that edge as it runs on behind the thing in front, read
    ``behind_edge_reach`` post heights to either side, where the boundary came down to its
-   feet), and its colour makes at most ``max_surround`` of what lies around it (its own
-   columns and crossbar left out), and no goal's net crosses it (``behind_max_mesh``). With
-   the camera's pose it is placed by its top, and that foot must lie below the carpet's far
-   edge and no lower than where the carpet begins below the thing in front; one the image's
-   top edge cuts has no top to be placed by, and is then no post.
+   feet; or, at a goal's corner, its crossbar leaving its top to one side, nowhere above the
+   image's bottom edge: something near the camera before it), and its colour makes at most
+   ``max_surround`` of what lies around it (its own columns and crossbar left out), and no
+   goal's net crosses it (``behind_max_mesh``). With the camera's pose it is placed by its
+   top, and that foot must lie below the carpet's far edge and no lower than where the carpet
+   begins below the thing in front; one the image's top edge cuts has no top to be placed
+   by, and is then no post.
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -953,6 +955,7 @@ def stands_behind(
     boundary: np.ndarray,
     edge_reach: float,
     min_crossbar: float,
+    bar_elongation: float,
     feet: np.ndarray,
     buffer: np.ndarray,
 ) -> bool:
@@ -971,13 +974,16 @@ def stands_behind(
     carpet, nearer than that edge. That edge is the higher of the field boundary beside the post
     and the line it runs on behind the thing in front (``edge_behind``, from ``edge_reach``
     times the post's visible height to either side): a robot or a person wider than the boundary
-    bridges brings it down to their feet. Where the carpet begins right at its far edge, what
-    hides the foot is the field's end (the boards, a wall) and the post stands beyond it: the
-    neighbouring field's goal, or a poster on the wall. And a post stands apart: its colour
-    makes at most ``max_surround`` of the pixels around it (three widths to either side, half
-    its height above and below, the post itself and its own columns beside it
-    (``own_columns``) left out, and its crossbar where one leaves
-    its top: ``_bar_side`` with ``min_crossbar``), where a stand, a leg in jeans or a
+    bridges brings it down to their feet. Where no carpet shows below it down to the image's
+    bottom edge, what hides its foot stands nearer than the image shows: a post then only at
+    a goal's corner, ``bar_elongation`` times taller than wide with its crossbar leaving its
+    top to one side (``_bar_alone``), its foot below the image. Where the carpet begins right
+    at its far edge, what hides the foot is the field's end (the boards, a wall) and the post
+    stands beyond it: the neighbouring field's goal, or a poster on the wall. And a post
+    stands apart: its colour makes at most ``max_surround`` of the pixels around it (three
+    widths to either side, half its height above and below, the post itself and its own
+    columns beside it (``own_columns``) left out, and its crossbar where one leaves its top:
+    ``_bar_side`` with ``min_crossbar``), where a stand, a leg in jeans or a
     robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
     around most posts, 0.09-0.55 around every such patch that passed the rest; the crossbar
     made 0.08-0.12 around the post a robot stood before in the simulator's QVGA frames). And
@@ -987,8 +993,9 @@ def stands_behind(
     posts behind people on those frames 0.05 at most).
 
     The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
-    measured, or no carpet found). ``words`` are ``as_words``' of ``index``; ``feet`` and
-    ``buffer`` are scratch of at least the candidate's width."""
+    measured, or no carpet found; the image's height for a foot below it). ``words`` are
+    ``as_words``' of ``index``; ``feet`` and ``buffer`` are scratch of at least the
+    candidate's width."""
     h = index.shape[0]
     x0, x1, top, base = int(row[_X0]), int(row[_X1]), int(row[_TOP]), int(row[_BASE])
     width, height = x1 - x0 + 1, base - top + 1
@@ -1006,11 +1013,22 @@ def stands_behind(
                 break
     foot = _median_floor(feet, 0, width, buffer)
     if foot >= h:
-        return False
-    row[_FOOT] = foot
-    edge = min(row[_EDGE], edge_behind(boundary, x0, x1, int(edge_reach * height)))
-    if foot - base <= least_hidden or foot - edge < min_sink:
-        return False
+        # No carpet below it down to the image's bottom edge: what hides its foot stands
+        # nearer than the image shows, so nearer than the carpet's far edge; a goal's corner
+        # (its crossbar leaving its top to one side only, tall and thin) is a post behind it.
+        if not (
+            deepest >= h - 1
+            and top > 0
+            and height >= bar_elongation * width
+            and _bar_alone(index, colour, x0, x1, top, width, min_crossbar)
+        ):
+            return False
+        row[_FOOT] = h
+    else:
+        row[_FOOT] = foot
+        edge = min(row[_EDGE], edge_behind(boundary, x0, x1, int(edge_reach * height)))
+        if foot - base <= least_hidden or foot - edge < min_sink:
+            return False
     side = _bar_side(index, colour, x0, x1, top, width, min_crossbar) if top > 0 else 0
     own0, own1 = own_columns(index, colour, x0, x1, top, base)
     share = surround(words, index.shape[1], own0, own1, top, base, colour, side)
@@ -1373,6 +1391,7 @@ def find_candidates(
                     boundary,
                     limits[14],
                     limits[18],
+                    limits[24],
                     scratch[0],
                     scratch[1],
                 )

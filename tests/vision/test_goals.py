@@ -796,6 +796,30 @@ def test_a_post_behind_something_is_not_crowded_by_its_own_broken_edge_columns(p
     assert post.rejected_by == "min_carpet" and not post.behind and d.goals == ()
 
 
+def test_a_goals_corner_behind_a_leg_down_to_the_images_bottom_is_a_post(pipeline):
+    """Field C of RoboCup 2009: a near goal's post behind a person's leg that reaches the
+    image's bottom edge, no carpet below the post at all. What hides its foot stands nearer
+    than the image shows; where the post is tall and thin and its crossbar leaves its top to
+    one side only (a goal's corner), it stands behind that leg. A patch without a crossbar,
+    or one whose colour goes on to both sides at its top (the stands), is none."""
+    image = field()
+    image[5:51, 40:46] = YELLOW  # 46 rows, 6 px wide: 7.7
+    image[5:9, 46:120] = YELLOW  # its crossbar, to the right
+    image[51:, 28:58] = 0  # a leg in front of it down to the bottom row
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert post.accepted and post.behind and post.foot == image.shape[0]
+    assert [g.colour for g in d.goals] == ["yellow"]
+    image[5:9, 46:120] = 0  # no crossbar: a patch of the colour
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert post.rejected_by == "min_carpet" and not post.behind
+    image[5:9, 0:40] = image[5:9, 46:120] = YELLOW  # its colour on both sides at its top
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert not post.behind
+
+
 def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):
     """The neighbouring field's goal, or a poster on the wall: below what hides its foot the
     carpet begins right at its far edge, not nearer, where a person in front would sit."""

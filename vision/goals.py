@@ -974,13 +974,13 @@ def stands_behind(
     carpet, nearer than that edge. That edge is the higher of the field boundary beside the post
     and the line it runs on behind the thing in front (``edge_behind``, from ``edge_reach``
     times the post's visible height to either side): a robot or a person wider than the boundary
-    bridges brings it down to their feet. Where no carpet shows below it down to the image's
-    bottom edge, what hides its foot stands nearer than the image shows: a post then only at
-    a goal's corner, ``bar_elongation`` times taller than wide with its crossbar leaving its
-    top to one side (``_bar_alone``), its foot below the image. Where the carpet begins right
-    at its far edge, what hides the foot is the field's end (the boards, a wall) and the post
-    stands beyond it: the neighbouring field's goal, or a poster on the wall. And a post
-    stands apart: its colour makes at most ``max_surround`` of the pixels around it (three
+    bridges brings it down to their feet. Where no carpet shows below most of its columns down
+    to the image's bottom edge, what hides its foot stands nearer than the image shows: a post
+    then only at a goal's corner, ``bar_elongation`` times taller than wide with its crossbar
+    leaving its top to one side (``_bar_alone``), its foot below the image. Where the carpet
+    begins right at its far edge, what hides the foot is the field's end (the boards, a wall)
+    and the post stands beyond it: the neighbouring field's goal, or a poster on the wall. And
+    a post stands apart: its colour makes at most ``max_surround`` of the pixels around it (three
     widths to either side, half its height above and below, the post itself and its own
     columns beside it (``own_columns``) left out, and its crossbar where one leaves its top:
     ``_bar_side`` with ``min_crossbar``), where a stand, a leg in jeans or a
@@ -1013,7 +1013,8 @@ def stands_behind(
                 break
     foot = _median_floor(feet, 0, width, buffer)
     if foot >= h:
-        # No carpet below it down to the image's bottom edge: what hides its foot stands
+        # No carpet below most of its columns down to the image's bottom edge (the search
+        # reached it): what hides its foot stands
         # nearer than the image shows, so nearer than the carpet's far edge; a goal's corner
         # (its crossbar leaving its top to one side only, tall and thin) is a post behind it.
         if not (

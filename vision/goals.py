@@ -1014,9 +1014,9 @@ def stands_behind(
     foot = _median_floor(feet, 0, width, buffer)
     if foot >= h:
         # No carpet below most of its columns down to the image's bottom edge (the search
-        # reached it): what hides its foot stands
-        # nearer than the image shows, so nearer than the carpet's far edge; a goal's corner
-        # (its crossbar leaving its top to one side only, tall and thin) is a post behind it.
+        # reached it): what hides its foot stands nearer than the image shows, so nearer than
+        # the carpet's far edge; a goal's corner (its crossbar leaving its top to one side
+        # only, tall and thin) is a post behind it.
         if not (
             deepest >= h - 1
             and top > 0

@@ -347,14 +347,14 @@ def hue_reach(pixels: np.ndarray, most: int) -> int:
 
 
 def grow_margins(
-    colour: ColourClass, others: np.ndarray, tolerance: int, hue_reach: int = 2 * HUE_MARGIN_DEG
+    colour: ColourClass, others: np.ndarray, tolerance: int, reach: int = 2 * HUE_MARGIN_DEG
 ) -> ColourClass:
-    """Widen each of ``colour``'s six bounds, one step at a time, its hue by up to
-    ``hue_reach`` degrees and its saturation and value by up to their noise margin, stopping a
-    bound before the step that would take in more than ``tolerance`` of the ``others`` pixels
-    (``(n, 3)`` HSV that are not the object): the margin where nothing else is, a tight edge
-    where something else is close (an orange ball beside a yellow post)."""
-    steps = [(-1, hue_reach), (1, hue_reach)] + [
+    """Widen each of ``colour``'s six bounds, one step at a time, its hue by up to ``reach``
+    degrees (``hue_reach``) and its saturation and value by up to their noise margin, stopping
+    a bound before the step that would take in more than ``tolerance`` of the ``others``
+    pixels (``(n, 3)`` HSV that are not the object): the margin where nothing else is, a tight
+    edge where something else is close (an orange ball beside a yellow post)."""
+    steps = [(-1, reach), (1, reach)] + [
         (-2, SV_MARGIN),
         (2, SV_MARGIN),
     ] * 2

@@ -114,7 +114,9 @@ a place. So here, per goal colour:
    stand apart from their colour: at most ``max_lone_surround`` of the pixels around it
    (``surround``) hold it. On real frames of RoboCup 2009, the robots' blue parts and legs in
    jeans that passed every rule as a lone sky-blue post had 0.09-0.35 of it around them
-   (median 0.18), most posts 0.01-0.07.
+   (median 0.18), most posts 0.01-0.07. One whose top and foot are both in view must also be
+   ``lone_min_elongation`` times taller than wide: a person's trousers on the carpet, seen
+   sky-blue, were 2-3, whole posts alone 4 and more.
 
 With the pose, the goal's centre on the ground and its distance and bearing from the camera
 come from both posts' bases, or from one post and the direction its crossbar takes.
@@ -1253,6 +1255,7 @@ _LIMITS = (
     "fragments_min_elongation",
     "fragments_max_side_colour",
     "faded_max_speckle",
+    "lone_min_elongation",
 )
 
 
@@ -1459,6 +1462,7 @@ def find_candidates(
             limits[17],
             limits[18],
             limits[19],
+            limits[28],
             summary[c, 1:],
         )
     most = 0
@@ -1816,6 +1820,7 @@ class GoalDetector:
                 r.fragments_min_elongation,
                 r.fragments_max_side_colour,
                 r.faded_max_speckle,
+                r.lone_min_elongation,
             )
             self._limits_of = r
         return self._limit_values
@@ -2017,12 +2022,14 @@ def choose_goal(
     max_width_ratio: float,
     min_crossbar: float,
     max_lone_surround: float,
+    lone_min_elongation: float,
     out: np.ndarray,
 ) -> None:
     """Step 4 of the module's text on one colour's candidates, compiled (a frame's posts are
     a few, but read as records in Python they cost more than finding them): of the rows
     ``possible`` names (those that may be posts, left to right), the pair that best fits one
-    goal, else the tallest post alone that stands apart from its colour. Into ``out`` the
+    goal, else the tallest post alone that stands apart from its colour and, its top and foot
+    in view, is shaped like a post (``lone_min_elongation``). Into ``out`` the
     left and the right post's row (-1: none; a post alone is the left) and the side a lone
     post's crossbar leaves toward (-1, +1; 0 for none or a pair). With the camera's pose
     (``with_pose``), ``expected`` and ``ground`` are ``_place_posts``' (NaN: not placed)."""
@@ -2068,16 +2075,20 @@ def choose_goal(
     # cuts counts alone only where it shows at least min_cut_height of itself, as where the
     # carpet hides its edge: a few rows of a post's foot below the top edge say little (on
     # real frames of RoboCup 2009 the dark stands beyond the carpet, under the top edge,
-    # classed sky-blue in patches 7-11 rows tall, were false goals).
+    # classed sky-blue in patches 7-11 rows tall, were false goals). One whose top and foot
+    # are in view shows its whole shape: alone, it must look like a post
+    # (``lone_min_elongation``), which a person's trousers on the carpet did not.
     tallest, height, width = -1, -1.0, -1.0
     for i in range(n):
         k = possible[i]
         top, base = rows[k, _TOP], rows[k, _BASE]
         h, w = base - top + 1, rows[k, _X1] - rows[k, _X0] + 1
+        whole = top > 0 and rows[k, _BELOW] == 0
         alone = (
             failed[k] < 0
             and 0 <= rows[k, _SURROUND] <= max_lone_surround
             and (top > 0 or h >= min_cut_height)
+            and (not whole or h >= lone_min_elongation * w)
         )
         if alone and (h > height or (h == height and w > width)):
             tallest, height, width = k, h, w

@@ -84,6 +84,7 @@ class GoalRules:
     max_surround: float = 0.06
     behind_max_mesh: float = 0.08
     max_lone_surround: float = 0.15
+    lone_min_elongation: float = 3.5
     min_colour: float = 0.45
     max_side_colour: float = 0.5
     width_tolerance: float = 1.6

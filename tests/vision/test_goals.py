@@ -1029,6 +1029,38 @@ def test_a_post_alone_in_its_colour_scattered_about_makes_no_goal(pipeline):
     assert post.surround < 0.15 and [g.colour for g in d.goals] == ["sky_blue"]
 
 
+def test_a_patch_of_a_goal_colour_on_the_carpet_not_shaped_like_a_post_is_no_goal_alone(
+    pipeline,
+):
+    """Real frames of RoboCup 2009: a seated person's trousers and a crouching person's jeans
+    on the carpet, seen sky-blue through a teal cast, rose above the carpet's far edge, stood
+    on the carpet and stood apart from their colour: a goal alone, 2-3 times taller than wide.
+    A post whose top and foot are both in view shows its whole shape, and alone it must be
+    ``lone_min_elongation`` times taller than wide; as one of a pair, or its top cut by the
+    image's edge, it need not."""
+    image = field()
+    image[10:35, 60:70] = SKY  # 25 rows, 10 columns: the trousers
+    d, (patch,) = candidates(pipeline, image, "sky_blue")
+    assert patch.accepted and 2.0 <= patch.elongation < 3.5 and patch.surround == 0.0
+    assert d.goals == ()
+    image = field()
+    image[5:35, 60:66] = SKY  # 30 rows, 6 columns: a post
+    d, (post,) = candidates(pipeline, image, "sky_blue")
+    assert post.accepted and post.elongation >= 3.5
+    assert [g.colour for g in d.goals] == ["sky_blue"]
+    image = field()
+    image[0:25, 60:70] = SKY  # the trousers' shape with the top cut: a near post's foot
+    d, (cut,) = candidates(pipeline, image, "sky_blue")
+    assert cut.accepted and cut.cut_by_top and cut.elongation < 3.5
+    assert [g.colour for g in d.goals] == ["sky_blue"]
+    pair = field()
+    pair[10:35, 30:38] = SKY  # two short wide posts as far apart as a goal's, a crossbar
+    pair[10:35, 120:128] = SKY  # joining their tops: a goal
+    pair[10:14, 38:120] = SKY
+    (goal,) = pipeline.process(synthetic_yuyv(pair)).goals
+    assert len(goal.posts) == 2
+
+
 def test_a_few_rows_under_the_top_edge_are_no_goal_alone_but_one_of_a_pair(pipeline):
     """Real frames of RoboCup 2009: the dark stands beyond the carpet, at the image's top edge,
     classed sky-blue in patches 7-11 rows tall that rose above the carpet's far edge, were a

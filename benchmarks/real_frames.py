@@ -13,9 +13,12 @@ the ball pixels still missed there and in the frames with the ball in the deepes
 furthest away, a rectangle dragged inside one post of each colour), starting from the
 packaged configuration, and every labelled frame of the field is scored (``vision eval
 --frames``, no tracking: the frames are unrelated). Then the venue calibration: the one made
-on the first field, scored on every field. Then *auto: all* (``vision.serve.auto_calibration``)
-per field: every class from the field's first frame that shows a fully visible ball and a
-goal, with no click and no rectangle. And the packaged configuration with no calibration.
+on the first field, scored on every other field as it is, and with that field's carpet and
+lines read again (*auto: field* and *auto: white* on the plainest of the frames its own
+calibration froze, no click: ``reread_carpet``). Then *auto: all*
+(``vision.serve.auto_calibration``) per field: every class from the field's first frame that
+shows a fully visible ball and a goal, with no click and no rectangle. And the packaged
+configuration with no calibration.
 Printed per row: balls found (fully visible ones), frames with a false ball, frames with a
 goal in which one was seen, frames with a false goal, and the ``--why`` counts per rule of
 each miss and false detection.
@@ -58,6 +61,7 @@ from vision.evaluation.scripted_calibration import (
     PostRegion,
     calibrate,
     choose_ball_frames,
+    reread_carpet,
 )
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
@@ -87,20 +91,14 @@ def _calibration_file(directory: Path) -> dict[str, Any]:
         raise VisionError(f'{path}: expected {{"fields": {{FIELD: {{COLOUR: [...]}}}}}}') from None
 
 
-def calibrate_field(
+def frozen_frames(
     directory: Path,
     frames: Sequence[LabelledFrame],
     regions: dict[str, Any],
     ball_frames: int,
-) -> tuple[Config, int, list[str]]:
-    """The scripted calibration on one field's frames: the config, the frames it used and
-    its steps."""
-    profile = load_profile("nao-soccer")
-    roles = {
-        "field": profile.field_colour,
-        "white": profile.lines.colour,
-        "ball": profile.ball.colour,
-    }
+) -> tuple[list[BallFrame], list[PostRegion]]:
+    """The frames a user freezes on one field: those with a fully visible ball the clicks go
+    to (``choose_ball_frames``) and each goal colour's first rectangle in its frame."""
     with_ball = [f for f in frames if any(b.full for b in f.balls)]
     if not with_ball:
         raise VisionError("a field needs a frame with a fully visible ball to calibrate on")
@@ -116,10 +114,34 @@ def calibrate_field(
         first = rects[0]
         ((_, yuyv),) = iter_frames(directory, [LabelledFrame(first["file"], None, ())])
         posts.append(PostRegion(colour, yuyv, tuple(first["rect"])))
+    return shots, posts
+
+
+def _roles() -> dict[str, str]:
+    profile = load_profile("nao-soccer")
+    return {
+        "field": profile.field_colour,
+        "white": profile.lines.colour,
+        "ball": profile.ball.colour,
+    }
+
+
+def calibrate_field(
+    shots: Sequence[BallFrame], posts: Sequence[PostRegion]
+) -> tuple[Config, int, list[str]]:
+    """The scripted calibration on one field's frozen frames (``frozen_frames``): the config,
+    the frames it used and its steps."""
     # The field on the plainest of the frames the user has frozen anyway: at most five in all
     frozen = [*shots, *(BallFrame(p.yuyv, ()) for p in posts)]
-    done = calibrate(default_config(), shots, posts, roles, field_frames=frozen)
+    done = calibrate(default_config(), shots, posts, _roles(), field_frames=frozen)
     return done.config, done.frames_used, done.steps
+
+
+def carpet_reread(venue: Config, shots: Sequence[BallFrame], posts: Sequence[PostRegion]) -> Config:
+    """The venue's calibration on another field, its carpet and lines read again there
+    (*auto: field*, *auto: white*) on the plainest of the frames its own calibration froze."""
+    frozen = [*shots, *(BallFrame(p.yuyv, ()) for p in posts)]
+    return reread_carpet(venue, frozen, _roles()).config
 
 
 def auto_all_field(
@@ -195,8 +217,9 @@ def main(argv: list[str] | None = None) -> int:
         "--save",
         type=Path,
         metavar="DIR",
-        help="write each field's calibration to DIR/FIELD.toml and its auto: all proposal to "
-        "DIR/FIELD-auto.toml (for vision eval --config)",
+        help="write each field's calibration to DIR/FIELD.toml, its auto: all proposal to "
+        "DIR/FIELD-auto.toml and the venue's with its carpet read again to "
+        "DIR/FIELD-from-FIRST.toml (for vision eval --config)",
     )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
@@ -207,12 +230,12 @@ def main(argv: list[str] | None = None) -> int:
         for frame in labels:
             fields.setdefault(field_of(frame), []).append(frame)
         rows, venue = [], None
-        calibrated = {}
+        frozen = {}
         for name, frames in fields.items():
-            config, used, steps = calibrate_field(
+            frozen[name] = frozen_frames(
                 args.directory, frames, regions.get(name, {}), args.ball_frames
             )
-            calibrated[name] = config
+            config, used, steps = calibrate_field(*frozen[name])
             if args.save is not None:
                 args.save.mkdir(parents=True, exist_ok=True)
                 save_config(config, args.save / f"{name}.toml")
@@ -244,6 +267,17 @@ def main(argv: list[str] | None = None) -> int:
                     row(
                         f"field {name}, field {venue[0]}'s calibration",
                         score(args.directory, venue[1], frames),
+                    )
+                )
+        for name, frames in fields.items():
+            if name != venue[0]:
+                config = carpet_reread(venue[1], *frozen[name])
+                if args.save is not None:
+                    save_config(config, args.save / f"{name}-from-{venue[0]}.toml")
+                rows.append(
+                    row(
+                        f"field {name}, {venue[0]}'s, carpet read on {name}",
+                        score(args.directory, config, frames),
                     )
                 )
         rows.append(

@@ -249,7 +249,8 @@ def test_a_short_dump_in_the_labels_is_named(tmp_path, capsys):
 
 def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path, capsys):
     """benchmarks/real_frames.py on two simulated "fields" of dumps: each calibrated from the
-    packaged config by the scripted clicks, then scored, then the venue calibration."""
+    packaged config by the scripted clicks, then scored, then the venue calibration, as it is
+    and with the carpet read again on the other field."""
     import importlib.util
     from pathlib import Path
 
@@ -274,10 +275,23 @@ def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path,
     spec.loader.exec_module(module)
     assert module.main([str(tmp_path), "--json", "--save", str(tmp_path / "cal")]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
-    assert [r["row"].split(",")[0] for r in rows] == ["field A", "field B", "field B", "all fields"]
+    assert [r["row"] for r in rows][2:4] == [
+        "field B, field A's calibration",
+        "field B, A's, carpet read on B",
+    ]
+    assert [r["row"].split(",")[0] for r in rows] == [
+        "field A",
+        "field B",
+        *["field B"] * 2,
+        "all fields",
+    ]
     # each field's calibration kept, as vision eval --config reads it (no auto: all row here:
-    # no frame shows a goal, so no proposal is kept either)
-    assert sorted(p.name for p in (tmp_path / "cal").iterdir()) == ["A.toml", "B.toml"]
+    # no frame shows a goal, so no proposal is kept either), and the venue's with B's carpet
+    saved = sorted(p.name for p in (tmp_path / "cal").iterdir())
+    assert saved == ["A.toml", "B-from-A.toml", "B.toml"]
+    venue, reread = (load_config(tmp_path / "cal" / n) for n in ("A.toml", "B-from-A.toml"))
+    assert reread.colour("orange") == venue.colour("orange")  # the ball's class as A's
+    assert reread.colour("green") == load_config(tmp_path / "cal" / "B.toml").colour("green")
     assert load_config(tmp_path / "cal" / "A.toml").colour("orange") is not None
     own = rows[0]
     assert own["steps"][0].startswith("auto: field") and own["steps"][1].startswith("auto: white")

@@ -26,6 +26,7 @@ from vision.evaluation.scripted_calibration import (
     PostRegion,
     calibrate,
     choose_ball_frames,
+    reread_carpet,
 )
 from vision.pipeline import Pipeline
 from vision.profile import load_profile
@@ -106,6 +107,44 @@ def test_the_scripted_calibration_brings_the_detectors_back(tinted_calibration, 
     if figures["goal_detection_rate"] is not None:
         assert figures["goal_detection_rate"] >= 0.9, figures
     assert figures["goal_false_frames"] == 0, figures
+
+
+#: Another field of the venue, under other lamps: less green in the cast. The three fields of
+#: RoboCup 2009 in one hall so differed: the carpet classes clicked on them began 12-19 levels
+#: apart in saturation (B's paler) and brightness (C's darker), and with field A's classes
+#: field C's balls on its dark carpet went unseen (70.8 % found; 83.3 % with C's carpet).
+OTHER_FIELD = TINT.replace("tint=teal", "tint=0.45,0.8,1.9")
+
+
+def test_on_another_field_of_the_venue_the_carpet_read_again_brings_the_goals_back(
+    tinted_calibration,
+):
+    # The classes made on the first field (teal), on the other: the ball still, half the
+    # goals (the far carpet at the posts' feet outside the field's class). Auto: field and
+    # auto: white again on the other field's frames, no click: every goal, nothing false.
+    _, venue = tinted_calibration
+    frames = []
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=1" + OTHER_FIELD) as camera:
+        camera.apply(venue.camera)
+        for i in range(45):
+            frame = camera.capture()
+            if i % 10 == 0:
+                frames.append(BallFrame(frame.yuyv, ()))
+    again = reread_carpet(venue, frames, ROLES)
+    assert again.steps[0].startswith("auto: field") and again.steps[1].startswith("auto: white")
+    assert again.config.colour("orange") == venue.colour("orange")
+    assert again.config.colour("sky_blue") == venue.colour("sky_blue")
+    uri = "sim://spl?scenario=walk-to-ball&seed=2" + OTHER_FIELD
+    as_made = evaluate(Pipeline(venue), uri, 30).figures()
+    read_again = evaluate(Pipeline(again.config), uri, 30).figures()
+    assert as_made["goal_detection_rate"] <= 0.7, as_made
+    assert read_again["goal_detection_rate"] >= 0.95, read_again
+    for figures in (as_made, read_again):
+        assert figures["ball_detection_rate"] >= 0.95, figures
+        assert figures["ball_false_positives_per_frame"] == 0.0, figures
+        assert figures["goal_false_frames"] == 0, figures
+    with pytest.raises(ValueError, match="a frame of the field"):
+        reread_carpet(venue, [], ROLES)
 
 
 def test_a_bad_tint_is_refused():

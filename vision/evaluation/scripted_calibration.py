@@ -21,6 +21,10 @@ would get from the proposals and a few clicks, and no range is set by hand:
    of the class's range: a user clicks an orange or brownish hole, not a teal-grey
    reflection);
 3. for each goal colour, a rectangle dragged inside one post (``class_from_region``).
+
+At another field of the same venue, ``reread_carpet`` takes the calibration made there and does
+step 1 alone on the new field's frames: the carpet and the lines read again, no click, the
+ball's and the posts' classes kept.
 """
 
 from __future__ import annotations
@@ -137,6 +141,37 @@ def _plainest_field(
     return best
 
 
+def _carpet_steps(
+    cal: LiveCalibration,
+    frames: Sequence[BallFrame],
+    roles: Mapping[str, str],
+    out: ScriptedCalibration,
+) -> int:
+    """Step 1's *auto: field* and *auto: white* on the plainest of ``frames`` (into ``cal``,
+    the steps into ``out``); which frame that was."""
+    k, field, hsv = _plainest_field(cal.colour(roles["field"]), frames)
+    cal.change(field)
+    out.steps.append(f"auto: field (frame {k})")
+    cal.change(propose_white(cal.colour(roles["white"]), hsv, cal.colour(roles["field"])))
+    out.steps.append(f"auto: white (frame {k})")
+    return k
+
+
+def reread_carpet(
+    config: Config, frames: Sequence[BallFrame], roles: Mapping[str, str]
+) -> ScriptedCalibration:
+    """``config`` (a calibration made on another field of the venue) with the carpet and the
+    lines read again on this field: *auto: field* and *auto: white* on the plainest of
+    ``frames``, no click. The ball's and the posts' classes stay as they were made."""
+    if not frames:
+        raise ValueError("re-reading the carpet needs a frame of the field")
+    cal = LiveCalibration(config, None)
+    out = ScriptedCalibration(config)
+    _carpet_steps(cal, frames, roles, out)
+    out.config, out.frames_used = cal.config, len(frames)  # (looked through for the plainest)
+    return out
+
+
 def calibrate(
     config: Config,
     ball_frames: Sequence[BallFrame],
@@ -170,11 +205,7 @@ def calibrate(
     cal = LiveCalibration(config, None)
     out = ScriptedCalibration(config)
     looked_at = list(field_frames) or list(ball_frames)
-    k, field, hsv = _plainest_field(cal.colour(roles["field"]), looked_at)
-    cal.change(field)
-    out.steps.append(f"auto: field (frame {k})")
-    cal.change(propose_white(cal.colour(roles["white"]), hsv, cal.colour(roles["field"])))
-    out.steps.append(f"auto: white (frame {k})")
+    k = _carpet_steps(cal, looked_at, roles, out)
     first = ball_frames[0]
     _, hsv = frame_yuv_hsv(first.yuyv)
     x, y, _ = first.balls[0]

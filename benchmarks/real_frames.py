@@ -17,7 +17,8 @@ on the first field, scored on every other field as it is, and with that field's 
 lines read again (*auto: field* and *auto: white* on the plainest of the frames its own
 calibration froze, no click: ``reread_carpet``). Then *auto: all*
 (``vision.serve.auto_calibration``) per field: every class from the field's first frame that
-shows a fully visible ball and a goal, with no click and no rectangle. And the packaged
+shows a fully visible ball and a goal, with no click and no rectangle (``--auto-frames``:
+pressed on each such frame too, the median and range of what each press gets). And the packaged
 configuration with no calibration.
 Printed per row: balls found (fully visible ones), frames with a false ball, frames with a
 goal in which one was seen, frames with a false goal, and the ``--why`` counts per rule of
@@ -31,7 +32,7 @@ of the profile), frame by frame alternately on the same frames, with the machine
 CPU (a shared machine's figures drift: compare the two of one run).
 
 Run: python benchmarks/real_frames.py DIR [--ball-frames N] [--timing-passes N] [--save DIR]
-[--json]
+[--auto-frames N] [--json]
 """
 
 from __future__ import annotations
@@ -144,22 +145,52 @@ def carpet_reread(venue: Config, shots: Sequence[BallFrame], posts: Sequence[Pos
     return reread_carpet(venue, frozen, _roles()).config
 
 
+def auto_all_frames(frames: Sequence[LabelledFrame]) -> list[LabelledFrame]:
+    """A field's frames *auto: all* may be pressed on: those that show a fully visible ball
+    and a goal, in order."""
+    return [f for f in frames if f.goals and any(b.full for b in f.balls)]
+
+
 def auto_all_field(
-    directory: Path, frames: Sequence[LabelledFrame]
+    directory: Path, frames: Sequence[LabelledFrame], which: int = 0
 ) -> tuple[Config, str, dict[str, str]] | None:
     """*auto: all* (no click, no rectangle) on the field's first frame that shows a fully
-    visible ball and a goal, as a user freezes one such frame: the config, the frame and what
-    was found for each class; None when the field has no such frame."""
+    visible ball and a goal (``which``: the one after so many such frames), as a user freezes
+    one such frame: the config, the frame and what was found for each class; None when the
+    field has no such frame."""
     profile = load_profile("nao-soccer")
-    shown = [f for f in frames if f.goals and any(b.full for b in f.balls)]
-    if not shown:
+    shown = auto_all_frames(frames)
+    if len(shown) <= which:
         return None
-    ((frame, yuyv),) = iter_frames(directory, shown[:1])
+    ((frame, yuyv),) = iter_frames(directory, shown[which : which + 1])
     proposal = propose_all(default_config(), profile, yuyv)
     cal = LiveCalibration(default_config(), None)
     for colour in proposal.classes:
         cal.change(colour)
     return cal.config, frame.file, proposal.found
+
+
+def auto_all_spread(
+    directory: Path, frames: list[LabelledFrame], most: int
+) -> list[dict[str, Any]]:
+    """*auto: all* on each of the field's first ``most`` frames it may be pressed on (0: on
+    every one), each proposal scored on every frame of the field: one row per frame pressed
+    on (how far one press gets depends on the frame the user froze)."""
+    shown = auto_all_frames(frames)
+    rows = []
+    for k in range(len(shown) if most == 0 else min(most, len(shown))):
+        auto = auto_all_field(directory, frames, k)
+        assert auto is not None
+        config, file, _ = auto
+        rows.append(row(file, score(directory, config, frames)))
+    return rows
+
+
+def _spread(values: list[float | None]) -> str:
+    known = sorted(v for v in values if v is not None)
+    if not known:
+        return "n/a"
+    return f"{100 * statistics.median(known):.1f} % ({100 * known[0]:.1f}-{100 * known[-1]:.1f})"
 
 
 def score(directory: Path, config: Config, frames: list[LabelledFrame]) -> LabelledEvaluation:
@@ -221,8 +252,19 @@ def main(argv: list[str] | None = None) -> int:
         "DIR/FIELD-auto.toml and the venue's with its carpet read again to "
         "DIR/FIELD-from-FIRST.toml (for vision eval --config)",
     )
+    parser.add_argument(
+        "--auto-frames",
+        type=int,
+        default=1,
+        metavar="N",
+        help="also press auto: all on each of a field's first N frames that show a ball and a "
+        "goal (0: every one) and print the median and range of the figures (default 1: only "
+        "the first, as the table's row)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
+    if args.auto_frames < 0:
+        parser.error("--auto-frames: give 0 (every frame) or more")
     try:
         labels = load_labels(args.directory)
         regions = _calibration_file(args.directory)
@@ -283,6 +325,10 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(
             row("all fields, packaged config", score(args.directory, default_config(), labels))
         )
+        spread = {}
+        if args.auto_frames != 1:
+            for name, frames in fields.items():
+                spread[name] = auto_all_spread(args.directory, frames, args.auto_frames)
         assert venue is not None
         timing = stage_times(args.directory, venue[1], labels, args.timing_passes)
     except VisionError as exc:
@@ -291,6 +337,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         out = {"directory": str(args.directory), "targets": TARGETS, "rows": rows}
         out["auto_all"] = found_by_auto
+        if spread:
+            out["auto_all_each_frame"] = spread
         print(json.dumps({**out, "stage_ms_median": timing, "machine": describe()}))
         return 0
     print(f"{args.directory}: {len(labels)} labelled frames, fields {', '.join(fields)}")
@@ -314,6 +362,19 @@ def main(argv: list[str] | None = None) -> int:
             f"  field {name}, {found['frame']}: "
             + "; ".join(f"{k} {v}" for k, v in found.items() if k != "frame")
         )
+    if spread:
+        print("auto: all on each frame it may be pressed on, median (range) over those frames:")
+        for name, each in spread.items():
+            figures = ", ".join(
+                f"{label} {_spread([r[key] for r in each])}"
+                for label, key in (
+                    ("balls found", "balls"),
+                    ("false ball", "false_balls"),
+                    ("goals seen", "goals"),
+                    ("false goal", "false_goals"),
+                )
+            )
+            print(f"  field {name}, {len(each)} frames: {figures}")
     print("why, per rule (vision eval --frames DIR --why lists each):")
     for r in rows:
         listed = "; ".join(

@@ -11,6 +11,7 @@ import hal
 from vision.cli import main
 from vision.colorspace import rgb_to_yuyv, yuyv_to_rgb
 from vision.config import default_config, load_config
+from vision.evaluation.labelled import load_labels
 
 
 def _labels(frames):
@@ -247,13 +248,60 @@ def test_a_short_dump_in_the_labels_is_named(tmp_path, capsys):
     assert "cut.yuv: 1,000 bytes is no YUYV frame of a known size" in capsys.readouterr().err
 
 
+def _real_frames_module():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parents[2] / "benchmarks" / "real_frames.py"
+    spec = importlib.util.spec_from_file_location("real_frames", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_real_frames_benchmark_presses_auto_all_on_each_frame_it_may(tmp_path, capsys):
+    """--auto-frames: how far one press of auto: all gets depends on the frame frozen, so the
+    benchmark can press it on each frame that shows a ball and a goal and score each
+    proposal on every frame of the field."""
+    module = _real_frames_module()
+    frames = []
+    (tmp_path / "A").mkdir()
+    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=2") as camera:
+        camera.apply(default_config().camera)
+        for i in range(30):
+            frame = camera.capture()
+            if i % 10:
+                continue
+            name = f"A/capture_{i}.NBFRM"
+            (tmp_path / name).write_bytes(half_resolution(frame.yuyv).tobytes() + b"0 0.0")
+            (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
+            goals = sorted({p.goal.replace("-", "_") for p in frame.truth.posts if p.visible})
+            balls = [{"x": x / 2, "y": y / 2, "r": r / 2}]
+            frames.append({"file": name, "balls": balls, "goals": goals})
+    (tmp_path / "labels.json").write_text(json.dumps(_labels(frames)))
+    labels = load_labels(tmp_path)
+    shown = module.auto_all_frames(labels)
+    assert len(shown) == sum(1 for f in frames if f["goals"]) >= 2
+    each = module.auto_all_spread(tmp_path, labels, 0)
+    assert [r["row"] for r in each] == [f.file for f in shown]
+    first = module.row(
+        "", module.score(tmp_path, module.auto_all_field(tmp_path, labels)[0], labels)
+    )
+    assert {k: v for k, v in each[0].items() if k not in ("row", "pipeline_ms_median")} == {
+        k: v for k, v in first.items() if k not in ("row", "pipeline_ms_median")
+    }
+    assert len(module.auto_all_spread(tmp_path, labels, 1)) == 1
+    assert all(r["balls"] is not None and 0 <= r["balls"] <= 1 for r in each)
+    with pytest.raises(SystemExit):
+        module.main([str(tmp_path), "--auto-frames", "-1"])
+    assert "--auto-frames" in capsys.readouterr().err
+
+
 def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path, capsys):
     """benchmarks/real_frames.py on two simulated "fields" of dumps: each calibrated from the
     packaged config by the scripted clicks, then scored, then the venue calibration, as it is
     and with the carpet read again on the other field."""
-    import importlib.util
-    from pathlib import Path
-
     frames = []
     for field_name, seed in (("A", 5), ("B", 6)):
         (tmp_path / field_name).mkdir()
@@ -268,11 +316,7 @@ def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path,
                 (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
                 frames.append({"file": name, "balls": [{"x": x / 2, "y": y / 2, "r": r / 2}]})
     (tmp_path / "labels.json").write_text(json.dumps(_labels(frames)))
-    path = Path(__file__).parents[2] / "benchmarks" / "real_frames.py"
-    spec = importlib.util.spec_from_file_location("real_frames", path)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
+    module = _real_frames_module()
     assert module.main([str(tmp_path), "--json", "--save", str(tmp_path / "cal")]) == 0
     rows = json.loads(capsys.readouterr().out)["rows"]
     assert [r["row"] for r in rows][2:4] == [

@@ -304,24 +304,16 @@ def main(argv: list[str] | None = None) -> int:
                     )
                 )
         for name, frames in fields.items():
-            if name != venue[0]:
-                rows.append(
-                    row(
-                        f"field {name}, field {venue[0]}'s calibration",
-                        score(args.directory, venue[1], frames),
-                    )
-                )
-        for name, frames in fields.items():
-            if name != venue[0]:
-                config = carpet_reread(venue[1], *frozen[name])
-                if args.save is not None:
-                    save_config(config, args.save / f"{name}-from-{venue[0]}.toml")
-                rows.append(
-                    row(
-                        f"field {name}, {venue[0]}'s, carpet read on {name}",
-                        score(args.directory, config, frames),
-                    )
-                )
+            if name == venue[0]:
+                continue
+            reread = carpet_reread(venue[1], *frozen[name])
+            if args.save is not None:
+                save_config(reread, args.save / f"{name}-from-{venue[0]}.toml")
+            for label, config in (
+                (f"field {venue[0]}'s calibration", venue[1]),
+                (f"{venue[0]}'s, carpet read on {name}", reread),
+            ):
+                rows.append(row(f"field {name}, {label}", score(args.directory, config, frames)))
         rows.append(
             row("all fields, packaged config", score(args.directory, default_config(), labels))
         )

@@ -248,6 +248,29 @@ def test_a_short_dump_in_the_labels_is_named(tmp_path, capsys):
     assert "cut.yuv: 1,000 bytes is no YUYV frame of a known size" in capsys.readouterr().err
 
 
+def _field_dumps(tmp_path, field_name, uri, count, every, goals=True):
+    """Every ``every``-th of ``count`` frames of ``uri`` as half-resolution NBFRM dumps in
+    ``tmp_path / field_name``, and their labels: the ball, and the goals in view (unless
+    ``goals`` is false: then none is labelled)."""
+    (tmp_path / field_name).mkdir()
+    frames = []
+    with hal.open_camera(uri) as camera:
+        camera.apply(default_config().camera)
+        for i in range(count):
+            frame = camera.capture()
+            if i % every:
+                continue
+            name = f"{field_name}/capture_{i}.NBFRM"
+            (tmp_path / name).write_bytes(half_resolution(frame.yuyv).tobytes() + b"0 0.0")
+            (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
+            label = {"file": name, "balls": [{"x": x / 2, "y": y / 2, "r": r / 2}]}
+            if goals:
+                seen = {p.goal.replace("-", "_") for p in frame.truth.posts if p.visible}
+                label["goals"] = sorted(seen)
+            frames.append(label)
+    return frames
+
+
 def _real_frames_module():
     import importlib.util
     from pathlib import Path
@@ -265,20 +288,7 @@ def test_the_real_frames_benchmark_presses_auto_all_on_each_frame_it_may(tmp_pat
     benchmark can press it on each frame that shows a ball and a goal and score each
     proposal on every frame of the field."""
     module = _real_frames_module()
-    frames = []
-    (tmp_path / "A").mkdir()
-    with hal.open_camera("sim://spl?scenario=walk-to-ball&seed=2") as camera:
-        camera.apply(default_config().camera)
-        for i in range(30):
-            frame = camera.capture()
-            if i % 10:
-                continue
-            name = f"A/capture_{i}.NBFRM"
-            (tmp_path / name).write_bytes(half_resolution(frame.yuyv).tobytes() + b"0 0.0")
-            (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
-            goals = sorted({p.goal.replace("-", "_") for p in frame.truth.posts if p.visible})
-            balls = [{"x": x / 2, "y": y / 2, "r": r / 2}]
-            frames.append({"file": name, "balls": balls, "goals": goals})
+    frames = _field_dumps(tmp_path, "A", "sim://spl?scenario=walk-to-ball&seed=2", 30, 10)
     (tmp_path / "labels.json").write_text(json.dumps(_labels(frames)))
     labels = load_labels(tmp_path)
     shown = module.auto_all_frames(labels)
@@ -304,17 +314,8 @@ def test_the_real_frames_benchmark_calibrates_each_field_and_scores_it(tmp_path,
     and with the carpet read again on the other field."""
     frames = []
     for field_name, seed in (("A", 5), ("B", 6)):
-        (tmp_path / field_name).mkdir()
-        with hal.open_camera(f"sim://spl?scenario=static-ball&seed={seed}") as camera:
-            camera.apply(default_config().camera)
-            for i in range(24):
-                frame = camera.capture()
-                if i % 6:
-                    continue
-                name = f"{field_name}/capture_{i}.NBFRM"
-                (tmp_path / name).write_bytes(half_resolution(frame.yuyv).tobytes() + b"0 0.0")
-                (x, y), r = frame.truth.ball_center_px, frame.truth.ball_radius_px
-                frames.append({"file": name, "balls": [{"x": x / 2, "y": y / 2, "r": r / 2}]})
+        uri = f"sim://spl?scenario=static-ball&seed={seed}"
+        frames += _field_dumps(tmp_path, field_name, uri, 24, 6, goals=False)
     (tmp_path / "labels.json").write_text(json.dumps(_labels(frames)))
     module = _real_frames_module()
     assert module.main([str(tmp_path), "--json", "--save", str(tmp_path / "cal")]) == 0

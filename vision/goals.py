@@ -116,7 +116,7 @@ a place. So here, per goal colour:
    jeans that passed every rule as a lone sky-blue post had 0.09-0.35 of it around them
    (median 0.18), most posts 0.01-0.07. One whose top and foot are both in view must also be
    ``lone_min_elongation`` times taller than wide: a person's trousers on the carpet, seen
-   sky-blue, were 2-3, whole posts alone 4 and more.
+   sky-blue, were 2.3-3.1, whole posts alone 3.9 and more.
 
 With the pose, the goal's centre on the ground and its distance and bearing from the camera
 come from both posts' bases, or from one post and the direction its crossbar takes.

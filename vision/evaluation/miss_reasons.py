@@ -13,9 +13,10 @@ reported and each false goal. Everything is in index-image pixels, as the detect
 * **false ball**: the reported candidate (rule ``accepted``) and its measures.
 * **missed goal**: of that colour's post candidates, the one that got furthest through the
   rules (``vision.goals.POST_RULES``), or ``no_pair`` when posts were found but no goal made
-  of them (no pair fits, and no post alone stands apart from its colour, its ``surround``
-  over the profile's ``max_lone_surround``, or, whole in view, is as tall and thin as a post,
-  ``lone_min_elongation``), or ``no_candidate`` when no column of the colour was long enough.
+  of them (no pair fits, and no post alone both stands apart from its colour, its
+  ``surround`` at most the profile's ``max_lone_surround``, and, its top and foot in view, is
+  as tall and thin as a post, ``lone_min_elongation``), or ``no_candidate`` when no column of
+  the colour was long enough.
 * **false goal**: its posts' candidates (rule ``accepted``) and their measures.
 """
 

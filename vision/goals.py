@@ -1003,9 +1003,9 @@ def stands_behind(
     width, height = x1 - x0 + 1, base - top + 1
     deepest = min(h - 1, base + int(reach * height))
     for c in range(x0, x1 + 1):
-        feet[c - x0] = h  # no carpet within reach below this column
+        feet[c - x0] = h  # no carpet below this column
         run = 0
-        for y in range(base + 1, min(deepest + _CARPET_RUN, h)):
+        for y in range(base + 1, h):
             v = index[y, c]
             # a run starts on the carpet and goes on over carpet or line (a line just past
             # the carpet's start is still the carpet)
@@ -1013,14 +1013,18 @@ def stands_behind(
             if run == _CARPET_RUN:
                 feet[c - x0] = y - _CARPET_RUN + 1
                 break
+    bare = _median_floor(feet, 0, width, buffer) >= h  # no carpet below most, to the bottom
+    for c in range(width):
+        if feet[c] > deepest:
+            feet[c] = h  # (not within reach)
     foot = _median_floor(feet, 0, width, buffer)
     if foot >= h:
-        # No carpet below most of its columns down to the image's bottom edge (the search
-        # reached it): what hides its foot stands nearer than the image shows, so nearer than
-        # the carpet's far edge; a goal's corner (its crossbar leaving its top to one side
-        # only, tall and thin) is a post behind it.
+        # No carpet below most of its columns down to the image's bottom edge: what hides
+        # its foot stands nearer than the image shows, so nearer than the carpet's far edge;
+        # a goal's corner (its crossbar leaving its top to one side only, tall and thin) is a
+        # post behind it.
         if not (
-            deepest >= h - 1
+            bare
             and top > 0
             and height >= bar_elongation * width
             and _bar_alone(index, colour, x0, x1, top, width, min_crossbar)

@@ -820,6 +820,30 @@ def test_a_goals_corner_behind_a_leg_down_to_the_images_bottom_is_a_post(pipelin
     assert not post.behind
 
 
+def test_a_goals_corner_behind_a_robot_near_the_camera_is_a_post_however_far_the_bottom_is(
+    pipeline,
+):
+    """Field C of RoboCup 2009: a goal's corner behind a robot standing near the camera, whose
+    body hid the post from a third of the way down to the image's bottom edge, more than
+    ``behind_reach`` of the post's height in view below it. With no carpet below the post
+    down to the bottom, what hides its foot stands nearer than the image shows, however far
+    that bottom is; where the carpet shows below it further than ``behind_reach``, the post
+    stands too far behind it to be placed (goals seen on C with A's classes 95.9 -> 98.0 %)."""
+    image = np.full((120, 160), GREEN, dtype=np.uint8)
+    image[:40] = 0  # the hall, to the carpet's far edge at row 40
+    image[5:35, 40:44] = YELLOW  # 30 rows, 4 px wide: 7.5, its visible end above that edge
+    image[5:8, 44:120] = YELLOW  # its crossbar, to the right
+    image[35:, 26:60] = 0  # a robot in front of it down to the bottom row
+    d, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert post.accepted and post.behind and post.foot == image.shape[0]
+    assert [g.colour for g in d.goals] == ["yellow"]
+    image[100:, 26:60] = GREEN  # the carpet below the robot, 65 rows below the post
+    _, found = candidates(pipeline, image, "yellow")
+    post = next(c for c in found if c.x0 == 40)
+    assert post.rejected_by == "min_carpet" and not post.behind
+
+
 def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):
     """The neighbouring field's goal, or a poster on the wall: below what hides its foot the
     carpet begins right at its far edge, not nearer, where a person in front would sit."""

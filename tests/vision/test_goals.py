@@ -806,18 +806,31 @@ def test_a_goals_corner_behind_a_leg_down_to_the_images_bottom_is_a_post(pipelin
     image[5:51, 40:46] = YELLOW  # 46 rows, 6 px wide: 7.7
     image[5:9, 46:120] = YELLOW  # its crossbar, to the right
     image[51:, 28:58] = 0  # a leg in front of it down to the bottom row
+    assert_a_corner_behind(pipeline, image)
+    image[5:9, 46:120] = 0  # no crossbar: a patch of the colour
+    assert_refused_behind(pipeline, image)
+    image[5:9, 0:40] = image[5:9, 46:120] = YELLOW  # its colour on both sides at its top
+    assert not yellow_post_at(pipeline, image, 40)[1].behind
+
+
+def yellow_post_at(pipeline, image, x0):
+    """The frame's detections and its yellow candidate whose columns begin at ``x0``."""
     d, found = candidates(pipeline, image, "yellow")
-    post = next(c for c in found if c.x0 == 40)
+    return d, next(c for c in found if c.x0 == x0)
+
+
+def assert_a_corner_behind(pipeline, image):
+    """The yellow post at column 40 is a goal's corner behind something, its foot below the
+    image, and the goal is seen."""
+    d, post = yellow_post_at(pipeline, image, 40)
     assert post.accepted and post.behind and post.foot == image.shape[0]
     assert [g.colour for g in d.goals] == ["yellow"]
-    image[5:9, 46:120] = 0  # no crossbar: a patch of the colour
-    _, found = candidates(pipeline, image, "yellow")
-    post = next(c for c in found if c.x0 == 40)
+
+
+def assert_refused_behind(pipeline, image):
+    """The yellow post at column 40 fails min_carpet and stands behind nothing."""
+    post = yellow_post_at(pipeline, image, 40)[1]
     assert post.rejected_by == "min_carpet" and not post.behind
-    image[5:9, 0:40] = image[5:9, 46:120] = YELLOW  # its colour on both sides at its top
-    _, found = candidates(pipeline, image, "yellow")
-    post = next(c for c in found if c.x0 == 40)
-    assert not post.behind
 
 
 def test_a_goals_corner_behind_a_robot_near_the_camera_is_a_post_however_far_the_bottom_is(
@@ -834,14 +847,9 @@ def test_a_goals_corner_behind_a_robot_near_the_camera_is_a_post_however_far_the
     image[5:35, 40:44] = YELLOW  # 30 rows, 4 px wide: 7.5, its visible end above that edge
     image[5:8, 44:120] = YELLOW  # its crossbar, to the right
     image[35:, 26:60] = 0  # a robot in front of it down to the bottom row
-    d, found = candidates(pipeline, image, "yellow")
-    post = next(c for c in found if c.x0 == 40)
-    assert post.accepted and post.behind and post.foot == image.shape[0]
-    assert [g.colour for g in d.goals] == ["yellow"]
+    assert_a_corner_behind(pipeline, image)
     image[100:, 26:60] = GREEN  # the carpet below the robot, 65 rows below the post
-    _, found = candidates(pipeline, image, "yellow")
-    post = next(c for c in found if c.x0 == 40)
-    assert post.rejected_by == "min_carpet" and not post.behind
+    assert_refused_behind(pipeline, image)
 
 
 def test_a_post_whose_foot_the_boards_hide_stands_beyond_the_carpet(pipeline):

@@ -870,18 +870,13 @@ def judge_groups(
         )
         carpet = rows[k, _CARPET] >= min_carpet
         sunk = base - edge >= min_sink
-        if (
-            first < 0
-            and carpet
-            and not sunk
-            and top > 0
-            and height >= crossbar_min_elongation * width
-            and base - edge >= min_sink - crossbar_blur
-        ):
+        if first < 0 and carpet and not sunk and base - edge >= min_sink - crossbar_blur:
             # A goal at the carpet's far end stands just before it, its foot blurred into the
             # dark carpet there; its crossbar says it is a goal, not a poster on the wall.
             x0, x1 = int(rows[k, _X0]), int(rows[k, _X1])
-            sunk = _bar_alone(index, colour, x0, x1, int(top), int(width), min_crossbar)
+            sunk = _goal_corner(
+                index, colour, x0, x1, int(top), int(base), crossbar_min_elongation, min_crossbar
+            )
         checks = (
             carpet and sunk,
             rows[k, _FILL] >= min_colour,
@@ -1024,10 +1019,7 @@ def stands_behind(
         # a goal's corner (its crossbar leaving its top to one side only, tall and thin) is a
         # post behind it.
         if not (
-            bare
-            and top > 0
-            and height >= bar_elongation * width
-            and _bar_alone(index, colour, x0, x1, top, width, min_crossbar)
+            bare and _goal_corner(index, colour, x0, x1, top, base, bar_elongation, min_crossbar)
         ):
             return False
         row[_FOOT] = h
@@ -2161,6 +2153,28 @@ def _bar_side(
     if right >= least and right >= left:
         return 1
     return -1 if left >= least else 0
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _goal_corner(
+    index: np.ndarray,
+    mask: int,
+    x0: int,
+    x1: int,
+    top: int,
+    base: int,
+    elongation: float,
+    least: float,
+) -> bool:
+    """Whether a post (columns ``x0..x1``, rows ``top..base``) is a goal's corner: its top in
+    view, ``elongation`` times taller than wide, its crossbar leaving its top toward one side
+    only (``_bar_alone`` with ``least``)."""
+    width = x1 - x0 + 1
+    return (
+        top > 0
+        and base - top + 1 >= elongation * width
+        and _bar_alone(index, mask, x0, x1, top, width, least)
+    )
 
 
 @numba.njit(cache=True, boundscheck=False)

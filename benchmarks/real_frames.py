@@ -127,22 +127,27 @@ def _roles() -> dict[str, str]:
     }
 
 
+def _all_frozen(shots: Sequence[BallFrame], posts: Sequence[PostRegion]) -> list[BallFrame]:
+    """Every frame of a field's calibration: the ball's and the posts' (``frozen_frames``)."""
+    return [*shots, *(BallFrame(p.yuyv, ()) for p in posts)]
+
+
 def calibrate_field(
     shots: Sequence[BallFrame], posts: Sequence[PostRegion]
 ) -> tuple[Config, int, list[str]]:
     """The scripted calibration on one field's frozen frames (``frozen_frames``): the config,
     the frames it used and its steps."""
     # The field on the plainest of the frames the user has frozen anyway: at most five in all
-    frozen = [*shots, *(BallFrame(p.yuyv, ()) for p in posts)]
-    done = calibrate(default_config(), shots, posts, _roles(), field_frames=frozen)
+    done = calibrate(
+        default_config(), shots, posts, _roles(), field_frames=_all_frozen(shots, posts)
+    )
     return done.config, done.frames_used, done.steps
 
 
 def carpet_reread(venue: Config, shots: Sequence[BallFrame], posts: Sequence[PostRegion]) -> Config:
     """The venue's calibration on another field, its carpet and lines read again there
     (*auto: field*, *auto: white*) on the plainest of the frames its own calibration froze."""
-    frozen = [*shots, *(BallFrame(p.yuyv, ()) for p in posts)]
-    return reread_carpet(venue, frozen, _roles()).config
+    return reread_carpet(venue, _all_frozen(shots, posts), _roles()).config
 
 
 def auto_all_frames(frames: Sequence[LabelledFrame]) -> list[LabelledFrame]:

@@ -103,7 +103,11 @@ a place. So here, per goal colour:
    goal's net crosses it (``behind_max_mesh``). With the camera's pose it is placed by its
    top, and that foot must lie below the carpet's far edge and no lower than where the carpet
    begins below the thing in front; one the image's top edge cuts has no top to be placed
-   by, and is then no post.
+   by, and is then no post. One that nothing stands before so has its foot where its faded
+   lower part meets the carpet no more than ``base_blur`` above the carpet's far edge, if
+   its colour shows down to the carpet (``take_faded_foot``: a goal at the carpet's far end
+   with a banner right behind it, on field B of RoboCup 2009; the goal behind the boards shows
+   none of its colour over them).
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -603,36 +607,68 @@ def take_faded_feet(
     limits: np.ndarray,
     buffer: np.ndarray,
 ) -> None:
-    """The posts among ``rows`` (``join_occluded``'s: a post split by something in front is
-    one by now) that the shape rules pass, found no carpet below them and do not reach the
-    image's bottom edge, take the foot of their faded lower part (``faded_foot``) where most
-    of their columns reach the carpet so, the colour shows in ``faded_min_colour`` of its rows
-    and it lies ``behind_min_sink`` below the carpet's far edge (below the boards the carpet
-    begins right at that edge): ``_BASE`` becomes that foot, ``_FADED`` the rows it added,
-    ``_CARPET`` the share of columns that reached it. Their colour measures stay those of
-    their coloured part. ``limits`` in ``_LIMITS``' order; ``buffer`` scratch of ``2 * w``."""
-    h = index.shape[0]
-    if limits[20] <= 0:
-        return
-    speckle = int(limits[27])
+    """``take_faded_foot`` on each of ``rows`` (``join_occluded``'s: a post split by something
+    in front is one by now), its foot ``behind_min_sink`` below the carpet's far edge."""
     for k in range(rows.shape[0]):
-        row = rows[k]
-        top, base, edge = row[_TOP], row[_BASE], row[_EDGE]
-        x0, x1 = int(row[_X0]), int(row[_X1])
-        if not row[_CARPET] < limits[5] or row[_BELOW] > 0 or base + base_rows >= h - 1:
-            continue
-        shape = _shape_rule(
-            top, base, edge, x1 - x0 + 1, limits[0], limits[1], limits[2], limits[3], limits[4]
+        take_faded_foot(
+            index, rows[k], colour, field, base_colours, bottoms, base_rows, limits, buffer, False
         )
-        if shape >= 0:
-            continue
-        reach = limits[20] * (base - top + 1)
-        foot, reached, patches = faded_foot(
-            index, colour, field, base_colours, x0, x1, bottoms, reach, base_rows, speckle, buffer
-        )
+
+
+@numba.njit(cache=True, boundscheck=False)
+def take_faded_foot(
+    index: np.ndarray,
+    row: np.ndarray,
+    colour: int,
+    field: int,
+    base_colours: int,
+    bottoms: np.ndarray,
+    base_rows: int,
+    limits: np.ndarray,
+    buffer: np.ndarray,
+    at_edge: bool,
+) -> bool:
+    """A post that the shape rules pass, found no carpet below it and does not reach the
+    image's bottom edge takes the foot of its faded lower part (``faded_foot``) where most
+    of its columns reach the carpet so and the colour shows in ``faded_min_colour`` of its
+    rows: ``_BASE`` becomes that foot, ``_FADED`` the rows it added, ``_CARPET`` the share of
+    columns that reached it (its colour measures stay those of its coloured part). Whether it
+    took one.
+
+    That foot must lie ``behind_min_sink`` below the carpet's far edge (below the boards the
+    carpet begins right at that edge, where the neighbouring field's goal behind them
+    stands); ``at_edge``: no more than ``base_blur`` above it, where the post's colour shows
+    down to the carpet (a goal at the carpet's far end before a banner, as on field B of
+    RoboCup 2009; the boards hide the lower part of the goal behind them, which shows none of
+    its colour there). ``find_candidates`` asks for that only of a post ``stands_behind``
+    refused: something before a post ends some of its columns on the carpet (a robot's arm
+    crossing it), and where it stands is the post's foot. ``limits`` in ``_LIMITS``' order;
+    ``buffer`` scratch of ``2 * w``."""
+    h = index.shape[0]
+    top, base, edge = row[_TOP], row[_BASE], row[_EDGE]
+    x0, x1 = int(row[_X0]), int(row[_X1])
+    if limits[20] <= 0 or not row[_CARPET] < limits[5] or row[_BELOW] > 0:
+        return False
+    if base + base_rows >= h - 1:
+        return False
+    shape = _shape_rule(
+        top, base, edge, x1 - x0 + 1, limits[0], limits[1], limits[2], limits[3], limits[4]
+    )
+    if shape >= 0:
+        return False
+    reach = limits[20] * (base - top + 1)
+    speckle = int(limits[27])
+    foot, reached, patches, touching = faded_foot(
+        index, colour, field, base_colours, x0, x1, bottoms, reach, base_rows, speckle, buffer
+    )
+    if at_edge:
+        sunk = touching and foot - edge >= limits[6]
+    else:
         sunk = foot - edge >= limits[11]
-        if reached >= limits[5] and patches >= limits[21] and sunk and foot > base:
-            row[_BASE], row[_FADED], row[_CARPET] = foot, foot - base, reached
+    if reached >= limits[5] and patches >= limits[21] and sunk and foot > base:
+        row[_BASE], row[_FADED], row[_CARPET] = foot, foot - base, reached
+        return True
+    return False
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -659,7 +695,7 @@ def faded_foot(
     base_rows: int,
     max_speckle: int,
     buffer: np.ndarray,
-) -> tuple[int, float, float]:
+) -> tuple[int, float, float, bool]:
     """Where a group's faded lower part meets the carpet: a thin post's lower part seen
     before something bright (the white boards behind a goal) shares its chroma with them
     (two pixels share it, the lens blurs it), and through a teal cast the post's own colour,
@@ -683,7 +719,8 @@ def faded_foot(
     column reached the carpet), the share of the columns that reached it, and the share of
     rows of the faded part (below the lowest column's end, to where the carpet begins) in
     which the colour shows in some column: a faded post keeps patches of its colour, the dark
-    back of a person before a post (no class either) has none. ``buffer`` is scratch of at
+    back of a person before a post (no class either) has none; and whether the colour shows
+    in the foot's row or the one above it, down to the carpet. ``buffer`` is scratch of at
     least ``2 * (x1 - x0 + 1)``."""
     h = index.shape[0]
     n, lowest = 0, 0
@@ -711,7 +748,7 @@ def faded_foot(
             else:
                 speck = 0
     if n == 0:
-        return -1, 0.0, 0.0
+        return -1, 0.0, 0.0, False
     foot = _median_floor(buffer, 0, n, buffer[n:])
     held, last = 0, lowest  # rows with the colour, and the last of them
     for y in range(lowest + 1, foot + 1):
@@ -720,7 +757,9 @@ def faded_foot(
                 held += 1
                 last = y
                 break
-    return min(foot, last + base_rows), n / (x1 - x0 + 1), held / max(foot - lowest, 1)
+    patches = held / max(foot - lowest, 1)
+    foot = min(foot, last + base_rows)
+    return foot, n / (x1 - x0 + 1), patches, last >= foot - 1
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -1283,7 +1322,8 @@ def find_candidates(
     ``longest_runs``, ``measure_groups``, ``join_occluded``, ``take_faded_feet``,
     ``judge_groups``, then
     ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
-    ``behind[c]`` says which were), ``surround`` on the others accepted, and with the camera's
+    ``behind[c]`` says which were; ``take_faded_foot`` at the carpet's far edge on those it
+    refuses), ``surround`` on the others accepted, and with the camera's
     pose ``_place_posts`` (the width rule, and where each post stands) on those that may be
     posts: ``rotation`` is the pose's, ``camera`` holds its position (3), the focal length and
     principal point (full-resolution px), full-resolution px per index px, and the profile's
@@ -1397,7 +1437,20 @@ def find_candidates(
                 )
                 if behind[c, k]:
                     failed[c, k] = -1
-            elif failed[c, k] < 0:  # (for a post alone: GoalDetector._goal)
+                elif take_faded_foot(
+                    index,
+                    rows[c, k],
+                    colours[c],
+                    field,
+                    base_colours,
+                    bottoms,
+                    base_rows,
+                    limits,
+                    feet,
+                    True,
+                ):
+                    failed[c, k] = -1
+            if not behind[c, k] and failed[c, k] < 0:  # (for a post alone: GoalDetector._goal)
                 x0, x1 = int(rows[c, k, _X0]), int(rows[c, k, _X1])
                 top, base = int(rows[c, k, _TOP]), int(rows[c, k, _BASE])
                 rows[c, k, _SURROUND] = surround(words, w, x0, x1, top, base, colours[c])

@@ -989,8 +989,11 @@ def test_a_faded_part_is_no_foot_at_the_carpets_far_edge_crossed_or_without_its_
     pipeline,
 ):
     # Its foot at the carpet's far edge (the carpet begins right below the boards: the
-    # neighbouring field's goal behind them), no more than behind something.
-    _, (post,) = candidates(pipeline, before_the_boards(carpet_from=42), "yellow")
+    # neighbouring field's goal behind them, none of its colour over their lower rows), no
+    # more than behind something.
+    image = before_the_boards(carpet_from=42)
+    image[40:42, 40:46] = 0
+    _, (post,) = candidates(pipeline, image, "yellow")
     assert post.rejected_by == "min_carpet" and post.faded == 0 and post.base == 30
     # Crossed by something of another class (the boards' white), or without patches of its
     # colour (what a person's dark back before a post is: behind_a_person), its foot is not
@@ -1004,6 +1007,37 @@ def test_a_faded_part_is_no_foot_at_the_carpets_far_edge_crossed_or_without_its_
             image[48:50, 40:46] = WHITE if change == "crossed by white" else SKY
         _, (post,) = candidates(pipeline, image, "yellow")
         assert post.behind and post.faded == 0 and post.base == 30, change
+
+
+def test_a_goal_at_the_carpets_end_stands_on_its_faded_foot_where_its_colour_meets_the_carpet(
+    pipeline,
+):
+    """Field B of RoboCup 2009: a far goal with a banner right behind it, the carpet's far edge
+    at its posts' feet; a post's lower part fades before the banner in patches of its colour
+    down to the carpet. Its foot is no more than ``base_blur`` above that edge (where the
+    neighbouring field's goal behind the boards shows none of its colour), and where nothing
+    before it (``stands_behind``) is found first."""
+    for carpet_from in (40, 41, 42):  # the foot 1 px above, at and 1 px below the edge
+        image = before_the_boards(carpet_from=carpet_from)
+        image[carpet_from - 2 : carpet_from, 40:46] = YELLOW  # its colour down to the carpet
+        d, (post,) = candidates(pipeline, image, "yellow")
+        assert post.accepted and not post.behind, carpet_from
+        assert (post.base, post.faded) == (carpet_from - 1, carpet_from - 31), carpet_from
+        assert [g.colour for g in d.goals] == ["yellow"], carpet_from
+    # 2 px above it (more than base_blur): a poster on the wall, no foot
+    image = before_the_boards(carpet_from=39)
+    image[37:39, 40:46] = YELLOW
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.rejected_by == "min_carpet" and post.faded == 0
+    # A robot's arm before half its columns, the carpet at the edge below the other half:
+    # what stands before it is found first, and the post's foot is where that stands
+    # (the simulator's crowd=1 walk-to-ball: a red NAO's arm before a post)
+    image = before_the_boards(carpet_from=60)
+    image[36:40, 40:43] = MASK["red"]
+    image[38:40, 43:46] = YELLOW
+    image[40:, 43:46] = GREEN
+    _, (post,) = candidates(pipeline, image, "yellow")
+    assert post.accepted and post.behind and (post.base, post.foot, post.faded) == (30, 50, 0)
 
 
 def test_a_faded_part_goes_on_through_the_boards_white_and_specks_of_noise(pipeline):

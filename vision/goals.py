@@ -62,7 +62,7 @@ a place. So here, per goal colour:
      no more than ``faded_max_speckle`` rows long, the sensor's chroma noise), and that
      foot lies ``behind_min_sink`` below the carpet's far edge, its base is that foot
      (``faded``: how many rows of it faded; its colour measures are its coloured part's).
-     This is read after ``join_occluded`` (``take_faded_feet``): the pieces of a post split by
+     This is read after ``join_occluded`` (``take_faded_foot``): the pieces of a post split by
      something in front are one post by then, and a piece's faded edge is not its foot;
    * ``min_colour``: its colour fills each quarter of its height (a yellow poster's corner
      above a line below is not one post); a row's run of the colour through its columns counts
@@ -593,26 +593,6 @@ def measure_groups(
         out[g, _CARPET], out[g, _FILL] = carpet, fill
         out[g, _SIDE] = side_colour(words, w, colour, x0, x1, top, base)
     return n
-
-
-@numba.njit(cache=True, boundscheck=False)
-def take_faded_feet(
-    index: np.ndarray,
-    rows: np.ndarray,
-    colour: int,
-    field: int,
-    base_colours: int,
-    bottoms: np.ndarray,
-    base_rows: int,
-    limits: np.ndarray,
-    buffer: np.ndarray,
-) -> None:
-    """``take_faded_foot`` on each of ``rows`` (``join_occluded``'s: a post split by something
-    in front is one by now), its foot ``behind_min_sink`` below the carpet's far edge."""
-    for k in range(rows.shape[0]):
-        take_faded_foot(
-            index, rows[k], colour, field, base_colours, bottoms, base_rows, limits, buffer, False
-        )
 
 
 @numba.njit(cache=True, boundscheck=False)
@@ -1319,7 +1299,7 @@ def find_candidates(
     """Steps 1-4 of the module's text for each goal colour in one call (called once a frame;
     each call from Python costs as much as the work on a colour with few pixels, and each
     argument and array made there more):
-    ``longest_runs``, ``measure_groups``, ``join_occluded``, ``take_faded_feet``,
+    ``longest_runs``, ``measure_groups``, ``join_occluded``, ``take_faded_foot``,
     ``judge_groups``, then
     ``stands_behind`` on the candidates it leaves for that (accepted when it passes:
     ``behind[c]`` says which were; ``take_faded_foot`` at the carpet's far edge on those it
@@ -1355,7 +1335,7 @@ def find_candidates(
     summary = np.empty((k_colours, 4), dtype=np.int64)
     longest_runs(pixels, words, w, colours, max_gap, runs)
     need = np.empty(MAX_GROUPS, dtype=np.bool_)  # (for _place_posts)
-    feet = np.empty(2 * w, dtype=np.int64)  # (for take_faded_feet)
+    feet = np.empty(2 * w, dtype=np.int64)  # (for take_faded_foot)
     from_top = np.empty(MAX_GROUPS, dtype=np.bool_)
     for c in range(colours.size):
         tops, bottoms, scratch = runs[c, 0], runs[c, 1], runs[c, 2:5]
@@ -1387,9 +1367,19 @@ def find_candidates(
                     int(row[_TOP]),
                     int(row[_BASE]),
                 )
-        take_faded_feet(
-            index, rows[c, :m], colours[c], field, base_colours, bottoms, base_rows, limits, feet
-        )
+        for k in range(m):  # (a post split by something in front is one by now)
+            take_faded_foot(
+                index,
+                rows[c, k],
+                colours[c],
+                field,
+                base_colours,
+                bottoms,
+                base_rows,
+                limits,
+                feet,
+                False,
+            )
         judge_groups(
             index,
             colours[c],

@@ -202,7 +202,7 @@ def test_the_crowd_makes_no_false_ball_or_goal_and_hides_few_goals(
     """A robot before a post hid its foot and split it (goals seen 33 % plain, 13 % tinted,
     before ``vision.goals.join_occluded``; 93 % and 80 % with it, 87 % tinted once a post
     behind something could show 3.5 times its width); a faded foot read on one piece before
-    the pieces were joined kept it apart from them (80 % again: ``take_faded_feet`` comes
+    the pieces were joined kept it apart from them (80 % again: ``take_faded_foot`` comes
     after the join). The neighbour's goal behind, placed by its top, must not pass for this
     field's; red pads, cables and skin are no ball."""
     packaged, calibrated = tinted_calibration

@@ -991,22 +991,23 @@ def stands_behind(
     and the line it runs on behind the thing in front (``edge_behind``, from ``edge_reach``
     times the post's visible height to either side): a robot or a person wider than the boundary
     bridges brings it down to their feet. Where no carpet shows below most of its columns down
-    to the image's bottom edge, what hides its foot stands nearer than the image shows: a post
-    then only at a goal's corner, ``bar_elongation`` times taller than wide with its crossbar
-    leaving its top to one side (``_bar_alone``), its foot below the image. Where the carpet
-    begins right at its far edge, what hides the foot is the field's end (the boards, a wall)
-    and the post stands beyond it: the neighbouring field's goal, or a poster on the wall. And
-    a post stands apart: its colour makes at most ``max_surround`` of the pixels around it (three
-    widths to either side, half its height above and below, the post itself and its own
-    columns beside it (``own_columns``) left out, and its crossbar where one leaves its top:
-    ``_bar_side`` with ``min_crossbar``), where a stand, a leg in jeans or a
-    robot's blue parts seen through a teal cast scatter it about (on those frames 0.01-0.06
-    around most posts, 0.09-0.55 around every such patch that passed the rest; the crossbar
-    made 0.08-0.12 around the post a robot stood before in the simulator's QVGA frames). And
-    no goal's net is in front of it: at most ``max_mesh`` of its own box is the line's white
-    (``base_colours`` but not ``field``), where the neighbouring field's goal seen through this
-    goal's net, over its back, is crossed by the mesh (0.11-0.14 in the simulator's ``crowd=2``;
-    posts behind people on those frames 0.05 at most).
+    to the image's bottom edge, or only in its last ``3 * least_hidden`` rows (on field C of
+    RoboCup 2009 a robot's feet close to the camera), what hides its foot stands nearer than
+    the image shows: a post then only at a goal's corner, ``bar_elongation`` times taller than
+    wide with its crossbar leaving its top to one side (``_bar_alone``), its foot below the
+    image. Where the carpet begins right at its far edge, what hides the foot is the field's
+    end (the boards, a wall) and the post stands beyond it: the neighbouring field's goal, or
+    a poster on the wall. And a post stands apart: its colour makes at most ``max_surround``
+    of the pixels around it (three widths to either side, half its height above and below,
+    the post itself and its own columns beside it (``own_columns``) left out, and its crossbar
+    where one leaves its top: ``_bar_side`` with ``min_crossbar``), where a stand, a leg in
+    jeans or a robot's blue parts seen through a teal cast scatter it about (on those frames
+    0.01-0.06 around most posts, 0.09-0.55 around every such patch that passed the rest; the
+    crossbar made 0.08-0.12 around the post a robot stood before in the simulator's QVGA
+    frames). And no goal's net is in front of it: at most ``max_mesh`` of its own box is the
+    line's white (``base_colours`` but not ``field``), where the neighbouring field's goal
+    seen through this goal's net, over its back, is crossed by the mesh (0.11-0.14 in the
+    simulator's ``crowd=2``; posts behind people on those frames 0.05 at most).
 
     The carpet's row and the share go into ``row[_FOOT]`` and ``row[_SURROUND]`` (-1: not
     measured, or no carpet found; the image's height for a foot below it). ``words`` are
@@ -1027,7 +1028,9 @@ def stands_behind(
             if run == _CARPET_RUN:
                 feet[c - x0] = y - _CARPET_RUN + 1
                 break
-    bare = _median_floor(feet, 0, width, buffer) >= h  # no carpet below most, to the bottom
+    # no carpet below most, to the image's bottom edge or within its last rows (the feet of a
+    # robot close to the camera, before the post)
+    bare = _median_floor(feet, 0, width, buffer) >= h - 3 * least_hidden
     for c in range(width):
         if feet[c] > deepest:
             feet[c] = h  # (not within reach)

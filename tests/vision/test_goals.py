@@ -840,13 +840,19 @@ def test_a_goals_corner_behind_a_robot_near_the_camera_is_a_post_however_far_the
     body hid the post from a third of the way down to the image's bottom edge, more than
     ``behind_reach`` of the post's height in view below it. With no carpet below the post
     down to the bottom, what hides its foot stands nearer than the image shows, however far
-    that bottom is; where the carpet shows below it further than ``behind_reach``, the post
-    stands too far behind it to be placed (goals seen on C with A's classes 95.9 -> 98.0 %)."""
+    that bottom is (or where the carpet shows only in the image's last ``3 * base_rows``
+    rows, below the robot's feet: goals seen on C 93.9 -> 95.9 %); where the carpet shows
+    below it further up than that and than ``behind_reach``, the post stands too far behind
+    it to be placed (goals seen on C with A's classes 95.9 -> 98.0 %)."""
     image = np.full((120, 160), GREEN, dtype=np.uint8)
     image[:40] = 0  # the hall, to the carpet's far edge at row 40
     image[5:35, 40:44] = YELLOW  # 30 rows, 4 px wide: 7.5, its visible end above that edge
     image[5:8, 44:120] = YELLOW  # its crossbar, to the right
     image[35:, 26:60] = 0  # a robot in front of it down to the bottom row
+    assert_a_corner_behind(pipeline, image)
+    # Its feet in the image's last rows, the carpet showing below them (field C: a robot
+    # close to the camera), within 3 * base_rows of the bottom edge: the same
+    image[109:, 26:60] = GREEN
     assert_a_corner_behind(pipeline, image)
     image[100:, 26:60] = GREEN  # the carpet below the robot, 65 rows below the post
     assert_refused_behind(pipeline, image)

@@ -104,10 +104,10 @@ a place. So here, per goal colour:
    top, and that foot must lie below the carpet's far edge and no lower than where the carpet
    begins below the thing in front; one the image's top edge cuts has no top to be placed
    by, and is then no post. One that nothing stands before so has its foot where its faded
-   lower part meets the carpet no more than ``base_blur`` above the carpet's far edge, if
-   its colour shows down to the carpet (``take_faded_foot``: a goal at the carpet's far end
-   with a banner right behind it, on field B of RoboCup 2009; the goal behind the boards shows
-   none of its colour over them).
+   lower part meets the carpet, that foot sunk below the carpet's far edge only as far as an
+   ordinary post's base (``min_sink`` less ``base_blur``), if its colour shows down to the
+   carpet (``take_faded_foot``: a goal at the carpet's far end with a banner right behind it,
+   on field B of RoboCup 2009; the goal behind the boards shows none of its colour over them).
 
 4. **Goal**: among the posts, the pair that best fits one goal: bases far enough apart for the
    distance they imply (with the camera's pose, the bases' ground positions ``GOAL_POST_SPACING_M``
@@ -617,13 +617,13 @@ def take_faded_foot(
 
     That foot must lie ``behind_min_sink`` below the carpet's far edge (below the boards the
     carpet begins right at that edge, where the neighbouring field's goal behind them
-    stands); ``at_edge``: no more than ``base_blur`` above it, where the post's colour shows
-    down to the carpet (a goal at the carpet's far end before a banner, as on field B of
-    RoboCup 2009; the boards hide the lower part of the goal behind them, which shows none of
-    its colour there). ``find_candidates`` asks for that only of a post ``stands_behind``
-    refused: something before a post ends some of its columns on the carpet (a robot's arm
-    crossing it), and where it stands is the post's foot. ``limits`` in ``_LIMITS``' order;
-    ``buffer`` scratch of ``2 * w``."""
+    stands); ``at_edge``: only as far as an ordinary post's base (``min_sink`` less
+    ``base_blur``), where the post's colour shows down to the carpet (a goal at the carpet's
+    far end before a banner, as on field B of RoboCup 2009; the boards hide the lower part of
+    the goal behind them, which shows none of its colour there). ``find_candidates`` asks for
+    that only of a post ``stands_behind`` refused: something before a post ends some of its
+    columns on the carpet (a robot's arm crossing it), and where it stands is the post's foot.
+    ``limits`` in ``_LIMITS``' order; ``buffer`` scratch of ``2 * w``."""
     h = index.shape[0]
     top, base, edge = row[_TOP], row[_BASE], row[_EDGE]
     x0, x1 = int(row[_X0]), int(row[_X1])

@@ -1020,9 +1020,10 @@ def test_a_goal_at_the_carpets_end_stands_on_its_faded_foot_where_its_colour_mee
 ):
     """Field B of RoboCup 2009: a far goal with a banner right behind it, the carpet's far edge
     at its posts' feet; a post's lower part fades before the banner in patches of its colour
-    down to the carpet. Its foot is no more than ``base_blur`` above that edge (where the
-    neighbouring field's goal behind the boards shows none of its colour), and where nothing
-    before it (``stands_behind``) is found first."""
+    down to the carpet. Its foot need lie only as far below that edge as an ordinary post's
+    base (``min_sink`` less ``base_blur``: 1 px above it; the neighbouring field's goal behind
+    the boards shows none of its colour there), where nothing is found before it first
+    (``stands_behind``)."""
     for carpet_from in (40, 41, 42):  # the foot 1 px above, at and 1 px below the edge
         image = before_the_boards(carpet_from=carpet_from)
         image[carpet_from - 2 : carpet_from, 40:46] = YELLOW  # its colour down to the carpet
@@ -1030,7 +1031,7 @@ def test_a_goal_at_the_carpets_end_stands_on_its_faded_foot_where_its_colour_mee
         assert post.accepted and not post.behind, carpet_from
         assert (post.base, post.faded) == (carpet_from - 1, carpet_from - 31), carpet_from
         assert [g.colour for g in d.goals] == ["yellow"], carpet_from
-    # 2 px above it (more than base_blur): a poster on the wall, no foot
+    # 2 px above it (higher than min_sink less base_blur): a poster on the wall, no foot
     image = before_the_boards(carpet_from=39)
     image[37:39, 40:46] = YELLOW
     _, (post,) = candidates(pipeline, image, "yellow")

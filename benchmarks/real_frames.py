@@ -156,23 +156,24 @@ def auto_all_frames(frames: Sequence[LabelledFrame]) -> list[LabelledFrame]:
     return [f for f in frames if f.goals and any(b.full for b in f.balls)]
 
 
-def auto_all_field(
-    directory: Path, frames: Sequence[LabelledFrame], which: int = 0
-) -> tuple[Config, str, dict[str, str]] | None:
-    """*auto: all* (no click, no rectangle) on the field's first frame that shows a fully
-    visible ball and a goal (``which``: the one after so many such frames), as a user freezes
-    one such frame: the config, the frame and what was found for each class; None when the
-    field has no such frame."""
-    profile = load_profile("nao-soccer")
-    shown = auto_all_frames(frames)
-    if len(shown) <= which:
-        return None
-    ((frame, yuyv),) = iter_frames(directory, shown[which : which + 1])
-    proposal = propose_all(default_config(), profile, yuyv)
+def auto_all_on(directory: Path, frame: LabelledFrame) -> tuple[Config, str, dict[str, str]]:
+    """*auto: all* (no click, no rectangle) pressed on one frozen ``frame``: the config, the
+    frame's file and what was found for each class."""
+    ((frame, yuyv),) = iter_frames(directory, [frame])
+    proposal = propose_all(default_config(), load_profile("nao-soccer"), yuyv)
     cal = LiveCalibration(default_config(), None)
     for colour in proposal.classes:
         cal.change(colour)
     return cal.config, frame.file, proposal.found
+
+
+def auto_all_field(
+    directory: Path, frames: Sequence[LabelledFrame]
+) -> tuple[Config, str, dict[str, str]] | None:
+    """``auto_all_on`` the field's first frame that shows a fully visible ball and a goal, as
+    a user freezes one such frame; None when the field has no such frame."""
+    shown = auto_all_frames(frames)
+    return auto_all_on(directory, shown[0]) if shown else None
 
 
 def auto_all_spread(
@@ -183,10 +184,8 @@ def auto_all_spread(
     on (how far one press gets depends on the frame the user froze)."""
     shown = auto_all_frames(frames)
     rows = []
-    for k in range(len(shown) if most == 0 else min(most, len(shown))):
-        auto = auto_all_field(directory, frames, k)
-        assert auto is not None
-        config, file, _ = auto
+    for frame in shown if most == 0 else shown[:most]:
+        config, file, _ = auto_all_on(directory, frame)
         rows.append(row(file, score(directory, config, frames)))
     return rows
 

@@ -77,6 +77,13 @@ def _ground_footprint(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndar
     return 1.0 / np.clip(fx, 1e-4, 0.5), 1.0 / np.clip(fy, 1e-4, 0.5)
 
 
+def _box_corners(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The eight corners ``(8, 3)`` of the axis-aligned box from ``lo`` to ``hi``."""
+    return np.array(
+        [[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
+    )
+
+
 def _shade(normal: np.ndarray) -> np.ndarray:
     lambert = normal @ LIGHT_DIRECTION.astype(np.float32)
     return AMBIENT + DIFFUSE * np.maximum(lambert, 0.0)
@@ -140,6 +147,9 @@ class Renderer:
         self.albedo = ALBEDO if albedo is None else albedo
         self._directions = intrinsics.pixel_directions()
         self._objects: list[SceneObject] = scene.objects()
+        # Their boxes' corners, projected together each frame: a frame sees a few of the
+        # hundred-odd (one at a time, culling them took a tenth of a frame's render).
+        self._object_corners = np.array([_box_corners(*obj.bounds()) for obj in self._objects])
         self._nets = scene.nets()
         self._segments = scene.spl.line_segments() if scene.spl_markings else np.empty((0, 4))
         lighting = scene.lighting
@@ -214,8 +224,10 @@ class Renderer:
         radiance[lamp] = self.albedo[Material.LAMP]
         self._shade_floor(pose, p, d, floor, material, radiance)
 
-        for obj in self._objects:
-            self._draw_object(obj, pose, o, d, depth, material, radiance)
+        windows = self._windows(pose, self._object_corners)
+        for obj, window in zip(self._objects, windows, strict=True):
+            if window is not None:
+                self._draw_object(obj, window, o, d, depth, material, radiance)
         planar = np.ascontiguousarray(radiance.transpose(2, 0, 1))
         for net in self._nets:
             window = self._window(pose, *net.bounds())
@@ -383,27 +395,35 @@ class Renderer:
 
     def _window(self, pose: CameraPose, lo: np.ndarray, hi: np.ndarray):
         """Pixel rectangle ``(slice_v, slice_u)`` covering a world box, or None if unseen."""
-        corners = np.array(
-            [[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
-        )
+        return self._windows(pose, _box_corners(lo, hi)[None])[0]
+
+    def _windows(self, pose: CameraPose, corners: np.ndarray) -> list:
+        """``_window`` of each box of ``corners`` ``(n, 8, 3)``, projected in one go."""
+        if len(corners) == 0:
+            return []
         pixels, depth = pose.project(corners, self.intrinsics)
         h, w = self.intrinsics.height, self.intrinsics.width
-        if (depth <= 0.0).all():
-            return None
-        if (depth <= 0.01).any():  # straddles the camera plane: no tight bound
-            return slice(0, h), slice(0, w)
-        u0, v0 = np.floor(pixels.min(axis=0)).astype(int) - 1
-        u1, v1 = np.ceil(pixels.max(axis=0)).astype(int) + 2
-        u0, v0 = max(u0, 0), max(v0, 0)
-        u1, v1 = min(u1, w), min(v1, h)
-        if u0 >= u1 or v0 >= v1:
-            return None
-        return slice(v0, v1), slice(u0, u1)
+        unseen = (depth <= 0.0).all(axis=1)
+        straddles = (depth <= 0.01).any(axis=1)  # the camera plane: no tight bound
+        # (a box behind the camera or straddling its plane projects anywhere: not bounded)
+        pixels = np.where(straddles[:, None, None], 0.0, pixels)
+        u0, v0 = (np.floor(pixels.min(axis=1)).astype(int) - 1).T
+        u1, v1 = (np.ceil(pixels.max(axis=1)).astype(int) + 2).T
+        u0, v0 = np.maximum(u0, 0).tolist(), np.maximum(v0, 0).tolist()
+        u1, v1 = np.minimum(u1, w).tolist(), np.minimum(v1, h).tolist()
+        windows: list = []
+        for i in range(len(corners)):
+            if unseen[i]:
+                windows.append(None)
+            elif straddles[i]:
+                windows.append((slice(0, h), slice(0, w)))
+            elif u0[i] >= u1[i] or v0[i] >= v1[i]:
+                windows.append(None)
+            else:
+                windows.append((slice(v0[i], v1[i]), slice(u0[i], u1[i])))
+        return windows
 
-    def _draw_object(self, obj, pose, o, d, depth, material, radiance) -> None:
-        window = self._window(pose, *obj.bounds())
-        if window is None:
-            return
+    def _draw_object(self, obj, window, o, d, depth, material, radiance) -> None:
         dw = d[window]
         t, normal = obj.intersect(o, dw)
         closer = t < depth[window]

@@ -159,6 +159,13 @@ class Renderer:
         level = AMBIENT + DIFFUSE * LIGHT_DIRECTION[2]
         self._floor_ambient = (AMBIENT * tint).astype(np.float32)
         self._floor_direct = (level - AMBIENT * tint).astype(np.float32)
+        # Looked up per pixel (np.take: a tenth of np.where's or arithmetic's time on a band of
+        # the frame): the floor's albedo off and on the carpet, its shading in and out of a
+        # shadow.
+        self._ground_albedo = np.ascontiguousarray(self.albedo[[Material.FLOOR, Material.CARPET]])
+        self._floor_shading = np.array(
+            [self._floor_ambient, self._floor_ambient + self._floor_direct], dtype=np.float32
+        )
         self._casters = _casters(self._objects) if lighting.shadows else np.empty((0, 6))
         # The ball's contact shadow darkens each channel by its share of the lamps' light.
         weight = self._floor_direct / (self._floor_direct + self._floor_ambient)
@@ -219,7 +226,7 @@ class Renderer:
 
         self._shade_walls(p, face, walls, material, shading)
         self._shade_ceiling(p, ceiling, material, shading)
-        radiance[:] = self.albedo[material] * shading[..., None]
+        np.multiply(np.take(self.albedo, material, axis=0), shading[..., None], out=radiance)
         lamp = material == Material.LAMP
         radiance[lamp] = self.albedo[Material.LAMP]
         self._shade_floor(pose, p, d, floor, material, radiance)
@@ -274,10 +281,10 @@ class Renderer:
             coverage = np.zeros(x.shape, np.float32)
         coverage[~on_carpet] = 0.0
         carpet = self.albedo[Material.CARPET]
-        albedo = np.where(on_carpet[..., None], carpet, self.albedo[Material.FLOOR])
+        albedo = np.take(self._ground_albedo, on_carpet.view(np.uint8), axis=0)
         albedo += coverage[..., None] * (self.albedo[Material.LINE] - carpet)
         lit = self._floor_light(pose, band, x, y)
-        shading = self._floor_ambient + lit[..., None] * self._floor_direct
+        shading = np.take(self._floor_shading, lit.view(np.uint8), axis=0)
         ground = albedo * shading
         lighting = self.scene.lighting
         if lighting.line_gloss > 0.0:
@@ -298,15 +305,15 @@ class Renderer:
     def _floor_light(
         self, pose: CameraPose, band: slice, x: np.ndarray, y: np.ndarray
     ) -> np.ndarray:
-        """Share of the lamps' light reaching each floor point ``(x, y)`` of the image rows
-        ``band``: 0 in a shadow.
+        """Whether the lamps' light reaches each floor point ``(x, y)`` of the image rows
+        ``band`` (False in a shadow).
 
         Each body is shadowed from the ceiling lamp nearest above it: a hall has lamps on
         every side, so whichever way the robot faces, one may lie behind it and throw its
         shadow ahead, where its camera looks. Each shadow is worked out only over the pixels
         its ground rectangle covers.
         """
-        lit = np.ones(x.shape, np.float32)
+        lit = np.ones(x.shape, bool)
         if not self.scene.lighting.shadows:
             return lit
         cx, cy, cz = pose.position
@@ -337,7 +344,7 @@ class Renderer:
             if not near.any():
                 continue
             patch = lit[rows, window[1]]
-            patch[near] *= ~shadowed(wx[near], wy[near], box, drift)
+            patch[near] &= ~shadowed(wx[near], wy[near], box, drift)
         return lit
 
     def _line_coverage(

@@ -116,11 +116,13 @@ a place. So here, per goal colour:
    a crossbar of the colour joining them (``min_crossbar``). Without such a pair, the tallest
    post alone, with the side its crossbar leaves toward when it is seen, among those that
    stand apart from their colour: at most ``max_lone_surround`` of the pixels around it
-   (``surround``) hold it. On real frames of RoboCup 2009, the robots' blue parts and legs in
-   jeans that passed every rule as a lone sky-blue post had 0.09-0.35 of it around them
-   (median 0.18), most posts 0.01-0.07. One whose top and foot are both in view must also be
-   ``lone_min_elongation`` times taller than wide: a person's trousers on the carpet, seen
-   sky-blue, were 2.3-3.1, whole posts alone 3.9 and more.
+   (``surround``) hold it; where its own columns (``own_columns``) go on to the image's side
+   edge, a post the edge cuts, they are left out of that too. On real frames of RoboCup
+   2009, the robots' blue parts and legs in jeans that passed every rule as a lone sky-blue
+   post had 0.09-0.35 of it around them (median 0.18), most posts 0.01-0.07. One whose top
+   and foot are both in view must also be ``lone_min_elongation`` times taller than wide: a
+   person's trousers on the carpet, seen sky-blue, were 2.3-3.1, whole posts alone 3.9 and
+   more.
 
 With the pose, the goal's centre on the ground and its distance and bearing from the camera
 come from both posts' bases, or from one post and the direction its crossbar takes.
@@ -1446,6 +1448,11 @@ def find_candidates(
             if not behind[c, k] and failed[c, k] < 0:  # (for a post alone: GoalDetector._goal)
                 x0, x1 = int(rows[c, k, _X0]), int(rows[c, k, _X1])
                 top, base = int(rows[c, k, _TOP]), int(rows[c, k, _BASE])
+                own0, own1 = own_columns(index, colours[c], x0, x1, top, base)
+                if own0 == 0 or own1 == w - 1:
+                    # its colour goes on to the image's side edge: a post the edge cuts, whose
+                    # columns beyond its longest runs are its own, not a patch beside it
+                    x0, x1 = own0, own1
                 rows[c, k, _SURROUND] = surround(words, w, x0, x1, top, base, colours[c])
         for k in range(m):
             paired[c, k] = paired[c, k] and with_pose

@@ -1102,6 +1102,35 @@ def test_a_post_alone_in_its_colour_scattered_about_makes_no_goal(pipeline):
     assert post.surround < 0.15 and [g.colour for g in d.goals] == ["sky_blue"]
 
 
+def test_a_post_cut_by_the_side_edge_counts_its_patchy_edge_columns_as_its_own(pipeline):
+    """Real frames of RoboCup 2009 (field B with field A's classes): a near sky-blue post at
+    the image's left edge, its columns toward the edge holding its colour only in patches (a
+    teal cast), was kept as its inner columns; around those, the patchy ones and the stands'
+    specks made 0.19 of the pixels, over ``max_lone_surround``, and the goal alone was lost
+    (0.10 without the patchy columns). Where a post's own columns (``own_columns``) go on to
+    the side edge they are the post's, not a patch beside it; away from the edge the same
+    columns still count against a post alone."""
+    patchy = np.arange(5, 60) % 7 < 4  # four rows of the colour in seven: no run long enough
+
+    def post_beside_patch(x0, patch0):
+        image = field()
+        image[0:20][np.random.default_rng(3).random((20, 160)) < 0.3] = SKY  # the stands
+        image[0:5, x0 : x0 + 8] = 0  # (its top in view)
+        image[5:60, x0 : x0 + 8] = SKY
+        image[5:60][patchy, patch0:x0] = SKY
+        d, found = candidates(pipeline, image, "sky_blue")
+        (post,) = [c for c in found if c.accepted]
+        assert (post.x0, post.x1, post.top, post.base) == (x0, x0 + 7, 5, 59)
+        return d.goals, post, surround(as_words(image)[1], 160, x0, x0 + 7, 5, 59, SKY)
+
+    goals, post, around_its_runs = post_beside_patch(14, 0)  # the patch runs to the edge
+    assert around_its_runs > 0.15 and post.surround < 0.1
+    assert [g.colour for g in goals] == ["sky_blue"]
+    goals, post, around_its_runs = post_beside_patch(60, 46)  # the same in the middle
+    assert post.surround == pytest.approx(around_its_runs, abs=5e-4) and post.surround > 0.15
+    assert goals == ()
+
+
 def test_a_patch_of_a_goal_colour_on_the_carpet_not_shaped_like_a_post_is_no_goal_alone(
     pipeline,
 ):

@@ -23,12 +23,15 @@ line with the robot's own white toes and red shell below it. So here:
    colour: a near ball's lit top, brighter than its class, falls in the robots' red, and that
    border lies inside the ball.
 3. **Shape**: the component's box is not too elongated and lies within its circle (an orange
-   strip is wider than the circle fitted to its round end); it covers enough of its circle (a
-   ball mostly hidden is not looked for, an arc fitted by a circle far larger than it is not a
-   ball); the ball's colour fills the circle where it is not hidden (orange against carpet
-   showing through it: a hoop's thin arc does not fill its circle); and where its edge meets
-   the carpet, the edge is round (a box or a mat seen between a robot and a post is straight
-   there; where a blurred edge touches the carpet at a pixel or two only, nothing is asked).
+   strip is wider than the circle fitted to its round end), unless the component holds its
+   whole circle and at most ``touched_max_visible`` times its area: the ball and something
+   of its colour touching it (a hand on it, on real frames of RoboCup 2009); it covers enough
+   of its circle (a ball mostly hidden is not looked for, an arc fitted by a circle far larger
+   than it is not a ball); the ball's colour fills the circle where it is not hidden (orange
+   against carpet showing through it: a hoop's thin arc does not fill its circle); and where
+   its edge meets the carpet, the edge is round (a box or a mat seen between a robot and a
+   post is straight there; where a blurred edge touches the carpet at a pixel or two only,
+   nothing is asked).
 4. **Colour check around**: on a ring just outside the circle, enough of what a ball lies on or
    in front of (carpet, line: the ``background`` colours), little of what no ball touches (the
    ``reject`` colours: a red robot's shell, a red hoop), and little of its own colour (the
@@ -222,6 +225,7 @@ class BallDetector:
                 rules.bare_min_radius,
                 rules.bare_min_shape,
                 rules.bare_min_radii_below_edge,
+                rules.touched_max_visible,
             ],
             dtype=np.float64,
         )

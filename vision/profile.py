@@ -31,6 +31,7 @@ class BallRules:
     min_area: int = 5
     max_aspect: float = 3.0
     max_overhang: float = 0.2
+    touched_max_visible: float = 1.25
     min_visible: float = 0.45
     min_fill: float = 0.8
     min_roundness: float = 0.7

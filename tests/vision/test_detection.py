@@ -495,6 +495,29 @@ def test_a_whole_ball_against_a_robots_feet_needs_no_carpet_around_it(pipeline):
     assert at_edge.rejected_by == "min_background"
 
 
+def test_a_ball_with_a_hand_of_its_colour_on_it_is_found_a_strip_with_a_round_end_is_not(
+    pipeline,
+):
+    # Real frames of RoboCup 2009 (field C with field A's classes): a sitting person's hand on
+    # the ball, classed orange with it, reached 0.3-1.1 radii beyond the ball's circle, over
+    # max_overhang. Such a component holds the whole disc and a little more (1.09-1.13 of it:
+    # touched_max_visible, 1.25); an orange strip with a round end holds more (balls found on
+    # C with A's classes 70.8 -> 79.2 %, with C's carpet read again 83.3 -> 91.7 %).
+    image = field()
+    disc(image, 80, 70, 6, MASK["orange"])
+    disc(image, 88, 66, 2.5, MASK["orange"])  # the hand on its side
+    (touched,) = pipeline.process(synthetic_yuyv(image)).ball_candidates
+    assert touched.overhang > 1.0 + 0.2 * touched.radius and 1.0 <= touched.visible <= 1.25
+    assert touched.accepted and math.dist(touched.centre, (80, 70)) < 1
+    for length, height in ((10, 5), (14, 3)):
+        image = field()
+        disc(image, 80, 70, 6, MASK["orange"])
+        image[70 - height // 2 : 70 - height // 2 + height, 80 : 86 + length] = MASK["orange"]
+        (strip,) = pipeline.process(synthetic_yuyv(image)).ball_candidates
+        assert math.dist(strip.centre, (80, 70)) < 1  # its circle is its round end's...
+        assert strip.visible > 1.25 and strip.rejected_by == "max_overhang"  # ...and more
+
+
 def test_the_field_boundarys_convex_minorant_bridges_notches_and_follows_the_edge():
     row = np.full(160, 40.0, dtype=np.float32)
     row[60:100] = 90  # a notch down to someone's feet

@@ -442,8 +442,8 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv
     order (all but the size check, which needs the pose), then ``_whole_disc_on_carpet``'s
     three (``bare_min_radius``, ``bare_min_shape``, ``bare_min_radii_below_edge``), then
     ``touched_max_visible`` (a component reaching beyond its circle is no ball unless its area
-    lies between its circle's and that many times it). ``yuyv``
-    is the frame the index image was made from, ``step`` its subsampling, and ``core`` the hue
+    lies between its circle's and that many times it). ``yuyv`` is the frame the index image
+    was made from, ``step`` its subsampling, and ``core`` the hue
     window (lowest hue, width, degrees) of the ball's own colour, which a candidate that passed
     every other rule is measured against (a negative width: not measured). ``out`` rows
     (``MEASURED`` columns): the measurements, the index of the first rule failed (-1: none),
@@ -489,9 +489,9 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv
         if max(bw / bh, bh / bw) > limits[0]:
             failed = 0
         elif overhang > 1.0 + limits[1] * r and not 1.0 <= visible <= limits[14]:
-            # (within that share more than its circle, the component holds the whole disc: the
-            # ball and something of its colour touching it, a hand; a strip with a round end
-            # holds far more)
+            # (where its area lies between its circle's and touched_max_visible times it, the
+            # component is the whole disc and a little more: the ball and something of its
+            # colour touching it, a hand; a strip with a round end holds far more)
             failed = 1
         elif visible < limits[2]:
             failed = 2

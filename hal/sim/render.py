@@ -411,8 +411,8 @@ class Renderer:
         pixels, depth = pose.project(corners, self.intrinsics)
         h, w = self.intrinsics.height, self.intrinsics.width
         unseen = (depth <= 0.0).all(axis=1)
-        straddles = (depth <= 0.01).any(axis=1)  # the camera plane: no tight bound
-        # (a box behind the camera or straddling its plane projects anywhere: not bounded)
+        # A box straddling the camera plane has no tight bound (its corners project anywhere).
+        straddles = (depth <= 0.01).any(axis=1)
         pixels = np.where(straddles[:, None, None], 0.0, pixels)
         u0, v0 = (np.floor(pixels.min(axis=1)).astype(int) - 1).T
         u1, v1 = (np.ceil(pixels.max(axis=1)).astype(int) + 2).T

@@ -442,10 +442,11 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv
     order (all but the size check, which needs the pose), then ``_whole_disc_on_carpet``'s
     three (``bare_min_radius``, ``bare_min_shape``, ``bare_min_radii_below_edge``), then
     ``touched_max_visible`` (a component reaching beyond its circle is no ball unless its area
-    lies between its circle's and that many times it). ``yuyv`` is the frame the index image
-    was made from, ``step`` its subsampling, and ``core`` the hue
-    window (lowest hue, width, degrees) of the ball's own colour, which a candidate that passed
-    every other rule is measured against (a negative width: not measured). ``out`` rows
+    lies between its circle's and that many times it) and ``side_notch_min_rise`` (read by
+    ``find_measured``). ``yuyv`` is the frame the index image was made from, ``step`` its
+    subsampling, and ``core`` the hue window (lowest hue, width, degrees) of the ball's own
+    colour, which a candidate that passed every other rule is measured against (a negative
+    width: not measured). ``out`` rows
     (``MEASURED`` columns): the measurements, the index of the first rule failed (-1: none),
     and the component's box and area. Returns the number of rows written.
     """
@@ -530,6 +531,84 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv
     return m
 
 
+#: Rows of carpet in a column that ``bridge_side_notches`` takes for the carpet: as many as the
+#: field boundary's own runs (``vision.scanlines.field_boundary``'s ``min_run``).
+SIDE_NOTCH_CARPET_ROWS = 4
+
+
+@numba.njit(cache=True, boundscheck=False)
+def _carpet_top(index, field, c, row, reach, min_run):
+    """The first row within ``reach`` rows of ``row`` where column ``c`` shows a run of
+    ``min_run`` rows of ``field``; -1 where none starts there."""
+    h = index.shape[0]
+    y0, y1 = max(int(row - reach), 0), min(int(row + reach), h - 1)
+    run = 0
+    for y in range(y0, min(y1 + min_run, h)):
+        if index[y, c] & field:
+            run += 1
+            if run >= min_run:
+                start = y - run + 1
+                return start if start <= y1 else -1
+        else:
+            run = 0
+    return -1
+
+
+@numba.njit(cache=True, boundscheck=False)
+def bridge_side_notches(index, field, field_edge, boundary, step, min_rise, min_run):
+    """Carry ``boundary`` (the field boundary's convex minorant) on over a notch at either
+    side edge of the image: something standing on the carpet out to that edge (a laptop, a
+    person's legs) hides the carpet's far edge there, and the boundary (``field_edge``)
+    comes down to its foot, with no carpet beyond it in view for the minorant to bridge to.
+    Such a notch is where, going in from the edge over the columns ``step`` apart that the
+    boundary and its minorant were read at (``vision.scanlines``: column 0, every ``step``-th
+    and the last), the boundary rises by more than ``min_rise`` rows at once and stays up.
+    Where at least half the notch's columns show the carpet (``min_run`` rows of ``field``)
+    starting within ``min_rise`` rows of the boundary's row just inside it, the boundary
+    there is where that carpet starts (in a column that shows none, a ball's own, the one
+    before it's). A carpet that truly ends at the notch shows no carpet above it there. In
+    place; returns whether it carried the boundary over a notch."""
+    w = boundary.size
+    carried = False
+    h = index.shape[0]
+    last = (w - 1) // step + 1  # the sample of column w - 1 (min(j * step, w - 1) for j <= last)
+    for direction in (1, -1):
+        j = last if direction > 0 else 0
+        edge = min(j * step, w - 1)
+        if field_edge[edge] >= h:
+            continue  # no carpet at the edge column: nothing stands on it there
+        previous = field_edge[edge]
+        inner = -1
+        j -= direction
+        while 0 <= j <= last and min(j * step, w - 1) != edge:
+            x = min(j * step, w - 1)
+            if field_edge[x] < previous - min_rise:
+                inner = x  # the notch's inner end: the boundary rises at once
+                break
+            previous = field_edge[x]
+            j -= direction
+        if inner < 0:
+            continue
+        level = field_edge[inner]
+        shown = 0
+        c = inner + direction
+        while 0 <= c < w:
+            shown += _carpet_top(index, field, c, level, min_rise, min_run) >= 0
+            c += direction
+        if 2 * shown < abs(edge - inner):
+            continue
+        top = level
+        c = inner + direction
+        while 0 <= c < w:
+            found = _carpet_top(index, field, c, level, min_rise, min_run)
+            if found >= 0:
+                top = found
+            boundary[c] = min(boundary[c], top)
+            c += direction
+        carried = True
+    return carried
+
+
 @numba.njit(cache=True)
 def find_measured(
     index,
@@ -551,13 +630,20 @@ def find_measured(
     out,
 ):
     """The field boundary's convex minorant (``vision.scanlines.convex_boundary``, of
-    ``field_edge`` into ``boundary``, with ``hull`` its scratch), ``components``, then
+    ``field_edge`` into ``boundary``, with ``hull`` its scratch) carried over the notches at
+    the image's side edges (``bridge_side_notches``), ``components``, then
     ``measure_all`` on them, in one call: each call from Python costs a few microseconds of a
     frame's budget, and three to six times as many when the CPU has just done other work, as a
     robot's does between frames. ``masks``: colour, field, background, reject; ``seeds``: the
     seed step and the reach (px) ``components`` reads, and ``limits[8]`` is the boundary
     margin. Returns how many rows of ``out`` were written."""
     _convex_minorant(field_edge, CONVEX_STEP, index.shape[0], hull[0], hull[1], boundary)
+    if bridge_side_notches(
+        index, masks[1], field_edge, boundary, CONVEX_STEP, limits[15], SIDE_NOTCH_CARPET_ROWS
+    ):
+        # the carpet's edge read over the notch is convex too: a ball at it, hiding it in its
+        # own columns, is bridged as elsewhere
+        _convex_minorant(boundary, CONVEX_STEP, index.shape[0], hull[0], hull[1], boundary)
     n, _ = components(
         index,
         words,

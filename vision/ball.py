@@ -13,8 +13,12 @@ line with the robot's own white toes and red shell below it. So here:
    has pixels there), each flooded whole. The boundary read here and in step 5 is its convex
    minorant (``vision.scanlines.convex_boundary``): a robot's feet, a laptop or a person on
    the carpet bring the boundary down to where they stand, and a ball lying before them, the
-   carpet's far edge hidden behind, would be above it. (The goals keep the boundary as it
-   is: whether a post's foot is on the carpet is read beside the post.)
+   carpet's far edge hidden behind, would be above it. Where such a thing stands out to the
+   image's side edge, no carpet beyond it is in view to bridge to: there the boundary follows
+   on the line of the edge just inside, in the columns that show the carpet near that line
+   (``side_notch_min_rise``: on real frames of RoboCup 2009 a laptop at the image's edge, a
+   far ball on the carpet beyond it). (The goals keep the boundary as it is: whether a post's
+   foot is on the carpet is read beside the post.)
 2. **Circle**: the circle most of the component's edge pixels agree with (circles through
    three edge pixels spread round the component, scored by the edge pixels near them), refitted
    by least squares (Kasa) to those, so that a ball partly hidden by a robot's foot, a post or a
@@ -226,6 +230,7 @@ class BallDetector:
                 rules.bare_min_shape,
                 rules.bare_min_radii_below_edge,
                 rules.touched_max_visible,
+                rules.side_notch_min_rise,
             ],
             dtype=np.float64,
         )

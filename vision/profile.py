@@ -32,6 +32,7 @@ class BallRules:
     max_aspect: float = 3.0
     max_overhang: float = 0.2
     touched_max_visible: float = 1.25
+    side_notch_min_rise: float = 16.0
     min_visible: float = 0.45
     min_fill: float = 0.8
     min_roundness: float = 0.7

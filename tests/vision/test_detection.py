@@ -518,6 +518,25 @@ def test_a_ball_with_a_hand_of_its_colour_on_it_is_found_a_strip_with_a_round_en
         assert strip.visible > 1.25 and strip.rejected_by == "max_overhang"  # ...and more
 
 
+def test_a_ball_beyond_a_laptop_at_the_images_side_edge_is_on_the_field(pipeline):
+    # Real frames of RoboCup 2009 (field C): a laptop lying on the carpet out to the image's
+    # right edge; the field boundary came down to its foot, 97 rows below the carpet's far
+    # edge, and the convex minorant has no carpet beyond it to bridge to: a far ball on the
+    # carpet above the laptop was never a candidate. Over such a notch at a side edge the
+    # ball's boundary follows on the edge's line where the columns show the carpet near it;
+    # where the carpet truly ends there, nothing above that edge is on the field.
+    image = field()  # the carpet's far edge at row 20
+    image[35:100, 125:160] = 0  # the laptop, out to the right edge
+    disc(image, 148, 27, 4, MASK["orange"])  # a far ball on the carpet beyond it
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.boundary[150] >= 99  # (the boundary itself: down to the laptop's foot)
+    assert d.ball is not None and math.dist(d.ball.centre, (148, 27)) < 1
+    image[20:35, 125:160] = 0  # no carpet above it: the carpet ends there
+    disc(image, 148, 27, 4, MASK["orange"])  # something orange beyond its edge
+    d = pipeline.process(synthetic_yuyv(image))
+    assert d.ball is None and not d.ball_candidates
+
+
 def test_the_field_boundarys_convex_minorant_bridges_notches_and_follows_the_edge():
     row = np.full(160, 40.0, dtype=np.float32)
     row[60:100] = 90  # a notch down to someone's feet

@@ -555,7 +555,7 @@ def _carpet_top(index, field, c, row, reach, min_run):
 
 
 @numba.njit(cache=True, boundscheck=False)
-def bridge_side_notches(index, field, field_edge, boundary, step, min_rise, min_run):
+def bridge_side_notches(index, field, field_edge, boundary, step, min_rise, min_run, tops):
     """Carry ``boundary`` (the field boundary's convex minorant) on over a notch at either
     side edge of the image: something standing on the carpet out to that edge (a laptop, a
     person's legs) hides the carpet's far edge there, and the boundary (``field_edge``)
@@ -567,7 +567,8 @@ def bridge_side_notches(index, field, field_edge, boundary, step, min_rise, min_
     starting within ``min_rise`` rows of the boundary's row just inside it, the boundary
     there is where that carpet starts (in a column that shows none, a ball's own, the one
     before it's). A carpet that truly ends at the notch shows no carpet above it there. In
-    place; returns whether it carried the boundary over a notch."""
+    place (``tops``: scratch of at least ``boundary``'s size); returns whether it carried the
+    boundary over a notch."""
     w = boundary.size
     carried = False
     h = index.shape[0]
@@ -593,16 +594,16 @@ def bridge_side_notches(index, field, field_edge, boundary, step, min_rise, min_
         shown = 0
         c = inner + direction
         while 0 <= c < w:
-            shown += _carpet_top(index, field, c, level, min_rise, min_run) >= 0
+            tops[c] = _carpet_top(index, field, c, level, min_rise, min_run)
+            shown += tops[c] >= 0
             c += direction
         if 2 * shown < abs(edge - inner):
             continue
         top = level
         c = inner + direction
         while 0 <= c < w:
-            found = _carpet_top(index, field, c, level, min_rise, min_run)
-            if found >= 0:
-                top = found
+            if tops[c] >= 0:
+                top = tops[c]
             boundary[c] = min(boundary[c], top)
             c += direction
         carried = True
@@ -639,7 +640,14 @@ def find_measured(
     margin. Returns how many rows of ``out`` were written."""
     _convex_minorant(field_edge, CONVEX_STEP, index.shape[0], hull[0], hull[1], boundary)
     if bridge_side_notches(
-        index, masks[1], field_edge, boundary, CONVEX_STEP, limits[15], SIDE_NOTCH_CARPET_ROWS
+        index,
+        masks[1],
+        field_edge,
+        boundary,
+        CONVEX_STEP,
+        limits[15],
+        SIDE_NOTCH_CARPET_ROWS,
+        hull[0],  # (free until the minorant is made again)
     ):
         # the carpet's edge read over the notch is convex too: a ball at it, hiding it in its
         # own columns, is bridged as elsewhere

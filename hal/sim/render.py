@@ -151,6 +151,7 @@ class Renderer:
         # hundred-odd (one at a time, culling them took a tenth of a frame's render).
         self._object_corners = np.array([_box_corners(*obj.bounds()) for obj in self._objects])
         self._nets = scene.nets()
+        self._net_corners = np.array([_box_corners(*net.bounds()) for net in self._nets])
         self._segments = scene.spl.line_segments() if scene.spl_markings else np.empty((0, 4))
         lighting = scene.lighting
         tint = np.asarray(lighting.ambient_tint, dtype=np.float64)
@@ -236,8 +237,7 @@ class Renderer:
             if window is not None:
                 self._draw_object(obj, window, o, d, depth, material, radiance)
         planar = np.ascontiguousarray(radiance.transpose(2, 0, 1))
-        for net in self._nets:
-            window = self._window(pose, *net.bounds())
+        for net, window in zip(self._nets, self._windows(pose, self._net_corners), strict=True):
             if window is not None:
                 self._draw_net(
                     net,
@@ -482,8 +482,7 @@ class Renderer:
             planes[:, closer] = shaded
             # A net in front of the ball (seen through the goal's side) covers it again; only
             # a net whose pixels reach the ball's window can.
-            for net in self._nets:
-                seen = self._window(pose, *net.bounds())
+            for net, seen in zip(self._nets, self._windows(pose, self._net_corners), strict=True):
                 if seen is None or not all(
                     a.start < b.stop and b.start < a.stop for a, b in zip(seen, window, strict=True)
                 ):

@@ -29,7 +29,10 @@ sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the sce
               in, reciprocal gain, offset chroma gains, exposure a    ball-at-feet,
               frame late); see ``hal.sim.sensor.SENSORS``              centre-circle,
                                                                        ball-at-edge,
-                                                                       ball-at-post)
+                                                                       ball-at-post,
+                                                                       at-post,
+                                                                       ball-beyond-
+                                                                       laptop)
 hall          the hall around the field: ``plain`` or ``curtains``      ``plain``
               (``hal.sim.scene.HALLS``: dark grey-green curtains and
               stands, as real frames of a competition hall showed)

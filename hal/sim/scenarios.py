@@ -56,6 +56,13 @@ through the ``nao-v3`` sensor unless the URI names another:
     top above the top edge, the carpet beside its lower end, as on a real frame of RoboCup
     2009.
 
+``ball-beyond-laptop``
+    Still robot; an open laptop on the carpet 1.8 to 2.1 m away out to the image's right
+    edge, then its left, its screen hiding the carpet from its foot up to a thin band of the
+    far carpet, where the ball lies 3.5 to 4.5 m away: the field boundary comes down to the
+    laptop's foot there, with no carpet beyond it in view at that edge, as a team's laptop on
+    real frames of RoboCup 2009 brought it down.
+
 ``centre-circle``
     No goal in view: the robot walks from its own goal area toward the centre circle, sweeping
     its head, lines 4 m and more away along the top of the frame, where the paint, seen at a
@@ -88,6 +95,7 @@ from hal.sim.scene import (
     feet_objects,
     goal_posts,
     hoop_objects,
+    laptop_objects,
     person_objects,
     tee_objects,
 )
@@ -469,6 +477,47 @@ def _ball_at_post(seed: int) -> Scenario:
     )
 
 
+#: Where ``ball-beyond-laptop``'s laptops stand (one on each side of the field's long axis).
+LAPTOP_PLACES_M = ((0.5, -1.0), (-0.5, 1.0))
+
+
+def _ball_beyond_laptop(seed: int) -> Scenario:
+    rng = np.random.default_rng([seed, 1016])
+    half_fov = math.atan(NAO.cx / NAO.focal_px)
+    hold = 10
+    placements = []
+    for k in range(6):
+        # A laptop on the image's right edge (even k), then on its left: its screen's inner
+        # end 0.10-0.14 rad inside the edge, 1.8-2.1 m away; the ball 3.5-4.5 m away in the
+        # columns the screen hides, seen just above it.
+        side = -1.0 if k % 2 == 0 else 1.0
+        lx, ly = LAPTOP_PLACES_M[k % 2]
+        heading = (0.0 if side < 0 else math.pi) - side * float(rng.uniform(0.1, 0.3))
+        near = float(rng.uniform(1.8, 2.1))
+        inner = side * (half_fov - float(rng.uniform(0.10, 0.14)))
+        centre = inner + side * math.atan(0.17 / near)
+        robot = (lx - near * math.cos(heading + centre), ly - near * math.sin(heading + centre))
+        bearing = heading + side * (half_fov - float(rng.uniform(0.03, 0.09)))
+        far = float(rng.uniform(3.5, 4.5))
+        ball = (robot[0] + far * math.cos(bearing), robot[1] + far * math.sin(bearing))
+        placements.append((RobotState(robot[0], robot[1], heading), ball))
+
+    def state_at(i: int) -> SceneState:
+        robot, ball = placements[i // hold]
+        ahead = (robot.x + 2.5 * math.cos(robot.heading), robot.y + 2.5 * math.sin(robot.heading))
+        return SceneState(look_at(robot, (*ahead, 0.0)), ball)
+
+    laptops = [laptop_objects(x, y, -1.0 if y < 0 else 1.0) for x, y in LAPTOP_PLACES_M]
+    return Scenario(
+        "ball-beyond-laptop",
+        "still robot; a laptop on the carpet at the image's side edge, a far ball beyond it",
+        hold * len(placements),
+        state_at,
+        scene=Scene(extra=tuple(o for laptop in laptops for o in laptop)),
+        sensor="nao-v3",
+    )
+
+
 AT_POST_DISTANCES_M = (0.45, 0.6, 0.75)
 #: Where ``at-post`` looks on the post: this high above its foot, so that the image's bottom
 #: edge cuts the post above the foot and the top edge below the crossbar.
@@ -604,6 +653,7 @@ SCENARIO_NAMES = (
     "ball-at-edge",
     "ball-at-post",
     "at-post",
+    "ball-beyond-laptop",
 )
 
 
@@ -640,6 +690,7 @@ def make_scenario(name: str, seed: int, hold: int = 10) -> Scenario:
         "ball-at-edge": lambda: _ball_at_edge(seed),
         "ball-at-post": lambda: _ball_at_post(seed),
         "at-post": lambda: _at_post(seed),
+        "ball-beyond-laptop": lambda: _ball_beyond_laptop(seed),
     }
     if name not in builders:
         raise ValueError(f"unknown scenario {name!r}; known: {', '.join(SCENARIO_NAMES)}")

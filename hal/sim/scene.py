@@ -71,6 +71,8 @@ class Material(enum.IntEnum):
     SKIN = 31
     CABLE_RED = 32
     BOARD = 33
+    LAPTOP = 34
+    LAPTOP_CASE = 35
 
 
 #: Linear reflectance per material (for LAMP: emitted radiance relative to the illuminance).
@@ -115,6 +117,9 @@ ALBEDO[Material.SKIN] = (0.55, 0.30, 0.20)
 ALBEDO[Material.CABLE_RED] = (0.42, 0.04, 0.04)
 # Advertising boards around a competition's field (``board_objects``): white printed panels.
 ALBEDO[Material.BOARD] = (0.78, 0.78, 0.76)
+# A team's laptop left open on the carpet (``laptop_objects``): a dark screen in a silver case.
+ALBEDO[Material.LAPTOP] = (0.03, 0.035, 0.05)
+ALBEDO[Material.LAPTOP_CASE] = (0.55, 0.55, 0.55)
 
 #: Materials that lie on the ground plane, and the ball's tee: they receive the ball's shadow.
 #: Halls ``sim://spl?hall=NAME`` shows: materials whose reflectance differs from ``ALBEDO``.
@@ -678,6 +683,30 @@ def board_objects(spl: SplField) -> list[SceneObject]:
     return [
         Box((x, -half, 0.0), (x + thick, half, height), Material.BOARD, name="board")
         for x in (cx + 0.05, -cx - 0.05 - thick)
+    ]
+
+
+def laptop_objects(x: float, y: float, facing: float) -> list[SceneObject]:
+    """A laptop open on the carpet, its screen upright at ``(x, y)`` facing along x toward
+    ``facing`` (+1 or -1) with its keyboard before it, as a team's laptop stood on the carpet
+    at a real frame's side edge at RoboCup 2009: its screen hid the carpet from its foot up to
+    a thin band of the carpet's far part, so the field boundary came down to its foot there
+    (``ball-beyond-laptop``)."""
+    half, depth, lid = 0.17, 0.24, 0.02
+    front = x + facing * depth
+    return [
+        Box(
+            (x - lid / 2, y - half, 0.0),
+            (x + lid / 2, y + half, 0.24),
+            Material.LAPTOP,
+            name="laptop",
+        ),
+        Box(
+            (min(x, front), y - half, 0.0),
+            (max(x, front), y + half, 0.02),
+            Material.LAPTOP_CASE,
+            name="laptop",
+        ),
     ]
 
 

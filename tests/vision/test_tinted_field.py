@@ -392,6 +392,28 @@ def test_a_ball_before_a_person_at_the_carpets_edge_is_found(tinted_calibration,
     assert figures["ball_false_positives_per_frame"] == 0.0, figures
 
 
+def test_a_far_ball_beyond_a_laptop_at_the_images_side_edge_is_found(tinted_calibration):
+    # Real frames of RoboCup 2009: a laptop on the carpet out to the image's side edge hid the
+    # carpet from its foot up to a thin band of its far part, where a far ball lay; the field
+    # boundary came down to the laptop's foot, and the ball above it was off the field
+    # (`ball-beyond-laptop`, on each side edge in turn: 0 of its balls found, seed 3). Carried
+    # over the notch where the carpet shows above it (`side_notch_min_rise`), all of them.
+    _, calibrated = tinted_calibration
+    uri = "sim://spl?scenario=ball-beyond-laptop&seed=3" + TINT
+    profile = load_profile("nao-soccer")
+    with_rule, without = (
+        evaluate(
+            Pipeline(calibrated, replace(profile, ball=replace(profile.ball, **rise)), track=False),
+            uri,
+            60,
+        ).figures()
+        for rise in ({}, {"side_notch_min_rise": 1000.0})
+    )
+    assert with_rule["ball_detection_rate"] >= 0.95, with_rule
+    assert with_rule["ball_false_positives_per_frame"] == 0.0, with_rule
+    assert without["ball_detection_rate"] <= 0.5, without
+
+
 #: The cast at 320x240 through the sensor with the real frames' chroma noise
 #: (``hal.sim.sensor``'s ``nao-v3-chroma``: twice ``nao-v3``'s, running down the columns).
 REAL_CHROMA = TINT.replace("nao-v3", "nao-v3-chroma") + "&width=320&height=240"

@@ -47,6 +47,10 @@ boards        1 for white advertising boards behind each goal, beyond   ``0``
 tint          a module whose own white balance is off: ``teal`` (the     ``none``
               cast of real NAO V3 frames of a hall), ``none``, or
               ``R,G,B`` gains (``hal.sim.sensor.TINTS``)
+shading       the lens's loss of light toward the corners, 0..0.9: a     the sensor's
+              pixel ``r`` of a corner's distance from the middle gets    own (0)
+              ``1 - shading * r**2`` of it (0.4: real NAO V3 frames',
+              ``hal.sim.sensor.REAL_LENS_SHADING``)
 realtime      1 to pace frames at 30 fps on the wall clock (a late       ``0``
               reader gets the newest frame; the sequence skips the
               dropped ones), 0 to deliver them as fast as they are
@@ -162,6 +166,7 @@ URI_PARAMETERS = {
     "crowd": "0, 1 or 2",
     "boards": "0 or 1",
     "tint": "one of " + ", ".join(TINTS) + ", or R,G,B gains (each 0.1..10)",
+    "shading": "0..0.9",
     "realtime": "0 or 1",
     "width": f"{_either(FRAME_SIZES)} (with height={_either(FRAME_SIZES.values())})",
     "height": f"{_either(FRAME_SIZES.values())} (with width={_either(FRAME_SIZES)})",
@@ -551,7 +556,13 @@ def open_spl_camera(uri: CameraUri) -> SimCamera:
         camera=_parse("camera", str, "lower", lambda v: v in CAMERAS),
         realtime=_parse("realtime", int, 0, lambda v: v in (0, 1)) == 1,
         uri=uri.text,
-        sensor=replace(SENSORS[sensor], tint=_parse("tint", parse_tint, (1.0, 1.0, 1.0))),
+        sensor=replace(
+            SENSORS[sensor],
+            tint=_parse("tint", parse_tint, (1.0, 1.0, 1.0)),
+            lens_shading=_parse(
+                "shading", float, SENSORS[sensor].lens_shading, lambda v: 0.0 <= v <= 0.9
+            ),
+        ),
         hall=_parse("hall", str, "plain", lambda v: v in HALLS),
         size=(width, height),
     )

@@ -153,6 +153,10 @@ class SensorParameters:
     control_delays : tuple of (str, int), optional
         Frames from a write to the first frame exposed with it, per control, for a module whose
         controls do not all take effect together (None: the camera's one delay for all).
+    lens_shading : float
+        How much of the light the lens brings to the pixel array is lost toward its corners:
+        a pixel at ``r`` (its distance from the array's centre over a corner's) gets
+        ``1 - lens_shading * r**2`` of it (0: none).
     tint : tuple of float
         Red, green and blue gains of a module whose own white balance is off, before
         everything the controls can change (``TINTS``; (1, 1, 1): none).
@@ -187,6 +191,7 @@ class SensorParameters:
     control_delays: tuple[tuple[str, int], ...] | None = None
     card: str = ""
     tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    lens_shading: float = 0.0
 
 
 #: Named casts for ``sim://spl?tint=NAME`` (or give ``R,G,B`` gains). ``teal`` is the cast of
@@ -260,6 +265,14 @@ SENSORS: dict[str, SensorParameters] = {
 SENSORS["nao-v3-chroma"] = replace(
     SENSORS["nao-v3"], qvga_chroma_noise=(2.9, 2.0), qvga_chroma_rows=True
 )
+
+#: The lens shading of real NAO V3 frames of RoboCup 2009 (``sim://spl?shading=``): on their
+#: carpet (lower half, by eighths of the width) Y falls from 67 in the middle to 59-61 at the
+#: side edges (0.89 of it on each of the three fields) and V rises by 2.6-2.9 codes; 0.4 gives
+#: 0.87-0.90 and 2.3 on the simulator's carpet through the teal cast. Not yet any sensor's own:
+#: through it the tinted hall shows false goals the detectors must first learn to refuse
+#: (README, "What the real frames taught the simulator").
+REAL_LENS_SHADING = 0.4
 
 
 #: Gain laws (``SensorParameters.gain_law``): analogue gain of a gain code.
@@ -347,6 +360,7 @@ class SensorModel:
             if p.column_noise_dn
             else None
         )
+        self._shading = lens_shading(width, height, p.lens_shading) if p.lens_shading else None
         shape = (3, height, width)  # channel-planar, see RenderResult
         self._signal = np.empty(shape, dtype=np.float32)
         self._work = np.empty(shape, dtype=np.float32)
@@ -427,6 +441,8 @@ class SensorModel:
                 np.multiply(radiance[0], np.float32(mix[c, 0] * gains[c]), out=out[c])
                 for k in (1, 2):
                     out[c] += radiance[k] * np.float32(mix[c, k] * gains[c])
+        if self._shading is not None:
+            out *= self._shading[None]
         if p.veiling_glare:
             # Stray light spreads a share of the whole frame's light evenly over the image.
             for c in range(3):
@@ -569,6 +585,16 @@ class SensorModel:
         out[:, 3::4] = _to_byte(v + np.float32(128.5))
         mean_y = float(out[::8, 0::16].mean())
         return out, mean_y
+
+
+def lens_shading(width: int, height: int, loss: float) -> np.ndarray:
+    """The share ``(height, width)`` float32 of the light a lens brings to each pixel of an
+    array, losing ``loss`` of it at the corners (``SensorParameters.lens_shading``)."""
+    y, x = np.ogrid[0:height, 0:width]
+    r2 = ((x - (width - 1) / 2) ** 2 + (y - (height - 1) / 2) ** 2) / (
+        (width / 2) ** 2 + (height / 2) ** 2
+    )
+    return (1.0 - loss * r2).astype(np.float32)
 
 
 def _to_byte(a: np.ndarray) -> np.ndarray:

@@ -8,7 +8,7 @@ import pytest
 import hal
 from hal.sim.illumination import Flicker, illuminant_rgb
 from hal.sim.scene import Material
-from hal.sim.sensor import SensorModel, SensorParameters, default_settings
+from hal.sim.sensor import REAL_LENS_SHADING, SensorModel, SensorParameters, default_settings
 
 W, H = 64, 48
 NEUTRAL = default_settings().replace(
@@ -360,3 +360,45 @@ def test_nao_v3_chroma_is_nao_v3_but_at_320x240():
         with hal.open_camera(f"sim://spl?scenario=static-ball&seed=1&sensor={sensor}") as camera:
             frames.append(camera.capture().yuyv)
     np.testing.assert_array_equal(*frames)
+
+
+def carpet_across(look: str) -> tuple[np.ndarray, np.ndarray]:
+    """Mean Y and V of the carpet in the lower half of ``walk-to-ball``'s 320x240 frames seen
+    through ``look`` (URI parameters), in eighths of the image's width (the packaged config's
+    camera settings; ten frames)."""
+    from vision.config import default_config
+
+    uri = f"sim://spl?scenario=walk-to-ball&seed=1&width=320&height=240{look}"
+    sums, counts = np.zeros((2, 8)), np.zeros(8)
+    with hal.open_camera(uri) as camera:
+        camera.apply(default_config().camera)
+        for i in range(60):
+            frame = camera.capture()
+            if i % 6:
+                continue
+            material = frame.truth.material
+            step = material.shape[0] // frame.yuyv.shape[0]
+            carpet = material[::step, ::step] == Material.CARPET
+            carpet[: carpet.shape[0] // 2] = False
+            eighth = np.nonzero(carpet)[1] * 8 // carpet.shape[1]
+            v = frame.yuyv[:, 3::4].repeat(2, axis=1)
+            for k, plane in enumerate((frame.yuyv[:, 0::2], v)):
+                np.add.at(sums[k], eighth, plane[carpet])
+            np.add.at(counts, eighth, 1)
+    y, v = sums / counts
+    return y, v
+
+
+def test_the_real_frames_lens_shading_darkens_the_side_edges_as_theirs_did():
+    """Real NAO V3 frames of RoboCup 2009 (320x240, three fields), on the carpet in their lower
+    half: Y 59-61 in the outer eighths of the width against 67 in the middle (0.89 of it on
+    each field) and V 2.6-2.9 codes higher there, alike on both sides: the lens's shading,
+    which darkens a post or a ball at the image's side edge and, through the cast, shifts its
+    colour. Without it the simulator's carpet is as bright at the edges as in the middle."""
+    look = "&sensor=nao-v3-chroma&tint=teal"
+    y, v = carpet_across(f"{look}&shading={REAL_LENS_SHADING}")
+    edges, middle = (y[0] + y[7]) / 2, (y[3] + y[4]) / 2
+    assert 0.85 <= edges / middle <= 0.92, y
+    assert 1.5 <= (v[0] + v[7]) / 2 - (v[3] + v[4]) / 2 <= 4.0, v
+    y, _ = carpet_across(look)
+    assert (y[0] + y[7]) / (y[3] + y[4]) > 0.96, y

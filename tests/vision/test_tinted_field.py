@@ -19,6 +19,7 @@ import pytest
 
 import hal
 from hal.sim.scene import Material
+from hal.sim.sensor import REAL_LENS_SHADING
 from vision.config import default_config
 from vision.evaluation.evaluate import Evaluation, evaluate, score_frame
 from vision.evaluation.scripted_calibration import (
@@ -469,3 +470,21 @@ def test_through_the_real_chroma_noise_the_neighbours_goal_is_no_goal(real_chrom
     uri = "sim://spl?scenario=ball-at-post&seed=2" + REAL_CHROMA + CROWD
     figures = evaluate(Pipeline(real_chroma_calibration), uri, 30).figures()
     assert figures["goal_false_frames"] == 0, figures
+
+
+#: ``REAL_CHROMA`` through the real frames' lens too (``hal.sim.sensor.REAL_LENS_SHADING``).
+REAL_LENS = REAL_CHROMA + f"&shading={REAL_LENS_SHADING}"
+
+
+@pytest.mark.xfail(strict=True, reason="the lens's dark corners make false goals of the crowd")
+def test_through_the_real_lens_the_walk_before_the_boards_shows_no_false_goal():
+    """Known not to hold yet: through the real frames' lens shading as well as their chroma
+    noise, with the steps scripted on frames of that look, the boards walk with the crowd
+    shows a false goal in 1 of its 60 frames with the pose and 4 without it (none without the
+    shading), and misses a goal in 2 of the 30 frames of the plain tinted walk (none without):
+    in the darkened left part of the frame the field class takes in the curtains above the
+    carpet's far edge, so a post there rises above no carpet edge (``min_rise``). Real frames
+    showed a false goal in at most 1.2 % of a field's frames."""
+    calibrated = calibrate_through(REAL_LENS)[1]
+    ev, _ = walk_before_the_boards(calibrated, REAL_LENS)
+    assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())

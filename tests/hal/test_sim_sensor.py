@@ -306,36 +306,43 @@ def test_a_pixel_array_gives_no_other_frame_size():
         SensorModel(W, H, seed=1, scale=3)
 
 
+def walk_carpet(look: str, frames: int, every: int):
+    """Every ``every``-th of ``walk-to-ball``'s first ``frames`` 320x240 frames seen through
+    ``look`` (URI parameters; the packaged config's camera settings): its YUYV bytes and where
+    it shows the carpet (bool, the frame's own pixels)."""
+    from vision.config import default_config
+
+    uri = f"sim://spl?scenario=walk-to-ball&seed=1&width=320&height=240{look}"
+    with hal.open_camera(uri) as camera:
+        camera.apply(default_config().camera)
+        for i in range(frames):
+            frame = camera.capture()
+            if i % every == 0:
+                material = frame.truth.material
+                step = material.shape[0] // frame.yuyv.shape[0]
+                yield frame.yuyv, material[::step, ::step] == Material.CARPET
+
+
 def carpet_chroma_noise(sensor: str) -> dict[str, float]:
     """The chroma noise on the carpet of ``walk-to-ball``'s 320x240 frames, per pixel pair:
     U's and V's RMS about their 9x9 mean, and U's correlation with the pair below, two rows
     below and beside (medians over three frames)."""
     import cv2
 
-    from vision.config import default_config
-
-    uri = f"sim://spl?scenario=walk-to-ball&seed=1&sensor={sensor}&width=320&height=240"
     figures: dict[str, list[float]] = {}
-    with hal.open_camera(uri) as camera:
-        camera.apply(default_config().camera)
-        for i in range(9):
-            frame = camera.capture()
-            if i % 4:
-                continue
-            material = frame.truth.material
-            step = material.shape[0] // frame.yuyv.shape[0]
-            carpet = (material[::step, ::step] == Material.CARPET).astype(np.uint8)
-            inside = cv2.erode(carpet, np.ones((9, 9), np.uint8))[:, 0::2] > 0  # pairs
-            keep = inside[:-2, :-1] & inside[2:, :-1] & inside[:-2, 1:]
-            for name, offset in (("u", 1), ("v", 3)):
-                c = frame.yuyv[:, offset::4].astype(np.float32)
-                d = c - cv2.blur(c, (9, 9))
-                here = d[:-2, :-1][keep]
-                figures.setdefault(f"{name}_rms", []).append(float(here.std()))
-                if name == "u":
-                    near = {"below": d[1:-1, :-1], "two_below": d[2:, :-1], "beside": d[:-2, 1:]}
-                    for key, other in near.items():
-                        figures.setdefault(key, []).append(np.corrcoef(here, other[keep])[0, 1])
+    for yuyv, on_carpet in walk_carpet(f"&sensor={sensor}", 9, 4):
+        carpet = on_carpet.astype(np.uint8)
+        inside = cv2.erode(carpet, np.ones((9, 9), np.uint8))[:, 0::2] > 0  # pairs
+        keep = inside[:-2, :-1] & inside[2:, :-1] & inside[:-2, 1:]
+        for name, offset in (("u", 1), ("v", 3)):
+            c = yuyv[:, offset::4].astype(np.float32)
+            d = c - cv2.blur(c, (9, 9))
+            here = d[:-2, :-1][keep]
+            figures.setdefault(f"{name}_rms", []).append(float(here.std()))
+            if name == "u":
+                near = {"below": d[1:-1, :-1], "two_below": d[2:, :-1], "beside": d[:-2, 1:]}
+                for key, other in near.items():
+                    figures.setdefault(key, []).append(np.corrcoef(here, other[keep])[0, 1])
     return {key: float(np.median(values)) for key, values in figures.items()}
 
 
@@ -364,27 +371,15 @@ def test_nao_v3_chroma_is_nao_v3_but_at_320x240():
 
 def carpet_across(look: str) -> tuple[np.ndarray, np.ndarray]:
     """Mean Y and V of the carpet in the lower half of ``walk-to-ball``'s 320x240 frames seen
-    through ``look`` (URI parameters), in eighths of the image's width (the packaged config's
-    camera settings; ten frames)."""
-    from vision.config import default_config
-
-    uri = f"sim://spl?scenario=walk-to-ball&seed=1&width=320&height=240{look}"
+    through ``look`` (URI parameters), in eighths of the image's width (ten frames)."""
     sums, counts = np.zeros((2, 8)), np.zeros(8)
-    with hal.open_camera(uri) as camera:
-        camera.apply(default_config().camera)
-        for i in range(60):
-            frame = camera.capture()
-            if i % 6:
-                continue
-            material = frame.truth.material
-            step = material.shape[0] // frame.yuyv.shape[0]
-            carpet = material[::step, ::step] == Material.CARPET
-            carpet[: carpet.shape[0] // 2] = False
-            eighth = np.nonzero(carpet)[1] * 8 // carpet.shape[1]
-            v = frame.yuyv[:, 3::4].repeat(2, axis=1)
-            for k, plane in enumerate((frame.yuyv[:, 0::2], v)):
-                np.add.at(sums[k], eighth, plane[carpet])
-            np.add.at(counts, eighth, 1)
+    for yuyv, carpet in walk_carpet(look, 60, 6):
+        carpet[: carpet.shape[0] // 2] = False
+        eighth = np.nonzero(carpet)[1] * 8 // carpet.shape[1]
+        v = yuyv[:, 3::4].repeat(2, axis=1)
+        for k, plane in enumerate((yuyv[:, 0::2], v)):
+            np.add.at(sums[k], eighth, plane[carpet])
+        np.add.at(counts, eighth, 1)
     y, v = sums / counts
     return y, v
 

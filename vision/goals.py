@@ -75,7 +75,8 @@ a place. So here, per goal colour:
      posts; of a post joined from pieces, beside the whole of it: each piece's strips held
      the others, and a leg in jeans is many pieces too);
    * ``width_tolerance``: with the camera's pose, its width is a post's where its base
-     stands (not asked of a post the image's side edge cuts).
+     stands (of a post the image's side edge cuts, which shows less of its width, only that
+     it is no wider).
 
    A candidate cut by the top edge where the carpet reaches the top row too, shorter than
    ``min_cut_height`` but passing the other rules, is a post only as one of a pair
@@ -1991,7 +1992,7 @@ def _place_posts(
     the carpet's far edge, or more than ``hidden_foot_margin`` rows below where
     ``stands_behind`` found the carpet beginning. Then
     the width rule: a row not as wide as a post where it stands (within ``width_tolerance``,
-    a pixel either way; not asked where the image's side edge cuts it) fails it, and is no
+    a pixel either way; where the image's side edge cuts it, only no wider) fails it, and is no
     post in a pair. ``scale`` is full-resolution pixels per index pixel, ``w`` the index
     image's width; ``rotation`` and ``position`` are the pose's."""
     px, py, pz = position[0], position[1], position[2]
@@ -2045,11 +2046,12 @@ def _place_posts(
                 if behind[k] and not (on_carpet and near):
                     failed[k], behind[k] = _MIN_CARPET, False
         width = rows[k, _X1] - rows[k, _X0] + 1
-        side_cut = _cut_by_side(rows, k, w)
         # (a tolerance of 0, which a profile may set, lets no width pass: numpy's inf)
         least = expected[k] / width_tolerance - 1.0 if width_tolerance > 0 else math.inf
-        within = least <= width <= expected[k] * width_tolerance + 1.0
-        if not (side_cut or within):
+        # The image's side edge cutting it, it shows less than its width, never more.
+        if _cut_by_side(rows, k, w) and width_tolerance > 0:
+            least = 0.0
+        if not least <= width <= expected[k] * width_tolerance + 1.0:
             if failed[k] < 0:
                 failed[k] = _WIDTH_TOLERANCE
             paired[k] = False

@@ -392,6 +392,24 @@ def test_with_the_pose_a_post_must_be_as_wide_as_a_post_where_it_stands(pipeline
     assert near.rejected_by == "width_tolerance"
 
 
+def test_a_post_the_side_edge_cuts_may_be_narrower_than_a_post_there_never_wider(pipeline):
+    """The image's side edge cutting a post, it shows less of its width: a post 3 columns
+    wide at the left edge where a post is 7 stands, its top cut by the top edge too. Something
+    wider than a post where it stands is no post for being cut: in the simulator's ``no-ball``
+    a yellow poster on the wall, cut by the image's top and left edges and 107 columns wide,
+    stood on its faded foot down the curtains to the carpet, and with nothing asked of its
+    width it was a goal."""
+    pose = CameraPose.from_angles((0.0, 0.0, 0.5), 0.0, 0.2)  # a post 7 px wide at the base
+    found = {}
+    for width in (3, 30):
+        image = field()
+        image[0:60, 0:width] = YELLOW
+        (found[width],) = pipeline.process(synthetic_yuyv(image), pose).post_candidates
+    narrow, wide = found[3], found[30]
+    assert narrow.accepted and narrow.expected_width == pytest.approx(7.0, abs=0.5)
+    assert wide.rejected_by == "width_tolerance"
+
+
 # --- what real frames of RoboCup 2009 showed (issue 27), as index images -----------------------
 
 

@@ -618,15 +618,17 @@ def take_faded_foot(
     columns that reached it (its colour measures stay those of its coloured part). Whether it
     took one.
 
-    That foot must lie ``behind_min_sink`` below the carpet's far edge (below the boards the
-    carpet begins right at that edge, where the neighbouring field's goal behind them
-    stands); ``at_edge``: only as far as an ordinary post's base (``min_sink`` less
-    ``base_blur``), where the post's colour shows down to the carpet (a goal at the carpet's
-    far end before a banner, as on field B of RoboCup 2009; the boards hide the lower part of
-    the goal behind them, which shows none of its colour there). ``find_candidates`` asks for
-    that only of a post ``stands_behind`` refused: something before a post ends some of its
-    columns on the carpet (a robot's arm crossing it), and where it stands is the post's foot.
-    ``limits`` in ``_LIMITS``' order; ``buffer`` scratch of ``2 * w``."""
+    From its top (or the image's top edge) to that foot it must be ``behind_min_elongation``
+    times taller than wide, and that foot must lie ``behind_min_sink`` below the carpet's far
+    edge (below the boards the carpet begins right at that edge, where the neighbouring
+    field's goal behind them stands); ``at_edge``: only as far as an ordinary post's base
+    (``min_sink`` less ``base_blur``), where the post's colour shows down to the carpet (a
+    goal at the carpet's far end before a banner, as on field B of RoboCup 2009; the boards
+    hide the lower part of the goal behind them, which shows none of its colour there).
+    ``find_candidates`` asks for that only of a post ``stands_behind`` refused: something
+    before a post ends some of its columns on the carpet (a robot's arm crossing it), and
+    where it stands is the post's foot. ``limits`` in ``_LIMITS``' order; ``buffer`` scratch
+    of ``2 * w``."""
     h = index.shape[0]
     top, base, edge = row[_TOP], row[_BASE], row[_EDGE]
     x0, x1 = int(row[_X0]), int(row[_X1])
@@ -648,7 +650,11 @@ def take_faded_foot(
         sunk = touching and foot - edge >= limits[6]
     else:
         sunk = foot - edge >= limits[11]
-    if reached >= limits[5] and patches >= limits[21] and sunk and foot > base:
+    # Down to that foot it is a post's shape, as slender as one behind something (whose lower
+    # part is not seen in its colour either), cut by the image's top edge or not: a poster on
+    # the wall, its lower edge above the unclassified hall down to the carpet, is not.
+    slender = foot - max(top, 0.0) + 1 >= limits[9] * (x1 - x0 + 1)
+    if reached >= limits[5] and patches >= limits[21] and sunk and slender and foot > base:
         row[_BASE], row[_FADED], row[_CARPET] = foot, foot - base, reached
         return True
     return False

@@ -34,8 +34,8 @@ sensor        the sensor model: ``default`` (clean), ``nao-v3`` (the     the sce
                                                                        ball-beyond-
                                                                        laptop)
 hall          the hall around the field: ``plain`` or ``curtains``      ``plain``
-              (``hal.sim.scene.HALLS``: dark grey-green curtains and
-              stands, as real frames of a competition hall showed)
+              (``hal.sim.scene.HALLS``: dark curtains and stands,
+              as real frames of a competition hall showed them)
 crowd         1 for a competition's clutter (``hal.sim.scene.crowd_objects``): ``0``
               people, red cables, two red NAOs' pads, the neighbouring
               field's goal behind the yellow one; 2 for those and a

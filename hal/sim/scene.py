@@ -123,13 +123,19 @@ ALBEDO[Material.LAPTOP_CASE] = (0.55, 0.55, 0.55)
 
 #: Materials that lie on the ground plane, and the ball's tee: they receive the ball's shadow.
 #: Halls ``sim://spl?hall=NAME`` shows: materials whose reflectance differs from ``ALBEDO``.
-#: ``curtains`` is the hall of real frames of RoboCup 2009: dark grey-green curtains and stands
-#: around the field and a dark floor, which a teal cast (``tint=teal``) paints in the carpet's
-#: own hue, greyer; a field class spanning the carpet's hue alone holds them too.
+#: ``curtains`` is the hall of real frames of RoboCup 2009: dark curtains and stands around the
+#: field and a dark floor, which a teal cast (``tint=teal``) paints near the carpet's own hue,
+#: greyer; a field class spanning the carpet's hue alone holds them too. How much greyer is
+#: the real frames': above their carpet's far edge the hall's saturation was 0.53 of the
+#: carpet's (median 77-85 against 150-157, its 90th percentile below the carpet's 10th) and
+#: its hue 35 degrees bluer, so that the field class the page's steps made held 0.2-0.8 % of
+#: it; the curtains' paint through the cast sits at 0.63 of the carpet's saturation and 24
+#: degrees bluer, and that class holds 0-0.2 % of them (4.7-13 % when they were as
+#: saturated as 0.8 of the carpet).
 HALLS: dict[str, dict[Material, tuple[float, float, float]]] = {
     "plain": {},
     "curtains": {
-        Material.WALL: (0.22, 0.30, 0.15),
+        Material.WALL: (0.32, 0.28, 0.14),
         Material.CEILING: (0.10, 0.12, 0.08),
         Material.FLOOR: (0.12, 0.14, 0.09),
     },

@@ -1009,6 +1009,26 @@ def test_a_post_cut_by_the_top_edge_may_show_less_of_its_colour_than_of_its_fade
     assert post.rejected_by == "min_carpet" and post.faded == 0
 
 
+def test_a_faded_foot_is_a_slender_posts_not_a_posters_on_the_wall(pipeline):
+    """The simulator's ``no-ball`` through ``tint=teal``, its curtains as far from the carpet
+    as the real frames' hall: a yellow poster on the wall, cut by the image's top edge, above
+    curtains no class holds down to the carpet, with specks of its colour, took them as its
+    faded foot, and was a goal without the camera's pose. Down to such a foot a post is as
+    slender as one behind something (``behind_min_elongation``); the post before the boards
+    (6 columns, 45 rows to its foot) is, the poster (30 columns) is not."""
+    for x0, x1, accepted in ((40, 46, True), (30, 60, False)):
+        image = before_the_boards(carpet_from=45)
+        image[0:16, x0:x1] = YELLOW
+        image[16:45, x0:x1] = 0
+        for row in range(19, 44, 6):
+            image[row : row + 2, x0:x1] = YELLOW
+        d, found = candidates(pipeline, image, "yellow")
+        (post,) = [c for c in found if c.x0 == x0]
+        assert post.cut_by_top and post.accepted == accepted, post
+        assert post.faded == (29 if accepted else 0)
+        assert bool(d.goals) == accepted
+
+
 def test_a_faded_part_is_no_foot_at_the_carpets_far_edge_crossed_or_without_its_colour(
     pipeline,
 ):

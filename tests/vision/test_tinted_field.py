@@ -393,6 +393,44 @@ def test_a_ball_before_a_person_at_the_carpets_edge_is_found(tinted_calibration,
     assert figures["ball_false_positives_per_frame"] == 0.0, figures
 
 
+@pytest.mark.parametrize("look", ["tint", "real chroma"])
+def test_the_steps_field_class_holds_as_little_of_the_hall_as_on_real_frames(request, look):
+    """Real frames of RoboCup 2009: above the carpet's far edge the hall's saturation was 0.53
+    of the carpet's (its 90th percentile below the carpet's 10th), and the field class the
+    page's steps made held 0.2-0.8 % of it. The simulator's curtains, as saturated as 0.8 of
+    the carpet, were 4.7 % of them in that class through ``nao-v3`` and 13 % through
+    ``nao-v3-chroma``: a field boundary climbing the hall there, which real frames did not
+    show."""
+    if look == "tint":
+        look, calibrated = TINT, request.getfixturevalue("tinted_calibration")[1]
+    else:
+        look, calibrated = REAL_CHROMA, request.getfixturevalue("real_chroma_calibration")
+    pipeline = Pipeline(calibrated, track=False)
+    field = calibrated.colour("green").mask
+    held, hall, saturation = 0, 0, {Material.WALL: [], Material.CARPET: []}
+    for scenario in ("walk-to-ball", "no-ball"):
+        with hal.open_camera(f"sim://spl?scenario={scenario}&seed=2" + look) as camera:
+            camera.apply(calibrated.camera)
+            for i in range(30):
+                frame = camera.capture()
+                if i % 5:
+                    continue
+                index = pipeline.process(frame.yuyv, keep_index=True).index
+                material = frame.truth.material
+                k = material.shape[0] // frame.yuyv.shape[0]
+                shown = material[::k, ::k]  # what each frame pixel shows
+                step = shown.shape[0] // index.shape[0]
+                walls = shown[::step, ::step] == Material.WALL
+                held += int((index[walls] & field != 0).sum())
+                hall += int(walls.sum())
+                _, hsv = frame_yuv_hsv(frame.yuyv)
+                for kind, values in saturation.items():
+                    values.append(hsv[..., 1][shown == kind])
+    assert hall > 10_000 and held / hall <= 0.01, held / hall
+    wall, carpet = (np.median(np.concatenate(v)) for v in saturation.values())
+    assert 0.5 <= wall / carpet <= 0.7, (wall, carpet)
+
+
 def test_a_far_ball_beyond_a_laptop_at_the_images_side_edge_is_found(tinted_calibration):
     # Real frames of RoboCup 2009: a laptop on the carpet out to the image's side edge hid the
     # carpet from its foot up to a thin band of its far part, where a far ball lay; the field
@@ -458,15 +496,14 @@ def test_through_the_real_chroma_noise_posts_before_the_boards_stand_on_their_fe
     assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())
 
 
-@pytest.mark.xfail(strict=True, reason="the neighbour's goal stands on a floor classed carpet")
 def test_through_the_real_chroma_noise_the_neighbours_goal_is_no_goal(real_chroma_calibration):
-    """Known not to hold yet: through ``nao-v3-chroma`` the green class the steps make from the
-    noisier carpet takes in the dark floor between the fields, which the cast paints in the
-    carpet's hue, and the neighbouring field's sky-blue goal, 4.6-5.1 m away and 2.1-2.5 m
-    aside, stands on it, 4-6 rows above this field's edge or below an edge that floor lifted
-    above it: a lone post with its width where it stands (false goals in 4 of these 30 frames,
-    6 of 60; none through ``nao-v3``), as the neighbour's goal beyond the boards was on the
-    real frames."""
+    """Through ``nao-v3-chroma`` the neighbouring field's sky-blue goal, 4.6-5.1 m away and
+    2.1-2.5 m aside, stands on the floor beyond this field's carpet, its foot above the
+    carpet's far edge (``min_carpet``). While the curtains were as saturated as 0.8 of the
+    carpet (the real frames' hall: 0.53), the green class the steps make from the noisier
+    carpet held 13 % of them, which lifted that edge above the goal's foot: a lone post with
+    its width where it stands, false goals in 4 of these 30 frames (none through ``nao-v3``),
+    as the neighbour's goal beyond the boards was on the real frames."""
     uri = "sim://spl?scenario=ball-at-post&seed=2" + REAL_CHROMA + CROWD
     figures = evaluate(Pipeline(real_chroma_calibration), uri, 30).figures()
     assert figures["goal_false_frames"] == 0, figures
@@ -480,11 +517,10 @@ REAL_LENS = REAL_CHROMA + f"&shading={REAL_LENS_SHADING}"
 def test_through_the_real_lens_the_walk_before_the_boards_shows_no_false_goal():
     """Known not to hold yet: through the real frames' lens shading as well as their chroma
     noise, with the steps scripted on frames of that look, the boards walk with the crowd
-    shows a false goal in 1 of its 60 frames with the pose and 4 without it (none without the
-    shading), and misses a goal in 2 of the 30 frames of the plain tinted walk (none without):
-    in the darkened left part of the frame the field class takes in the curtains above the
-    carpet's far edge, so a post there rises above no carpet edge (``min_rise``). Real frames
-    showed a false goal in at most 1.2 % of a field's frames."""
+    shows a false goal in 2 of its 60 frames without the camera's pose (none with it, none
+    without the shading): the jeans of the person behind the yellow goal, darker toward the
+    image's side, turn sky-blue and stand as a post behind the boards (``stands_behind``).
+    Real frames showed a false goal in at most 1.2 % of a field's frames."""
     calibrated = calibrate_through(REAL_LENS)[1]
     ev, _ = walk_before_the_boards(calibrated, REAL_LENS)
     assert all(e.figures()["goal_false_frames"] == 0 for e in ev.values())

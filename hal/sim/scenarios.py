@@ -86,6 +86,7 @@ from hal.robots import RobotState
 from hal.robots.nao import HEAD_PITCH_LIMITS, camera_pose, look_at
 from hal.robots.nao import INTRINSICS as NAO
 from hal.sim.scene import (
+    LAPTOP_HALF_WIDTH_M,
     Box,
     Material,
     RobotPlacement,
@@ -495,7 +496,7 @@ def _ball_beyond_laptop(seed: int) -> Scenario:
         heading = (0.0 if side < 0 else math.pi) - side * float(rng.uniform(0.1, 0.3))
         near = float(rng.uniform(1.8, 2.1))
         inner = side * (half_fov - float(rng.uniform(0.10, 0.14)))
-        centre = inner + side * math.atan(0.17 / near)
+        centre = inner + side * math.atan(LAPTOP_HALF_WIDTH_M / near)
         robot = (lx - near * math.cos(heading + centre), ly - near * math.sin(heading + centre))
         bearing = heading + side * (half_fov - float(rng.uniform(0.03, 0.09)))
         far = float(rng.uniform(3.5, 4.5))

@@ -692,13 +692,17 @@ def board_objects(spl: SplField) -> list[SceneObject]:
     ]
 
 
+#: Half the width of ``laptop_objects``' laptop (m).
+LAPTOP_HALF_WIDTH_M = 0.17
+
+
 def laptop_objects(x: float, y: float, facing: float) -> list[SceneObject]:
     """A laptop open on the carpet, its screen upright at ``(x, y)`` facing along x toward
     ``facing`` (+1 or -1) with its keyboard before it, as a team's laptop stood on the carpet
     at a real frame's side edge at RoboCup 2009: its screen hid the carpet from its foot up to
     a thin band of the carpet's far part, so the field boundary came down to its foot there
     (``ball-beyond-laptop``)."""
-    half, depth, lid = 0.17, 0.24, 0.02
+    half, depth, lid = LAPTOP_HALF_WIDTH_M, 0.24, 0.02
     front = x + facing * depth
     return [
         Box(

@@ -397,3 +397,9 @@ def test_the_real_frames_lens_shading_darkens_the_side_edges_as_theirs_did():
     assert 1.5 <= (v[0] + v[7]) / 2 - (v[3] + v[4]) / 2 <= 4.0, v
     y, _ = carpet_across(look)
     assert (y[0] + y[7]) / (y[3] + y[4]) > 0.96, y
+
+
+@pytest.mark.parametrize("value", ["abc", "0.95", "-0.1", "nan"])
+def test_a_shading_out_of_its_range_is_refused(value):
+    with pytest.raises(hal.CameraUriError, match=r"shading=.*0\.\.0\.9"):
+        hal.open_camera(f"sim://spl?shading={value}")

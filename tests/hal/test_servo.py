@@ -151,22 +151,28 @@ def test_a_goal_outside_the_angle_limits_is_refused_by_the_servo(bus):
         bus.write(3, "goal_position", 90.0)
 
 
-def test_one_lock_lets_threads_share_the_bus(bus):
+def test_one_lock_lets_threads_share_the_bus(emulated):
+    """Three threads reading through one bus: none is refused as the port's second user, nor
+    garbles another's packets. The emulator shares this process, and on a loaded machine it
+    may miss the SDK's 34 ms wait for a status now and then (1 run in 60 with both cores
+    busy): such a read is tried again, as on a real bus, and at most two of the 120 are."""
     errors: list[Exception] = []
+    with DynamixelBus(emulated.port, retries=1) as bus:
 
-    def hammer(servo_id: int) -> None:
-        for _ in range(40):
-            try:
-                bus.read(servo_id, "present_position")
-            except Exception as exc:  # a port-busy failure would land here
-                errors.append(exc)
+        def hammer(servo_id: int) -> None:
+            for _ in range(40):
+                try:
+                    bus.read(servo_id, "present_position")
+                except Exception as exc:  # a port-busy failure would land here
+                    errors.append(exc)
 
-    threads = [threading.Thread(target=hammer, args=(i,)) for i in (1, 2, 3)]
-    for t in threads:
-        t.start()
-    for t in threads:
-        t.join()
+        threads = [threading.Thread(target=hammer, args=(i,)) for i in (1, 2, 3)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
     assert errors == []
+    assert bus.retried <= 2
 
 
 def test_robot_poses_respect_directions_and_limits():

@@ -13,7 +13,7 @@ import numpy as np
 
 from vision.index_image import every_byte
 from vision.lut import yuv_hsv
-from vision.scanlines import CONVEX_STEP, _convex_minorant
+from vision.scanlines import BOUNDARY_MIN_RUN, CONVEX_STEP, _convex_minorant
 
 # Columns of the component statistics.
 AREA, SX, SY, X0, Y0, X1, Y1, P0, P1 = range(9)
@@ -531,11 +531,6 @@ def measure_all(index, stats, n, points, min_area, masks, limits, boundary, yuyv
     return m
 
 
-#: Rows of carpet in a column that ``bridge_side_notches`` takes for the carpet: as many as the
-#: field boundary's own runs (``vision.scanlines.field_boundary``'s ``min_run``).
-SIDE_NOTCH_CARPET_ROWS = 4
-
-
 @numba.njit(cache=True, boundscheck=False)
 def _carpet_top(index, field, c, row, reach, min_run):
     """The first row within ``reach`` rows of ``row`` where column ``c`` shows a run of
@@ -646,7 +641,7 @@ def find_measured(
         boundary,
         CONVEX_STEP,
         limits[15],
-        SIDE_NOTCH_CARPET_ROWS,
+        BOUNDARY_MIN_RUN,  # (the carpet as the field boundary takes it)
         hull[0],  # (free until the minorant is made again)
     ):
         # the carpet's edge read over the notch is convex too: a ball at it, hiding it in its

@@ -830,10 +830,17 @@ def _boundary(planes, every, green, min_run, h, step, bridge, out):
 
 #: The field boundary's sampling: every BOUNDARY_STEP-th column.
 BOUNDARY_STEP = 4
+#: The least run of carpet (rows) whose top the field boundary takes for the carpet's edge.
+BOUNDARY_MIN_RUN = 4
 
 
 def field_boundary(
-    index: np.ndarray, green: int, *, step: int = BOUNDARY_STEP, min_run: int = 4, bridge: int = 9
+    index: np.ndarray,
+    green: int,
+    *,
+    step: int = BOUNDARY_STEP,
+    min_run: int = BOUNDARY_MIN_RUN,
+    bridge: int = 9,
 ) -> np.ndarray:
     """The top edge of the field in each column: ``(w,)`` float32 row, ``h`` where no field.
 
@@ -853,7 +860,7 @@ def boundary_from_bits(
     green: int,
     *,
     step: int = BOUNDARY_STEP,
-    min_run: int = 4,
+    min_run: int = BOUNDARY_MIN_RUN,
     bridge: int = 9,
 ) -> np.ndarray:
     """``field_boundary`` read off a frame's column bitsets, which must hold every ``step``-th

@@ -988,15 +988,23 @@ def test_a_posts_faded_lower_part_before_the_boards_reaches_the_carpet(pipeline)
     assert post.accepted and (post.base, post.faded) == (51, 21)
 
 
+def cut_before_the_boards(x0: int, x1: int) -> np.ndarray:
+    """``before_the_boards`` with the carpet from row 45 and, in columns ``x0`` to ``x1 - 1``,
+    16 rows of yellow from the image's top edge, then 29 rows faded down to the carpet, with
+    patches of yellow every six rows."""
+    image = before_the_boards(carpet_from=45)
+    image[0:16, x0:x1] = YELLOW  # 16 rows of its colour in view, from the top edge...
+    image[16:45, x0:x1] = 0  # ...then 29 rows faded, with patches of its colour
+    for row in range(19, 44, 6):
+        image[row : row + 2, x0:x1] = YELLOW
+    return image
+
+
 def test_a_post_cut_by_the_top_edge_may_show_less_of_its_colour_than_of_its_faded_part(pipeline):
     """Field A of RoboCup 2009: a yellow post cut by the image's top edge showed 15 rows of
     its colour, then 22 rows faded before the boards down to the carpet: its faded part may
     be up to ``faded_reach`` (2) times what shows of its colour."""
-    image = before_the_boards(carpet_from=45)
-    image[0:16, 40:46] = YELLOW  # 16 rows of its colour in view, from the top edge...
-    image[16:45, 40:46] = 0  # ...then 29 rows faded, with patches of its colour
-    for row in range(19, 44, 6):
-        image[row : row + 2, 40:46] = YELLOW
+    image = cut_before_the_boards(40, 46)
     d, found = candidates(pipeline, image, "yellow")
     post = next(c for c in found if c.x0 == 40)
     assert post.cut_by_top and post.accepted and (post.base, post.faded) == (44, 29)
@@ -1017,12 +1025,7 @@ def test_a_faded_foot_is_a_slender_posts_not_a_posters_on_the_wall(pipeline):
     slender as one behind something (``behind_min_elongation``); the post before the boards
     (6 columns, 45 rows to its foot) is, the poster (30 columns) is not."""
     for x0, x1, accepted in ((40, 46, True), (30, 60, False)):
-        image = before_the_boards(carpet_from=45)
-        image[0:16, x0:x1] = YELLOW
-        image[16:45, x0:x1] = 0
-        for row in range(19, 44, 6):
-            image[row : row + 2, x0:x1] = YELLOW
-        d, found = candidates(pipeline, image, "yellow")
+        d, found = candidates(pipeline, cut_before_the_boards(x0, x1), "yellow")
         (post,) = [c for c in found if c.x0 == x0]
         assert post.cut_by_top and post.accepted == accepted, post
         assert post.faded == (29 if accepted else 0)
